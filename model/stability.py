@@ -1,0 +1,143 @@
+"""Linear stability of the relative equilibrium (Section 2.2).
+
+The relative equilibrium is solved for (not simulated): velocities zero, the
+pads sliding at v_r = v, sign functions positive (as the paper assumes), and the
+moving contact frozen at one position sigma. The Jacobian of Eqs. (4, 9) there
+gives the complex eigenvalues; the critical speed is where the largest real
+part crosses zero, found by root finding.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import optimize
+
+from model.params import Params
+from model.reduced import IM, IX, IY, N_DOF, N_STATE, pack, rhs
+
+
+@dataclass(frozen=True)
+class Equilibrium:
+    v: float
+    state: np.ndarray  # full 14-state (velocities zero)
+    jacobian: np.ndarray
+    eigenvalues: np.ndarray  # sorted, largest real part first
+
+
+def _frozen(params: Params, v: float, sigma: float) -> np.ndarray:
+    # steady sliding: constant speed v, contact frozen at sigma (t = 0)
+    return pack(params.with_(friction="sgn"), v0=v, decel=0.0, t_ref=0.0, sigma_ref=sigma)
+
+
+def equilibrium_state(params: Params, v: float | None = None, sigma: float = 0.0) -> np.ndarray:
+    """Solve Eqs. (4, 9) with all velocities zero for the positions."""
+    v = params.v if v is None else v
+    if v <= 0.0:
+        raise ValueError("the relative equilibrium needs v > 0 (the pads must slide)")
+    par = _frozen(params, v, sigma)
+    ds, aux = np.zeros(N_STATE), np.zeros(13)
+    scale = np.ones(N_DOF)
+
+    def residual(q: np.ndarray) -> np.ndarray:
+        s = np.concatenate([q * scale, np.zeros(N_DOF)])
+        rhs(0.0, s, par, ds, aux)
+        return ds[N_DOF:].copy()
+
+    q0 = np.zeros(N_DOF)
+    y_static = params.k_y * params.delta / (params.k_y + params.k_en)
+    q0[IY], q0[IY + 1] = -y_static, y_static
+    sol = optimize.root(residual, q0, method="hybr", tol=1e-13)
+    force_scale = max(1.0, params.k_y * max(params.delta, 1.0) / (params.m * params.groups.eta0))
+    if np.max(np.abs(residual(sol.x))) > 1e-9 * force_scale:
+        raise RuntimeError(f"no relative equilibrium found at v={v}: {sol.message}")
+    return np.concatenate([sol.x, np.zeros(N_DOF)])
+
+
+def jacobian(params: Params, state: np.ndarray, v: float, sigma: float = 0.0) -> np.ndarray:
+    """Central-difference Jacobian of the right-hand side at ``state``."""
+    par = _frozen(params, v, sigma)
+    aux = np.zeros(13)
+    jac = np.zeros((N_STATE, N_STATE))
+    f_plus, f_minus = np.zeros(N_STATE), np.zeros(N_STATE)
+    for j in range(N_STATE):
+        step = 1e-7 * max(1.0, abs(state[j]))
+        sp, sm = state.copy(), state.copy()
+        sp[j] += step
+        sm[j] -= step
+        rhs(0.0, sp, par, f_plus, aux)
+        rhs(0.0, sm, par, f_minus, aux)
+        jac[:, j] = (f_plus - f_minus) / (2.0 * step)
+    return jac
+
+
+def analyse(params: Params, v: float | None = None, sigma: float = 0.0) -> Equilibrium:
+    """Equilibrium, Jacobian and eigenvalues at speed v."""
+    v = params.v if v is None else v
+    state = equilibrium_state(params, v, sigma)
+    jac = jacobian(params, state, v, sigma)
+    ev = np.linalg.eigvals(jac)
+    ev = ev[np.lexsort((-ev.imag, -ev.real))]
+    return Equilibrium(v=v, state=state, jacobian=jac, eigenvalues=ev)
+
+
+def max_real_part(params: Params, v: float, sigma: float = 0.0) -> float:
+    return float(analyse(params, v, sigma).eigenvalues[0].real)
+
+
+def critical_speed(
+    params: Params, v_lo: float = 0.2, v_hi: float = 2.0, sigma: float = 0.0
+) -> float | None:
+    """Speed where the largest real part crosses zero (unstable below, stable above).
+
+    Scans [v_lo, v_hi] for the highest sign change and refines it with brentq;
+    None when the equilibrium is stable (or unstable) over the whole interval.
+    """
+    grid = np.linspace(v_lo, v_hi, 40)
+    re = np.array([max_real_part(params, v, sigma) for v in grid])
+    crossings = np.nonzero((re[:-1] > 0.0) & (re[1:] <= 0.0))[0]
+    if crossings.size == 0:
+        return None
+    k = crossings[-1]
+    return float(optimize.brentq(lambda v: max_real_part(params, v, sigma), grid[k], grid[k + 1],
+                                 xtol=1e-10))
+
+
+def pad_frequencies_hz(params: Params) -> dict[str, float]:
+    """Natural frequencies of one pad in contact with a rigid disc (sgn > 0, no damping).
+
+    Omega_x^2 = (K_x + K_t2) / (M eta0), Omega_y^2 = (K_y + K_en) / (M eta0),
+    Omega_phi^2 = K_s / (I_s eta0): the stiffnesses of Eqs. (4a-c) over their masses.
+    """
+    eta0 = params.groups.eta0
+    two_pi = 2.0 * math.pi
+    return {
+        "x": math.sqrt((params.k_x + params.k_t2) / (params.m * eta0)) / two_pi,
+        "y": math.sqrt((params.k_y + params.k_en) / (params.m * eta0)) / two_pi,
+        "phi": math.sqrt(params.k_s / (params.i_s * eta0)) / two_pi,
+    }
+
+
+def mode_near(eigenvalues: np.ndarray, omega: float) -> complex:
+    """The eigenvalue (upper half plane) whose imaginary part is nearest omega."""
+    upper = eigenvalues[eigenvalues.imag >= 0.0]
+    return complex(upper[np.argmin(np.abs(upper.imag - omega))])
+
+
+def x_mode(params: Params, eigenvalues: np.ndarray) -> complex:
+    """The pads' horizontal mode: the eigenvalue nearest 2 pi Omega_x."""
+    return mode_near(eigenvalues, 2.0 * math.pi * pad_frequencies_hz(params)["x"])
+
+
+def disc_mode(eq: Equilibrium) -> complex:
+    """The disc's first mode: the eigenvalue whose eigenvector is most in M."""
+    ev, vec = np.linalg.eig(eq.jacobian)
+    weight = np.abs(vec[IM, :]) / np.linalg.norm(vec, axis=0)
+    k = int(np.argmax(np.where(ev.imag >= 0.0, weight, -1.0)))
+    return complex(ev[k])
+
+
+__all__ = ["IM", "IX", "IY", "Equilibrium", "analyse", "critical_speed", "equilibrium_state",
+           "jacobian", "max_real_part", "pad_frequencies_hz", "x_mode", "disc_mode"]
