@@ -13,15 +13,25 @@ import numpy as np
 from numba import njit
 
 from model.reduced import (
-    KERNEL, N_AUX, N_STATE, STATE_NAMES, as_tuple, axpy, derivs, disc_motion, kinematics,
+    KERNEL,
+    N_AUX,
+    N_STATE,
+    STATE_NAMES,
+    as_tuple,
+    axpy,
+    derivs,
+    disc_motion,
+    kinematics,
 )
 
 AUX_NAMES = ("P", "F", "mu", "vr", "s", "stick")
 CHANNELS: tuple[str, ...] = (
-    ("t",)
-    + STATE_NAMES
-    + tuple(f"{name}_{pad}" for name in AUX_NAMES for pad in ("u", "l"))
-    + ("v", "sigma", "w")
+    "t",
+    *STATE_NAMES,
+    *(f"{name}_{pad}" for name in AUX_NAMES for pad in ("u", "l")),
+    "v",
+    "sigma",
+    "w",
 )
 CH = {name: i for i, name in enumerate(CHANNELS)}
 N_CH = len(CHANNELS)
@@ -72,8 +82,17 @@ def write_row(t: float, s, par: np.ndarray, row: np.ndarray) -> None:
 
 
 @njit(cache=True, error_model="numpy")
-def rk4_chunk(state: np.ndarray, t0: float, step0: int, dt: float, n_steps: int, every: int,
-              par: np.ndarray, out: np.ndarray, max_abs: float) -> tuple[int, int, int]:
+def rk4_chunk(
+    state: np.ndarray,
+    t0: float,
+    step0: int,
+    dt: float,
+    n_steps: int,
+    every: int,
+    par: np.ndarray,
+    out: np.ndarray,
+    max_abs: float,
+) -> tuple[int, int, int]:
     """Advance ``state`` in place by up to n_steps RK4 steps from time t0.
 
     Step n runs from t0 + n dt (no accumulated drift). A row goes to ``out``

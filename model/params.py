@@ -9,9 +9,10 @@ from __future__ import annotations
 
 import math
 import tomllib
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 
 class ParamError(ValueError):
@@ -38,7 +39,7 @@ class Spec:
         lo_v = "-inf" if self.lo == -math.inf else f"{self.lo:g}"
         hi_v = "inf" if self.hi == math.inf else f"{self.hi:g}"
         hi = ")" if self.hi == math.inf else "]"
-        kind = "integer in " if self.integer else ""
+        kind = "an integer in " if self.integer else "in "
         return f"{kind}{lo}{lo_v}, {hi_v}{hi}"
 
 
@@ -71,7 +72,9 @@ SPECS: dict[str, Spec] = {
     "v_s": Spec(0.5, "- (dimensionless speed)", "Stribeck velocity v_s", **POS),
     "stribeck_exp": Spec(1.0, "-", "Stribeck exponent delta of Eq. (6)", **POS),
     "friction": Spec(
-        "stick", "-", "sign law: sgn (as printed), tanh (regularised), stick (Karnopp)",
+        "stick",
+        "-",
+        "sign law: sgn (as printed), tanh (regularised), stick (Karnopp)",
         choices=("sgn", "tanh", "stick"),
     ),
     "eps": Spec(1e-3, "- (dimensionless speed)", "tanh regularisation width epsilon", **POS),
@@ -89,12 +92,11 @@ SPECS: dict[str, Spec] = {
     "c": Spec(200.0, "N s/m^2", "disc damping c", **NONNEG),
     "l": Spec(1.0, "m", "beam (ring) length L", **POS),
     "h": Spec(0.016, "m", "beam thickness h", **POS),
-    "k": Spec(
-        5.7e7, "N/m", "stiffness of each of the p boundary springs (Sec. 2.1, Fig. 4)", **NONNEG
-    ),
+    "k": Spec(5.7e7, "N/m", "stiffness of each of the p boundary springs (Sec. 2.1, Fig. 4)", **NONNEG),
     "p": Spec(50, "-", "number of beam elements / boundary springs p", lo=4, hi=100000, integer=True),
     "disc": Spec(
-        "paper", "-",
+        "paper",
+        "-",
         "reduced disc: paper (Eq. 9 with the flexible boundary, alpha02 = max) or literal (as printed)",
         choices=("paper", "literal"),
     ),
@@ -105,7 +107,8 @@ SPECS: dict[str, Spec] = {
     "dt": Spec(1e-4, "- (dimensionless time)", "RK4 time step", lo=0.0, hi=0.01, lo_open=True),
     "t_end": Spec(100.0, "- (dimensionless time)", "end of the run", **POS),
     "init": Spec(
-        "preload", "-",
+        "preload",
+        "-",
         "initial state: preload (pads at rest, pressed on) or equilibrium (plus perturbation)",
         choices=("preload", "equilibrium"),
     ),
@@ -191,9 +194,7 @@ def coerce(key: str, raw: Any) -> float | str:
     try:
         val = float(raw)
     except (TypeError, ValueError):
-        raise ParamError(
-            f"{key}={raw!r} is not a number: {key} must be {spec.range_text()}"
-        ) from None
+        raise ParamError(f"{key}={raw!r} is not a number: {key} must be {spec.range_text()}") from None
     if not math.isfinite(val):
         raise ParamError(f"{key}={raw!r} is not finite: {key} must be {spec.range_text()}")
     below = val <= spec.lo if spec.lo_open else val < spec.lo
@@ -205,7 +206,9 @@ def coerce(key: str, raw: Any) -> float | str:
 def check_relations(v: Mapping[str, Any]) -> None:
     """Checks that involve more than one parameter."""
     if v["f_s"] < v["f_c"]:
-        raise ParamError(f"f_s={v['f_s']} < f_c={v['f_c']}: f_s must be in [f_c, inf) = [{v['f_c']}, inf)")
+        raise ParamError(
+            f"f_s={v['f_s']} is below f_c={v['f_c']}: f_s must be in [f_c, inf) = [{v['f_c']}, inf)"
+        )
 
 
 def parse_set(items: list[str]) -> dict[str, str]:
@@ -241,9 +244,7 @@ def load_toml(path: str | Path) -> dict[str, Any]:
     return flat
 
 
-def build_params(
-    config: str | Path | None = None, sets: list[str] | None = None, **direct: Any
-) -> Params:
+def build_params(config: str | Path | None = None, sets: list[str] | None = None, **direct: Any) -> Params:
     """Defaults, then a TOML file, then --set items, then direct keyword values."""
     values: dict[str, Any] = {}
     if config is not None:

@@ -25,10 +25,12 @@ N_PAD = 2
 N_DOF = 7
 N_STATE = 2 * N_DOF
 IX, IY, IPHI, IM = 0, 2, 4, 6  # offsets of x, y, phi (each 2 long) and M
+# fmt: off
 STATE_NAMES = (
     "x_u", "x_l", "y_u", "y_l", "phi_u", "phi_l", "M",
     "xd_u", "xd_l", "yd_u", "yd_l", "phid_u", "phid_l", "Md",
 )
+# fmt: on
 PAD_NAMES = ("upper", "lower")
 PAD_SUFFIX = ("u", "l")
 DISC_CODES = {"paper": 0, "literal": 1}
@@ -39,6 +41,7 @@ N_AUX = 13
 KERNEL = njit(cache=True, inline="always", error_model="numpy", fastmath=FAST)
 
 # --- the packed parameter array: one index per entry -------------------------
+# fmt: off
 (
     # Eq. (4a)/(4d), divided by M eta0
     X_K, X_C, X_P, X_T, X_TF,
@@ -53,11 +56,17 @@ KERNEL = njit(cache=True, inline="always", error_model="numpy", fastmath=FAST)
     # the speed law v(t) = v0 + a (t - t_ref), sigma(t_ref) = sigma_ref
     V0, DECEL, T_REF, S_REF,
 ) = range(35)
+# fmt: on
 N_PAR = 35
 
 
-def pack(params: Params, v0: float | None = None, decel: float | None = None,
-         t_ref: float = 0.0, sigma_ref: float = 0.0) -> np.ndarray:
+def pack(
+    params: Params,
+    v0: float | None = None,
+    decel: float | None = None,
+    t_ref: float = 0.0,
+    sigma_ref: float = 0.0,
+) -> np.ndarray:
     """Flatten `params` (and the speed law anchored at t_ref) for the kernels."""
     g = params.groups
     m_eta0, is_eta0, sq, l, h = params.m * g.eta0, params.i_s * g.eta0, g.sqrt_eta0, params.l, params.h
@@ -137,8 +146,19 @@ def sincos_small(a: float) -> tuple[float, float]:
 
 
 @KERNEL
-def pad_rhs(x: float, y: float, ph: float, xd: float, yd: float, phd: float, side: float,
-            w: float, v: float, vdot: float, par: np.ndarray):
+def pad_rhs(
+    x: float,
+    y: float,
+    ph: float,
+    xd: float,
+    yd: float,
+    phd: float,
+    side: float,
+    w: float,
+    v: float,
+    vdot: float,
+    par: np.ndarray,
+):
     """Eqs. (4a-c) for the upper pad (side = +1) and (4d-f) for the lower (side = -1).
 
     Returns (x'', y'', phi'', alpha, gap, P, F, mu, v_r, s, stuck): alpha is
@@ -158,8 +178,12 @@ def pad_rhs(x: float, y: float, ph: float, xd: float, yd: float, phd: float, sid
         s_req = (vdot + v_r * par[INV_TAU] - a_x) / b_x
     sgn, stuck = sign_value(v_r, int(par[LAW]), par[EPS], par[V_STICK], s_req)
     xdd = a_x + b_x * sgn
-    ydd = (-par[Y_K] * (y + side * par[Y_DELTA]) - par[Y_C] * yd - par[Y_P] * p_bar * cph
-           - (par[Y_T] * x - par[Y_TF] * f_bar) * sgn * sph)
+    ydd = (
+        -par[Y_K] * (y + side * par[Y_DELTA])
+        - par[Y_C] * yd
+        - par[Y_P] * p_bar * cph
+        - (par[Y_T] * x - par[Y_TF] * f_bar) * sgn * sph
+    )
     phdd = -par[PH_K] * ph - par[PH_C] * phd - par[PH_X] * x + par[PH_F] * f_bar
     return xdd, ydd, phdd, alpha, gap, p_bar, f_bar, mu, v_r, sgn, stuck
 
@@ -181,22 +205,50 @@ def derivs(s, par: np.ndarray, kin):
         alpha_sum = u[3] + lo[3]
     friction_sum = u[6] * u[9] + lo[6] * lo[9]
     # Eq. (9) divided by L/2, with the flexible boundary of Sec. 2.1 in D_K0
-    mdd = (-par[D_ETA1] * s[13] - (par[D_K0] - par[D_V] * (v * v + vdot)) * s[IM]
-           + par[D_F] * friction_sum * wave * s[IM] + par[D_A] * shape * alpha_sum)
-    ds = (s[7], s[8], s[9], s[10], s[11], s[12], s[13],
-          u[0], lo[0], u[1], lo[1], u[2], lo[2], mdd)
-    aux = (u[5], u[6], u[7], u[8], u[9], 1.0 if u[10] else 0.0,
-           lo[5], lo[6], lo[7], lo[8], lo[9], 1.0 if lo[10] else 0.0, w)
+    mdd = (
+        -par[D_ETA1] * s[13]
+        - (par[D_K0] - par[D_V] * (v * v + vdot)) * s[IM]
+        + par[D_F] * friction_sum * wave * s[IM]
+        + par[D_A] * shape * alpha_sum
+    )
+    ds = (s[7], s[8], s[9], s[10], s[11], s[12], s[13], u[0], lo[0], u[1], lo[1], u[2], lo[2], mdd)
+    aux = (
+        u[5],
+        u[6],
+        u[7],
+        u[8],
+        u[9],
+        1.0 if u[10] else 0.0,
+        lo[5],
+        lo[6],
+        lo[7],
+        lo[8],
+        lo[9],
+        1.0 if lo[10] else 0.0,
+        w,
+    )
     return ds, aux
 
 
 @KERNEL
 def axpy(s, h: float, k):
     """s + h k for 14-tuples (kept as a tuple so it stays in registers)."""
-    return (s[0] + h * k[0], s[1] + h * k[1], s[2] + h * k[2], s[3] + h * k[3],
-            s[4] + h * k[4], s[5] + h * k[5], s[6] + h * k[6], s[7] + h * k[7],
-            s[8] + h * k[8], s[9] + h * k[9], s[10] + h * k[10], s[11] + h * k[11],
-            s[12] + h * k[12], s[13] + h * k[13])
+    return (
+        s[0] + h * k[0],
+        s[1] + h * k[1],
+        s[2] + h * k[2],
+        s[3] + h * k[3],
+        s[4] + h * k[4],
+        s[5] + h * k[5],
+        s[6] + h * k[6],
+        s[7] + h * k[7],
+        s[8] + h * k[8],
+        s[9] + h * k[9],
+        s[10] + h * k[10],
+        s[11] + h * k[11],
+        s[12] + h * k[12],
+        s[13] + h * k[13],
+    )
 
 
 @KERNEL

@@ -17,7 +17,16 @@ import numpy as np
 from model.integrate import CH, CHANNELS, N_CH, rk4_chunk, trace_row
 from model.params import Params
 from model.reduced import (
-    DECEL, IX, IY, N_STATE, S_REF, STATE_NAMES, T_REF, V0, disc_motion, pack,
+    DECEL,
+    IX,
+    IY,
+    N_STATE,
+    S_REF,
+    STATE_NAMES,
+    T_REF,
+    V0,
+    disc_motion,
+    pack,
 )
 
 MAX_ABS = 1e8  # a state beyond this (or non-finite) counts as a numerical blow-up
@@ -70,8 +79,9 @@ def initial_state(params: Params) -> np.ndarray:
 class Simulator:
     """A run in progress: state, time and the speed law, for one parameter set."""
 
-    def __init__(self, params: Params, state: np.ndarray | None = None, t: float = 0.0,
-                 sample_every: int = 100) -> None:
+    def __init__(
+        self, params: Params, state: np.ndarray | None = None, t: float = 0.0, sample_every: int = 100
+    ) -> None:
         if sample_every < 1:
             raise ValueError("sample_every must be >= 1")
         self.params = params
@@ -104,8 +114,7 @@ class Simulator:
         if restart_speed:
             self.par = pack(params, v0=params.v, decel=params.decel, t_ref=self.t, sigma_ref=sigma)
         else:
-            self.par = pack(params, v0=old[V0], decel=old[DECEL], t_ref=old[T_REF],
-                            sigma_ref=old[S_REF])
+            self.par = pack(params, v0=old[V0], decel=old[DECEL], t_ref=old[T_REF], sigma_ref=old[S_REF])
 
     def brake(self, decel: float) -> None:
         """Start a deceleration ``decel`` from the current speed, now."""
@@ -120,8 +129,9 @@ class Simulator:
         every = self.sample_every
         n_rows = (self.steps + n_steps) // every - self.steps // every
         out = np.empty((n_rows, N_CH))
-        done, rows, bad = rk4_chunk(self.state, self.t, self.steps, self.params.dt, n_steps,
-                                    every, self.par, out, MAX_ABS)
+        done, rows, bad = rk4_chunk(
+            self.state, self.t, self.steps, self.params.dt, n_steps, every, self.par, out, MAX_ABS
+        )
         t_fail = self.t + done * self.params.dt
         self.steps += done
         chunk = Chunk(out[:rows], self.params)
@@ -182,10 +192,16 @@ class TraceRecorder:
         return np.concatenate(self.parts) if self.parts else np.empty((0, N_CH))
 
 
-def simulate(params: Params, t_end: float | None = None, observers: tuple[Observer, ...] = (),
-             sample_every: int = 100, chunk_steps: int = 200_000,
-             state: np.ndarray | None = None, keep_trace: bool = True,
-             should_stop=None) -> Result:
+def simulate(
+    params: Params,
+    t_end: float | None = None,
+    observers: tuple[Observer, ...] = (),
+    sample_every: int = 100,
+    chunk_steps: int = 200_000,
+    state: np.ndarray | None = None,
+    keep_trace: bool = True,
+    should_stop=None,
+) -> Result:
     """Integrate from t = 0 to t_end (default params.t_end), handing chunks to observers.
 
     A blow-up or ``should_stop()`` returning True ends the run early with the
@@ -197,7 +213,7 @@ def simulate(params: Params, t_end: float | None = None, observers: tuple[Observ
     obs: tuple[Observer, ...] = ((recorder,) if keep_trace else ()) + tuple(observers)
     for o in obs:
         o.start(sim)
-    total = int(round(t_end / params.dt))
+    total = round(t_end / params.dt)
     status, message = "ok", f"reached t={t_end:g} ({params.friction} friction law)"
     wall0 = time.perf_counter()
     try:
@@ -218,9 +234,16 @@ def simulate(params: Params, t_end: float | None = None, observers: tuple[Observ
     except KeyboardInterrupt:
         status, message = "interrupted", f"interrupted at t={sim.t:.6g}"
     wall = time.perf_counter() - wall0
-    result = Result(params=params, trace=recorder.array() if keep_trace else np.empty((0, N_CH)),
-                    status=status, message=message, steps=sim.steps, wall_s=wall,
-                    final_state=sim.state.copy(), t_end=sim.t)
+    result = Result(
+        params=params,
+        trace=recorder.array() if keep_trace else np.empty((0, N_CH)),
+        status=status,
+        message=message,
+        steps=sim.steps,
+        wall_s=wall,
+        final_state=sim.state.copy(),
+        t_end=sim.t,
+    )
     for o in obs:
         o.end(result)
     return result

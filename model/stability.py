@@ -87,9 +87,7 @@ def max_real_part(params: Params, v: float, sigma: float = 0.0) -> float:
     return float(analyse(params, v, sigma).eigenvalues[0].real)
 
 
-def critical_speed(
-    params: Params, v_lo: float = 0.2, v_hi: float = 2.0, sigma: float = 0.0
-) -> float | None:
+def critical_speed(params: Params, v_lo: float = 0.2, v_hi: float = 2.0, sigma: float = 0.0) -> float | None:
     """Speed where the largest real part crosses zero (unstable below, stable above).
 
     Scans [v_lo, v_hi] for the highest sign change and refines it with brentq;
@@ -101,8 +99,7 @@ def critical_speed(
     if crossings.size == 0:
         return None
     k = crossings[-1]
-    return float(optimize.brentq(lambda v: max_real_part(params, v, sigma), grid[k], grid[k + 1],
-                                 xtol=1e-10))
+    return float(optimize.brentq(lambda v: max_real_part(params, v, sigma), grid[k], grid[k + 1], xtol=1e-10))
 
 
 def pad_frequencies_hz(params: Params) -> dict[str, float]:
@@ -139,5 +136,17 @@ def disc_mode(eq: Equilibrium) -> complex:
     return complex(ev[k])
 
 
-__all__ = ["IM", "IX", "IY", "Equilibrium", "analyse", "critical_speed", "equilibrium_state",
-           "jacobian", "max_real_part", "pad_frequencies_hz", "x_mode", "disc_mode"]
+__all__ = [
+    "IM",
+    "IX",
+    "IY",
+    "Equilibrium",
+    "analyse",
+    "critical_speed",
+    "disc_mode",
+    "equilibrium_state",
+    "jacobian",
+    "max_real_part",
+    "pad_frequencies_hz",
+    "x_mode",
+]

@@ -1,0 +1,154 @@
+"""The `stickslip` command line: one subcommand per job.
+
+Every subcommand takes the parameter options (`--config FILE`, repeatable
+`--set KEY=VALUE`); a bad value ends with one line naming the key and its
+allowed range, and exit code 2. Heavy modules (rerun, viser, numba kernels)
+are imported only by the subcommand that needs them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import math
+import sys
+from collections.abc import Callable, Sequence
+
+from model.params import SPECS, ParamError, Params, build_params
+
+EXIT_USAGE = 2
+
+
+class CliError(Exception):
+    """A user error: printed as one line, exit code 2."""
+
+
+def add_param_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--config", metavar="FILE", help="TOML file of parameters (see assets/paper.toml)")
+    p.add_argument(
+        "--set",
+        dest="sets",
+        metavar="KEY=VALUE",
+        action="append",
+        default=[],
+        help="set one parameter (repeatable); 'stickslip params' lists the keys",
+    )
+
+
+def params_from_args(args: argparse.Namespace, **direct: object) -> Params:
+    """Defaults < --config < --set < the subcommand's own flags (like --v)."""
+    return build_params(getattr(args, "config", None), getattr(args, "sets", []), **direct)
+
+
+# --- params -------------------------------------------------------------------
+def cmd_params(args: argparse.Namespace) -> int:
+    params = params_from_args(args)
+    if args.json:
+        print(json.dumps(params.as_dict(), indent=2))
+        return 0
+    rows = [(k, _fmt(params.values[k]), s.unit, s.range_text(), s.doc) for k, s in SPECS.items()]
+    widths = [max(len(r[i]) for r in rows) for i in range(4)]
+    head = ("key", "value", "unit", "allowed")
+    print("  ".join(h.ljust(w) for h, w in zip(head, widths, strict=True)) + "  meaning")
+    for r in rows:
+        print("  ".join(c.ljust(w) for c, w in zip(r[:4], widths, strict=True)) + "  " + r[4])
+    return 0
+
+
+def _fmt(v: float | str) -> str:
+    return v if isinstance(v, str) else f"{v:g}"
+
+
+# --- eig ----------------------------------------------------------------------
+def cmd_eig(args: argparse.Namespace) -> int:
+    from model import stability
+
+    params = params_from_args(args, v=args.v)
+    if params.v <= 0.0:
+        raise CliError("v=0: the relative equilibrium needs a sliding disc: v must be in (0, 50]")
+    eq = stability.analyse(params)
+    v_c = stability.critical_speed(params)
+    freqs = stability.pad_frequencies_hz(params)
+    if args.json:
+        out = {
+            "v": params.v,
+            "eigenvalues": [{"re": float(z.real), "im": float(z.imag)} for z in eq.eigenvalues],
+            "critical_speed": v_c,
+            "frequencies_hz": freqs,
+            "x_mode": _z(stability.x_mode(params, eq.eigenvalues)),
+            "disc_mode": _z(stability.disc_mode(eq)),
+            "equilibrium": dict(zip(_state_names(), map(float, eq.state[:7]), strict=True)),
+        }
+        print(json.dumps(out, indent=2))
+        return 0
+    print(f"relative equilibrium at v = {params.v:g} (sign functions positive, {params.disc} disc)")
+    for name, val in zip(_state_names(), eq.state[:7], strict=True):
+        print(f"  {name:6s} = {val: .6e}")
+    print("eigenvalues (largest real part first):")
+    for z in eq.eigenvalues:
+        if z.imag >= 0:
+            hz = abs(z.imag) / (2 * math.pi)
+            print(f"  {z.real: .4f} {'+' if z.imag >= 0 else '-'} {abs(z.imag):.4f}i   ({hz:.3f} Hz)")
+    verdict = "UNSTABLE" if eq.eigenvalues[0].real > 0 else "stable"
+    print(f"largest real part {eq.eigenvalues[0].real:+.4f}: equilibrium {verdict}")
+    print("critical speed: " + (f"{v_c:.4f}" if v_c is not None else "none in [0.2, 2]"))
+    print("pad natural frequencies: " + ", ".join(f"Omega_{k} = {f:.3f} Hz" for k, f in freqs.items()))
+    return 0
+
+
+def _z(z: complex) -> dict[str, float]:
+    return {"re": z.real, "im": z.imag}
+
+
+def _state_names() -> tuple[str, ...]:
+    from model.reduced import STATE_NAMES
+
+    return STATE_NAMES[:7]
+
+
+# --- registry -----------------------------------------------------------------
+Handler = Callable[[argparse.Namespace], int]
+#: Subcommands implemented in their own modules: name -> module with register(sub).
+COMMAND_MODULES = ("app.commands",)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="stickslip", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    p = sub.add_parser("params", help="list every parameter with its value, unit and allowed range")
+    add_param_options(p)
+    p.add_argument("--json", action="store_true", help="print the values as JSON")
+    p.set_defaults(func=cmd_params)
+    p = sub.add_parser("eig", help="relative equilibrium, eigenvalues, critical speed")
+    add_param_options(p)
+    p.add_argument("--v", type=float, default=None, help="disc speed (dimensionless)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=cmd_eig)
+    for mod in COMMAND_MODULES:
+        try:
+            importlib.import_module(mod).register(sub, add_param_options)
+        except ModuleNotFoundError as exc:
+            if exc.name != mod:
+                raise
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except (ParamError, CliError) as exc:
+        print(f"stickslip {args.command}: error: {exc}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print(f"stickslip {args.command}: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:  # output piped into head & co.
+        sys.stderr.close()
+        return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,152 @@
+"""Analysis of traces: spectra, stick-slip detection, limit-cycle measures, Fig. 8 samples.
+
+Everything takes plain arrays (a uniformly sampled time axis and the channels),
+so it serves in-memory traces and recordings read back from disk alike.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+#: Below this half peak-to-peak amplitude of x (dimensionless) the pad counts as at rest.
+STEADY_AMPLITUDE = 1e-5
+#: A run sticks when at least this fraction of the window is spent stuck.
+STICK_FRACTION_MIN = 1e-3
+
+
+def spectrum(t: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """One-sided amplitude spectrum of x(t) with a Hann window (mean removed).
+
+    Returns (frequencies in cycles per unit dimensionless time, amplitudes);
+    a pure sine of amplitude A shows a peak of about A.
+    """
+    t = np.asarray(t, dtype=float)
+    x = np.asarray(x, dtype=float)
+    if len(t) < 4:
+        return np.zeros(0), np.zeros(0)
+    dt = (t[-1] - t[0]) / (len(t) - 1)
+    win = np.hanning(len(x))
+    amp = np.abs(np.fft.rfft((x - x.mean()) * win)) * 2.0 / win.sum()
+    return np.fft.rfftfreq(len(x), dt), amp
+
+
+def dominant_frequency(t: np.ndarray, x: np.ndarray, f_min: float = 0.1) -> float:
+    """Frequency of the largest spectral peak above f_min, refined by a parabola."""
+    f, a = spectrum(t, x)
+    keep = f >= f_min
+    if not keep.any() or a[keep].max() == 0.0:
+        return 0.0
+    idx = np.nonzero(keep)[0]
+    k = idx[np.argmax(a[idx])]
+    if 0 < k < len(a) - 1:
+        y0, y1, y2 = np.log(a[k - 1] + 1e-300), np.log(a[k] + 1e-300), np.log(a[k + 1] + 1e-300)
+        den = y0 - 2.0 * y1 + y2
+        shift = 0.5 * (y0 - y2) / den if den != 0.0 else 0.0
+        return float(f[k] + shift * (f[1] - f[0]))
+    return float(f[k])
+
+
+def stick_intervals(t: np.ndarray, stick: np.ndarray) -> list[tuple[float, float]]:
+    """Maximal runs of stick == 1 as (t_start, t_end)."""
+    s = np.asarray(stick) > 0.5
+    if not s.any():
+        return []
+    edges = np.diff(s.astype(np.int8), prepend=0, append=0)
+    starts = np.nonzero(edges == 1)[0]
+    ends = np.nonzero(edges == -1)[0] - 1
+    return [(float(t[a]), float(t[b])) for a, b in zip(starts, ends, strict=True)]
+
+
+def stick_fraction(stick: np.ndarray) -> float:
+    """Fraction of samples in stick."""
+    s = np.asarray(stick)
+    return float(np.mean(s > 0.5)) if len(s) else 0.0
+
+
+def upward_crossings(t: np.ndarray, x: np.ndarray, level: float) -> np.ndarray:
+    """Times where x crosses ``level`` upwards (linear interpolation)."""
+    d = np.asarray(x) - level
+    k = np.nonzero((d[:-1] < 0.0) & (d[1:] >= 0.0))[0]
+    return t[k] - d[k] * (t[k + 1] - t[k]) / (d[k + 1] - d[k])
+
+
+def period(t: np.ndarray, x: np.ndarray) -> float:
+    """Mean period from upward crossings of the mid-level; nan if fewer than two."""
+    mid = 0.5 * (np.max(x) + np.min(x))
+    tc = upward_crossings(t, x, mid)
+    return float(np.mean(np.diff(tc))) if len(tc) >= 2 else math.nan
+
+
+def fig8_samples(t: np.ndarray, x: np.ndarray, xd: np.ndarray) -> np.ndarray:
+    """Fig. 8's Poincare-like samples: x where dx/dt = 0 (interpolated)."""
+    xd = np.asarray(xd)
+    k = np.nonzero(np.sign(xd[:-1]) * np.sign(xd[1:]) < 0.0)[0]
+    w = xd[k] / (xd[k] - xd[k + 1])
+    return x[k] + w * (x[k + 1] - x[k])
+
+
+@dataclass(frozen=True)
+class Summary:
+    """The measures of a run over the window [t_start, t_end]."""
+
+    regime: str  # "stick-slip", "oscillating" (no stick) or "steady"
+    stick_fraction: float
+    dominant_hz: float
+    amplitude: float  # half peak-to-peak of x of the upper pad
+    x1_min: float
+    x1_max: float
+    period: float
+    stick_phases_per_period: float
+    t_start: float
+    t_end: float
+
+    def as_dict(self) -> dict[str, float | str]:
+        return asdict(self)
+
+
+def summarize(
+    t: np.ndarray,
+    x: np.ndarray,
+    stick: np.ndarray,
+    t_start: float | None = None,
+    transient_fraction: float = 0.5,
+) -> Summary:
+    """Regime, stick fraction, frequency and amplitude of x(t) after the transient.
+
+    The window is [t_start, t_end]; by default it starts after the first
+    ``transient_fraction`` of the run.
+    """
+    t = np.asarray(t, dtype=float)
+    if len(t) == 0:
+        raise ValueError("empty trace")
+    if t_start is None:
+        t_start = float(t[0] + transient_fraction * (t[-1] - t[0]))
+    keep = t >= t_start
+    tw, xw, sw = t[keep], np.asarray(x)[keep], np.asarray(stick)[keep]
+    amp = 0.5 * float(xw.max() - xw.min())
+    frac = stick_fraction(sw)
+    if frac >= STICK_FRACTION_MIN and amp > STEADY_AMPLITUDE:
+        regime = "stick-slip"
+    elif amp > STEADY_AMPLITUDE:
+        regime = "oscillating"
+    else:
+        regime = "steady"
+    per = period(tw, xw) if amp > STEADY_AMPLITUDE else math.nan
+    n_stick = len(stick_intervals(tw, sw))
+    span = float(tw[-1] - tw[0])
+    phases = n_stick * per / span if (span > 0 and math.isfinite(per)) else 0.0
+    return Summary(
+        regime=regime,
+        stick_fraction=frac,
+        dominant_hz=dominant_frequency(tw, xw) if amp > STEADY_AMPLITUDE else 0.0,
+        amplitude=amp,
+        x1_min=float(xw.min()),
+        x1_max=float(xw.max()),
+        period=per,
+        stick_phases_per_period=phases,
+        t_start=float(tw[0]),
+        t_end=float(tw[-1]),
+    )

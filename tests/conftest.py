@@ -1,0 +1,21 @@
+"""Shared fixtures: default parameters and cached reference runs."""
+
+from __future__ import annotations
+
+import functools
+
+import pytest
+
+from model.params import Params
+from model.simulate import Result, simulate
+
+
+@functools.cache
+def cached_run(v: float, t_end: float = 100.0, sample_every: int = 10, **kw: object) -> Result:
+    """A run of the reduced model, shared between tests (runs are deterministic)."""
+    return simulate(Params({"v": v, **kw}), t_end=t_end, sample_every=sample_every)
+
+
+@pytest.fixture(scope="session")
+def params() -> Params:
+    return Params()

@@ -1,0 +1,131 @@
+"""The paper's numbers, computed: frequencies, eigenvalues, critical speed, regimes."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from model import stability
+from model.analysis import summarize
+from model.params import Params
+from tests.conftest import cached_run
+
+
+def test_pad_natural_frequencies(params: Params) -> None:
+    f = stability.pad_frequencies_hz(params)
+    assert round(f["x"], 1) == 3.1
+    assert round(f["y"], 1) == 2.7
+    assert round(f["phi"], 1) == 1.3
+
+
+def test_frequencies_are_eigenvalues_of_the_undamped_pad(params: Params) -> None:
+    """Omega_x,y,phi are the imaginary parts of the frictionless, undamped Jacobian."""
+    p = params.with_(c_x=0.0, c_y=0.0, c_s=0.0, c=0.0, f_s=0.0, f_c=0.0)
+    eq = stability.analyse(p, 1.0)
+    im = np.sort(np.abs(eq.eigenvalues.imag)) / (2 * math.pi)
+    for target in stability.pad_frequencies_hz(p).values():
+        assert np.min(np.abs(im - target)) < 0.02 * target
+
+
+@pytest.mark.parametrize(("v", "re", "im"), [(1.0, 0.22, 19.58), (2.0, -0.27, 19.58)])
+def test_paper_eigenvalues(params: Params, v: float, re: float, im: float) -> None:
+    eq = stability.analyse(params, v)
+    z = stability.x_mode(params, eq.eigenvalues)
+    assert z.real == pytest.approx(re, abs=0.02)
+    assert z.imag == pytest.approx(im, abs=0.05)
+
+
+def test_eigenvalues_barely_depend_on_the_frozen_contact_position(params: Params) -> None:
+    zs = [
+        stability.x_mode(params, stability.analyse(params, 1.0, s).eigenvalues)
+        for s in np.linspace(0.0, 1.0, 5)
+    ]
+    assert np.ptp([z.real for z in zs]) < 1e-4
+
+
+def test_critical_speed(params: Params) -> None:
+    v_c = stability.critical_speed(params)
+    assert v_c == pytest.approx(1.25, abs=0.03)
+    assert stability.max_real_part(params, v_c - 0.05) > 0 > stability.max_real_part(params, v_c + 0.05)
+
+
+def test_critical_speed_follows_the_stribeck_law(params: Params) -> None:
+    """With damping c_x and slope (f_s - f_c)/v_s e^{-v/v_s}: v_c = v_s ln(b/a) (Eq. 6 linearised)."""
+    g = params.groups
+    eq = stability.analyse(params, 1.0)
+    p_bar = abs(params.k_en * (eq.state[2] - eq.state[6] * 0.0))
+    a = params.c_x / (2 * params.m * g.sqrt_eta0)
+    b = g.eta6 * p_bar * (params.f_s - params.f_c) / params.v_s / (2 * params.m * g.eta0)
+    assert stability.critical_speed(params) == pytest.approx(params.v_s * math.log(b / a), abs=0.01)
+
+
+def test_disc_first_mode_at_v2_is_the_papers_frequency(params: Params) -> None:
+    """The boundary stiffness k is chosen so the disc mode at v = 2 sits at 1.25 Hz."""
+    z = stability.disc_mode(stability.analyse(params, 2.0))
+    assert z.imag / (2 * math.pi) == pytest.approx(1.25, rel=0.01)
+    assert z.real < 0
+
+
+def test_literal_disc_diverges(params: Params) -> None:
+    """Eq. (9) as printed (no flexible boundary): the disc mode M has a positive real eigenvalue."""
+    lit = params.with_(disc="literal")
+    for v, rate in ((1.0, 6.2), (2.0, 12.5)):
+        z = stability.disc_mode(stability.analyse(lit, v))
+        assert z.imag == pytest.approx(0.0, abs=1e-9)
+        assert z.real == pytest.approx(rate, rel=0.02)
+
+
+def test_v1_from_a_small_perturbation_reaches_stick_slip() -> None:
+    r = cached_run(1.0, init="equilibrium", perturb=1e-6)
+    assert r.ok
+    s = summarize(r["t"], r["x_u"], r["stick_u"])
+    assert s.regime == "stick-slip"
+    assert s.stick_fraction > 0.02
+    assert s.amplitude > 1e3 * 1e-6
+    assert s.dominant_hz == pytest.approx(3.05, abs=0.1)
+
+
+def test_v2_from_a_small_perturbation_settles() -> None:
+    r = cached_run(2.0, init="equilibrium", perturb=1e-6)
+    s = summarize(r["t"], r["x_u"], r["stick_u"])
+    assert s.regime == "steady"
+    assert s.stick_fraction == 0.0
+    eq = stability.equilibrium_state(Params({"v": 2.0}))
+    assert r["x_u"][-1] == pytest.approx(eq[0], rel=1e-3)
+    # the disc settles too
+    m = np.abs(r["M"])
+    assert m[-len(m) // 10 :].max() < 1e-4
+
+
+def test_v2_from_preload_settles_and_disc_is_bounded() -> None:
+    r = cached_run(2.0)
+    assert r.ok
+    assert summarize(r["t"], r["x_u"], r["stick_u"]).regime == "steady"
+    assert np.abs(r["M"]).max() < 1e-2
+
+
+def test_pads_are_mirrored_apart_from_the_sin_phi_terms() -> None:
+    """Upper and lower pad move alike (the paper shows only the upper one)."""
+    r = cached_run(1.0)
+    upper = summarize(r["t"], r["x_u"], r["stick_u"])
+    lower = summarize(r["t"], r["x_l"], r["stick_l"])
+    assert upper.amplitude == pytest.approx(lower.amplitude, rel=0.01)
+    assert upper.dominant_hz == pytest.approx(lower.dominant_hz, rel=0.01)
+    assert upper.stick_fraction == pytest.approx(lower.stick_fraction, abs=0.01)
+    n = len(r["t"]) // 2
+    assert np.max(np.abs(r["x_u"][n:] - r["x_l"][n:])) < 0.05 * np.ptp(r["x_u"][n:])
+    assert np.allclose(r["y_u"][n:], -r["y_l"][n:], rtol=0, atol=1e-3)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("decel", [-0.005, -0.002])
+def test_braking_stays_bounded_to_standstill_and_beyond(decel: float) -> None:
+    t_stop = 2.0 / -decel
+    r = cached_run(2.0, t_end=t_stop + 50.0, sample_every=100, decel=decel)
+    assert r.ok, r.message
+    assert r["v"][-1] == 0.0
+    assert np.isfinite(r.trace).all()
+    assert np.abs(r["M"]).max() < 1e-2
+    assert np.abs(r["x_u"]).max() < 0.5
