@@ -109,8 +109,9 @@ def _state_names() -> tuple[str, ...]:
 
 # --- registry -----------------------------------------------------------------
 Handler = Callable[[argparse.Namespace], int]
-#: Subcommands implemented in their own modules: name -> module with register(sub).
-COMMAND_MODULES = ("app.commands",)
+#: Modules that add subcommands: each has register(subparsers, add_param_options) and
+#: imports nothing heavy at module level.
+COMMAND_MODULES = ("app.commands", "app.sweep")
 
 
 def build_parser() -> argparse.ArgumentParser:

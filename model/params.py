@@ -100,6 +100,12 @@ SPECS: dict[str, Spec] = {
         "reduced disc: paper (Eq. 9 with the flexible boundary, alpha02 = max) or literal (as printed)",
         choices=("paper", "literal"),
     ),
+    "model": Spec(
+        "reduced",
+        "-",
+        "disc model: reduced (Eq. 9, one Galerkin mode) or fd (finite differences, Sec. 2.1)",
+        choices=("reduced", "fd"),
+    ),
     # --- operating point ---
     "v": Spec(1.0, "- (dimensionless speed)", "initial disc speed v0", lo=0.0, hi=50.0),
     "decel": Spec(0.0, "- (dimensionless)", "disc acceleration a-bar (negative brakes)", lo=-10.0, hi=0.0),

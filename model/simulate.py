@@ -146,6 +146,16 @@ class Simulator:
         return chunk
 
 
+def make_simulator(params: Params, state: np.ndarray | None = None, t: float = 0.0,
+                   sample_every: int = 100) -> Simulator:
+    """The simulator for ``params.model``: the reduced model or the finite-difference disc."""
+    if params.model == "fd":
+        from model.fd import FDSimulator
+
+        return FDSimulator(params, state=state, t=t, sample_every=sample_every)
+    return Simulator(params, state=state, t=t, sample_every=sample_every)
+
+
 @dataclass
 class Result:
     """What `simulate` returns: the trace (if kept), status and timing."""
@@ -208,7 +218,7 @@ def simulate(
     status saying so; observers always get `end`.
     """
     t_end = params.t_end if t_end is None else t_end
-    sim = Simulator(params, state=state, sample_every=sample_every)
+    sim = make_simulator(params, state=state, sample_every=sample_every)
     recorder = TraceRecorder()
     obs: tuple[Observer, ...] = ((recorder,) if keep_trace else ()) + tuple(observers)
     for o in obs:
