@@ -84,7 +84,7 @@ def write_row(t: float, s, par: np.ndarray, row: np.ndarray) -> None:
 @njit(cache=True, error_model="numpy")
 def rk4_chunk(
     state: np.ndarray,
-    t0: float,
+    t_origin: float,
     step0: int,
     dt: float,
     n_steps: int,
@@ -93,19 +93,20 @@ def rk4_chunk(
     out: np.ndarray,
     max_abs: float,
 ) -> tuple[int, int, int]:
-    """Advance ``state`` in place by up to n_steps RK4 steps from time t0.
+    """Advance ``state`` in place by up to n_steps RK4 steps.
 
-    Step n runs from t0 + n dt (no accumulated drift). A row goes to ``out``
-    after every ``every``-th step counted from ``step0`` (the run's step count).
+    ``step0`` steps of the run are already done: step n of this call runs from
+    t_origin + (step0 + n) dt, so chunking never changes the time grid. A row goes
+    to ``out`` after every ``every``-th step of the run.
     Returns (steps done, rows written, 1 + index of the failing state or 0).
     """
     s = as_tuple(state)
     rows = 0
-    kin0 = kinematics(t0, par)
+    kin0 = kinematics(t_origin + step0 * dt, par)
     for n in range(n_steps):
-        t = t0 + n * dt
+        t = t_origin + (step0 + n) * dt
         kin_half = kinematics(t + 0.5 * dt, par)
-        kin1 = kinematics(t + dt, par)
+        kin1 = kinematics(t_origin + (step0 + n + 1) * dt, par)
         new = rk4_step(s, dt, par, kin0, kin_half, kin1)
         for j in range(N_STATE):
             if not abs(new[j]) < max_abs:  # catches NaN too
@@ -115,7 +116,7 @@ def rk4_chunk(
         s = new
         kin0 = kin1
         if (step0 + n + 1) % every == 0:
-            write_row(t + dt, s, par, out[rows])
+            write_row(t_origin + (step0 + n + 1) * dt, s, par, out[rows])
             rows += 1
     for i in range(N_STATE):
         state[i] = s[i]

@@ -130,7 +130,7 @@ class Simulator:
         n_rows = (self.steps + n_steps) // every - self.steps // every
         out = np.empty((n_rows, N_CH))
         done, rows, bad = rk4_chunk(
-            self.state, self.t, self.steps, self.params.dt, n_steps, every, self.par, out, MAX_ABS
+            self.state, self.t0, self.steps, self.params.dt, n_steps, every, self.par, out, MAX_ABS
         )
         t_fail = self.t + done * self.params.dt
         self.steps += done
@@ -146,8 +146,9 @@ class Simulator:
         return chunk
 
 
-def make_simulator(params: Params, state: np.ndarray | None = None, t: float = 0.0,
-                   sample_every: int = 100) -> Simulator:
+def make_simulator(
+    params: Params, state: np.ndarray | None = None, t: float = 0.0, sample_every: int = 100
+) -> Simulator:
     """The simulator for ``params.model``: the reduced model or the finite-difference disc."""
     if params.model == "fd":
         from model.fd import FDSimulator

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from model import stability
-from model.analysis import summarize
+from model.analysis import stick_intervals, summarize
 from model.params import Params
 from tests.conftest import cached_run
 
@@ -119,13 +119,37 @@ def test_pads_are_mirrored_apart_from_the_sin_phi_terms() -> None:
     assert np.allclose(r["y_u"][n:], -r["y_l"][n:], rtol=0, atol=1e-3)
 
 
+def braking_run(decel: float):
+    """Fig. 10: braking from v0 = 2 at a-bar = decel, 50 time units past standstill."""
+    return cached_run(2.0, t_end=2.0 / -decel + 50.0, sample_every=20, decel=decel)
+
+
+def stick_slip_phase(decel: float) -> tuple[float, float, float]:
+    """(first stick time, disc stop time, largest half peak-to-peak of x_u in between)."""
+    r = braking_run(decel)
+    t_first = stick_intervals(r["t"], r["stick_u"])[0][0]
+    t_stop = 2.0 / -decel
+    m = (r["t"] >= t_first) & (r["t"] <= t_stop)
+    return t_first, t_stop, 0.5 * float(np.ptp(r["x_u"][m]))
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("decel", [-0.005, -0.002])
 def test_braking_stays_bounded_to_standstill_and_beyond(decel: float) -> None:
-    t_stop = 2.0 / -decel
-    r = cached_run(2.0, t_end=t_stop + 50.0, sample_every=100, decel=decel)
+    r = braking_run(decel)
     assert r.ok, r.message
     assert r["v"][-1] == 0.0
     assert np.isfinite(r.trace).all()
     assert np.abs(r["M"]).max() < 1e-2
     assert np.abs(r["x_u"]).max() < 0.5
+    # stick-slip appears below the critical speed and lasts until standstill
+    t_first, t_stop, amp = stick_slip_phase(decel)
+    v_first = 2.0 + decel * t_first
+    assert 0.5 < v_first < stability.critical_speed(Params())
+    assert amp > 0.02
+
+
+@pytest.mark.slow
+def test_faster_braking_shortens_the_stick_slip_phase() -> None:
+    fast, slow = stick_slip_phase(-0.005), stick_slip_phase(-0.002)
+    assert fast[1] - fast[0] < slow[1] - slow[0]
