@@ -143,7 +143,7 @@ def test_braking_stays_bounded_to_standstill_and_beyond(decel: float) -> None:
     assert np.abs(r["M"]).max() < 1e-2
     assert np.abs(r["x_u"]).max() < 0.5
     # stick-slip appears below the critical speed and lasts until standstill
-    t_first, t_stop, amp = stick_slip_phase(decel)
+    t_first, _, amp = stick_slip_phase(decel)
     v_first = 2.0 + decel * t_first
     assert 0.5 < v_first < stability.critical_speed(Params())
     assert amp > 0.02
