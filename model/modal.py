@@ -1,0 +1,311 @@
+"""The FD disc's modal view: ring modes, energy shares, the Eq. (8) part, natural frequencies.
+
+The periodic beam's modes are the sin/cos pairs cos(k_n x), sin(k_n x) with
+k_n = 2 pi n / L, n = 0 .. p/2; on the grid they are exact eigenvectors of the
+stencils of `model.fd`, so the decomposition of the nodal field W_j is a
+discrete Fourier transform and the energy splits exactly (Parseval) into
+per-mode shares. Everything here takes plain arrays: a field of shape
+(n_rows, p) as `FDChunk.w_field` holds it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from model.fd import FRAMES, beam_accel, beam_coefficients, fd_pack, trial_shape
+from model.params import Params
+
+
+def mode_numbers(p: int) -> np.ndarray:
+    """n = 0 .. p // 2: the ring's mode numbers resolved by p nodes."""
+    return np.arange(p // 2 + 1)
+
+
+def modal_coordinates(w_field: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(a_n, b_n) with W_j = sum_n a_n cos(2 pi n j/p) + b_n sin(2 pi n j/p), for each row.
+
+    Shapes (n_rows, p // 2 + 1); b_0 (and b_{p/2} for even p) are zero.
+    """
+    w = np.atleast_2d(np.asarray(w_field, dtype=float))
+    p = w.shape[1]
+    c = np.fft.rfft(w, axis=1) / p
+    a, b = 2.0 * c.real, -2.0 * c.imag
+    a[:, 0] *= 0.5
+    b[:, 0] = 0.0
+    if p % 2 == 0:
+        a[:, -1] *= 0.5
+        b[:, -1] = 0.0
+    return a, b
+
+
+def stiffness_eigenvalues(params: Params) -> np.ndarray:
+    """lambda_n of the stationary beam operator (h^2/L^2) D4 + kappa on the grid, n = 0 .. p/2."""
+    p, l = int(params.p), params.l
+    dx = l / p
+    theta = 2.0 * np.pi * mode_numbers(p) / p
+    return (params.h / l) ** 2 * ((2.0 - 2.0 * np.cos(theta)) / dx**2) ** 2 + params.groups.kappa
+
+
+def modal_energy(w_field: np.ndarray, wd_field: np.ndarray, params: Params) -> np.ndarray:
+    """Energy of each mode, (n_rows, p // 2 + 1): 1/2 int (W_t^2 + W (b W_xxxx + kappa W)) dx on the grid.
+
+    The shares sum exactly to the discrete beam energy (Parseval).
+    """
+    a, b = modal_coordinates(w_field)
+    ad, bd = modal_coordinates(wd_field)
+    p, l = np.atleast_2d(w_field).shape[1], params.l
+    weight = np.full(p // 2 + 1, 0.25 * l)  # (1/2)(L/2) for a sin/cos pair
+    weight[0] = 0.5 * l
+    if p % 2 == 0:
+        weight[-1] = 0.5 * l
+    lam = stiffness_eigenvalues(params.with_(p=p))
+    return weight * (ad**2 + bd**2 + lam * (a**2 + b**2))
+
+
+def energy_shares(w_field: np.ndarray, wd_field: np.ndarray, params: Params) -> np.ndarray:
+    """Share of each mode n in the beam energy averaged over the rows (the window)."""
+    e = modal_energy(w_field, wd_field, params).mean(axis=0)
+    total = e.sum()
+    return e / total if total > 0.0 else e
+
+
+def trial_projection(w_field: np.ndarray, x_nodes: np.ndarray, l: float) -> np.ndarray:
+    """M(t) = (2/L) sum_j phi(x_j) W_j dx: the Galerkin coordinate of Eq. (8) for each row."""
+    dx = l / len(x_nodes)
+    return (2.0 * dx / l) * np.atleast_2d(w_field) @ trial_shape(np.asarray(x_nodes), l)
+
+
+def trial_capture(w_field: np.ndarray, x_nodes: np.ndarray, l: float) -> float:
+    """Fraction of the mean square of W over the window that M phi (Eq. 8) reproduces."""
+    w = np.atleast_2d(w_field)
+    phi = trial_shape(np.asarray(x_nodes), l)
+    m = trial_projection(w, x_nodes, l)
+    total = float(np.sum(w**2))
+    return float(np.sum((m[:, None] * phi) ** 2)) / total if total > 0.0 else 0.0
+
+
+@dataclass(frozen=True)
+class ModalReport:
+    """The modal view of a window of an FD run."""
+
+    shares: np.ndarray  # energy share of mode n = 0 .. p/2
+    first_mode_share: float  # shares[1]
+    dominant_mode: int
+    trial_capture: float  # mean-square fraction of W in the Eq. (8) trial function
+    energy_growth_rate: float  # d ln(E)/dt fitted over the window (E = beam energy)
+
+
+def modal_report(t: np.ndarray, w_field: np.ndarray, wd_field: np.ndarray, x_nodes: np.ndarray,
+                 params: Params) -> ModalReport:  # fmt: skip
+    """Energy shares, Eq. (8) capture and energy growth rate over the rows given."""
+    shares = energy_shares(w_field, wd_field, params)
+    e = modal_energy(w_field, wd_field, params).sum(axis=1)
+    keep = e > 0.0
+    rate = float(np.polyfit(np.asarray(t)[keep], np.log(e[keep]), 1)[0]) if keep.sum() > 2 else 0.0
+    return ModalReport(
+        shares=shares,
+        first_mode_share=float(shares[1]),
+        dominant_mode=int(np.argmax(shares)),
+        trial_capture=trial_capture(w_field, x_nodes, params.l),
+        energy_growth_rate=rate,
+    )
+
+
+def mode_growth_rates(t: np.ndarray, w_field: np.ndarray, wd_field: np.ndarray, params: Params) -> np.ndarray:
+    """d ln(E_n)/dt / 2 (amplitude growth rate) of each mode, fitted over the rows given."""
+    e = modal_energy(w_field, wd_field, params)
+    logs = np.log(np.maximum(e, 1e-300))
+    return 0.5 * np.polyfit(np.asarray(t), logs, 1)[0]
+
+
+# --- the linear operator and its frequencies ----------------------------------
+def dominant_ring_mode(w: np.ndarray) -> np.ndarray:
+    """Ring mode number n with the most energy in each (complex) column w of nodal values."""
+    p = w.shape[0]
+    spec = np.abs(np.fft.fft(w, axis=0)) ** 2
+    folded = spec[: p // 2 + 1, :].copy()
+    folded[1 : (p + 1) // 2, :] += spec[p - 1 : p // 2 : -1, :]
+    return np.argmax(folded, axis=0)
+
+
+def beam_matrix(params: Params, v: float, vdot: float = 0.0, frame: str = "paper",
+                stencil: str = "consistent") -> np.ndarray:  # fmt: skip
+    """The FD beam's first-order system matrix A (2p x 2p): d(W, W')/dt = A (W, W'), no pads.
+
+    Built by applying the simulation's own stencil kernel to unit vectors.
+    """
+    p = int(params.p)
+    par = fd_pack(params, v0=v, decel=0.0, frame=frame, stencil=stencil)
+    a0, a1, a2, eta1, g1 = beam_coefficients(v, vdot, par)
+    a = np.zeros((2 * p, 2 * p))
+    a[:p, p:] = np.eye(p)
+    zero, unit, dv = np.zeros(p), np.zeros(p), np.zeros(p)
+    for j in range(p):
+        unit[:] = 0.0
+        unit[j] = 1.0
+        beam_accel(unit, zero, dv, a0, a1, a2, eta1, g1)
+        a[p:, j] = dv
+        beam_accel(zero, unit, dv, a0, a1, a2, eta1, g1)
+        a[p:, p + j] = dv
+    return a
+
+
+@dataclass(frozen=True)
+class BeamModes:
+    """Eigenvalues of the FD beam sorted by frequency (upper half plane), with their mode numbers."""
+
+    hz: np.ndarray  # |Im lambda| / 2 pi (cycles per unit dimensionless time)
+    growth: np.ndarray  # Re lambda
+    mode: np.ndarray  # ring mode number n of each eigenvector
+
+
+def natural_frequencies(
+    params: Params, v: float, frame: str = "paper", stencil: str = "consistent"
+) -> BeamModes:
+    """The FD beam's natural frequencies and growth rates at speed v (Eq. 5's linear part)."""
+    p = int(params.p)
+    ev, vec = np.linalg.eig(beam_matrix(params, v, 0.0, frame, stencil))
+    keep = ev.imag >= -1e-12
+    ev, vec = ev[keep], vec[:, keep]
+    n = dominant_ring_mode(vec[:p, :])
+    order = np.argsort(np.abs(ev.imag))
+    return BeamModes(hz=np.abs(ev.imag[order]) / (2 * math.pi), growth=ev.real[order], mode=n[order])
+
+
+def continuum_frequencies(params: Params, v: float, n: int, frame: str = "paper") -> tuple[float, float]:
+    """The continuous ring's two frequencies of mode n (undamped): |v k_n -+ Omega_n| / 2 pi.
+
+    Omega_n^2 = (h^2/L^2) k_n^4 + kappa; in the paper frame the axial terms Doppler-shift
+    the pair to v k_n -+ Omega_n, in the material frame both are Omega_n.
+    """
+    k = 2.0 * math.pi * n / params.l
+    om = math.sqrt((params.h / params.l) ** 2 * k**4 + params.groups.kappa)
+    shift = FRAMES[frame] * v * k
+    lo, hi = sorted((abs(shift - om), abs(shift + om)))
+    return lo / (2 * math.pi), hi / (2 * math.pi)
+
+
+def grid_frequencies(params: Params, v: float, n: int, frame: str = "paper",
+                     stencil: str = "consistent") -> tuple[float, float]:  # fmt: skip
+    """The same pair for the FD grid (undamped), from the stencils' symbols; exact for the grid."""
+    p, l = int(params.p), params.l
+    dx = l / p
+    th = 2.0 * math.pi * n / p
+    lam = stiffness_eigenvalues(params)[n]
+    axial = FRAMES[frame]
+    s = axial * v * math.sin(th) / dx  # symbol of 2 v D1 / 2
+    c2 = (math.sin(th) / dx) ** 2 if stencil == "consistent" else (2.0 - 2.0 * math.cos(th)) / dx**2
+    disc = s * s - axial * v * v * c2 + lam
+    root = math.sqrt(disc) if disc >= 0.0 else 0.0
+    lo, hi = sorted((abs(s - root), abs(s + root)))
+    return lo / (2 * math.pi), hi / (2 * math.pi)
+
+
+def reduced_frequency(params: Params, v: float) -> float:
+    """Eq. (9)'s disc frequency: sqrt(Omega_1^2 - v^2 k_1^2) / 2 pi (0 if it diverges)."""
+    k = 2.0 * math.pi / params.l
+    om2 = (params.h / params.l) ** 2 * k**4 + params.groups.kappa - v * v * k * k
+    return math.sqrt(om2) / (2 * math.pi) if om2 > 0.0 else 0.0
+
+
+__all__ = [
+    "BeamModes",
+    "ModalReport",
+    "beam_matrix",
+    "continuum_frequencies",
+    "energy_shares",
+    "grid_frequencies",
+    "modal_coordinates",
+    "modal_energy",
+    "modal_report",
+    "mode_growth_rates",
+    "mode_numbers",
+    "natural_frequencies",
+    "reduced_frequency",
+    "stiffness_eigenvalues",
+    "trial_capture",
+    "trial_projection",
+]
+
+
+# --- the coupled system linearised at the relative equilibrium -------------------
+@dataclass(frozen=True)
+class CoupledModes:
+    """Eigen analysis of the coupled FD model, the contact frozen at sigma (as `model.stability`)."""
+
+    v: float
+    sigma: float
+    state: np.ndarray  # the relative equilibrium (12 + 2p, velocities zero)
+    eigenvalues: np.ndarray  # largest real part first
+    vectors: np.ndarray  # columns, same order
+    mode: np.ndarray  # dominant ring mode number of each eigenvector's W part
+    beam_fraction: np.ndarray  # share of each eigenvector's norm in W, W'
+
+
+def _frozen_par(params: Params, v: float, sigma: float, frame: str, stencil: str, friction_term: bool):
+    par = fd_pack(params.with_(friction="sgn"), v0=v, decel=0.0, t_ref=0.0, sigma_ref=sigma,
+                  frame=frame, stencil=stencil)  # fmt: skip
+    if not friction_term:
+        from model.fd import B_FRIC
+
+        par[B_FRIC] = 0.0
+    return par
+
+
+def coupled_equilibrium(params: Params, v: float, sigma: float = 0.0, frame: str = "paper",
+                        stencil: str = "consistent", friction_term: bool = True) -> np.ndarray:  # fmt: skip
+    """The FD model's relative equilibrium at speed v with the contact frozen at sigma."""
+    from scipy import optimize
+
+    from model.fd import N_PAD_STATE, rhs_array
+
+    p = int(params.p)
+    par = _frozen_par(params, v, sigma, frame, stencil, friction_term)
+    npos = 6 + p
+
+    def full(q: np.ndarray) -> np.ndarray:
+        s = np.zeros(N_PAD_STATE + 2 * p)
+        s[:6], s[N_PAD_STATE : N_PAD_STATE + p] = q[:6], q[6:]
+        return s
+
+    def residual(q: np.ndarray) -> np.ndarray:
+        d = rhs_array(0.0, full(q), par)
+        return np.concatenate([d[6:12], d[N_PAD_STATE + p :]])
+
+    q0 = np.zeros(npos)
+    y_static = params.k_y * params.delta / (params.k_y + params.k_en)
+    q0[2], q0[3] = -y_static, y_static
+    sol = optimize.root(residual, q0, method="hybr", tol=1e-13)
+    if not sol.success and np.max(np.abs(residual(sol.x))) > 1e-6:
+        raise RuntimeError(f"no FD relative equilibrium at v={v}: {sol.message}")
+    return full(sol.x)
+
+
+def coupled_modes(params: Params, v: float, sigma: float = 0.0, frame: str = "paper",
+                  stencil: str = "consistent", friction_term: bool = True) -> CoupledModes:  # fmt: skip
+    """Eigenvalues of the coupled FD model (pads + beam) linearised at its relative equilibrium.
+
+    ``friction_term=False`` drops Eq. (5)'s eta6 sum F s W_x load (to show what it does).
+    """
+    from model.fd import N_PAD_STATE, rhs_array
+
+    p = int(params.p)
+    par = _frozen_par(params, v, sigma, frame, stencil, friction_term)
+    s0 = coupled_equilibrium(params, v, sigma, frame, stencil, friction_term)
+    n = s0.size
+    jac = np.zeros((n, n))
+    for j in range(n):
+        h = 1e-7 * max(1.0, abs(s0[j]))
+        sp, sm = s0.copy(), s0.copy()
+        sp[j] += h
+        sm[j] -= h
+        jac[:, j] = (rhs_array(0.0, sp, par) - rhs_array(0.0, sm, par)) / (2.0 * h)
+    ev, vec = np.linalg.eig(jac)
+    order = np.lexsort((-ev.imag, -ev.real))
+    ev, vec = ev[order], vec[:, order]
+    w = vec[N_PAD_STATE : N_PAD_STATE + p, :]
+    beam = np.linalg.norm(vec[N_PAD_STATE:, :], axis=0) / np.linalg.norm(vec, axis=0)
+    return CoupledModes(v, sigma, s0, ev, vec, dominant_ring_mode(w), beam)
