@@ -106,12 +106,17 @@ def fd_pack(
 
 
 def omega_max(params: Params, frame: str = "paper", stencil: str = "consistent") -> float:
-    """A bound on the FD beam's largest |eigenvalue| (dimensionless rad per unit time)."""
-    dx = params.l / params.p
-    b = (params.h / params.l) ** 2
-    axial = FRAMES[frame] * abs(params.v)
-    c = axial * axial + FRAMES[frame] * abs(params.decel)
-    return axial / dx + math.sqrt(16.0 * b / dx**4 + params.groups.kappa + 4.0 * c / dx**2)
+    """The FD beam's largest |eigenvalue| over the grid's modes (undamped, at v0), from the symbols."""
+    p, l = int(params.p), params.l
+    dx = l / p
+    th = 2.0 * np.pi * np.arange(p // 2 + 1) / p
+    lam = (params.h / l) ** 2 * ((2.0 - 2.0 * np.cos(th)) / dx**2) ** 2 + params.groups.kappa
+    axial = FRAMES[frame]
+    s = axial * params.v * np.sin(th) / dx
+    c2 = (np.sin(th) / dx) ** 2 if stencil == "consistent" else (2.0 - 2.0 * np.cos(th)) / dx**2
+    disc = s * s - axial * (params.v**2 + params.decel) * c2 + lam
+    root = np.sqrt(np.abs(disc))
+    return float(np.max(np.where(disc >= 0.0, np.abs(s) + root, np.hypot(s, root))))
 
 
 def check_step(params: Params, frame: str = "paper", stencil: str = "consistent") -> None:

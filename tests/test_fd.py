@@ -1,0 +1,386 @@
+"""The finite-difference disc of Section 2.1: load splitting, Eq. (9) as its projection,
+convergence in space and time, the pads against the reduced model, the modal view,
+and the paper's first-mode claim as it comes out (docs/fd.md)."""
+
+from __future__ import annotations
+
+import functools
+import itertools
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from model import modal, reduced
+from model.analysis import summarize
+from model.fd import (
+    B_FRIC,
+    W0,
+    FDChunk,
+    FDSimulator,
+    check_step,
+    fd_pack,
+    fd_rhs,
+    from_reduced,
+    load_weights,
+    rhs_array,
+    trial_shape,
+)
+from model.params import ParamError, Params
+from model.simulate import simulate
+from tests.conftest import cached_run
+
+P0 = 50  # the paper's grid
+K0 = Params().k
+
+
+def refined(p: int, **kw: float | str) -> Params:
+    """Params on p nodes with the same foundation per unit length p k / L as the default grid."""
+    return Params({"p": p, "k": K0 * P0 / p, **kw})
+
+
+def state14() -> np.ndarray:
+    """A generic reduced state (pads off equilibrium, disc mode deflected and moving)."""
+    return np.array([0.03, 0.028, -7.2, 7.3, 1e-3, 1.1e-3, 0.5, 0.2, 0.21, 0.1, -0.1, 0.01, 0.02, 0.3])
+
+
+# --- Sec. 2.1: the moving load on the grid -----------------------------------------
+@pytest.mark.parametrize("sigma", [0.0, 0.013, 0.5, 0.987, 1.0, 3.4567, -0.2])
+def test_load_splitting_conserves_force_and_moment(sigma: float) -> None:
+    p, dx = 50, 0.02
+    e, th = load_weights(sigma, dx, p)
+    assert 0 <= e < p and 0.0 <= th < 1.0
+    weights = np.array([1.0 - th, th])
+    assert weights.sum() == pytest.approx(1.0, abs=1e-15)
+    # the first moment of the node forces is the load's position (mod L)
+    assert weights @ (np.array([e, e + 1]) * dx) == pytest.approx(sigma % 1.0, abs=1e-12)
+
+
+def test_linear_weights_reduce_to_case_1() -> None:
+    """C dx = v dt: the load jumps C nodes a step and sits on a node (weights (1, 0))."""
+    p, dx, big_c = 50, 0.02, 3
+    v = 0.6
+    dt = big_c * dx / v
+    for n in range(40):
+        e, th = load_weights(v * n * dt, dx, p)
+        node = e + th  # th is 0 up to rounding (or 1 - eps on the node below)
+        assert node == pytest.approx(round(node), abs=1e-9)
+        assert round(node) % p == (n * big_c) % p
+
+
+def test_linear_weights_reduce_to_case_2() -> None:
+    """dx = C v dt: at the i-th sub-point the load splits (1 - i/C, i/C) between e and e+1."""
+    p, dx, big_c, v = 50, 0.02, 8, 1.0
+    dt = dx / (big_c * v)
+    for n in range(3 * big_c * p // 10):
+        e, th = load_weights(v * n * dt, dx, p)
+        i = n % big_c
+        e_paper = (n // big_c) % p
+        if abs(th - 1.0) < 1e-9:  # rounding put it at the end of the previous interval
+            e, th = (e + 1) % p, 0.0
+        assert e == e_paper
+        assert th == pytest.approx(i / big_c, abs=1e-9)
+
+
+# --- Eq. (9) is the FD beam projected onto Eq. (8) ----------------------------------
+def projected_rhs(p: int) -> tuple[float, float, np.ndarray, np.ndarray]:
+    """(M'' of Eq. 9, M'' of the projected FD beam, pads' accelerations of both) for W = M phi."""
+    prm = refined(p, v=1.0)
+    t = 0.337  # sigma between nodes
+    s14 = state14()
+    ds14, aux = np.zeros(14), np.zeros(13)
+    reduced.rhs(t, s14, reduced.pack(prm), ds14, aux)
+    x = np.arange(p) * prm.l / p
+    s = from_reduced(s14, x, prm.l)
+    ds = np.zeros_like(s)
+    fd_rhs(t, s, fd_pack(prm), ds)
+    mdd = (2.0 / prm.l) * (prm.l / p) * trial_shape(x, prm.l) @ ds[W0 + p :]
+    return ds14[13], mdd, ds14[[7, 8, 9, 10, 11, 12]], ds[6:12]
+
+
+def test_fd_beam_projected_on_the_trial_function_is_eq9() -> None:
+    """Same state, W = M phi: the Galerkin projection of the FD equation is Eq. (9), to O(dx^2)."""
+    errs = []
+    for p in (50, 100, 200):
+        m_red, m_fd, pads_red, pads_fd = projected_rhs(p)
+        errs.append(abs(m_fd - m_red) / abs(m_red))
+        assert np.allclose(pads_fd, pads_red, rtol=0.01, atol=0.0)
+    assert errs[0] < 2e-3
+    for coarse, fine in itertools.pairwise(errs):
+        assert math.log2(coarse / fine) == pytest.approx(2.0, abs=0.2)
+
+
+# --- the beam's spectrum -------------------------------------------------------------
+def test_beam_matrix_eigenvalues_are_the_stencil_symbols() -> None:
+    """The operator's eigenfrequencies are the grid dispersion relation, mode by mode."""
+    prm = Params({"c": 0.0})
+    for frame in ("paper", "material"):
+        modes = modal.natural_frequencies(prm, 2.0, frame)
+        for n in (1, 2, 3, 10):
+            for f in modal.grid_frequencies(prm, 2.0, n, frame):
+                assert np.min(np.abs(modes.hz - f)) < 1e-9 * max(1.0, f)
+
+
+def test_beam_frequencies_converge_at_second_order() -> None:
+    for frame in ("paper", "material"):
+        for n in (1, 2, 3):
+            exact = np.array(modal.continuum_frequencies(Params(), 1.0, n, frame))
+            err = [
+                np.max(np.abs(np.array(modal.grid_frequencies(refined(p), 1.0, n, frame)) - exact))
+                for p in (50, 100, 200)
+            ]
+            assert math.log2(err[0] / err[1]) == pytest.approx(2.0, abs=0.1)
+            assert math.log2(err[1] / err[2]) == pytest.approx(2.0, abs=0.1)
+
+
+def test_eq9_frequency_is_the_geometric_mean_of_the_fd_pair() -> None:
+    """The paper's 1.25 Hz at v = 2 (Eq. 9) vs the FD beam: its n = 1 pair is split by the
+    gyroscopic 2 v W_xt term (which the single trial function drops), and
+    (Omega - v k)(Omega + v k) = Omega^2 - v^2 k^2 is Eq. (9)'s stiffness."""
+    prm = refined(400)
+    f_red = modal.reduced_frequency(Params(), 2.0)
+    assert f_red == pytest.approx(1.25, abs=0.01)
+    lo, hi = modal.grid_frequencies(prm, 2.0, 1, "paper")
+    assert math.sqrt(lo * hi) == pytest.approx(f_red, rel=1e-3)
+    assert lo < 0.5 < 4.0 < hi  # neither is 1.25 or 2.50 Hz
+    om1 = modal.grid_frequencies(prm, 2.0, 1, "material")
+    assert om1[0] == pytest.approx(om1[1]) == pytest.approx(2.36, abs=0.01)
+
+
+def test_compact_axial_stencil_diverges_on_the_grid_at_v2() -> None:
+    """The 3-point W_xx makes (d/dt + v d/dx)^2 indefinite near the grid's Nyquist mode."""
+    prm = Params()
+    compact = modal.natural_frequencies(prm, 2.0, "paper", "compact")
+    consistent = modal.natural_frequencies(prm, 2.0, "paper", "consistent")
+    b, dx = (prm.h / prm.l) ** 2, prm.l / prm.p
+    rate = math.sqrt(4.0 * 4.0 / dx**2 - (b * 16.0 / dx**4 + prm.groups.kappa))
+    assert compact.growth.max() == pytest.approx(rate, rel=0.01)
+    assert compact.mode[np.argmax(compact.growth)] == prm.p // 2
+    assert consistent.growth.max() < 0.05
+
+
+def test_supercritical_modes_grow_by_the_unconvected_damping() -> None:
+    """Paper frame: eta1 W_t in the frame of the axial terms feeds modes with v k > Omega."""
+    prm = Params()
+    modes = modal.natural_frequencies(prm, 2.0, "paper")
+    g = prm.groups
+    for n in (3, 5):
+        lam = modal.stiffness_eigenvalues(prm)[n]
+        vk = 2.0 * math.sin(2 * math.pi * n / prm.p) * prm.p / prm.l
+        expect = g.eta1 * (vk - math.sqrt(lam)) / (2.0 * math.sqrt(lam))
+        assert np.min(np.abs(modes.growth[modes.mode == n] - expect)) < 0.1 * expect
+    assert modal.natural_frequencies(prm, 2.0, "material").growth.max() < 0.0
+
+
+# --- the modal view ------------------------------------------------------------------
+def test_modal_energy_is_the_beam_energy() -> None:
+    prm = Params()
+    rng = np.random.default_rng(1)
+    w, wd = rng.normal(size=(3, prm.p)), rng.normal(size=(3, prm.p))
+    a = modal.beam_matrix(prm.with_(c=0.0), 0.0, frame="material")
+    k_mat = -a[prm.p :, : prm.p]
+    direct = 0.5 * (prm.l / prm.p) * (np.sum(wd**2, axis=1) + np.einsum("ij,jk,ik->i", w, k_mat, w))
+    assert np.allclose(modal.modal_energy(w, wd, prm).sum(axis=1), direct, rtol=1e-12)
+
+
+def test_trial_function_field_is_all_first_mode() -> None:
+    prm = Params()
+    x = np.arange(prm.p) * prm.l / prm.p
+    m = np.array([[0.3], [-1.2]])
+    w = m * trial_shape(x, prm.l)
+    shares = modal.energy_shares(w, 0.5 * w, prm)
+    assert shares[1] == pytest.approx(1.0, abs=1e-12)
+    assert modal.trial_capture(w, x, prm.l) == pytest.approx(1.0, abs=1e-12)
+    assert np.allclose(modal.trial_projection(w, x, prm.l), m[:, 0])
+    # the other half of the n = 1 pair is mode 1 but not the trial function
+    w_orth = np.cos(2 * np.pi * x / prm.l + np.pi / 4)[None, :]
+    assert modal.energy_shares(w_orth, w_orth, prm)[1] == pytest.approx(1.0)
+    assert modal.trial_capture(w_orth, x, prm.l) == pytest.approx(0.0, abs=1e-12)
+
+
+# --- time integration ------------------------------------------------------------------
+def smooth(**kw: float | str) -> Params:
+    return Params({"friction": "tanh", "eps": 0.05, "v": 1.0, **kw})
+
+
+def run_fd(prm: Params, t_end: float, **kw: object) -> FDSimulator:
+    sim = FDSimulator(prm, sample_every=10**9, **kw)
+    sim.advance(round(t_end / prm.dt))
+    return sim
+
+
+def test_rk4_is_fourth_order_on_the_fd_system() -> None:
+    t_end = 0.4
+    finals = [run_fd(smooth(dt=dt), t_end).state for dt in (4e-3, 2e-3, 1e-3, 5e-4)]
+    err = [np.max(np.abs(a - finals[-1])) for a in finals[:-1]]
+    slopes = [math.log2(err[i] / err[i + 1]) for i in range(len(err) - 1)]
+    # the Richardson estimate against the finest run: 2^4 (1 - 1/16) / (1 - 1/16 ...) ~ 4
+    assert slopes[0] == pytest.approx(4.0, abs=0.35)
+
+
+def test_rk4_agrees_with_solve_ivp() -> None:
+    prm = smooth()
+    sim = run_fd(prm, 0.5)
+    ref = solve_ivp(
+        lambda t, y: rhs_array(t, y, sim.par),
+        (0.0, 0.5),
+        FDSimulator(prm).state,
+        method="DOP853",
+        rtol=1e-11,
+        atol=1e-12,
+    )
+    assert ref.success
+    scale = np.maximum(1.0, np.abs(ref.y[:, -1]))
+    assert np.max(np.abs(sim.state - ref.y[:, -1]) / scale) < 1e-8
+
+
+def test_dt_beyond_the_rk4_limit_fails_loudly() -> None:
+    with pytest.raises(ParamError, match=r"dt=0\.0001 is too large for the FD disc at p=1000"):
+        check_step(Params({"p": 1000}))
+    check_step(Params({"p": 1000, "dt": 3.5e-5}))
+
+
+# --- the simulator -----------------------------------------------------------------------
+def test_simulate_takes_the_fd_model_through_the_same_entry_point() -> None:
+    r = simulate(Params({"model": "fd", "v": 1.0}), t_end=0.5, sample_every=50)
+    assert r.ok and r.trace.shape == (101, 30)
+    assert r["t"][-1] == pytest.approx(0.5)
+
+
+def test_fd_chunk_rows_and_whole_field_agree() -> None:
+    prm = Params({"v": 1.0})
+    sim = FDSimulator(prm, sample_every=100)
+    sim.advance(2000)
+    ch = sim.advance(3000)
+    assert isinstance(ch, FDChunk)
+    assert ch.w_field.shape == ch.wd_field.shape == (30, prm.p)
+    assert np.allclose(
+        ch["M"], modal.trial_projection(ch.w_field, sim.x_nodes, prm.l), rtol=1e-12, atol=1e-15
+    )
+    e, th = np.array([load_weights(s, prm.l / prm.p, prm.p) for s in ch["sigma"]]).T
+    e = e.astype(int)
+    under = (1 - th) * ch.w_field[np.arange(30), e] + th * ch.w_field[np.arange(30), (e + 1) % prm.p]
+    assert np.allclose(ch["w"], under, rtol=1e-12, atol=1e-15)
+    assert np.allclose(sim.row(), ch.rows[-1], rtol=1e-12, atol=1e-15)
+
+
+def test_state_layout_and_regridding() -> None:
+    prm = Params()
+    sim = FDSimulator(prm, state=state14())
+    assert sim.state.shape == (12 + 2 * prm.p,)
+    assert sim.row()[7] == pytest.approx(0.5)  # M of W = 0.5 phi
+    sim.set_params(refined(80))
+    assert sim.state.shape == (12 + 160,) and sim.x_nodes.shape == (80,)
+    assert sim.row()[7] == pytest.approx(0.5, rel=1e-12)
+    with pytest.raises(ValueError, match="needs 112"):
+        FDSimulator(prm, state=np.zeros(20))
+
+
+# --- the pads against the reduced model ----------------------------------------------------
+@functools.cache
+def fd_run(v: float, p: int = P0, t_end: float = 100.0, frame: str = "paper", friction_term: bool = True):
+    """An FD run at speed v, sampled every 10 steps (rows) and every 100 steps (field)."""
+    prm = refined(p, v=v)
+    sim = FDSimulator(prm, sample_every=10, frame=frame)
+    if not friction_term:
+        sim.par[B_FRIC] = 0.0
+    rows, fields, dfields = [], [], []
+    for _ in range(round(t_end / prm.dt) // 100_000):
+        ch = sim.advance(100_000)
+        rows.append(ch.rows)
+        fields.append(ch.w_field[::10])
+        dfields.append(ch.wd_field[::10])
+    return np.concatenate(rows), np.concatenate(fields), np.concatenate(dfields), sim
+
+
+def summary(rows: np.ndarray, t_start: float):
+    from model.integrate import CH
+
+    return summarize(rows[:, CH["t"]], rows[:, CH["x_u"]], rows[:, CH["stick_u"]], t_start=t_start)
+
+
+def test_fd_limit_cycle_at_v1_matches_the_reduced_model() -> None:
+    """Frequency, amplitude of x1 and stick fraction within 2 % over t in [50, 100]."""
+    fd = summary(fd_run(1.0)[0], 50.0)
+    r = cached_run(1.0)
+    red = summarize(r["t"], r["x_u"], r["stick_u"], t_start=50.0)
+    assert fd.regime == red.regime == "stick-slip"
+    assert fd.dominant_hz == pytest.approx(red.dominant_hz, rel=0.02)
+    assert fd.amplitude == pytest.approx(red.amplitude, rel=0.02)
+    assert fd.stick_fraction == pytest.approx(red.stick_fraction, rel=0.02)
+
+
+@pytest.mark.slow
+def test_halving_dx_moves_the_limit_cycle_frequency_by_under_half_a_percent() -> None:
+    coarse = summary(fd_run(1.0)[0], 50.0)
+    fine = summary(fd_run(1.0, p=2 * P0)[0], 50.0)
+    assert fine.dominant_hz == pytest.approx(coarse.dominant_hz, rel=0.005)
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(strict=True, reason="the coupled FD disc flutters and drives the pads (docs/fd.md)")
+def test_fd_pads_settle_at_v2_like_the_reduced_model() -> None:
+    assert summary(fd_run(2.0)[0], 50.0).regime == "steady"
+
+
+@pytest.mark.slow
+def test_at_v2_the_fd_pads_are_driven_by_the_growing_disc() -> None:
+    """What happens instead: the pads first settle as in the reduced model, then the disc's
+    flutter grows out of the round-off and shakes them (no sticking)."""
+    rows = fd_run(2.0)[0]
+    early = summary(rows[(rows[:, 0] > 20) & (rows[:, 0] < 40)], 20.0)
+    late = summary(rows, 80.0)
+    assert early.amplitude < 3e-5 < late.amplitude
+    assert late.regime == "oscillating"
+
+
+# --- the paper's claim: only the first mode is excited ---------------------------------------
+def shares_of(v: float, frame: str, coupled: bool, t_end: float = 60.0) -> modal.ModalReport:
+    prm = Params({"v": v})
+    f0 = prm.groups.eta5 * prm.k_en * prm.k_y * prm.delta / (prm.k_y + prm.k_en)
+    sim = FDSimulator(prm, sample_every=100, frame=frame, coupled=coupled, load=0.0 if coupled else f0)
+    chunks = [sim.advance(100_000) for _ in range(round(t_end / prm.dt) // 100_000)]
+    t = np.concatenate([c["t"] for c in chunks])
+    w = np.concatenate([c.w_field for c in chunks])
+    wd = np.concatenate([c.wd_field for c in chunks])
+    keep = t >= t_end / 2
+    return modal.modal_report(t[keep], w[keep], wd[keep], sim.x_nodes, prm)
+
+
+def test_moving_load_alone_at_v2_in_the_material_frame_is_first_mode() -> None:
+    rep = shares_of(2.0, "material", coupled=False)
+    assert rep.dominant_mode == 1 and rep.first_mode_share > 0.8
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("v", "frame"), [(1.0, "paper"), (2.0, "paper"), (1.0, "material")])
+def test_moving_load_alone_elsewhere_is_not_first_mode(v: float, frame: str) -> None:
+    """Paper frame (load fixed on a resting beam, in effect) and material frame at v = 1
+    (the load above the n = 3..5 waves' phase speed): the response spreads over n = 2..6."""
+    rep = shares_of(v, frame, coupled=False)
+    assert rep.first_mode_share < 0.15 and rep.dominant_mode >= 2
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("v", [1.0, 2.0])
+def test_coupled_fd_disc_is_not_first_mode_dominated(v: float) -> None:
+    rows, w, wd, sim = fd_run(v, t_end=100.0)
+    t = rows[::10, 0]
+    keep = t >= 50.0
+    rep = modal.modal_report(t[keep], w[keep], wd[keep], sim.x_nodes, sim.params)
+    assert rep.first_mode_share < 0.05
+    assert 3 <= rep.dominant_mode <= 8
+    assert rep.energy_growth_rate > 0.1  # flutter, see the next test
+
+
+@pytest.mark.parametrize("v", [1.0, 2.0])
+def test_the_friction_slope_load_makes_the_disc_flutter(v: float) -> None:
+    """Eq. (5)'s eta6 sum F s W_x delta is a follower load: with it a beam mode of the coupled
+    system (contact frozen, as the paper's eigen analysis) has Re > 0.1; without it < 0.035."""
+    prm = Params({"v": v})
+    with_term = modal.coupled_modes(prm, v, 0.0)
+    without = modal.coupled_modes(prm, v, 0.0, friction_term=False)
+    beam = with_term.beam_fraction > 0.9
+    assert with_term.eigenvalues[beam].real.max() > 0.1
+    assert without.eigenvalues[without.beam_fraction > 0.9].real.max() < 0.035
