@@ -81,7 +81,7 @@ def write_row(t: float, s, par: np.ndarray, row: np.ndarray) -> None:
     row[_AUX0 + 14] = aux[12]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def rk4_chunk(
     state: np.ndarray,
     t_origin: float,
