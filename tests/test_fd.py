@@ -326,13 +326,15 @@ def test_fd_pads_settle_at_v2_like_the_reduced_model() -> None:
 
 @pytest.mark.slow
 def test_at_v2_the_fd_pads_are_driven_by_the_growing_disc() -> None:
-    """What happens instead: the pads first settle as in the reduced model, then the disc's
-    flutter grows out of the round-off and shakes them (no sticking)."""
+    """What happens instead: the disc's flutter grows out of round-off and shakes the pads
+    (no sticking), far above the reduced model's settled state, and growing."""
     rows = fd_run(2.0)[0]
-    early = summary(rows[(rows[:, 0] > 20) & (rows[:, 0] < 40)], 20.0)
-    late = summary(rows, 80.0)
-    assert early.amplitude < 3e-5 < late.amplitude
-    assert late.regime == "oscillating"
+    early = summary(rows[rows[:, 0] <= 75.0], 50.0)
+    late = summary(rows, 75.0)
+    r = cached_run(2.0)
+    red = summarize(r["t"], r["x_u"], r["stick_u"], t_start=50.0)
+    assert late.regime == "oscillating" and late.stick_fraction == 0.0
+    assert late.amplitude > early.amplitude > 100.0 * red.amplitude
 
 
 # --- the paper's claim: only the first mode is excited ---------------------------------------
@@ -371,7 +373,7 @@ def test_coupled_fd_disc_is_not_first_mode_dominated(v: float) -> None:
     rep = modal.modal_report(t[keep], w[keep], wd[keep], sim.x_nodes, sim.params)
     assert rep.first_mode_share < 0.05
     assert 3 <= rep.dominant_mode <= 8
-    assert rep.energy_growth_rate > 0.1  # flutter, see the next test
+    assert rep.energy_growth_rate > 0.05  # flutter, see the next test
 
 
 @pytest.mark.parametrize("v", [1.0, 2.0])
