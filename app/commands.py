@@ -31,10 +31,20 @@ def register(sub: argparse._SubParsersAction, add_param_options: Callable) -> No
     p.add_argument("--model", choices=SPECS["model"].choices, help="reduced (Eq. 9) or fd (Sec. 2.1)")
     p.add_argument("--friction", choices=SPECS["friction"].choices, help="sign law of the friction")
     p.add_argument("--out", type=Path, default=Path("recordings/run.rrd"), help="recording to write")
-    p.add_argument("--sample-every", type=int, default=50, metavar="N",
-                   help="log the scalars every N RK4 steps (1 = every step; default 50)")
-    p.add_argument("--frame-rate", type=float, default=None, metavar="F",
-                   help="mesh frames per unit of simulated time (default 10)")
+    p.add_argument(
+        "--sample-every",
+        type=int,
+        default=50,
+        metavar="N",
+        help="log the scalars every N RK4 steps (1 = every step; default 50)",
+    )
+    p.add_argument(
+        "--frame-rate",
+        type=float,
+        default=None,
+        metavar="F",
+        help="mesh frames per unit of simulated time (default 10)",
+    )
     p.add_argument("--exaggeration", type=float, default=None, help="scale of the drawn deflections")
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     p.set_defaults(func=cmd_run)
@@ -42,8 +52,13 @@ def register(sub: argparse._SubParsersAction, add_param_options: Callable) -> No
     p = sub.add_parser("check", help="recompute the regime from a recording's scalars")
     p.add_argument("recording", type=Path)
     p.add_argument("--expect", choices=("stick-slip", "steady"), help="exit 1 unless the regime is this")
-    p.add_argument("--transient", type=float, default=0.5, metavar="FRACTION",
-                   help="fraction of the run skipped as transient (default 0.5)")
+    p.add_argument(
+        "--transient",
+        type=float,
+        default=0.5,
+        metavar="FRACTION",
+        help="fraction of the run skipped as transient (default 0.5)",
+    )
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_check)
 
@@ -92,8 +107,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     from model.analysis import summarize
     from model.simulate import simulate
 
-    params = params_from_args(args, v=args.v, decel=args.decel, t_end=args.t_end, model=args.model,
-                              friction=args.friction)
+    params = params_from_args(
+        args, v=args.v, decel=args.decel, t_end=args.t_end, model=args.model, friction=args.friction
+    )
     if args.sample_every < 1:
         raise CliError(f"--sample-every={args.sample_every}: must be an integer >= 1")
     frame_rate = FRAME_RATE if args.frame_rate is None else args.frame_rate
@@ -102,23 +118,31 @@ def cmd_run(args: argparse.Namespace) -> int:
     exaggeration = EXAGGERATION if args.exaggeration is None else args.exaggeration
     if args.out.suffix != ".rrd":
         raise CliError(f"--out {args.out}: a recording must end in .rrd")
-    logger = RerunLogger(args.out, frame_rate=frame_rate, exaggeration=exaggeration,
-                         properties={"command": " ".join(sys.argv)})
+    logger = RerunLogger(
+        args.out, frame_rate=frame_rate, exaggeration=exaggeration, properties={"command": " ".join(sys.argv)}
+    )
     previous = signal.signal(signal.SIGTERM, _terminate)
     wall0 = time.perf_counter()
     try:
-        result = simulate(params, observers=(logger, Progress(params.t_end)),
-                          sample_every=args.sample_every)
+        result = simulate(params, observers=(logger, Progress(params.t_end)), sample_every=args.sample_every)
     finally:
         signal.signal(signal.SIGTERM, previous)
     wall = time.perf_counter() - wall0
     s = summarize(result["t"], result["x_u"], result["stick_u"])
     size = args.out.stat().st_size if args.out.exists() else 0
     summary = {
-        **s.as_dict(), "status": result.status, "message": result.message, "model": params.model,
-        "friction": params.friction, "v0": params.v, "decel": params.decel,
-        "wall_s": wall, "steps": result.steps, "steps_per_s": result.steps / wall,
-        "recording": str(args.out), "recording_mb": size / 1e6,
+        **s.as_dict(),
+        "status": result.status,
+        "message": result.message,
+        "model": params.model,
+        "friction": params.friction,
+        "v0": params.v,
+        "decel": params.decel,
+        "wall_s": wall,
+        "steps": result.steps,
+        "steps_per_s": result.steps / wall,
+        "recording": str(args.out),
+        "recording_mb": size / 1e6,
     }
     if args.json:
         print(json.dumps(summary, indent=2, default=_json_default))
@@ -137,19 +161,21 @@ def _json_default(value: object) -> object:
 
 
 def _run_text(s: dict) -> str:
-    return "\n".join([
-        f"stickslip run: {s['status']} - {s['message']}",
-        f"  model {s['model']}, friction law '{s['friction']}', v0 = {s['v0']:g}, a-bar = {s['decel']:g}",
-        f"  window        t in [{s['t_start']:.2f}, {s['t_end']:.2f}] (after the transient)",
-        f"  regime        {s['regime']}",
-        f"  stick time    {100 * s['stick_fraction']:.1f} % of the window",
-        f"  dominant      {s['dominant_hz']:.3f} Hz (cycles per unit dimensionless time)",
-        f"  amplitude     {s['amplitude']:.4g} (half peak-to-peak of x1; x1 in [{s['x1_min']:.4g}, "
-        f"{s['x1_max']:.4g}])",
-        f"  wall time     {s['wall_s']:.2f} s, {s['steps']:,} RK4 steps, "
-        f"{s['steps_per_s'] / 1e6:.2f} M steps/s (logging included)",
-        f"  recording     {s['recording']} ({s['recording_mb']:.1f} MB)",
-    ])
+    return "\n".join(
+        [
+            f"stickslip run: {s['status']} - {s['message']}",
+            f"  model {s['model']}, friction law '{s['friction']}', v0 = {s['v0']:g}, a-bar = {s['decel']:g}",
+            f"  window        t in [{s['t_start']:.2f}, {s['t_end']:.2f}] (after the transient)",
+            f"  regime        {s['regime']}",
+            f"  stick time    {100 * s['stick_fraction']:.1f} % of the window",
+            f"  dominant      {s['dominant_hz']:.3f} Hz (cycles per unit dimensionless time)",
+            f"  amplitude     {s['amplitude']:.4g} (half peak-to-peak of x1; x1 in [{s['x1_min']:.4g}, "
+            f"{s['x1_max']:.4g}])",
+            f"  wall time     {s['wall_s']:.2f} s, {s['steps']:,} RK4 steps, "
+            f"{s['steps_per_s'] / 1e6:.2f} M steps/s (logging included)",
+            f"  recording     {s['recording']} ({s['recording_mb']:.1f} MB)",
+        ]
+    )
 
 
 # --- check ----------------------------------------------------------------------
@@ -170,26 +196,37 @@ def cmd_check(args: argparse.Namespace) -> int:
     s = summarize(t, x, stick, transient_fraction=args.transient)
     regime = "stick-slip" if s.regime == "stick-slip" else "steady"
     out = {
-        "regime": regime, "detail": s.regime, "stick_fraction": s.stick_fraction,
-        "dominant_hz": s.dominant_hz, "amplitude": s.amplitude, "x1_min": s.x1_min, "x1_max": s.x1_max,
-        "period": s.period, "t_start": s.t_start, "t_end": s.t_end, "complete": rec.complete,
+        "regime": regime,
+        "detail": s.regime,
+        "stick_fraction": s.stick_fraction,
+        "dominant_hz": s.dominant_hz,
+        "amplitude": s.amplitude,
+        "x1_min": s.x1_min,
+        "x1_max": s.x1_max,
+        "period": s.period,
+        "t_start": s.t_start,
+        "t_end": s.t_end,
+        "complete": rec.complete,
         "window": f"t in [{s.t_start:.6g}, {s.t_end:.6g}] (the run after its first "
-                  f"{100 * args.transient:.0f} %)",
+        f"{100 * args.transient:.0f} %)",
         "samples": len(t),
         "friction": rec.properties.get("params", {}).get("friction"),
         "model": rec.properties.get("params", {}).get("model"),
         "code_version": rec.properties.get("run", {}).get("code_version"),
     }
     if not rec.complete:
-        out["note"] = (f"the recording was cut off at t = {t[-1]:.6g} (no end-of-run record); "
-                       "read as far as it goes")
+        out["note"] = (
+            f"the recording was cut off at t = {t[-1]:.6g} (no end-of-run record); read as far as it goes"
+        )
     if args.json:
         print(json.dumps(out, indent=2, default=_json_default))
     else:
         print(f"{args.recording}: {regime} ({s.regime})" + ("" if rec.complete else " [CUT OFF]"))
         print(f"  {out['window']}, {len(t):,} samples")
-        print(f"  stick time {100 * s.stick_fraction:.1f} %, dominant {s.dominant_hz:.3f} Hz, "
-              f"amplitude {s.amplitude:.4g}, x1 in [{s.x1_min:.4g}, {s.x1_max:.4g}]")
+        print(
+            f"  stick time {100 * s.stick_fraction:.1f} %, dominant {s.dominant_hz:.3f} Hz, "
+            f"amplitude {s.amplitude:.4g}, x1 in [{s.x1_min:.4g}, {s.x1_max:.4g}]"
+        )
         if not rec.complete:
             print(f"  note: {out['note']}")
     if args.expect and regime != args.expect:
@@ -206,6 +243,3 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     params = params_from_args(args)
     reproduce(params, args.out, quick=args.quick)
     return 0
-
-
-

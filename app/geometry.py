@@ -79,11 +79,13 @@ def build_disc(params: Params, n_theta: int = 128, n_r: int = 3) -> DiscMesh:
     # vertex (layer, i_r, j_theta): layer 0 top (z = +h/2), 1 bottom
     lay, ir, jt = np.meshgrid(np.arange(2), np.arange(n_r), np.arange(n_theta), indexing="ij")
     lay, ir, jt = lay.ravel(), ir.ravel(), jt.ravel()
-    verts = np.column_stack([
-        r[ir] * np.cos(theta[jt]),
-        r[ir] * np.sin(theta[jt]),
-        np.where(lay == 0, thick / 2, -thick / 2),
-    ])
+    verts = np.column_stack(
+        [
+            r[ir] * np.cos(theta[jt]),
+            r[ir] * np.sin(theta[jt]),
+            np.where(lay == 0, thick / 2, -thick / 2),
+        ]
+    )
 
     def vid(layer: np.ndarray | int, i: np.ndarray | int, j: np.ndarray | int) -> np.ndarray:
         return (np.asarray(layer) * n_r + np.asarray(i)) * n_theta + np.asarray(j) % n_theta
@@ -140,8 +142,9 @@ def mode_deflection(theta: np.ndarray, m: np.ndarray | float) -> np.ndarray:
     return np.multiply.outer(m, np.sin(theta + 0.25 * math.pi))
 
 
-def field_deflection(theta: np.ndarray, x_nodes: np.ndarray, w_nodes: np.ndarray,
-                     length: float) -> np.ndarray:
+def field_deflection(
+    theta: np.ndarray, x_nodes: np.ndarray, w_nodes: np.ndarray, length: float
+) -> np.ndarray:
     """W on the ring from nodal fields W(x_j) (FD model), periodic linear interpolation.
 
     ``w_nodes`` is (p,) for one frame or (n_frames, p).
@@ -152,8 +155,9 @@ def field_deflection(theta: np.ndarray, x_nodes: np.ndarray, w_nodes: np.ndarray
     return out[0] if np.ndim(w_nodes) == 1 else out
 
 
-def disc_vertices(scene: Scene, w_theta: np.ndarray, angle: np.ndarray | float,
-                  exaggeration: float) -> np.ndarray:
+def disc_vertices(
+    scene: Scene, w_theta: np.ndarray, angle: np.ndarray | float, exaggeration: float
+) -> np.ndarray:
     """World disc vertices: lifted by W(θ) (one value per grid column), turned by ``angle``.
 
     ``w_theta`` may be (n_theta,) for one frame or (n_frames, n_theta); ``angle``
@@ -179,8 +183,15 @@ def disc_angle(sigma: np.ndarray | float, length: float) -> np.ndarray | float:
 TILT_SHARE = 0.1
 
 
-def pad_vertices(scene: Scene, pad: int, x: np.ndarray | float, y: np.ndarray | float,
-                 phi: np.ndarray | float, w_under: np.ndarray | float, exaggeration: float) -> np.ndarray:
+def pad_vertices(
+    scene: Scene,
+    pad: int,
+    x: np.ndarray | float,
+    y: np.ndarray | float,
+    phi: np.ndarray | float,
+    w_under: np.ndarray | float,
+    exaggeration: float,
+) -> np.ndarray:
     """World vertices of pad 0 (upper) or 1 (lower) for its state x, y, φ.
 
     The pad rests on the disc's surface at its static y; it is lifted by the
@@ -205,7 +216,19 @@ def pad_vertices(scene: Scene, pad: int, x: np.ndarray | float, y: np.ndarray | 
 
 
 __all__ = [
-    "DISC_RGB", "EXAGGERATION", "SLIP_RGB", "STICK_RGB", "DiscMesh", "PadMesh", "Scene",
-    "build_disc", "build_pad", "build_scene", "disc_angle", "disc_vertices", "field_deflection",
-    "mode_deflection", "pad_vertices",
+    "DISC_RGB",
+    "EXAGGERATION",
+    "SLIP_RGB",
+    "STICK_RGB",
+    "DiscMesh",
+    "PadMesh",
+    "Scene",
+    "build_disc",
+    "build_pad",
+    "build_scene",
+    "disc_angle",
+    "disc_vertices",
+    "field_deflection",
+    "mode_deflection",
+    "pad_vertices",
 ]

@@ -30,7 +30,6 @@ APP_ID = "stickslip"
 PADS = (("upper", "u"), ("lower", "l"))
 
 
-
 def _entities() -> tuple[tuple[str, str, str], ...]:
     per_pad = (
         ("pads/{}/x", "x_{}", "horizontal displacement x = X/L"),
@@ -84,17 +83,16 @@ def blueprint() -> rrb.Blueprint:
                 rrb.Spatial3DView(origin="/scene", name="disc and pads (deflections exaggerated)"),
                 rrb.Horizontal(
                     rrb.BarChartView(origin="/spectra/upper/x", name="spectrum of x1 (Hz)"),
-                    rrb.Spatial2DView(origin="/phase", name="phase portrait x1 vs dx1/dt",
-                                      time_ranges=trail),
+                    rrb.Spatial2DView(origin="/phase", name="phase portrait x1 vs dx1/dt", time_ranges=trail),
                 ),
                 row_shares=[3, 2],
             ),
             rrb.Vertical(
                 rrb.TimeSeriesView(name="pad x", contents=["/pads/upper/x", "/pads/lower/x"]),
-                rrb.TimeSeriesView(name="relative velocity v_r and disc speed v",
-                                   contents=["/friction/*/vr", "/disc/v"]),
-                rrb.TimeSeriesView(name="friction force and contact pressure",
-                                   contents=["/contact/**"]),
+                rrb.TimeSeriesView(
+                    name="relative velocity v_r and disc speed v", contents=["/friction/*/vr", "/disc/v"]
+                ),
+                rrb.TimeSeriesView(name="friction force and contact pressure", contents=["/contact/**"]),
                 rrb.TimeSeriesView(name="stick (1) / slip (0)", contents=["/pads/*/stick"]),
                 rrb.TimeSeriesView(name="disc mode M", contents=["/disc/M"]),
             ),
@@ -154,23 +152,40 @@ class RerunLogger:
         rec.save(self.path, default_blueprint=blueprint())
         p = sim.params
         rec.send_property("params", rr.AnyValues(**p.as_dict()))
-        rec.send_property("run", rr.AnyValues(
-            code_version=code_version(), model=p.model, friction=p.friction, disc=p.disc,
-            sample_every=sim.sample_every, sample_dt=sim.sample_every * p.dt,
-            frame_rate=self.frame_rate, exaggeration=self.exaggeration,
-            **{k: str(v) for k, v in self.extra.items()},
-        ))
+        rec.send_property(
+            "run",
+            rr.AnyValues(
+                code_version=code_version(),
+                model=p.model,
+                friction=p.friction,
+                disc=p.disc,
+                sample_every=sim.sample_every,
+                sample_dt=sim.sample_every * p.dt,
+                frame_rate=self.frame_rate,
+                exaggeration=self.exaggeration,
+                **{k: str(v) for k, v in self.extra.items()},
+            ),
+        )
         self.scene = geo.build_scene(p)
         self.x_nodes = getattr(sim, "x_nodes", None)
         for path, _, _ in ENTITIES:
             rec.log(path, rr.SeriesLines(names=path.split("/", 1)[1]), static=True)
         disc = self.scene.disc
-        rec.log(SCENE_DISC, rr.Mesh3D(
-            vertex_positions=disc.vertices, triangle_indices=disc.faces,
-            albedo_factor=[*geo.DISC_RGB, 255]), static=True)
+        rec.log(
+            SCENE_DISC,
+            rr.Mesh3D(
+                vertex_positions=disc.vertices,
+                triangle_indices=disc.faces,
+                albedo_factor=[*geo.DISC_RGB, 255],
+            ),
+            static=True,
+        )
         for path in SCENE_PADS:
-            rec.log(path, rr.Mesh3D(vertex_positions=self.scene.pad.vertices,
-                                    triangle_indices=self.scene.pad.faces), static=True)
+            rec.log(
+                path,
+                rr.Mesh3D(vertex_positions=self.scene.pad.vertices, triangle_indices=self.scene.pad.faces),
+                static=True,
+            )
         rec.log(PHASE, rr.Points2D.from_fields(radii=0.0015, colors=[[40, 120, 220]]), static=True)
         self._write(Chunk(sim.row()[None, :], p))
         if self.threaded:
@@ -199,8 +214,11 @@ class RerunLogger:
         time = _time(rows[:, CH["t"]])
         for path, channel, _ in ENTITIES:
             rec.send_columns(path, indexes=time, columns=rr.Scalars.columns(scalars=rows[:, CH[channel]]))
-        rec.send_columns(PHASE, indexes=time, columns=rr.Points2D.columns(
-            positions=np.column_stack([rows[:, CH["x_u"]], rows[:, CH["xd_u"]]])))
+        rec.send_columns(
+            PHASE,
+            indexes=time,
+            columns=rr.Points2D.columns(positions=np.column_stack([rows[:, CH["x_u"]], rows[:, CH["xd_u"]]])),
+        )
         self._frames(chunk)
         self._spectra(rows)
 
@@ -211,9 +229,17 @@ class RerunLogger:
             self._queue.put(None)
             self._worker.join()
             self._worker = None
-        self.rec.send_property("result", rr.AnyValues(
-            status=result.status, message=result.message, t_end=result.t_end, steps=result.steps,
-            wall_s=result.wall_s, complete=True))
+        self.rec.send_property(
+            "result",
+            rr.AnyValues(
+                status=result.status,
+                message=result.message,
+                t_end=result.t_end,
+                steps=result.steps,
+                wall_s=result.wall_s,
+                complete=True,
+            ),
+        )
         self.rec.flush()
         self.rec.disconnect()
         self.rec = None
@@ -237,20 +263,37 @@ class RerunLogger:
             w_theta = geo.field_deflection(theta, self.x_nodes, field[new], self.scene.length)
         else:
             w_theta = geo.mode_deflection(theta, sel[:, CH["M"]])
-        disc = geo.disc_vertices(self.scene, w_theta, geo.disc_angle(sel[:, CH["sigma"]], self.scene.length),
-                                 self.exaggeration)
+        disc = geo.disc_vertices(
+            self.scene, w_theta, geo.disc_angle(sel[:, CH["sigma"]], self.scene.length), self.exaggeration
+        )
         n_f = len(sel)
-        self.rec.send_columns(SCENE_DISC, indexes=_time(tf), columns=rr.Mesh3D.columns(
-            vertex_positions=disc.reshape(-1, 3)).partition([disc.shape[1]] * n_f))
+        self.rec.send_columns(
+            SCENE_DISC,
+            indexes=_time(tf),
+            columns=rr.Mesh3D.columns(vertex_positions=disc.reshape(-1, 3)).partition([disc.shape[1]] * n_f),
+        )
         for i, ((_, s), path) in enumerate(zip(PADS, SCENE_PADS, strict=True)):
-            verts = geo.pad_vertices(self.scene, i, sel[:, CH[f"x_{s}"]], sel[:, CH[f"y_{s}"]],
-                                     sel[:, CH[f"phi_{s}"]], sel[:, CH["w"]], self.exaggeration)
+            verts = geo.pad_vertices(
+                self.scene,
+                i,
+                sel[:, CH[f"x_{s}"]],
+                sel[:, CH[f"y_{s}"]],
+                sel[:, CH[f"phi_{s}"]],
+                sel[:, CH["w"]],
+                self.exaggeration,
+            )
             stuck = sel[:, CH[f"stick_{s}"]] > 0.5
             colors = np.where(stuck[:, None], [*geo.STICK_RGB, 255], [*geo.SLIP_RGB, 255]).astype(np.uint8)
-            self.rec.send_columns(path, indexes=_time(tf), columns=[
-                *rr.Mesh3D.columns(vertex_positions=verts.reshape(-1, 3)).partition([verts.shape[1]] * n_f),
-                *rr.Mesh3D.columns(albedo_factor=colors),
-            ])
+            self.rec.send_columns(
+                path,
+                indexes=_time(tf),
+                columns=[
+                    *rr.Mesh3D.columns(vertex_positions=verts.reshape(-1, 3)).partition(
+                        [verts.shape[1]] * n_f
+                    ),
+                    *rr.Mesh3D.columns(albedo_factor=colors),
+                ],
+            )
         self.frames += n_f
 
     def _spectra(self, rows: np.ndarray) -> None:
@@ -267,7 +310,9 @@ class RerunLogger:
                 for j, (path, _) in enumerate(SPECTRA):
                     f, amp = spectrum(w[:, 0], w[:, 1 + j])
                     keep = f <= SPECTRUM_MAX_HZ
-                    self.rec.log(path, rr.BarChart(amp[keep], abscissa=f[keep],
-                                                   widths=np.full(keep.sum(), f[1] - f[0])))
+                    self.rec.log(
+                        path,
+                        rr.BarChart(amp[keep], abscissa=f[keep], widths=np.full(keep.sum(), f[1] - f[0])),
+                    )
             self._next_spectrum += self.spectrum_interval
         self._window = buf[buf[:, 0] > t_now - self.spectrum_window - 1e-12]

@@ -90,7 +90,8 @@ def read(path: str | Path, content: str = "/**", meshes: bool = False) -> Record
         elif meshes and "Mesh3D:vertex_positions" in names:
             col = batch.column("Mesh3D:vertex_positions").to_pylist()
             rec.meshes.setdefault(entity, []).extend(
-                (float(ti), np.asarray(v, dtype=np.float32)) for ti, v in zip(t, col, strict=True)
+                (float(ti), np.asarray(v, dtype=np.float32))
+                for ti, v in zip(t, col, strict=True)
                 if v is not None
             )
     for entity, items in parts.items():

@@ -88,11 +88,20 @@ def fig8_samples(t: np.ndarray, x: np.ndarray, xd: np.ndarray) -> np.ndarray:
     return x[k] + w * (x[k + 1] - x[k])
 
 
+def decaying(x: np.ndarray, ratio: float = 0.8) -> bool:
+    """True when the oscillation of x in the last quarter is below ``ratio`` of the first's."""
+    q = len(x) // 4
+    if q < 4:
+        return False
+    first, last = np.ptp(x[:q]), np.ptp(x[-q:])
+    return bool(last < ratio * first)
+
+
 @dataclass(frozen=True)
 class Summary:
     """The measures of a run over the window [t_start, t_end]."""
 
-    regime: str  # "stick-slip", "oscillating" (no stick) or "steady"
+    regime: str  # "stick-slip", "steady" (at rest or decaying) or "oscillating" (sustained, no stick)
     stick_fraction: float
     dominant_hz: float
     amplitude: float  # half peak-to-peak of x of the upper pad
@@ -117,7 +126,10 @@ def summarize(
     """Regime, stick fraction, frequency and amplitude of x(t) after the transient.
 
     The window is [t_start, t_end]; by default it starts after the first
-    ``transient_fraction`` of the run.
+    ``transient_fraction`` of the run. Stick-slip: the contact sticks for at
+    least STICK_FRACTION_MIN of the window while x oscillates; steady: x is at
+    rest (half peak-to-peak below STEADY_AMPLITUDE) or its oscillation decays
+    over the window (the relative equilibrium is being approached).
     """
     t = np.asarray(t, dtype=float)
     if len(t) == 0:
@@ -130,7 +142,7 @@ def summarize(
     frac = stick_fraction(sw)
     if frac >= STICK_FRACTION_MIN and amp > STEADY_AMPLITUDE:
         regime = "stick-slip"
-    elif amp > STEADY_AMPLITUDE:
+    elif amp > STEADY_AMPLITUDE and not decaying(xw):
         regime = "oscillating"
     else:
         regime = "steady"

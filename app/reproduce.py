@@ -1,0 +1,216 @@
+"""`stickslip reproduce`: the paper's cases as recordings, PNG figures and a table.
+
+Fig. 5 (v = 2), Fig. 6 (v = 1), Fig. 9 (phase portraits), Fig. 10 (braking at
+a-bar = -0.005 and -0.002), and `paper-vs-stickslip.md`. Fig. 8 (the
+bifurcation diagram) comes from the sweep module when it is installed
+(`app.sweep.fig8`); the table says so when it is not.
+"""
+
+from __future__ import annotations
+
+import importlib
+import math
+from pathlib import Path
+
+import numpy as np
+
+from app.recorder import RerunLogger
+from model import stability
+from model.analysis import spectrum, stick_intervals, summarize
+from model.params import Params
+from model.simulate import Result, simulate
+
+BRAKING = (-0.005, -0.002)
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _record(
+    params: Params, path: Path, t_end: float, sample_every: int = 50, frame_rate: float = 10.0
+) -> Result:
+    logger = RerunLogger(path, frame_rate=frame_rate, properties={"case": path.stem})
+    r = simulate(params, t_end=t_end, observers=(logger,), sample_every=sample_every)
+    if not r.ok:
+        raise RuntimeError(f"{path.stem}: {r.message}")
+    return r
+
+
+def _response_figure(r: Result, v: float, title: str, path: Path) -> None:
+    """Figs. 5 and 6: x of the upper pad, the disc deflection, spectra of x and y."""
+    plt = _plt()
+    fig, ax = plt.subplots(2, 2, figsize=(11, 7))
+    t = r["t"]
+    ax[0, 0].plot(t, r["x_u"], lw=0.6)
+    ax[0, 0].set(xlabel="t", ylabel="x1", title="(a) x displacement of the upper pad")
+    ax[0, 1].plot(t, r["w"], lw=0.6, color="tab:green")
+    ax[0, 1].set(xlabel="t", ylabel="W under the pads", title="(b) transverse deflection of the disc")
+    half = t >= t[-1] / 2
+    for a, ch, lab in ((ax[1, 0], "x_u", "(c) spectrum of x1"), (ax[1, 1], "y_u", "(d) spectrum of y1")):
+        f, amp = spectrum(t[half], r[ch][half])
+        keep = (f > 0) & (f < 8)
+        a.semilogy(f[keep], amp[keep] + 1e-16, lw=0.8)
+        a.set(xlabel="frequency (Hz, cycles per unit t)", ylabel="amplitude", title=lab)
+    fig.suptitle(f"{title}: v = {v:g} ({r.params.friction} friction law)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _phase_figure(runs: dict[float, Result], path: Path) -> None:
+    plt = _plt()
+    fig, ax = plt.subplots(1, len(runs), figsize=(5 * len(runs), 4.2))
+    for a, (v, r) in zip(np.atleast_1d(ax), runs.items(), strict=True):
+        half = r["t"] >= r["t"][-1] / 2
+        a.plot(r["x_u"][half], r["xd_u"][half], lw=0.6)
+        a.set(xlabel="x1", ylabel="dx1/dt", title=f"v = {v:g}")
+    fig.suptitle("Fig. 9: phase portraits of the upper pad (second half of the run)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _braking_figure(runs: dict[float, Result], path: Path) -> None:
+    plt = _plt()
+    fig, ax = plt.subplots(len(runs), 1, figsize=(11, 3.2 * len(runs)), sharex=False)
+    for a, (decel, r) in zip(np.atleast_1d(ax), runs.items(), strict=True):
+        a.plot(r["t"], r["x_u"], lw=0.4, label="x1")
+        a.set(xlabel="t", ylabel="x1", title=f"a-bar = {decel:g}")
+        b = a.twinx()
+        b.plot(r["t"], r["v"], color="tab:red", lw=1.0, label="v")
+        b.set_ylabel("v", color="tab:red")
+    fig.suptitle("Fig. 10: braking from v0 = 2")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _braking_numbers(r: Result, decel: float, v0: float) -> dict[str, float]:
+    iv = stick_intervals(r["t"], r["stick_u"])
+    t_stop = v0 / -decel
+    if not iv:
+        return {"t_first": math.nan, "v_first": math.nan, "duration": 0.0, "amplitude": 0.0}
+    t_first = iv[0][0]
+    m = (r["t"] >= t_first) & (r["t"] <= t_stop)
+    return {
+        "t_first": t_first,
+        "v_first": v0 + decel * t_first,
+        "duration": t_stop - t_first,
+        "amplitude": 0.5 * float(np.ptp(r["x_u"][m])),
+    }
+
+
+def reproduce(params: Params, out: Path, quick: bool = False) -> dict[str, object]:
+    """Run the paper's cases into ``out``; returns the numbers of the table."""
+    out.mkdir(parents=True, exist_ok=True)
+    t_end = 30.0 if quick else 100.0
+    steady = {}
+    for v, fig, name in ((2.0, "fig5", "Fig. 5"), (1.0, "fig6", "Fig. 6")):
+        p = params.with_(v=v, decel=0.0)
+        r = _record(p, out / f"{fig}_v{v:g}.rrd", t_end)
+        _response_figure(r, v, name, out / f"{fig}.png")
+        steady[v] = r
+        print(f"  {fig}: {out / f'{fig}.png'}, {out / f'{fig}_v{v:g}.rrd'}")
+    _phase_figure(steady, out / "fig9.png")
+    print(f"  fig9: {out / 'fig9.png'}")
+    braking: dict[float, Result] = {}
+    for decel in BRAKING:
+        v0 = 2.0
+        t_stop = v0 / -decel
+        p = params.with_(v=v0, decel=decel, init="equilibrium")
+        braking[decel] = _record(
+            p,
+            out / f"fig10_a{decel:g}.rrd",
+            t_stop + (10.0 if quick else 50.0),
+            sample_every=200,
+            frame_rate=1.0,
+        )
+    _braking_figure(braking, out / "fig10.png")
+    print(f"  fig10: {out / 'fig10.png'}")
+
+    numbers = _table_numbers(params, steady, braking)
+    fig8 = _fig8(out, quick)
+    (out / "paper-vs-stickslip.md").write_text(_table(numbers, fig8))
+    print(f"  table: {out / 'paper-vs-stickslip.md'}")
+    return numbers
+
+
+def _fig8(out: Path, quick: bool) -> dict | None:
+    """The hook for Fig. 8: the sweep module draws it when it is there."""
+    try:
+        sweep = importlib.import_module("app.sweep")
+    except ModuleNotFoundError:
+        return None
+    fig8 = getattr(sweep, "fig8", None)
+    if fig8 is None:
+        return None
+    try:
+        return fig8(out, quick=quick)
+    except TypeError:
+        return fig8(out)
+
+
+def _table_numbers(params: Params, steady: dict[float, Result], braking: dict[float, Result]) -> dict:
+    freqs = stability.pad_frequencies_hz(params)
+    eig = {v: stability.x_mode(params, stability.analyse(params, v).eigenvalues) for v in (1.0, 2.0)}
+    lc = summarize(steady[1.0]["t"], steady[1.0]["x_u"], steady[1.0]["stick_u"])
+    st = summarize(steady[2.0]["t"], steady[2.0]["x_u"], steady[2.0]["stick_u"])
+    return {
+        "freqs": freqs,
+        "eig": eig,
+        "v_c": stability.critical_speed(params),
+        "lc": lc,
+        "steady": st,
+        "x_eq": float(steady[2.0]["x_u"][-1]),
+        "disc_v2": stability.disc_mode(stability.analyse(params, 2.0)).imag / (2 * math.pi),
+        "braking": {d: _braking_numbers(r, d, 2.0) for d, r in braking.items()},
+    }
+
+
+def _lasts(b: dict[str, float]) -> str:
+    return f"{b['duration']:.0f} time units (from v = {b['v_first']:.2f} to standstill)"
+
+
+def _table(n: dict, fig8: dict | None) -> str:
+    f, e, b = n["freqs"], n["eig"], n["braking"]
+    fast, slow = b[BRAKING[0]], b[BRAKING[1]]
+    rows = [
+        ("Ω_x (Hz)", "3.1", f"{f['x']:.3f}"),
+        ("Ω_y (Hz)", "2.7", f"{f['y']:.3f}"),
+        ("Ω_φ (Hz)", "1.3", f"{f['phi']:.3f}"),
+        ("eigenvalue at v = 1", "0.22 + 19.58i", f"{e[1.0].real:.3f} + {e[1.0].imag:.3f}i"),
+        ("eigenvalue at v = 2", "−0.27 + 19.58i", f"{e[2.0].real:.3f} + {e[2.0].imag:.3f}i"),
+        ("critical speed", "1.25", f"{n['v_c']:.3f}"),
+        ("disc first mode at v = 2 (Hz)", "1.25", f"{n['disc_v2']:.3f}"),
+        ("regime at v = 2 (Fig. 5)", "relative equilibrium", n["steady"].regime),
+        ("x1 at equilibrium, v = 2", "2.5e-5", f"{n['x_eq']:.4g} (see docs/model.md, typo #14)"),
+        ("regime at v = 1 (Fig. 6)", "stick-slip limit cycle", n["lc"].regime),
+        ("common frequency at v = 1 (Hz)", "3.05", f"{n['lc'].dominant_hz:.3f}"),
+        ("stick-slip amplitude of x1 at v = 1", "(Fig. 6)", f"{n['lc'].amplitude:.4f}"),
+        ("stick-time fraction at v = 1", "—", f"{n['lc'].stick_fraction:.3f}"),
+        ("braking −0.005: stick-slip lasts", "shorter", _lasts(fast)),
+        ("braking −0.002: stick-slip lasts", "longer", _lasts(slow)),
+        ("braking −0.005: largest amplitude", "larger", f"{fast['amplitude']:.4f}"),
+        ("braking −0.002: largest amplitude", "smaller", f"{slow['amplitude']:.4f}"),
+    ]
+    if fig8:
+        for key, value in fig8.items():
+            rows.append((f"Fig. 8: {key}", "1.25" if "critical" in key else "—", f"{value}"))
+    else:
+        rows.append(("Fig. 8 (bifurcation diagram)", "v_c = 1.25", "comes with `stickslip sweep`"))
+    lines = [
+        "# The paper's numbers against stickslip's",
+        "",
+        "Made by `stickslip reproduce`; every number on the right was computed by this run.",
+        "",
+        "| result | paper | stickslip |",
+        "|---|---|---|",
+    ]
+    lines += [f"| {a} | {b_} | {c} |" for a, b_, c in rows]
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,177 @@
+"""Recordings made here, read back from disk with Rerun's own reader."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from app import rrd
+from app.recorder import ENTITIES, SCENE_DISC, SCENE_PADS, RerunLogger
+from model.params import Params
+from model.simulate import simulate
+
+BIN = Path(sys.executable).parent
+ROOT = Path(__file__).resolve().parents[1]
+ENV = {**os.environ, "RERUN_ANALYTICS": "0"}
+
+
+def stickslip(*args: str, **kw) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [str(BIN / "stickslip"), *args], capture_output=True, text=True, cwd=ROOT, env=ENV, **kw
+    )
+
+
+def rrd_verify(path: Path) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [str(BIN / "rerun"), "rrd", "verify", str(path)], capture_output=True, text=True, env=ENV, timeout=120
+    )
+
+
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory: pytest.TempPathFactory):
+    """A 20-time-unit run at v = 1 recorded to disk, and its in-memory trace."""
+    path = tmp_path_factory.mktemp("rec") / "v1.rrd"
+    result = simulate(Params({"v": 1.0}), t_end=20.0, sample_every=50, observers=(RerunLogger(path),))
+    return path, result, rrd.read(path, meshes=True)
+
+
+def test_rrd_verify_accepts_the_file(recorded) -> None:
+    path, _, _ = recorded
+    r = rrd_verify(path)
+    assert r.returncode == 0, r.stderr
+
+
+def test_every_channel_is_finite_on_a_strictly_increasing_timeline(recorded) -> None:
+    _, _, rec = recorded
+    assert {e for e, _, _ in ENTITIES} <= set(rec.scalars)
+    for entity, (t, v) in rec.scalars.items():
+        assert np.all(np.isfinite(v)), entity
+        assert np.all(np.diff(t) > 0), entity
+
+
+def test_scalars_read_back_equal_the_trace(recorded) -> None:
+    _, result, rec = recorded
+    for entity, channel, _ in ENTITIES:
+        t, v = rec.series(entity)
+        assert np.array_equal(v, result[channel]), entity
+        assert np.allclose(t, result["t"], atol=1e-9, rtol=0)
+
+
+def test_meshes_keep_topology_and_move(recorded) -> None:
+    _, _, rec = recorded
+    for entity in (SCENE_DISC, *SCENE_PADS):
+        frames = rec.meshes[entity]
+        assert len(frames) >= 20 * 10  # 10 frames per time unit
+        assert len({f.shape for _, f in frames}) == 1, entity  # constant vertex count
+        moved = [np.max(np.abs(a[1] - b[1])) for a, b in zip(frames[:-1], frames[1:], strict=True)]
+        assert np.all(np.array(moved) > 0), entity
+        topo = rec.static[entity]
+        assert "Mesh3D:triangle_indices" in topo.schema.names
+
+
+def test_blueprint_and_properties_are_in_the_file(recorded) -> None:
+    _, _, rec = recorded
+    assert rec.n_blueprints >= 1
+    assert rec.properties["params"]["v"] == 1.0
+    assert rec.properties["params"]["friction"] == "stick"
+    assert rec.properties["run"]["code_version"].startswith("0.")
+    assert rec.complete
+
+
+def test_spectra_have_a_frequency_axis(recorded) -> None:
+    """Each pad's x and y spectrum: a bar chart with frequencies as abscissa, every 10 time units."""
+    path, _, _ = recorded
+    from rerun.chunk import RrdReader
+
+    chunks = RrdReader(path).stream().to_chunks()
+    for entity in ("/spectra/upper/x", "/spectra/upper/y", "/spectra/lower/x", "/spectra/lower/y"):
+        batches = [c.to_record_batch() for c in chunks if c.entity_path == entity]
+        assert sum(b.num_rows for b in batches) == 2, entity  # at t = 10 and t = 20
+        assert all({"BarChart:values", "BarChart:abscissa"} <= set(b.schema.names) for b in batches)
+
+
+@pytest.mark.parametrize(("v", "regime"), [(1.0, "stick-slip"), (2.0, "steady")])
+def test_cli_run_then_check(tmp_path: Path, v: float, regime: str) -> None:
+    out = tmp_path / f"v{v:g}.rrd"
+    r = stickslip("run", "--v", str(v), "--t-end", "40", "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    assert "regime" in r.stdout and regime in r.stdout
+    c = stickslip("check", str(out), "--expect", regime, "--json")
+    assert c.returncode == 0, c.stderr
+    info = json.loads(c.stdout)
+    assert info["regime"] == regime and info["complete"] is True
+    for key in ("stick_fraction", "dominant_hz", "amplitude", "x1_min", "x1_max", "t_start", "t_end"):
+        assert key in info
+    other = "steady" if regime == "stick-slip" else "stick-slip"
+    assert stickslip("check", str(out), "--expect", other).returncode == 1
+
+
+def test_check_refuses_an_unreadable_file(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.rrd"
+    bad.write_bytes(b"not a recording at all")
+    r = stickslip("check", str(bad))
+    assert r.returncode == 2
+    assert len(r.stderr.strip().splitlines()) == 1 and "Traceback" not in r.stderr
+    assert stickslip("check", str(tmp_path / "missing.rrd")).returncode == 2
+
+
+def test_recordings_are_deterministic(tmp_path: Path) -> None:
+    a, b = tmp_path / "a.rrd", tmp_path / "b.rrd"
+    for out in (a, b):
+        assert stickslip("run", "--v", "1", "--t-end", "10", "--out", str(out)).returncode == 0
+    ra, rb = rrd.read(a), rrd.read(b)
+    assert set(ra.scalars) == set(rb.scalars)
+    for entity in ra.scalars:
+        assert np.array_equal(ra.scalars[entity][1], rb.scalars[entity][1]), entity
+
+
+def _start_long_run(out: Path) -> subprocess.Popen:
+    proc = subprocess.Popen(
+        [str(BIN / "stickslip"), "run", "--v", "1", "--t-end", "100000", "--out", str(out)],
+        cwd=ROOT,
+        env=ENV,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    deadline = time.time() + 60
+    while time.time() < deadline and (not out.exists() or out.stat().st_size < 2_000_000):
+        time.sleep(0.2)
+    assert out.exists() and out.stat().st_size >= 2_000_000, "the run did not start writing"
+    return proc
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_interrupt_leaves_a_valid_recording(tmp_path: Path, sig: signal.Signals) -> None:
+    out = tmp_path / "interrupted.rrd"
+    proc = _start_long_run(out)
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err
+    assert rrd_verify(out).returncode == 0
+    c = stickslip("check", str(out), "--json")
+    assert c.returncode == 0, c.stderr
+    info = json.loads(c.stdout)
+    assert info["complete"] is True and info["t_end"] > 1.0
+
+
+def test_killed_run_is_read_as_far_as_it_goes(tmp_path: Path) -> None:
+    out = tmp_path / "killed.rrd"
+    proc = _start_long_run(out)
+    proc.kill()
+    proc.communicate(timeout=60)
+    c = stickslip("check", str(out), "--json")
+    assert c.returncode == 0, c.stderr
+    info = json.loads(c.stdout)
+    assert info["complete"] is False
+    assert "cut off" in info["note"]
+    assert info["t_end"] > 1.0 and info["regime"] == "stick-slip"
