@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 import os
 import signal
@@ -71,7 +72,7 @@ def test_meshes_keep_topology_and_move(recorded) -> None:
         frames = rec.meshes[entity]
         assert len(frames) >= 20 * 10  # 10 frames per time unit
         assert len({f.shape for _, f in frames}) == 1, entity  # constant vertex count
-        moved = [np.max(np.abs(a[1] - b[1])) for a, b in zip(frames[:-1], frames[1:], strict=True)]
+        moved = [np.max(np.abs(a[1] - b[1])) for a, b in itertools.pairwise(frames)]
         assert np.all(np.array(moved) > 0), entity
         topo = rec.static[entity]
         assert "Mesh3D:triangle_indices" in topo.schema.names
