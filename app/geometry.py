@@ -134,6 +134,16 @@ def build_scene(params: Params) -> Scene:
     return Scene(build_disc(params), build_pad(params), params.l, params.h, (-y_static, y_static))
 
 
+def camera(scene: Scene) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+    """(eye position, look-at target) framing the disc with both pads in view.
+
+    Slightly above the disc's plane, beside the pads, so that the upper pad,
+    the lower pad and the whole ring show at once.
+    """
+    r = scene.disc.radius
+    return (2.6 * r, -2.2 * r, 0.9 * r), (0.35 * r, 0.0, 0.0)
+
+
 def mode_deflection(theta: np.ndarray, m: np.ndarray | float) -> np.ndarray:
     """W on the ring for the reduced model: Eq. (8), M sin(θ + π/4) with θ = 2πx/L.
 

@@ -10,6 +10,7 @@ pads' stick/slip colour change.
 
 from __future__ import annotations
 
+import math
 import queue
 import threading
 from collections.abc import Mapping
@@ -24,6 +25,7 @@ from app.version import code_version
 from model.analysis import spectrum
 from model.integrate import CH
 from model.simulate import Chunk, Result, Simulator
+from model.stability import pad_frequencies_hz
 
 TIMELINE = "t"
 APP_ID = "stickslip"
@@ -70,8 +72,9 @@ SPECTRUM_WINDOW = 10.0
 SPECTRUM_MAX_HZ = 10.0  # the pads' frequencies are 1.3-3.1 Hz
 
 
-def blueprint() -> rrb.Blueprint:
+def blueprint(scene: geo.Scene) -> rrb.Blueprint:
     """The layout a person sees on opening the file."""
+    eye, target = geo.camera(scene)
     trail = rrb.VisibleTimeRange(
         TIMELINE,
         start=rrb.TimeRangeBoundary.cursor_relative(seconds=-1.0),
@@ -80,26 +83,37 @@ def blueprint() -> rrb.Blueprint:
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Vertical(
-                rrb.Spatial3DView(origin="/scene", name="disc and pads (deflections exaggerated)"),
+                rrb.Spatial3DView(
+                    origin="/scene",
+                    name="disc and pads (deflections exaggerated)",
+                    eye_controls=rrb.EyeControls3D(position=eye, look_target=target, eye_up=(0, 0, 1)),
+                ),
                 rrb.Horizontal(
                     rrb.BarChartView(origin="/spectra/upper/x", name="spectrum of x1 (Hz)"),
-                    rrb.Spatial2DView(origin="/phase", name="phase portrait x1 vs dx1/dt", time_ranges=trail),
+                    rrb.Spatial2DView(
+                        origin="/phase", name="phase portrait: x1 vs (dx1/dt) / omega_x", time_ranges=trail
+                    ),
                 ),
                 row_shares=[3, 2],
             ),
             rrb.Vertical(
-                rrb.TimeSeriesView(name="pad x", contents=["/pads/upper/x", "/pads/lower/x"]),
+                rrb.TimeSeriesView(name="pad x", contents=_both("/pads/{}/x")),
                 rrb.TimeSeriesView(
-                    name="relative velocity v_r and disc speed v", contents=["/friction/*/vr", "/disc/v"]
+                    name="relative velocity v_r and disc speed v",
+                    contents=[*_both("/friction/{}/vr"), "/disc/v"],
                 ),
                 rrb.TimeSeriesView(name="friction force and contact pressure", contents=["/contact/**"]),
-                rrb.TimeSeriesView(name="stick (1) / slip (0)", contents=["/pads/*/stick"]),
+                rrb.TimeSeriesView(name="stick (1) / slip (0)", contents=_both("/pads/{}/stick")),
                 rrb.TimeSeriesView(name="disc mode M", contents=["/disc/M"]),
             ),
             column_shares=[3, 2],
         ),
         collapse_panels=True,
     )
+
+
+def _both(pattern: str) -> list[str]:
+    return [pattern.format(pad) for pad, _ in PADS]
 
 
 def _time(t: np.ndarray) -> list[rr.TimeColumn]:
@@ -149,8 +163,11 @@ class RerunLogger:
     def start(self, sim: Simulator) -> None:
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.rec = rec = rr.RecordingStream(APP_ID, recording_id=self.recording_id)
-        rec.save(self.path, default_blueprint=blueprint())
         p = sim.params
+        self.scene = geo.build_scene(p)
+        rec.save(self.path, default_blueprint=blueprint(self.scene))
+        # the phase portrait is drawn as (x1, x1'/omega_x): a cycle looks round, not a line
+        self.omega_x = 2.0 * math.pi * pad_frequencies_hz(p)["x"]
         rec.send_property("params", rr.AnyValues(**p.as_dict()))
         rec.send_property(
             "run",
@@ -163,10 +180,10 @@ class RerunLogger:
                 sample_dt=sim.sample_every * p.dt,
                 frame_rate=self.frame_rate,
                 exaggeration=self.exaggeration,
+                phase_scale=self.omega_x,
                 **{k: str(v) for k, v in self.extra.items()},
             ),
         )
-        self.scene = geo.build_scene(p)
         self.x_nodes = getattr(sim, "x_nodes", None)
         for path, _, _ in ENTITIES:
             rec.log(path, rr.SeriesLines(names=path.split("/", 1)[1]), static=True)
@@ -217,7 +234,9 @@ class RerunLogger:
         rec.send_columns(
             PHASE,
             indexes=time,
-            columns=rr.Points2D.columns(positions=np.column_stack([rows[:, CH["x_u"]], rows[:, CH["xd_u"]]])),
+            columns=rr.Points2D.columns(
+                positions=np.column_stack([rows[:, CH["x_u"]], rows[:, CH["xd_u"]] / self.omega_x])
+            ),
         )
         self._frames(chunk)
         self._spectra(rows)

@@ -1,0 +1,87 @@
+"""A recording opened in the Rerun web viewer (headless Chromium) shows the disc and a pad."""
+
+from __future__ import annotations
+
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from app import geometry as geo
+from tests.browser import browser_page, colour_fraction, require_browser, save_screenshot
+
+BIN = Path(sys.executable).parent
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def wait_port(port: int, timeout: float = 30.0) -> None:
+    deadline = time.time() + timeout
+    while time.time() < deadline:
+        with socket.socket() as s:
+            if s.connect_ex(("127.0.0.1", port)) == 0:
+                return
+        time.sleep(0.2)
+    raise TimeoutError(f"nothing listens on 127.0.0.1:{port}")
+
+
+@pytest.mark.slow
+def test_recording_in_the_rerun_web_viewer(tmp_path: Path) -> None:
+    require_browser()
+    env = {**os.environ, "RERUN_ANALYTICS": "0"}
+    rec = tmp_path / "web.rrd"
+    run = subprocess.run(
+        [str(BIN / "stickslip"), "run", "--v", "1", "--t-end", "20", "--out", str(rec)],
+        cwd=ROOT,
+        env=env,
+        capture_output=True,
+        text=True,
+    )
+    assert run.returncode == 0, run.stderr
+    web, grpc = free_port(), free_port()
+    server = subprocess.Popen(
+        [
+            str(BIN / "rerun"),
+            "--serve-web",
+            "--bind",
+            "127.0.0.1",
+            "--web-viewer-port",
+            str(web),
+            "--port",
+            str(grpc),
+            str(rec),
+        ],
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
+    try:
+        wait_port(web)
+        url = f"http://127.0.0.1:{web}?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A{grpc}%2Fproxy"
+        with browser_page() as page:
+            page.goto(url)
+            deadline = time.time() + 60
+            disc = pad = 0.0
+            while time.time() < deadline:  # software WebGL: the viewer takes 12-25 s
+                time.sleep(5)
+                path, rgb = save_screenshot(page, "rerun_web_viewer")
+                disc = colour_fraction(rgb, geo.DISC_RGB, tol=25)
+                pad = max(colour_fraction(rgb, c, tol=25) for c in (geo.SLIP_RGB, geo.STICK_RGB))
+                if disc > 0.005 and pad > 0.0005:
+                    break
+        assert disc > 0.005, f"no disc in {path}"
+        assert pad > 0.0005, f"no pad in {path}"
+    finally:
+        os.killpg(server.pid, signal.SIGTERM)  # the rerun shim may leave the binary running
+        server.wait(timeout=30)
