@@ -1,0 +1,652 @@
+"""The ensemble kernel: many runs (parameter points) advanced together, structure of arrays.
+
+Lane j of every array is one run: ``state[:, j]`` its 14 states, ``par[:, j]`` its
+packed parameters (`model.reduced.pack`). One RK4 step of all lanes is an inner
+loop over j that LLVM vectorises (4 to 8 lanes per instruction); blocks of lanes
+run in parallel (``prange``). The equations are the lead's own: `pad_rhs`,
+`derivs` (Eqs. 4a-f, 9), `kinematics` and `rk4_step` are recompiled here from
+their Python source with only the elementary functions swapped for the
+polynomial ones below (libm calls stop the vectoriser), and
+Eq. (6) gets a polynomial twin. After the transient every lane collects, in the
+kernel, its Fig. 8 samples (x_u where dx_u/dt = 0), min/max of x_u, its stick
+time and the two half-window amplitudes; `summarize_lanes` turns those into
+amplitude, stick fraction, dominant frequency, growth rate and regime.
+"""
+
+from __future__ import annotations
+
+import math
+import types as types_mod
+from dataclasses import dataclass
+
+import numpy as np
+from llvmlite import ir as llvm_ir
+from numba import get_num_threads, njit, prange, set_num_threads
+from numba.core import types
+from numba.extending import intrinsic
+
+from model import friction, reduced
+from model.analysis import STEADY_AMPLITUDE, STICK_FRACTION_MIN
+from model.friction import FAST, TANH
+from model.reduced import EXPO, LAW, N_PAR, N_STATE
+
+#: Lanes per parallel block; runs are padded to a multiple of it (8 doubles = one AVX-512 vector).
+BLOCK = 16
+#: Fig. 8 samples kept per lane (the last ones of the record window).
+RING = 128
+#: A lane stops (status "blowup") when a state leaves (-MAX_ABS, MAX_ABS) or is not finite.
+MAX_ABS = 1e8
+
+# --- per-lane accumulators: rows of ``acc`` -------------------------------------
+# fmt: off
+(
+    A_ALIVE, A_FAIL_STEP, A_XMIN, A_XMAX, A_XMIN1, A_XMAX1, A_XMIN2, A_XMAX2,
+    A_STICK, A_NREC, A_NSAMP, A_PREV_X, A_PREV_XD,
+) = range(13)
+# fmt: on
+N_ACC = 13
+
+
+# --- vectorisable elementary functions (libm calls stop LLVM's loop vectoriser) ---
+#: How the helpers are compiled: inlined into the cached kernels, so never cached themselves.
+VEC = njit(inline="always", error_model="numpy", fastmath=FAST)
+
+
+@intrinsic
+def _as_float(typingctx, bits):
+    """Reinterpret an int64 as the float64 with the same bits."""
+
+    def codegen(context, builder, signature, args):
+        return builder.bitcast(args[0], llvm_ir.DoubleType())
+
+    return types.float64(types.int64), codegen
+
+
+@intrinsic
+def _as_int(typingctx, x):
+    """Reinterpret a float64 as the int64 with the same bits."""
+
+    def codegen(context, builder, signature, args):
+        return builder.bitcast(args[0], llvm_ir.IntType(64))
+
+    return types.int64(types.float64), codegen
+
+
+@intrinsic
+def _wide_vectors(typingctx):
+    """Mark the calling kernel "prefer-vector-width"="512": LLVM's default for AVX-512 CPUs is 256."""
+
+    def codegen(context, builder, signature, args):
+        set.add(builder.function.attributes, '"prefer-vector-width"="512"')  # llvmlite knows no such name
+        return context.get_dummy_value()
+
+    return types.none(), codegen
+
+
+_LN2_HI, _LN2_LO = 6.93147180369123816490e-01, 1.90821492927058770002e-10  # fdlibm's split of ln 2
+_INV_LN2 = 1.0 / math.log(2.0)
+# pi/2 in three 33-bit parts (fdlibm): k * part is exact for |k| < 2**20
+_PIO2_1, _PIO2_2, _PIO2_3 = 1.57079632673412561417e00, 6.07710050630396597660e-11, 2.02226624871116645580e-21
+_TWO_OVER_PI = 2.0 / math.pi
+# fdlibm's kernel polynomials for sin and cos on [-pi/4, pi/4] (error < 2**-58)
+_S1, _S2, _S3 = -1.66666666666666324348e-01, 8.33333333332248946124e-03, -1.98412698298579493134e-04
+_S4, _S5, _S6 = 2.75573137070700676789e-06, -2.50507602534068634195e-08, 1.58969099521155010221e-10
+_C1, _C2, _C3 = 4.16666666666666019037e-02, -1.38888888888741095749e-03, 2.48015872894767294178e-05
+_C4, _C5, _C6 = -2.75573143513906633035e-07, 2.08757232129817482790e-09, -1.13596475577881948265e-11
+_E = tuple(1.0 / math.factorial(n) for n in range(18))  # Taylor coefficients of exp
+_L = tuple(1.0 / (2 * n + 1) for n in range(12))  # of atanh(f) / f in f**2
+
+
+@VEC
+def exp_poly(x: float) -> float:
+    """e**x: 2**k e**r with |r| <= ln2/2, Taylor to r**13 by Estrin's scheme (~1 ulp); 0 below -708."""
+    xc = min(max(x, -708.0), 708.0)
+    k = np.floor(xc * _INV_LN2 + 0.5)
+    r = (xc - k * _LN2_HI) - k * _LN2_LO
+    r2 = r * r
+    r4 = r2 * r2
+    a0, a1, a2, a3 = 1.0 + r, _E[2] + _E[3] * r, _E[4] + _E[5] * r, _E[6] + _E[7] * r
+    a4, a5, a6 = _E[8] + _E[9] * r, _E[10] + _E[11] * r, _E[12] + _E[13] * r
+    p = ((a0 + a1 * r2) + (a2 + a3 * r2) * r4) + ((a4 + a5 * r2) + a6 * r4) * (r4 * r4)  # Estrin
+    e = p * _as_float((np.int64(k) + 1023) << 52)
+    return e if x >= -708.0 else 0.0
+
+
+@VEC
+def expm1_poly(x: float) -> float:
+    """e**x - 1 for x <= 0: Taylor to x**17 on (-ln 2, 0], exp_poly(x) - 1 beyond."""
+    p = _E[17]
+    p = p * x + _E[16]
+    p = p * x + _E[15]
+    p = p * x + _E[14]
+    p = p * x + _E[13]
+    p = p * x + _E[12]
+    p = p * x + _E[11]
+    p = p * x + _E[10]
+    p = p * x + _E[9]
+    p = p * x + _E[8]
+    p = p * x + _E[7]
+    p = p * x + _E[6]
+    p = p * x + _E[5]
+    p = p * x + _E[4]
+    p = p * x + _E[3]
+    p = p * x + _E[2]
+    p = p * x + _E[1]
+    small = p * x
+    return small if x > -0.6931471805599453 else exp_poly(x) - 1.0
+
+
+@VEC
+def log_poly(x: float) -> float:
+    """ln x for normal x > 0: x = 2**e m, m in [sqrt(1/2), sqrt(2)), 2 atanh((m-1)/(m+1)) series."""
+    bits = _as_int(x)
+    e = (bits >> 52) - 1023
+    m = _as_float((bits & 0x000FFFFFFFFFFFFF) | 0x3FF0000000000000)
+    big = m > 1.4142135623730951
+    m = 0.5 * m if big else m
+    ef = float(e + 1) if big else float(e)
+    f = (m - 1.0) / (m + 1.0)
+    s = f * f
+    p = _L[11]
+    p = p * s + _L[10]
+    p = p * s + _L[9]
+    p = p * s + _L[8]
+    p = p * s + _L[7]
+    p = p * s + _L[6]
+    p = p * s + _L[5]
+    p = p * s + _L[4]
+    p = p * s + _L[3]
+    p = p * s + _L[2]
+    p = p * s + _L[1]
+    p = p * s + _L[0]
+    return ef * _LN2_HI + (ef * _LN2_LO + 2.0 * f * p)
+
+
+@VEC
+def pow_poly(r: float, expo: float) -> float:
+    """r**expo for r >= 0, expo > 0."""
+    return exp_poly(expo * log_poly(r)) if r > 0.0 else 0.0
+
+
+@VEC
+def sincos_poly(a: float) -> tuple[float, float]:
+    """(sin a, cos a): a = k pi/2 + r (Cody-Waite), fdlibm's kernels on r, quadrant by select."""
+    k = np.floor(a * _TWO_OVER_PI + 0.5)
+    r = ((a - k * _PIO2_1) - k * _PIO2_2) - k * _PIO2_3
+    z = r * r
+    z2 = z * z
+    z4 = z2 * z2
+    sn = r + r * z * ((_S1 + _S2 * z) + (_S3 + _S4 * z) * z2 + (_S5 + _S6 * z) * z4)  # Estrin
+    hz = 0.5 * z
+    w = 1.0 - hz
+    cs = w + (((1.0 - w) - hz) + z2 * ((_C1 + _C2 * z) + (_C3 + _C4 * z) * z2 + (_C5 + _C6 * z) * z4))
+    q = np.int64(k) & 3
+    s_sel = cs if (q & 1) == 1 else sn
+    c_sel = sn if (q & 1) == 1 else cs
+    return (-s_sel if (q & 2) == 2 else s_sel), (-c_sel if ((q + 1) & 2) == 2 else c_sel)
+
+
+@VEC
+def sin_poly(a: float) -> float:
+    return sincos_poly(a)[0]
+
+
+@VEC
+def cos_poly(a: float) -> float:
+    return sincos_poly(a)[1]
+
+
+@VEC
+def tanh_poly(z: float) -> float:
+    """tanh z = -expm1(-2|z|) / (2 + expm1(-2|z|)), signed; 1 beyond |z| = 20."""
+    em = expm1_poly(-2.0 * min(abs(z), 20.0))
+    t = -em / (2.0 + em)
+    return t if z >= 0.0 else -t
+
+
+@VEC
+def stribeck_mu_poly(v_r: float, f_s: float, f_c: float, inv_v_s: float, expo: float) -> float:
+    """Eq. (6) as `model.friction.stribeck_mu`, with the polynomial exp and pow."""
+    r = abs(v_r) * inv_v_s
+    y = r if expo == 1.0 else pow_poly(r, expo)
+    return f_c + (f_s - f_c) * exp_poly(-y)
+
+
+@VEC
+def stribeck_mu_tustin(v_r: float, f_s: float, f_c: float, inv_v_s: float, expo: float) -> float:
+    """Eq. (6) with delta = 1 (Tustin), the fast variant's: no pow to compute and throw away."""
+    return f_c + (f_s - f_c) * exp_poly(-(abs(v_r) * inv_v_s))
+
+
+@VEC
+def _no_tanh(z: float) -> float:
+    """The fast variant's tanh: its lanes never use the tanh law (NaN if one did)."""
+    return math.nan
+
+
+def _poly_module(tanh) -> types_mod.ModuleType:
+    """A stand-in for ``math`` inside the recompiled kernels."""
+    mod = types_mod.ModuleType("model.ensemble.poly")
+    mod.sin, mod.cos, mod.exp, mod.tanh, mod.pi = sin_poly, cos_poly, exp_poly, tanh, math.pi
+    return mod
+
+
+POLY, POLY_FAST = _poly_module(tanh_poly), _poly_module(_no_tanh)
+
+
+def _rebuild(fn, **replace):
+    """`fn` (a lead's kernel) compiled again from its own code with some globals replaced."""
+    py = fn.py_func
+    glb = {**py.__globals__, **replace}
+    clone = types_mod.FunctionType(py.__code__, glb, py.__name__, py.__defaults__, py.__closure__)
+    clone.__qualname__ = f"vec_{py.__qualname__}"
+    return VEC(clone)
+
+
+def _generated(name: str, src: str):
+    ns: dict = {}
+    exec(compile(src, f"<model.ensemble.{name}>", "exec"), ns)
+    return VEC(ns[name])
+
+
+# The lead's equations with vectorisable elementary functions (same code objects).
+# In vector code both sides of every branch are computed, so there are two variants:
+# the general one, and a fast one for the sgn and stick laws with the Tustin exponent.
+def _derivs_variant(poly: types_mod.ModuleType, mu):
+    sign_slip = _rebuild(friction.sign_slip, math=poly)
+    sign_value = _rebuild(friction.sign_value, sign_slip=sign_slip)
+    pad = _rebuild(reduced.pad_rhs, stribeck_mu=mu, sincos_small=sincos_poly, sign_value=sign_value)
+    return _rebuild(reduced.derivs, pad_rhs=pad)
+
+
+derivs_vec = _derivs_variant(POLY, stribeck_mu_poly)
+derivs_fast = _derivs_variant(POLY_FAST, stribeck_mu_tustin)
+kinematics_vec = _rebuild(reduced.kinematics, math=POLY)
+
+
+# Lane gather/scatter as straight-line code over flat block arrays: row r of lane i is
+# a[r * BLOCK + i], so every access is a unit-stride vector load at a constant offset.
+def _rows(name: str, n_rows: int) -> str:
+    return ", ".join(f"a[{r * BLOCK} + i]" for r in range(n_rows))
+
+
+_lane_par = _generated("lane_par", f"def lane_par(a, i):\n    return ({_rows('a', N_PAR)},)\n")
+_lane_state = _generated("lane_state", f"def lane_state(a, i):\n    return ({_rows('a', N_STATE)},)\n")
+_lane_kin = _generated("lane_kin", f"def lane_kin(a, i):\n    return ({_rows('a', 4)},)\n")
+_store_state = _generated(
+    "store_state",
+    "def store_state(a, i, v):\n" + "".join(f"    a[{r * BLOCK} + i] = v[{r}]\n" for r in range(N_STATE)),
+)
+_store_kin = _generated(
+    "store_kin", "def store_kin(a, i, v):\n" + "".join(f"    a[{r * BLOCK} + i] = v[{r}]\n" for r in range(4))
+)
+_inside = _generated(
+    "inside",
+    "def inside(a, i, m):\n    return "
+    + " & ".join(f"(abs(a[{r * BLOCK} + i]) < m)" for r in range(N_STATE))
+    + "  # NaN fails too\n",
+)
+_select_state = _generated(
+    "select_state",
+    "def select_state(a, b, i, ok):\n"
+    + "".join(
+        f"    a[{r * BLOCK} + i] = b[{r * BLOCK} + i] if ok else a[{r * BLOCK} + i]\n" for r in range(N_STATE)
+    ),
+)
+ROW_STUCK = N_STATE  # the extra row of a derivative block: the upper pad's stick flag
+N_D = N_STATE + 1
+KERNEL_OPTS = {"cache": True, "error_model": "numpy", "fastmath": FAST}
+
+
+@njit(**KERNEL_OPTS)
+def derivs_block(s: np.ndarray, par: np.ndarray, kin: np.ndarray, ds: np.ndarray) -> None:
+    """`derivs` (Eqs. 4a-f, 9) of BLOCK lanes: rows 0-13 of ds = ds/dt, row 14 = stick flag of pad u.
+
+    Flat block arrays (row r of lane i at r * BLOCK + i): s 14 rows, par N_PAR,
+    kin 4 (`kinematics`), ds 15. The loop over lanes is the one LLVM vectorises.
+    """
+    _wide_vectors()
+    for i in range(BLOCK):
+        d, aux = derivs_vec(_lane_state(s, i), _lane_par(par, i), _lane_kin(kin, i))
+        _store_state(ds, i, d)
+        ds[ROW_STUCK * BLOCK + i] = aux[5]
+
+
+@njit(**KERNEL_OPTS)
+def derivs_block_fast(s: np.ndarray, par: np.ndarray, kin: np.ndarray, ds: np.ndarray) -> None:
+    """`derivs_block` for lanes with the sgn or stick law and the Tustin exponent."""
+    _wide_vectors()
+    for i in range(BLOCK):
+        d, aux = derivs_fast(_lane_state(s, i), _lane_par(par, i), _lane_kin(kin, i))
+        _store_state(ds, i, d)
+        ds[ROW_STUCK * BLOCK + i] = aux[5]
+
+
+@njit(**KERNEL_OPTS)
+def kinematics_block(t: float, par: np.ndarray, kin: np.ndarray) -> None:
+    """`kinematics` (v, dv/dt, Eq. 8's shape and Eq. 9's wave) of BLOCK lanes at time t."""
+    _wide_vectors()
+    for i in range(BLOCK):
+        _store_kin(kin, i, kinematics_vec(t, _lane_par(par, i)))
+
+
+@njit(**KERNEL_OPTS)
+def axpy_block(s: np.ndarray, h: float, k: np.ndarray, out: np.ndarray) -> None:
+    """out = s + h k over the 14 state rows (the stage states of `rk4_step`)."""
+    _wide_vectors()
+    for q in range(N_STATE * BLOCK):
+        out[q] = s[q] + h * k[q]
+
+
+def _rk4_block(s: np.ndarray, dt: float, par: np.ndarray, k0, kh, k1, d1, d2, d3, d4, tmp, new) -> None:
+    """One classical RK4 step of BLOCK lanes, in `model.integrate.rk4_step`'s arithmetic order."""
+    half = 0.5 * dt
+    derivs_block(s, par, k0, d1)
+    axpy_block(s, half, d1, tmp)
+    derivs_block(tmp, par, kh, d2)
+    axpy_block(s, half, d2, tmp)
+    derivs_block(tmp, par, kh, d3)
+    axpy_block(s, dt, d3, tmp)
+    derivs_block(tmp, par, k1, d4)
+    _wide_vectors()
+    sixth = dt / 6.0
+    for q in range(N_STATE * BLOCK):
+        new[q] = s[q] + sixth * (d1[q] + 2.0 * (d2[q] + d3[q]) + d4[q])
+
+
+_NOCACHE = {"error_model": "numpy", "fastmath": FAST}  # compiled into the cached kernel that calls them
+rk4_block = njit(**_NOCACHE)(_rk4_block)
+rk4_block_fast = njit(**_NOCACHE)(
+    types_mod.FunctionType(
+        _rk4_block.__code__, {**globals(), "derivs_block": derivs_block_fast}, "rk4_block_fast"
+    )
+)
+
+
+@njit(**KERNEL_OPTS)
+def record_block(
+    s: np.ndarray,
+    d1: np.ndarray,
+    loc: np.ndarray,
+    t: float,
+    dt: float,
+    first_half: bool,
+    ring: np.ndarray,
+    lo: int,
+) -> None:
+    """After-transient statistics of one step for BLOCK lanes (rows of ``loc`` as ``acc``)."""
+    _wide_vectors()
+    xmin_h = A_XMIN1 if first_half else A_XMIN2
+    xmax_h = A_XMAX1 if first_half else A_XMAX2
+    for i in range(BLOCK):  # vectorised: min/max, stick time
+        live = loc[A_ALIVE * BLOCK + i] == 1.0
+        x = s[i]
+        loc[A_XMIN * BLOCK + i] = min(loc[A_XMIN * BLOCK + i], x) if live else loc[A_XMIN * BLOCK + i]
+        loc[A_XMAX * BLOCK + i] = max(loc[A_XMAX * BLOCK + i], x) if live else loc[A_XMAX * BLOCK + i]
+        loc[xmin_h * BLOCK + i] = min(loc[xmin_h * BLOCK + i], x) if live else loc[xmin_h * BLOCK + i]
+        loc[xmax_h * BLOCK + i] = max(loc[xmax_h * BLOCK + i], x) if live else loc[xmax_h * BLOCK + i]
+        loc[A_STICK * BLOCK + i] += d1[ROW_STUCK * BLOCK + i] if live else 0.0
+    cap = ring.shape[2]
+    for i in range(BLOCK):  # Fig. 8: x where dx/dt = 0, interpolated (rare, scalar)
+        xd0, xd = loc[A_PREV_XD * BLOCK + i], s[7 * BLOCK + i]
+        if loc[A_ALIVE * BLOCK + i] == 1.0 and loc[A_NREC * BLOCK + i] > 0.0 and xd0 * xd < 0.0:
+            w = xd0 / (xd0 - xd)
+            x0 = loc[A_PREV_X * BLOCK + i]
+            k = int(loc[A_NSAMP * BLOCK + i]) % cap
+            ring[0, lo + i, k] = x0 + w * (s[i] - x0)
+            ring[1, lo + i, k] = t + w * dt
+            ring[2, lo + i, k] = 1.0 if xd0 > 0.0 else -1.0
+            loc[A_NSAMP * BLOCK + i] += 1.0
+    for i in range(BLOCK):
+        live = loc[A_ALIVE * BLOCK + i] == 1.0
+        loc[A_PREV_X * BLOCK + i] = s[i]
+        loc[A_PREV_XD * BLOCK + i] = s[7 * BLOCK + i]
+        loc[A_NREC * BLOCK + i] += 1.0 if live else 0.0
+
+
+@njit(**KERNEL_OPTS)
+def accept_block(s: np.ndarray, new: np.ndarray, loc: np.ndarray, max_abs: float, step: int) -> None:
+    """s = new for the lanes whose new state is finite and inside (-max_abs, max_abs); stop the others."""
+    _wide_vectors()
+    for i in range(BLOCK):  # vectorised
+        alive = loc[A_ALIVE * BLOCK + i] == 1.0
+        ok = alive & _inside(new, i, max_abs)
+        _select_state(s, new, i, ok)
+        loc[A_ALIVE * BLOCK + i] = 1.0 if ok else 0.0
+        loc[A_FAIL_STEP * BLOCK + i] = step if (alive and not ok) else loc[A_FAIL_STEP * BLOCK + i]
+
+
+@njit(**KERNEL_OPTS)
+def advance_block(
+    state: np.ndarray,
+    par: np.ndarray,
+    lo: int,
+    t_origin: float,
+    step0: int,
+    dt: float,
+    n_steps: int,
+    rec_step: int,
+    mid_step: int,
+    max_abs: float,
+    acc: np.ndarray,
+    ring: np.ndarray,
+) -> None:
+    """Lanes lo .. lo + BLOCK - 1 of `advance_lanes` (one parallel block), on flat local copies."""
+    s, p, loc = np.empty(N_STATE * BLOCK), np.empty(N_PAR * BLOCK), np.empty(N_ACC * BLOCK)
+    general = False
+    for i in range(BLOCK):
+        for r in range(N_STATE):
+            s[r * BLOCK + i] = state[r, lo + i]
+        for r in range(N_PAR):
+            p[r * BLOCK + i] = par[r, lo + i]
+        for r in range(N_ACC):
+            loc[r * BLOCK + i] = acc[r, lo + i]
+        general = general or par[LAW, lo + i] == TANH or par[EXPO, lo + i] != 1.0
+    k0, kh, k1 = np.empty(4 * BLOCK), np.empty(4 * BLOCK), np.empty(4 * BLOCK)
+    d1, d2, d3, d4 = (
+        np.empty(N_D * BLOCK),
+        np.empty(N_D * BLOCK),
+        np.empty(N_D * BLOCK),
+        np.empty(N_D * BLOCK),
+    )
+    tmp, new = np.empty(N_STATE * BLOCK), np.empty(N_STATE * BLOCK)
+    kinematics_block(t_origin + step0 * dt, p, k0)
+    for n in range(n_steps):
+        step = step0 + n
+        t = t_origin + step * dt
+        kinematics_block(t + 0.5 * dt, p, kh)
+        kinematics_block(t_origin + (step + 1) * dt, p, k1)
+        if general:
+            rk4_block(s, dt, p, k0, kh, k1, d1, d2, d3, d4, tmp, new)
+        else:
+            rk4_block_fast(s, dt, p, k0, kh, k1, d1, d2, d3, d4, tmp, new)
+        accept_block(s, new, loc, max_abs, step)
+        k0, k1 = k1, k0
+        if step >= rec_step:
+            record_block(s, d1, loc, t, dt, step < mid_step, ring, lo)
+    for i in range(BLOCK):
+        for r in range(N_STATE):
+            state[r, lo + i] = s[r * BLOCK + i]
+        for r in range(N_ACC):
+            acc[r, lo + i] = loc[r * BLOCK + i]
+
+
+@njit(cache=True, parallel=True, error_model="numpy")
+def advance_lanes(
+    state: np.ndarray,
+    par: np.ndarray,
+    t_origin: float,
+    step0: int,
+    dt: float,
+    n_steps: int,
+    rec_step: int,
+    mid_step: int,
+    max_abs: float,
+    acc: np.ndarray,
+    ring: np.ndarray,
+) -> None:
+    """Advance every lane by n_steps RK4 steps; steps >= rec_step feed the statistics.
+
+    As `rk4_chunk`: step n of this call runs from t_origin + (step0 + n) dt.
+    ``state`` (14, n), ``par`` (N_PAR, n), ``acc`` (N_ACC, n) and ``ring``
+    (3, n, RING: x, t, +1 at a maximum / -1 at a minimum) are updated in place;
+    n is a multiple of BLOCK. A lane whose next state leaves (-max_abs, max_abs)
+    keeps its last good state and stops (acc[A_ALIVE] = 0). Blocks of BLOCK
+    lanes run in parallel; a lane's numbers do not depend on the others.
+    """
+    for b in prange(state.shape[1] // BLOCK):
+        advance_block(
+            state, par, b * BLOCK, t_origin, step0, dt, n_steps, rec_step, mid_step, max_abs, acc, ring
+        )
+
+
+def new_accumulators(n: int) -> np.ndarray:
+    """Fresh accumulators for n lanes (alive, no failure, empty min/max)."""
+    acc = np.zeros((N_ACC, n))
+    acc[A_ALIVE] = 1.0
+    acc[A_FAIL_STEP] = -1.0
+    acc[[A_XMIN, A_XMIN1, A_XMIN2]] = np.inf
+    acc[[A_XMAX, A_XMAX1, A_XMAX2]] = -np.inf
+    return acc
+
+
+@dataclass(frozen=True)
+class LaneSummary:
+    """What one lane reports over its record window (the measures of `model.analysis.Summary`)."""
+
+    regime: str  # "stick-slip", "oscillating", "steady" or "blowup"
+    amplitude: float  # half peak-to-peak of x_u
+    stick_fraction: float
+    dominant_hz: float  # from the period between successive maxima of x_u above its mid-level
+    growth_rate: float  # ln(amplitude of 2nd half / 1st half) / (half window)
+    x_min: float
+    x_max: float
+    fail_time: float  # nan unless the lane blew up
+
+
+def regime_of(amplitude: float, stick_fraction: float) -> str:
+    """The classification of `model.analysis.summarize`, from the same thresholds."""
+    if amplitude > STEADY_AMPLITUDE:
+        return "stick-slip" if stick_fraction >= STICK_FRACTION_MIN else "oscillating"
+    return "steady"
+
+
+def fig8_of(ring: np.ndarray, n_samples: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """One lane's ring buffer (3, RING) in time order: (x, t, kind)."""
+    cap = ring.shape[1]
+    n = min(n_samples, cap)
+    order = (np.arange(n_samples - n, n_samples)) % cap
+    return ring[0, order], ring[1, order], ring[2, order]
+
+
+def cycle_frequency(x: np.ndarray, t: np.ndarray, kind: np.ndarray, mid: float) -> float:
+    """Cycles per unit time from maxima above ``mid``, each after a minimum below it (hysteresis)."""
+    armed, times = False, []
+    for xi, ti, ki in zip(x, t, kind, strict=True):
+        if ki < 0 and xi < mid:
+            armed = True
+        elif ki > 0 and xi > mid and armed:
+            times.append(ti)
+            armed = False
+    if len(times) < 3:
+        return 0.0
+    return (len(times) - 1) / (times[-1] - times[0])
+
+
+def summarize_lanes(acc: np.ndarray, ring: np.ndarray, dt: float, t_origin: float = 0.0) -> list[LaneSummary]:
+    """The per-lane measures from the kernel's accumulators and Fig. 8 samples."""
+    out = []
+    for j in range(acc.shape[1]):
+        a = acc[:, j]
+        n_rec = a[A_NREC]
+        if a[A_ALIVE] != 1.0:
+            fail = t_origin + a[A_FAIL_STEP] * dt if a[A_FAIL_STEP] >= 0 else math.nan
+            out.append(LaneSummary("blowup", math.nan, math.nan, 0.0, math.nan, math.nan, math.nan, fail))
+            continue
+        amp = 0.5 * (a[A_XMAX] - a[A_XMIN]) if n_rec > 0 else 0.0
+        frac = a[A_STICK] / n_rec if n_rec > 0 else 0.0
+        amp1, amp2 = 0.5 * (a[A_XMAX1] - a[A_XMIN1]), 0.5 * (a[A_XMAX2] - a[A_XMIN2])
+        growth = math.nan
+        if np.isfinite(amp1) and np.isfinite(amp2) and amp1 > 0.0 and amp2 > 0.0:
+            growth = math.log(amp2 / amp1) / (0.5 * n_rec * dt)
+        hz = 0.0
+        if amp > STEADY_AMPLITUDE:
+            x, t, kind = fig8_of(ring[:, j], int(a[A_NSAMP]))
+            hz = cycle_frequency(x, t, kind, 0.5 * (a[A_XMAX] + a[A_XMIN]))
+        out.append(LaneSummary(regime_of(amp, frac), amp, frac, hz, growth, a[A_XMIN], a[A_XMAX], math.nan))
+    return out
+
+
+@dataclass
+class EnsembleRun:
+    """The outcome of `run_lanes`: final states, summaries and Fig. 8 samples per lane."""
+
+    final_state: np.ndarray  # (n, 14)
+    summaries: list[LaneSummary]
+    fig8: list[np.ndarray]  # x_u at dx_u/dt = 0, time ordered, the last RING of the window
+    steps: int  # RK4 steps per lane
+
+
+def run_lanes(
+    states: np.ndarray,
+    pars: np.ndarray,
+    dt: float,
+    n_transient: int,
+    n_record: int,
+    t_origin: float = 0.0,
+    slice_steps: int = 200_000,
+    threads: int | None = None,
+    progress=None,
+) -> EnsembleRun:
+    """Integrate n runs side by side: states (n, 14), pars (n, N_PAR), one dt for all.
+
+    The kernel is called in slices of ``slice_steps`` steps; ``progress(steps)``
+    (optional) hears how many steps per lane are done. ``threads`` sets numba's
+    thread count for the call (1: serial).
+    """
+    states = np.atleast_2d(np.asarray(states, dtype=float))
+    pars = np.atleast_2d(np.asarray(pars, dtype=float))
+    n = states.shape[0]
+    if pars.shape != (n, N_PAR) or states.shape != (n, N_STATE):
+        raise ValueError(
+            f"states must be (n, {N_STATE}) and pars (n, {N_PAR}); got {states.shape}, {pars.shape}"
+        )
+    width = -(-n // BLOCK) * BLOCK
+    pad = np.r_[np.arange(n), np.full(width - n, n - 1)]  # padding lanes repeat the last run
+    state = np.ascontiguousarray(states[pad].T)
+    par = np.ascontiguousarray(pars[pad].T)
+    acc = new_accumulators(width)
+    ring = np.zeros((3, width, RING))
+    total = n_transient + n_record
+    mid = n_transient + n_record // 2
+    old_threads = get_num_threads()
+    if threads is not None:
+        set_num_threads(max(1, min(threads, old_threads)))
+    try:
+        done = 0
+        while done < total:
+            k = min(slice_steps, total - done)
+            advance_lanes(state, par, t_origin, done, dt, k, n_transient, mid, MAX_ABS, acc, ring)
+            done += k
+            if progress is not None:
+                progress(done)
+    finally:
+        set_num_threads(old_threads)
+    summaries = summarize_lanes(acc[:, :n], ring[:, :n], dt, t_origin)
+    fig8 = [fig8_of(ring[:, j], int(acc[A_NSAMP, j]))[0] for j in range(n)]
+    return EnsembleRun(final_state=state[:, :n].T.copy(), summaries=summaries, fig8=fig8, steps=total)
+
+
+__all__ = [
+    "BLOCK",
+    "RING",
+    "EnsembleRun",
+    "LaneSummary",
+    "advance_lanes",
+    "derivs_fast",
+    "derivs_vec",
+    "kinematics_vec",
+    "regime_of",
+    "run_lanes",
+    "summarize_lanes",
+]
