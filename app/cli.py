@@ -111,7 +111,7 @@ def _state_names() -> tuple[str, ...]:
 Handler = Callable[[argparse.Namespace], int]
 #: Modules that add subcommands: each has register(subparsers, add_param_options) and
 #: imports nothing heavy at module level.
-COMMAND_MODULES = ("app.commands", "app.sweep")
+COMMAND_MODULES = ("app.commands", "app.live_cli", "app.sweep")
 
 
 def build_parser() -> argparse.ArgumentParser:

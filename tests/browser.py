@@ -9,7 +9,7 @@ from __future__ import annotations
 import os
 import tempfile
 from collections.abc import Iterator
-from contextlib import contextmanager
+from contextlib import ExitStack, contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -39,23 +39,32 @@ def require_browser() -> None:
 
 
 @contextmanager
-def browser_page(width: int = 1280, height: int = 800) -> Iterator[object]:
-    """A Playwright page in a fresh persistent Chromium profile."""
+def browser_pages(n: int = 1, width: int = 1280, height: int = 800) -> Iterator[list]:
+    """n Playwright pages, each in its own fresh Chromium profile (separate windows)."""
     require_browser()
     from playwright.sync_api import sync_playwright
 
-    with tempfile.TemporaryDirectory() as profile, sync_playwright() as p:
-        ctx = p.chromium.launch_persistent_context(
-            profile,
-            executable_path=CHROMIUM,
-            headless=True,
-            args=FLAGS,
-            viewport={"width": width, "height": height},
-        )
-        try:
-            yield ctx.new_page()
-        finally:
-            ctx.close()
+    with sync_playwright() as p, ExitStack() as stack:
+        pages = []
+        for _ in range(n):
+            profile = stack.enter_context(tempfile.TemporaryDirectory())
+            ctx = p.chromium.launch_persistent_context(
+                profile,
+                executable_path=CHROMIUM,
+                headless=True,
+                args=FLAGS,
+                viewport={"width": width, "height": height},
+            )
+            stack.callback(ctx.close)
+            pages.append(ctx.new_page())
+        yield pages
+
+
+@contextmanager
+def browser_page(width: int = 1280, height: int = 800) -> Iterator[object]:
+    """One Playwright page in a fresh Chromium profile."""
+    with browser_pages(1, width, height) as pages:
+        yield pages[0]
 
 
 def save_screenshot(page: object, name: str) -> tuple[Path, np.ndarray]:

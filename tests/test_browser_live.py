@@ -1,0 +1,142 @@
+"""`stickslip live` in a real headless Chromium: the scene is drawn, Pause stops time, the slider sets v."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy import ndimage
+
+from tests.browser import browser_page, browser_pages, require_browser, save_screenshot
+from tests.test_browser_rerun import free_port, wait_port
+
+BIN = Path(sys.executable).parent
+ROOT = Path(__file__).resolve().parents[1]
+
+READ_FIELD = """(label) => {
+  const l = [...document.querySelectorAll('label')].find(e => e.textContent.trim() === label);
+  let n = l;
+  for (let i = 0; i < 8 && n; i++) {
+    n = n.parentElement;
+    const input = n && n.querySelector('input');
+    if (input) return input.value;
+  }
+  return null;
+}"""
+
+
+def field(page, label: str) -> float:
+    return float(page.evaluate(READ_FIELD, label))
+
+
+def masks(rgb: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(disc: lit grey, pads: saturated blue or red) pixel masks, robust to shading."""
+    c = rgb.astype(int)
+    r, g, b = c[..., 0], c[..., 1], c[..., 2]
+    grey = (np.ptp(c, axis=2) < 30) & (c.mean(axis=2) > 90) & (c.mean(axis=2) < 235)
+    blue = (b > r + 60) & (b > g + 20)
+    red = (r > g + 80) & (r > b + 80)
+    return grey, blue | red
+
+
+@pytest.fixture
+def live_app():
+    require_browser()
+    port = free_port()
+    proc = subprocess.Popen(
+        [str(BIN / "stickslip"), "live", "--port", str(port), "--rate", "1"],
+        cwd=ROOT,
+        env={**os.environ, "RERUN_ANALYTICS": "0"},
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
+    try:
+        wait_port(port, 60)
+        yield f"http://127.0.0.1:{port}"
+    finally:
+        os.killpg(proc.pid, signal.SIGTERM)
+        proc.wait(timeout=30)
+
+
+@pytest.mark.slow
+def test_live_scene_pause_and_speed_slider(live_app: str) -> None:
+    with browser_page(1400, 900) as page:
+        page.goto(live_app)
+        page.wait_for_selector("canvas", timeout=60_000)
+        deadline = time.time() + 60
+        while time.time() < deadline:  # software WebGL: the scene appears some seconds after the canvas
+            time.sleep(3)
+            path, rgb = save_screenshot(page, "live_scene")
+            scene = rgb[:, : int(rgb.shape[1] * 0.72)]  # left of the GUI panel
+            grey, pad = masks(scene)
+            blobs, n = ndimage.label(pad)
+            sizes = np.sort(ndimage.sum(pad, blobs, range(1, n + 1)))[::-1] if n else np.zeros(0)
+            if grey.mean() > 0.02 and len(sizes) >= 2 and sizes[1] > 300:
+                break
+        assert grey.mean() > 0.02, f"no disc in {path}"
+        assert len(sizes) >= 2 and sizes[1] > 300, f"fewer than two pads in {path}: blobs {sizes[:4]}"
+
+        # the simulation runs, and Pause stops its clock
+        t1 = field(page, "sim time t")
+        time.sleep(2)
+        t2 = field(page, "sim time t")
+        assert t2 > t1
+        page.get_by_role("button", name="Pause").click()
+        time.sleep(1.5)
+        t3 = field(page, "sim time t")
+        time.sleep(2)
+        assert field(page, "sim time t") == t3
+
+        # the speed slider: press End on the v slider (max 2.3) and read the simulation's v
+        assert field(page, "disc speed v") == pytest.approx(1.0)
+        page.get_by_role("button", name="Play").click()
+        thumb = page.locator('[role="slider"][aria-valuemax="2.3"]')
+        thumb.focus()
+        thumb.press("End")
+        deadline = time.time() + 20
+        while time.time() < deadline and field(page, "disc speed v") < 2.29:
+            time.sleep(0.5)
+        assert field(page, "disc speed v") == pytest.approx(2.3)
+        save_screenshot(page, "live_scene_after")
+
+
+def settled(page, label: str, timeout: float = 30.0) -> float:
+    """The field's value once it has stopped changing (the client may lag behind the server)."""
+    deadline, last = time.time() + timeout, None
+    while time.time() < deadline:
+        now = field(page, label)
+        if now == last:
+            return now
+        last = now
+        time.sleep(1.5)
+    raise AssertionError(f"{label} kept changing")
+
+
+@pytest.mark.slow
+def test_two_tabs_see_the_same_run(live_app: str) -> None:
+    """Two browser windows watch one run; the later one sees the current state; closing one is harmless."""
+    with browser_pages(2) as (a, b):
+        a.goto(live_app)
+        a.wait_for_selector("canvas", timeout=60_000)
+        time.sleep(5)
+        b.goto(live_app)  # opened later: it starts from the run's current time, not from 0
+        b.wait_for_selector("canvas", timeout=60_000)
+        time.sleep(2)
+        assert field(b, "sim time t") > 3.0
+        a.get_by_role("button", name="Pause").click()  # a's Pause pauses the run that b watches
+        ta, tb = settled(a, "sim time t"), settled(b, "sim time t")
+        assert ta == tb > 3.0
+        b.get_by_role("button", name="Play").click()
+        a.close()  # closing one window changes nothing for the other
+        time.sleep(3)
+        t_before = field(b, "sim time t")
+        time.sleep(3)
+        assert field(b, "sim time t") > t_before > tb
