@@ -62,6 +62,7 @@ def _entities() -> tuple[tuple[str, str, str], ...]:
 ENTITIES = _entities()
 SPECTRA = tuple((f"spectra/{pad}/{q}", f"{q}_{s}") for pad, s in PADS for q in ("x", "y"))
 PHASE = "phase/upper"
+DISC_FIELD = "disc/W"  # FD model only: W(x) at the nodes, one strip of (x, W) per frame
 SCENE_DISC, SCENE_PADS = "scene/disc", tuple(f"scene/pads/{pad}" for pad, _ in PADS)
 
 #: Defaults: scalars every 50 RK4 steps (set on the Simulator), 10 mesh frames per
@@ -280,6 +281,10 @@ class RerunLogger:
         theta = self.scene.disc.theta
         if field is not None and self.x_nodes is not None:
             w_theta = geo.field_deflection(theta, self.x_nodes, field[new], self.scene.length)
+            strips = [np.column_stack([self.x_nodes, w]) for w in field[new]]
+            self.rec.send_columns(
+                DISC_FIELD, indexes=_time(tf), columns=rr.LineStrips2D.columns(strips=strips)
+            )
         else:
             w_theta = geo.mode_deflection(theta, sel[:, CH["M"]])
         disc = geo.disc_vertices(

@@ -176,3 +176,16 @@ def test_killed_run_is_read_as_far_as_it_goes(tmp_path: Path) -> None:
     assert info["complete"] is False
     assert "cut off" in info["note"]
     assert info["t_end"] > 1.0 and info["regime"] == "stick-slip"
+
+
+def test_fd_model_records_the_whole_deflection(tmp_path: Path) -> None:
+    out = tmp_path / "fd.rrd"
+    r = stickslip("run", "--model", "fd", "--v", "1", "--t-end", "3", "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    from rerun.chunk import RrdReader
+
+    rows = [c.to_record_batch() for c in RrdReader(out).stream().to_chunks() if c.entity_path == "/disc/W"]
+    strips = [s for b in rows for s in b.column("LineStrips2D:strips").to_pylist()]
+    assert len(strips) >= 30  # 10 frames per time unit
+    assert {len(s[0]) for s in strips} == {50}  # p = 50 nodes, (x, W) each
+    assert rrd.read(out).properties["params"]["model"] == "fd"
