@@ -28,6 +28,7 @@ from numba.extending import intrinsic
 from model import friction, reduced
 from model.analysis import STEADY_AMPLITUDE, STICK_FRACTION_MIN
 from model.friction import FAST, TANH
+from model.integrate import CH, N_CH, rk4_chunk
 from model.reduced import EXPO, LAW, N_PAR, N_STATE
 
 #: Lanes per parallel block; runs are padded to a multiple of it (8 doubles = one AVX-512 vector).
@@ -264,41 +265,36 @@ derivs_fast = _derivs_variant(POLY_FAST, stribeck_mu_tustin)
 kinematics_vec = _rebuild(reduced.kinematics, math=POLY)
 
 
-# Lane gather/scatter as straight-line code over flat block arrays: row r of lane i is
-# a[r * BLOCK + i], so every access is a unit-stride vector load at a constant offset.
-def _rows(name: str, n_rows: int) -> str:
-    return ", ".join(f"a[{r * BLOCK} + i]" for r in range(n_rows))
+# --- block kernels: BLOCK lanes in flat arrays, every lane loop vectorised -------------
+def _helpers(block: int) -> dict:
+    """Lane gather/scatter for flat block arrays (row r of lane i at r * block + i), as straight-line
+    code, so every access is a unit-stride vector load at a constant offset."""
+
+    def rows(n_rows: int) -> str:
+        return ", ".join(f"a[{r * block} + i]" for r in range(n_rows))
+
+    def stores(n_rows: int) -> str:
+        return "".join(f"    a[{r * block} + i] = v[{r}]\n" for r in range(n_rows))
+
+    inside = " & ".join(f"(abs(a[{r * block} + i]) < m)" for r in range(N_STATE))
+    select = "".join(
+        f"    a[{r * block} + i] = b[{r * block} + i] if ok else a[{r * block} + i]\n" for r in range(N_STATE)
+    )
+    return {
+        "_lane_par": _generated("lane_par", f"def lane_par(a, i):\n    return ({rows(N_PAR)},)\n"),
+        "_lane_state": _generated("lane_state", f"def lane_state(a, i):\n    return ({rows(N_STATE)},)\n"),
+        "_lane_kin": _generated("lane_kin", f"def lane_kin(a, i):\n    return ({rows(4)},)\n"),
+        "_store_state": _generated("store_state", "def store_state(a, i, v):\n" + stores(N_STATE)),
+        "_store_kin": _generated("store_kin", "def store_kin(a, i, v):\n" + stores(4)),
+        "_inside": _generated("inside", f"def inside(a, i, m):\n    return {inside}  # NaN fails too\n"),
+        "_select_state": _generated("select_state", "def select_state(a, b, i, ok):\n" + select),
+    }
 
 
-_lane_par = _generated("lane_par", f"def lane_par(a, i):\n    return ({_rows('a', N_PAR)},)\n")
-_lane_state = _generated("lane_state", f"def lane_state(a, i):\n    return ({_rows('a', N_STATE)},)\n")
-_lane_kin = _generated("lane_kin", f"def lane_kin(a, i):\n    return ({_rows('a', 4)},)\n")
-_store_state = _generated(
-    "store_state",
-    "def store_state(a, i, v):\n" + "".join(f"    a[{r * BLOCK} + i] = v[{r}]\n" for r in range(N_STATE)),
-)
-_store_kin = _generated(
-    "store_kin", "def store_kin(a, i, v):\n" + "".join(f"    a[{r * BLOCK} + i] = v[{r}]\n" for r in range(4))
-)
-_inside = _generated(
-    "inside",
-    "def inside(a, i, m):\n    return "
-    + " & ".join(f"(abs(a[{r * BLOCK} + i]) < m)" for r in range(N_STATE))
-    + "  # NaN fails too\n",
-)
-_select_state = _generated(
-    "select_state",
-    "def select_state(a, b, i, ok):\n"
-    + "".join(
-        f"    a[{r * BLOCK} + i] = b[{r * BLOCK} + i] if ok else a[{r * BLOCK} + i]\n" for r in range(N_STATE)
-    ),
-)
 ROW_STUCK = N_STATE  # the extra row of a derivative block: the upper pad's stick flag
 N_D = N_STATE + 1
-KERNEL_OPTS = {"cache": True, "error_model": "numpy", "fastmath": FAST}
 
 
-@njit(**KERNEL_OPTS)
 def derivs_block(s: np.ndarray, par: np.ndarray, kin: np.ndarray, ds: np.ndarray) -> None:
     """`derivs` (Eqs. 4a-f, 9) of BLOCK lanes: rows 0-13 of ds = ds/dt, row 14 = stick flag of pad u.
 
@@ -312,7 +308,6 @@ def derivs_block(s: np.ndarray, par: np.ndarray, kin: np.ndarray, ds: np.ndarray
         ds[ROW_STUCK * BLOCK + i] = aux[5]
 
 
-@njit(**KERNEL_OPTS)
 def derivs_block_fast(s: np.ndarray, par: np.ndarray, kin: np.ndarray, ds: np.ndarray) -> None:
     """`derivs_block` for lanes with the sgn or stick law and the Tustin exponent."""
     _wide_vectors()
@@ -322,7 +317,6 @@ def derivs_block_fast(s: np.ndarray, par: np.ndarray, kin: np.ndarray, ds: np.nd
         ds[ROW_STUCK * BLOCK + i] = aux[5]
 
 
-@njit(**KERNEL_OPTS)
 def kinematics_block(t: float, par: np.ndarray, kin: np.ndarray) -> None:
     """`kinematics` (v, dv/dt, Eq. 8's shape and Eq. 9's wave) of BLOCK lanes at time t."""
     _wide_vectors()
@@ -330,7 +324,6 @@ def kinematics_block(t: float, par: np.ndarray, kin: np.ndarray) -> None:
         _store_kin(kin, i, kinematics_vec(t, _lane_par(par, i)))
 
 
-@njit(**KERNEL_OPTS)
 def axpy_block(s: np.ndarray, h: float, k: np.ndarray, out: np.ndarray) -> None:
     """out = s + h k over the 14 state rows (the stage states of `rk4_step`)."""
     _wide_vectors()
@@ -354,16 +347,6 @@ def _rk4_block(s: np.ndarray, dt: float, par: np.ndarray, k0, kh, k1, d1, d2, d3
         new[q] = s[q] + sixth * (d1[q] + 2.0 * (d2[q] + d3[q]) + d4[q])
 
 
-_NOCACHE = {"error_model": "numpy", "fastmath": FAST}  # compiled into the cached kernel that calls them
-rk4_block = njit(**_NOCACHE)(_rk4_block)
-rk4_block_fast = njit(**_NOCACHE)(
-    types_mod.FunctionType(
-        _rk4_block.__code__, {**globals(), "derivs_block": derivs_block_fast}, "rk4_block_fast"
-    )
-)
-
-
-@njit(**KERNEL_OPTS)
 def record_block(
     s: np.ndarray,
     d1: np.ndarray,
@@ -404,7 +387,6 @@ def record_block(
         loc[A_NREC * BLOCK + i] += 1.0 if live else 0.0
 
 
-@njit(**KERNEL_OPTS)
 def accept_block(s: np.ndarray, new: np.ndarray, loc: np.ndarray, max_abs: float, step: int) -> None:
     """s = new for the lanes whose new state is finite and inside (-max_abs, max_abs); stop the others."""
     _wide_vectors()
@@ -416,7 +398,6 @@ def accept_block(s: np.ndarray, new: np.ndarray, loc: np.ndarray, max_abs: float
         loc[A_FAIL_STEP * BLOCK + i] = step if (alive and not ok) else loc[A_FAIL_STEP * BLOCK + i]
 
 
-@njit(**KERNEL_OPTS)
 def advance_block(
     state: np.ndarray,
     par: np.ndarray,
@@ -471,6 +452,38 @@ def advance_block(
             acc[r, lo + i] = loc[r * BLOCK + i]
 
 
+_NOCACHE = {"error_model": "numpy", "fastmath": FAST}  # compiled into the cached kernels that call them
+_BLOCK_FUNCS = (
+    ("derivs_block", derivs_block, {}),
+    ("derivs_block_fast", derivs_block_fast, {}),
+    ("kinematics_block", kinematics_block, {}),
+    ("axpy_block", axpy_block, {}),
+    ("rk4_block", _rk4_block, {}),
+    ("rk4_block_fast", _rk4_block, {"derivs_block": "derivs_block_fast"}),
+    ("record_block", record_block, {}),
+    ("accept_block", accept_block, {}),
+    ("advance_block", advance_block, {}),
+)
+
+
+def build_block_kernels(block: int) -> dict:
+    """The block kernels compiled for ``block`` lanes (BLOCK: the vectorised ones)."""
+    ns = {**globals(), **_helpers(block), "BLOCK": block}
+    for name, fn, rename in _BLOCK_FUNCS:
+        glb = {**ns, **{k: ns[v] for k, v in rename.items()}}
+        ns[name] = njit(**_NOCACHE)(types_mod.FunctionType(fn.__code__, glb, name))
+    return ns
+
+
+# module-level names of the wide kernels (the builder's namespace overrides them per width)
+(_lane_par, _lane_state, _lane_kin, _store_state, _store_kin, _inside, _select_state) = _helpers(
+    BLOCK
+).values()
+WIDE = build_block_kernels(BLOCK)
+rk4_block, rk4_block_fast = WIDE["rk4_block"], WIDE["rk4_block_fast"]
+_advance_wide = WIDE["advance_block"]
+
+
 @njit(cache=True, parallel=True, error_model="numpy")
 def advance_lanes(
     state: np.ndarray,
@@ -495,9 +508,72 @@ def advance_lanes(
     lanes run in parallel; a lane's numbers do not depend on the others.
     """
     for b in prange(state.shape[1] // BLOCK):
-        advance_block(
+        _advance_wide(
             state, par, b * BLOCK, t_origin, step0, dt, n_steps, rec_step, mid_step, max_abs, acc, ring
         )
+
+
+NARROW_SLICE = 2048  # steps per call of the single-run kernel in a narrow lane
+_X, _XD, _STICK = CH["x_u"], CH["xd_u"], CH["stick_u"]
+
+
+@njit(cache=True, parallel=True, error_model="numpy")
+def advance_lanes_narrow(
+    state: np.ndarray,
+    par: np.ndarray,
+    t_origin: float,
+    step0: int,
+    dt: float,
+    n_steps: int,
+    rec_step: int,
+    mid_step: int,
+    max_abs: float,
+    acc: np.ndarray,
+    ring: np.ndarray,
+) -> None:
+    """`advance_lanes` for sweeps too narrow to fill vector blocks: one lane per core.
+
+    Each lane runs the single-run kernel itself (`model.integrate.rk4_chunk`, a
+    trace row after every step), so its numbers are exactly those of `simulate`;
+    the statistics are the same as in `advance_block`.
+    """
+    cap = ring.shape[2]
+    for j in prange(state.shape[1]):
+        s = state[:, j].copy()
+        p = par[:, j].copy()
+        out = np.empty((NARROW_SLICE, N_CH))
+        done = 0
+        while done < n_steps and acc[A_ALIVE, j] == 1.0:
+            k = min(NARROW_SLICE, n_steps - done)
+            n_ok, rows, bad = rk4_chunk(s, t_origin, step0 + done, dt, k, 1, p, out, max_abs)
+            for r in range(rows):
+                step = step0 + done + r
+                if step < rec_step:
+                    continue
+                x, xd, t = out[r, _X], out[r, _XD], out[r, 0] - dt
+                acc[A_XMIN, j] = min(acc[A_XMIN, j], x)
+                acc[A_XMAX, j] = max(acc[A_XMAX, j], x)
+                h = A_XMIN1 if step < mid_step else A_XMIN2
+                acc[h, j] = min(acc[h, j], x)
+                acc[h + 1, j] = max(acc[h + 1, j], x)
+                acc[A_STICK, j] += out[r, _STICK]
+                xd0 = acc[A_PREV_XD, j]
+                if acc[A_NREC, j] > 0.0 and xd0 * xd < 0.0:
+                    w = xd0 / (xd0 - xd)
+                    x0 = acc[A_PREV_X, j]
+                    q = int(acc[A_NSAMP, j]) % cap
+                    ring[0, j, q] = x0 + w * (x - x0)
+                    ring[1, j, q] = t + w * dt
+                    ring[2, j, q] = 1.0 if xd0 > 0.0 else -1.0
+                    acc[A_NSAMP, j] += 1.0
+                acc[A_PREV_X, j] = x
+                acc[A_PREV_XD, j] = xd
+                acc[A_NREC, j] += 1.0
+            if bad:
+                acc[A_ALIVE, j] = 0.0
+                acc[A_FAIL_STEP, j] = step0 + done + n_ok
+            done += n_ok
+        state[:, j] = s
 
 
 def new_accumulators(n: int) -> np.ndarray:
@@ -597,12 +673,16 @@ def run_lanes(
     slice_steps: int = 200_000,
     threads: int | None = None,
     progress=None,
+    narrow: bool | None = None,
 ) -> EnsembleRun:
     """Integrate n runs side by side: states (n, 14), pars (n, N_PAR), one dt for all.
 
     The kernel is called in slices of ``slice_steps`` steps; ``progress(steps)``
     (optional) hears how many steps per lane are done. ``threads`` sets numba's
-    thread count for the call (1: serial).
+    thread count for the call (1: serial). ``narrow`` (default: fewer than BLOCK
+    lanes) runs each lane through the single-run kernel instead of padding a vector
+    block; the two agree to rounding (~1e-13 after 40 time units), so a sweep
+    chooses one for all its lanes.
     """
     states = np.atleast_2d(np.asarray(states, dtype=float))
     pars = np.atleast_2d(np.asarray(pars, dtype=float))
@@ -611,7 +691,9 @@ def run_lanes(
         raise ValueError(
             f"states must be (n, {N_STATE}) and pars (n, {N_PAR}); got {states.shape}, {pars.shape}"
         )
-    width = -(-n // BLOCK) * BLOCK
+    narrow = n < BLOCK if narrow is None else narrow
+    kernel = advance_lanes_narrow if narrow else advance_lanes
+    width = n if narrow else -(-n // BLOCK) * BLOCK
     pad = np.r_[np.arange(n), np.full(width - n, n - 1)]  # padding lanes repeat the last run
     state = np.ascontiguousarray(states[pad].T)
     par = np.ascontiguousarray(pars[pad].T)
@@ -626,7 +708,7 @@ def run_lanes(
         done = 0
         while done < total:
             k = min(slice_steps, total - done)
-            advance_lanes(state, par, t_origin, done, dt, k, n_transient, mid, MAX_ABS, acc, ring)
+            kernel(state, par, t_origin, done, dt, k, n_transient, mid, MAX_ABS, acc, ring)
             done += k
             if progress is not None:
                 progress(done)
