@@ -106,6 +106,18 @@ SPECS: dict[str, Spec] = {
         "disc model: reduced (Eq. 9, one Galerkin mode) or fd (finite differences, Sec. 2.1)",
         choices=("reduced", "fd"),
     ),
+    "fd_frame": Spec(
+        "paper",
+        "-",
+        "FD beam: paper (Eq. 5 as printed: moving load and axial terms) or material (disc-fixed)",
+        choices=("paper", "material"),
+    ),
+    "fd_stencil": Spec(
+        "consistent",
+        "-",
+        "FD axial W_xx stencil: consistent (square of the central difference) or compact (3-point)",
+        choices=("consistent", "compact"),
+    ),
     # --- operating point ---
     "v": Spec(1.0, "- (dimensionless speed)", "initial disc speed v0", lo=0.0, hi=50.0),
     "decel": Spec(0.0, "- (dimensionless)", "disc acceleration a-bar (negative brakes)", lo=-10.0, hi=0.0),

@@ -153,7 +153,14 @@ def make_simulator(
     if params.model == "fd":
         from model.fd import FDSimulator
 
-        return FDSimulator(params, state=state, t=t, sample_every=sample_every)
+        return FDSimulator(
+            params,
+            state=state,
+            t=t,
+            sample_every=sample_every,
+            frame=params.fd_frame,
+            stencil=params.fd_stencil,
+        )
     return Simulator(params, state=state, t=t, sample_every=sample_every)
 
 
