@@ -260,6 +260,15 @@ class SweepResult:
         vs = [p.v for p in self.for_direction(direction, value) if p.regime == "stick-slip"]
         return max(vs) if vs else None
 
+    def onset_speed(self, direction: str, value: float | None = None) -> float | None:
+        """The highest speed where the relative equilibrium is seen unstable: stick-slip, or growing.
+
+        On a down sweep this is the simulation's critical speed (the first grid speed
+        below the linear one, where stick-slip may not have had time to build up).
+        """
+        vs = [p.v for p in self.for_direction(direction, value) if unstable(p)]
+        return max(vs) if vs else None
+
     def rows(self) -> list[dict[str, object]]:
         """The table: one row per point, sorted by direction, second parameter and speed."""
         out = []
@@ -280,10 +289,17 @@ class SweepResult:
                 linear_critical_speed=v_c,
                 v_minus_linear_critical=(p.v - v_c) if v_c is not None else None,
                 fail_time=p.fail_time,
+                unstable=unstable(p),
                 n_fig8=len(p.fig8),
             )
             out.append(row)
         return out
+
+
+def unstable(p: PointResult) -> bool:
+    """Stick-slip, or an oscillation that still grows (the equilibrium has lost stability)."""
+    growing = p.regime == "oscillating" and math.isfinite(p.growth_rate) and p.growth_rate > 0.0
+    return p.regime == "stick-slip" or growing
 
 
 def _order(p: PointResult) -> tuple:

@@ -1,0 +1,140 @@
+"""The ensemble kernel: its elementary functions, and the same numbers as the single-run kernel."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from numba import njit
+
+from model import ensemble as E
+from model.analysis import STEADY_AMPLITUDE, STICK_FRACTION_MIN, summarize
+from model.params import Params
+from model.reduced import pack
+from model.simulate import initial_state, simulate
+
+
+@njit
+def _apply(f, xs):
+    out = np.empty_like(xs)
+    for i in range(xs.size):
+        out[i] = f(xs[i])
+    return out
+
+
+RNG = np.random.default_rng(7)
+
+
+@pytest.mark.parametrize(
+    ("name", "ref", "xs"),
+    [
+        ("exp_poly", np.exp, RNG.uniform(-700.0, 700.0, 20000)),
+        ("expm1_poly", np.expm1, RNG.uniform(-40.0, 0.0, 20000)),
+        ("tanh_poly", np.tanh, RNG.uniform(-30.0, 30.0, 20000)),
+        ("log_poly", np.log, np.exp(RNG.uniform(-50.0, 50.0, 20000))),
+    ],
+)
+def test_polynomial_functions_are_accurate_to_a_few_ulp(name, ref, xs) -> None:
+    got, want = _apply(getattr(E, name), xs), ref(xs)
+    err = np.abs(got - want) / np.maximum(np.abs(want), 1.0 if name == "log_poly" else 1e-300)
+    assert err.max() < 1e-15
+
+
+@pytest.mark.parametrize("scale", [1.0, 1e2, 3e5])
+def test_polynomial_sin_cos_with_range_reduction(scale: float) -> None:
+    a = RNG.uniform(-scale, scale, 20000)
+    assert np.max(np.abs(_apply(E.sin_poly, a) - np.sin(a))) < 3e-16
+    assert np.max(np.abs(_apply(E.cos_poly, a) - np.cos(a))) < 3e-16
+
+
+def test_exp_below_its_range_is_zero() -> None:
+    assert _apply(E.exp_poly, np.array([-800.0, -708.0]))[0] == 0.0
+
+
+def _lanes(cases: list[Params]) -> tuple[np.ndarray, np.ndarray]:
+    return np.array([initial_state(q) for q in cases]), np.array([pack(q) for q in cases])
+
+
+CASES = [
+    Params({"v": 2.0, "init": "equilibrium"}),  # settles
+    Params({"v": 1.0}),  # stick-slip, stick law, fast variant
+    Params({"v": 1.0, "friction": "tanh"}),  # regularised law, general variant
+    Params({"v": 1.0, "stribeck_exp": 1.5}),  # pow in Eq. (6), general variant
+]
+T_TR, T_REC = 30.0, 30.0
+
+
+@pytest.fixture(scope="module")
+def wide_and_single():
+    """The four cases as lanes of one vector block, and each through `simulate`."""
+    st, pa = _lanes(CASES)
+    dt = CASES[0].dt
+    run = E.run_lanes(st, pa, dt, round(T_TR / dt), round(T_REC / dt), narrow=False)
+    singles = [simulate(q, t_end=T_TR + T_REC, sample_every=10) for q in CASES]
+    return run, singles
+
+
+def test_steady_lane_matches_the_single_run_kernel(wide_and_single) -> None:
+    run, singles = wide_and_single
+    ref = singles[0].final_state
+    assert np.max(np.abs(run.final_state[0] - ref)) < 1e-12 * np.max(np.abs(ref))
+    assert run.summaries[0].regime == "steady"
+    assert run.summaries[0].growth_rate < 0.0
+
+
+@pytest.mark.parametrize("k", [1, 2, 3])
+def test_stick_slip_lanes_match_the_single_run_statistics(wide_and_single, k: int) -> None:
+    run, singles = wide_and_single
+    r = singles[k]
+    ref = summarize(r["t"], r["x_u"], r["stick_u"], t_start=T_TR)
+    got = run.summaries[k]
+    assert got.regime == ref.regime == "stick-slip"
+    assert got.amplitude == pytest.approx(ref.amplitude, rel=1e-3)
+    assert got.dominant_hz == pytest.approx(ref.dominant_hz, abs=0.01)
+    assert got.stick_fraction == pytest.approx(ref.stick_fraction, abs=0.01)
+    # polynomial vs libm functions: the trajectories still agree closely after 60 time units
+    assert np.max(np.abs(run.final_state[k] - r.final_state)) < 1e-8
+
+
+def test_fig8_samples_are_the_extremes_of_x(wide_and_single) -> None:
+    run, _ = wide_and_single
+    s, x = run.summaries[1], run.fig8[1]
+    assert len(x) == E.RING
+    assert x.max() == pytest.approx(s.x_max, abs=1e-5)
+    assert x.min() == pytest.approx(s.x_min, abs=1e-5)
+
+
+def test_narrow_lane_is_the_single_run_kernel_exactly() -> None:
+    q = CASES[1]
+    st, pa = _lanes([q])
+    run = E.run_lanes(st, pa, q.dt, 50_000, 50_000, narrow=True)
+    ref = simulate(q, t_end=10.0, sample_every=1000, keep_trace=False)
+    assert np.array_equal(run.final_state[0], ref.final_state)
+
+
+def test_a_lane_does_not_depend_on_its_block_mates() -> None:
+    st, pa = _lanes(CASES)
+    n = 20_000
+    together = E.run_lanes(st, pa, CASES[0].dt, n, n, narrow=False)
+    alone = E.run_lanes(st[1:2], pa[1:2], CASES[0].dt, n, n, narrow=False)
+    assert np.array_equal(together.final_state[1], alone.final_state[0])
+    assert together.summaries[1] == alone.summaries[0]
+
+
+def test_a_diverging_lane_stops_alone() -> None:
+    """The literal disc (Eq. 9 as printed) diverges; its lane blows up, the others carry on."""
+    cases = [Params({"v": 1.0, "disc": "literal"}), CASES[0]]
+    st, pa = _lanes(cases)
+    run = E.run_lanes(st, pa, cases[0].dt, 10, 100_000, narrow=False)
+    assert run.summaries[0].regime == "blowup"
+    assert 0.0 < run.summaries[0].fail_time < 10.0
+    assert np.all(np.abs(run.final_state[0]) < E.MAX_ABS)
+    assert run.summaries[1].regime == "steady"
+
+
+@pytest.mark.parametrize(
+    ("amp", "frac", "regime"),
+    [(1e-6, 0.5, "steady"), (1e-3, 0.0, "oscillating"), (1e-3, STICK_FRACTION_MIN, "stick-slip")],
+)
+def test_regime_uses_the_analysis_thresholds(amp: float, frac: float, regime: str) -> None:
+    assert E.regime_of(amp, frac) == regime
+    assert STEADY_AMPLITUDE < 1e-3

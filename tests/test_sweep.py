@@ -1,0 +1,199 @@
+"""Sweeps: the critical speed found by continuation, the hysteresis, the 2-D map, and the
+same numbers whether the work runs serially, with prange or on a real Dask cluster (even
+when one of its workers is killed mid-sweep)."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import time
+
+import numpy as np
+import pytest
+
+from app import cli
+from model.params import ParamError, Params
+from model.sweep import SweepSpec, compare, make_jobs, parse_range, run_sweep
+
+V_C = 1.2445  # model.stability.critical_speed(Params()), asserted in tests/test_physics.py
+
+
+# --- the description -------------------------------------------------------------------
+def test_parse_range() -> None:
+    assert parse_range("2:0.5:4") == (2.0, 1.5, 1.0, 0.5)
+    assert parse_range("1.2") == (1.2,)
+    for bad in ("2:0.5", "a:b:3", "2:1:0"):
+        with pytest.raises(ParamError):
+            parse_range(bad)
+
+
+@pytest.mark.parametrize(
+    "kw",
+    [
+        {"direction": "sideways"},
+        {"speeds": (0.0, 1.0)},
+        {"param_key": "nonsense", "param_values": (1.0,)},
+        {"param_key": "delta", "param_values": (-1.0,)},
+        {"param_key": "dt", "param_values": (1e-4,)},
+        {"base": Params({"decel": -0.01})},
+    ],
+)
+def test_bad_sweeps_fail_at_the_boundary(kw: dict) -> None:
+    args = {"base": Params(), "speeds": (1.0, 2.0), **kw}
+    with pytest.raises(ParamError):
+        SweepSpec(**args)
+
+
+def test_jobs_cover_every_lane_once() -> None:
+    spec = SweepSpec(Params(), parse_range("2:0.5:7"), "independent", "delta", (12.0, 16.0))
+    jobs = make_jobs(spec, chunk_lanes=5)
+    lanes = [(lane.speeds[0], lane.value) for job in jobs for lane in job.lanes]
+    assert len(lanes) == len(set(lanes)) == 14
+    both = make_jobs(SweepSpec(Params(), (1.0, 2.0, 1.5), "both"), chunk_lanes=64)
+    (job,) = both
+    assert [lane.speeds for lane in job.lanes] == [(2.0, 1.5, 1.0), (1.0, 1.5, 2.0)]
+
+
+def test_cli_rejects_bad_input_with_exit_2(capsys) -> None:
+    assert cli.main(["sweep", "--v", "2:0.5"]) == 2
+    assert "START:STOP:N" in capsys.readouterr().err
+    assert cli.main(["sweep", "--v", "2:1:3", "--param", "bogus=1:2:2"]) == 2
+    assert cli.main(["sweep", "--v", "2:1:3", "--table", "x.txt"]) == 2
+
+
+# --- executors give the same numbers ------------------------------------------------------
+SMALL = SweepSpec(Params(), parse_range("0.6:2.0:24"), "independent", t_transient=10.0, t_record=10.0)
+
+
+@pytest.fixture(scope="module")
+def serial_small():
+    return run_sweep(SMALL, "serial", chunk_lanes=16)
+
+
+def test_serial_and_prange_are_identical(serial_small) -> None:
+    par = run_sweep(SMALL, "prange")
+    assert par.chunks == 1 and serial_small.chunks == 2
+    assert compare(serial_small.points, par.points)
+    assert {p.regime for p in par.points} >= {"stick-slip", "steady"}
+
+
+def test_continuation_chunking_does_not_change_numbers() -> None:
+    spec = SweepSpec(Params(), (1.4, 1.0, 0.8), "both", "delta", (13.0, 15.0), t_transient=5.0, t_record=5.0)
+    one = run_sweep(spec, "prange")
+    split = run_sweep(spec, "serial", chunk_lanes=1)
+    assert one.chunks == 1 and split.chunks == 4
+    assert compare(one.points, split.points)
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    from dask.distributed import Client, LocalCluster
+
+    lc = LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None)
+    client = Client(lc)
+    yield client
+    client.close()
+    lc.close()
+
+
+def test_dask_local_cluster_is_identical_to_serial(cluster, serial_small) -> None:
+    res = run_sweep(SMALL, "dask", client=cluster, chunk_lanes=16)
+    assert res.chunks == 2
+    assert compare(serial_small.points, res.points)
+
+
+def test_killing_a_worker_mid_sweep_loses_no_points(cluster) -> None:
+    spec = SweepSpec(Params(), parse_range("0.6:2.0:16"), "independent", "delta", (12.0, 14.5, 17.0, 20.0),
+                     t_transient=20.0, t_record=10.0)  # fmt: skip
+    reference = run_sweep(spec, "prange")  # also fills the numba cache the workers load
+    pids = cluster.run(os.getpid)
+    killed: list[int] = []
+
+    def kill_one(done: int, total: int) -> None:
+        if not killed and done < total:  # the first chunk is back, others are running
+            pid = next(iter(pids.values()))
+            os.kill(pid, signal.SIGKILL)
+            killed.append(pid)
+
+    res = run_sweep(spec, "dask", client=cluster, chunk_lanes=16, progress=kill_one)
+    assert killed, "no worker was killed: the sweep finished in one chunk"
+    time.sleep(0.5)
+    with pytest.raises(ProcessLookupError):
+        os.kill(killed[0], 0)
+    assert len(res.points) == spec.n_points == 64
+    assert compare(reference.points, res.points)
+
+
+# --- the physics ---------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def fig8_sweep():
+    """The paper's Fig. 8 protocol and its reverse: 2 -> 0.5 and back, 31 speeds, 2.5e6 steps each."""
+    return run_sweep(SweepSpec(Params(), parse_range("2:0.5:31"), "both"), "prange")
+
+
+@pytest.mark.slow
+def test_down_sweep_finds_the_linear_critical_speed(fig8_sweep) -> None:
+    v_c = fig8_sweep.linear_critical[None]
+    assert v_c == pytest.approx(V_C, abs=1e-3)
+    top = fig8_sweep.max_stick_slip_speed("down")
+    assert abs(top - v_c) <= 0.05
+    for p in fig8_sweep.for_direction("down"):
+        assert (p.regime == "stick-slip") == (p.v <= top)  # stick-slip below, none above
+        if p.v > v_c + 0.03:
+            assert p.regime == "steady"  # the relative equilibrium
+    assert abs(fig8_sweep.onset_speed("down") - v_c) <= 0.05
+
+
+@pytest.mark.slow
+def test_up_sweep_shows_the_hysteresis(fig8_sweep) -> None:
+    v_c = fig8_sweep.linear_critical[None]
+    up = fig8_sweep.max_stick_slip_speed("up")
+    assert up > v_c + 0.5  # the subcritical Hopf: stick-slip coexists with stable sliding
+    rows = [r for r in fig8_sweep.rows() if r["direction"] == "up" and r["regime"] == "stick-slip"]
+    assert max(r["v_minus_linear_critical"] for r in rows) == pytest.approx(up - v_c)
+    # the stick-slip cycle grows with speed while it lasts, and keeps its frequency
+    amps = [p.amplitude for p in fig8_sweep.for_direction("up")]
+    assert np.all(np.diff(amps) > 0)
+    at1 = next(p for p in fig8_sweep.for_direction("up") if p.v == 1.0)
+    assert at1.dominant_hz == pytest.approx(3.09, abs=0.03)
+
+
+@pytest.mark.slow
+def test_two_dimensional_map_follows_the_linear_critical_curve() -> None:
+    """v x preload: the onset of instability sits on the eigenvalue curve within the grid step."""
+    speeds = parse_range("1.6:0.8:17")
+    spec = SweepSpec(
+        Params(), speeds, "independent", "delta", (11.0, 14.5, 18.0), t_transient=50.0, t_record=50.0
+    )
+    res = run_sweep(spec, "prange")
+    step = abs(speeds[1] - speeds[0])
+    curve = [res.linear_critical[val] for val in spec.values]
+    assert np.all(np.diff(curve) > 0.05)  # more preload, more friction force: a higher critical speed
+    for val, v_c in zip(spec.values, curve, strict=True):
+        onset = res.onset_speed("independent", val)
+        assert v_c - step <= onset <= v_c, (val, onset, v_c)
+        assert all(p.regime == "steady" for p in res.for_direction("independent", val) if p.v > v_c + step)
+
+
+def test_cli_json_and_outputs(tmp_path, capsys) -> None:
+    argv = ["sweep", "--v", "2:0.6:3", "--direction", "both", "--t-transient", "10", "--t-record", "5",
+            "--executor", "prange", "--json", "--png", str(tmp_path / "f.png"),
+            "--table", str(tmp_path / "t.parquet"), "--out", str(tmp_path / "d.rrd")]  # fmt: skip
+    assert cli.main(argv) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["linear_critical_speed"] == pytest.approx(V_C, abs=1e-3)
+    assert set(out["directions"]) == {"down", "up"}
+    down = out["directions"]["down"]
+    assert len(down["points"]) == 3
+    assert down["max_stick_slip_speed"] == max(
+        (p["v"] for p in down["points"] if p["regime"] == "stick-slip"), default=None
+    )
+    import pyarrow.parquet as pq
+
+    assert pq.read_table(tmp_path / "t.parquet").num_rows == 6
+    assert (tmp_path / "f.png").stat().st_size > 10_000
+    from rerun.chunk import RrdReader
+
+    entities = {c.entity_path for c in RrdReader(tmp_path / "d.rrd").stream().to_chunks()}
+    assert "/fig8/down" in entities and "/critical/linear" in entities
