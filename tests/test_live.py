@@ -207,3 +207,34 @@ def test_cli_live_on_a_busy_port_exits_2_in_one_line() -> None:
         )
     assert r.returncode == 2
     assert f"port {port}" in r.stderr and "--port" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_cli_live_records_until_sigterm(tmp_path) -> None:
+    """`stickslip live --record FILE` leaves a complete recording when it is stopped."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from app import rrd
+    from tests.test_browser_rerun import free_port, wait_port
+
+    out = tmp_path / "live.rrd"
+    port = free_port()
+    exe = Path(sys.executable).parent / "stickslip"
+    proc = subprocess.Popen(
+        [str(exe), "live", "--port", str(port), "--rate", "20", "--record", str(out)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env={**os.environ, "RERUN_ANALYTICS": "0"},
+    )
+    wait_port(port, 60)
+    wait_for(lambda: out.exists() and out.stat().st_size > 200_000, 60)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 0, err
+    rec = rrd.read(out)
+    t, _ = rec.series("pads/upper/x")
+    assert rec.complete and t[-1] > 1.0
