@@ -21,6 +21,7 @@ from model import stability
 from model.analysis import dominant_frequency, stick_fraction
 from model.integrate import CH, N_CH
 from model.params import ParamError, Params
+from model.reduced import STATE_NAMES
 from model.simulate import BlowUp, Chunk, Result, make_simulator
 
 #: Wall time one iteration of the loop may spend integrating (keeps commands responsive).
@@ -88,8 +89,8 @@ class LiveSim:
         self._seq = 0
         self._verdict: dict[str, float | None] = {}
         self._verdict_key: tuple | None = None
-        self._new_sim()
-        self._snapshot = self._make_snapshot(0.0)
+        self.sim = None  # built (and its kernels compiled or loaded) in the simulation thread
+        self._snapshot = self._placeholder()
 
     # --- public API (any thread) ---------------------------------------------
     def post(self, kind: str, value: object = None) -> None:
@@ -117,7 +118,28 @@ class LiveSim:
         self._w_field = None
         self._anchor = None  # (wall time, sim time) of the rate clock
 
+    def _placeholder(self) -> Snapshot:
+        """The initial state before the kernels are ready (pure Python: no compilation here)."""
+        from model.simulate import initial_state
+
+        row = np.zeros(N_CH)
+        row[1 : 1 + len(STATE_NAMES)] = initial_state(self.params)[: len(STATE_NAMES)]
+        row[CH["v"]] = self.params.v
+        return Snapshot(
+            t=0.0,
+            row=row,
+            w_field=None,
+            playing=self.playing,
+            rate=self.rate,
+            params=self.params,
+            history=row[None, :],
+            stick_fraction=0.0,
+            dominant_hz=0.0,
+            message="starting: loading the numba kernels",
+        )
+
     def _loop(self) -> None:
+        self._new_sim()
         if self._record_path is not None:
             self._open_logger(self._record_path)
         last_rate_t, last_rate_steps = time.perf_counter(), 0
