@@ -1,0 +1,53 @@
+"""The CLI's JSON contracts: eig and run --sample-every 1."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from app import rrd
+
+BIN = Path(sys.executable).parent
+
+
+def run(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([str(BIN / "stickslip"), *args], capture_output=True, text=True, timeout=300)
+
+
+def test_eig_json() -> None:
+    r = run("eig", "--v", "1", "--json")
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    assert out["v"] == 1.0
+    re = [z["re"] for z in out["eigenvalues"]]
+    assert re == sorted(re, reverse=True) and len(re) == 14
+    assert out["eigenvalues"][0]["re"] == pytest.approx(0.22, abs=0.02)
+    assert out["eigenvalues"][0]["im"] == pytest.approx(19.58, abs=0.05)
+    assert out["critical_speed"] == pytest.approx(1.25, abs=0.03)
+    assert set(out["frequencies_hz"]) == {"x", "y", "phi"}
+
+
+def test_eig_table_and_a_bad_speed() -> None:
+    r = run("eig", "--v", "2")
+    assert r.returncode == 0 and "critical speed" in r.stdout and "stable" in r.stdout
+    bad = run("eig", "--v", "-1")
+    assert bad.returncode == 2 and "v must be in" in bad.stderr
+
+
+def test_run_can_log_every_step(tmp_path: Path) -> None:
+    out = tmp_path / "every.rrd"
+    r = run("run", "--t-end", "0.5", "--sample-every", "1", "--frame-rate", "20", "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    t, _ = rrd.read(out).series("pads/upper/x")
+    assert len(t) == 5001 and np.allclose(np.diff(t), 1e-4, atol=2e-9)
+
+
+@pytest.mark.parametrize("arg", [["--sample-every", "0"], ["--frame-rate", "-1"], ["--out", "x.txt"]])
+def test_run_refuses_bad_options_in_one_line(arg: list[str]) -> None:
+    r = run("run", "--t-end", "0.1", *arg)
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1
