@@ -19,3 +19,13 @@ def cached_run(v: float, t_end: float = 100.0, sample_every: int = 10, **kw: obj
 @pytest.fixture(scope="session")
 def params() -> Params:
     return Params()
+
+
+@pytest.fixture(scope="session", autouse=True)
+def warm_kernels() -> None:
+    """Compile the numba kernels once (cache=True writes them to disk), so that the
+    subprocesses the tests start (stickslip run/live) load them instead of compiling."""
+    simulate(Params(), t_end=0.01, sample_every=10)
+    from model.stability import analyse
+
+    analyse(Params(), 1.0)

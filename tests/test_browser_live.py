@@ -84,11 +84,12 @@ def test_live_scene_pause_and_speed_slider(live_app: str) -> None:
         assert grey.mean() > 0.02, f"no disc in {path}"
         assert len(sizes) >= 2 and sizes[1] > 300, f"fewer than two pads in {path}: blobs {sizes[:4]}"
 
-        # the simulation runs, and Pause stops its clock
+        # the simulation runs (once its kernels are loaded), and Pause stops its clock
         t1 = field(page, "sim time t")
-        time.sleep(2)
-        t2 = field(page, "sim time t")
-        assert t2 > t1
+        deadline = time.time() + 120
+        while time.time() < deadline and field(page, "sim time t") <= t1:
+            time.sleep(1)
+        assert field(page, "sim time t") > t1
         page.get_by_role("button", name="Pause").click()
         time.sleep(1.5)
         t3 = field(page, "sim time t")
