@@ -53,6 +53,9 @@ def register(sub: argparse._SubParsersAction, add_param_options) -> None:
         default="dask",
         help="dask (default: a local cluster, or --scheduler), prange (this process, all cores), serial",
     )
+    p.add_argument(
+        "--floquet", action="store_true", help="Floquet multipliers of each stick-slip cycle (tanh law)"
+    )
     p.add_argument("--out", metavar="FILE.rrd", help="Rerun recording of the diagram")
     p.add_argument("--table", metavar="FILE.csv|.parquet", help="the per-point table")
     p.add_argument("--png", metavar="FILE.png", help="the figure (Fig. 8 style, or the 2-D map)")
@@ -129,6 +132,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         raise CliError(f"--scheduler {args.scheduler}: cannot reach the cluster ({exc})") from None
     finally:
         bar.close()
+    if args.floquet:
+        result.add_floquet()
     if args.table:
         write_table(result, Path(args.table))
     if args.png:

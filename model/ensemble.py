@@ -660,6 +660,8 @@ class EnsembleRun:
     final_state: np.ndarray  # (n, 14)
     summaries: list[LaneSummary]
     fig8: list[np.ndarray]  # x_u at dx_u/dt = 0, time ordered, the last RING of the window
+    fig8_t: list[np.ndarray]  # their times
+    fig8_kind: list[np.ndarray]  # +1 at a maximum of x_u, -1 at a minimum
     steps: int  # RK4 steps per lane
 
 
@@ -715,8 +717,15 @@ def run_lanes(
     finally:
         set_num_threads(old_threads)
     summaries = summarize_lanes(acc[:, :n], ring[:, :n], dt, t_origin)
-    fig8 = [fig8_of(ring[:, j], int(acc[A_NSAMP, j]))[0] for j in range(n)]
-    return EnsembleRun(final_state=state[:, :n].T.copy(), summaries=summaries, fig8=fig8, steps=total)
+    samples = [fig8_of(ring[:, j], int(acc[A_NSAMP, j])) for j in range(n)]
+    return EnsembleRun(
+        final_state=state[:, :n].T.copy(),
+        summaries=summaries,
+        fig8=[x for x, _, _ in samples],
+        fig8_t=[t for _, t, _ in samples],
+        fig8_kind=[k for _, _, k in samples],
+        steps=total,
+    )
 
 
 __all__ = [

@@ -186,6 +186,7 @@ class PointResult:
     x_max: float
     fail_time: float
     fig8: np.ndarray = field(repr=False)  # x_u where dx_u/dt = 0 (the last samples of the window)
+    final_state: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(0))
 
 
 def run_job(
@@ -230,7 +231,7 @@ def run_job(
             out.append(
                 PointResult(
                     lane.direction, v, lane.value, k, s.regime, s.amplitude, s.stick_fraction, s.dominant_hz,
-                    s.growth_rate, s.x_min, s.x_max, s.fail_time, run.fig8[m],
+                    s.growth_rate, s.x_min, s.x_max, s.fail_time, run.fig8[m], run.final_state[m].copy(),
                 )
             )  # fmt: skip
             states[i] = run.final_state[m]
@@ -249,6 +250,16 @@ class SweepResult:
     executor: str
     wall_s: float
     chunks: int
+    #: (direction, v, value) -> largest nontrivial |Floquet multiplier| of the cycle there (`add_floquet`)
+    cycle_mu: dict[tuple, float] = field(default_factory=dict)
+
+    def add_floquet(self, t_settle: float = 30.0) -> None:
+        """Floquet multipliers (`model.floquet`) of every stick-slip point: is the cycle itself stable?"""
+        from model.floquet import cycle_multipliers
+
+        for i, f in cycle_multipliers(self.spec, self.points, t_settle).items():
+            p = self.points[i]
+            self.cycle_mu[(p.direction, p.v, p.value)] = f.max_modulus if f is not None else math.nan
 
     def for_direction(self, direction: str, value: float | None = None) -> list[PointResult]:
         return sorted(
@@ -261,7 +272,7 @@ class SweepResult:
         return max(vs) if vs else None
 
     def onset_speed(self, direction: str, value: float | None = None) -> float | None:
-        """The highest speed where the relative equilibrium is seen unstable: stick-slip, or growing.
+        """The highest speed where the relative equilibrium is seen unstable (`unstable`).
 
         On a down sweep this is the simulation's critical speed (the first grid speed
         below the linear one, where stick-slip may not have had time to build up).
@@ -292,13 +303,26 @@ class SweepResult:
                 unstable=unstable(p),
                 n_fig8=len(p.fig8),
             )
+            if self.cycle_mu:
+                mu = self.cycle_mu.get((p.direction, p.v, p.value))
+                row["floquet_max_modulus"] = mu
+                row["cycle_stable"] = None if mu is None or not math.isfinite(mu) else bool(mu < 1.0)
             out.append(row)
         return out
 
 
+#: A growth rate of x_u's amplitude above this (one e-fold per 1000 time units) counts as growing.
+GROWTH_MIN = 1e-3
+
+
 def unstable(p: PointResult) -> bool:
-    """Stick-slip, or an oscillation that still grows (the equilibrium has lost stability)."""
-    growing = p.regime == "oscillating" and math.isfinite(p.growth_rate) and p.growth_rate > 0.0
+    """Stick-slip, or a motion that still grows (the relative equilibrium has lost stability).
+
+    Tiny steady motions forced by the moving contact have growth rates near 0 of
+    either sign; GROWTH_MIN keeps them out.
+    """
+    rate = p.growth_rate
+    growing = p.regime in ("oscillating", "steady") and math.isfinite(rate) and rate > GROWTH_MIN
     return p.regime == "stick-slip" or growing
 
 

@@ -197,3 +197,18 @@ def test_cli_json_and_outputs(tmp_path, capsys) -> None:
 
     entities = {c.entity_path for c in RrdReader(tmp_path / "d.rrd").stream().to_chunks()}
     assert "/fig8/down" in entities and "/critical/linear" in entities
+
+
+# --- the cycle's own stability ----------------------------------------------------------
+def test_floquet_multipliers_of_the_stick_slip_cycle() -> None:
+    """At v = 1 the cycle is stable: one multiplier is 1 (the phase), all others inside the circle."""
+    from model.floquet import floquet
+    from model.simulate import simulate
+
+    p = Params({"v": 1.0})
+    start = simulate(p, t_end=30.0, keep_trace=False).final_state
+    f = floquet(p, 1.0, start)
+    assert abs(f.trivial - 1.0) < 1e-4
+    assert 1.0 / f.period == pytest.approx(3.09, abs=0.03)  # the stick-slip frequency
+    assert f.residual < 5e-2  # Newton stalls at ~1e-2: see model/floquet.py
+    assert f.stable and 0.9 < f.max_modulus < 1.0
