@@ -109,6 +109,11 @@ def continuation(quick: bool) -> list[tuple[str, float, int]]:
     return out
 
 
+def warm_up() -> None:
+    st, pa = lanes(16)
+    run_lanes(st, pa, Params().dt, 1, 1)
+
+
 def scaling(quick: bool) -> dict[str, float]:
     spec = SweepSpec(Params(), parse_range("2:0.5:64"), "independent", t_transient=10.0 if quick else 30.0,
                      t_record=10.0 if quick else 20.0)  # fmt: skip
@@ -126,11 +131,7 @@ def scaling(quick: bool) -> dict[str, float]:
             n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None
         ) as lc:
             with Client(lc) as client:
-                run_sweep(
-                    SweepSpec(Params(), (1.0,), "independent", t_transient=0.1, t_record=0.1),
-                    "dask",
-                    client=client,
-                )
+                client.run(warm_up)  # each worker loads the cached kernels before the clock starts
                 out[f"dask, {workers} worker(s)"] = run_sweep(
                     spec, "dask", client=client, chunk_lanes=16
                 ).wall_s
