@@ -17,8 +17,14 @@ the velocity, W_xx of the axial term by the square of the central first
 difference (``consistent``: the discrete (d/dt + v d/dx)^2 stays a perfect
 square, so the grid adds no divergence) or the compact 3-point stencil
 (``compact``: unstable on the grid for v > 2 sqrt(b)/dx, kept to show it).
-The point load is split between the nodes e, e+1 around sigma by linear
-weights (Fig. 3); W and W_x under the pads are read back with the same weights.
+The ``point`` contact splits the load between the nodes e, e+1 around sigma by
+linear weights (Fig. 3); W and W_x under the pads are read back with the same
+weights. The ``distributed`` contact spreads it uniformly over the pad length b
+(Table 1), as the paper's P = int (K_en/L) alpha db says: the superposition of
+Fig. 3's point splits over [sigma - b/2, sigma + b/2], so the node weights sum
+to 1, their first moment is sigma, and b -> 0 gives the point split back. W and
+W_x under the pad are read back as the same weighted averages, so the contact
+stiffness stays symmetric (`window_weight`).
 
 State layout (length 12 + 2p)::
 
@@ -49,6 +55,7 @@ W0 = N_PAD_STATE  # first beam node in the state
 PAD_FROM_REDUCED = (0, 1, 2, 3, 4, 5, 7, 8, 9, 10, 11, 12)
 FRAMES = {"paper": 1.0, "material": 0.0}
 STENCILS = {"consistent": 0.0, "compact": 1.0}
+CONTACTS = {"point": 0.0, "distributed": 1.0}
 #: RK4 is stable on the imaginary axis up to |omega dt| = 2 sqrt(2); keep a margin.
 RK4_LIMIT = 2.6
 
@@ -56,10 +63,10 @@ RK4_LIMIT = 2.6
 # fmt: off
 (
     B_P, B_DX, B_INV_DX, B_BEND, B_KAPPA, B_ETA1, B_AXIAL, B_COMPACT, B_LOAD, B_FRIC, B_L,
-    B_PADS, B_FORCE,
-) = range(N_PAR, N_PAR + 13)
+    B_PADS, B_FORCE, B_CONTACT, B_HALF, B_NWIN,
+) = range(N_PAR, N_PAR + 16)
 # fmt: on
-N_FPAR = N_PAR + 13
+N_FPAR = N_PAR + 16
 
 #: Hot kernels: compiled once, cached, not inlined at numba level (LLVM decides).
 HOT = njit(cache=True, error_model="numpy", fastmath=FAST)
@@ -75,16 +82,21 @@ def fd_pack(
     stencil: str = "consistent",
     coupled: bool = True,
     load: float = 0.0,
+    contact: str = "point",
 ) -> np.ndarray:
     """The pads' `pack` array followed by the FD beam's coefficients (Eqs. 3, 5).
 
     ``coupled=False`` freezes the pads and drops their forces; ``load`` is a constant
-    dimensionless point force added at sigma (Sec. 2.1's moving load on its own).
+    dimensionless force added at sigma (Sec. 2.1's moving load on its own).
+    ``contact`` is ``point`` (Fig. 3's split of a point load) or ``distributed``
+    (uniform over the pad length b, Eq. 2's P = int (K_en/L) alpha db).
     """
     if frame not in FRAMES:
         raise ParamError(f"frame={frame!r} is not allowed: frame must be one of {', '.join(FRAMES)}")
     if stencil not in STENCILS:
         raise ParamError(f"stencil={stencil!r} is not allowed: stencil must be one of {', '.join(STENCILS)}")
+    if contact not in CONTACTS:
+        raise ParamError(f"contact={contact!r} is not allowed: contact must be one of {', '.join(CONTACTS)}")
     g = params.groups
     p, l = int(params.p), params.l
     dx = l / p
@@ -102,6 +114,12 @@ def fd_pack(
     beam[B_L - N_PAR] = l
     beam[B_PADS - N_PAR] = 1.0 if coupled else 0.0
     beam[B_FORCE - N_PAR] = load
+    half = 0.5 * params.b / l  # half the pad length, dimensionless (x = X/L)
+    if contact == "distributed" and 2.0 * half + 3.0 * dx >= l:
+        raise ParamError(f"b={params.b:g} m: the pad must be shorter than the ring less three cells")
+    beam[B_CONTACT - N_PAR] = CONTACTS[contact]
+    beam[B_HALF - N_PAR] = half
+    beam[B_NWIN - N_PAR] = math.floor(2.0 * half / dx) + 3  # nodes a window can touch
     return np.concatenate([pack(params, v0, decel, t_ref, sigma_ref), beam])
 
 
@@ -144,6 +162,42 @@ def load_weights(sigma: float, dx: float, p: int) -> tuple[int, float]:
     if e < 0:
         e += p
     return e, theta
+
+
+@KERNEL
+def _hat_integral(u: float, dx: float) -> float:
+    """int_{-inf}^{u} of Fig. 3's hat max(0, 1 - |x|/dx): the share of a node in a load spread below u."""
+    if u <= -dx:
+        return 0.0
+    if u >= dx:
+        return dx
+    if u <= 0.0:
+        return 0.5 * (u + dx) * (u + dx) / dx
+    return dx - 0.5 * (dx - u) * (dx - u) / dx
+
+
+@KERNEL
+def window_start(sigma: float, dx: float, p: int, half: float) -> tuple[int, float]:
+    """First node j0 (mod p) a pad spread over [sigma - half, sigma + half] can touch, and
+    sigma's distance from that node (sigma - x_j0 in the unwrapped coordinate)."""
+    s = (sigma - half) / dx
+    f = math.floor(s)
+    j0 = int(f) % p
+    if j0 < 0:
+        j0 += p
+    return j0, (s - f) * dx + half
+
+
+@KERNEL
+def window_weight(u: float, half: float, dx: float) -> float:
+    """Weight of a node at distance u = sigma - x_j from the pad centre: the distributed contact.
+
+    A uniform load over [sigma - half, sigma + half] (the pad length b = 2 half), each
+    of its elements split onto the nodes by Fig. 3's linear rule: (1/2 half) int hat_j.
+    The weights sum to 1 and their first moment is sigma (linear interpolation is exact
+    for 1 and x); half -> 0 gives the point split (1 - theta, theta).
+    """
+    return (_hat_integral(u + half, dx) - _hat_integral(u - half, dx)) / (2.0 * half)
 
 
 @KERNEL
@@ -207,12 +261,26 @@ def fd_rhs(t: float, s: np.ndarray, par: np.ndarray, ds: np.ndarray):
     then W under the pads (13 floats, as the reduced model's `derivs`).
     """
     p = int(par[B_P])
+    dx = par[B_DX]
     v, vdot, sigma = disc_motion(t, par)
-    e, th = load_weights(sigma, par[B_DX], p)
+    distributed = par[B_CONTACT] == 1.0
+    e, th = load_weights(sigma, dx, p)
     e1, em1, e2 = wrap(e + 1, p), wrap(e - 1, p), wrap(e + 2, p)
-    w = (1.0 - th) * s[W0 + e] + th * s[W0 + e1]
-    # W_x under the pads: the nodal central differences, interpolated with the same weights
-    wx = ((1.0 - th) * (s[W0 + e1] - s[W0 + em1]) + th * (s[W0 + e2] - s[W0 + e])) * (0.5 * par[B_INV_DX])
+    j0, u0 = window_start(sigma, dx, p, par[B_HALF])
+    n_win = int(par[B_NWIN])
+    if distributed:
+        # W and W_x under the pad: window-weighted averages over the pad length
+        w, wx = 0.0, 0.0
+        for i in range(n_win):
+            j = wrap(j0 + i, p)
+            wgt = window_weight(u0 - i * dx, par[B_HALF], dx)
+            w += wgt * s[W0 + j]
+            wx += wgt * (s[W0 + wrap(j + 1, p)] - s[W0 + wrap(j - 1, p)])
+        wx *= 0.5 * par[B_INV_DX]
+    else:
+        w = (1.0 - th) * s[W0 + e] + th * s[W0 + e1]
+        # W_x under the pads: the nodal central differences, interpolated with the same weights
+        wx = ((1.0 - th) * (s[W0 + e1] - s[W0 + em1]) + th * (s[W0 + e2] - s[W0 + e])) * (0.5 * par[B_INV_DX])
     u = pad_rhs(s[0], s[2], s[4], s[6], s[8], s[10], 1.0, w, v, vdot, par)
     lo = pad_rhs(s[1], s[3], s[5], s[7], s[9], s[11], -1.0, w, v, vdot, par)
     pads = par[B_PADS]
@@ -230,11 +298,15 @@ def fd_rhs(t: float, s: np.ndarray, par: np.ndarray, ds: np.ndarray):
         ds[W0 + j] = s[W0 + p + j]
     a0, a1, a2, eta1, g1 = beam_coefficients(v, vdot, par)
     beam_accel(s[W0 : W0 + p], s[W0 + p : W0 + 2 * p], ds[W0 + p : W0 + 2 * p], a0, a1, a2, eta1, g1)
-    # Eq. (5)'s point load, per unit length: divided by dx, split (1 - theta, theta)
+    # Eq. (5)'s load, per unit length: divided by dx, split (1 - theta, theta) or over the pad
     pad_load = par[B_LOAD] * (u[3] + lo[3]) + par[B_FRIC] * (u[6] * u[9] + lo[6] * lo[9]) * wx
     q = (pads * pad_load + par[B_FORCE]) * par[B_INV_DX]
-    ds[W0 + p + e] += (1.0 - th) * q
-    ds[W0 + p + e1] += th * q
+    if distributed:
+        for i in range(n_win):
+            ds[W0 + p + wrap(j0 + i, p)] += window_weight(u0 - i * dx, par[B_HALF], dx) * q
+    else:
+        ds[W0 + p + e] += (1.0 - th) * q
+        ds[W0 + p + e1] += th * q
     return (
         u[5], u[6], u[7], u[8], u[9], 1.0 if u[10] else 0.0,
         lo[5], lo[6], lo[7], lo[8], lo[9], 1.0 if lo[10] else 0.0,
@@ -362,7 +434,11 @@ def resample(field_: np.ndarray, p_new: int) -> np.ndarray:
 
 
 class FDSimulator:
-    """A run of the FD model with `Simulator`'s interface (advance, set_params, brake, speed, row)."""
+    """A run of the FD model with `Simulator`'s interface (advance, set_params, brake, speed, row).
+
+    ``frame``, ``stencil`` and ``contact`` select the variants of Eq. (5) (module docstring);
+    ``coupled=False`` with ``load`` runs Sec. 2.1's moving load on its own.
+    """
 
     def __init__(
         self,
@@ -374,10 +450,12 @@ class FDSimulator:
         stencil: str = "consistent",
         coupled: bool = True,
         load: float = 0.0,
+        contact: str = "point",
     ) -> None:
         if sample_every < 1:
             raise ValueError("sample_every must be >= 1")
         self.frame, self.stencil, self.coupled, self.load = frame, stencil, coupled, load
+        self.contact = contact
         check_step(params, frame, stencil)
         self.params = params
         self.sample_every = int(sample_every)
@@ -407,7 +485,8 @@ class FDSimulator:
         return disc_motion(self.t, self.par)
 
     def _pack(self, params: Params, v0: float, decel: float, t_ref: float, sigma_ref: float) -> np.ndarray:
-        return fd_pack(params, v0, decel, t_ref, sigma_ref, self.frame, self.stencil, self.coupled, self.load)
+        variant = (self.frame, self.stencil, self.coupled, self.load, self.contact)
+        return fd_pack(params, v0, decel, t_ref, sigma_ref, *variant)
 
     def set_params(self, params: Params, restart_speed: bool = False) -> None:
         """Take new parameters from the next chunk on (as `Simulator.set_params`).
@@ -479,6 +558,7 @@ def rhs_array(t: float, s: np.ndarray, par: np.ndarray) -> np.ndarray:
 
 __all__ = [
     "CH",
+    "CONTACTS",
     "FRAMES",
     "N_PAD_STATE",
     "STENCILS",
@@ -495,4 +575,6 @@ __all__ = [
     "rhs_array",
     "rk4_chunk",
     "trial_shape",
+    "window_start",
+    "window_weight",
 ]

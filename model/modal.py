@@ -215,8 +215,12 @@ __all__ = [
     "BeamModes",
     "ModalReport",
     "beam_matrix",
+    "contact_weights",
     "continuum_frequencies",
     "energy_shares",
+    "follower_coefficient",
+    "follower_matrix",
+    "follower_rates",
     "grid_frequencies",
     "modal_coordinates",
     "modal_energy",
@@ -245,9 +249,10 @@ class CoupledModes:
     beam_fraction: np.ndarray  # share of each eigenvector's norm in W, W'
 
 
-def _frozen_par(params: Params, v: float, sigma: float, frame: str, stencil: str, friction_term: bool):
+def _frozen_par(params: Params, v: float, sigma: float, frame: str, stencil: str, friction_term: bool,
+                contact: str = "point") -> np.ndarray:  # fmt: skip
     par = fd_pack(params.with_(friction="sgn"), v0=v, decel=0.0, t_ref=0.0, sigma_ref=sigma,
-                  frame=frame, stencil=stencil)  # fmt: skip
+                  frame=frame, stencil=stencil, contact=contact)  # fmt: skip
     if not friction_term:
         from model.fd import B_FRIC
 
@@ -256,14 +261,15 @@ def _frozen_par(params: Params, v: float, sigma: float, frame: str, stencil: str
 
 
 def coupled_equilibrium(params: Params, v: float, sigma: float = 0.0, frame: str = "paper",
-                        stencil: str = "consistent", friction_term: bool = True) -> np.ndarray:  # fmt: skip
+                        stencil: str = "consistent", friction_term: bool = True,
+                        contact: str = "point") -> np.ndarray:  # fmt: skip
     """The FD model's relative equilibrium at speed v with the contact frozen at sigma."""
     from scipy import optimize
 
     from model.fd import N_PAD_STATE, rhs_array
 
     p = int(params.p)
-    par = _frozen_par(params, v, sigma, frame, stencil, friction_term)
+    par = _frozen_par(params, v, sigma, frame, stencil, friction_term, contact)
     npos = 6 + p
 
     def full(q: np.ndarray) -> np.ndarray:
@@ -285,16 +291,18 @@ def coupled_equilibrium(params: Params, v: float, sigma: float = 0.0, frame: str
 
 
 def coupled_modes(params: Params, v: float, sigma: float = 0.0, frame: str = "paper",
-                  stencil: str = "consistent", friction_term: bool = True) -> CoupledModes:  # fmt: skip
+                  stencil: str = "consistent", friction_term: bool = True,
+                  contact: str = "point") -> CoupledModes:  # fmt: skip
     """Eigenvalues of the coupled FD model (pads + beam) linearised at its relative equilibrium.
 
-    ``friction_term=False`` drops Eq. (5)'s eta6 sum F s W_x load (to show what it does).
+    ``friction_term=False`` drops Eq. (5)'s eta6 sum F s W_x load (to show what it does);
+    ``contact`` is the FD model's point or distributed (pad length b) contact.
     """
     from model.fd import N_PAD_STATE, rhs_array
 
     p = int(params.p)
-    par = _frozen_par(params, v, sigma, frame, stencil, friction_term)
-    s0 = coupled_equilibrium(params, v, sigma, frame, stencil, friction_term)
+    par = _frozen_par(params, v, sigma, frame, stencil, friction_term, contact)
+    s0 = coupled_equilibrium(params, v, sigma, frame, stencil, friction_term, contact)
     n = s0.size
     jac = np.zeros((n, n))
     for j in range(n):
@@ -309,3 +317,72 @@ def coupled_modes(params: Params, v: float, sigma: float = 0.0, frame: str = "pa
     w = vec[N_PAD_STATE : N_PAD_STATE + p, :]
     beam = np.linalg.norm(vec[N_PAD_STATE:, :], axis=0) / np.linalg.norm(vec, axis=0)
     return CoupledModes(v, sigma, s0, ev, vec, dominant_ring_mode(w), beam)
+
+
+# --- the friction-slope (follower) load of Eq. (5), mode by mode -----------------------
+def contact_weights(params: Params, sigma: float, contact: str = "point") -> tuple[np.ndarray, np.ndarray]:
+    """(nodes, weights) of the FD contact at sigma: Fig. 3's split or the pad-length window."""
+    from model.fd import B_HALF, B_NWIN, load_weights, window_start, window_weight
+
+    p, dx = int(params.p), params.l / int(params.p)
+    if contact == "point":
+        e, th = load_weights(sigma, dx, p)
+        return np.array([e, (e + 1) % p]), np.array([1.0 - th, th])
+    par = fd_pack(params, contact=contact)
+    half, n_win = par[B_HALF], int(par[B_NWIN])
+    j0, u0 = window_start(sigma, dx, p, half)
+    nodes = (j0 + np.arange(n_win)) % p
+    return nodes, np.array([window_weight(u0 - i * dx, half, dx) for i in range(n_win)])
+
+
+def follower_coefficient(params: Params, v: float, sigma: float = 0.0, frame: str = "paper",
+                         contact: str = "point") -> float:  # fmt: skip
+    """f = eta5 eta6 (F1 s1 + F2 s2) of Eq. (5) at the frozen relative equilibrium (`coupled_equilibrium`)."""
+    from model.fd import B_FRIC, fd_rhs
+
+    s0 = coupled_equilibrium(params, v, sigma, frame, contact=contact)
+    par = _frozen_par(params, v, sigma, frame, "consistent", True, contact)
+    aux = fd_rhs(0.0, s0, par, np.empty_like(s0))
+    return float(par[B_FRIC] * (aux[1] * aux[4] + aux[7] * aux[10]))
+
+
+def follower_matrix(params: Params, v: float, f: float, sigma: float = 0.0, frame: str = "paper",
+                    contact: str = "point") -> np.ndarray:  # fmt: skip
+    """`beam_matrix` plus Eq. (5)'s follower load f W_x(sigma) delta(x - sigma) alone (no pads).
+
+    The load vector is the contact weights / dx, the slope read back with the same
+    weights from the central differences, as `model.fd.fd_rhs` does.
+    """
+    p, dx = int(params.p), params.l / int(params.p)
+    a = beam_matrix(params, v, 0.0, frame)
+    nodes, wts = contact_weights(params, sigma, contact)
+    read = np.zeros(p)
+    for j, wgt in zip(nodes, wts, strict=True):
+        read[(j + 1) % p] += wgt / (2.0 * dx)
+        read[(j - 1) % p] -= wgt / (2.0 * dx)
+    load = np.zeros(p)
+    np.add.at(load, nodes, wts / dx)
+    a[p:, :p] += f * np.outer(load, read)
+    return a
+
+
+def follower_rates(params: Params, f: float, sigma: float = 0.0, contact: str = "point") -> np.ndarray:
+    """First-order growth rate of each ring mode n = 0 .. p/2 under Eq. (5)'s follower load.
+
+    For the pair e^{+-i k_n x} the load f W_x(sigma) delta(x - sigma) adds i eps_n to one
+    wave's stiffness and -i eps_n to the other's, eps_n = f s_n |w_n|^2 / L, where
+    s_n = sin(theta_n)/dx is the slope's symbol and w_n = sum_j w_j e^{i k_n x_j} the
+    contact's transform (1 for a point on a node, ~ sinc(k_n b/2) for the pad window).
+    Where the pair is split (the contact moves relative to the disc, or the gyroscopic
+    term splits it) each wave grows or decays at eps_n / (2 Omega_n): returned here. A
+    degenerate pair (contact at rest on the disc) gives a nilpotent block and no growth.
+    """
+    p, l = int(params.p), params.l
+    dx = l / p
+    n = mode_numbers(p)
+    nodes, wts = contact_weights(params, sigma, contact)
+    k = 2.0 * np.pi * n / l
+    transform = np.exp(1j * np.outer(k, nodes * dx)) @ wts
+    slope = np.sin(2.0 * np.pi * n / p) / dx
+    omega = np.sqrt(stiffness_eigenvalues(params))
+    return f * slope * np.abs(transform) ** 2 / (2.0 * l * omega)

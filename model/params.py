@@ -118,6 +118,12 @@ SPECS: dict[str, Spec] = {
         "FD axial W_xx stencil: consistent (square of the central difference) or compact (3-point)",
         choices=("consistent", "compact"),
     ),
+    "fd_contact": Spec(
+        "point",
+        "-",
+        "FD pad contact: point (Fig. 3's split at sigma) or distributed (uniform over the pad length b)",
+        choices=("point", "distributed"),
+    ),
     # --- operating point ---
     "v": Spec(1.0, "- (dimensionless speed)", "initial disc speed v0", lo=0.0, hi=50.0),
     "decel": Spec(0.0, "- (dimensionless)", "disc acceleration a-bar (negative brakes)", lo=-10.0, hi=0.0),

@@ -160,6 +160,7 @@ def make_simulator(
             sample_every=sample_every,
             frame=params.fd_frame,
             stencil=params.fd_stencil,
+            contact=params.fd_contact,
         )
     return Simulator(params, state=state, t=t, sample_every=sample_every)
 
