@@ -20,8 +20,11 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from tests.browser import browser_page  # noqa: E402
-from tests.test_browser_rerun import free_port, wait_port  # noqa: E402
+from tests.browser import (  # noqa: E402
+    browser_page,
+    free_port,
+    wait_port,
+)
 
 
 def main() -> None:
@@ -31,9 +34,22 @@ def main() -> None:
     args = ap.parse_args()
     port = free_port()
     exe = Path(sys.executable).parent / "stickslip"
-    proc = subprocess.Popen([str(exe), "live", "--port", str(port), "--rate", str(args.rate),
-                             "--duration", str(args.seconds + 15)], cwd=ROOT, stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, text=True)
+    proc = subprocess.Popen(
+        [
+            str(exe),
+            "live",
+            "--port",
+            str(port),
+            "--rate",
+            str(args.rate),
+            "--duration",
+            str(args.seconds + 15),
+        ],
+        cwd=ROOT,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
     wait_port(port, 60)
     with browser_page() as page:
         page.goto(f"http://127.0.0.1:{port}")
@@ -46,8 +62,10 @@ def main() -> None:
         raise SystemExit("no summary from stickslip live")
     t_sim, frames, wall = float(m.group(1)), int(m.group(2)), float(m.group(3))
     print(f"stickslip live at --rate {args.rate:g}, one headless Chromium client, {wall:.1f} s:")
-    print(f"  simulated {t_sim:.1f} time units = {t_sim / wall:.1f} time units per wall second "
-          f"({t_sim / wall / 1e-4 / 1e6:.2f} M RK4 steps/s at dt = 1e-4)")
+    print(
+        f"  simulated {t_sim:.1f} time units = {t_sim / wall:.1f} time units per wall second "
+        f"({t_sim / wall / 1e-4 / 1e6:.2f} M RK4 steps/s at dt = 1e-4)"
+    )
     print(f"  scene updates sent: {frames} = {frames / wall:.1f} per second (target 30)")
 
 

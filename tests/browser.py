@@ -7,7 +7,12 @@ missing browser skips the browser tests; in CI (CI=true) it fails them.
 from __future__ import annotations
 
 import os
+import signal
+import socket
+import subprocess
+import sys
 import tempfile
+import time
 from collections.abc import Iterator
 from contextlib import ExitStack, contextmanager
 from pathlib import Path
@@ -27,7 +32,8 @@ FLAGS = [
     "--use-angle=swiftshader",
     "--enable-unsafe-swiftshader",
 ]
-ARTIFACTS = Path(__file__).resolve().parents[1] / "test-artifacts"
+ROOT = Path(__file__).resolve().parents[1]
+ARTIFACTS = ROOT / "test-artifacts"
 
 
 def require_browser() -> None:
@@ -78,6 +84,80 @@ def save_screenshot(page: object, name: str) -> tuple[Path, np.ndarray]:
     png = page.screenshot(path=str(path))  # type: ignore[attr-defined]
     rgb = (image.imread(io.BytesIO(png), format="png")[:, :, :3] * 255).astype(np.uint8)
     return path, rgb
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def wait_port(port: int, timeout: float = 30.0) -> None:
+    deadline = time.time() + timeout
+    while time.time() < deadline:
+        with socket.socket() as s:
+            if s.connect_ex(("127.0.0.1", port)) == 0:
+                return
+        time.sleep(0.2)
+    raise TimeoutError(f"nothing listens on 127.0.0.1:{port}")
+
+
+@contextmanager
+def served(*args: str, timeout: float = 60.0) -> Iterator[str]:
+    """Run `stickslip ARGS --port P` in its own process group; yield its URL; stop it after."""
+    port = free_port()
+    exe = Path(sys.executable).parent / "stickslip"
+    with tempfile.TemporaryFile("w+") as log:
+        proc = subprocess.Popen(
+            [str(exe), *args, "--port", str(port)],
+            cwd=ROOT,
+            stdout=log,
+            stderr=subprocess.STDOUT,
+            text=True,
+            start_new_session=True,
+            env={**os.environ, "RERUN_ANALYTICS": "0"},
+        )
+        try:
+            try:
+                wait_port(port, timeout)
+            except TimeoutError:
+                log.seek(0)
+                raise TimeoutError(f"stickslip {args[0]} did not serve: {log.read()[-2000:]}") from None
+            yield f"http://127.0.0.1:{port}"
+        finally:
+            os.killpg(proc.pid, signal.SIGTERM)
+            proc.wait(timeout=30)
+
+
+def scene_masks(rgb: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(disc: lit grey, pads: saturated blue or red) pixel masks, robust to shading."""
+    c = rgb.astype(int)
+    r, g, b = c[..., 0], c[..., 1], c[..., 2]
+    grey = (np.ptp(c, axis=2) < 30) & (c.mean(axis=2) > 90) & (c.mean(axis=2) < 235)
+    blue = (b > r + 60) & (b > g + 20)
+    red = (r > g + 80) & (r > b + 80)
+    return grey, blue | red
+
+
+def scene_drawn(rgb: np.ndarray, min_pad_pixels: int = 300) -> tuple[float, int]:
+    """(fraction of disc-grey pixels, number of pad-coloured blobs) left of viser's GUI panel."""
+    from scipy import ndimage
+
+    grey, pad = scene_masks(rgb[:, : int(rgb.shape[1] * 0.72)])
+    labels, n = ndimage.label(pad)
+    sizes = np.asarray(ndimage.sum(pad, labels, range(1, n + 1))) if n else np.zeros(0)
+    return float(grey.mean()), int(np.sum(sizes > min_pad_pixels))
+
+
+def wait_for_scene(page: object, name: str, timeout: float = 60.0) -> tuple[Path, float, int]:
+    """Screenshots every 3 s until the disc and two pads are drawn (software WebGL is slow)."""
+    deadline = time.time() + timeout
+    while True:
+        time.sleep(3)
+        path, rgb = save_screenshot(page, name)
+        grey, pads = scene_drawn(rgb)
+        if (grey > 0.02 and pads >= 2) or time.time() > deadline:
+            return path, grey, pads
 
 
 def colour_fraction(rgb: np.ndarray, target: tuple[int, int, int], tol: int = 40) -> float:

@@ -2,19 +2,20 @@
 
 from __future__ import annotations
 
-import os
-import signal
-import subprocess
 import sys
 import time
 from pathlib import Path
 
-import numpy as np
 import pytest
-from scipy import ndimage
 
-from tests.browser import browser_page, browser_pages, require_browser, save_screenshot
-from tests.test_browser_rerun import free_port, wait_port
+from tests.browser import (
+    browser_page,
+    browser_pages,
+    require_browser,
+    save_screenshot,
+    served,
+    wait_for_scene,
+)
 
 BIN = Path(sys.executable).parent
 ROOT = Path(__file__).resolve().parents[1]
@@ -35,35 +36,11 @@ def field(page, label: str) -> float:
     return float(page.evaluate(READ_FIELD, label))
 
 
-def masks(rgb: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(disc: lit grey, pads: saturated blue or red) pixel masks, robust to shading."""
-    c = rgb.astype(int)
-    r, g, b = c[..., 0], c[..., 1], c[..., 2]
-    grey = (np.ptp(c, axis=2) < 30) & (c.mean(axis=2) > 90) & (c.mean(axis=2) < 235)
-    blue = (b > r + 60) & (b > g + 20)
-    red = (r > g + 80) & (r > b + 80)
-    return grey, blue | red
-
-
 @pytest.fixture
 def live_app():
     require_browser()
-    port = free_port()
-    proc = subprocess.Popen(
-        [str(BIN / "stickslip"), "live", "--port", str(port), "--rate", "1"],
-        cwd=ROOT,
-        env={**os.environ, "RERUN_ANALYTICS": "0"},
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        start_new_session=True,
-    )
-    try:
-        wait_port(port, 60)
-        yield f"http://127.0.0.1:{port}"
-    finally:
-        os.killpg(proc.pid, signal.SIGTERM)
-        proc.wait(timeout=30)
+    with served("live", "--rate", "1") as url:
+        yield url
 
 
 @pytest.mark.slow
@@ -71,18 +48,9 @@ def test_live_scene_pause_and_speed_slider(live_app: str) -> None:
     with browser_page(1400, 900) as page:
         page.goto(live_app)
         page.wait_for_selector("canvas", timeout=60_000)
-        deadline = time.time() + 60
-        while time.time() < deadline:  # software WebGL: the scene appears some seconds after the canvas
-            time.sleep(3)
-            path, rgb = save_screenshot(page, "live_scene")
-            scene = rgb[:, : int(rgb.shape[1] * 0.72)]  # left of the GUI panel
-            grey, pad = masks(scene)
-            blobs, n = ndimage.label(pad)
-            sizes = np.sort(ndimage.sum(pad, blobs, range(1, n + 1)))[::-1] if n else np.zeros(0)
-            if grey.mean() > 0.02 and len(sizes) >= 2 and sizes[1] > 300:
-                break
-        assert grey.mean() > 0.02, f"no disc in {path}"
-        assert len(sizes) >= 2 and sizes[1] > 300, f"fewer than two pads in {path}: blobs {sizes[:4]}"
+        path, grey, pads = wait_for_scene(page, "live_scene")
+        assert grey > 0.02, f"no disc in {path}"
+        assert pads >= 2, f"fewer than two pads in {path}"
 
         # the simulation runs (once its kernels are loaded), and Pause stops its clock
         t1 = field(page, "sim time t")

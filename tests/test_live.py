@@ -218,7 +218,7 @@ def test_cli_live_records_until_sigterm(tmp_path) -> None:
     from pathlib import Path
 
     from app import rrd
-    from tests.test_browser_rerun import free_port, wait_port
+    from tests.browser import free_port, wait_port
 
     out = tmp_path / "live.rrd"
     port = free_port()

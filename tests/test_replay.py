@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import os
-import signal
 import subprocess
 import sys
 import time
@@ -12,7 +10,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from scipy import ndimage
 
 from app import rrd
 from app.recorder import RerunLogger
@@ -20,9 +17,7 @@ from app.replay import Player, recorded_params, recorded_rows
 from model.integrate import CH
 from model.params import Params
 from model.simulate import simulate
-from tests.browser import browser_page, require_browser, save_screenshot
-from tests.test_browser_live import masks
-from tests.test_browser_rerun import free_port, wait_port
+from tests.browser import browser_page, require_browser, served, wait_for_scene
 
 BIN = Path(sys.executable).parent
 ROOT = Path(__file__).resolve().parents[1]
@@ -80,33 +75,10 @@ def test_replay_refuses_an_unreadable_file(tmp_path: Path) -> None:
 def test_replay_serves_the_scene(recording) -> None:
     require_browser()
     path, _ = recording
-    port = free_port()
-    proc = subprocess.Popen(
-        [str(BIN / "stickslip"), "replay", str(path), "--port", str(port)],
-        cwd=ROOT,
-        env={**os.environ, "RERUN_ANALYTICS": "0"},
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        start_new_session=True,
-    )
-    try:
-        wait_port(port, 60)
-        assert urllib.request.urlopen(f"http://127.0.0.1:{port}", timeout=10).status == 200
+    with served("replay", str(path)) as url:
+        assert urllib.request.urlopen(url, timeout=10).status == 200
         with browser_page(1400, 900) as page:
-            page.goto(f"http://127.0.0.1:{port}")
+            page.goto(url)
             page.wait_for_selector("canvas", timeout=60_000)
-            deadline, n_pads, grey = time.time() + 60, 0, 0.0
-            while time.time() < deadline:
-                time.sleep(3)
-                shot, rgb = save_screenshot(page, "replay_scene")
-                g, pad = masks(rgb[:, : int(rgb.shape[1] * 0.72)])
-                labels, n = ndimage.label(pad)
-                sizes = ndimage.sum(pad, labels, range(1, n + 1)) if n else np.zeros(0)
-                n_pads, grey = int(np.sum(np.asarray(sizes) > 300)), float(g.mean())
-                if grey > 0.02 and n_pads >= 2:
-                    break
-            assert grey > 0.02 and n_pads >= 2, f"scene not drawn in {shot}"
-    finally:
-        os.killpg(proc.pid, signal.SIGTERM)
-        proc.wait(timeout=30)
+            shot, grey, pads = wait_for_scene(page, "replay_scene")
+            assert grey > 0.02 and pads >= 2, f"scene not drawn in {shot}"
