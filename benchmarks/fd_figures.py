@@ -1,6 +1,7 @@
 """Figures and numbers of docs/fd.md: the FD disc of Section 2.1 against the reduced model.
 
-Run:  .venv/bin/python benchmarks/fd_figures.py      (about a minute on one core)
+Run:  .venv/bin/python benchmarks/fd_figures.py            (about 6 minutes on one core)
+      .venv/bin/python benchmarks/fd_figures.py --growth   (only fd_growth_vs_p.png, ~5 min)
 
 Writes docs/figures/fd_*.png and prints every number that docs/fd.md quotes.
 """
@@ -35,11 +36,23 @@ def refined(p: int, **kw: float | str) -> Params:
     return Params({"p": p, "k": K0 * P0 / p, **kw})
 
 
-def fd_run(prm: Params, t_end: float, frame: str = "paper", friction_term: bool = True, load_alone=False):
+def fd_run(
+    prm: Params,
+    t_end: float,
+    frame: str = "paper",
+    friction_term: bool = True,
+    load_alone: bool = False,
+    contact: str = "point",
+):
     """Rows (every 10 steps) and W, W' fields (every 100 steps) of an FD run."""
     f0 = prm.groups.eta5 * prm.k_en * prm.k_y * prm.delta / (prm.k_y + prm.k_en)
     sim = FDSimulator(
-        prm, sample_every=10, frame=frame, coupled=not load_alone, load=f0 if load_alone else 0.0
+        prm,
+        sample_every=10,
+        frame=frame,
+        coupled=not load_alone,
+        load=f0 if load_alone else 0.0,
+        contact=contact,
     )
     if not friction_term:
         sim.par[B_FRIC] = 0.0
@@ -219,8 +232,172 @@ def frequencies_table() -> None:
         print(f"   paper frame: |Omega - 2 k1| = 1.25 Hz needs k = {kk:.3g} N/m (Omega = {om:.2f})")
 
 
+# --- why the coupled disc grows: rate against p, point vs distributed contact --------------
+GROWTH_PS = (25, 50, 100, 200, 400)
+CASES = (("point", "paper"), ("point", "material"), ("distributed", "paper"), ("distributed", "material"))
+
+
+def coupled_growth(p: int, v: float, frame: str, contact: str, t_end: float = 150.0):
+    """Beam-energy growth rate over [100, 150] of the coupled FD run, its dominant mode and n = 1 share."""
+    prm = refined(p, v=v)
+    sim = FDSimulator(prm, sample_every=1000, frame=frame, contact=contact)
+    chunks = [sim.advance(100_000) for _ in range(round(t_end / prm.dt) // 100_000)]
+    t = np.concatenate([c["t"] for c in chunks])
+    k = t >= 100.0
+    w = np.concatenate([c.w_field for c in chunks])[k]
+    wd = np.concatenate([c.wd_field for c in chunks])[k]
+    return modal.modal_report(t[k], w, wd, sim.x_nodes, prm)
+
+
+def frozen_top(p: int, v: float, contact: str) -> tuple[float, int]:
+    """Largest Re of a beam eigenvalue of the coupled model, contact frozen (pad-fixed description)."""
+    cm = modal.coupled_modes(refined(p, v=v), v, 0.0, contact=contact)
+    beam = cm.beam_fraction > 0.9
+    i = int(np.argmax(np.where(beam, cm.eigenvalues.real, -np.inf)))
+    return float(cm.eigenvalues[i].real), int(cm.mode[i])
+
+
+def paper_frame_prediction(prm: Params, v: float, f: float, contact: str) -> tuple[float, int]:
+    """First-order amplitude growth of the paper-frame run: the follower pair split by the unconvected
+    damping (growth +-d) and by the grid's Doppler mismatch v (k - sin(theta)/dx) (frequency +-s)."""
+    p, dx, g = int(prm.p), prm.l / int(prm.p), prm.groups
+    n = modal.mode_numbers(p)
+    k = 2.0 * np.pi * n / prm.l
+    om = np.sqrt(modal.stiffness_eigenvalues(prm))
+    q = g.eta1 * v * k / (2.0 * om) + 1j * v * (k - np.sin(2.0 * np.pi * n / p) / dx)
+    e = modal.follower_rates(prm, f, contact=contact)
+    rate = np.abs(np.sqrt(q * q + 2.0 * e * q).real) - 0.5 * g.eta1
+    m = 1 + int(np.argmax(rate[1:]))
+    return float(rate[m]), m
+
+
+def fig_growth_vs_p() -> None:
+    print("\n## why the coupled disc grows: energy growth rate over [100, 150] against p (k p fixed)")
+    sims: dict[tuple[str, str, float], list[float]] = {}
+    for contact, frame in CASES:
+        for v in (1.0, 2.0):
+            rates = []
+            for p in GROWTH_PS:
+                rep = coupled_growth(p, v, frame, contact)
+                rates.append(rep.energy_growth_rate)
+                top = np.argsort(rep.shares)[::-1][:2]
+                print(
+                    f"{contact:11s} {frame:8s} v={v:g} p={p:3d}: energy rate {rep.energy_growth_rate:+.4f} "
+                    f"share(n=1) {rep.first_mode_share:.3f} top "
+                    + ", ".join(f"n{n} {rep.shares[n]:.2f}" for n in top)
+                )
+            sims[(contact, frame, v)] = rates
+            slope = np.polyfit(np.log(GROWTH_PS), np.log(np.maximum(rates, 1e-6)), 1)[0]
+            print(f"   fitted rate ~ p^{slope:+.2f}")
+    print("\nfrozen contact (modal.coupled_modes, pad-fixed): top beam eigenvalue Re (amplitude), mode")
+    frozen: dict[tuple[str, float], list[float]] = {}
+    for contact in ("point", "distributed"):
+        for v in (1.0, 2.0):
+            tops = [frozen_top(p, v, contact) for p in GROWTH_PS]
+            frozen[(contact, v)] = [r for r, _ in tops]
+            print(
+                f"{contact:11s} v={v:g}: "
+                + ", ".join(f"p={p} {r:+.4f} (n{n})" for p, (r, n) in zip(GROWTH_PS, tops, strict=True))
+            )
+    print(
+        "\nfirst order in the follower load, f = eta5 eta6 sum F s at the equilibrium (modal.follower_rates)"
+    )
+    per_mode = {}
+    for contact in ("point", "distributed"):
+        for v in (1.0, 2.0):
+            f = modal.follower_coefficient(Params({"v": v}), v, contact=contact)
+            prm = refined(400, v=v)
+            e = modal.follower_rates(prm, f, contact=contact)
+            half = 0.5 * prm.groups.eta1
+            m = 1 + int(np.argmax(e[1:]))
+            per_mode[(contact, v)] = e[:16]
+            preds = [
+                paper_frame_prediction(refined(p, v=v), v, f, contact) for p in (*GROWTH_PS, 1600, 10000)
+            ]
+            print(
+                f"{contact:11s} v={v:g}: f={f:.4f}; material frame e_n - eta1/2: "
+                f"max {e[m] - half:+.4f} at n={m} "
+                f"(energy {2 * (e[m] - half):+.4f}); n=1: {e[1] - half:+.4f}"
+            )
+            print(
+                "   paper frame (amplitude): "
+                + ", ".join(
+                    f"p={p} {r:+.3f} (n{n})"
+                    for p, (r, n) in zip((*GROWTH_PS, 1600, 10000), preds, strict=True)
+                )
+            )
+    fig, ax = plt.subplots(1, 3, figsize=(15, 4.4))
+    colors = {"point": "C3", "distributed": "C0"}
+    marks = {"paper": "o", "material": "s"}
+    for (contact, frame, v), rates in sims.items():
+        ax[0].plot(GROWTH_PS, rates, marks[frame] + ("-" if v == 2.0 else "--"), color=colors[contact],
+                   label=f"{contact}, {frame}, v={v:g}")  # fmt: skip
+    ax[0].axhline(0.0, color="k", lw=0.6)
+    ax[0].set_xscale("log")
+    ax[0].set_xlabel("p (nodes), k p fixed")
+    ax[0].set_ylabel("beam energy growth rate over t in [100, 150]")
+    ax[0].set_title("coupled runs: bounded, not a power of 1/dx")
+    ax[0].legend(fontsize=6, ncol=2)
+    for (contact, v), tops in frozen.items():
+        ax[1].plot(GROWTH_PS, tops, "o" + ("-" if v == 2.0 else "--"), color=colors[contact],
+                   label=f"{contact}, v={v:g}")  # fmt: skip
+    ax[1].axhline(0.0, color="k", lw=0.6)
+    ax[1].set_xscale("log")
+    ax[1].set_xlabel("p (nodes)")
+    ax[1].set_ylabel("largest Re of a beam eigenvalue (amplitude)")
+    ax[1].set_title("contact frozen (pad-fixed): distributed converges")
+    ax[1].legend(fontsize=7)
+    n = np.arange(16)
+    for (contact, v), e in per_mode.items():
+        ax[2].plot(
+            n[1:], e[1:], ("-" if v == 2.0 else "--"), color=colors[contact], label=f"{contact}, v={v:g}"
+        )
+    ax[2].axhline(0.5 * Params().groups.eta1, color="k", lw=0.6, ls=":", label="eta1 / 2 (damping)")
+    ax[2].set_xlabel("ring mode n")
+    ax[2].set_ylabel("f s_n |w_n|^2 / (2 L Omega_n)")
+    ax[2].set_title("first-order follower growth per mode (p = 400)")
+    ax[2].legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(OUT / "fd_growth_vs_p.png", dpi=110)
+    plt.close(fig)
+
+
+def distributed_numbers() -> None:
+    """The pads and the energy shares with the contact spread over the pad length b."""
+    print("\n## distributed contact (fd_contact = distributed), p = 50, paper frame")
+    for v in (1.0, 2.0):
+        red = simulate(Params({"v": v}), t_end=100.0, sample_every=10)
+        s_red = summarize(red["t"], red["x_u"], red["stick_u"], t_start=50.0)
+        rows, t, w, wd, sim = fd_run(Params({"v": v}), 150.0, contact="distributed")
+        for a, b in ((50.0, 100.0), (100.0, 150.0)):
+            s = pads(rows[(rows[:, 0] >= a) & (rows[:, 0] <= b)], a)
+            k = (t >= a) & (t <= b)
+            rep = modal.modal_report(t[k], w[k], wd[k], sim.x_nodes, sim.params)
+            print(
+                f"v={v:g} [{a:g}, {b:g}]: {s.regime} f={s.dominant_hz:.4f} amp={s.amplitude:.4g} "
+                f"stick={s.stick_fraction:.4f} (reduced [50, 100]: {s_red.regime} f={s_red.dominant_hz:.4f} "
+                f"amp={s_red.amplitude:.4g} stick={s_red.stick_fraction:.4f}); share(n=1) "
+                f"{rep.first_mode_share:.4f}, dominant n={rep.dominant_mode}, "
+                f"energy rate {rep.energy_growth_rate:+.4f}"
+            )
+    for v in (1.0, 2.0):
+        for frame in ("paper", "material"):
+            _, t, w, wd, sim = fd_run(
+                Params({"v": v}), 60.0, frame=frame, load_alone=True, contact="distributed"
+            )
+            k = t >= 30.0
+            rep = modal.modal_report(t[k], w[k], wd[k], sim.x_nodes, sim.params)
+            print(
+                f"load alone, distributed, v={v:g}, {frame}: share(n=1) {rep.first_mode_share:.3f}, "
+                f"dominant n={rep.dominant_mode}, energy rate {rep.energy_growth_rate:+.4f}"
+            )
+
+
 def main() -> None:
     OUT.mkdir(parents=True, exist_ok=True)
+    if "--growth" in sys.argv:
+        fig_growth_vs_p()
+        return
     print("# numbers for docs/fd.md (benchmarks/fd_figures.py)")
     frequencies_table()
     fig_frequencies()
@@ -319,6 +496,8 @@ def main() -> None:
                     )
     sel = t2 >= t2[-1] - 3.0
     fig_flutter(runs, (t2[sel], w2[sel], sim2.x_nodes))
+    distributed_numbers()
+    fig_growth_vs_p()
 
 
 if __name__ == "__main__":

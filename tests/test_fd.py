@@ -16,6 +16,8 @@ from model import modal, reduced
 from model.analysis import summarize
 from model.fd import (
     B_FRIC,
+    B_HALF,
+    B_NWIN,
     W0,
     FDChunk,
     FDSimulator,
@@ -26,9 +28,11 @@ from model.fd import (
     load_weights,
     rhs_array,
     trial_shape,
+    window_start,
+    window_weight,
 )
 from model.params import ParamError, Params
-from model.simulate import simulate
+from model.simulate import make_simulator, simulate
 from tests.conftest import cached_run
 
 P0 = 50  # the paper's grid
@@ -81,6 +85,51 @@ def test_linear_weights_reduce_to_case_2() -> None:
             e, th = (e + 1) % p, 0.0
         assert e == e_paper
         assert th == pytest.approx(i / big_c, abs=1e-9)
+
+
+@pytest.mark.parametrize("sigma", [0.0, 0.013, 0.5, 0.987, 3.4567, -0.2])
+@pytest.mark.parametrize("b", [0.10, 0.037])
+def test_distributed_contact_conserves_force_and_moment(sigma: float, b: float) -> None:
+    """Eq. (2)'s P = int (K_en/L) alpha db: the load spread uniformly over the pad length b,
+    each element split by Fig. 3's rule. Weights sum to 1, first moment sigma, span b + 2 dx."""
+    prm = Params({"b": b})
+    par = fd_pack(prm, contact="distributed")
+    dx, half = prm.l / prm.p, par[B_HALF]
+    j0, u0 = window_start(sigma, dx, prm.p, half)
+    w = np.array([window_weight(u0 - i * dx, half, dx) for i in range(int(par[B_NWIN]))])
+    x = (sigma - u0) + np.arange(w.size) * dx  # the nodes' unwrapped positions
+    assert w.sum() == pytest.approx(1.0, abs=1e-14)
+    assert w @ x == pytest.approx(sigma, abs=1e-12)
+    assert np.all(w >= 0.0) and np.all(w[np.abs(x - sigma) >= half + dx] == 0.0)
+    assert w.max() <= dx / b + 1e-12  # uniform: the interior nodes carry dx / b each
+    assert (round((sigma - u0) / dx) - j0) % prm.p == 0
+
+
+@pytest.mark.parametrize("sigma", [0.0, 0.013, 0.987])
+def test_distributed_contact_tends_to_the_point_split(sigma: float) -> None:
+    p, dx, half = 50, 0.02, 1e-6
+    e, th = load_weights(sigma, dx, p)
+    j0, u0 = window_start(sigma, dx, p, half)
+    w = {(j0 + i) % p: window_weight(u0 - i * dx, half, dx) for i in range(3)}
+    # the hat's curvature over the pad: O(b / dx) away from the point split
+    assert w.get(e, 0.0) == pytest.approx(1.0 - th, abs=half / dx)
+    assert w.get((e + 1) % p, 0.0) == pytest.approx(th, abs=half / dx)
+
+
+def test_fd_contact_is_a_params_key_through_the_one_entry_point() -> None:
+    sim = make_simulator(Params({"model": "fd", "fd_contact": "distributed"}))
+    assert sim.contact == "distributed"
+    assert make_simulator(Params({"model": "fd"})).contact == "point"  # the default: Sec. 2.1's split
+    with pytest.raises(ParamError, match="fd_contact"):
+        Params({"fd_contact": "line"})
+    # same pads and a flat disc: the distributed contact changes nothing but where the load goes
+    prm = Params({"v": 1.0})
+    flat = FDSimulator(prm).state
+    flat[W0 : W0 + prm.p] = -0.01
+    d_pt = rhs_array(0.3, flat, fd_pack(prm))
+    d_ds = rhs_array(0.3, flat, fd_pack(prm, contact="distributed"))
+    assert np.allclose(d_pt[:12], d_ds[:12], rtol=1e-12, atol=1e-12)
+    assert d_pt[W0 + prm.p :].sum() == pytest.approx(d_ds[W0 + prm.p :].sum(), rel=1e-9)
 
 
 # --- Eq. (9) is the FD beam projected onto Eq. (8) ----------------------------------
@@ -279,10 +328,17 @@ def test_state_layout_and_regridding() -> None:
 
 # --- the pads against the reduced model ----------------------------------------------------
 @functools.cache
-def fd_run(v: float, p: int = P0, t_end: float = 100.0, frame: str = "paper", friction_term: bool = True):
+def fd_run(
+    v: float,
+    p: int = P0,
+    t_end: float = 100.0,
+    frame: str = "paper",
+    friction_term: bool = True,
+    contact: str = "point",
+):
     """An FD run at speed v, sampled every 10 steps (rows) and every 100 steps (field)."""
     prm = refined(p, v=v)
-    sim = FDSimulator(prm, sample_every=10, frame=frame)
+    sim = FDSimulator(prm, sample_every=10, frame=frame, contact=contact)
     if not friction_term:
         sim.par[B_FRIC] = 0.0
     rows, fields, dfields = [], [], []
@@ -300,9 +356,10 @@ def summary(rows: np.ndarray, t_start: float):
     return summarize(rows[:, CH["t"]], rows[:, CH["x_u"]], rows[:, CH["stick_u"]], t_start=t_start)
 
 
-def test_fd_limit_cycle_at_v1_matches_the_reduced_model() -> None:
+@pytest.mark.parametrize("contact", ["point", "distributed"])
+def test_fd_limit_cycle_at_v1_matches_the_reduced_model(contact: str) -> None:
     """Frequency, amplitude of x1 and stick fraction within 2 % over t in [50, 100]."""
-    fd = summary(fd_run(1.0)[0], 50.0)
+    fd = summary(fd_run(1.0, contact=contact)[0], 50.0)
     r = cached_run(1.0)
     red = summarize(r["t"], r["x_u"], r["stick_u"], t_start=50.0)
     assert fd.regime == red.regime == "stick-slip"
@@ -319,9 +376,14 @@ def test_halving_dx_moves_the_limit_cycle_frequency_by_under_half_a_percent() ->
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=True, reason="the coupled FD disc flutters and drives the pads (docs/fd.md)")
-def test_fd_pads_settle_at_v2_like_the_reduced_model() -> None:
-    assert summary(fd_run(2.0)[0], 50.0).regime == "steady"
+@pytest.mark.xfail(
+    strict=True,
+    reason="the friction-slope follower load of Eq. (5) makes the coupled FD disc flutter (n = 4-6, "
+    "energy rate ~0.1-0.2) with a point or a distributed contact, and the disc drives the pads (docs/fd.md)",
+)
+@pytest.mark.parametrize("contact", ["point", "distributed"])
+def test_fd_pads_settle_at_v2_like_the_reduced_model(contact: str) -> None:
+    assert summary(fd_run(2.0, contact=contact)[0], 50.0).regime == "steady"
 
 
 @pytest.mark.slow
@@ -386,3 +448,94 @@ def test_the_friction_slope_load_makes_the_disc_flutter(v: float) -> None:
     beam = with_term.beam_fraction > 0.9
     assert with_term.eigenvalues[beam].real.max() > 0.1
     assert without.eigenvalues[without.beam_fraction > 0.9].real.max() < 0.035
+
+
+# --- why the coupled disc grows, pinned down (docs/fd.md) -------------------------------------
+def test_follower_load_growth_is_first_order_mode_by_mode() -> None:
+    """Beam + f W_x(sigma) delta(x - sigma) alone, no damping: each mode of the split pair grows at
+    f s_n |w_n|^2 / (2 L Omega_n) (`modal.follower_rates`), for a point and a distributed contact."""
+    prm = refined(100, v=2.0, c=0.0)
+    f = 1e-3
+    for contact in ("point", "distributed"):
+        ev, vec = np.linalg.eig(modal.follower_matrix(prm, 2.0, f, contact=contact))
+        n = modal.dominant_ring_mode(vec[: prm.p, :])
+        rates = modal.follower_rates(prm, f, contact=contact)
+        for m in range(1, 9):
+            assert ev[n == m].real.max() == pytest.approx(rates[m], rel=1e-3)
+
+
+def test_point_follower_rates_converge_and_peak_where_bending_meets_the_foundation() -> None:
+    """The point load is not ill-posed: s_n / Omega_n is bounded, largest where b k^4 = kappa,
+    and falls like 1/k above; the rates converge at second order in dx. The pad window cuts
+    the modes with k b/2 near pi (|w_n|^2 ~ sinc^2)."""
+    f = modal.follower_coefficient(Params({"v": 2.0}), 2.0)
+    rates = {p: modal.follower_rates(refined(p, v=2.0), f) for p in (100, 200, 400)}
+    prm = refined(400)
+    n_star = (prm.groups.kappa / (prm.h / prm.l) ** 2) ** 0.25 * prm.l / (2 * math.pi)
+    assert abs(int(np.argmax(rates[400])) - n_star) < 1.0
+    assert rates[400][100] < 0.25 * rates[400].max()
+    err = [np.max(np.abs(rates[p][1:11] - rates[400][1:11])) for p in (100, 200)]
+    assert math.log2(err[0] / err[1]) > 1.5
+    dist = modal.follower_rates(prm, f, contact="distributed")
+    assert dist[10] < 0.01 * rates[400][10]  # k b/2 = pi: the window averages the slope away
+    assert dist[1:4].min() > 0.7 * rates[400][1:4].min()
+
+
+def frozen_top(p: int, v: float, contact: str) -> tuple[float, int]:
+    cm = modal.coupled_modes(refined(p, v=v), v, 0.0, contact=contact)
+    beam = cm.beam_fraction > 0.9
+    i = int(np.argmax(np.where(beam, cm.eigenvalues.real, -np.inf)))
+    return float(cm.eigenvalues[i].real), int(cm.mode[i])
+
+
+def test_point_contact_frozen_growth_is_bounded_under_refinement() -> None:
+    """Contact frozen (pad-fixed): the top beam growth rate stays O(0.1-0.3) from p = 25 to 200,
+    no power of 1/dx; which mode carries it moves (near-crossings of the slow branches)."""
+    tops = [frozen_top(p, 2.0, "point")[0] for p in (25, 50, 100, 200)]
+    assert all(0.1 < r < 0.35 for r in tops)
+    assert max(tops) / min(tops) < 2.0
+
+
+def test_distributed_contact_frozen_growth_converges() -> None:
+    """With the load over the pad length the frozen growth is grid-converged (and still > 0)."""
+    (r100, _), (r200, n200) = frozen_top(100, 1.0, "distributed"), frozen_top(200, 1.0, "distributed")
+    assert r200 == pytest.approx(r100, rel=0.03)
+    assert r200 > 0.05 and n200 == 3
+    assert frozen_top(200, 2.0, "distributed")[0] < 0.6 * frozen_top(200, 2.0, "point")[0]
+
+
+@pytest.mark.slow
+def test_distributed_contact_frozen_growth_converges_at_v2() -> None:
+    (r200, n200), (r400, n400) = frozen_top(200, 2.0, "distributed"), frozen_top(400, 2.0, "distributed")
+    assert r400 == pytest.approx(r200, rel=0.01) and n200 == n400 == 3
+
+
+def growth(p: int, v: float, frame: str, contact: str) -> modal.ModalReport:
+    rows, w, wd, sim = fd_run(v, p=p, t_end=150.0, frame=frame, contact=contact)
+    t = rows[::10, 0]
+    keep = t >= 100.0
+    return modal.modal_report(t[keep], w[keep], wd[keep], sim.x_nodes, sim.params)
+
+
+@pytest.mark.slow
+def test_distributed_contact_material_frame_growth_is_grid_converged() -> None:
+    """Disc-fixed frame, pads moving: the n = 2 flutter rate is the same at p = 50, 100, 200
+    and below the first-order bound 2 max_n (e_n - eta1/2) of `modal.follower_rates`."""
+    reps = [growth(p, 1.0, "material", "distributed") for p in (50, 100, 200)]
+    rates = [r.energy_growth_rate for r in reps]
+    assert max(rates) / min(rates) < 1.05
+    assert all(r.dominant_mode == 2 and r.first_mode_share < 0.05 for r in reps)
+    f = modal.follower_coefficient(Params({"v": 1.0}), 1.0, contact="distributed")
+    bound = 2 * (
+        modal.follower_rates(refined(200), f, contact="distributed").max() - Params().groups.eta1 / 2
+    )
+    assert 0.5 * bound < rates[-1] < bound
+
+
+@pytest.mark.slow
+def test_point_contact_paper_frame_growth_does_not_fall_with_refinement() -> None:
+    """The open point of the earlier note, measured: paper frame, v = 2, rates 0.1-0.35 at
+    p = 50, 100, 200, carried by n = 4-7, never first mode."""
+    reps = [growth(p, 2.0, "paper", "point") for p in (50, 100, 200)]
+    assert all(0.1 < r.energy_growth_rate < 0.35 for r in reps)
+    assert all(4 <= r.dominant_mode <= 7 and r.first_mode_share < 0.02 for r in reps)
