@@ -287,8 +287,8 @@ def fig_growth_vs_p() -> None:
                     + ", ".join(f"n{n} {rep.shares[n]:.2f}" for n in top)
                 )
             sims[(contact, frame, v)] = rates
-            slope = np.polyfit(np.log(GROWTH_PS), np.log(np.maximum(rates, 1e-6)), 1)[0]
-            print(f"   fitted rate ~ p^{slope:+.2f}")
+            slope = np.polyfit(np.log(GROWTH_PS[1:]), np.log(np.maximum(rates[1:], 1e-6)), 1)[0]
+            print(f"   fitted over p >= 50: rate ~ p^{slope:+.2f}")
     print("\nfrozen contact (modal.coupled_modes, pad-fixed): top beam eigenvalue Re (amplitude), mode")
     frozen: dict[tuple[str, float], list[float]] = {}
     for contact in ("point", "distributed"):
@@ -334,6 +334,8 @@ def fig_growth_vs_p() -> None:
                    label=f"{contact}, {frame}, v={v:g}")  # fmt: skip
     ax[0].axhline(0.0, color="k", lw=0.6)
     ax[0].set_xscale("log")
+    ax[0].set_xticks(GROWTH_PS, [str(p) for p in GROWTH_PS])
+    ax[0].minorticks_off()
     ax[0].set_xlabel("p (nodes), k p fixed")
     ax[0].set_ylabel("beam energy growth rate over t in [100, 150]")
     ax[0].set_title("coupled runs: bounded, not a power of 1/dx")
@@ -343,6 +345,8 @@ def fig_growth_vs_p() -> None:
                    label=f"{contact}, v={v:g}")  # fmt: skip
     ax[1].axhline(0.0, color="k", lw=0.6)
     ax[1].set_xscale("log")
+    ax[1].set_xticks(GROWTH_PS, [str(p) for p in GROWTH_PS])
+    ax[1].minorticks_off()
     ax[1].set_xlabel("p (nodes)")
     ax[1].set_ylabel("largest Re of a beam eigenvalue (amplitude)")
     ax[1].set_title("contact frozen (pad-fixed): distributed converges")
@@ -380,6 +384,14 @@ def distributed_numbers() -> None:
                 f"{rep.first_mode_share:.4f}, dominant n={rep.dominant_mode}, "
                 f"energy rate {rep.energy_growth_rate:+.4f}"
             )
+    _, t, w, wd, sim = fd_run(Params({"v": 2.0}), 150.0, frame="material", contact="distributed")
+    for a, b in ((50.0, 100.0), (100.0, 150.0)):
+        k = (t >= a) & (t <= b)
+        rep = modal.modal_report(t[k], w[k], wd[k], sim.x_nodes, sim.params)
+        print(
+            f"coupled, distributed, v=2, material [{a:g}, {b:g}]: share(n=1) {rep.first_mode_share:.3f}, "
+            f"dominant n={rep.dominant_mode}, energy rate {rep.energy_growth_rate:+.4f}"
+        )
     for v in (1.0, 2.0):
         for frame in ("paper", "material"):
             _, t, w, wd, sim = fd_run(
@@ -391,6 +403,22 @@ def distributed_numbers() -> None:
                 f"load alone, distributed, v={v:g}, {frame}: share(n=1) {rep.first_mode_share:.3f}, "
                 f"dominant n={rep.dominant_mode}, energy rate {rep.energy_growth_rate:+.4f}"
             )
+
+
+def undamped_paper_frame() -> None:
+    """Paper frame, point contact, v = 2, with and without disc damping: the rate as p grows."""
+    print("\n## paper frame, point contact, v = 2: energy rate over [100, 150], c = 0 and c = 200")
+    for c in (0.0, 200.0):
+        for p in (*GROWTH_PS[1:], 800):
+            prm = refined(p, v=2.0, c=c, dt=5e-5 if p > 400 else 1e-4)
+            sim = FDSimulator(prm, sample_every=1000)
+            chunks = [sim.advance(100_000) for _ in range(round(150.0 / prm.dt) // 100_000)]
+            t = np.concatenate([ch["t"] for ch in chunks])
+            k = t >= 100.0
+            w = np.concatenate([ch.w_field for ch in chunks])[k]
+            wd = np.concatenate([ch.wd_field for ch in chunks])[k]
+            rep = modal.modal_report(t[k], w, wd, sim.x_nodes, prm)
+            print(f"c={c:g} p={p}: {rep.energy_growth_rate:+.4f} (n{rep.dominant_mode})")
 
 
 def main() -> None:
@@ -497,6 +525,7 @@ def main() -> None:
     sel = t2 >= t2[-1] - 3.0
     fig_flutter(runs, (t2[sel], w2[sel], sim2.x_nodes))
     distributed_numbers()
+    undamped_paper_frame()
     fig_growth_vs_p()
 
 
