@@ -102,6 +102,7 @@ def rk4_chunk(
     """
     s = as_tuple(state)
     rows = 0
+    countdown = every - step0 % every  # steps until the next row (no division in the loop)
     kin0 = kinematics(t_origin + step0 * dt, par)
     for n in range(n_steps):
         t = t_origin + (step0 + n) * dt
@@ -115,7 +116,9 @@ def rk4_chunk(
                 return n, rows, j + 1
         s = new
         kin0 = kin1
-        if (step0 + n + 1) % every == 0:
+        countdown -= 1
+        if countdown == 0:
+            countdown = every
             write_row(t_origin + (step0 + n + 1) * dt, s, par, out[rows])
             rows += 1
     for i in range(N_STATE):
