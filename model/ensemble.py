@@ -188,6 +188,15 @@ def sincos_poly(a: float) -> tuple[float, float]:
 
 
 @VEC
+def sincos_tilt(a: float) -> tuple[float, float]:
+    """`model.reduced.sincos_small`'s Taylor branch, branch-free: the pads' tilt is ~1e-4, far below 0.1."""
+    a2 = a * a
+    sn = a * (1.0 - a2 / 6.0 * (1.0 - a2 / 20.0 * (1.0 - a2 / 42.0 * (1.0 - a2 / 72.0))))
+    cs = 1.0 - a2 / 2.0 * (1.0 - a2 / 12.0 * (1.0 - a2 / 30.0 * (1.0 - a2 / 56.0 * (1.0 - a2 / 90.0))))
+    return sn, cs
+
+
+@VEC
 def sin_poly(a: float) -> float:
     return sincos_poly(a)[0]
 
@@ -256,13 +265,41 @@ def _generated(name: str, src: str):
 def _derivs_variant(poly: types_mod.ModuleType, mu):
     sign_slip = _rebuild(friction.sign_slip, math=poly)
     sign_value = _rebuild(friction.sign_value, sign_slip=sign_slip)
-    pad = _rebuild(reduced.pad_rhs, stribeck_mu=mu, sincos_small=sincos_poly, sign_value=sign_value)
+    pad = _rebuild(reduced.pad_rhs, stribeck_mu=mu, sincos_small=sincos_tilt, sign_value=sign_value)
     return _rebuild(reduced.derivs, pad_rhs=pad)
 
 
 derivs_vec = _derivs_variant(POLY, stribeck_mu_poly)
 derivs_fast = _derivs_variant(POLY_FAST, stribeck_mu_tustin)
 kinematics_vec = _rebuild(reduced.kinematics, math=POLY)
+
+_rk4_combine = _generated(
+    "rk4_combine",
+    "def rk4_combine(s, sixth, k1, k2, k3, k4):\n    return ("
+    + ", ".join(f"s[{r}] + sixth * (k1[{r}] + 2.0 * (k2[{r}] + k3[{r}]) + k4[{r}])" for r in range(N_STATE))
+    + ",)\n",
+)
+
+
+derivs_lane = derivs_fast  # rebound per variant below
+
+
+def rk4_lane(s, dt: float, par, kin0, kin_half, kin1):
+    """`model.integrate.rk4_step` of one lane (same arithmetic order), and the stick flag of pad u at s."""
+    half = 0.5 * dt
+    k1, aux = derivs_lane(s, par, kin0)
+    k2 = derivs_lane(reduced.axpy(s, half, k1), par, kin_half)[0]
+    k3 = derivs_lane(reduced.axpy(s, half, k2), par, kin_half)[0]
+    k4 = derivs_lane(reduced.axpy(s, dt, k3), par, kin1)[0]
+    return _rk4_combine(s, dt / 6.0, k1, k2, k3, k4), aux[5]
+
+
+rk4_lane_vec = VEC(
+    types_mod.FunctionType(rk4_lane.__code__, {**globals(), "derivs_lane": derivs_vec}, "rk4_lane_vec")
+)
+rk4_lane_fast = VEC(
+    types_mod.FunctionType(rk4_lane.__code__, {**globals(), "derivs_lane": derivs_fast}, "rk4_lane_fast")
+)
 
 
 # --- block kernels: BLOCK lanes in flat arrays, every lane loop vectorised -------------
@@ -332,19 +369,15 @@ def axpy_block(s: np.ndarray, h: float, k: np.ndarray, out: np.ndarray) -> None:
 
 
 def _rk4_block(s: np.ndarray, dt: float, par: np.ndarray, k0, kh, k1, d1, d2, d3, d4, tmp, new) -> None:
-    """One classical RK4 step of BLOCK lanes, in `model.integrate.rk4_step`'s arithmetic order."""
-    half = 0.5 * dt
-    derivs_block(s, par, k0, d1)
-    axpy_block(s, half, d1, tmp)
-    derivs_block(tmp, par, kh, d2)
-    axpy_block(s, half, d2, tmp)
-    derivs_block(tmp, par, kh, d3)
-    axpy_block(s, dt, d3, tmp)
-    derivs_block(tmp, par, k1, d4)
+    """One classical RK4 step of BLOCK lanes (`rk4_lane`, all four stages in one vectorised lane loop);
+    the stick flag of pad u at the step's start goes to row ROW_STUCK of d1."""
     _wide_vectors()
-    sixth = dt / 6.0
-    for q in range(N_STATE * BLOCK):
-        new[q] = s[q] + sixth * (d1[q] + 2.0 * (d2[q] + d3[q]) + d4[q])
+    for i in range(BLOCK):
+        n, stuck = rk4_lane_block(
+            _lane_state(s, i), dt, _lane_par(par, i), _lane_kin(k0, i), _lane_kin(kh, i), _lane_kin(k1, i)
+        )
+        _store_state(new, i, n)
+        d1[ROW_STUCK * BLOCK + i] = stuck
 
 
 def record_block(
@@ -458,8 +491,8 @@ _BLOCK_FUNCS = (
     ("derivs_block_fast", derivs_block_fast, {}),
     ("kinematics_block", kinematics_block, {}),
     ("axpy_block", axpy_block, {}),
-    ("rk4_block", _rk4_block, {}),
-    ("rk4_block_fast", _rk4_block, {"derivs_block": "derivs_block_fast"}),
+    ("rk4_block", _rk4_block, {"rk4_lane_block": "rk4_lane_vec"}),
+    ("rk4_block_fast", _rk4_block, {"rk4_lane_block": "rk4_lane_fast"}),
     ("record_block", record_block, {}),
     ("accept_block", accept_block, {}),
     ("advance_block", advance_block, {}),
@@ -475,6 +508,7 @@ def build_block_kernels(block: int) -> dict:
     return ns
 
 
+rk4_lane_block = rk4_lane_fast  # rebound per variant by the builder
 # module-level names of the wide kernels (the builder's namespace overrides them per width)
 (_lane_par, _lane_state, _lane_kin, _store_state, _store_kin, _inside, _select_state) = _helpers(
     BLOCK
