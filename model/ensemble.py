@@ -114,6 +114,20 @@ def exp_poly(x: float) -> float:
 
 
 @VEC
+def exp_neg_poly(x: float) -> float:
+    """e**x for x <= 0 (Eq. 6's Stribeck factor): 2**k e**r, Taylor to r**12; e**-40 (4e-18) below -40."""
+    xc = max(x, -40.0)
+    k = np.floor(xc * _INV_LN2 + 0.5)
+    r = (xc - k * _LN2_HI) - k * _LN2_LO
+    r2 = r * r
+    r4 = r2 * r2
+    a0, a1, a2, a3 = 1.0 + r, _E[2] + _E[3] * r, _E[4] + _E[5] * r, _E[6] + _E[7] * r
+    a4, a5, a6 = _E[8] + _E[9] * r, _E[10] + _E[11] * r, _E[12]
+    p = ((a0 + a1 * r2) + (a2 + a3 * r2) * r4) + ((a4 + a5 * r2) + a6 * r4) * (r4 * r4)  # Estrin
+    return p * _as_float((np.int64(k) + 1023) << 52)
+
+
+@VEC
 def expm1_poly(x: float) -> float:
     """e**x - 1 for x <= 0: Taylor to x**17 on (-ln 2, 0], exp_poly(x) - 1 beyond."""
     p = _E[17]
@@ -219,13 +233,13 @@ def stribeck_mu_poly(v_r: float, f_s: float, f_c: float, inv_v_s: float, expo: f
     """Eq. (6) as `model.friction.stribeck_mu`, with the polynomial exp and pow."""
     r = abs(v_r) * inv_v_s
     y = r if expo == 1.0 else pow_poly(r, expo)
-    return f_c + (f_s - f_c) * exp_poly(-y)
+    return f_c + (f_s - f_c) * exp_neg_poly(-y)
 
 
 @VEC
 def stribeck_mu_tustin(v_r: float, f_s: float, f_c: float, inv_v_s: float, expo: float) -> float:
     """Eq. (6) with delta = 1 (Tustin), the fast variant's: no pow to compute and throw away."""
-    return f_c + (f_s - f_c) * exp_poly(-(abs(v_r) * inv_v_s))
+    return f_c + (f_s - f_c) * exp_neg_poly(-(abs(v_r) * inv_v_s))
 
 
 @VEC
@@ -284,14 +298,17 @@ _rk4_combine = _generated(
 derivs_lane = derivs_fast  # rebound per variant below
 
 
-def rk4_lane(s, dt: float, par, kin0, kin_half, kin1):
-    """`model.integrate.rk4_step` of one lane (same arithmetic order), and the stick flag of pad u at s."""
+def rk4_lane(s, dt: float, par, kin0, t_half: float, t1: float):
+    """`model.integrate.rk4_step` of one lane (same arithmetic order) with the kinematics at t_half and t1;
+    returns the new state, the stick flag of pad u at s and the kinematics at t1."""
+    kin_half = kinematics_vec(t_half, par)
+    kin1 = kinematics_vec(t1, par)
     half = 0.5 * dt
     k1, aux = derivs_lane(s, par, kin0)
     k2 = derivs_lane(reduced.axpy(s, half, k1), par, kin_half)[0]
     k3 = derivs_lane(reduced.axpy(s, half, k2), par, kin_half)[0]
     k4 = derivs_lane(reduced.axpy(s, dt, k3), par, kin1)[0]
-    return _rk4_combine(s, dt / 6.0, k1, k2, k3, k4), aux[5]
+    return _rk4_combine(s, dt / 6.0, k1, k2, k3, k4), aux[5], kin1
 
 
 rk4_lane_vec = VEC(
@@ -368,15 +385,17 @@ def axpy_block(s: np.ndarray, h: float, k: np.ndarray, out: np.ndarray) -> None:
         out[q] = s[q] + h * k[q]
 
 
-def _rk4_block(s: np.ndarray, dt: float, par: np.ndarray, k0, kh, k1, d1, d2, d3, d4, tmp, new) -> None:
-    """One classical RK4 step of BLOCK lanes (`rk4_lane`, all four stages in one vectorised lane loop);
-    the stick flag of pad u at the step's start goes to row ROW_STUCK of d1."""
+def _rk4_block(s: np.ndarray, dt: float, par: np.ndarray, k0, t_half: float, t1: float, d1, new) -> None:
+    """One classical RK4 step of BLOCK lanes (`rk4_lane`: kinematics and all four stages in one
+    vectorised lane loop); the stick flag of pad u at the step's start goes to row ROW_STUCK of d1,
+    and k0 becomes the kinematics at t1."""
     _wide_vectors()
     for i in range(BLOCK):
-        n, stuck = rk4_lane_block(
-            _lane_state(s, i), dt, _lane_par(par, i), _lane_kin(k0, i), _lane_kin(kh, i), _lane_kin(k1, i)
+        n, stuck, kin1 = rk4_lane_block(
+            _lane_state(s, i), dt, _lane_par(par, i), _lane_kin(k0, i), t_half, t1
         )
         _store_state(new, i, n)
+        _store_kin(k0, i, kin1)
         d1[ROW_STUCK * BLOCK + i] = stuck
 
 
@@ -456,26 +475,17 @@ def advance_block(
         for r in range(N_ACC):
             loc[r * BLOCK + i] = acc[r, lo + i]
         general = general or par[LAW, lo + i] == TANH or par[EXPO, lo + i] != 1.0
-    k0, kh, k1 = np.empty(4 * BLOCK), np.empty(4 * BLOCK), np.empty(4 * BLOCK)
-    d1, d2, d3, d4 = (
-        np.empty(N_D * BLOCK),
-        np.empty(N_D * BLOCK),
-        np.empty(N_D * BLOCK),
-        np.empty(N_D * BLOCK),
-    )
-    tmp, new = np.empty(N_STATE * BLOCK), np.empty(N_STATE * BLOCK)
+    k0, d1, new = np.empty(4 * BLOCK), np.empty(N_D * BLOCK), np.empty(N_STATE * BLOCK)
     kinematics_block(t_origin + step0 * dt, p, k0)
     for n in range(n_steps):
         step = step0 + n
         t = t_origin + step * dt
-        kinematics_block(t + 0.5 * dt, p, kh)
-        kinematics_block(t_origin + (step + 1) * dt, p, k1)
+        t1 = t_origin + (step + 1) * dt
         if general:
-            rk4_block(s, dt, p, k0, kh, k1, d1, d2, d3, d4, tmp, new)
+            rk4_block(s, dt, p, k0, t + 0.5 * dt, t1, d1, new)
         else:
-            rk4_block_fast(s, dt, p, k0, kh, k1, d1, d2, d3, d4, tmp, new)
+            rk4_block_fast(s, dt, p, k0, t + 0.5 * dt, t1, d1, new)
         accept_block(s, new, loc, max_abs, step)
-        k0, k1 = k1, k0
         if step >= rec_step:
             record_block(s, d1, loc, t, dt, step < mid_step, ring, lo)
     for i in range(BLOCK):

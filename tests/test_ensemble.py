@@ -138,3 +138,14 @@ def test_a_diverging_lane_stops_alone() -> None:
 def test_regime_uses_the_analysis_thresholds(amp: float, frac: float, regime: str) -> None:
     assert E.regime_of(amp, frac) == regime
     assert STEADY_AMPLITUDE < 1e-3
+
+
+def test_stribeck_exp_is_accurate_on_the_negative_axis() -> None:
+    xs = np.random.default_rng(11).uniform(-40.0, 0.0, 20000)
+    got, want = _apply(E.exp_neg_poly, xs), np.exp(xs)
+    assert np.max(np.abs(got - want) / want) < 1e-15
+    assert _apply(E.exp_neg_poly, np.array([-1e3, -np.inf, 0.0])).tolist() == [
+        pytest.approx(np.exp(-40.0), rel=1e-15),
+        pytest.approx(np.exp(-40.0), rel=1e-15),
+        1.0,
+    ]
