@@ -42,13 +42,20 @@ def main() -> None:
             bare.append(time.perf_counter() - t0)
             out = Path(tmp) / f"r{i}.rrd"
             t0 = time.perf_counter()
-            simulate(p, t_end=args.t_end, sample_every=args.sample_every, keep_trace=False,
-                     observers=(RerunLogger(out, frame_rate=args.frame_rate),))
+            simulate(
+                p,
+                t_end=args.t_end,
+                sample_every=args.sample_every,
+                keep_trace=False,
+                observers=(RerunLogger(out, frame_rate=args.frame_rate),),
+            )
             recorded.append(time.perf_counter() - t0)
             size = out.stat().st_size
     b, r = min(bare), min(recorded)
-    print(f"run of {args.t_end:g} time units at v = 1 (sample every {args.sample_every} steps, "
-          f"{args.frame_rate:g} frames per time unit), best of {args.repeats}:")
+    print(
+        f"run of {args.t_end:g} time units at v = 1 (sample every {args.sample_every} steps, "
+        f"{args.frame_rate:g} frames per time unit), best of {args.repeats}:"
+    )
     print(f"  without logging  {b:.3f} s")
     print(f"  recorded         {r:.3f} s   = {r / b:.2f} x")
     print(f"  .rrd size        {size / 1e6:.1f} MB = {size / 1e6 / args.t_end:.2f} MB per time unit")
