@@ -319,7 +319,7 @@ rk4_lane_fast = VEC(
 )
 
 
-# --- block kernels: BLOCK lanes in flat arrays, every lane loop vectorised -------------
+# --- block kernels: BLOCK lanes in flat arrays, one vectorised lane loop per step -------
 def _helpers(block: int) -> dict:
     """Lane gather/scatter for flat block arrays (row r of lane i at r * block + i), as straight-line
     code, so every access is a unit-stride vector load at a constant offset."""
@@ -330,45 +330,22 @@ def _helpers(block: int) -> dict:
     def stores(n_rows: int) -> str:
         return "".join(f"    a[{r * block} + i] = v[{r}]\n" for r in range(n_rows))
 
-    inside = " & ".join(f"(abs(a[{r * block} + i]) < m)" for r in range(N_STATE))
-    select = "".join(
-        f"    a[{r * block} + i] = b[{r * block} + i] if ok else a[{r * block} + i]\n" for r in range(N_STATE)
-    )
+    inside = " & ".join(f"(abs(v[{r}]) < m)" for r in range(N_STATE))
+    choose = ", ".join(f"a[{r}] if ok else b[{r}]" for r in range(N_STATE))
     return {
         "_lane_par": _generated("lane_par", f"def lane_par(a, i):\n    return ({rows(N_PAR)},)\n"),
         "_lane_state": _generated("lane_state", f"def lane_state(a, i):\n    return ({rows(N_STATE)},)\n"),
         "_lane_kin": _generated("lane_kin", f"def lane_kin(a, i):\n    return ({rows(4)},)\n"),
         "_store_state": _generated("store_state", "def store_state(a, i, v):\n" + stores(N_STATE)),
         "_store_kin": _generated("store_kin", "def store_kin(a, i, v):\n" + stores(4)),
-        "_inside": _generated("inside", f"def inside(a, i, m):\n    return {inside}  # NaN fails too\n"),
-        "_select_state": _generated("select_state", "def select_state(a, b, i, ok):\n" + select),
+        "_inside": _generated("inside", f"def inside(v, m):\n    return {inside}  # NaN fails too\n"),
+        "_choose": _generated("choose", f"def choose(ok, a, b):\n    return ({choose},)\n"),
     }
 
 
-ROW_STUCK = N_STATE  # the extra row of a derivative block: the upper pad's stick flag
-N_D = N_STATE + 1
-
-
-def derivs_block(s: np.ndarray, par: np.ndarray, kin: np.ndarray, ds: np.ndarray) -> None:
-    """`derivs` (Eqs. 4a-f, 9) of BLOCK lanes: rows 0-13 of ds = ds/dt, row 14 = stick flag of pad u.
-
-    Flat block arrays (row r of lane i at r * BLOCK + i): s 14 rows, par N_PAR,
-    kin 4 (`kinematics`), ds 15. The loop over lanes is the one LLVM vectorises.
-    """
-    _wide_vectors()
-    for i in range(BLOCK):
-        d, aux = derivs_vec(_lane_state(s, i), _lane_par(par, i), _lane_kin(kin, i))
-        _store_state(ds, i, d)
-        ds[ROW_STUCK * BLOCK + i] = aux[5]
-
-
-def derivs_block_fast(s: np.ndarray, par: np.ndarray, kin: np.ndarray, ds: np.ndarray) -> None:
-    """`derivs_block` for lanes with the sgn or stick law and the Tustin exponent."""
-    _wide_vectors()
-    for i in range(BLOCK):
-        d, aux = derivs_fast(_lane_state(s, i), _lane_par(par, i), _lane_kin(kin, i))
-        _store_state(ds, i, d)
-        ds[ROW_STUCK * BLOCK + i] = aux[5]
+# rows of the crossing block written by `step_block`: flag, x_u and x_u' before the step
+C_FLAG, C_X0, C_XD0 = range(3)
+N_CROSS = 3
 
 
 def kinematics_block(t: float, par: np.ndarray, kin: np.ndarray) -> None:
@@ -378,76 +355,85 @@ def kinematics_block(t: float, par: np.ndarray, kin: np.ndarray) -> None:
         _store_kin(kin, i, kinematics_vec(t, _lane_par(par, i)))
 
 
-def axpy_block(s: np.ndarray, h: float, k: np.ndarray, out: np.ndarray) -> None:
-    """out = s + h k over the 14 state rows (the stage states of `rk4_step`)."""
-    _wide_vectors()
-    for q in range(N_STATE * BLOCK):
-        out[q] = s[q] + h * k[q]
-
-
-def _rk4_block(s: np.ndarray, dt: float, par: np.ndarray, k0, t_half: float, t1: float, d1, new) -> None:
-    """One classical RK4 step of BLOCK lanes (`rk4_lane`: kinematics and all four stages in one
-    vectorised lane loop); the stick flag of pad u at the step's start goes to row ROW_STUCK of d1,
-    and k0 becomes the kinematics at t1."""
-    _wide_vectors()
-    for i in range(BLOCK):
-        n, stuck, kin1 = rk4_lane_block(
-            _lane_state(s, i), dt, _lane_par(par, i), _lane_kin(k0, i), t_half, t1
-        )
-        _store_state(new, i, n)
-        _store_kin(k0, i, kin1)
-        d1[ROW_STUCK * BLOCK + i] = stuck
-
-
-def record_block(
+def step_block(
     s: np.ndarray,
-    d1: np.ndarray,
+    par: np.ndarray,
+    k0: np.ndarray,
     loc: np.ndarray,
-    t: float,
+    cross: np.ndarray,
     dt: float,
+    t_half: float,
+    t1: float,
+    max_abs: float,
+    step: int,
+    rec: bool,
     first_half: bool,
-    ring: np.ndarray,
-    lo: int,
-) -> None:
-    """After-transient statistics of one step for BLOCK lanes (rows of ``loc`` as ``acc``)."""
+) -> int:
+    """One RK4 step of BLOCK lanes in one vectorised lane loop: `rk4_lane` (kinematics and
+    the four stages), the acceptance and, if ``rec``, the statistics (rows of ``loc`` as ``acc``).
+
+    A lane takes its new state if it is finite and inside (-max_abs, max_abs); otherwise it
+    keeps its last good state and stops. k0 (kinematics at t) becomes those at t1. While
+    recording: min/max of x_u over the window and the current half of it, the stick time of
+    pad u (its state at the step's start), and in ``cross`` the lanes whose x_u' changed sign,
+    with x_u and x_u' before the step (`sample_block` interpolates those). Returns how many.
+    """
     _wide_vectors()
-    xmin_h = A_XMIN1 if first_half else A_XMIN2
-    xmax_h = A_XMAX1 if first_half else A_XMAX2
-    for i in range(BLOCK):  # vectorised: min/max, stick time
-        live = loc[A_ALIVE * BLOCK + i] == 1.0
-        x = s[i]
-        loc[A_XMIN * BLOCK + i] = min(loc[A_XMIN * BLOCK + i], x) if live else loc[A_XMIN * BLOCK + i]
-        loc[A_XMAX * BLOCK + i] = max(loc[A_XMAX * BLOCK + i], x) if live else loc[A_XMAX * BLOCK + i]
-        loc[xmin_h * BLOCK + i] = min(loc[xmin_h * BLOCK + i], x) if live else loc[xmin_h * BLOCK + i]
-        loc[xmax_h * BLOCK + i] = max(loc[xmax_h * BLOCK + i], x) if live else loc[xmax_h * BLOCK + i]
-        loc[A_STICK * BLOCK + i] += d1[ROW_STUCK * BLOCK + i] if live else 0.0
+    rec1 = rec and first_half
+    rec2 = rec and not first_half
+    step_f = float(step)
+    n_cross = 0
+    for i in range(BLOCK):
+        s0 = _lane_state(s, i)
+        new, stuck, kin1 = rk4_lane_block(s0, dt, _lane_par(par, i), _lane_kin(k0, i), t_half, t1)
+        alive = loc[A_ALIVE * BLOCK + i] == 1.0
+        ok = alive & _inside(new, max_abs)
+        s1 = _choose(ok, new, s0)
+        _store_state(s, i, s1)
+        _store_kin(k0, i, kin1)
+        loc[A_ALIVE * BLOCK + i] = 1.0 if ok else 0.0
+        fail = loc[A_FAIL_STEP * BLOCK + i]
+        loc[A_FAIL_STEP * BLOCK + i] = step_f if alive != ok else fail
+        live, live1, live2 = ok & rec, ok & rec1, ok & rec2
+        x, xd = s1[0], s1[7]
+        lo, hi = loc[A_XMIN * BLOCK + i], loc[A_XMAX * BLOCK + i]
+        loc[A_XMIN * BLOCK + i] = min(lo, x) if live else lo
+        loc[A_XMAX * BLOCK + i] = max(hi, x) if live else hi
+        lo, hi = loc[A_XMIN1 * BLOCK + i], loc[A_XMAX1 * BLOCK + i]
+        loc[A_XMIN1 * BLOCK + i] = min(lo, x) if live1 else lo
+        loc[A_XMAX1 * BLOCK + i] = max(hi, x) if live1 else hi
+        lo, hi = loc[A_XMIN2 * BLOCK + i], loc[A_XMAX2 * BLOCK + i]
+        loc[A_XMIN2 * BLOCK + i] = min(lo, x) if live2 else lo
+        loc[A_XMAX2 * BLOCK + i] = max(hi, x) if live2 else hi
+        loc[A_STICK * BLOCK + i] += stuck if live else 0.0
+        x0, xd0, n_rec = loc[A_PREV_X * BLOCK + i], loc[A_PREV_XD * BLOCK + i], loc[A_NREC * BLOCK + i]
+        crossed = live & (n_rec > 0.0) & (xd0 * xd < 0.0)
+        cross[C_FLAG * BLOCK + i] = 1.0 if crossed else 0.0
+        cross[C_X0 * BLOCK + i] = x0
+        cross[C_XD0 * BLOCK + i] = xd0
+        n_cross += 1 if crossed else 0
+        loc[A_PREV_X * BLOCK + i] = x if rec else x0
+        loc[A_PREV_XD * BLOCK + i] = xd if rec else xd0
+        loc[A_NREC * BLOCK + i] = n_rec + 1.0 if live else n_rec
+    return n_cross
+
+
+def sample_block(
+    s: np.ndarray, cross: np.ndarray, loc: np.ndarray, t: float, dt: float, ring: np.ndarray, lo: int
+) -> None:
+    """Fig. 8: x_u where dx_u/dt = 0, interpolated in the step [t, t + dt], for the lanes
+    `step_block` flagged (rare, scalar), into the ring of the last RING samples."""
     cap = ring.shape[2]
-    for i in range(BLOCK):  # Fig. 8: x where dx/dt = 0, interpolated (rare, scalar)
-        xd0, xd = loc[A_PREV_XD * BLOCK + i], s[7 * BLOCK + i]
-        if loc[A_ALIVE * BLOCK + i] == 1.0 and loc[A_NREC * BLOCK + i] > 0.0 and xd0 * xd < 0.0:
+    for i in range(BLOCK):
+        if cross[C_FLAG * BLOCK + i] == 1.0:
+            xd0, xd = cross[C_XD0 * BLOCK + i], s[7 * BLOCK + i]
             w = xd0 / (xd0 - xd)
-            x0 = loc[A_PREV_X * BLOCK + i]
+            x0 = cross[C_X0 * BLOCK + i]
             k = int(loc[A_NSAMP * BLOCK + i]) % cap
             ring[0, lo + i, k] = x0 + w * (s[i] - x0)
             ring[1, lo + i, k] = t + w * dt
             ring[2, lo + i, k] = 1.0 if xd0 > 0.0 else -1.0
             loc[A_NSAMP * BLOCK + i] += 1.0
-    for i in range(BLOCK):
-        live = loc[A_ALIVE * BLOCK + i] == 1.0
-        loc[A_PREV_X * BLOCK + i] = s[i]
-        loc[A_PREV_XD * BLOCK + i] = s[7 * BLOCK + i]
-        loc[A_NREC * BLOCK + i] += 1.0 if live else 0.0
-
-
-def accept_block(s: np.ndarray, new: np.ndarray, loc: np.ndarray, max_abs: float, step: int) -> None:
-    """s = new for the lanes whose new state is finite and inside (-max_abs, max_abs); stop the others."""
-    _wide_vectors()
-    for i in range(BLOCK):  # vectorised
-        alive = loc[A_ALIVE * BLOCK + i] == 1.0
-        ok = alive & _inside(new, i, max_abs)
-        _select_state(s, new, i, ok)
-        loc[A_ALIVE * BLOCK + i] = 1.0 if ok else 0.0
-        loc[A_FAIL_STEP * BLOCK + i] = step if (alive and not ok) else loc[A_FAIL_STEP * BLOCK + i]
 
 
 def advance_block(
@@ -475,19 +461,19 @@ def advance_block(
         for r in range(N_ACC):
             loc[r * BLOCK + i] = acc[r, lo + i]
         general = general or par[LAW, lo + i] == TANH or par[EXPO, lo + i] != 1.0
-    k0, d1, new = np.empty(4 * BLOCK), np.empty(N_D * BLOCK), np.empty(N_STATE * BLOCK)
+    k0, cross = np.empty(4 * BLOCK), np.empty(N_CROSS * BLOCK)
     kinematics_block(t_origin + step0 * dt, p, k0)
     for n in range(n_steps):
         step = step0 + n
         t = t_origin + step * dt
         t1 = t_origin + (step + 1) * dt
+        rec, first = step >= rec_step, step < mid_step
         if general:
-            rk4_block(s, dt, p, k0, t + 0.5 * dt, t1, d1, new)
+            n_cross = step_block(s, p, k0, loc, cross, dt, t + 0.5 * dt, t1, max_abs, step, rec, first)
         else:
-            rk4_block_fast(s, dt, p, k0, t + 0.5 * dt, t1, d1, new)
-        accept_block(s, new, loc, max_abs, step)
-        if step >= rec_step:
-            record_block(s, d1, loc, t, dt, step < mid_step, ring, lo)
+            n_cross = step_block_fast(s, p, k0, loc, cross, dt, t + 0.5 * dt, t1, max_abs, step, rec, first)
+        if n_cross > 0:
+            sample_block(s, cross, loc, t, dt, ring, lo)
     for i in range(BLOCK):
         for r in range(N_STATE):
             state[r, lo + i] = s[r * BLOCK + i]
@@ -497,14 +483,10 @@ def advance_block(
 
 _NOCACHE = {"error_model": "numpy", "fastmath": FAST}  # compiled into the cached kernels that call them
 _BLOCK_FUNCS = (
-    ("derivs_block", derivs_block, {}),
-    ("derivs_block_fast", derivs_block_fast, {}),
     ("kinematics_block", kinematics_block, {}),
-    ("axpy_block", axpy_block, {}),
-    ("rk4_block", _rk4_block, {"rk4_lane_block": "rk4_lane_vec"}),
-    ("rk4_block_fast", _rk4_block, {"rk4_lane_block": "rk4_lane_fast"}),
-    ("record_block", record_block, {}),
-    ("accept_block", accept_block, {}),
+    ("step_block", step_block, {"rk4_lane_block": "rk4_lane_vec"}),
+    ("step_block_fast", step_block, {"rk4_lane_block": "rk4_lane_fast"}),
+    ("sample_block", sample_block, {}),
     ("advance_block", advance_block, {}),
 )
 
@@ -519,12 +501,10 @@ def build_block_kernels(block: int) -> dict:
 
 
 rk4_lane_block = rk4_lane_fast  # rebound per variant by the builder
+step_block_fast = step_block  # the builder's namespace names both variants
 # module-level names of the wide kernels (the builder's namespace overrides them per width)
-(_lane_par, _lane_state, _lane_kin, _store_state, _store_kin, _inside, _select_state) = _helpers(
-    BLOCK
-).values()
+(_lane_par, _lane_state, _lane_kin, _store_state, _store_kin, _inside, _choose) = _helpers(BLOCK).values()
 WIDE = build_block_kernels(BLOCK)
-rk4_block, rk4_block_fast = WIDE["rk4_block"], WIDE["rk4_block_fast"]
 _advance_wide = WIDE["advance_block"]
 
 
