@@ -86,6 +86,7 @@ def _wide_vectors(typingctx):
 
 _LN2_HI, _LN2_LO = 6.93147180369123816490e-01, 1.90821492927058770002e-10  # fdlibm's split of ln 2
 _INV_LN2 = 1.0 / math.log(2.0)
+_SHIFTER = 1.5 * 2.0**52  # x + _SHIFTER - _SHIFTER rounds x to an integer (|x| < 2**51)
 # pi/2 in three 33-bit parts (fdlibm): k * part is exact for |k| < 2**20
 _PIO2_1, _PIO2_2, _PIO2_3 = 1.57079632673412561417e00, 6.07710050630396597660e-11, 2.02226624871116645580e-21
 _TWO_OVER_PI = 2.0 / math.pi
@@ -115,16 +116,18 @@ def exp_poly(x: float) -> float:
 
 @VEC
 def exp_neg_poly(x: float) -> float:
-    """e**x for x <= 0 (Eq. 6's Stribeck factor): 2**k e**r, Taylor to r**12; e**-40 (4e-18) below -40."""
+    """e**x for x <= 0 (Eq. 6's Stribeck factor): 2**k e**r with k rounded by the 1.5 * 2**52
+    shifter (no floor, no float-to-int conversion), Taylor to r**12; e**-40 (4e-18) below -40."""
     xc = max(x, -40.0)
-    k = np.floor(xc * _INV_LN2 + 0.5)
+    t = xc * _INV_LN2 + _SHIFTER  # the nearest integer k to xc / ln 2 sits in t's low mantissa bits
+    k = t - _SHIFTER
     r = (xc - k * _LN2_HI) - k * _LN2_LO
     r2 = r * r
     r4 = r2 * r2
     a0, a1, a2, a3 = 1.0 + r, _E[2] + _E[3] * r, _E[4] + _E[5] * r, _E[6] + _E[7] * r
     a4, a5, a6 = _E[8] + _E[9] * r, _E[10] + _E[11] * r, _E[12]
     p = ((a0 + a1 * r2) + (a2 + a3 * r2) * r4) + ((a4 + a5 * r2) + a6 * r4) * (r4 * r4)  # Estrin
-    return p * _as_float((np.int64(k) + 1023) << 52)
+    return p * _as_float((_as_int(t) + 1023) << 52)  # k + 1023 in [965, 1023]: the exponent of 2**k
 
 
 @VEC
@@ -185,8 +188,10 @@ def pow_poly(r: float, expo: float) -> float:
 
 @VEC
 def sincos_poly(a: float) -> tuple[float, float]:
-    """(sin a, cos a): a = k pi/2 + r (Cody-Waite), fdlibm's kernels on r, quadrant by select."""
-    k = np.floor(a * _TWO_OVER_PI + 0.5)
+    """(sin a, cos a): a = k pi/2 + r (Cody-Waite, k rounded by the shifter), fdlibm's kernels on r,
+    quadrant by select."""
+    t = a * _TWO_OVER_PI + _SHIFTER
+    k = t - _SHIFTER
     r = ((a - k * _PIO2_1) - k * _PIO2_2) - k * _PIO2_3
     z = r * r
     z2 = z * z
@@ -195,18 +200,23 @@ def sincos_poly(a: float) -> tuple[float, float]:
     hz = 0.5 * z
     w = 1.0 - hz
     cs = w + (((1.0 - w) - hz) + z2 * ((_C1 + _C2 * z) + (_C3 + _C4 * z) * z2 + (_C5 + _C6 * z) * z4))
-    q = np.int64(k) & 3
+    q = _as_int(t) & 3  # k mod 4 (two's complement in the low bits)
     s_sel = cs if (q & 1) == 1 else sn
     c_sel = sn if (q & 1) == 1 else cs
     return (-s_sel if (q & 2) == 2 else s_sel), (-c_sel if ((q + 1) & 2) == 2 else c_sel)
 
 
+_TS = tuple((-1.0) ** n / math.factorial(2 * n + 1) for n in range(1, 5))  # sin's Taylor coefficients
+_TC = tuple((-1.0) ** n / math.factorial(2 * n) for n in range(1, 6))  # cos's
+
+
 @VEC
 def sincos_tilt(a: float) -> tuple[float, float]:
-    """`model.reduced.sincos_small`'s Taylor branch, branch-free: the pads' tilt is ~1e-4, far below 0.1."""
-    a2 = a * a
-    sn = a * (1.0 - a2 / 6.0 * (1.0 - a2 / 20.0 * (1.0 - a2 / 42.0 * (1.0 - a2 / 72.0))))
-    cs = 1.0 - a2 / 2.0 * (1.0 - a2 / 12.0 * (1.0 - a2 / 30.0 * (1.0 - a2 / 56.0 * (1.0 - a2 / 90.0))))
+    """`model.reduced.sincos_small`'s Taylor series (error < 1e-16 for |a| < 0.1), branch-free and
+    by Horner with stored coefficients: the pads' tilt is ~1e-4, far below 0.1."""
+    z = a * a
+    sn = a + (a * z) * (_TS[0] + z * (_TS[1] + z * (_TS[2] + z * _TS[3])))
+    cs = 1.0 + z * (_TC[0] + z * (_TC[1] + z * (_TC[2] + z * (_TC[3] + z * _TC[4]))))
     return sn, cs
 
 

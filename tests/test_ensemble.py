@@ -46,6 +46,19 @@ def test_polynomial_sin_cos_with_range_reduction(scale: float) -> None:
     assert np.max(np.abs(_apply(E.cos_poly, a) - np.cos(a))) < 3e-16
 
 
+def test_stribeck_exp_and_tilt_sin_cos_on_their_ranges() -> None:
+    """The branch-free versions the fast variant uses: e**x for x <= 0 (floored at e**-40) and
+    the Taylor sin/cos of the pads' tilt for |a| < 0.1."""
+    x = np.r_[-RNG.uniform(0.0, 45.0, 20000), -np.logspace(-300, 1.6, 500), 0.0]
+    want = np.exp(np.maximum(x, -40.0))
+    assert np.max(np.abs(_apply(E.exp_neg_poly, x) - want) / want) < 1e-15
+    a = RNG.uniform(-0.1, 0.1, 20000)
+    sin_cos = njit(lambda xs: [E.sincos_tilt(v) for v in xs])(a)
+    sn, cs = np.array(sin_cos).T
+    assert np.max(np.abs(sn - np.sin(a)) / np.abs(np.sin(a))) < 5e-16
+    assert np.max(np.abs(cs - np.cos(a))) < 2.3e-16
+
+
 def test_exp_below_its_range_is_zero() -> None:
     assert _apply(E.exp_poly, np.array([-800.0, -708.0]))[0] == 0.0
 
