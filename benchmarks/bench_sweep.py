@@ -35,13 +35,17 @@ def lanes(n: int) -> tuple[np.ndarray, np.ndarray]:
     return np.array([initial_state(p) for p in pts]), np.array([pack(p) for p in pts])
 
 
-def best_of(fn, repeat: int = 3) -> float:
+def walls_of(fn, repeat: int) -> list[float]:
     walls = []
     for _ in range(repeat):
         t0 = time.perf_counter()
         fn()
         walls.append(time.perf_counter() - t0)
-    return min(walls)
+    return walls
+
+
+def best_of(fn, repeat: int = 3) -> float:
+    return min(walls_of(fn, repeat))
 
 
 def throughput(quick: bool) -> dict[str, float]:
@@ -51,10 +55,10 @@ def throughput(quick: bool) -> dict[str, float]:
     for n_lanes, threads in ((64, 1), (128, None)):
         st, pa = lanes(n_lanes)
         run_lanes(st, pa, dt, 10, 10)  # compile / load the cache
-        wall = best_of(lambda st=st, pa=pa, th=threads: run_lanes(st, pa, dt, 0, n_steps, threads=th))
-        out[f"ensemble, {n_lanes} lanes, {'all cores' if threads is None else '1 thread'}"] = (
-            n_lanes * n_steps / wall
-        )
+        walls = walls_of(lambda st=st, pa=pa, th=threads: run_lanes(st, pa, dt, 0, n_steps, threads=th), 5)
+        name = f"ensemble, {n_lanes} lanes, {'all cores' if threads is None else '1 thread'}"
+        out[name] = n_lanes * n_steps / min(walls)  # best of 5: the machine is shared
+        out[name + " (median of 5)"] = n_lanes * n_steps / float(np.median(walls))
     q = Params({"v": 1.0})
     simulate(q, t_end=0.01, keep_trace=False)
     wall = best_of(lambda: simulate(q, t_end=n_steps * dt, sample_every=1000, keep_trace=False))
@@ -122,7 +126,7 @@ def scaling(quick: bool) -> dict[str, float]:
     n = spec.n_transient + spec.n_record
     for threads in (1, 2):
         out[f"prange, {threads} thread(s)"] = best_of(
-            lambda th=threads: run_lanes(st, pa, spec.base.dt, 0, n, threads=th), 2
+            lambda th=threads: run_lanes(st, pa, spec.base.dt, 0, n, threads=th), 3
         )
     from dask.distributed import Client, LocalCluster
 
