@@ -27,7 +27,7 @@ from numba.extending import intrinsic
 
 from model import friction, reduced
 from model.analysis import STEADY_AMPLITUDE, STICK_FRACTION_MIN
-from model.friction import FAST, TANH
+from model.friction import FAST, STICK, TANH
 from model.integrate import CH, N_CH, rk4_chunk
 from model.reduced import EXPO, LAW, N_PAR, N_STATE
 
@@ -258,6 +258,19 @@ def _no_tanh(z: float) -> float:
     return math.nan
 
 
+@VEC
+def sign_value_select(v_r: float, law: int, eps: float, v_stick: float, s_req: float) -> tuple[float, bool]:
+    """`model.friction.sign_value` as selects (vector code computes every branch anyway):
+    inside the stick band of the stick law, s_req clamped to [-1, 1] and stuck while |s_req| <= 1;
+    elsewhere the slip sign, stuck while |v_r| < v_stick. Rebuilt per variant with its sign_slip."""
+    slip = friction.sign_slip(v_r, law, eps)
+    in_band = abs(v_r) < v_stick
+    hold = (law == STICK) & in_band
+    s = min(max(s_req, -1.0), 1.0) if hold else slip
+    stuck = (abs(s_req) <= 1.0) if hold else in_band
+    return s, stuck
+
+
 def _poly_module(tanh) -> types_mod.ModuleType:
     """A stand-in for ``math`` inside the recompiled kernels."""
     mod = types_mod.ModuleType("model.ensemble.poly")
@@ -288,7 +301,9 @@ def _generated(name: str, src: str):
 # the general one, and a fast one for the sgn and stick laws with the Tustin exponent.
 def _derivs_variant(poly: types_mod.ModuleType, mu):
     sign_slip = _rebuild(friction.sign_slip, math=poly)
-    sign_value = _rebuild(friction.sign_value, sign_slip=sign_slip)
+    slip_mod = types_mod.ModuleType("model.ensemble.slip")  # a stand-in for `friction` in the twin
+    slip_mod.sign_slip = sign_slip
+    sign_value = _rebuild(sign_value_select, friction=slip_mod)
     pad = _rebuild(reduced.pad_rhs, stribeck_mu=mu, sincos_small=sincos_tilt, sign_value=sign_value)
     return _rebuild(reduced.derivs, pad_rhs=pad)
 

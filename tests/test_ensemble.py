@@ -59,6 +59,29 @@ def test_stribeck_exp_and_tilt_sin_cos_on_their_ranges() -> None:
     assert np.max(np.abs(cs - np.cos(a))) < 2.3e-16
 
 
+@pytest.mark.parametrize("law", ["sgn", "tanh", "stick"])
+def test_sign_value_as_selects_equals_the_friction_law(law: str) -> None:
+    """The ensemble's branch-free twin of `model.friction.sign_value`, value for value."""
+    from model.friction import LAW_CODES, sign_value
+
+    code, v_stick, eps = LAW_CODES[law], 1e-3, 1e-4
+    v_r = np.r_[RNG.normal(0.0, 2e-3, 5000), 0.0, v_stick, -v_stick]
+    s_req = np.r_[RNG.normal(0.0, 1.5, v_r.size - 3), 1.0, -1.0, 0.5]
+
+    @njit
+    def both(f, g, v_r, s_req):
+        out = np.empty((v_r.size, 4))
+        for i in range(v_r.size):
+            a, b = f(v_r[i], code, eps, v_stick, s_req[i]), g(v_r[i], code, eps, v_stick, s_req[i])
+            out[i, 0], out[i, 1] = a[0], 1.0 if a[1] else 0.0
+            out[i, 2], out[i, 3] = b[0], 1.0 if b[1] else 0.0
+        return out
+
+    out = both(E.sign_value_select, sign_value, v_r, s_req)
+    assert np.array_equal(out[:, :2], out[:, 2:])
+    assert 0 < out[:, 1].sum() < v_r.size  # both stuck and slipping contacts were seen
+
+
 def test_exp_below_its_range_is_zero() -> None:
     assert _apply(E.exp_poly, np.array([-800.0, -708.0]))[0] == 0.0
 
