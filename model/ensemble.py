@@ -1,13 +1,13 @@
 """The ensemble kernel: many runs (parameter points) advanced together, structure of arrays.
 
 Lane j of every array is one run: ``state[:, j]`` its 14 states, ``par[:, j]`` its
-packed parameters (`model.reduced.pack`). One RK4 step of all lanes is an inner
-loop over j that LLVM vectorises (4 to 8 lanes per instruction); blocks of lanes
-run in parallel (``prange``). The equations are the lead's own: `pad_rhs`,
-`derivs` (Eqs. 4a-f, 9), `kinematics` and `rk4_step` are recompiled here from
-their Python source with only the elementary functions swapped for the
-polynomial ones below (libm calls stop the vectoriser), and
-Eq. (6) gets a polynomial twin. After the transient every lane collects, in the
+packed parameters (`model.reduced.pack`). One step of a block of lanes (the RK4
+step, the acceptance test and the statistics) is one loop over its lanes that LLVM
+vectorises (8 lanes per AVX-512 instruction); blocks run in parallel (``prange``).
+The equations are the lead's own: `pad_rhs`, `derivs` (Eqs. 4a-f, 9), `kinematics`
+and `rk4_step` are recompiled here from their Python source with only the
+elementary functions swapped for the polynomial ones below (libm calls stop the
+vectoriser); Eq. (6) and the sign law get branch-free twins. After the transient every lane collects, in the
 kernel, its Fig. 8 samples (x_u where dx_u/dt = 0), min/max of x_u, its stick
 time and the two half-window amplitudes; `summarize_lanes` turns those into
 amplitude, stick fraction, dominant frequency, growth rate and regime.
