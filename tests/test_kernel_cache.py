@@ -37,7 +37,9 @@ def _run(root: Path) -> float:
     env_path = f"{root}:{REPO}"
     out = subprocess.run(
         [sys.executable, "-c", code], capture_output=True, text=True, check=True,
-        env={"PYTHONPATH": env_path, "PATH": "/usr/bin:/bin"},
+        # no .pyc: a source rewritten within the same second at the same size would be served
+        # from a stale .pyc (Python checks mtime in seconds and size), whatever numba does
+        env={"PYTHONPATH": env_path, "PATH": "/usr/bin:/bin", "PYTHONDONTWRITEBYTECODE": "1"},
     )  # fmt: skip
     return float(out.stdout)
 
