@@ -131,9 +131,14 @@ def floquet(
 
     ``state`` is any point attracted to the cycle (e.g. a sweep's final state);
     params are switched to the ``tanh`` sign law. Newton shooting with
-    backtracking; ``residual`` says how periodic the orbit found is (the two pads'
-    relative phase is a nearly neutral direction, |mu| ~ 0.9995, and the steep
-    regularised friction limits it to ~1e-3 of the state's scale at eps = 1e-3).
+    backtracking; ``residual`` says how periodic the orbit found is. It stalls at
+    ~1e-2 of the state's scale (t_settle = 30) to ~1e-3 (t_settle >= 300) because the
+    orbit is not isolated: the two pads' cycles are coupled only weakly (through the
+    disc mode), their relative phase is a nearly neutral direction (|mu| ~ 0.9994) and
+    it keeps drifting however long the run settles (at v = 1, x_l' at the section is
+    -0.07, -0.13, -0.41, -1.0 after 30, 300, 1000, 3000 time units), so the motion is
+    close to a torus of two stick-slip cycles. The multipliers are still well defined
+    to ~1e-5 (the trivial one's distance from 1), which is what a sweep uses.
     """
     p = params.with_(friction="tanh", v=v, decel=0.0)
     par = frozen_par(p, v)
