@@ -368,6 +368,18 @@ def _helpers(block: int) -> dict:
     }
 
 
+@VEC
+def fig8_sample(ring: np.ndarray, lane: int, n: int, x0: float, xd0: float, x: float, xd: float, t: float,
+                dt: float) -> None:  # fmt: skip
+    """Sample n of a lane (slot n mod RING): x_u where x_u' crossed zero in the step [t, t + dt]
+    from (x0, xd0) to (x, xd), linearly interpolated; kind +1 at a maximum, -1 at a minimum."""
+    w = xd0 / (xd0 - xd)
+    k = n % ring.shape[2]
+    ring[0, lane, k] = x0 + w * (x - x0)
+    ring[1, lane, k] = t + w * dt
+    ring[2, lane, k] = 1.0 if xd0 > 0.0 else -1.0
+
+
 # rows of the crossing block written by `step_block`: flag, x_u and x_u' before the step
 C_FLAG, C_X0, C_XD0 = range(3)
 N_CROSS = 3
@@ -448,16 +460,11 @@ def sample_block(
 ) -> None:
     """Fig. 8: x_u where dx_u/dt = 0, interpolated in the step [t, t + dt], for the lanes
     `step_block` flagged (rare, scalar), into the ring of the last RING samples."""
-    cap = ring.shape[2]
     for i in range(BLOCK):
         if cross[C_FLAG * BLOCK + i] == 1.0:
-            xd0, xd = cross[C_XD0 * BLOCK + i], s[7 * BLOCK + i]
-            w = xd0 / (xd0 - xd)
-            x0 = cross[C_X0 * BLOCK + i]
-            k = int(loc[A_NSAMP * BLOCK + i]) % cap
-            ring[0, lo + i, k] = x0 + w * (s[i] - x0)
-            ring[1, lo + i, k] = t + w * dt
-            ring[2, lo + i, k] = 1.0 if xd0 > 0.0 else -1.0
+            n = int(loc[A_NSAMP * BLOCK + i])
+            x0, xd0 = cross[C_X0 * BLOCK + i], cross[C_XD0 * BLOCK + i]
+            fig8_sample(ring, lo + i, n, x0, xd0, s[i], s[7 * BLOCK + i], t, dt)
             loc[A_NSAMP * BLOCK + i] += 1.0
 
 
@@ -586,7 +593,6 @@ def advance_lanes_narrow(
     trace row after every step), so its numbers are exactly those of `simulate`;
     the statistics are the same as in `advance_block`.
     """
-    cap = ring.shape[2]
     for j in prange(state.shape[1]):
         s = state[:, j].copy()
         p = par[:, j].copy()
@@ -608,12 +614,7 @@ def advance_lanes_narrow(
                 acc[A_STICK, j] += out[r, _STICK]
                 xd0 = acc[A_PREV_XD, j]
                 if acc[A_NREC, j] > 0.0 and xd0 * xd < 0.0:
-                    w = xd0 / (xd0 - xd)
-                    x0 = acc[A_PREV_X, j]
-                    q = int(acc[A_NSAMP, j]) % cap
-                    ring[0, j, q] = x0 + w * (x - x0)
-                    ring[1, j, q] = t + w * dt
-                    ring[2, j, q] = 1.0 if xd0 > 0.0 else -1.0
+                    fig8_sample(ring, j, int(acc[A_NSAMP, j]), acc[A_PREV_X, j], xd0, x, xd, t, dt)
                     acc[A_NSAMP, j] += 1.0
                 acc[A_PREV_X, j] = x
                 acc[A_PREV_XD, j] = xd
