@@ -7,9 +7,7 @@ playback clock (replay); the render loop reads snapshots at ~30 Hz.
 from __future__ import annotations
 
 import argparse
-import signal
 import threading
-import time
 from collections.abc import Callable
 from pathlib import Path
 
@@ -45,41 +43,21 @@ def _server_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--port", type=int, default=8080, help="port (default 8080; 0 picks a free one)")
 
 
-def _serve(args: argparse.Namespace):
-    from app.cli import CliError
-    from app.scene import PortBusy, serve
-
-    try:
-        return serve(args.host, args.port)
-    except PortBusy as exc:
-        raise CliError(str(exc)) from None
-
-
-def _wait(stop: threading.Event, duration: float | None) -> None:
-    """Block until Ctrl-C, SIGTERM or ``duration`` seconds."""
-    signal.signal(signal.SIGTERM, lambda *_: stop.set())
-    try:
-        end = None if duration is None else time.monotonic() + duration
-        while not stop.is_set() and (end is None or time.monotonic() < end):
-            stop.wait(0.2)
-    except KeyboardInterrupt:
-        pass
-    stop.set()
-
-
 # --- live -------------------------------------------------------------------------
 def cmd_live(args: argparse.Namespace) -> int:
     from app.cli import CliError, params_from_args
+    from app.server import serve_args, wait_for_stop
 
     params = params_from_args(args, model=args.model)
     if not args.rate > 0:
         raise CliError(f"--rate={args.rate}: must be > 0 (simulated time units per wall second)")
-    server = _serve(args)
+    server = serve_args(args)
     url = f"http://{args.host}:{server.get_port()}"
     print(f"stickslip live: open {url}  (Ctrl-C to stop)", flush=True)
 
     from app.live import LiveSim, regime_text, verdict_text
-    from app.scene import Readouts, SceneView, render_loop
+    from app.panel import Readouts
+    from app.scene import SceneView, render_loop
 
     sim = LiveSim(params, rate=args.rate, record=args.record, playing=not args.paused)
     view = SceneView(server, params)
@@ -117,7 +95,7 @@ def cmd_live(args: argparse.Namespace) -> int:
         target=lambda: stats.update(render_loop(server, frame, stop)), name="render", daemon=True
     )
     renderer.start()
-    _wait(stop, args.duration)
+    wait_for_stop(stop, args.duration)
     renderer.join(5)
     sim.stop()
     server.stop()
@@ -187,12 +165,13 @@ def cmd_replay(args: argparse.Namespace) -> int:
     from app.cli import CliError
     from app.replay import Player
     from app.rrd import RecordingError
+    from app.server import serve_args, wait_for_stop
 
     try:
         player = Player.load(args.recording, speed=args.speed)
     except RecordingError as exc:
         raise CliError(str(exc)) from None
-    server = _serve(args)
+    server = serve_args(args)
     print(f"stickslip replay: {args.recording} at http://{args.host}:{server.get_port()}", flush=True)
     from app.scene import SceneView, render_loop
 
@@ -208,7 +187,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
 
     renderer = threading.Thread(target=lambda: render_loop(server, frame, stop), daemon=True)
     renderer.start()
-    _wait(stop, args.duration)
+    wait_for_stop(stop, args.duration)
     renderer.join(5)
     server.stop()
     return 0

@@ -1,23 +1,21 @@
-"""The viser scene: one adapter that owns every scene and readout handle.
+"""The viser scene: one adapter that owns every 3D scene handle.
 
-`serve` starts a viser server on loopback (a busy port is an error, never a
-silent move). `SceneView` builds the disc and pads once from app.geometry and
-`update`s them from a snapshot inside one atomic block; `Readouts` shows the
-numbers and the live plots. Controls live in app/live_cli.py and only post
-commands. `render_loop` paces updates at about 30 per second.
+`SceneView` builds the disc and pads once from app.geometry and
+`update`s them from a snapshot inside one atomic block. The readouts and plots
+live in app/panel.py, the server's start-up in app/server.py; controls live in
+app/live_cli.py and only post commands. `render_loop` paces updates at about
+30 per second.
 """
 
 from __future__ import annotations
 
 import math
-import socket
 import threading
 import time
 from collections.abc import Callable
 
 import numpy as np
 import viser
-from viser import uplot
 
 from app import geometry as geo
 from model.integrate import CH
@@ -25,32 +23,6 @@ from model.params import Params
 
 FRAME_HZ = 30.0
 PLOT_HZ = 5.0
-PLOT_POINTS = 400
-
-
-class PortBusy(RuntimeError):
-    pass
-
-
-def serve(host: str, port: int) -> viser.ViserServer:
-    """A viser server on host:port; refuses a busy port with a message saying how to choose another."""
-    if port != 0:
-        with socket.socket() as s:
-            s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-            try:
-                s.bind((host, port))
-            except OSError:
-                raise PortBusy(
-                    f"port {port} on {host} is busy: choose another with --port N "
-                    "(or --port 0 for any free port)"
-                ) from None
-    server = viser.ViserServer(host=host, port=port, verbose=False)
-    if port != 0 and server.get_port() != port:  # viser moved to another port: refuse it
-        server.stop()
-        raise PortBusy(
-            f"port {port} on {host} is busy: choose another with --port N (or --port 0 for any free port)"
-        )
-    return server
 
 
 def _quat_z(angle: float) -> tuple[float, float, float, float]:
@@ -109,70 +81,6 @@ class SceneView:
                 )
                 pad.color = geo.STICK_RGB if row[CH[f"stick_{s}"]] > 0.5 else geo.SLIP_RGB
             self.label.text = label
-
-
-class Readouts:
-    """Numbers and live plots beside the scene."""
-
-    def __init__(self, server: viser.ViserServer) -> None:
-        gui = server.gui
-        with gui.add_folder("Readouts", order=1):
-            self.t = gui.add_text("sim time t", "0", disabled=True)
-            self.v = gui.add_text("disc speed v", "0", disabled=True)
-            self.regime = gui.add_text("regime", "", disabled=True)
-            self.stats = gui.add_text("stick time / dominant", "", disabled=True)
-            self.rate = gui.add_text("sim rate", "", disabled=True)
-            self.verdict = gui.add_markdown("")
-            self.message = gui.add_markdown("")
-        with gui.add_folder("Live plots", order=5):
-            self.plot_x = _plot(gui, "pad x over the last 5 time units", ("x1", "x2"))
-            self.plot_vr = _plot(gui, "relative velocity v_r", ("v_r1", "v_r2"))
-            self.plot_mu = _plot(gui, "friction coefficient mu", ("mu1", "mu2"))
-
-    def update_numbers(
-        self,
-        t: float,
-        v: float,
-        regime: str,
-        stick: float,
-        dominant: float,
-        rate_text: str,
-        verdict: str,
-        message: str,
-    ) -> None:
-        self.t.value = f"{t:.4f}"
-        self.v.value = f"{v:.4f}"
-        self.regime.value = regime
-        self.stats.value = f"{100 * stick:.1f} % stuck, {dominant:.3f} Hz"
-        self.rate.value = rate_text
-        self.verdict.content = f"**stability** {verdict}"
-        self.message.content = message
-
-    def update_plots(self, history: np.ndarray) -> None:
-        if len(history) < 2:
-            return
-        step = max(1, len(history) // PLOT_POINTS)
-        h = history[::step]
-        t = h[:, CH["t"]]
-        self.plot_x.data = (t, h[:, CH["x_u"]], h[:, CH["x_l"]])
-        self.plot_vr.data = (t, h[:, CH["vr_u"]], h[:, CH["vr_l"]])
-        self.plot_mu.data = (t, h[:, CH["mu_u"]], h[:, CH["mu_l"]])
-
-
-def _plot(gui: viser.GuiApi, title: str, labels: tuple[str, str]) -> viser.GuiUplotHandle:
-    """A uplot of two series (upper pad blue, lower orange) against t."""
-    series = (
-        uplot.Series(label="t"),
-        uplot.Series(label=labels[0], stroke="#1f77b4"),
-        uplot.Series(label=labels[1], stroke="#ff7f0e"),
-    )
-    return gui.add_uplot(
-        (np.zeros(2), np.zeros(2), np.zeros(2)),
-        series,
-        title=title,
-        aspect=2.0,
-        scales={"x": uplot.Scale(time=False)},
-    )
 
 
 def render_loop(

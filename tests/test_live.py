@@ -12,7 +12,7 @@ import trimesh
 
 from app import geometry as geo
 from app.live import STEP_TIME, LiveSim
-from app.scene import PortBusy, serve
+from app.server import PortBusy, serve
 from model.integrate import CH
 from model.params import Params
 
