@@ -1,0 +1,65 @@
+"""Physical units beside the paper's dimensionless ones: the one place that converts.
+
+The paper scales time by the disc's bending time, t = √η0 · t_phys with
+η0 = EI / (ρ A L² h²) (Eq. 3), lengths along the beam by L and across it by h:
+
+* time: 1 unit = 1/√η0 s (about 0.69 ms at Table 1's values);
+* frequency: f_Hz = f · √η0 (the v = 1 stick-slip at 3.09 cycles per unit is ≈ 4.46 kHz);
+* x (along the beam, tangential) in mm: x · L · 1000; y (normal) in mm: y · h · 1000;
+* the disc's surface speed: v · L · √η0 in m/s (v = dσ/dt, σ in units of L).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from model.params import Params
+
+SYSTEMS = ("dimensionless", "physical")
+
+
+@dataclass(frozen=True)
+class Units:
+    """Conversion factors derived from one Params (multiply a dimensionless value to get SI)."""
+
+    sqrt_eta0: float  # 1/s: dimensionless time units per second
+    length: float  # L, m
+    thickness: float  # h, m
+
+    @classmethod
+    def of(cls, params: Params) -> Units:
+        return cls(params.groups.sqrt_eta0, float(params.l), float(params.h))
+
+    @property
+    def second_per_unit(self) -> float:
+        """Seconds of physical time in one unit of dimensionless time (1/√η0)."""
+        return 1.0 / self.sqrt_eta0
+
+    def seconds(self, t: float | np.ndarray) -> float | np.ndarray:
+        """Dimensionless time → s."""
+        return t / self.sqrt_eta0
+
+    def hz(self, f: float | np.ndarray) -> float | np.ndarray:
+        """Cycles per unit of dimensionless time → Hz."""
+        return f * self.sqrt_eta0
+
+    def rate_per_s(self, rate: float | np.ndarray) -> float | np.ndarray:
+        """A growth rate (1/unit of dimensionless time, e.g. an eigenvalue's real part) → 1/s."""
+        return rate * self.sqrt_eta0
+
+    def x_mm(self, x: float | np.ndarray) -> float | np.ndarray:
+        """Tangential pad displacement x = X/L → mm."""
+        return x * self.length * 1e3
+
+    def y_mm(self, y: float | np.ndarray) -> float | np.ndarray:
+        """Normal displacement y = Y/h (or the disc's W, also scaled by h) → mm."""
+        return y * self.thickness * 1e3
+
+    def speed_m_s(self, v: float | np.ndarray) -> float | np.ndarray:
+        """A dimensionless speed (the disc's v, a pad's dx/dt, v_r) → m/s."""
+        return v * self.length * self.sqrt_eta0
+
+
+__all__ = ["SYSTEMS", "Units"]
