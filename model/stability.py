@@ -136,12 +136,88 @@ def disc_mode(eq: Equilibrium) -> complex:
     return complex(ev[k])
 
 
+@dataclass(frozen=True)
+class Campbell:
+    """The oscillating modes of the relative equilibrium against v (a Campbell diagram).
+
+    ``frequency[k, j]`` (cycles per unit dimensionless time, Im(lambda) / 2 pi) and
+    ``growth[k, j]`` (Re(lambda), 1 per unit dimensionless time) of mode j at speed
+    ``v[k]``; a mode is followed from one speed to the next by the nearest eigenvalue, so a
+    line is one mode even where two cross. ``names[j]`` is the coordinate that dominates the
+    mode at the lowest speed (x, y, phi of the pads, M of the disc). NaN where the
+    equilibrium was not found or a mode is overdamped (real eigenvalues).
+    """
+
+    v: np.ndarray
+    frequency: np.ndarray
+    growth: np.ndarray
+    names: tuple[str, ...]
+    critical_speed: float | None
+
+
+def _mode_names(params: Params, lam: np.ndarray, vec: np.ndarray) -> tuple[str, ...]:
+    """'disc M' for the mode most in M, else the pad coordinate whose natural frequency
+    (`pad_frequencies_hz`) is nearest."""
+    weight = np.abs(vec[IM, :]) / np.linalg.norm(vec, axis=0)
+    disc = int(np.argmax(weight))
+    pad = pad_frequencies_hz(params)
+    keys, hz = list(pad), np.array(list(pad.values()))
+    names = [f"pads {keys[int(np.argmin(np.abs(hz - z.imag / (2.0 * math.pi))))]}" for z in lam]
+    names[disc] = "disc M"
+    return tuple(names)
+
+
+def campbell(params: Params, v_grid: np.ndarray, sigma: float = 0.0) -> Campbell:
+    """Eigenvalues of Eqs. (4, 9) at the relative equilibrium over ``v_grid`` (Section 2.2).
+
+    Costs one `analyse` per speed (about a millisecond each once the kernel is compiled).
+    """
+    from scipy.optimize import linear_sum_assignment
+
+    v_grid = np.asarray(v_grid, dtype=float)
+    n = len(v_grid)
+    freq, growth = np.full((n, N_DOF), np.nan), np.full((n, N_DOF), np.nan)
+    prev: np.ndarray | None = None
+    names: tuple[str, ...] = ()
+    for k, v in enumerate(v_grid):
+        try:
+            eq = analyse(params, float(v), sigma)
+        except (RuntimeError, ValueError):
+            continue
+        ev, vec = np.linalg.eig(eq.jacobian)
+        upper = ev.imag > 1e-9
+        lam, vec = ev[upper][:N_DOF], vec[:, upper][:, :N_DOF]
+        if prev is None:
+            order = np.argsort(lam.imag)
+            lam, vec = lam[order], vec[:, order]
+            names = _mode_names(params, lam, vec)
+            slots = np.arange(len(lam))
+        else:
+            cost = np.abs(prev[:, None] - lam[None, :])
+            cost[~np.isfinite(cost)] = 1e9
+            slots, cols = linear_sum_assignment(cost)
+            lam = lam[cols]
+        freq[k, slots] = lam.imag / (2.0 * math.pi)
+        growth[k, slots] = lam.real
+        new = np.full(N_DOF, np.nan + 0j) if prev is None else prev.copy()
+        new[slots] = lam
+        prev = new
+    try:
+        v_c = critical_speed(params, sigma=sigma)
+    except RuntimeError:
+        v_c = None
+    width = len(names) or N_DOF
+    return Campbell(v_grid, freq[:, :width], growth[:, :width], names or ("?",) * N_DOF, v_c)
+
+
 __all__ = [
     "IM",
     "IX",
     "IY",
+    "Campbell",
     "Equilibrium",
     "analyse",
+    "campbell",
     "critical_speed",
     "disc_mode",
     "equilibrium_state",

@@ -1,0 +1,105 @@
+"""Compiling the numba kernels before the interactive part starts, and saying how long it takes.
+
+The kernels are compiled on first use and cached on disk (``cache=True``, see model/__init__.py);
+a fresh clone or an edited model file pays the compile once. This module answers the three
+questions a front end needs to tell the user what is happening:
+
+* `kernels_cached(params)`: are the cache files of every kernel that ``params.model`` needs
+  present (then start-up takes about a second)?
+* `EXPECTED_COMPILE_S[model]`: how long the compile took on the project's 2-core machine,
+  so a message can say "compiling kernels (first start only, about N s)";
+* `warm_up(params)`: compile (or load) them now; returns the seconds it took.
+
+Compile time is start-up cost, not simulation speed: front ends time the run after `warm_up`.
+"""
+
+from __future__ import annotations
+
+import importlib
+import time
+from pathlib import Path
+
+from model.params import Params
+
+#: Seconds `warm_up` took from an empty cache (a separate NUMBA_CACHE_DIR) on the project's
+#: 2-core machine, with other work running beside it (measured 2026-12-15; see
+#: `measure_compile_s` to redo it). A loaded cache takes about 1 s instead.
+EXPECTED_COMPILE_S: dict[str, float] = {"reduced": 30.0, "fd": 60.0}
+
+#: (module, function) of the cached kernels each model runs: the RK4 chunk and its trace row,
+#: and the reduced right-hand side that the stability analysis (live verdict, Campbell panel) uses.
+KERNELS: dict[str, tuple[tuple[str, str], ...]] = {
+    "reduced": (("model.integrate", "rk4_chunk"), ("model.integrate", "_row"), ("model.reduced", "rhs")),
+    "fd": (("model.fd", "rk4_chunk"), ("model.fd", "write_row"), ("model.reduced", "rhs")),
+}
+
+
+def _index_files(module: str, func: str) -> list[Path]:
+    """The numba cache index files (``*.nbi``) of one kernel, wherever numba caches it."""
+    dispatcher = getattr(importlib.import_module(module), func)
+    cache = getattr(dispatcher, "_cache", None)
+    folder = Path(getattr(cache, "cache_path", "")) if cache is not None else None
+    if folder is None or not folder.is_dir():
+        return []
+    stem = module.rsplit(".", 1)[-1]
+    return sorted(folder.glob(f"{stem}.{func}-*.nbi"))
+
+
+def kernels_cached(params: Params) -> bool:
+    """True when every kernel that ``params.model`` needs has its numba cache file on disk.
+
+    A present file can still miss an entry for this CPU or signature (then numba compiles
+    anyway); the package drops the files whenever a model source changed, so a present file
+    is not stale.
+    """
+    return all(_index_files(mod, func) for mod, func in KERNELS[params.model])
+
+
+def expected_compile_s(params: Params) -> float:
+    """`EXPECTED_COMPILE_S` for ``params.model``."""
+    return EXPECTED_COMPILE_S[params.model]
+
+
+def warm_up(params: Params) -> float:
+    """Compile (or load from the cache) the kernels ``params`` needs; return the seconds taken.
+
+    Runs a few RK4 steps of the model and one stability analysis; touches no global state.
+    """
+    from model.simulate import make_simulator
+    from model.stability import analyse
+
+    t0 = time.perf_counter()
+    sim = make_simulator(params, sample_every=1)
+    sim.row()
+    sim.advance(2)
+    analyse(params.with_(model="reduced"), max(params.v, 0.5))
+    return time.perf_counter() - t0
+
+
+def measure_compile_s(model: str) -> float:
+    """Time `warm_up` in a fresh interpreter with an empty, throw-away numba cache (for
+    refreshing `EXPECTED_COMPILE_S`)."""
+    import os
+    import subprocess
+    import sys
+    import tempfile
+
+    code = (
+        "import sys; from model.params import Params; from model.warmup import warm_up; "
+        f"print(warm_up(Params({{'model': {model!r}}})))"
+    )
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+        cmd = [sys.executable, "-c", code]
+        out = subprocess.run(cmd, env=env, capture_output=True, text=True, check=True)
+    return float(out.stdout.strip().splitlines()[-1])
+
+
+__all__ = [
+    "EXPECTED_COMPILE_S",
+    "KERNELS",
+    "expected_compile_s",
+    "kernels_cached",
+    "measure_compile_s",
+    "warm_up",
+]
