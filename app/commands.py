@@ -47,6 +47,13 @@ def register(sub: argparse._SubParsersAction, add_param_options: Callable) -> No
     )
     p.add_argument("--exaggeration", type=float, default=None, help="scale of the drawn deflections")
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    p.add_argument(
+        "--wav",
+        type=Path,
+        default=None,
+        metavar="FILE.wav",
+        help="also write the run's sound in physical time (16-bit mono, 48 kHz; docs/sound.md)",
+    )
     p.set_defaults(func=cmd_run)
 
     p = sub.add_parser("check", help="recompute the regime from a recording's scalars")
@@ -103,9 +110,12 @@ def _terminate(signum: int, frame: FrameType | None) -> None:
 def cmd_run(args: argparse.Namespace) -> int:
     from app.cli import CliError, params_from_args
     from app.geometry import EXAGGERATION
+    from app.paths import check_output_path
     from app.recorder import FRAME_RATE, RerunLogger
+    from app.sound import write_wav
     from model.analysis import summarize
     from model.simulate import simulate
+    from model.units import Units
 
     params = params_from_args(
         args, v=args.v, decel=args.decel, t_end=args.t_end, model=args.model, friction=args.friction
@@ -118,6 +128,12 @@ def cmd_run(args: argparse.Namespace) -> int:
     exaggeration = EXAGGERATION if args.exaggeration is None else args.exaggeration
     if args.out.suffix != ".rrd":
         raise CliError(f"--out {args.out}: a recording must end in .rrd")
+    wav = None if args.wav is None else check_output_path(args.wav, suffix=".wav", flag="--wav")
+    if wav is not None and params.t_end < 3 * args.sample_every * params.dt:
+        raise CliError(
+            f"--wav {wav}: t_end={params.t_end:g} gives too few samples to sound: t_end must be >= "
+            f"3 * sample_every * dt = {3 * args.sample_every * params.dt:g}"
+        )
     logger = RerunLogger(
         args.out, frame_rate=frame_rate, exaggeration=exaggeration, properties={"command": " ".join(sys.argv)}
     )
@@ -144,6 +160,19 @@ def cmd_run(args: argparse.Namespace) -> int:
         "recording": str(args.out),
         "recording_mb": size / 1e6,
     }
+    units = Units.of(params)
+    summary.update(
+        duration=result.t_end,
+        duration_s_physical=units.seconds(result.t_end),
+        dominant_hz_physical=units.hz(s.dominant_hz),
+        amplitude_mm=units.x_mm(s.amplitude),
+        second_per_unit=units.second_per_unit,
+    )
+    if wav is not None and len(result.trace) >= 4:  # fewer only when the run blew up at once
+        try:
+            summary["wav"] = write_wav(wav, result.trace, params)
+        except OSError as exc:
+            raise CliError(f"--wav {wav}: cannot write ({exc.strerror})") from None
     if args.json:
         print(json.dumps(summary, indent=2, default=_json_default))
     else:
@@ -168,13 +197,35 @@ def _run_text(s: dict) -> str:
             f"  window        t in [{s['t_start']:.2f}, {s['t_end']:.2f}] (after the transient)",
             f"  regime        {s['regime']}",
             f"  stick time    {100 * s['stick_fraction']:.1f} % of the window",
-            f"  dominant      {s['dominant_hz']:.3f} Hz (cycles per unit dimensionless time)",
-            f"  amplitude     {s['amplitude']:.4g} (half peak-to-peak of x1; x1 in [{s['x1_min']:.4g}, "
-            f"{s['x1_max']:.4g}])",
+            f"  duration      {s['duration']:g} units = {_seconds_text(s['duration_s_physical'])} "
+            f"(1 unit = 1/sqrt(eta0) = {_seconds_text(s['second_per_unit'])})",
+            f"  dominant      {s['dominant_hz']:.3f} cycles per unit = {_hz_text(s['dominant_hz_physical'])}",
+            f"  amplitude     {s['amplitude']:.4g} = {s['amplitude_mm']:.4g} mm "
+            f"(half peak-to-peak of x1 = X1/L; x1 in [{s['x1_min']:.4g}, {s['x1_max']:.4g}])",
             f"  wall time     {s['wall_s']:.2f} s, {s['steps']:,} RK4 steps, "
             f"{s['steps_per_s'] / 1e6:.2f} M steps/s (logging included)",
             f"  recording     {s['recording']} ({s['recording_mb']:.1f} MB)",
+            *([_wav_text(s["wav"])] if s.get("wav") else []),
         ]
+    )
+
+
+def _seconds_text(seconds: float) -> str:
+    """A physical duration in ms below 1 s, else in s."""
+    return f"{1e3 * seconds:.4g} ms" if abs(seconds) < 1.0 else f"{seconds:.4g} s"
+
+
+def _hz_text(hz: float) -> str:
+    """A physical frequency in Hz below 1 kHz, else in kHz."""
+    return f"{hz:.4g} Hz" if abs(hz) < 1e3 else f"{hz / 1e3:.4g} kHz"
+
+
+def _wav_text(w: dict) -> str:
+    clipped = f", {w['clipped_samples']:,} samples CLIPPED" if w["clipped_samples"] else ", none clipped"
+    return (
+        f"  sound         {w['path']} ({_seconds_text(w['duration_s'])} at {w['sample_rate'] / 1e3:g} kHz, "
+        f"RMS {w['rms_dbfs']:.1f} dBFS, peak {w['peak_dbfs']:.1f} dBFS; 0 dBFS = {w['a_ref_m_s2']:g} m/s^2"
+        f"{clipped})"
     )
 
 
