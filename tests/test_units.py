@@ -1,0 +1,63 @@
+"""model.units: the paper's dimensionless units against hand-computed SI values, following Params."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from model.params import Params
+from model.units import Units
+
+
+def hand_sqrt_eta0(e: float, i: float, rho: float, a: float, l: float, h: float) -> float:
+    """√η0 = √(EI / (ρ A L² h²)) of Eq. (3), written out again by hand."""
+    return math.sqrt(e * i / (rho * a * l**2 * h**2))
+
+
+def test_table1_values_by_hand() -> None:
+    u = Units.of(Params())
+    # Table 1: E = 196 GPa, I = 1.7e-8 m^4, rho = 7800 kg/m^3, A = 8e-4 m^2, L = 1 m, h = 16 mm
+    assert u.sqrt_eta0 == pytest.approx(hand_sqrt_eta0(196e9, 1.7e-8, 7.8e3, 8e-4, 1.0, 0.016), rel=1e-12)
+    assert u.second_per_unit == pytest.approx(0.6924e-3, rel=1e-3)  # "about 0.69 ms"
+    assert u.seconds(100.0) == pytest.approx(69.24e-3, rel=1e-3)  # a t_end = 100 run: 69 ms
+    assert u.hz(3.09) == pytest.approx(4463, rel=1e-3)  # the v = 1 stick-slip: ~4.46 kHz, squeal
+    assert u.rate_per_s(0.22) == pytest.approx(0.22 * 1444.2, rel=1e-4)
+    assert u.x_mm(0.0556) == pytest.approx(55.6, rel=1e-12)  # x = X/L, L = 1 m
+    assert u.y_mm(1e-3) == pytest.approx(0.016, rel=1e-12)  # y = Y/h, h = 16 mm
+    assert u.speed_m_s(1.0) == pytest.approx(1444.2, rel=1e-4)  # v = 1 is ~1444 m/s of surface speed
+
+
+def test_round_trip_of_time_and_frequency() -> None:
+    u = Units.of(Params())
+    # a period of T units is T/sqrt(eta0) s; its frequency 1/T per unit is sqrt(eta0)/T Hz
+    assert u.hz(1.0 / 0.3236) * u.seconds(0.3236) == pytest.approx(1.0, rel=1e-14)
+
+
+@pytest.mark.parametrize(
+    "change",
+    [{"l": 0.5}, {"h": 0.008}, {"e": 98e9}, {"rho": 2.7e3}, {"i_beam": 3.4e-8}, {"area": 4e-4}],
+)
+def test_conversions_follow_params(change: dict[str, float]) -> None:
+    base, p = Units.of(Params()), Units.of(Params(change))
+    v = {"e": 196e9, "i": 1.7e-8, "rho": 7.8e3, "a": 8e-4, "l": 1.0, "h": 0.016}
+    key = {"i_beam": "i", "area": "a"}
+    for k, val in change.items():
+        v[key.get(k, k)] = val
+    s = hand_sqrt_eta0(**v)
+    assert p.sqrt_eta0 == pytest.approx(s, rel=1e-12)
+    assert p.seconds(1.0) == pytest.approx(1.0 / s, rel=1e-12)
+    assert p.hz(3.09) == pytest.approx(3.09 * s, rel=1e-12)
+    assert p.x_mm(0.1) == pytest.approx(0.1 * v["l"] * 1e3, rel=1e-12)
+    assert p.y_mm(0.1) == pytest.approx(0.1 * v["h"] * 1e3, rel=1e-12)
+    assert p.speed_m_s(1.0) == pytest.approx(v["l"] * s, rel=1e-12)
+    assert (p.sqrt_eta0 != base.sqrt_eta0) or (p.length != base.length)
+
+
+def test_scalings_by_hand() -> None:
+    """√η0 ∝ √E / (L h √ρ): halving L doubles every frequency, a lighter disc rings higher."""
+    base = Units.of(Params())
+    assert Units.of(Params({"l": 0.5})).hz(1.0) == pytest.approx(2.0 * base.hz(1.0), rel=1e-12)
+    assert Units.of(Params({"h": 0.008})).hz(1.0) == pytest.approx(2.0 * base.hz(1.0), rel=1e-12)
+    assert Units.of(Params({"e": 4 * 196e9})).seconds(1.0) == pytest.approx(base.seconds(1.0) / 2, rel=1e-12)
+    assert Units.of(Params({"rho": 7.8e3 / 4})).hz(1.0) == pytest.approx(2.0 * base.hz(1.0), rel=1e-12)
