@@ -45,6 +45,11 @@ class Spec:
 
 POS = {"lo": 0.0, "lo_open": True}
 NONNEG = {"lo": 0.0}
+#: The smallest time step: 1e-7 resolves the fastest mode (period ~0.3) and the stick relaxation
+#: (stick_tau = 2e-3) a thousand times over; below it a run is only round-off and wall time.
+DT_MIN = 1e-7
+#: The most RK4 steps one run may ask for (t_end / dt): about a day at ~10 M steps/s.
+MAX_STEPS = 1e12
 
 #: Every parameter: key -> Spec. Keys follow the paper's symbols in snake case.
 SPECS: dict[str, Spec] = {
@@ -128,7 +133,7 @@ SPECS: dict[str, Spec] = {
     "v": Spec(1.0, "- (dimensionless speed)", "initial disc speed v0", lo=0.0, hi=50.0),
     "decel": Spec(0.0, "- (dimensionless)", "disc acceleration a-bar (negative brakes)", lo=-10.0, hi=0.0),
     # --- numerics ---
-    "dt": Spec(1e-4, "- (dimensionless time)", "RK4 time step", lo=0.0, hi=0.01, lo_open=True),
+    "dt": Spec(1e-4, "- (dimensionless time)", "RK4 time step", lo=DT_MIN, hi=0.01),
     "t_end": Spec(100.0, "- (dimensionless time)", "end of the run", **POS),
     "init": Spec(
         "preload",
@@ -233,6 +238,14 @@ def check_relations(v: Mapping[str, Any]) -> None:
         raise ParamError(
             f"f_s={v['f_s']} is below f_c={v['f_c']}: f_s must be in [f_c, inf) = [{v['f_c']}, inf)"
         )
+    t_end, dt = v["t_end"], v["dt"]
+    if t_end < dt:
+        raise ParamError(f"t_end={t_end:g} is shorter than one time step: t_end must be >= dt = {dt:g}")
+    if t_end / dt > MAX_STEPS:
+        raise ParamError(
+            f"t_end={t_end:g} at dt={dt:g} is {t_end / dt:.3g} RK4 steps: t_end must be at most "
+            f"{MAX_STEPS:g} dt = {MAX_STEPS * dt:g}"
+        )
 
 
 def parse_set(items: list[str]) -> dict[str, str]:
@@ -249,23 +262,45 @@ def parse_set(items: list[str]) -> dict[str, str]:
 
 
 def load_toml(path: str | Path) -> dict[str, Any]:
-    """Read parameters from a TOML file: top-level keys or any [table] of keys."""
+    """Read parameters from a TOML file: top-level keys or keys in [tables] (nested to any depth).
+
+    Tables only group keys; a key given twice (at the top and in a table, or in two tables)
+    is refused, naming both places.
+    """
     try:
         with open(path, "rb") as fh:
             data = tomllib.load(fh)
     except OSError as exc:
         raise ParamError(f"--config {path}: cannot read ({exc.strerror})") from None
+    except UnicodeDecodeError as exc:
+        raise ParamError(
+            f"--config {path}: not UTF-8 text (byte 0x{exc.object[exc.start]:02x} at offset {exc.start}); "
+            "a TOML file must be UTF-8 text"
+        ) from None
     except tomllib.TOMLDecodeError as exc:
         raise ParamError(f"--config {path}: not valid TOML ({exc})") from None
     flat: dict[str, Any] = {}
-    for key, value in data.items():
-        if isinstance(value, dict):
-            flat.update(value)
-        else:
-            flat[key] = value
+    where: dict[str, str] = {}
+    _flatten(data, "", flat, where, path)
     for key, value in flat.items():
-        coerce(key, value)
+        try:
+            coerce(key, value)
+        except ParamError as exc:
+            raise ParamError(f"--config {path}, key {where[key]}: {exc}") from None
     return flat
+
+
+def _flatten(table: Mapping[str, Any], prefix: str, flat: dict, where: dict, path: str | Path) -> None:
+    for key, value in table.items():
+        dotted = prefix + key
+        if isinstance(value, dict):
+            _flatten(value, dotted + ".", flat, where, path)
+            continue
+        if key in where:
+            raise ParamError(
+                f"--config {path}: {key} is given twice, as {where[key]} and as {dotted}: keep one"
+            )
+        flat[key], where[key] = value, dotted
 
 
 def build_params(config: str | Path | None = None, sets: list[str] | None = None, **direct: Any) -> Params:
@@ -278,4 +313,4 @@ def build_params(config: str | Path | None = None, sets: list[str] | None = None
     return Params(values)
 
 
-__all__ = ["SPECS", "Groups", "ParamError", "Params", "Spec", "build_params", "coerce"]
+__all__ = ["DT_MIN", "MAX_STEPS", "SPECS", "Groups", "ParamError", "Params", "Spec", "build_params", "coerce"]

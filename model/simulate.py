@@ -15,7 +15,7 @@ from typing import Protocol
 import numpy as np
 
 from model.integrate import CH, CHANNELS, N_CH, rk4_chunk, trace_row
-from model.params import Params
+from model.params import MAX_STEPS, ParamError, Params
 from model.reduced import (
     DECEL,
     IX,
@@ -30,9 +30,14 @@ from model.reduced import (
 )
 
 MAX_ABS = 1e8  # a state beyond this (or non-finite) counts as a numerical blow-up
-WHY = {
-    "M": "the disc mode M diverged (negative modal stiffness: see docs/model.md, 'literal' disc)",
-}
+#: Said of every blow-up of a disc variant whose cause is known from the parameters alone.
+WHY = {"literal": "the 'literal' disc (Eq. 9 as printed) has a negative modal stiffness: see docs/model.md"}
+#: |lambda| dt inside classical RK4's stability region on both axes (real: 2.785, imaginary: 2 sqrt 2).
+RK4_LIMIT = 2.78
+#: dt / stick_tau allowed for the stick law. Measured at v = 1 (tests/test_reliability.py): dt =
+#: stick_tau / 2 keeps the stick fraction within 7 % of dt = 1e-4; dt = stick_tau loses 35 % of it,
+#: though frequency and amplitude agree. (The tanh law is held to RK4_LIMIT on its stuck mode.)
+STICK_LIMIT = 0.5
 
 
 class BlowUp(RuntimeError):
@@ -53,6 +58,163 @@ class Chunk:
 
     def __getitem__(self, name: str) -> np.ndarray:
         return self.rows[:, CH[name]]
+
+
+@dataclass(frozen=True)
+class StepLimit:
+    """The largest dt this run allows, and why (`step_limit`)."""
+
+    dt_max: float
+    reason: str
+
+    def refusal(self, dt: float) -> str | None:
+        """The one-line reason to refuse ``dt``, or None when it is within the limit."""
+        if dt <= self.dt_max:
+            return None
+        return f"dt={dt:g} is above the limit {self.dt_max:.3g} for this run: {self.reason}"
+
+
+def stuck_rate(params: Params) -> float:
+    """|d x''/d x'| of the upper pad while it sticks (v_r = 0, pads at the preload): the contact's stiffness.
+
+    The stick law pulls v_r to 0 at the rate 1/stick_tau; tanh(v_r/eps) has the slope mu P / eps
+    there; the sign law as printed (sgn) has none (it chatters instead).
+    """
+    from model.reduced import N_DOF, N_STATE, rhs
+
+    par = pack(params, v0=params.v, decel=0.0)
+    s = initial_state(params.with_(init="preload", perturb=0.0))
+    j = N_DOF + IX
+    h = 0.1 * min(params.v_stick, params.eps)
+    ds, aux = np.zeros(N_STATE), np.zeros(13)
+    out = []
+    for sign in (1.0, -1.0):
+        sp = s.copy()
+        sp[j] = params.v + sign * h
+        rhs(0.0, sp, par, ds, aux)
+        out.append(ds[j])
+    return abs(out[0] - out[1]) / (2.0 * h)
+
+
+def step_limit(params: Params, speeds: tuple[float, ...] | None = None) -> StepLimit:
+    """The largest stable and accurate dt: RK4 on the stiffest linear mode, and the sticking contact.
+
+    The linear modes are the eigenvalues of the linearisation at each speed (default params.v;
+    `model.stability.analyse`): RK4 needs |lambda| dt <= RK4_LIMIT. While a pad sticks, the
+    contact adds a fast real mode: the stick law's 1/stick_tau (dt <= STICK_LIMIT stick_tau, an
+    accuracy limit) or the tanh law's `stuck_rate` (RK4_LIMIT). The printed sgn law chatters at
+    any dt. The FD disc checks its own grid (`model.fd`).
+    """
+    from model.stability import analyse, pad_frequencies_hz
+
+    limits = []
+    for v in speeds or (params.v,):
+        if v > 0.0:
+            lam = float(np.max(np.abs(analyse(params, v).eigenvalues)))
+            where = f"the linearisation at v={v:g}"
+        else:
+            lam = 2.0 * np.pi * max(pad_frequencies_hz(params).values())
+            where = "the pads' natural frequencies (v = 0)"
+        limits.append(
+            StepLimit(
+                RK4_LIMIT / lam, f"RK4 needs |lambda| dt <= {RK4_LIMIT}, and {where} has |lambda| = {lam:.4g}"
+            )
+        )
+    if params.friction == "stick":
+        limits.append(
+            StepLimit(
+                STICK_LIMIT * params.stick_tau,
+                f"the stick law relaxes v_r at the rate 1/stick_tau = {1.0 / params.stick_tau:.4g}; "
+                f"dt <= {STICK_LIMIT} stick_tau keeps the stick phases resolved",
+            )
+        )
+    elif params.friction == "tanh":
+        rate = stuck_rate(params)
+        limits.append(
+            StepLimit(
+                RK4_LIMIT / rate,
+                f"tanh(v_r/eps) gives the stuck pad a real mode of rate {rate:.4g} (eps = {params.eps:g}); "
+                f"RK4 needs rate dt <= {RK4_LIMIT}",
+            )
+        )
+    return min(limits, key=lambda lim: lim.dt_max)
+
+
+def diagnose_blowup(
+    params: Params, par: np.ndarray, state0: np.ndarray, t0: float, steps0: int, t_fail: float
+) -> str:
+    """Why a run diverged: the physics, RK4's stability limit, or (re-run with dt/2) neither.
+
+    In this order: a real positive eigenvalue of the linearisation at the speed of the failure
+    (the disc's static divergence) is physical; |lambda| dt beyond RK4_LIMIT for its stiffest
+    mode (or the tanh law's stuck mode) is the step; otherwise the last stretch, from ``state0``
+    at step ``steps0`` of the time grid anchored at ``t0``, runs again with dt/2.
+    """
+    from model.stability import analyse
+
+    v, _, _ = disc_motion(t_fail, par)
+    dt = params.dt
+    if v > 0.0:
+        try:
+            ev = analyse(params, v).eigenvalues
+        except RuntimeError:  # no relative equilibrium at this speed
+            ev = np.zeros(0, dtype=complex)
+        real = ev[(np.abs(ev.imag) <= 1e-9 * np.abs(ev)) & (ev.real > 0.0)]
+        if real.size:
+            onset = divergence_speed(params, v)
+            above = f" (real eigenvalues appear above v ~ {onset:.3f})" if onset is not None else ""
+            return (
+                f"the divergence is physical, not numerical: the linearisation at v={v:.4g} has a real "
+                f"eigenvalue +{real.real.max():.4g}, the disc's static divergence{above}; a smaller dt "
+                "will not remove it"
+            )
+        lam = float(np.max(np.abs(ev))) if ev.size else 0.0
+        if params.friction == "tanh":
+            lam = max(lam, stuck_rate(params))
+        if lam * dt > RK4_LIMIT:
+            return (
+                f"the step is too large: |lambda| dt = {lam * dt:.3g} is beyond RK4's stability limit "
+                f"{RK4_LIMIT} for the stiffest mode at v={v:.4g} (|lambda| = {lam:.4g}); use dt <= "
+                f"{RK4_LIMIT / lam:.3g}"
+            )
+    half = dt / 2.0
+    n = 2 * (round((t_fail - (t0 + steps0 * dt)) / dt) + 1)
+    state = np.array(state0, dtype=float)
+    _, _, bad = rk4_chunk(state, t0, 2 * steps0, half, n, n + 1, par, np.empty((1, N_CH)), MAX_ABS)
+    if bad:
+        return (
+            f"re-running the last stretch with dt={half:.3g} diverges too: the step size is not the cause "
+            "(the motion itself grows without bound here)"
+        )
+    return (
+        f"re-running the last stretch with dt={half:.3g} stays finite: the step is too large, "
+        f"use dt <= {half:.3g}"
+    )
+
+
+def divergence_speed(params: Params, v_hi: float, tol: float = 1e-3) -> float | None:
+    """The lowest speed below v_hi from which the linearisation has a real positive eigenvalue (bisection)."""
+    from model.stability import analyse
+
+    def diverges(v: float) -> bool:
+        try:
+            ev = analyse(params, v).eigenvalues
+        except RuntimeError:
+            return False
+        return bool(np.any((np.abs(ev.imag) <= 1e-9 * np.abs(ev)) & (ev.real > 0.0)))
+
+    lo, hi = 0.0, v_hi
+    for v in np.linspace(v_hi, 0.0, 21)[1:-1]:  # the highest speed below v_hi that does not diverge
+        if not diverges(float(v)):
+            lo = float(v)
+            break
+        hi = float(v)
+    else:
+        return None
+    while hi - lo > tol:
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if diverges(mid) else (mid, hi)
+    return hi
 
 
 class Observer(Protocol):
@@ -129,6 +291,7 @@ class Simulator:
         every = self.sample_every
         n_rows = (self.steps + n_steps) // every - self.steps // every
         out = np.empty((n_rows, N_CH))
+        state0, steps0 = self.state.copy(), self.steps
         done, rows, bad = rk4_chunk(
             self.state, self.t0, self.steps, self.params.dt, n_steps, every, self.par, out, MAX_ABS
         )
@@ -137,7 +300,9 @@ class Simulator:
         chunk = Chunk(out[:rows], self.params)
         if bad:
             name = STATE_NAMES[bad - 1]
-            why = WHY.get(name, "the integration is unstable (try a smaller dt)")
+            why = diagnose_blowup(self.params, self.par, state0, self.t0, steps0, t_fail)
+            if self.params.disc in WHY:
+                why += f" ({WHY[self.params.disc]})"
             raise BlowUp(
                 f"run stopped at t={t_fail:.6g}: state {name} became non-finite or exceeded "
                 f"{MAX_ABS:g}; {why}",
@@ -232,8 +397,12 @@ def simulate(
     obs: tuple[Observer, ...] = ((recorder,) if keep_trace else ()) + tuple(observers)
     for o in obs:
         o.start(sim)
+    if not 0.0 <= t_end / params.dt <= MAX_STEPS:
+        raise ParamError(
+            f"t_end={t_end:g}: must be in [0, {MAX_STEPS:g} dt] = [0, {MAX_STEPS * params.dt:g}]"
+        )
     total = round(t_end / params.dt)
-    status, message = "ok", f"reached t={t_end:g} ({params.friction} friction law)"
+    status, message = "ok", ""
     wall0 = time.perf_counter()
     try:
         while sim.steps < total:
@@ -253,6 +422,8 @@ def simulate(
     except KeyboardInterrupt:
         status, message = "interrupted", f"interrupted at t={sim.t:.6g}"
     wall = time.perf_counter() - wall0
+    if status == "ok":
+        message = f"reached t={sim.t:g} after {sim.steps:,} steps ({params.friction} friction law)"
     result = Result(
         params=params,
         trace=recorder.array() if keep_trace else np.empty((0, N_CH)),

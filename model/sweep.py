@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from model.params import ParamError, Params, coerce
+from model.params import MAX_STEPS, ParamError, Params, coerce
 from model.reduced import pack
 
 DIRECTIONS = ("down", "up", "independent", "both")
@@ -62,8 +62,16 @@ class SweepSpec:
             raise ParamError("sweeps run at constant speeds: decel must be 0")
         if self.base.model != "reduced":
             raise ParamError("sweeps use the reduced model: model must be 'reduced'")
-        if self.t_transient < 0.0 or self.t_record <= 0.0:
-            raise ParamError("--t-transient must be >= 0 and --t-record > 0")
+        if not 0.0 <= self.t_transient < math.inf:
+            raise ParamError(f"--t-transient {self.t_transient:g}: must be a finite time >= 0")
+        if not 0.0 < self.t_record < math.inf:
+            raise ParamError(f"--t-record {self.t_record:g}: must be a finite time > 0")
+        per_point = (self.t_transient + self.t_record) / self.base.dt
+        if per_point > MAX_STEPS:
+            raise ParamError(
+                f"--t-transient + --t-record = {self.t_transient + self.t_record:g} at dt={self.base.dt:g} "
+                f"is {per_point:.3g} steps per point: at most {MAX_STEPS:g} dt = {MAX_STEPS * self.base.dt:g}"
+            )
         object.__setattr__(self, "speeds", tuple(float(v) for v in self.speeds))
         object.__setattr__(self, "param_values", tuple(float(p) for p in self.param_values))
 
@@ -169,6 +177,14 @@ def make_jobs(spec: SweepSpec, chunk_lanes: int = 64) -> list[Job]:
     return [Job(i, spec, tuple(lanes[k : k + size])) for i, k in enumerate(range(0, len(lanes), size))]
 
 
+class SweepInterrupted(KeyboardInterrupt):
+    """Ctrl-C or SIGTERM inside `run_job`: carries the points the job had finished."""
+
+    def __init__(self, points: list[PointResult]) -> None:
+        super().__init__()
+        self.points = points
+
+
 @dataclass(frozen=True)
 class PointResult:
     """The measures at one point of a sweep (one row of the table)."""
@@ -192,17 +208,30 @@ class PointResult:
 def run_job(
     job: Job, threads: int | None = 1, progress: Callable[[int], None] | None = None
 ) -> list[PointResult]:
-    """Run one job: its lanes side by side, speed step by speed step. Pure: same job, same numbers."""
-    from model.ensemble import run_lanes
+    """Run one job: its lanes side by side, speed step by speed step. Pure: same job, same numbers.
+
+    Interrupted (Ctrl-C, SIGTERM), it raises `SweepInterrupted` with the points it finished.
+    """
     from model.simulate import initial_state
 
     spec, lanes = job.spec, job.lanes
-    dt, length = spec.base.dt, spec.base.l
     n_seg = max(len(lane.speeds) for lane in lanes)
     states = np.array([initial_state(spec.point(lane.speeds[0], lane.value)) for lane in lanes])
     sigma = np.zeros(len(lanes))
     out: list[PointResult] = []
     steps_per_seg = spec.n_transient + spec.n_record
+    try:
+        _run_segments(spec, lanes, n_seg, states, sigma, steps_per_seg, threads, progress, out)
+    except KeyboardInterrupt as exc:
+        raise SweepInterrupted(out) from exc
+    return out
+
+
+def _run_segments(spec, lanes, n_seg, states, sigma, steps_per_seg, threads, progress, out) -> None:
+    """The speed steps of `run_job`, appending each finished point to ``out``."""
+    from model.ensemble import run_lanes
+
+    dt, length = spec.base.dt, spec.base.l
     for k in range(n_seg):
         idx = [i for i, lane in enumerate(lanes) if k < len(lane.speeds)]
         pars = np.array(
@@ -236,7 +265,6 @@ def run_job(
             )  # fmt: skip
             states[i] = run.final_state[m]
             sigma[i] = math.fmod(sigma[i] + v * steps_per_seg * dt, length)
-    return out
 
 
 # --- executors --------------------------------------------------------------------
@@ -252,6 +280,8 @@ class SweepResult:
     chunks: int
     #: (direction, v, value) -> largest nontrivial |Floquet multiplier| of the cycle there (`add_floquet`)
     cycle_mu: dict[tuple, float] = field(default_factory=dict)
+    #: True when the sweep was interrupted: `points` holds only the points finished before that
+    partial: bool = False
 
     def add_floquet(self, t_settle: float = 30.0) -> None:
         """Floquet multipliers (`model.floquet`) of every stick-slip point: is the cycle itself stable?"""
@@ -355,7 +385,9 @@ def run_sweep(
 
     ``progress(done, total)`` hears run-steps done. For Dask, pass ``client``, or
     ``scheduler`` (tcp://HOST:PORT of a running cluster), or neither for a local
-    cluster of ``workers`` processes (default: one per core).
+    cluster of ``workers`` processes (default: one per core). Interrupted (Ctrl-C, or
+    SIGTERM raised as KeyboardInterrupt), it stops the work and returns the finished
+    points with ``partial`` set.
     """
     import time
 
@@ -367,20 +399,26 @@ def run_sweep(
         jobs = make_jobs(spec, chunk_lanes)
         points: list[PointResult] = []
         done_before = 0
-        for job in jobs:
+        partial = False
+        try:
+            for job in jobs:
 
-            def job_progress(done: int, base: int = done_before) -> None:
-                if progress is not None:
-                    progress(base + done, total)
+                def job_progress(done: int, base: int = done_before) -> None:
+                    if progress is not None:
+                        progress(base + done, total)
 
-            points += run_job(job, threads=1 if executor == "serial" else None, progress=job_progress)
-            done_before += job.run_steps
+                points += run_job(job, threads=1 if executor == "serial" else None, progress=job_progress)
+                done_before += job.run_steps
+        except SweepInterrupted as exc:
+            points += exc.points
+            partial = True
     elif executor == "dask":
-        jobs, points = _run_dask(spec, workers, scheduler, client, chunk_lanes, progress)
+        jobs, points, partial = _run_dask(spec, workers, scheduler, client, chunk_lanes, progress)
     else:
         raise ValueError(f"executor must be serial, prange or dask, not {executor!r}")
     linear = linear_critical_speeds(spec)
-    return SweepResult(spec, points, linear, executor, time.perf_counter() - wall0, len(jobs))
+    wall = time.perf_counter() - wall0
+    return SweepResult(spec, points, linear, executor, wall, len(jobs), partial=partial)
 
 
 def default_chunk_lanes(spec: SweepSpec, n_workers: int) -> int:
@@ -414,14 +452,19 @@ def _run_dask(spec, workers, scheduler, client, chunk_lanes, progress):
         index = {f.key: job for f, job in zip(futures, jobs, strict=True)}
         results: dict[int, list[PointResult]] = {}
         done, total = 0, spec.run_steps
-        for fut, res in as_completed(futures, with_results=True):
-            job = index[fut.key]
-            results[job.index] = res
-            done += job.run_steps
-            if progress is not None:
-                progress(done, total)
-        points = [p for i in range(len(jobs)) for p in results[i]]
-        return jobs, points
+        partial = False
+        try:
+            for fut, res in as_completed(futures, with_results=True):
+                job = index[fut.key]
+                results[job.index] = res
+                done += job.run_steps
+                if progress is not None:
+                    progress(done, total)
+        except KeyboardInterrupt:  # keep the finished jobs; the finally below stops the workers
+            client.cancel(futures)
+            partial = True
+        points = [p for i in range(len(jobs)) if i in results for p in results[i]]
+        return jobs, points, partial
     finally:
         if own_client is not None:
             own_client.close()

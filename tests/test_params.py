@@ -35,7 +35,7 @@ def test_paper_toml_reproduces_the_defaults(params: Params) -> None:
     ("key", "value", "fragment"),
     [
         ("m", "-1", "m must be in (0, inf)"),
-        ("dt", "0", "dt must be in (0, 0.01]"),
+        ("dt", "0", "dt must be in [1e-07, 0.01]"),
         ("dt", "abc", "not a number"),
         ("friction", "coulomb", "one of sgn, tanh, stick"),
         ("p", "2.5", "an integer"),
