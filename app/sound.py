@@ -35,7 +35,8 @@ from model.reduced import PAD_SUFFIX
 from model.units import Units
 
 SAMPLE_RATE = 48_000  # Hz: the stick-slip's 5th harmonic (~22.3 kHz at v = 1) stays below Nyquist
-BAND_HZ = 22_000.0  # Hz: edge of the anti-alias low-pass (8th-order Butterworth, applied forward-backward)
+BAND_HZ = 20_000.0  # Hz: edge of the anti-alias low-pass, the top of hearing
+FILTER_ORDER = 12  # Butterworth, run forward and backward (zero phase, twice the attenuation)
 A_REF = 2.0e8  # m/s²: the proxy's value at 0 dBFS, the same for every run
 FULL_SCALE = 32767  # int16 sample at a = A_REF
 FADE_S = 0.005  # s: fade in/out at the ends of a Listen clip (no click when playback starts or stops)
@@ -84,7 +85,7 @@ def band_limit(t_s: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, np.ndarray, 
     t_s, a = _uniform(t_s, a)
     fs_in = (len(t_s) - 1) / (t_s[-1] - t_s[0])
     edge = min(BAND_HZ, 0.45 * fs_in)
-    sos = butter(8, edge, fs=fs_in, output="sos")
+    sos = butter(FILTER_ORDER, edge, fs=fs_in, output="sos")
     if len(a) > 3 * (2 * len(sos) + 1):  # sosfiltfilt's edge padding needs this many samples
         a = sosfiltfilt(sos, a)
     return t_s, a, edge
@@ -151,18 +152,18 @@ def write_wav(path: str | Path, rows: np.ndarray, params: Params) -> dict[str, f
     return {**level_stats(audio, clipped), "path": str(path)}
 
 
-def loop_length(a: np.ndarray, fs: float, f0: float, max_len: int) -> float:
-    """A loop length in samples (fractional): whole cycles of f0, refined by autocorrelation."""
-    if f0 <= 0.0:
-        return float(max_len)
-    cycle = fs / f0
-    n_cycles = max(1, int(max_len // cycle))
-    lag0 = n_cycles * cycle
-    lo, hi = max(2, int(lag0 - 0.5 * cycle)), min(len(a) - 4, int(lag0 + 0.5 * cycle) + 1)
-    if hi <= lo:
+def _best_lag(a: np.ndarray, lag0: float, half_width: float) -> float:
+    """The lag (fractional samples) within lag0 ± half_width where ``a`` best matches itself."""
+    lo, hi = max(1, int(lag0 - half_width)), min(len(a) - 8, int(lag0 + half_width) + 1)
+    if hi - lo < 2:
         return lag0
     lags = np.arange(lo, hi + 1)
-    corr = np.array([np.dot(a[lag:], a[:-lag]) / (len(a) - lag) for lag in lags])
+    corr = np.array(
+        [
+            np.dot(a[k:], a[:-k]) / (np.sqrt(np.dot(a[k:], a[k:]) * np.dot(a[:-k], a[:-k])) + 1e-300)
+            for k in lags
+        ]
+    )
     k = int(np.argmax(corr))
     if 0 < k < len(corr) - 1:
         den = corr[k - 1] - 2.0 * corr[k] + corr[k + 1]
@@ -170,14 +171,28 @@ def loop_length(a: np.ndarray, fs: float, f0: float, max_len: int) -> float:
     return float(lags[k])
 
 
+def loop_length(a: np.ndarray, fs: float, f0: float, max_len: float) -> float:
+    """A loop length in samples (fractional, at most ``max_len``): whole cycles of the signal ``a``.
+
+    The period starts from f0 (Hz) and is refined by the normalised autocorrelation of
+    ``a`` at a lag of as many cycles as fit half of ``a`` (long overlap, fine resolution).
+    """
+    if f0 <= 0.0 or fs / f0 > max_len:
+        return float(max_len)
+    cycle = fs / f0
+    m = max(1, int(0.5 * len(a) // cycle))
+    cycle = _best_lag(a, m * cycle, 0.5 * cycle) / m
+    return max(1, int(max_len // cycle)) * cycle
+
+
 def clip_wav(rows: np.ndarray, params: Params, seconds: float = 2.0) -> bytes:
     """About ``seconds`` of sound for the live page's Listen control, as WAV bytes.
 
     A trace longer than ``seconds`` of physical time gives its last ``seconds``. A
     shorter one (the live history: ~5 units = ~3.5 ms) is extended by repeating whole
-    cycles of its last part: the loop length is a whole number of the dominant
-    frequency's cycles fitting the last 60 % of the window, refined by
-    autocorrelation, and each joint is a raised-cosine crossfade of `XFADE_CYCLES`
+    cycles of its end: the loop is as many cycles of the dominant frequency as fit
+    60 % of the window (the period refined by autocorrelation over the whole window,
+    see `loop_length`), and each joint is a raised-cosine crossfade of `XFADE_CYCLES`
     cycles into the samples just before the loop, so the wrap is continuous. The clip
     fades in and out over `FADE_S`. Same level reference as `write_wav`.
     """
@@ -191,13 +206,12 @@ def clip_wav(rows: np.ndarray, params: Params, seconds: float = 2.0) -> bytes:
     tau = np.arange(n_out) / SAMPLE_RATE
     spline = CubicSpline(t_s, a)
     span = t_s[-1] - t_s[0]
-    if span >= seconds:
-        src = t_s[-1] - seconds + tau
-        out = spline(src)
+    if span >= seconds:  # the last n_out samples of `to_audio`'s grid
+        n_full = math.floor(span * SAMPLE_RATE) + 1
+        out = spline(t_s[0] + (n_full - n_out + np.arange(n_out)) / SAMPLE_RATE)
     else:
-        tail = a[len(a) - int(0.6 * len(a)) :]
-        f0 = dominant_frequency(t_s[len(a) - len(tail) :], tail, f_min=20.0)
-        period_n = loop_length(tail - tail.mean(), fs_in, f0, len(tail) - 1)
+        f0 = dominant_frequency(t_s, a, f_min=20.0)
+        period_n = loop_length(a - a.mean(), fs_in, f0, 0.6 * (len(a) - 1))
         period_s = period_n / fs_in
         xfade = min(XFADE_CYCLES / f0 if f0 > 0.0 else 0.1 * period_s, 0.4 * period_s, span - period_s)
         start = t_s[-1] - period_s  # the loop plays [start, t_end) over and over

@@ -1,0 +1,186 @@
+"""The run's sound, judged from the WAV files themselves: pitch in Hz, levels across runs, the Listen clip."""
+
+from __future__ import annotations
+
+import io
+import json
+import subprocess
+import sys
+import wave
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from app import sound
+from model.analysis import dominant_frequency, summarize
+from model.integrate import CH, N_CH
+from model.params import Params
+from model.units import Units
+from tests.conftest import cached_run
+
+BIN = Path(sys.executable).parent
+SAMPLE_EVERY = 50  # the CLI's default
+
+
+def read_wav(data: bytes | Path) -> tuple[np.ndarray, int]:
+    """(samples in units of full scale, sample rate) of a 16-bit mono WAV, read with the standard library."""
+    raw = data.read_bytes() if isinstance(data, Path) else data
+    with wave.open(io.BytesIO(raw), "rb") as w:
+        assert (w.getnchannels(), w.getsampwidth()) == (1, 2)
+        rate = w.getframerate()
+        pcm = np.frombuffer(w.readframes(w.getnframes()), dtype="<i2")
+    return pcm.astype(float) / 32767.0, rate
+
+
+def file_hz(x: np.ndarray, rate: int) -> float:
+    """The dominant frequency of samples, in Hz (Hann-windowed FFT, parabola-refined)."""
+    return dominant_frequency(np.arange(len(x)) / rate, x, f_min=50.0)
+
+
+def rms_db(x: np.ndarray) -> float:
+    rms = float(np.sqrt(np.mean(np.square(x))))
+    return 20.0 * np.log10(rms) if rms > 0.0 else -np.inf
+
+
+def second_half(x: np.ndarray) -> np.ndarray:
+    """The file after its start-up transient (the same window `stickslip check` uses)."""
+    return x[len(x) // 2 :]
+
+
+def wav_of(tmp_path: Path, name: str, v: float, **kw: object) -> tuple[np.ndarray, int, dict]:
+    r = cached_run(v, sample_every=SAMPLE_EVERY, **kw)
+    assert r.ok, r.message
+    stats = sound.write_wav(tmp_path / f"{name}.wav", r.trace, r.params)
+    x, rate = read_wav(tmp_path / f"{name}.wav")
+    return x, rate, stats
+
+
+def test_run_wav_pitch_is_the_stick_slip_frequency_in_hz(tmp_path: Path) -> None:
+    """`stickslip run --wav`: the file's pitch = the run's dimensionless frequency x sqrt(eta0) (1 %)."""
+    wav = tmp_path / "v1.wav"
+    r = subprocess.run(
+        [
+            str(BIN / "stickslip"),
+            "run",
+            "--v",
+            "1",
+            "--out",
+            str(tmp_path / "v1.rrd"),
+            "--wav",
+            str(wav),
+            "--json",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    sqrt_eta0 = Units.of(Params()).sqrt_eta0
+    assert out["regime"] == "stick-slip"
+    assert out["dominant_hz_physical"] == pytest.approx(out["dominant_hz"] * sqrt_eta0, rel=1e-12)
+    assert out["duration_s_physical"] == pytest.approx(100.0 / sqrt_eta0, rel=1e-12)  # 69 ms
+    assert out["amplitude_mm"] == pytest.approx(out["amplitude"] * 1e3, rel=1e-12)  # L = 1 m
+    x, rate = read_wav(wav)
+    assert rate >= 44_100
+    assert len(x) / rate == pytest.approx(out["duration_s_physical"], abs=2.0 / rate)
+    assert out["wav"]["path"] == str(wav) and out["wav"]["clipped_samples"] == 0
+    assert file_hz(second_half(x), rate) == pytest.approx(out["dominant_hz"] * sqrt_eta0, rel=0.01)
+    assert 4.3e3 < file_hz(second_half(x), rate) < 4.6e3  # squeal, about 4.46 kHz
+
+
+def test_pitch_follows_the_disc_material(tmp_path: Path) -> None:
+    """A softer disc (E/2) rings lower in Hz; the file still matches frequency x sqrt(eta0) of its Params."""
+    x, rate, _ = wav_of(tmp_path, "soft", 1.0, e=98e9)
+    r = cached_run(1.0, sample_every=SAMPLE_EVERY, e=98e9)
+    s = summarize(r["t"], r["x_u"], r["stick_u"])
+    assert s.regime == "stick-slip"
+    assert file_hz(second_half(x), rate) == pytest.approx(Units.of(r.params).hz(s.dominant_hz), rel=0.01)
+
+
+def test_steady_sliding_is_40_db_quieter_than_stick_slip(tmp_path: Path) -> None:
+    """The level reference is fixed, so a v = 2 steady run is near silence beside v = 1 stick-slip."""
+    loud, _, loud_stats = wav_of(tmp_path, "v1", 1.0)
+    quiet, _, _ = wav_of(tmp_path, "v2", 2.0)
+    at_rest, _, _ = wav_of(tmp_path, "v2eq", 2.0, init="equilibrium")
+    assert -20.0 < rms_db(second_half(loud)) < -3.0 and loud_stats["clipped_samples"] == 0
+    assert rms_db(second_half(quiet)) <= rms_db(second_half(loud)) - 40.0  # after the start-up transient
+    assert rms_db(at_rest) <= rms_db(loud) - 40.0  # started at its equilibrium: the whole file
+
+
+def test_braking_gets_louder_when_stick_slip_starts(tmp_path: Path) -> None:
+    """Braking from v0 = 1.6 at a-bar = -0.01: the pads start to stick near v = 0.9; the file gets louder."""
+    kw = {"decel": -0.01}
+    x, rate, _ = wav_of(tmp_path, "brake", 1.6, **kw)
+    r = cached_run(1.6, sample_every=SAMPLE_EVERY, **kw)
+    stuck = r["stick_u"] > 0.5
+    assert stuck.any() and not stuck[: len(stuck) // 2].any()  # onset within the run, not at its start
+    onset = Units.of(r.params).seconds(r["t"][np.argmax(stuck)])
+
+    def window(t0: float, t1: float) -> np.ndarray:
+        return x[int(t0 * rate) : int(t1 * rate)]
+
+    unit = Units.of(r.params).second_per_unit
+    before = window(onset - 30 * unit, onset - 10 * unit)
+    after = window(onset + 5 * unit, onset + 25 * unit)
+    assert len(before) > 100 and len(after) > 100
+    assert rms_db(after) >= rms_db(before) + 20.0
+
+
+def test_anti_alias_and_level() -> None:
+    """A tone in the pads' velocity: 4.46 kHz passes at its level, 30 kHz (18 kHz once aliased) does not."""
+    p = Params()
+    u = Units.of(p)
+    t = np.arange(20_000) * 5e-3  # the trace's time grid at sample_every 50, dt 1e-4
+    rows = np.zeros((len(t), N_CH))
+    rows[:, CH["t"]] = t
+    levels = {}
+    for f_hz in (4.46e3, 30e3):
+        f = f_hz / u.sqrt_eta0  # cycles per unit
+        a_peak = 0.5 * sound.A_REF  # m/s², -6 dBFS
+        rows[:, CH["xd_u"]] = a_peak / (2 * np.pi * f * u.length * u.sqrt_eta0**2) * np.sin(2 * np.pi * f * t)
+        x, rate = read_wav(sound.wav_bytes(rows, p))
+        mid = x[len(x) // 4 : -len(x) // 4]  # away from the filter's edge effects
+        levels[f_hz] = rms_db(mid)
+        if f_hz < 20e3:
+            assert file_hz(mid, rate) == pytest.approx(f_hz, rel=1e-3)
+    assert levels[4.46e3] == pytest.approx(20 * np.log10(0.5 / np.sqrt(2)), abs=0.2)
+    assert levels[30e3] <= levels[4.46e3] - 50.0
+
+
+def test_clipping_is_counted_not_hidden() -> None:
+    pcm, clipped = sound.pcm16(np.array([0.5, 1.5, -2.0, -1.0, 0.0]))
+    assert clipped == 2
+    assert list(np.frombuffer(pcm, dtype="<i2")) == [16384, 32767, -32767, -32767, 0]
+
+
+def test_listen_clip_loops_whole_cycles_without_a_click() -> None:
+    """The live page's clip from ~5 units of history: ~2 s, same pitch and level, no click at the joints."""
+    r = cached_run(1.0, sample_every=SAMPLE_EVERY)
+    window = r.trace[r["t"] > r["t"][-1] - 5.0]  # the live history: ~3.5 ms of sound
+    x, rate = read_wav(sound.clip_wav(window, r.params, seconds=2.0))
+    assert len(x) / rate == pytest.approx(2.0, abs=1e-3)
+    direct, _ = read_wav(sound.wav_bytes(window, r.params))
+    s = summarize(r["t"], r["x_u"], r["stick_u"])
+    body = x[rate // 10 : -rate // 10]  # inside the fades at the ends
+    assert file_hz(body, rate) == pytest.approx(Units.of(r.params).hz(s.dominant_hz), rel=0.003)
+    assert rms_db(body) == pytest.approx(rms_db(direct), abs=1.0)
+    steepest = np.max(np.abs(np.diff(direct)))
+    assert np.max(np.abs(np.diff(body))) <= 1.05 * steepest  # a click would be a step beyond the signal's
+
+
+def test_listen_clip_of_a_long_trace_is_its_last_seconds() -> None:
+    r = cached_run(1.0, sample_every=SAMPLE_EVERY)
+    seconds = 0.02
+    x, rate = read_wav(sound.clip_wav(r.trace, r.params, seconds=seconds))
+    full, _ = read_wav(sound.wav_bytes(r.trace, r.params))
+    assert len(x) == round(seconds * rate)
+    mid = slice(len(x) // 4, 3 * len(x) // 4)  # away from the fades
+    assert np.allclose(x[mid], full[-len(x) :][mid], atol=2.0 / 32767)
+
+
+@pytest.mark.parametrize("bad", [np.zeros((3, N_CH)), np.zeros((10, 5))])
+def test_too_little_trace_is_refused(bad: np.ndarray) -> None:
+    with pytest.raises(ValueError, match="rows"):
+        sound.wav_bytes(bad, Params())
