@@ -103,12 +103,16 @@ class Progress:
             sys.stderr.write("\n")
 
 
+_SIGNALLED: list[int] = []  # the signal that ended the run (for the exit code, 128 + its number)
+
+
 def _terminate(signum: int, frame: FrameType | None) -> None:
+    _SIGNALLED.append(signum)
     raise KeyboardInterrupt  # SIGTERM ends the run like Ctrl-C: cleanly, file complete
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from app.cli import CliError, params_from_args
+    from app.cli import EXIT_SIGINT, CliError, announce_run, finite, params_from_args
     from app.geometry import EXAGGERATION
     from app.paths import check_output_path
     from app.recorder import FRAME_RATE, RerunLogger
@@ -123,9 +127,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.sample_every < 1:
         raise CliError(f"--sample-every={args.sample_every}: must be an integer >= 1")
     frame_rate = FRAME_RATE if args.frame_rate is None else args.frame_rate
-    if not frame_rate > 0:
-        raise CliError(f"--frame-rate={frame_rate}: must be > 0")
+    finite("--frame-rate", frame_rate)
     exaggeration = EXAGGERATION if args.exaggeration is None else args.exaggeration
+    finite("--exaggeration", exaggeration, lo_open=False)
     if args.out.suffix != ".rrd":
         raise CliError(f"--out {args.out}: a recording must end in .rrd")
     wav = None if args.wav is None else check_output_path(args.wav, suffix=".wav", flag="--wav")
@@ -137,6 +141,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     logger = RerunLogger(
         args.out, frame_rate=frame_rate, exaggeration=exaggeration, properties={"command": " ".join(sys.argv)}
     )
+    announce_run(args, params)
     previous = signal.signal(signal.SIGTERM, _terminate)
     wall0 = time.perf_counter()
     try:
@@ -181,7 +186,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         print(f"stickslip run: error: {result.message}", file=sys.stderr)
         return 1
     if result.status == "interrupted":
-        return 130
+        return 128 + _SIGNALLED[-1] if _SIGNALLED else EXIT_SIGINT
     return 0
 
 
