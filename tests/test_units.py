@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+import re
+from pathlib import Path
 
 import pytest
 
@@ -61,3 +63,24 @@ def test_scalings_by_hand() -> None:
     assert Units.of(Params({"h": 0.008})).hz(1.0) == pytest.approx(2.0 * base.hz(1.0), rel=1e-12)
     assert Units.of(Params({"e": 4 * 196e9})).seconds(1.0) == pytest.approx(base.seconds(1.0) / 2, rel=1e-12)
     assert Units.of(Params({"rho": 7.8e3 / 4})).hz(1.0) == pytest.approx(2.0 * base.hz(1.0), rel=1e-12)
+
+
+def test_docs_units_table_matches_the_code() -> None:
+    """docs/model.md's "Physical units" numbers (marked <!-- units:KEY -->) are recomputed here."""
+    from model.analysis import summarize
+    from tests.conftest import cached_run
+
+    u = Units.of(Params())
+    r = cached_run(1.0)  # the limit cycle test_docs checks (3.089 cycles per unit)
+    lc = summarize(r["t"], r["x_u"], r["stick_u"]).dominant_hz
+    compute = {
+        "unit_ms": u.second_per_unit * 1e3,
+        "lc_khz": u.hz(lc) / 1e3,
+        "v1_m_s": u.speed_m_s(1.0),
+    }
+    text = (Path(__file__).resolve().parents[1] / "docs" / "model.md").read_text()
+    shown = dict(re.findall(r"<!-- units:(\w+) --> ([0-9.]+)", text))
+    assert set(shown) == set(compute)
+    for key, value in compute.items():
+        decimals = len(shown[key].split(".")[1]) if "." in shown[key] else 0
+        assert f"{value:.{decimals}f}" == shown[key], f"{key}: docs say {shown[key]}, code gives {value}"
