@@ -8,6 +8,7 @@ import signal
 import socket
 import threading
 import time
+from collections.abc import Callable
 
 import viser
 
@@ -111,13 +112,32 @@ def serve_args(args: argparse.Namespace) -> viser.ViserServer:
     return server
 
 
-def wait_for_stop(stop: threading.Event, duration: float | None) -> None:
-    """Block until Ctrl-C, SIGTERM or ``duration`` seconds."""
-    signal.signal(signal.SIGTERM, lambda *_: stop.set())
+EXIT_SIGINT, EXIT_SIGTERM = 130, 143  # 128 + the signal's number, as shells report them
+
+
+def wait_for_stop(
+    stop: threading.Event, duration: float | None, until: Callable[[], bool] | None = None
+) -> int:
+    """Block until Ctrl-C, SIGTERM, ``duration`` seconds, ``stop`` or ``until()``; sets ``stop``.
+
+    Returns the exit code the command should end with: 130 after Ctrl-C, 143 after SIGTERM,
+    else 0 (the caller then closes its recording and stops its server).
+    """
+    code = 0
+
+    def on_term(*_: object) -> None:
+        nonlocal code
+        code = EXIT_SIGTERM
+        stop.set()
+
+    signal.signal(signal.SIGTERM, on_term)
     try:
         end = None if duration is None else time.monotonic() + duration
         while not stop.is_set() and (end is None or time.monotonic() < end):
+            if until is not None and until():
+                break
             stop.wait(0.2)
     except KeyboardInterrupt:
-        pass
+        code = EXIT_SIGINT
     stop.set()
+    return code

@@ -6,8 +6,9 @@ questions a front end needs to tell the user what is happening:
 
 * `kernels_cached(params)`: are the cache files of every kernel that ``params.model`` needs
   present (then start-up takes about a second)?
-* `EXPECTED_COMPILE_S[model]`: how long the compile took on the project's 2-core machine,
-  so a message can say "compiling kernels (first start only, about N s)";
+* `expected_compile_s(params)`: about how long the compile of the missing kernels takes on
+  the project's 2-core machine (`EXPECTED_COMPILE_S[model]` from an empty cache), so a
+  message can say "compiling kernels (first start only, about N s)";
 * `warm_up(params)`: compile (or load) them now; returns the seconds it took.
 
 Compile time is start-up cost, not simulation speed: front ends time the run after `warm_up`.
@@ -21,17 +22,22 @@ from pathlib import Path
 
 from model.params import Params
 
-#: Seconds `warm_up` took from an empty cache (a separate NUMBA_CACHE_DIR) on the project's
-#: 2-core machine, with other work running beside it (measured 2026-12-15; see
-#: `measure_compile_s` to redo it). A loaded cache takes about 1 s instead.
-EXPECTED_COMPILE_S: dict[str, float] = {"reduced": 30.0, "fd": 60.0}
-
-#: (module, function) of the cached kernels each model runs: the RK4 chunk and its trace row,
-#: and the reduced right-hand side that the stability analysis (live verdict, Campbell panel) uses.
-KERNELS: dict[str, tuple[tuple[str, str], ...]] = {
-    "reduced": (("model.integrate", "rk4_chunk"), ("model.integrate", "_row"), ("model.reduced", "rhs")),
-    "fd": (("model.fd", "rk4_chunk"), ("model.fd", "write_row"), ("model.reduced", "rhs")),
+#: (module, function, compile seconds) of the cached kernels each model runs: the RK4 chunk and
+#: its trace row, and the reduced right-hand side that the stability analysis (live verdict,
+#: Campbell panel) uses. The seconds are each kernel's compile from an empty cache (a separate
+#: NUMBA_CACHE_DIR) on the project's 2-core machine with other work beside it (load ~2.5,
+#: 2026-12-15; redo with `measure_compile_s`). Loading a cached kernel takes well under 1 s.
+KERNELS: dict[str, tuple[tuple[str, str, float], ...]] = {
+    "reduced": (
+        ("model.integrate", "rk4_chunk", 21.0),
+        ("model.integrate", "_row", 2.5),
+        ("model.reduced", "rhs", 4.0),
+    ),
+    "fd": (("model.fd", "rk4_chunk", 4.5), ("model.fd", "write_row", 5.0), ("model.reduced", "rhs", 4.0)),
 }
+#: Seconds `warm_up` takes from an empty cache, per model (the sum of its kernels' seconds).
+EXPECTED_COMPILE_S: dict[str, float] = {m: sum(k[2] for k in ks) for m, ks in KERNELS.items()}
+LOAD_S = 1.0  # about what loading a fully cached kernel set takes
 
 
 def _index_files(module: str, func: str) -> list[Path]:
@@ -52,12 +58,14 @@ def kernels_cached(params: Params) -> bool:
     anyway); the package drops the files whenever a model source changed, so a present file
     is not stale.
     """
-    return all(_index_files(mod, func) for mod, func in KERNELS[params.model])
+    return all(_index_files(mod, func) for mod, func, _ in KERNELS[params.model])
 
 
 def expected_compile_s(params: Params) -> float:
-    """`EXPECTED_COMPILE_S` for ``params.model``."""
-    return EXPECTED_COMPILE_S[params.model]
+    """About how long `warm_up(params)` will take now: the compile seconds of the kernels whose
+    cache files are missing, or `LOAD_S` when all are there."""
+    missing = sum(s for mod, func, s in KERNELS[params.model] if not _index_files(mod, func))
+    return missing if missing > 0 else LOAD_S
 
 
 def warm_up(params: Params) -> float:
@@ -98,6 +106,7 @@ def measure_compile_s(model: str) -> float:
 __all__ = [
     "EXPECTED_COMPILE_S",
     "KERNELS",
+    "LOAD_S",
     "expected_compile_s",
     "kernels_cached",
     "measure_compile_s",
