@@ -1,10 +1,12 @@
 """The viser scene: one adapter that owns every 3D scene handle.
 
-`SceneView` builds the disc and pads once from app.geometry and
-`update`s them from a snapshot inside one atomic block. The readouts and plots
-live in app/panel.py, the server's start-up in app/server.py; controls live in
-app/live_cli.py and only post commands. `render_loop` paces updates at about
-30 per second.
+`SceneView` builds the brake once from app.geometry (a vented disc of rigid
+sectors coloured by its deflection W, the hat with its wheel studs, two pads with
+backing plates coloured stick or slip, the caliper bracket) plus overlays (force
+arrows, the pads' trails, a legend) and `update`s them from a snapshot inside one
+atomic block. The readouts and plots live in app/panel.py, the server's start-up
+in app/server.py; controls live in app/live_cli.py and only post commands.
+`render_loop` paces updates at about 30 per second.
 """
 
 from __future__ import annotations
@@ -23,64 +25,293 @@ from model.params import Params
 
 FRAME_HZ = 30.0
 PLOT_HZ = 5.0
+#: The GUI layout the scene is framed for (app/panel.py's `configure_theme` should use these):
+#: a fixed side panel never covers the canvas, so zooming cannot push the pads behind it.
+CONTROL_LAYOUT = "fixed"
+CONTROL_WIDTH = "medium"
+#: The background: a vertical gradient (top, bottom) behind a ground grid.
+BACKGROUND_RGB = ((46, 52, 64), (118, 126, 140))
+#: The disc's colour scale follows the peak |W|, which decays by this factor per frame (~3 s at 30 Hz).
+PEAK_DECAY = 0.99
+CALIPER_OPACITY = 0.35
+BACKING_SHADE = 0.7
+PADS = ("upper", "lower")
+_SUFFIX = ("u", "l")
 
 
 def _quat_z(angle: float) -> tuple[float, float, float, float]:
     return (math.cos(angle / 2), 0.0, 0.0, math.sin(angle / 2))
 
 
+def _quat_x(angle: float) -> tuple[float, float, float, float]:
+    return (math.cos(angle / 2), math.sin(angle / 2), 0.0, 0.0)
+
+
+def _shade(rgb: tuple[int, int, int], k: float = BACKING_SHADE) -> tuple[int, int, int]:
+    """The backing plate's darker shade of its pad's stick/slip colour."""
+    return (int(rgb[0] * k), int(rgb[1] * k), int(rgb[2] * k))
+
+
+def _look_down(elevation: float, azimuth: float) -> tuple[float, float, float, float]:
+    """wxyz of a directional light shining from (elevation, azimuth) (rad) towards the origin."""
+    # three.js directional lights shine along their node's -z: rotate -z onto -d
+    d = np.array(
+        [
+            math.cos(elevation) * math.cos(azimuth),
+            math.cos(elevation) * math.sin(azimuth),
+            math.sin(elevation),
+        ]
+    )
+    axis = np.cross((0.0, 0.0, 1.0), d)
+    s = float(np.linalg.norm(axis))
+    ang = math.atan2(s, float(d[2]))
+    axis = axis / s if s > 0 else np.array([1.0, 0.0, 0.0])
+    return (math.cos(ang / 2), *(float(a) * math.sin(ang / 2) for a in axis))
+
+
+def _hex(rgb: tuple[int, int, int] | np.ndarray) -> str:
+    return "#" + "".join(f"{int(c):02x}" for c in rgb)
+
+
+def _gradient(top: tuple[int, int, int], bottom: tuple[int, int, int], n: int = 256) -> np.ndarray:
+    u = np.linspace(0.0, 1.0, n)[:, None, None]
+    img = (1 - u) * np.asarray(top, dtype=float) + u * np.asarray(bottom, dtype=float)
+    return np.repeat(img, 4, axis=1).astype(np.uint8)
+
+
 class SceneView:
-    """The disc turning and bending, and both pads, for one parameter set."""
+    """The disc turning and bending, and both pads with their forces, for one parameter set.
+
+    ``disc_exaggeration`` scales W, ``pad_exaggeration`` the pads' own normal motion and
+    tilt (x is drawn at true scale); ``exaggeration`` sets both (the older single factor).
+    """
 
     def __init__(self, server: viser.ViserServer, params: Params) -> None:
         self.server = server
-        self.exaggeration = geo.EXAGGERATION
+        self.disc_exaggeration = geo.DISC_EXAGGERATION
+        self.pad_exaggeration = geo.PAD_EXAGGERATION
+        self._legend_key: tuple[float, float, float] | None = None
+        self.legend = server.gui.add_html("", order=0.5)
+        scene = server.scene
+        scene.set_up_direction("+z")
+        scene.set_background_image(_gradient(*BACKGROUND_RGB), format="png")
+        scene.configure_default_lights(enabled=False, cast_shadow=False)
+        scene.configure_environment_map("studio", environment_intensity=0.15)
+        scene.add_light_ambient("/lights/ambient", intensity=0.4)
+        scene.add_light_directional(
+            "/lights/key", intensity=1.6, wxyz=_look_down(0.9, -0.5), position=(0, 0, 1)
+        )
         self.rebuild(params)
-        eye, target = geo.camera(self.geom)
+        eye, target = geo.camera(self.brake.scene)
         server.initial_camera.position = eye
         server.initial_camera.look_at = target
         server.initial_camera.up = (0.0, 0.0, 1.0)
+        server.initial_camera.fov = math.radians(45.0)
+
+    @property
+    def exaggeration(self) -> float:
+        return self.disc_exaggeration
+
+    @exaggeration.setter
+    def exaggeration(self, value: float) -> None:
+        self.disc_exaggeration = self.pad_exaggeration = float(value)
 
     def rebuild(self, params: Params) -> None:
+        """(Re)build every mesh for ``params``; handles with the same names replace the old ones."""
         self.params = params
-        self.geom = geo.build_scene(params)
-        disc = self.geom.disc
-        self.disc_frame = self.server.scene.add_frame("/disc", show_axes=False)
-        self.disc = self.server.scene.add_mesh_simple(
-            "/disc/ring", disc.vertices, disc.faces.astype(np.uint32), color=geo.DISC_RGB, flat_shading=False
+        self.brake = b = geo.build_brake(params)
+        self.geom = b.scene
+        scene = self.server.scene
+        n = len(b.sector_theta)
+        r_out = b.outer_radius
+        scene.add_grid(
+            "/ground",
+            width=6 * r_out,
+            height=6 * r_out,
+            plane="xy",
+            position=(0.0, 0.0, -0.6 * r_out),
+            cell_size=0.05,
+            section_size=0.25,
+            cell_color=(150, 158, 170),
+            section_color=(190, 198, 210),
+            shadow_opacity=0.0,
         )
-        self.pads = [
-            self.server.scene.add_mesh_simple(
-                f"/pads/{name}",
-                geo.pad_vertices(self.geom, i, 0.0, self.geom.y_static[i], 0.0, 0.0, 1.0),
-                self.geom.pad.faces.astype(np.uint32),
-                color=geo.SLIP_RGB,
+        self.disc_frame = scene.add_frame("/disc", show_axes=False)
+        self.sectors = scene.add_batched_meshes_simple(
+            "/disc/sectors",
+            b.sector.vertices,
+            b.sector.faces,
+            batched_wxyzs=geo.quat_zx(b.sector_theta, np.zeros(n)),
+            batched_positions=np.zeros((n, 3)),
+            batched_colors=np.tile(np.asarray(geo.DIVERGING[4], dtype=np.uint8), (n, 1)),
+            lod="off",
+            flat_shading=True,
+        )
+        scene.add_mesh_simple("/disc/hat", b.hat.vertices, b.hat.faces, color=geo.HAT_RGB)
+        scene.add_mesh_simple("/disc/studs", b.studs.vertices, b.studs.faces, color=geo.STUD_RGB)
+        scene.add_mesh_simple(
+            "/caliper", b.caliper.vertices, b.caliper.faces, color=geo.CALIPER_RGB, opacity=CALIPER_OPACITY
+        )
+        self.pad_frames, self.linings, self.backings = [], [], []
+        for i, name in enumerate(PADS):
+            pivot, _ = geo.pad_pose(b.scene, i, 0.0, b.scene.y_static[i], 0.0, 0.0, 1.0)
+            self.pad_frames.append(scene.add_frame(f"/pads/{name}", show_axes=False, position=pivot[0]))
+            self.linings.append(
+                scene.add_mesh_simple(
+                    f"/pads/{name}/lining", b.lining[i].vertices, b.lining[i].faces, color=geo.SLIP_RGB
+                )
             )
-            for i, name in enumerate(("upper", "lower"))
-        ]
-        self.label = self.server.scene.add_label("/label", "", position=(0.0, 0.0, 0.09))
+            self.backings.append(
+                scene.add_mesh_simple(
+                    f"/pads/{name}/backing",
+                    b.backing[i].vertices,
+                    b.backing[i].faces,
+                    color=_shade(geo.SLIP_RGB),
+                )
+            )
+        self._stuck = [False, False]
+        pts, colours = geo.force_arrows(
+            b, np.zeros((2, 3)), np.zeros(2), np.zeros(2), np.zeros(2), np.ones(2)
+        )
+        self.arrows = scene.add_arrows(
+            "/forces", pts, colours, shaft_radius=0.0022, head_radius=0.0055, head_length=0.012
+        )
+        self.trails = scene.add_line_segments(
+            "/trails",
+            np.zeros((1, 2, 3)),
+            np.zeros((1, 2, 3), dtype=np.uint8),
+            thickness=3.0,
+            thickness_units="screen",
+        )
+        self.label = scene.add_label(
+            "/label", "", position=(0.0, 0.0, 0.55 * b.inner_radius), anchor="bottom-center"
+        )
+        self._trail = np.zeros((0, 5))  # (t, x_u, x_l, stick_u, stick_l) kept when no history is given
+        self._peak = 0.0
 
     def update(
-        self, row: np.ndarray, w_field: np.ndarray | None, x_nodes: np.ndarray | None, label: str
+        self,
+        row: np.ndarray,
+        w_field: np.ndarray | None,
+        x_nodes: np.ndarray | None,
+        label: str,
+        *,
+        history: np.ndarray | None = None,
     ) -> None:
-        """Move everything to the state in ``row`` (a trace row), in one atomic block."""
-        g, ex = self.geom, self.exaggeration
-        theta = g.disc.theta
+        """Move everything to the state in ``row`` (a trace row), in one atomic block.
+
+        ``history`` (rows, oldest first) feeds the pads' trails; without it the view keeps
+        the rows it was given.
+        """
+        b, g = self.brake, self.geom
+        theta = b.sector_theta
         if w_field is not None and x_nodes is not None:
             w = geo.field_deflection(theta, x_nodes, w_field, g.length)
         else:
             w = geo.mode_deflection(theta, row[CH["M"]])
-        verts = geo.disc_vertices(g, w, 0.0, ex)
+        self._peak = max(float(np.abs(w).max()), self._peak * PEAK_DECAY)
+        w_scale = geo.nice_scale(self._peak)
+        pos, wxyz = geo.sector_poses(b, w, self.disc_exaggeration)
+        colours = geo.diverging_rgb(w, w_scale)
         angle = float(geo.disc_angle(row[CH["sigma"]], g.length))
+        pivots, tilts = self._pad_poses(row)
+        arrows, _ = geo.force_arrows(
+            b,
+            pivots,
+            tilts,
+            row[[CH[f"P_{s}"] for s in _SUFFIX]],
+            row[[CH[f"F_{s}"] for s in _SUFFIX]],
+            row[[CH[f"s_{s}"] for s in _SUFFIX]],
+        )
+        seg, seg_rgb = self._trail_segments(row, history)
+        stuck = [bool(row[CH[f"stick_{s}"]] > 0.5) for s in _SUFFIX]
         with self.server.atomic():
             self.disc_frame.wxyz = _quat_z(angle)
-            self.disc.vertices = verts
-            for i, (pad, s) in enumerate(zip(self.pads, ("u", "l"), strict=True)):
-                pad.vertices = geo.pad_vertices(
-                    g, i, row[CH[f"x_{s}"]], row[CH[f"y_{s}"]], row[CH[f"phi_{s}"]], row[CH["w"]], ex
-                )
-                pad.color = geo.STICK_RGB if row[CH[f"stick_{s}"]] > 0.5 else geo.SLIP_RGB
+            self.sectors.batched_positions = pos.astype(np.float32)
+            self.sectors.batched_wxyzs = wxyz.astype(np.float32)
+            self.sectors.batched_colors = colours
+            for i in range(2):
+                self.pad_frames[i].position = pivots[i]
+                self.pad_frames[i].wxyz = _quat_x(float(tilts[i]))
+                if stuck[i] != self._stuck[i]:
+                    rgb = geo.STICK_RGB if stuck[i] else geo.SLIP_RGB
+                    self.linings[i].color = rgb
+                    self.backings[i].color = _shade(rgb)
+                    self._stuck[i] = stuck[i]
+            self.arrows.points = arrows.astype(np.float32)
+            if len(seg):
+                self.trails.points = seg.astype(np.float32)
+                self.trails.colors = seg_rgb
             self.label.text = label
+            self._update_legend(w_scale)
+
+    def _pad_poses(self, row: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Both pads' friction-face pivots (2, 3) and tilts (2,) for a trace row."""
+        pivots, tilts = np.empty((2, 3)), np.empty(2)
+        for i, s in enumerate(_SUFFIX):
+            p, t = geo.pad_pose(
+                self.geom,
+                i,
+                row[CH[f"x_{s}"]],
+                row[CH[f"y_{s}"]],
+                row[CH[f"phi_{s}"]],
+                row[CH["w"]],
+                self.disc_exaggeration,
+                self.pad_exaggeration,
+            )
+            pivots[i], tilts[i] = p[0], t[0]
+        return pivots, tilts
+
+    def _trail_segments(self, row: np.ndarray, history: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+        """Both pads' trail segments (m, 2, 3) and colours, from ``history`` or the rows seen so far."""
+        t_now = float(row[CH["t"]])
+        cols = [CH["t"], CH["x_u"], CH["x_l"], CH["stick_u"], CH["stick_l"]]
+        if history is not None and len(history):
+            tr = history[history[:, CH["t"]] >= t_now - geo.TRAIL_TIME][:, cols]
+        else:
+            keep = self._trail[(self._trail[:, 0] >= t_now - geo.TRAIL_TIME) & (self._trail[:, 0] < t_now)]
+            self._trail = tr = np.concatenate([keep, row[cols][None, :]])
+        step = max(1, len(tr) // 300)
+        tr = np.concatenate([tr[:-1:step], tr[-1:]])
+        seg, rgb = geo.trail_segments(self.brake, tr[:, 0], tr[:, 1:3].T, tr[:, 3:5].T, t_now)
+        return seg.reshape(-1, 2, 3), rgb.reshape(-1, 2, 3)
+
+    def _update_legend(self, w_scale: float) -> None:
+        key = (w_scale, self.disc_exaggeration, self.pad_exaggeration)
+        if key == self._legend_key:
+            return
+        self._legend_key = key
+        self.legend.content = legend_html(w_scale, self.geom.h, self.disc_exaggeration, self.pad_exaggeration)
+
+
+def legend_html(w_scale: float, h: float, disc_ex: float, pad_ex: float) -> str:
+    """The scene's key: the W colour bar with its scale, stick/slip swatches, arrows, trail, exaggerations."""
+    bar = ", ".join(_hex(c) for c in geo.DIVERGING)
+    um = w_scale * h * 1e6
+
+    def swatch(rgb: tuple[int, int, int], text: str, width: str = "1.4em", height: str = "0.9em") -> str:
+        box = (
+            f"display:inline-block;width:{width};height:{height};background:{_hex(rgb)};vertical-align:middle"
+        )
+        return f'<span style="{box};border-radius:2px"></span>&nbsp;{text}'
+
+    return (
+        '<div style="font-size:0.8em;line-height:1.5;padding:2px 0">'
+        f"<b>disc deflection W</b> (colour; lift ×{disc_ex:g})"
+        f'<div style="height:0.9em;border-radius:2px;background:linear-gradient(to right, {bar})"></div>'
+        '<div style="display:flex;justify-content:space-between">'
+        f"<span>−{w_scale:.0e} h</span><span>0</span><span>+{w_scale:.0e} h</span></div>"
+        '<div style="text-align:center;opacity:0.8">'
+        f"±{w_scale:.0e} h = ±{um:.3g} µm (blue down, red up)</div>"
+        f"<b>pads</b> {swatch(geo.STICK_RGB, 'stick')} &nbsp; {swatch(geo.SLIP_RGB, 'slip')}"
+        f" &nbsp;(normal motion, tilt ×{pad_ex:g}; x true scale)<br>"
+        f"<b>forces on the pads</b> {swatch(geo.NORMAL_RGB, 'normal P', height='0.3em')}"
+        f" ({100 * geo.NORMAL_LENGTH:.0f} cm = preload) &nbsp; "
+        f"{swatch(geo.FRICTION_RGB, 'friction F', height='0.3em')}"
+        f" ({100 * geo.FRICTION_LENGTH:.0f} cm = f_s × preload)<br>"
+        f"<b>trail</b>: each pad's x over the last {geo.TRAIL_TIME:g} time unit, older further out"
+        "</div>"
+    )
 
 
 def render_loop(
