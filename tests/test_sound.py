@@ -146,7 +146,7 @@ def test_anti_alias_and_level() -> None:
         if f_hz < 20e3:
             assert file_hz(mid, rate) == pytest.approx(f_hz, rel=1e-3)
     assert levels[4.46e3] == pytest.approx(20 * np.log10(0.5 / np.sqrt(2)), abs=0.2)
-    assert levels[30e3] <= levels[4.46e3] - 50.0
+    assert levels[30e3] <= levels[4.46e3] - 70.0
 
 
 def test_clipping_is_counted_not_hidden() -> None:
