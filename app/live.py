@@ -5,10 +5,17 @@ the queue between chunks, advances the model at the requested rate (simulated
 time units per wall second), and publishes a `Snapshot` under a lock. Readers
 (the scene's render loop, the plots) take the latest snapshot and never touch
 the simulation. Nothing here imports viser.
+
+Start-up: the thread first compiles (or loads) the numba kernels (model.warmup) and says
+so in the snapshot (``phase == "starting"``); the rate it reports starts after that.
+Failures are never silent: an exception in the simulation or the recording ends the
+thread with ``phase == "failed"`` and a one-line ``error`` that the page and the terminal
+show (the CLI then exits non-zero).
 """
 
 from __future__ import annotations
 
+import math
 import queue
 import threading
 import time
@@ -17,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from model import stability
+from model import stability, warmup
 from model.analysis import dominant_frequency, stick_fraction
 from model.integrate import CH, N_CH
 from model.params import ParamError, Params
@@ -30,7 +37,51 @@ SLICE_S = 0.01
 STEP_TIME = 0.01
 #: Simulated time kept for the plots and the window statistics.
 HISTORY_TIME = 5.0
+#: Simulated time kept for the spectrum and the Listen clip (at most LONG_ROWS rows).
+LONG_HISTORY_TIME = 100.0
+LONG_ROWS = 50_000
 SAMPLE_EVERY = 50
+#: Allowed playback rates (simulated time units per wall second): slower than 1e-4 nothing
+#: moves, faster than 1e5 the machine only drops time.
+RATE_RANGE = (1e-4, 1e5)
+
+
+def check_rate(rate: float, what: str = "rate") -> float:
+    """``rate`` if it is a finite number in RATE_RANGE; ValueError naming the range otherwise."""
+    lo, hi = RATE_RANGE
+    if not (math.isfinite(rate) and lo <= rate <= hi):
+        raise ValueError(f"{what}={rate}: must be in [{lo:g}, {hi:g}] (simulated time units per wall second)")
+    return float(rate)
+
+
+class RowRing:
+    """The last ``capacity`` trace rows, appended chunk by chunk without reallocating."""
+
+    def __init__(self, capacity: int) -> None:
+        self.buf = np.empty((max(2, capacity), N_CH))
+        self.n = 0  # rows written in all
+        self.lock = threading.Lock()
+
+    def extend(self, rows: np.ndarray) -> None:
+        cap = len(self.buf)
+        rows = rows[-cap:]
+        with self.lock:
+            i = self.n % cap
+            first = min(len(rows), cap - i)
+            self.buf[i : i + first] = rows[:first]
+            self.buf[: len(rows) - first] = rows[first:]
+            self.n += len(rows)
+
+    def last(self, duration: float) -> np.ndarray:
+        """A copy of the rows of the last ``duration`` time units, oldest first."""
+        cap = len(self.buf)
+        with self.lock:
+            k = min(self.n, cap)
+            if k == 0:
+                return np.empty((0, N_CH))
+            i = self.n % cap
+            rows = np.concatenate([self.buf[i:k], self.buf[:i]]) if self.n > cap else self.buf[:k].copy()
+        return rows[rows[:, 0] > rows[-1, 0] - duration]
 
 
 @dataclass(frozen=True)
@@ -59,6 +110,9 @@ class Snapshot:
     message: str = ""
     steps_per_s: float = 0.0
     seq: int = 0
+    phase: str = "running"  # starting (kernels compiling/loading), running, failed
+    phase_since: float = 0.0  # perf_counter() when the phase began
+    error: str | None = None
 
     def __getitem__(self, name: str) -> float:
         return float(self.row[CH[name]])
@@ -90,6 +144,15 @@ class LiveSim:
         self._verdict: dict[str, float | None] = {}
         self._verdict_key: tuple | None = None
         self.sim = None  # built (and its kernels compiled or loaded) in the simulation thread
+        self.compile_s: float | None = None  # the warm-up's seconds (not counted as sim speed)
+        self.error: str | None = None
+        self._phase, self._phase_since = "starting", time.perf_counter()
+        self.cached = warmup.kernels_cached(params)
+        self._message = (
+            "loading the numba kernels (about 1 s)"
+            if self.cached
+            else f"compiling kernels (first start only, about {warmup.expected_compile_s(params):.0f} s)"
+        )
         self._snapshot = self._placeholder()
 
     # --- public API (any thread) ---------------------------------------------
@@ -106,14 +169,31 @@ class LiveSim:
         self._thread.start()
 
     def stop(self, timeout: float = 10.0) -> None:
+        """Stop the thread and close the recording (a failure to close it sets `error`)."""
         self.post("stop")
         if self._thread is not None:
             self._thread.join(timeout)
-        self._close_logger("stopped")
+        try:
+            self._close_logger("stopped")
+        except Exception as exc:  # reported, never swallowed: the CLI exits non-zero
+            self._fail(f"closing the recording failed: {exc}")
+
+    @property
+    def failed(self) -> bool:
+        return self.error is not None
+
+    def recent(self, duration: float) -> np.ndarray:
+        """Trace rows of the last ``duration`` time units (up to LONG_HISTORY_TIME), any thread."""
+        ring = getattr(self, "long", None)
+        return ring.last(duration) if ring is not None else np.empty((0, N_CH))
 
     # --- the loop (simulation thread only) -----------------------------------
     def _new_sim(self) -> None:
         self.sim = make_simulator(self.params, sample_every=SAMPLE_EVERY)
+        rows_per_unit = 1.0 / (self.params.dt * SAMPLE_EVERY)
+        ring = RowRing(min(LONG_ROWS, math.ceil(LONG_HISTORY_TIME * rows_per_unit) + 1))
+        ring.extend(self.sim.row()[None, :])
+        self.long = ring
         self.history = self.sim.row()[None, :]
         self._w_field = None
         self._anchor = None  # (wall time, sim time) of the rate clock
@@ -135,11 +215,41 @@ class LiveSim:
             history=row[None, :],
             stick_fraction=0.0,
             dominant_hz=0.0,
-            message="starting: loading the numba kernels",
+            message=self._message,
+            phase=self._phase,
+            phase_since=self._phase_since,
+            error=self.error,
         )
 
+    def _fail(self, error: str) -> None:
+        """End the run with a one-line error that the page and the terminal show."""
+        if self.error is None:
+            self.error = error
+        self._running, self.playing = False, False
+        self._phase, self._phase_since = "failed", time.perf_counter()
+        with self._lock:
+            snap = self._snapshot
+            self._snapshot = Snapshot(
+                **{**snap.__dict__, "phase": "failed", "error": self.error, "playing": False}
+            )
+
     def _loop(self) -> None:
+        try:
+            self._run()
+        except Exception as exc:  # any failure reaches the page, the terminal and the exit code
+            logger, self._logger = self._logger, None
+            if logger is not None:
+                try:
+                    logger.end(self._result("failed"))
+                except Exception:
+                    pass  # the first error is the one reported
+            self._fail(f"simulation thread: {type(exc).__name__}: {exc}")
+
+    def _run(self) -> None:
+        self.compile_s = warmup.warm_up(self.params)
         self._new_sim()
+        self._phase, self._phase_since = "running", time.perf_counter()
+        self._message = "" if self.cached else f"kernels compiled in {self.compile_s:.0f} s"
         if self._record_path is not None:
             self._open_logger(self._record_path)
         last_rate_t, last_rate_steps = time.perf_counter(), 0
@@ -181,15 +291,14 @@ class LiveSim:
             self.playing = False
         elif k == "step":
             self.playing = False
-            self._run_steps(max(1, round(STEP_TIME / self.params.dt)))
+            n = max(1, round(STEP_TIME / self.params.dt))
+            self._run_steps(n)
+            self._message = f"stepped {n * self.params.dt:g} time units ({n} RK4 steps)"
         elif k == "reset":
             self._new_sim()
             self._message = "reset to t = 0"
         elif k == "rate":
-            rate = float(val)  # type: ignore[arg-type]
-            if not rate > 0:
-                raise ValueError(f"rate={rate}: must be > 0 (simulated time units per second)")
-            self.rate, self._anchor = rate, None
+            self.rate, self._anchor = check_rate(float(val)), None  # type: ignore[arg-type]
         elif k == "set":
             changes = dict(val)  # type: ignore[call-overload]
             new = self.params.with_(**changes)
@@ -209,7 +318,15 @@ class LiveSim:
             self.params = self.params.with_(decel=decel)
             self._message = f"braking at a-bar = {decel:g} from v = {self.sim.speed()[0]:.3f}"
         elif k == "record_start":
-            self._open_logger(Path(val) if val else self._default_record_path())
+            from app.cli import CliError
+            from app.paths import check_output_path
+
+            try:  # a path refused before anything is written is a message, not a failure
+                path = check_output_path(Path(val) if val else self._default_record_path(), ".rrd", "record")
+            except CliError as exc:
+                self._message = f"not recording: {exc}"
+                return
+            self._open_logger(path)
         elif k == "record_stop":
             self._close_logger("record stopped")
         else:
@@ -245,11 +362,17 @@ class LiveSim:
         if len(chunk.rows):
             keep = self.history[self.history[:, 0] > chunk.rows[-1, 0] - HISTORY_TIME]
             self.history = np.concatenate([keep, chunk.rows])
+            self.long.extend(chunk.rows)
             field_ = getattr(chunk, "w_field", None)
             if field_ is not None and len(field_):
                 self._w_field = field_[-1].copy()
         if self._logger is not None:
             self._logger.chunk(chunk)
+            # the recorder's writer thread keeps its exception until end(): look now, so a
+            # failing disk stops the session at once instead of at exit
+            failure = getattr(self._logger, "error", None) or getattr(self._logger, "_error", None)
+            if failure is not None:
+                raise RuntimeError(f"recording to {self._logger.path} failed: {failure}")
 
     def _publish(self) -> None:
         self._update_verdict()
@@ -277,6 +400,9 @@ class LiveSim:
             recording=str(self._logger.path) if self._logger is not None else None,
             message=self._message,
             seq=self._seq,
+            phase=self._phase,
+            phase_since=self._phase_since,
+            error=self.error,
         )
 
     def _update_verdict(self) -> None:
@@ -314,17 +440,21 @@ class LiveSim:
         if self._logger_factory is None:
             from app.recorder import RerunLogger
 
-            self._logger = RerunLogger(path, properties={"command": "stickslip live"})
+            logger = RerunLogger(path, properties={"command": "stickslip live"})
         else:
-            self._logger = self._logger_factory(path)
-        self._logger.start(self.sim)
-        self._message = f"recording to {path}"
+            logger = self._logger_factory(path)
+        try:
+            logger.start(self.sim)
+        except OSError as exc:
+            from app.paths import os_reason
 
-    def _close_logger(self, why: str) -> None:
-        if self._logger is None:
-            return
+            raise RuntimeError(f"recording to {path} failed: {os_reason(exc)}") from exc
+        self._logger = logger
+        self._message = "recording started"
+
+    def _result(self, why: str) -> Result:
         sim = self.sim
-        result = Result(
+        return Result(
             params=self.params,
             trace=np.empty((0, N_CH)),
             status="ok",
@@ -334,8 +464,12 @@ class LiveSim:
             final_state=sim.state.copy(),
             t_end=sim.t,
         )
+
+    def _close_logger(self, why: str) -> None:
+        if self._logger is None:
+            return
         logger, self._logger = self._logger, None
-        logger.end(result)
+        logger.end(self._result(why))
         self._message = f"recording saved: {logger.path}"
 
 

@@ -1,20 +1,45 @@
 """`stickslip live` and `stickslip replay`: the viser scene with its controls.
 
 Controls only post commands to the simulation thread (live) or set the
-playback clock (replay); the render loop reads snapshots at ~30 Hz.
+playback clock (replay); the render loop reads snapshots at ~30 Hz. Every
+value is checked before the server starts (one line, exit 2); a failure later
+(simulation or recording) shows on the page, prints one line and exits 1;
+SIGTERM exits 143 and Ctrl-C 130, the recording closed cleanly either way.
 """
 
 from __future__ import annotations
 
 import argparse
+import math
+import sys
 import threading
+import time
 from collections.abc import Callable
 from pathlib import Path
 
-from model.params import SPECS
+from model.params import SPECS, Params
+
+#: How long a failed session keeps serving its page, so that the browser shows the error.
+FAIL_LINGER_S = 3.0
+#: (key, visible lo, visible hi, step, label): a slider's range is this, clipped to the key's
+#: allowed range (model.params.SPECS) and widened to hold the starting value.
+SLIDERS = (
+    ("v", 0.0, 2.3, 0.01, "v (disc speed)"),
+    ("decel", -0.05, 0.0, 0.001, "a-bar (deceleration)"),
+    ("delta", 0.0, 30.0, 0.1, "preload delta"),
+    ("f_s", 0.0, 1.0, 0.01, "f_s (static)"),
+    ("f_c", 0.0, 1.0, 0.01, "f_c (Coulomb)"),
+    ("v_s", 0.05, 2.0, 0.01, "v_s (Stribeck)"),
+    ("c_x", 0.0, 1000.0, 5.0, "c_x (pad damping)"),
+)
+RATE_LOG10 = (-2.0, 3.0)  # the rate slider's visible range (log10 of time units per second)
+#: The v slider follows the running speed (braking) unless the user moved it this recently.
+FOLLOW_AFTER_S = 1.0
 
 
 def register(sub: argparse._SubParsersAction, add_param_options: Callable) -> None:
+    from app.live import RATE_RANGE
+
     p = sub.add_parser("live", help="the live 3D scene in a browser tab (viser)")
     add_param_options(p)
     _server_options(p)
@@ -24,7 +49,8 @@ def register(sub: argparse._SubParsersAction, add_param_options: Callable) -> No
         "--rate",
         type=float,
         default=1.0,
-        help="simulated time units per wall second (default 1; the GUI changes it)",
+        help=f"simulated time units per wall second, in [{RATE_RANGE[0]:g}, {RATE_RANGE[1]:g}] "
+        "(default 1; the GUI changes it)",
     )
     p.add_argument("--paused", action="store_true", help="start paused")
     p.add_argument("--duration", type=float, default=None, help=argparse.SUPPRESS)  # tests/benchmarks
@@ -33,7 +59,13 @@ def register(sub: argparse._SubParsersAction, add_param_options: Callable) -> No
     p = sub.add_parser("replay", help="play a recording back in the live scene")
     p.add_argument("recording", type=Path)
     _server_options(p)
-    p.add_argument("--speed", type=float, default=1.0, help="playback speed (time units per second)")
+    p.add_argument(
+        "--speed",
+        type=float,
+        default=1.0,
+        help=f"playback speed in time units per wall second, in [{RATE_RANGE[0]:g}, {RATE_RANGE[1]:g}]",
+    )
+    p.add_argument("--loop", action="store_true", help="start again at the end (default: stop there)")
     p.add_argument("--duration", type=float, default=None, help=argparse.SUPPRESS)
     p.set_defaults(func=cmd_replay)
 
@@ -43,121 +75,193 @@ def _server_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--port", type=int, default=8080, help="port (default 8080; 0 picks a free one)")
 
 
+def _check_duration(duration: float | None) -> None:
+    from app.cli import CliError
+
+    if duration is not None and not (math.isfinite(duration) and duration > 0):
+        raise CliError(f"--duration={duration}: must be a finite number of seconds > 0")
+
+
+def _rate_arg(value: float, flag: str) -> float:
+    from app.cli import CliError
+    from app.live import check_rate
+
+    try:
+        return check_rate(value, flag)
+    except ValueError as exc:
+        raise CliError(str(exc)) from None
+
+
+def slider_range(key: str, lo: float, hi: float, value: float) -> tuple[float, float]:
+    """The visible range (lo, hi) clipped to SPECS[key] and widened to hold ``value``."""
+    spec = SPECS[key]
+    lo, hi = max(lo, spec.lo), min(hi, spec.hi)
+    return min(lo, value), max(hi, value)
+
+
 # --- live -------------------------------------------------------------------------
 def cmd_live(args: argparse.Namespace) -> int:
-    from app.cli import CliError, params_from_args
+    from app.cli import params_from_args
     from app.server import serve_args, wait_for_stop
 
     params = params_from_args(args, model=args.model)
-    if not args.rate > 0:
-        raise CliError(f"--rate={args.rate}: must be > 0 (simulated time units per wall second)")
+    rate = _rate_arg(args.rate, "--rate")
+    _check_duration(args.duration)
+    record = None
+    if args.record is not None:
+        from app.paths import check_output_path
+
+        record = check_output_path(args.record, ".rrd", "--record")
+    if params.model == "fd":
+        from model.fd import check_step
+
+        check_step(params, params.fd_frame, params.fd_stencil)  # ParamError: one line, exit 2
+
     server = serve_args(args)
     url = f"http://{args.host}:{server.get_port()}"
     print(f"stickslip live: open {url}  (Ctrl-C to stop)", flush=True)
 
-    from app.live import LiveSim, regime_text, verdict_text
-    from app.panel import Readouts
+    from app.live import LiveSim, regime_text
+    from app.panel import Readouts, configure_layout
     from app.scene import SceneView, render_loop
 
-    sim = LiveSim(params, rate=args.rate, record=args.record, playing=not args.paused)
+    sim = LiveSim(params, rate=rate, record=record, playing=not args.paused)
+    if not sim.cached:
+        print(f"stickslip live: {sim.snapshot().message}", flush=True)
+    configure_layout(server)
     view = SceneView(server, params)
-    readouts = Readouts(server)
-    _live_controls(server, sim, view)
-    sim.start()  # compiles (or loads the cached kernels) in its own thread: the page is already up
+    readouts = Readouts(server, params, listen=lambda seconds: _clip(sim, seconds), order=1.0)
+    follow = _live_controls(server, sim, view)
     stop = threading.Event()
     stats: dict[str, float] = {}
 
     def frame(plots_due: bool) -> None:
-        snap = sim.snapshot()
+        snap = sim.snapshot()  # one snapshot for the label, the numbers and the plots
         if snap.params.p != view.params.p or snap.params.l != view.params.l:
             view.rebuild(snap.params)
         x_nodes = getattr(sim.sim, "x_nodes", None)
-        view.update(
-            snap.row, snap.w_field, x_nodes, f"v = {snap['v']:.3f}   {regime_text(snap)}   t = {snap.t:.2f}"
+        d = readouts.display
+        label = (
+            f"v = {d.speed(snap['v']):.3f} {'m/s' if d.physical else ''}   {regime_text(snap)}   "
+            f"t = {d.time(snap.t):.2f}{' ms' if d.physical else ''}"
         )
+        view.update(snap.row, snap.w_field, x_nodes, label)
+        readouts.update_fast(snap)
         if plots_due:
-            sps = snap.steps_per_s
-            rate = f"{sps * snap.params.dt:.1f} time units/s ({sps / 1e6:.2f} M steps/s)"
-            rate += "" if snap.playing else "  [paused]"
-            readouts.update_numbers(
-                snap.t,
-                snap["v"],
-                regime_text(snap),
-                snap.stick_fraction,
-                snap.dominant_hz,
-                rate,
-                verdict_text(snap),
-                (f"recording to {snap.recording}. " if snap.recording else "") + snap.message,
-            )
-            readouts.update_plots(snap.history)
+            readouts.update_slow(snap, sim.recent)
+            follow(snap)
 
     renderer = threading.Thread(
         target=lambda: stats.update(render_loop(server, frame, stop)), name="render", daemon=True
     )
+    sim.start()  # compiles (or loads the cached kernels) in its own thread: the page is already up
     renderer.start()
-    wait_for_stop(stop, args.duration)
-    renderer.join(5)
-    sim.stop()
-    server.stop()
+    code = 0
+    try:
+        code = wait_for_stop(stop, args.duration, until=lambda: sim.failed)
+        if sim.failed:
+            print(f"stickslip live: error: {sim.error}", file=sys.stderr, flush=True)
+            time.sleep(FAIL_LINGER_S)  # the page shows the error before the server goes
+    finally:
+        stop.set()
+        renderer.join(5)
+        was_failed = sim.failed
+        sim.stop()  # closes the recording
+        server.stop()
+    if sim.failed and not was_failed:  # closing the recording failed
+        print(f"stickslip live: error: {sim.error}", file=sys.stderr, flush=True)
     if args.duration is not None:  # the benchmark reads these
         snap = sim.snapshot()
         print(
             f"stickslip live: t = {snap.t:.3f}, frames = {stats.get('frames', 0):.0f} in "
-            f"{stats.get('wall_s', 0):.2f} s",
+            f"{stats.get('wall_s', 0):.2f} s, compile = {sim.compile_s or 0.0:.2f} s",
             flush=True,
         )
-    return 0
+    return 1 if sim.failed else code
 
 
-def _live_controls(server, sim, view) -> None:
-    """Buttons and sliders: each callback posts one command."""
+def _clip(sim, seconds: float) -> bytes:
+    """The Listen clip: app.sound.clip_wav over the longest history the simulation keeps."""
+    from app.live import LONG_HISTORY_TIME
+    from app.sound import clip_wav
+    from model.units import Units
+
+    snap = sim.snapshot()
+    units = Units.of(snap.params)
+    rows = sim.recent(min(LONG_HISTORY_TIME, seconds * units.sqrt_eta0))
+    if len(rows) < 64:
+        raise ValueError("not enough of the run yet: play it for a moment first")
+    return clip_wav(rows, snap.params, seconds=seconds)
+
+
+def _live_controls(server, sim, view) -> Callable[[object], None]:
+    """Buttons and sliders: each callback posts one command. Returns ``follow(snapshot)``,
+    which moves the v slider with the running speed (braking) on the render thread."""
+    from app.live import STEP_TIME
+    from app.panel import exaggeration_sliders
+
     gui = server.gui
-    p = sim.params
+    p: Params = sim.params
     with gui.add_folder("Run", order=0):
-        gui.add_button("Play").on_click(lambda _: sim.post("play"))
-        gui.add_button("Pause").on_click(lambda _: sim.post("pause"))
-        gui.add_button("Step").on_click(lambda _: sim.post("step"))
-        gui.add_button("Reset").on_click(lambda _: sim.post("reset"))
-        rate = gui.add_slider(
-            "rate log10 (time units/s)", min=-2.0, max=3.0, step=0.1, initial_value=_log10(sim.rate)
+        step_label = f"Step +{STEP_TIME:g}"
+        run = gui.add_button_group(
+            "run",
+            ("Play", "Pause", step_label, "Reset"),
+            hint=f"{step_label} advances a paused run by {STEP_TIME:g} time units "
+            f"({max(1, round(STEP_TIME / p.dt))} RK4 steps of dt = {p.dt:g})",
         )
-        rate.on_update(lambda _: sim.post("rate", 10.0**rate.value))
+        actions = {"Play": "play", "Pause": "pause", step_label: "step", "Reset": "reset"}
+        run.on_click(lambda ev: sim.post(actions[ev.target.value]))
+        lo, hi = RATE_LOG10
+        now = round(math.log10(sim.rate), 1)
+        rate = gui.add_slider(
+            "rate log10 (time units/s)", min=min(lo, now), max=max(hi, now), step=0.1, initial_value=now
+        )
+        rate.on_update(lambda ev: ev.client is not None and sim.post("rate", 10.0**rate.value))
+    touched: dict[str, float] = {}
+    sliders = {}
     with gui.add_folder("Physics", order=2):
-        for key, lo, hi, step, label in (
-            ("v", 0.0, 2.3, 0.01, "v (disc speed)"),
-            ("decel", -0.05, 0.0, 0.001, "a-bar (deceleration)"),
-            ("delta", 0.0, 30.0, 0.1, "preload delta"),
-            ("f_s", 0.0, 1.0, 0.01, "f_s (static)"),
-            ("f_c", 0.0, 1.0, 0.01, "f_c (Coulomb)"),
-            ("v_s", 0.05, 2.0, 0.01, "v_s (Stribeck)"),
-            ("c_x", 0.0, 1000.0, 5.0, "c_x (pad damping)"),
-        ):
-            slider = gui.add_slider(label, min=lo, max=hi, step=step, initial_value=float(p.values[key]))
-            slider.on_update(_poster(sim, key, slider))
+        for key, lo, hi, step, label in SLIDERS:
+            value = float(p.values[key])
+            s_lo, s_hi = slider_range(key, lo, hi, value)
+            slider = gui.add_slider(label, min=s_lo, max=s_hi, step=step, initial_value=value)
+            slider.on_update(_poster(sim, key, slider, touched))
+            sliders[key] = slider
         law = gui.add_dropdown("friction law", SPECS["friction"].choices, initial_value=p.friction)
-        law.on_update(lambda _: sim.post("set", {"friction": law.value}))
-        brake = gui.add_number("brake a-bar", -0.005, min=-1.0, max=-1e-6, step=0.001)
-        gui.add_button("Brake").on_click(lambda _: sim.post("brake", brake.value))
+        law.on_update(lambda ev: ev.client is not None and sim.post("set", {"friction": law.value}))
+        d_lo = SPECS["decel"].lo
+        brake = gui.add_number("brake a-bar", -0.005, min=d_lo, max=-1e-6, step=0.001)
+        hint = f"decelerate from the current speed at a-bar (in [{d_lo:g}, 0))"
+        gui.add_button("Brake", hint=hint).on_click(lambda _: sim.post("brake", brake.value))
     with gui.add_folder("View", order=3):
-        ex = gui.add_slider("exaggeration", min=0.0, max=10000.0, step=100.0, initial_value=view.exaggeration)
-
-        def set_ex(_: object) -> None:
-            view.exaggeration = ex.value  # a view setting: drawing only, not simulation state
-
-        ex.on_update(set_ex)
+        exaggeration_sliders(gui, view)
     with gui.add_folder("Record", order=4):
-        gui.add_button("Start recording").on_click(lambda _: sim.post("record_start"))
+        gui.add_button("Start recording", hint="to recordings/live-DATE-TIME.rrd").on_click(
+            lambda _: sim.post("record_start")
+        )
         gui.add_button("Stop recording").on_click(lambda _: sim.post("record_stop"))
 
+    v_slider = sliders["v"]
 
-def _poster(sim, key: str, handle) -> Callable[[object], None]:
-    return lambda _: sim.post("set", {key: handle.value})
+    def follow(snap) -> None:
+        """The v slider shows the running speed while it changes (braking), unless touched."""
+        v = snap["v"]
+        if time.monotonic() - touched.get("v", -1e9) < FOLLOW_AFTER_S:
+            return
+        if abs(v_slider.value - v) > 0.5 * v_slider.step:
+            v_slider.value = min(max(round(v, 2), v_slider.min), v_slider.max)
+
+    return follow
 
 
-def _log10(x: float) -> float:
-    import math
+def _poster(sim, key: str, handle, touched: dict[str, float]) -> Callable[[object], None]:
+    def post(ev) -> None:
+        if ev.client is None:  # set by the program (the v slider following the brake): no command
+            return
+        touched[key] = time.monotonic()
+        sim.post("set", {key: handle.value})
 
-    return round(math.log10(x), 1)
+    return post
 
 
 # --- replay -----------------------------------------------------------------------
@@ -167,30 +271,47 @@ def cmd_replay(args: argparse.Namespace) -> int:
     from app.rrd import RecordingError
     from app.server import serve_args, wait_for_stop
 
+    speed = _rate_arg(args.speed, "--speed")
+    _check_duration(args.duration)
     try:
-        player = Player.load(args.recording, speed=args.speed)
+        player = Player.load(args.recording, speed=speed, loop=args.loop)
     except RecordingError as exc:
         raise CliError(str(exc)) from None
     server = serve_args(args)
     print(f"stickslip replay: {args.recording} at http://{args.host}:{server.get_port()}", flush=True)
+    from app.live import regime_text
+    from app.panel import Readouts, configure_layout
     from app.scene import SceneView, render_loop
 
+    configure_layout(server)
     view = SceneView(server, player.params)
+    readouts = Readouts(server, player.params, order=1.0)
     player.controls(server, view)
+    server.on_client_connect(lambda _client: player.start_clock())  # the clock starts with a viewer
     stop = threading.Event()
 
     def frame(plots_due: bool) -> None:
-        row = player.row_now()
-        view.update(row, None, None, f"replay  t = {row[0]:.2f}  v = {row[player.v_col]:.3f}")
+        snap = player.snapshot(readouts)
+        d = readouts.display
+        label = (
+            f"replay   v = {d.speed(snap['v']):.3f}   {regime_text(snap)}   "
+            f"t = {d.time(snap.t):.2f}{' ms' if d.physical else ''}"
+        )
+        view.update(snap.row, None, None, label)
+        readouts.update_fast(snap)
         if plots_due:
+            readouts.update_slow(snap, player.recent)
             player.sync_gui()
 
     renderer = threading.Thread(target=lambda: render_loop(server, frame, stop), daemon=True)
     renderer.start()
-    wait_for_stop(stop, args.duration)
-    renderer.join(5)
-    server.stop()
-    return 0
+    try:
+        code = wait_for_stop(stop, args.duration)
+    finally:
+        stop.set()
+        renderer.join(5)
+        server.stop()
+    return code
 
 
-__all__ = ["register"]
+__all__ = ["register", "slider_range"]

@@ -2,7 +2,10 @@
 
 The recording is read with Rerun's reader (app.rrd); its parameters come from
 the recording's properties. A playback clock (play/pause, speed, a time
-slider) picks the row to draw; GUI callbacks only change that clock.
+slider, loop or stop at the end) picks the row to draw; GUI callbacks only
+change that clock. The clock starts when the first browser connects, not when
+the server does. `Player.snapshot` gives the same `Snapshot` as the live
+simulation, so the replay page has the live page's readouts and plots.
 """
 
 from __future__ import annotations
@@ -15,7 +18,9 @@ from pathlib import Path
 import numpy as np
 
 from app import rrd
+from app.live import HISTORY_TIME, Snapshot
 from app.recorder import ENTITIES
+from model.analysis import dominant_frequency, stick_fraction
 from model.integrate import CH, N_CH
 from model.params import SPECS, Params
 
@@ -47,20 +52,30 @@ class Player:
     speed: float = 1.0
     playing: bool = True
     t_now: float = 0.0
+    loop: bool = False
+    started: bool = False  # the clock stands until `start_clock` (the first viewer connects)
     _wall: float = field(default_factory=time.perf_counter)
     _lock: threading.Lock = field(default_factory=threading.Lock)
     _slider: object = None
     _syncing: bool = False
+    _seq: int = 0
 
     @property
     def v_col(self) -> int:
         return CH["v"]
 
     @classmethod
-    def load(cls, path: Path, speed: float = 1.0) -> Player:
+    def load(cls, path: Path, speed: float = 1.0, loop: bool = False) -> Player:
         rec = rrd.read(path)
         rows = recorded_rows(rec)
-        return cls(rows=rows, params=recorded_params(rec), path=path, speed=speed, t_now=float(rows[0, 0]))
+        t0 = float(rows[0, 0])
+        return cls(rows=rows, params=recorded_params(rec), path=path, speed=speed, t_now=t0, loop=loop)
+
+    def start_clock(self) -> None:
+        """Start the playback clock (once; later calls change nothing)."""
+        with self._lock:
+            if not self.started:
+                self.started, self._wall = True, time.perf_counter()
 
     @property
     def t_range(self) -> tuple[float, float]:
@@ -70,14 +85,63 @@ class Player:
         """Advance the clock by the wall time since the last call and return the row to draw."""
         with self._lock:
             now = time.perf_counter()
-            if self.playing:
+            if self.playing and self.started:
                 self.t_now += self.speed * (now - self._wall)
-                t1 = self.t_range[1]
+                t0, t1 = self.t_range
                 if self.t_now >= t1:
-                    self.t_now, self.playing = t1, False
+                    if self.loop and t1 > t0:
+                        self.t_now = t0 + (self.t_now - t1) % (t1 - t0)
+                    else:
+                        self.t_now, self.playing = t1, False
             self._wall = now
-            k = int(np.searchsorted(self.rows[:, 0], self.t_now, side="right")) - 1
-            return self.rows[max(0, min(k, len(self.rows) - 1))]
+            return self.rows[self._index()]
+
+    def _index(self) -> int:
+        k = int(np.searchsorted(self.rows[:, 0], self.t_now, side="right")) - 1
+        return max(0, min(k, len(self.rows) - 1))
+
+    def recent(self, duration: float) -> np.ndarray:
+        """The recorded rows of the ``duration`` time units up to the clock (spectrum, plots)."""
+        with self._lock:
+            k = self._index()
+        t = self.rows[: k + 1, 0]
+        first = int(np.searchsorted(t, t[-1] - duration, side="right"))
+        return self.rows[first : k + 1]
+
+    def snapshot(self, panel=None) -> Snapshot:
+        """The row now and the last HISTORY_TIME of rows, as the live page's `Snapshot`.
+
+        The stability verdict comes from ``panel``'s Campbell grid (app.panel.Readouts) once
+        that is computed."""
+        row = self.row_now()
+        win = self.recent(HISTORY_TIME)
+        verdict: dict[str, float | None] = {}
+        camp = panel.campbell.latest() if panel is not None else None
+        if camp is not None:
+            from app.panel import verdict_from
+
+            verdict = verdict_from(camp, float(row[CH["v"]]))
+        self._seq += 1
+        dom = dominant_frequency(win[:, 0], win[:, CH["x_u"]]) if len(win) > 64 else 0.0
+        state = "playing" if self.playing and self.started else "paused"
+        if not self.started:
+            state = "waiting for a viewer"
+        elif not self.playing and self.t_now >= self.t_range[1]:
+            state = "at the end (Play starts again)"
+        return Snapshot(
+            t=float(row[CH["t"]]),
+            row=row,
+            w_field=None,
+            playing=self.playing,
+            rate=self.speed,
+            params=self.params,
+            history=win,
+            stick_fraction=stick_fraction(win[:, CH["stick_u"]]),
+            dominant_hz=dom,
+            verdict=verdict,
+            message=f"replay of {self.path.name}: {state}",
+            seq=self._seq,
+        )
 
     def seek(self, t: float) -> None:
         with self._lock:
@@ -86,26 +150,39 @@ class Player:
 
     def set_playing(self, playing: bool) -> None:
         with self._lock:
+            if playing and not self.playing and self.t_now >= self.t_range[1]:
+                self.t_now = self.t_range[0]  # Play at the end starts again
             self.playing = playing
             self._wall = time.perf_counter()
+
+    def set_loop(self, loop: bool) -> None:
+        with self._lock:
+            self.loop = loop
 
     def controls(self, server, view) -> None:
         gui = server.gui
         t0, t1 = self.t_range
-        with gui.add_folder("Replay"):
+        from app.live import RATE_RANGE
+
+        with gui.add_folder("Replay", order=0):
             gui.add_markdown(
                 f"`{self.path.name}`: t in [{t0:.3f}, {t1:.3f}], "
                 f"{self.params.model} model, {self.params.friction} friction"
             )
-            gui.add_button("Play").on_click(lambda _: self.set_playing(True))
-            gui.add_button("Pause").on_click(lambda _: self.set_playing(False))
-            speed = gui.add_number("speed (time units/s)", self.speed, min=0.01, max=1000.0, step=0.1)
+            run = gui.add_button_group("playback", ("Play", "Pause"))
+            run.on_click(lambda ev: self.set_playing(ev.target.value == "Play"))
+            lo, hi = RATE_RANGE
+            speed = gui.add_number("speed (time units/s)", self.speed, min=lo, max=hi, step=0.1)
 
             def set_speed(_: object) -> None:
-                with self._lock:
-                    self.speed = float(speed.value)
+                value = float(speed.value)
+                if lo <= value <= hi:
+                    with self._lock:
+                        self.speed = value
 
             speed.on_update(set_speed)
+            loop = gui.add_checkbox("loop at the end", self.loop, hint="off: stop at the end")
+            loop.on_update(lambda _: self.set_loop(bool(loop.value)))
             self._slider = slider = gui.add_slider(
                 "time", min=t0, max=t1, step=max((t1 - t0) / 2000, 1e-4), initial_value=t0
             )
@@ -115,14 +192,10 @@ class Player:
                     self.seek(float(slider.value))
 
             slider.on_update(seek)
-            ex = gui.add_slider(
-                "exaggeration", min=0.0, max=10000.0, step=100.0, initial_value=view.exaggeration
-            )
+        with gui.add_folder("View", order=3):
+            from app.panel import exaggeration_sliders
 
-            def set_ex(_: object) -> None:
-                view.exaggeration = ex.value
-
-            ex.on_update(set_ex)
+            exaggeration_sliders(gui, view)
 
     def sync_gui(self) -> None:
         """Move the time slider with the clock (without seeking)."""
