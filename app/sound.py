@@ -41,6 +41,7 @@ A_REF = 2.0e8  # m/s²: the proxy's value at 0 dBFS, the same for every run
 FULL_SCALE = 32767  # int16 sample at a = A_REF
 FADE_S = 0.005  # s: fade in/out at the ends of a Listen clip (no click when playback starts or stops)
 XFADE_CYCLES = 0.5  # crossfade at each loop joint of a Listen clip, in cycles of its dominant frequency
+LOOP_WINDOW_S = 0.02  # s: a Listen clip's loop comes from the last 20 ms at most (the sound of now)
 
 
 @dataclass(frozen=True)
@@ -188,18 +189,24 @@ def loop_length(a: np.ndarray, fs: float, f0: float, max_len: float) -> float:
 def clip_wav(rows: np.ndarray, params: Params, seconds: float = 2.0) -> bytes:
     """About ``seconds`` of sound for the live page's Listen control, as WAV bytes.
 
-    A trace longer than ``seconds`` of physical time gives its last ``seconds``. A
-    shorter one (the live history: ~5 units = ~3.5 ms) is extended by repeating whole
-    cycles of its end: the loop is as many cycles of the dominant frequency as fit
-    60 % of the window (the period refined by autocorrelation over the whole window,
-    see `loop_length`), and each joint is a raised-cosine crossfade of `XFADE_CYCLES`
-    cycles into the samples just before the loop, so the wrap is continuous. The clip
-    fades in and out over `FADE_S`. Same level reference as `write_wav`.
+    Only the rows after the last backward step of time are used (a live history that
+    spans a reset). A trace longer than ``seconds`` of physical time gives its last
+    ``seconds``. A shorter one (the live history: 5 to 100 units = 3.5 to 69 ms) is
+    extended by repeating whole cycles of its end: within the last `LOOP_WINDOW_S`, the
+    loop is as many cycles of the dominant frequency as fit 60 % of it (the period
+    refined by autocorrelation, see `loop_length`), and each joint is a raised-cosine
+    crossfade of `XFADE_CYCLES` cycles into the samples just before the loop, so the
+    wrap is continuous. The clip fades in and out over `FADE_S`. Same level reference
+    as `write_wav`.
     """
     if not seconds > 0.0:
         raise ValueError(f"seconds={seconds}: must be > 0")
     from model.analysis import dominant_frequency
 
+    rows = np.asarray(rows, dtype=float)
+    back = np.nonzero(np.diff(rows[:, CH["t"]]) <= 0.0)[0] if rows.ndim == 2 and len(rows) > 1 else []
+    if len(back):
+        rows = rows[back[-1] + 1 :]
     t_s, a, _ = band_limit(*proxy(rows, params))
     fs_in = (len(t_s) - 1) / (t_s[-1] - t_s[0])
     n_out = round(seconds * SAMPLE_RATE)
@@ -210,9 +217,10 @@ def clip_wav(rows: np.ndarray, params: Params, seconds: float = 2.0) -> bytes:
         n_full = math.floor(span * SAMPLE_RATE) + 1
         out = spline(t_s[0] + (n_full - n_out + np.arange(n_out)) / SAMPLE_RATE)
     else:
-        f0 = dominant_frequency(t_s, a, f_min=20.0)
-        period_n = loop_length(a - a.mean(), fs_in, f0, 0.6 * (len(a) - 1))
-        period_s = period_n / fs_in
+        n_seg = max(8, min(len(a), round(LOOP_WINDOW_S * fs_in)))
+        seg = a[-n_seg:]
+        f0 = dominant_frequency(t_s[-n_seg:], seg, f_min=20.0)
+        period_s = loop_length(seg - seg.mean(), fs_in, f0, 0.6 * (n_seg - 1)) / fs_in
         xfade = min(XFADE_CYCLES / f0 if f0 > 0.0 else 0.1 * period_s, 0.4 * period_s, span - period_s)
         start = t_s[-1] - period_s  # the loop plays [start, t_end) over and over
         phase = np.mod(tau, period_s)

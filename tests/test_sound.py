@@ -184,3 +184,24 @@ def test_listen_clip_of_a_long_trace_is_its_last_seconds() -> None:
 def test_too_little_trace_is_refused(bad: np.ndarray) -> None:
     with pytest.raises(ValueError, match="rows"):
         sound.wav_bytes(bad, Params())
+
+
+def test_listen_clip_is_the_sound_of_now() -> None:
+    """A long live history (braking: quiet, then stick-slip) loops its last 20 ms, not the quiet start."""
+    r = cached_run(1.6, sample_every=SAMPLE_EVERY, decel=-0.01)
+    window = r.trace[r["t"] > 20.0]  # 80 units = 55 ms; stick-slip starts near t = 68
+    x, rate = read_wav(sound.clip_wav(window, r.params, seconds=1.0))
+    direct, _ = read_wav(sound.wav_bytes(window, r.params))
+    now = direct[-round(sound.LOOP_WINDOW_S * rate) :]
+    body = x[rate // 10 : -rate // 10]
+    assert rms_db(body) == pytest.approx(rms_db(now), abs=1.5)
+    assert rms_db(body) >= rms_db(direct[: len(direct) // 2]) + 20.0
+
+
+def test_listen_clip_after_a_reset_uses_the_new_run() -> None:
+    """A history that spans a reset (time steps back) is heard from the reset on."""
+    loud = cached_run(1.0, sample_every=SAMPLE_EVERY)
+    quiet = cached_run(2.0, sample_every=SAMPLE_EVERY, init="equilibrium")
+    rows = np.concatenate([loud.trace[loud["t"] > 95.0], quiet.trace[quiet["t"] < 5.0]])
+    x, _ = read_wav(sound.clip_wav(rows, loud.params))
+    assert rms_db(x) < -60.0
