@@ -178,6 +178,8 @@ def cmd_run(args: argparse.Namespace) -> int:
             summary["wav"] = write_wav(wav, result.trace, params)
         except OSError as exc:
             raise CliError(f"--wav {wav}: cannot write ({exc.strerror})") from None
+        except ValueError as exc:
+            raise CliError(f"--wav {wav}: {exc}") from None
     if args.json:
         print(json.dumps(summary, indent=2, default=_json_default))
     else:

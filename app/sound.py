@@ -59,6 +59,8 @@ def proxy(rows: np.ndarray, params: Params) -> tuple[np.ndarray, np.ndarray]:
     if rows.ndim != 2 or rows.shape[1] < len(CH) or len(rows) < 4:
         raise ValueError(f"rows: need at least 4 trace rows of {len(CH)} channels, got shape {rows.shape}")
     u = Units.of(params)
+    if not np.all(np.isfinite(rows)):
+        raise ValueError("rows: the trace has non-finite values")
     t = rows[:, CH["t"]]
     if not np.all(np.diff(t) > 0.0):
         raise ValueError("rows: the trace's times must increase")
