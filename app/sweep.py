@@ -45,12 +45,14 @@ def register(sub: argparse._SubParsersAction, add_param_options) -> None:
     )
     p.add_argument("--t-record", type=float, default=None, help="time measured at each speed (default 100)")
     where = p.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=int, default=None, help="local Dask cluster of N worker processes")
+    where.add_argument(
+        "--workers", type=int, default=None, help="local Dask cluster of N worker processes (dask only)"
+    )
     where.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask cluster, tcp://HOST:PORT")
     p.add_argument(
         "--executor",
         choices=("dask", "prange", "serial"),
-        default="dask",
+        default=None,
         help="dask (default: a local cluster, or --scheduler), prange (this process, all cores), serial",
     )
     p.add_argument(
@@ -113,39 +115,144 @@ class ProgressBar:
             sys.stderr.write("\n")
 
 
-def cmd_sweep(args: argparse.Namespace) -> int:
+#: Run-steps per second per core for the estimate before a long sweep (docs/sweeps.md, 2-core
+#: machine): ~20 M with lanes in vector blocks (45 M on 2 cores), ~5 M for narrow sweeps (scalar lanes).
+RATE_PER_CORE = {"wide": 20e6, "narrow": 5e6}
+#: A local Dask cluster of more than this many workers per core only competes for the cores.
+WORKERS_PER_CORE = 4
+#: Dask's log level for the sweep's processes unless DASK_LOGGING__DISTRIBUTED says otherwise: its
+#: warnings and a stopping worker's tracebacks are noise to the one-line messages of the sweep.
+DASK_LOG_LEVEL = "critical"
+OUTPUTS = (("table", (".csv", ".parquet")), ("png", (".png",)), ("out", (".rrd",)))
+
+
+def executor_from_args(args: argparse.Namespace) -> str:
+    """The executor the options ask for; contradictory options are a CliError."""
+    import os
+
     from app.cli import CliError
+
+    executor = args.executor or "dask"
+    if executor != "dask":
+        if args.scheduler:
+            raise CliError(
+                f"--scheduler {args.scheduler} needs --executor dask: --executor {executor} runs in this "
+                "process"
+            )
+        if args.workers is not None:
+            raise CliError(
+                f"--workers {args.workers} sizes a local Dask cluster: --executor {executor} runs in this "
+                "process (prange on every core, serial on one; NUMBA_NUM_THREADS limits prange)"
+            )
+    cores = os.cpu_count() or 1
+    if args.workers is not None and not 1 <= args.workers <= WORKERS_PER_CORE * cores:
+        raise CliError(
+            f"--workers {args.workers}: must be in [1, {WORKERS_PER_CORE * cores}] "
+            f"({WORKERS_PER_CORE} per core of this machine's {cores})"
+        )
+    return executor
+
+
+def estimate_s(spec, executor: str, workers: int | None) -> float:
+    """Seconds the sweep should take on this machine (RATE_PER_CORE)."""
+    import os
+
+    from model.sweep import make_jobs
+
+    cores = 1 if executor == "serial" else (workers or os.cpu_count() or 1)
+    lanes = len(make_jobs(spec, 1 << 30)[0].lanes)
+    rate = RATE_PER_CORE["narrow" if spec.narrow else "wide"] * max(1, min(cores, lanes))
+    return spec.run_steps / rate
+
+
+def check_outputs(args: argparse.Namespace) -> dict[str, Path]:
+    """--table/--png/--out checked (suffix, writable) before any work starts."""
+    from app.cli import CliError
+    from app.paths import check_output_path
+
+    out: dict[str, Path] = {}
+    for opt, suffixes in OUTPUTS:
+        path = getattr(args, opt)
+        if path is None:
+            continue
+        if Path(path).suffix not in suffixes:
+            raise CliError(f"--{opt} {path}: the file must end in {' or '.join(suffixes)}")
+        out[opt] = check_output_path(path, None, f"--{opt}")
+    return out
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    import os
+    import signal
+
+    from app.cli import EXIT_SIGINT, announce, check_step
     from model.sweep import run_sweep
 
+    executor = executor_from_args(args)
     spec = spec_from_args(args)
-    for opt, suffixes in (("out", (".rrd",)), ("table", (".csv", ".parquet")), ("png", (".png",))):
-        path = getattr(args, opt)
-        if path and Path(path).suffix not in suffixes:
-            raise CliError(f"--{opt} {path}: the file must end in {' or '.join(suffixes)}")
-    if args.workers is not None and args.workers < 1:
-        raise CliError("--workers must be >= 1")
-    executor = "dask" if args.scheduler else args.executor
+    for value in spec.values:
+        check_step(args, spec.point(max(spec.speeds), value), speeds=(min(spec.speeds), max(spec.speeds)))
+    outputs = check_outputs(args)
+    steps = spec.n_transient + spec.n_record
+    announce(
+        args,
+        f"{spec.n_points:,} points x {steps:,} steps = {spec.run_steps:.3g} run-steps ({executor})",
+        estimate_s(spec, executor, args.workers),
+    )
+    signalled: list[int] = []
+
+    def on_term(signum: int, frame: object) -> None:
+        signalled.append(signum)
+        raise KeyboardInterrupt  # run_sweep stops its workers and returns the finished points
+
+    if executor == "dask":  # Dask's own log lines (a stopping worker's tracebacks) only on request
+        os.environ.setdefault("DASK_LOGGING__DISTRIBUTED", DASK_LOG_LEVEL)
+    previous = signal.signal(signal.SIGTERM, on_term)
     bar = ProgressBar(f"sweep {spec.direction}, {spec.n_points} points")
     try:
         result = run_sweep(spec, executor, workers=args.workers, scheduler=args.scheduler, progress=bar)
     except OSError as exc:
+        from app.cli import CliError
+
         raise CliError(f"--scheduler {args.scheduler}: cannot reach the cluster ({exc})") from None
     finally:
+        signal.signal(signal.SIGTERM, previous)
         bar.close()
+    if result.partial:
+        return _write_partial(args, result, outputs, 128 + signalled[-1] if signalled else EXIT_SIGINT)
     if args.floquet:
         result.add_floquet()
-    if args.table:
-        write_table(result, Path(args.table))
-    if args.png:
-        draw_png(result, Path(args.png))
-    if args.out:
-        write_recording(result, Path(args.out))
+    if "table" in outputs:
+        write_table(result, outputs["table"])
+    if "png" in outputs:
+        draw_png(result, outputs["png"])
+    if "out" in outputs:
+        write_recording(result, outputs["out"])
     summary = json_summary(result)
     if args.json:
         print(json.dumps(summary, indent=2, default=_json_default))
     else:
         print_summary(result, summary)
     return 0
+
+
+def _write_partial(args: argparse.Namespace, result, outputs: dict[str, Path], code: int) -> int:
+    """After Ctrl-C/SIGTERM: the finished points into the table (marked partial), no figure, no recording."""
+    n, total = len(result.points), result.spec.n_points
+    what = "interrupted" if code == 130 else "stopped by SIGTERM"
+    written = ""
+    if "table" in outputs:
+        write_table(result, outputs["table"])
+        written = f"; the {n} finished points are in {outputs['table']} (column partial = true)"
+    skipped = [f"--{k}" for k in ("png", "out") if k in outputs]
+    if skipped:
+        written += f"; {' and '.join(skipped)} not written (a partial figure would look complete)"
+    if args.json:
+        summary = json_summary(result)
+        summary["partial"] = True
+        print(json.dumps(summary, indent=2, default=_json_default))
+    print(f"stickslip sweep: {what} after {n} of {total} points{written}", file=sys.stderr)
+    return code
 
 
 # --- outputs ---------------------------------------------------------------------
@@ -220,7 +327,13 @@ def write_table(result, path: Path) -> None:
     import pyarrow as pa
 
     rows = result.rows()
+    if result.partial:  # a table cut short says so in every row (and in the parquet metadata)
+        rows = [{**row, "partial": True} for row in rows]
     table = pa.Table.from_pylist(rows)
+    if result.partial and not rows:  # nothing finished: the header alone, still marked
+        table = pa.table({"direction": pa.array([], pa.string()), "partial": pa.array([], pa.bool_())})
+    if result.partial:
+        table = table.replace_schema_metadata({"stickslip.partial": "true"})
     path.parent.mkdir(parents=True, exist_ok=True)
     if path.suffix == ".parquet":
         import pyarrow.parquet as pq

@@ -243,7 +243,7 @@ def check_relations(v: Mapping[str, Any]) -> None:
         raise ParamError(f"t_end={t_end:g} is shorter than one time step: t_end must be >= dt = {dt:g}")
     if t_end / dt > MAX_STEPS:
         raise ParamError(
-            f"t_end={t_end:g} at dt={dt:g} is {t_end / dt:.3g} RK4 steps: t_end must be at most "
+            f"t_end={t_end:g} at dt={dt:g} is more than {MAX_STEPS:g} RK4 steps: t_end must be at most "
             f"{MAX_STEPS:g} dt = {MAX_STEPS * dt:g}"
         )
 

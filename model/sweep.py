@@ -32,6 +32,8 @@ from model.reduced import pack
 DIRECTIONS = ("down", "up", "independent", "both")
 #: The paper's run length near the critical speed: 2.5 million steps at dt = 1e-4.
 T_TRANSIENT, T_RECORD = 150.0, 100.0
+#: The most points one range may hold (a million speeds is already days of work).
+MAX_POINTS = 1_000_000
 
 
 @dataclass(frozen=True)
@@ -130,8 +132,8 @@ def parse_range(text: str, name: str = "--v") -> tuple[float, ...]:
         start, stop, n = float(parts[0]), float(parts[1]), int(parts[2])
     except ValueError:
         raise ParamError(f"{name} {text!r} is malformed: use START:STOP:N (e.g. 2:0.5:31)") from None
-    if n < 1 or not (math.isfinite(start) and math.isfinite(stop)):
-        raise ParamError(f"{name} {text!r}: N must be >= 1 and START, STOP finite")
+    if not 1 <= n <= MAX_POINTS or not (math.isfinite(start) and math.isfinite(stop)):
+        raise ParamError(f"{name} {text!r}: N must be in [1, {MAX_POINTS:,}] and START, STOP finite")
     return tuple(float(x) for x in np.linspace(start, stop, n))
 
 
