@@ -57,6 +57,8 @@ def _first(value: object) -> object:
 def read(path: str | Path, content: str = "/**", meshes: bool = False) -> Recording:
     """Read scalars (and optionally mesh vertex positions) and the properties."""
     path = Path(path)
+    if path.is_dir():
+        raise RecordingError(f"{path}: is a directory, not a recording (give a .rrd file)")
     if not path.is_file():
         raise RecordingError(f"{path}: no such file")
     rec = Recording(path)
