@@ -180,6 +180,8 @@ def cmd_run(args: argparse.Namespace) -> int:
             raise CliError(f"--wav {wav}: cannot write ({exc.strerror})") from None
         except ValueError as exc:
             raise CliError(f"--wav {wav}: {exc}") from None
+        if summary["wav"].get("note"):
+            print(f"stickslip run: warning: --wav {wav}: {summary['wav']['note']}", file=sys.stderr)
     if args.json:
         print(json.dumps(summary, indent=2, default=_json_default))
     else:
@@ -232,7 +234,7 @@ def _wav_text(w: dict) -> str:
     return (
         f"  sound         {w['path']} ({_seconds_text(w['duration_s'])} at {w['sample_rate'] / 1e3:g} kHz, "
         f"RMS {w['rms_dbfs']:.1f} dBFS, peak {w['peak_dbfs']:.1f} dBFS; 0 dBFS = {w['a_ref_m_s2']:g} m/s^2"
-        f"{clipped})"
+        f"{clipped})" + (f"\n  sound note    {w['note']}" if w.get("note") else "")
     )
 
 

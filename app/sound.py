@@ -51,6 +51,7 @@ class Audio:
     samples: np.ndarray  # float64, 1.0 = full scale
     sample_rate: int
     band_hz: float  # the content is band-limited to this (the low-pass edge or the trace's own Nyquist)
+    trace_rate_hz: float  # the trace's sample rate in physical time
 
 
 def proxy(rows: np.ndarray, params: Params) -> tuple[np.ndarray, np.ndarray]:
@@ -99,7 +100,8 @@ def to_audio(rows: np.ndarray, params: Params, sample_rate: int = SAMPLE_RATE) -
     t_s, a, edge = band_limit(*proxy(rows, params))
     n = math.floor((t_s[-1] - t_s[0]) * sample_rate) + 1
     tau = t_s[0] + np.arange(n) / sample_rate
-    return Audio(CubicSpline(t_s, a)(tau) / A_REF, sample_rate, edge)
+    fs_in = (len(t_s) - 1) / (t_s[-1] - t_s[0])
+    return Audio(CubicSpline(t_s, a)(tau) / A_REF, sample_rate, edge, fs_in)
 
 
 def pcm16(samples: np.ndarray) -> tuple[bytes, int]:
@@ -120,10 +122,20 @@ def _wav(pcm: bytes, sample_rate: int) -> bytes:
 
 
 def level_stats(audio: Audio, clipped: int) -> dict[str, float | int]:
-    """Duration, RMS and peak (dBFS re `A_REF`), clipped samples and rates of an `Audio`."""
+    """Duration, RMS and peak (dBFS re `A_REF`), clipped samples and rates of an `Audio`.
+
+    ``note`` is there only when the trace was sampled too coarsely for the full audio band.
+    """
     x = np.clip(audio.samples, -1.0, 1.0)
     rms = float(np.sqrt(np.mean(x**2))) if len(x) else 0.0
     peak = float(np.max(np.abs(x))) if len(x) else 0.0
+    note = {}
+    if audio.band_hz < BAND_HZ:
+        note["note"] = (
+            f"the trace is sampled at {audio.trace_rate_hz / 1e3:.3g} kHz of physical time: the sound "
+            f"holds only 0-{audio.band_hz / 1e3:.3g} kHz, and a squeal above "
+            f"{audio.trace_rate_hz / 2e3:.3g} kHz is aliased (sample the run more finely)"
+        )
     return {
         "duration_s": len(x) / audio.sample_rate,
         "sample_rate": audio.sample_rate,
@@ -132,7 +144,9 @@ def level_stats(audio: Audio, clipped: int) -> dict[str, float | int]:
         "peak_dbfs": dbfs(peak),
         "clipped_samples": clipped,
         "band_hz": audio.band_hz,
+        "trace_rate_hz": audio.trace_rate_hz,
         "a_ref_m_s2": A_REF,
+        **note,
     }
 
 

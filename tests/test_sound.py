@@ -205,3 +205,13 @@ def test_listen_clip_after_a_reset_uses_the_new_run() -> None:
     rows = np.concatenate([loud.trace[loud["t"] > 95.0], quiet.trace[quiet["t"] < 5.0]])
     x, _ = read_wav(sound.clip_wav(rows, loud.params))
     assert rms_db(x) < -60.0
+
+
+def test_a_coarse_trace_is_reported_not_passed_off(tmp_path: Path) -> None:
+    """Sampled every 2000 steps (7.2 kHz physical) the squeal cannot be heard: the stats say so."""
+    coarse = cached_run(1.0, t_end=20.0, sample_every=2000)
+    stats = sound.write_wav(tmp_path / "coarse.wav", coarse.trace, coarse.params)
+    assert stats["trace_rate_hz"] == pytest.approx(Units.of(coarse.params).sqrt_eta0 / 0.2, rel=1e-9)
+    assert stats["band_hz"] < sound.BAND_HZ and "aliased" in stats["note"]
+    fine = cached_run(1.0, sample_every=SAMPLE_EVERY)
+    assert "note" not in sound.write_wav(tmp_path / "fine.wav", fine.trace, fine.params)
