@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import io
 import json
+import re
 import subprocess
 import sys
 import wave
@@ -215,3 +216,22 @@ def test_a_coarse_trace_is_reported_not_passed_off(tmp_path: Path) -> None:
     assert stats["band_hz"] < sound.BAND_HZ and "aliased" in stats["note"]
     fine = cached_run(1.0, sample_every=SAMPLE_EVERY)
     assert "note" not in sound.write_wav(tmp_path / "fine.wav", fine.trace, fine.params)
+
+
+def test_run_summary_prints_both_unit_systems(tmp_path: Path) -> None:
+    wav = tmp_path / "short.wav"
+    r = subprocess.run(
+        [str(BIN / "stickslip"), "run", "--t-end", "20", "--out", str(tmp_path / "s.rrd"), "--wav", str(wav)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert r.returncode == 0, r.stderr
+    sqrt_eta0 = Units.of(Params()).sqrt_eta0
+    f, khz = re.search(r"dominant\s+([0-9.]+) cycles per unit = ([0-9.]+) kHz", r.stdout).groups()
+    assert float(khz) * 1e3 == pytest.approx(float(f) * sqrt_eta0, rel=1e-3)
+    units, ms = re.search(r"duration\s+([0-9.]+) units = ([0-9.]+) ms", r.stdout).groups()
+    assert (float(units), float(ms)) == (20.0, pytest.approx(20e3 / sqrt_eta0, rel=1e-3))
+    amp, mm = re.search(r"amplitude\s+([0-9.]+) = ([0-9.]+) mm", r.stdout).groups()
+    assert float(mm) == pytest.approx(float(amp) * 1e3, rel=1e-3)
+    assert re.search(rf"sound\s+{re.escape(str(wav))} \(13\.8\d ms at 48 kHz, RMS -\d+\.\d dBFS", r.stdout)
