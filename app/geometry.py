@@ -284,7 +284,8 @@ def pad_vertices(
 def _rotate_x(v: np.ndarray, angle: np.ndarray) -> np.ndarray:
     """Rotate points (..., 3) about the x axis by ``angle`` (broadcast against v[..., 0])."""
     c, s = np.cos(angle), np.sin(angle)
-    return np.stack([v[..., 0], c * v[..., 1] - s * v[..., 2], s * v[..., 1] + c * v[..., 2]], axis=-1)
+    x, y, z = np.broadcast_arrays(v[..., 0], c * v[..., 1] - s * v[..., 2], s * v[..., 1] + c * v[..., 2])
+    return np.stack([x, y, z], axis=-1)
 
 
 def quat_zx(theta: np.ndarray, beta: np.ndarray) -> np.ndarray:
