@@ -235,3 +235,35 @@ def test_run_summary_prints_both_unit_systems(tmp_path: Path) -> None:
     amp, mm = re.search(r"amplitude\s+([0-9.]+) = ([0-9.]+) mm", r.stdout).groups()
     assert float(mm) == pytest.approx(float(amp) * 1e3, rel=1e-3)
     assert re.search(rf"sound\s+{re.escape(str(wav))} \(13\.8\d ms at 48 kHz, RMS -\d+\.\d dBFS", r.stdout)
+
+
+@pytest.mark.slow
+def test_the_browser_decodes_the_listen_clip_at_its_pitch() -> None:
+    """Chromium's own decoder (an <audio> element and Web Audio) reads the clip: 2 s, 4.46 kHz."""
+    import base64
+
+    from tests.browser import browser_page
+
+    r = cached_run(1.0, sample_every=SAMPLE_EVERY)
+    clip = sound.clip_wav(r.trace[r["t"] > r["t"][-1] - 5.0], r.params)
+    b64 = base64.b64encode(clip).decode()
+    with browser_page() as page:
+        page.set_content(f'<audio id="a" controls src="data:audio/wav;base64,{b64}"></audio>')
+        page.wait_for_function("document.getElementById('a').readyState >= 1", timeout=20_000)
+        duration = page.evaluate("document.getElementById('a').duration")
+        got = page.evaluate(
+            """async (b64) => {
+                const bytes = Uint8Array.from(atob(b64), c => c.charCodeAt(0));
+                const ctx = new OfflineAudioContext(1, 1, 48000);
+                const buf = await ctx.decodeAudioData(bytes.buffer);
+                const x = buf.getChannelData(0);
+                let up = 0;  // upward zero crossings in the middle second
+                for (let i = 24000; i < 72000; i++) if (x[i - 1] < 0 && x[i] >= 0) up++;
+                return {rate: buf.sampleRate, n: buf.length, up: up};
+            }""",
+            b64,
+        )
+    assert duration == pytest.approx(2.0, abs=1e-3)
+    assert got["rate"] == 48000 and got["n"] == 96000
+    s = summarize(r["t"], r["x_u"], r["stick_u"])
+    assert got["up"] == pytest.approx(Units.of(r.params).hz(s.dominant_hz), rel=0.01)  # crossings per second
