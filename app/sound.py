@@ -29,6 +29,7 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 from scipy.signal import butter, sosfiltfilt
 
+from model.analysis import dominant_frequency
 from model.integrate import CH
 from model.params import Params
 from model.reduced import PAD_SUFFIX
@@ -203,7 +204,13 @@ def loop_length(a: np.ndarray, fs: float, f0: float, max_len: float) -> float:
 
 
 def clip_wav(rows: np.ndarray, params: Params, seconds: float = 2.0) -> bytes:
-    """About ``seconds`` of sound for the live page's Listen control, as WAV bytes.
+    """About ``seconds`` of sound for the live page's Listen control, as WAV bytes (see `clip_audio`)."""
+    pcm, _ = pcm16(clip_audio(rows, params, seconds).samples)
+    return _wav(pcm, SAMPLE_RATE)
+
+
+def clip_audio(rows: np.ndarray, params: Params, seconds: float = 2.0) -> Audio:
+    """The Listen clip's samples (before clipping: `level_stats` counts what would clip).
 
     Only the rows after the last backward step of time are used (a live history that
     spans a reset). A trace longer than ``seconds`` of physical time gives its last
@@ -217,13 +224,11 @@ def clip_wav(rows: np.ndarray, params: Params, seconds: float = 2.0) -> bytes:
     """
     if not seconds > 0.0:
         raise ValueError(f"seconds={seconds}: must be > 0")
-    from model.analysis import dominant_frequency
-
     rows = np.asarray(rows, dtype=float)
     back = np.nonzero(np.diff(rows[:, CH["t"]]) <= 0.0)[0] if rows.ndim == 2 and len(rows) > 1 else []
     if len(back):
         rows = rows[back[-1] + 1 :]
-    t_s, a, _ = band_limit(*proxy(rows, params))
+    t_s, a, edge = band_limit(*proxy(rows, params))
     fs_in = (len(t_s) - 1) / (t_s[-1] - t_s[0])
     n_out = round(seconds * SAMPLE_RATE)
     tau = np.arange(n_out) / SAMPLE_RATE
@@ -251,8 +256,7 @@ def clip_wav(rows: np.ndarray, params: Params, seconds: float = 2.0) -> bytes:
         ramp = 0.5 - 0.5 * np.cos(math.pi * np.arange(n_fade) / n_fade)
         out[:n_fade] *= ramp
         out[-n_fade:] *= ramp[::-1]
-    pcm, _ = pcm16(out)
-    return _wav(pcm, SAMPLE_RATE)
+    return Audio(out, SAMPLE_RATE, edge, fs_in)
 
 
 __all__ = [
@@ -260,6 +264,7 @@ __all__ = [
     "BAND_HZ",
     "SAMPLE_RATE",
     "Audio",
+    "clip_audio",
     "clip_wav",
     "dbfs",
     "level_stats",
