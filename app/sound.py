@@ -122,11 +122,14 @@ def _wav(pcm: bytes, sample_rate: int) -> bytes:
     return buf.getvalue()
 
 
-def level_stats(audio: Audio, clipped: int) -> dict[str, float | int]:
+def level_stats(audio: Audio, clipped: int | None = None) -> dict[str, float | int]:
     """Duration, RMS and peak (dBFS re `A_REF`), clipped samples and rates of an `Audio`.
 
-    ``note`` is there only when the trace was sampled too coarsely for the full audio band.
+    ``clipped`` defaults to the count `pcm16` would clip. ``note`` is there only when
+    the trace was sampled too coarsely for the full audio band.
     """
+    if clipped is None:
+        clipped = int(np.count_nonzero(np.abs(np.round(audio.samples * FULL_SCALE)) > FULL_SCALE))
     x = np.clip(audio.samples, -1.0, 1.0)
     rms = float(np.sqrt(np.mean(x**2))) if len(x) else 0.0
     peak = float(np.max(np.abs(x))) if len(x) else 0.0

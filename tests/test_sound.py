@@ -151,8 +151,10 @@ def test_anti_alias_and_level() -> None:
 
 
 def test_clipping_is_counted_not_hidden() -> None:
-    pcm, clipped = sound.pcm16(np.array([0.5, 1.5, -2.0, -1.0, 0.0]))
+    samples = np.array([0.5, 1.5, -2.0, -1.0, 0.0])
+    pcm, clipped = sound.pcm16(samples)
     assert clipped == 2
+    assert sound.level_stats(sound.Audio(samples, 48_000, 20e3, 289e3))["clipped_samples"] == 2
     assert list(np.frombuffer(pcm, dtype="<i2")) == [16384, 32767, -32767, -32767, 0]
 
 
