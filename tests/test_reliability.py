@@ -1,0 +1,269 @@
+"""Hostile but honest input, numerics, servers and signals of the CLI (docs/reliability.md).
+
+Each refusal is one line on stderr naming the option or key, exit code 2, before any work.
+The time-step limit is checked against the answer at dt = 1e-4; the blow-up message against
+the eigenvalues; the servers only bind on loopback (or fail to bind locally: no traffic).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from app import cli
+from app.server import BindError, PortBusy, check_bind, exposure_warning, serve, server_url
+from model.analysis import summarize
+from model.params import Params
+from model.simulate import simulate, step_limit
+
+BIN = Path(sys.executable).parent
+LONG_LABEL = "a" * 64 + ".invalid"  # refused by the IDNA codec before any lookup: no DNS query is sent
+
+
+@pytest.fixture(scope="module")
+def configs(tmp_path_factory) -> dict[str, Path]:
+    d = tmp_path_factory.mktemp("configs")
+    files = {
+        "binary.toml": b"\x00\x01\xff\xfe",
+        "latin1.toml": 'v = "\xe9"\n'.encode("latin-1"),
+        "nested.toml": b"[a.b.c]\nbogus = 1\n",
+        "nested_bad.toml": b"[a.b]\nv = 99.0\n",
+        "dup.toml": b"v = 1.0\n[operating]\nv = 2.0\n",
+        "dup_tables.toml": b"[one]\nf_s = 0.6\n[two]\nf_s = 0.7\n",
+    }
+    for name, data in files.items():
+        (d / name).write_bytes(data)
+    return {name: d / name for name in files}
+
+
+# --- bad input: one line, exit 2 ---------------------------------------------------------------
+REFUSED = [
+    # (argv, fragment of the one line; {cfg:NAME} is a file of the configs fixture)
+    (["run", "--t-end", "1e305"], "t_end must be at most 1e+12 dt"),
+    (["run", "--set", "dt=1e-320"], "dt must be in [1e-07, 0.01]"),
+    (["run", "--t-end", "1e-9"], "t_end must be >= dt"),
+    (["run", "--set", "dt=5e-3"], "dt=0.005 is above the limit 0.001"),
+    (["run", "--set", "dt=1e-2", "--friction", "tanh"], "tanh"),
+    (["run", "--frame-rate", "inf"], "--frame-rate inf"),
+    (["run", "--frame-rate", "0"], "--frame-rate 0"),
+    (["run", "--exaggeration", "nan"], "--exaggeration nan"),
+    (["params", "--config", "{cfg:binary.toml}"], "not UTF-8 text"),
+    (["params", "--config", "{cfg:latin1.toml}"], "byte 0xe9"),
+    (["params", "--config", "{cfg:nested.toml}"], "key a.b.c.bogus: unknown parameter 'bogus'"),
+    (["params", "--config", "{cfg:nested_bad.toml}"], "key a.b.v: v=99.0 is out of range"),
+    (["params", "--config", "{cfg:dup.toml}"], "v is given twice, as v and as operating.v"),
+    (["params", "--config", "{cfg:dup_tables.toml}"], "f_s is given twice, as one.f_s and as two.f_s"),
+    (["sweep", "--v", "1:2:3", "--t-transient", "nan"], "--t-transient nan"),
+    (["sweep", "--v", "1:2:3", "--t-record", "inf"], "--t-record inf"),
+    (["sweep", "--v", "1:2:3", "--t-record", "1e300"], "steps per point"),
+    (["sweep", "--v", "1:2:100000000000"], "N must be in [1, 1,000,000]"),
+    (
+        ["sweep", "--v", "1:2:3", "--executor", "serial", "--scheduler", "tcp://127.0.0.1:1"],
+        "needs --executor dask",
+    ),
+    (["sweep", "--v", "1:2:3", "--executor", "prange", "--workers", "5"], "--workers 5 sizes a local Dask"),
+    (["sweep", "--v", "1:2:3", "--workers", "100000"], "--workers 100000: must be in [1,"),
+    (["sweep", "--v", "1:2:3", "--set", "dt=5e-3"], "dt=0.005 is above the limit"),
+    (["live", "--port", "70000"], "--port 70000: must be an integer in [0, 65535]"),
+    (["live", "--port", "-1"], "--port -1: must be an integer in [0, 65535]"),
+    (["live", "--port", "99999999999999999999"], "--port 99999999999999999999"),
+    (["live", "--host", "10.255.255.1", "--port", "0"], "10.255.255.1 is not an address of this machine"),
+    (["live", "--host", LONG_LABEL, "--port", "0"], "cannot resolve this name"),
+    (["check", "."], "is a directory"),
+]
+
+
+@pytest.mark.parametrize(("argv", "fragment"), REFUSED, ids=[" ".join(a)[:60] for a, _ in REFUSED])
+def test_bad_input_is_one_line_and_exit_2(argv, fragment, configs, capsys, tmp_path, monkeypatch) -> None:
+    monkeypatch.chdir(tmp_path)  # nothing may be written here
+    argv = [configs[a[5:-1]].as_posix() if a.startswith("{cfg:") else a for a in argv]
+    assert cli.main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1, err
+    assert fragment in err[0] and err[0].startswith(f"stickslip {argv[0]}: error: ")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_long_runs_and_sweeps_announce_their_time(capsys) -> None:
+    args = argparse.Namespace(command="run")
+    cli.announce_run(args, Params({"t_end": 1e6}))  # 1e10 steps
+    line = capsys.readouterr().err
+    assert "1e+10 RK4 steps" in line and " h;" in line
+    cli.announce_run(args, Params())  # the default run: a few seconds, not announced
+    assert capsys.readouterr().err == ""
+
+
+# --- the time step ----------------------------------------------------------------------------
+def _answer(law: str, dt: float):
+    r = simulate(
+        Params({"v": 1.0, "dt": dt, "friction": law}), t_end=100.0, sample_every=max(1, round(1e-3 / dt))
+    )
+    assert r.ok
+    return summarize(r["t"], r["x_u"], r["stick_u"])
+
+
+def _agrees(s, ref) -> bool:
+    return (
+        s.regime == ref.regime
+        and abs(s.dominant_hz - ref.dominant_hz) <= 0.01 * ref.dominant_hz
+        and abs(s.amplitude - ref.amplitude) <= 0.01 * ref.amplitude
+        and abs(s.stick_fraction - ref.stick_fraction) <= 0.1 * ref.stick_fraction
+    )
+
+
+@pytest.mark.parametrize(
+    ("law", "accepted", "refused"),
+    [
+        ("stick", (2.5e-4, 5e-4, 1e-3), (2e-3, 5e-3, 1e-2)),  # limit stick_tau / 2 = 1e-3
+        ("tanh", (2.5e-4,), (5e-4, 1e-3, 5e-3)),  # limit RK4 on the stuck mode, ~3.3e-4
+    ],
+)
+def test_a_dt_sweep_agrees_with_dt_1e4_or_is_refused(law: str, accepted: tuple, refused: tuple) -> None:
+    """Every dt the limit accepts gives the dt = 1e-4 answer; each dt it refuses gives another one."""
+    ref = _answer(law, 1e-4)
+    assert ref.regime == "stick-slip"
+    for dt in accepted + refused:
+        p = Params({"v": 1.0, "dt": dt, "friction": law})
+        is_refused = step_limit(p).refusal(dt) is not None
+        assert is_refused == (dt in refused), (law, dt, step_limit(p))
+        assert _agrees(_answer(law, dt), ref) == (dt in accepted), (law, dt)
+
+
+def test_the_refusal_names_the_limit_and_force_runs_with_a_warning(capsys) -> None:
+    args = argparse.Namespace(command="run", force=False)
+    with pytest.raises(cli.CliError, match=r"above the limit 0\.001 .*stick_tau.*--force"):
+        cli.check_step(args, Params({"dt": 2e-3}))
+    cli.check_step(argparse.Namespace(command="run", force=True), Params({"dt": 2e-3}))
+    assert "warning: dt=0.002 is above the limit" in capsys.readouterr().err
+    fast = step_limit(Params({"v": 50.0, "friction": "sgn"}))  # no contact limit: the linear modes rule
+    assert "|lambda| = 313" in fast.reason and fast.dt_max == pytest.approx(2.78 / 313.8, rel=1e-3)
+
+
+# --- blow-ups say why -------------------------------------------------------------------------
+def test_a_physical_divergence_is_named_as_such() -> None:
+    """v = 3 is above the disc's static divergence: a real eigenvalue, and dt does not matter."""
+    coarse = simulate(Params({"v": 3.0}), t_end=5.0)
+    fine = simulate(Params({"v": 3.0, "dt": 2.5e-5}), t_end=5.0)
+    assert coarse.status == fine.status == "blowup"
+    t_c, t_f = (float(r.message.split("t=")[1].split(":")[0]) for r in (coarse, fine))
+    assert t_c == pytest.approx(t_f, abs=0.01)  # the same t with dt / 4: physics, not numerics
+    msg = coarse.message
+    assert "physical" in msg and "real eigenvalue +11.55" in msg and "v ~ 2.36" in msg
+    assert "use dt" not in msg
+
+
+def test_a_numerical_blowup_names_the_step_limit_and_the_named_dt_works() -> None:
+    stiff = {"v": 1.0, "k_en": 3e12}  # the pads' vertical mode at |lambda| ~ 3900
+    r = simulate(Params({**stiff, "dt": 1e-3}), t_end=10.0)
+    assert r.status == "blowup" and "beyond RK4's stability limit" in r.message
+    dt_ok = float(r.message.split("use dt <= ")[1])
+    assert simulate(Params({**stiff, "dt": dt_ok}), t_end=10.0, keep_trace=False).ok
+
+
+def test_the_end_time_is_reported_truthfully() -> None:
+    r = simulate(Params(), t_end=0.00021)  # not a whole number of steps: says where it stopped
+    assert r.ok and r.steps == 2 and "reached t=0.0002 after 2 steps" in r.message
+
+
+# --- servers ----------------------------------------------------------------------------------
+def test_each_bind_failure_says_what_failed() -> None:
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        with pytest.raises(PortBusy, match=f"port {port} on 127.0.0.1 is busy"):
+            check_bind("127.0.0.1", port)
+    with pytest.raises(BindError, match="not an address of this machine"):
+        check_bind("10.255.255.1", 0)  # bind() fails locally: nothing is sent
+    with pytest.raises(BindError, match="cannot resolve this name"):
+        check_bind(LONG_LABEL, 0)
+    with pytest.raises(BindError, match=r"must be an integer in \[0, 65535\]"):
+        check_bind("127.0.0.1", 65536)
+
+
+@pytest.mark.skipif(not socket.has_ipv6, reason="no IPv6 on this machine")
+def test_ipv6_loopback_serves() -> None:
+    server = serve("::1", 0)
+    try:
+        assert server.get_port() > 0
+        assert server_url("::1", server.get_port()) == f"http://[::1]:{server.get_port()}"
+    finally:
+        server.stop()
+
+
+def test_a_wildcard_host_is_warned_about_with_a_usable_url() -> None:
+    note = exposure_warning("0.0.0.0", 8080)
+    assert "every network interface" in note and "no authentication" in note
+    assert "http://127.0.0.1:8080" in note and f"http://{socket.gethostname()}:8080" in note
+    assert exposure_warning("127.0.0.1", 8080) is None
+    assert server_url("0.0.0.0", 8080) == "http://127.0.0.1:8080"
+
+
+# --- signals ----------------------------------------------------------------------------------
+def _start(argv: list[str], cwd: Path) -> subprocess.Popen:
+    return subprocess.Popen(
+        [str(BIN / "stickslip"), *argv], cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
+
+
+def test_run_exits_143_on_sigterm_and_130_on_sigint(tmp_path: Path) -> None:
+    for sig, code in ((signal.SIGTERM, 143), (signal.SIGINT, 130)):
+        out = tmp_path / f"run{sig}.rrd"
+        proc = _start(["run", "--t-end", "1e4", "--out", str(out)], tmp_path)
+        deadline = time.monotonic() + 60
+        while not out.exists() and time.monotonic() < deadline:
+            time.sleep(0.2)
+        time.sleep(1.0)
+        proc.send_signal(sig)
+        _, err = proc.communicate(timeout=60)
+        assert proc.returncode == code, err
+        assert "Traceback" not in err
+
+
+def _sweep_killed(tmp_path: Path, extra: list[str], after_s: float) -> tuple[int, str, Path, list]:
+    import psutil
+
+    table = tmp_path / "partial.csv"
+    argv = ["sweep", "--v", "2:0.5:16", "--t-transient", "100", "--t-record", "50", "--table", str(table)]
+    proc = _start([*argv, "--png", str(tmp_path / "f.png"), *extra], tmp_path)
+    time.sleep(after_s)
+    children = psutil.Process(proc.pid).children(recursive=True)
+    os.kill(proc.pid, signal.SIGTERM)
+    _, err = proc.communicate(timeout=120)
+    return proc.returncode, err, table, children
+
+
+def _assert_partial(code: int, err: str, table: Path) -> None:
+    import pyarrow.csv as pcsv
+
+    assert code == 143, err
+    assert "Traceback" not in err and "leaked" not in err
+    assert "stopped by SIGTERM after" in err.strip().splitlines()[-1]
+    rows = pcsv.read_csv(table).to_pylist()
+    assert len(rows) < 16 and all(r["partial"] is True for r in rows)
+    assert "partial" in table.read_text().splitlines()[0]
+    assert not (table.parent / "f.png").exists()  # no figure that looks complete
+
+
+def test_sweep_on_sigterm_keeps_the_finished_points_and_exits_143(tmp_path: Path) -> None:
+    code, err, table, _ = _sweep_killed(tmp_path, ["--executor", "prange"], after_s=8.0)
+    _assert_partial(code, err, table)
+
+
+@pytest.mark.slow
+def test_sweep_on_a_dask_cluster_stops_its_workers_on_sigterm(tmp_path: Path) -> None:
+    code, err, table, workers = _sweep_killed(
+        tmp_path, ["--workers", "2", "--direction", "both"], after_s=25.0
+    )
+    _assert_partial(code, err, table)
+    assert len(workers) >= 2  # the cluster was up when the signal came
+    time.sleep(1.0)
+    assert not [w.pid for w in workers if w.is_running() and w.status() != "zombie"]
