@@ -129,24 +129,62 @@ def served(*args: str, timeout: float = 60.0) -> Iterator[str]:
             proc.wait(timeout=30)
 
 
-def scene_masks(rgb: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(disc: lit grey, pads: saturated blue or red) pixel masks, robust to shading."""
+def _hue_masks(rgb: np.ndarray) -> dict[str, np.ndarray]:
+    """Pixel masks of the live scene's colours (app/geometry.py's palette), robust to lighting."""
     c = rgb.astype(int)
     r, g, b = c[..., 0], c[..., 1], c[..., 2]
-    grey = (np.ptp(c, axis=2) < 30) & (c.mean(axis=2) > 90) & (c.mean(axis=2) < 235)
-    blue = (b > r + 60) & (b > g + 20)
-    red = (r > g + 80) & (r > b + 80)
-    return grey, blue | red
+    mean, spread = c.mean(axis=2), np.ptp(c, axis=2)
+    return {
+        # the disc's W colours (Tol BuRd: pale neutral, blue or red tints) and the grey hat; lit, so bright
+        "disc": (mean > 150) & ~((g > r + 40) & (g > b + 5)) & ~((r > b + 90) & (g > b + 50)),
+        "stick": (r > 150) & (r > b + 90) & (g > b + 50) & (r >= g),  # Okabe-Ito orange, lit or shaded
+        "slip": (g > r + 40) & (g > b + 5),  # Okabe-Ito bluish green
+        "content": (mean > 150) | (spread > 70),  # anything brighter or more saturated than the background
+    }
+
+
+def _solid(mask: np.ndarray, size: int = 5) -> np.ndarray:
+    """The mask without thin structures (grid lines, trails, arrow shafts): a morphological opening."""
+    from scipy import ndimage
+
+    return ndimage.binary_opening(mask, structure=np.ones((size, size), dtype=bool))
+
+
+def scene_masks(rgb: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(disc: its W colours and hat, pads: stick or slip colour) pixel masks, robust to shading."""
+    m = _hue_masks(rgb)
+    return _solid(m["disc"]), _solid(m["stick"] | m["slip"])
+
+
+def colour_masks(rgb: np.ndarray, solid: bool = True) -> dict[str, np.ndarray]:
+    """Masks "disc", "stick", "slip" and "content"; ``solid`` drops thin lines (use False for trails)."""
+    m = _hue_masks(rgb)
+    return {k: _solid(v) for k, v in m.items()} if solid else m
 
 
 def scene_drawn(rgb: np.ndarray, min_pad_pixels: int = 300) -> tuple[float, int]:
-    """(fraction of disc-grey pixels, number of pad-coloured blobs) left of viser's GUI panel."""
+    """(fraction of disc-coloured pixels, number of pad-coloured blobs) left of viser's GUI panel."""
     from scipy import ndimage
 
     grey, pad = scene_masks(rgb[:, : int(rgb.shape[1] * 0.72)])
     labels, n = ndimage.label(pad)
     sizes = np.asarray(ndimage.sum(pad, labels, range(1, n + 1))) if n else np.zeros(0)
     return float(grey.mean()), int(np.sum(sizes > min_pad_pixels))
+
+
+def canvas_box(page: object) -> tuple[int, int, int, int]:
+    """(x0, y0, x1, y1) of the largest canvas on the page (the 3D view), in screenshot pixels."""
+    boxes = [page.locator("canvas").nth(i).bounding_box() for i in range(page.locator("canvas").count())]  # type: ignore[attr-defined]
+    box = max((b for b in boxes if b), key=lambda b: b["width"] * b["height"])
+    return int(box["x"]), int(box["y"]), int(box["x"] + box["width"]), int(box["y"] + box["height"])
+
+
+def dismiss_toasts(page: object) -> None:
+    """Close viser's notifications (the 'software WebGL' toast) so that they hide nothing."""
+    page.evaluate(  # type: ignore[attr-defined]
+        """() => document.querySelectorAll('.mantine-Notification-closeButton, button[aria-label="Close"]')
+            .forEach(b => b.click())"""
+    )
 
 
 def wait_for_scene(page: object, name: str, timeout: float = 60.0) -> tuple[Path, float, int]:

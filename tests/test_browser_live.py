@@ -1,4 +1,5 @@
-"""`stickslip live` in a real headless Chromium: the scene is drawn, Pause stops time, the slider sets v."""
+"""`stickslip live` in a real headless Chromium: the scene is drawn and reads as a brake (stick and slip
+colours, a disc whose W colours change, content filling the canvas), Pause stops time, the slider sets v."""
 
 from __future__ import annotations
 
@@ -6,11 +7,15 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from tests.browser import (
     browser_page,
     browser_pages,
+    canvas_box,
+    colour_masks,
+    dismiss_toasts,
     require_browser,
     save_screenshot,
     served,
@@ -109,3 +114,47 @@ def test_two_tabs_see_the_same_run(live_app: str) -> None:
         t_before = field(b, "sim time t")
         time.sleep(3)
         assert field(b, "sim time t") > t_before > tb
+
+
+def _disc_tint(rgb: np.ndarray, disc: np.ndarray) -> float:
+    """Mean red-minus-blue of the disc's pixels: > 0 where it bends up, < 0 where it bends down."""
+    c = rgb.astype(float)
+    return float((c[..., 0] - c[..., 2])[disc].mean()) if disc.any() else 0.0
+
+
+@pytest.mark.slow
+def test_v1_scene_reads_as_a_brake(live_app: str) -> None:
+    """v = 1 (stick-slip): stick and slip colours show, the disc's W colours change, it fills the view."""
+    with browser_page(1600, 1000) as page:
+        page.goto(live_app)
+        page.wait_for_selector("canvas", timeout=60_000)
+        path, grey, pads = wait_for_scene(page, "live_brake")
+        assert grey > 0.02 and pads >= 2, f"no disc or pads in {path}"
+        deadline = time.time() + 120  # stick-slip sets in at t ~ 5
+        while time.time() < deadline and field(page, "sim time t") < 7.0:
+            time.sleep(1)
+        dismiss_toasts(page)
+        x0, y0, x1, y1 = canvas_box(page)
+        stick = slip = 0.0
+        tints, covers, spans = [], [], []
+        for k in range(8):
+            path, rgb = save_screenshot(page, f"live_brake_{k}")
+            view = rgb[y0:y1, x0:x1]
+            solid, thin = colour_masks(view), colour_masks(view, solid=False)
+            stick, slip = max(stick, thin["stick"].mean()), max(slip, solid["slip"].mean())
+            tints.append(_disc_tint(view, solid["disc"]))
+            content = solid["content"] | solid["slip"] | solid["stick"]
+            covers.append(content.mean())
+            rows, cols = np.nonzero(content)
+            spans.append(
+                ((cols.max() - cols.min()) / view.shape[1], (rows.max() - rows.min()) / view.shape[0])
+            )
+            time.sleep(0.4)
+        # stick colour: the pads while stuck, and the stuck parts of their trails; slip: the pads
+        assert stick > 2e-4, f"no stick colour in {path}"
+        assert slip > 0.01, f"no slipping pad in {path}"
+        # the disc bends with the stick-slip (M oscillates): its blue/red tint changes from frame to frame
+        assert np.ptp(tints) > 3.0, f"disc colours do not change: {tints} ({path})"
+        # the brake fills the 3D view: a quarter of its pixels, spanning most of its width and height
+        assert min(covers) > 0.2, f"scene covers {min(covers):.2f} of the canvas ({path})"
+        assert min(s[0] for s in spans) > 0.6 and min(s[1] for s in spans) > 0.4, f"{spans} ({path})"
