@@ -182,6 +182,12 @@ def cmd_run(args: argparse.Namespace) -> int:
             raise CliError(f"--wav {wav}: {exc}") from None
         if summary["wav"].get("note"):
             print(f"stickslip run: warning: --wav {wav}: {summary['wav']['note']}", file=sys.stderr)
+        if summary["wav"]["clipped_samples"]:
+            print(
+                f"stickslip run: warning: --wav {wav}: {summary['wav']['clipped_samples']:,} samples clipped "
+                f"(beyond 0 dBFS = {summary['wav']['a_ref_m_s2']:g} m/s^2)",
+                file=sys.stderr,
+            )
     if args.json:
         print(json.dumps(summary, indent=2, default=_json_default))
     else:

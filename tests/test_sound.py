@@ -269,3 +269,20 @@ def test_the_browser_decodes_the_listen_clip_at_its_pitch() -> None:
     assert got["rate"] == 48000 and got["n"] == 96000
     s = summarize(r["t"], r["x_u"], r["stick_u"])
     assert got["up"] == pytest.approx(Units.of(r.params).hz(s.dominant_hz), rel=0.01)  # crossings per second
+
+
+def test_run_reports_clipping(tmp_path: Path) -> None:
+    """The printed literal disc diverges at v = 2: its last samples are beyond full scale, and run says so."""
+    wav = tmp_path / "diverging.wav"
+    args = ["run", "--set", "disc=literal", "--v", "2", "--out", str(tmp_path / "d.rrd"), "--wav", str(wav)]
+    r = subprocess.run(
+        [str(BIN / "stickslip"), *args, "--json"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert r.returncode == 1  # the run blew up (physically): the WAV holds what was simulated
+    clipped = json.loads(r.stdout)["wav"]["clipped_samples"]
+    assert clipped > 0 and f"{clipped:,} samples clipped" in r.stderr
+    x, _ = read_wav(wav)
+    assert np.count_nonzero(np.abs(x) == 1.0) >= clipped
