@@ -553,7 +553,9 @@ def camera(scene: Scene) -> tuple[tuple[float, float, float], tuple[float, float
     trails and the whole disc with its hat show at once.
     """
     r = scene.disc.radius
-    return (2.6 * r, -1.95 * r, 1.45 * r), (0.4 * r, 0.1 * r, -0.12 * r)
+    target = np.array([0.15, -0.05, -0.15]) * r
+    eye = target + 1.45 * (np.array([2.45, -2.1, 1.45]) * r - target)  # fits a canvas 0.7 as wide as tall
+    return tuple(float(c) for c in eye), tuple(float(c) for c in target)  # type: ignore[return-value]
 
 
 __all__ = [

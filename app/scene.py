@@ -33,6 +33,8 @@ CONTROL_WIDTH = "medium"
 BACKGROUND_RGB = ((46, 52, 64), (118, 126, 140))
 #: The disc's colour scale follows the peak |W|, which decays by this factor per frame (~3 s at 30 Hz).
 PEAK_DECAY = 0.99
+#: The colour scale is this share of that peak: W is coloured most of the cycle, saturating at its peaks.
+SCALE_SHARE = 0.6
 CALIPER_OPACITY = 0.35
 BACKING_SHADE = 0.7
 PADS = ("upper", "lower")
@@ -210,7 +212,7 @@ class SceneView:
         else:
             w = geo.mode_deflection(theta, row[CH["M"]])
         self._peak = max(float(np.abs(w).max()), self._peak * PEAK_DECAY)
-        w_scale = geo.nice_scale(self._peak)
+        w_scale = geo.nice_scale(SCALE_SHARE * self._peak)
         pos, wxyz = geo.sector_poses(b, w, self.disc_exaggeration)
         colours = geo.diverging_rgb(w, w_scale)
         angle = float(geo.disc_angle(row[CH["sigma"]], g.length))

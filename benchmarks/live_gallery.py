@@ -1,0 +1,103 @@
+"""Screenshots of `stickslip live` at 1600x1000 in headless Chromium: docs/figures/live-*.png.
+
+Run:  .venv/bin/python benchmarks/live_gallery.py [--only NAME ...] [--out docs/figures]
+
+Each view starts its own `stickslip live` (tests/browser.served), waits until the
+simulation has reached the time where the behaviour is established, closes viser's
+notifications and takes one screenshot:
+
+* live-v1-stick-slip.png  v = 1: stick-slip (Fig. 5's regime), pads turn stick/slip
+* live-v2-steady.png      v = 2: steady sliding above the critical speed
+* live-braking.png        braking from v = 1.6 with a-bar = -0.02, through the critical speed
+* live-physical-units.png v = 1 with the page's units toggle set to "physical" (skipped, with a
+                          message, while the page has no such toggle)
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from tests.browser import browser_page, dismiss_toasts, served, wait_for_scene  # noqa: E402
+
+READ_FIELD = """(label) => {
+  const l = [...document.querySelectorAll('label')].find(e => e.textContent.trim() === label);
+  let n = l;
+  for (let i = 0; i < 8 && n; i++) {
+    n = n.parentElement;
+    const input = n && n.querySelector('input');
+    if (input) return input.value;
+  }
+  return null;
+}"""
+
+#: name: (stickslip live arguments, simulated time to reach, units toggle value or None)
+VIEWS: dict[str, tuple[tuple[str, ...], float, str | None]] = {
+    "v1-stick-slip": (("--rate", "1"), 12.0, None),
+    "v2-steady": (("--set", "v=2", "--rate", "1"), 12.0, None),
+    "braking": (("--set", "v=1.6", "--set", "decel=-0.02", "--rate", "2"), 27.0, None),
+    "physical-units": (("--rate", "1"), 12.0, "physical"),
+}
+UNITS_LABEL = "units"
+
+
+def sim_time(page) -> float:
+    value = page.evaluate(READ_FIELD, "sim time t")
+    try:
+        return float(str(value).split()[0])
+    except (TypeError, ValueError):
+        return float("nan")
+
+
+def set_units(page, value: str) -> bool:
+    """Pick ``value`` in the page's units dropdown (a Mantine select labelled `UNITS_LABEL`)."""
+    label = page.locator("label", has_text=UNITS_LABEL).first
+    if label.count() == 0:
+        return False
+    box = page.locator(f'xpath=//label[normalize-space()="{UNITS_LABEL}"]/following::input[1]').first
+    if box.count() == 0:
+        return False
+    box.click()
+    option = page.get_by_role("option", name=value)
+    if option.count() == 0:
+        return False
+    option.first.click()
+    return True
+
+
+def shoot(name: str, args: tuple[str, ...], t_shot: float, units: str | None, out: Path) -> None:
+    with served("live", *args) as url, browser_page(1600, 1000) as page:
+        page.goto(url)
+        page.wait_for_selector("canvas", timeout=60_000)
+        wait_for_scene(page, f"gallery_{name}")
+        if units is not None and not set_units(page, units):
+            print(f"{name}: the page has no '{UNITS_LABEL}' toggle with '{units}': skipped")
+            return
+        deadline = time.time() + 180
+        while time.time() < deadline and not sim_time(page) >= t_shot:
+            time.sleep(0.5)
+        dismiss_toasts(page)
+        page.mouse.move(1, 1)  # no hover highlight
+        time.sleep(1.0)
+        path = out / f"live-{name}.png"
+        page.screenshot(path=str(path))
+        print(f"{name}: t = {sim_time(page):.2f}, wrote {path.relative_to(ROOT)}")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--only", nargs="*", choices=sorted(VIEWS), help="these views only")
+    ap.add_argument("--out", type=Path, default=ROOT / "docs" / "figures")
+    a = ap.parse_args()
+    a.out.mkdir(parents=True, exist_ok=True)
+    for name in a.only or VIEWS:
+        shoot(name, *VIEWS[name], a.out)
+
+
+if __name__ == "__main__":
+    main()
