@@ -54,6 +54,14 @@ def check_rate(rate: float, what: str = "rate") -> float:
     return float(rate)
 
 
+class RecordingFailed(RuntimeError):
+    """Writing the live recording failed (the message names the file and the reason)."""
+
+    def __init__(self, path: Path | str, cause: BaseException) -> None:
+        reason = cause.strerror if isinstance(cause, OSError) and cause.strerror else str(cause)
+        super().__init__(f"recording to {path} failed: {reason}")
+
+
 class RowRing:
     """The last ``capacity`` trace rows, appended chunk by chunk without reallocating."""
 
@@ -243,7 +251,8 @@ class LiveSim:
                     logger.end(self._result("failed"))
                 except Exception:
                     pass  # the first error is the one reported
-            self._fail(f"simulation thread: {type(exc).__name__}: {exc}")
+            why = str(exc) if isinstance(exc, RecordingFailed) else f"{type(exc).__name__}: {exc}"
+            self._fail(f"simulation stopped: {why}")
 
     def _run(self) -> None:
         self.compile_s = warmup.warm_up(self.params)
@@ -367,12 +376,15 @@ class LiveSim:
             if field_ is not None and len(field_):
                 self._w_field = field_[-1].copy()
         if self._logger is not None:
-            self._logger.chunk(chunk)
+            try:
+                self._logger.chunk(chunk)
+            except Exception as exc:
+                raise RecordingFailed(self._logger.path, exc) from exc
             # the recorder's writer thread keeps its exception until end(): look now, so a
             # failing disk stops the session at once instead of at exit
             failure = getattr(self._logger, "error", None) or getattr(self._logger, "_error", None)
             if failure is not None:
-                raise RuntimeError(f"recording to {self._logger.path} failed: {failure}")
+                raise RecordingFailed(self._logger.path, failure)
 
     def _publish(self) -> None:
         self._update_verdict()
@@ -445,10 +457,8 @@ class LiveSim:
             logger = self._logger_factory(path)
         try:
             logger.start(self.sim)
-        except OSError as exc:
-            from app.paths import os_reason
-
-            raise RuntimeError(f"recording to {path} failed: {os_reason(exc)}") from exc
+        except Exception as exc:
+            raise RecordingFailed(path, exc) from exc
         self._logger = logger
         self._message = "recording started"
 

@@ -19,8 +19,9 @@ from pathlib import Path
 
 from model.params import SPECS, Params
 
-#: How long a failed session keeps serving its page, so that the browser shows the error.
-FAIL_LINGER_S = 3.0
+#: How long a failed session keeps serving its page so that a browser shows the error: this
+#: long once a browser is connected, waiting up to FAIL_WAIT_S for one to connect.
+FAIL_LINGER_S, FAIL_WAIT_S = 3.0, 10.0
 #: (key, visible lo, visible hi, step, label): a slider's range is this, clipped to the key's
 #: allowed range (model.params.SPECS) and widened to hold the starting value.
 SLIDERS = (
@@ -161,7 +162,7 @@ def cmd_live(args: argparse.Namespace) -> int:
         code = wait_for_stop(stop, args.duration, until=lambda: sim.failed)
         if sim.failed:
             print(f"stickslip live: error: {sim.error}", file=sys.stderr, flush=True)
-            time.sleep(FAIL_LINGER_S)  # the page shows the error before the server goes
+            _linger(server)  # the page shows the error before the server goes
     finally:
         stop.set()
         renderer.join(5)
@@ -178,6 +179,14 @@ def cmd_live(args: argparse.Namespace) -> int:
             flush=True,
         )
     return 1 if sim.failed else code
+
+
+def _linger(server) -> None:
+    """Keep serving a failed session's page for a moment, so that a browser shows the error."""
+    deadline = time.monotonic() + FAIL_WAIT_S
+    while not server.get_clients() and time.monotonic() < deadline:
+        time.sleep(0.1)
+    time.sleep(FAIL_LINGER_S)
 
 
 def _clip(sim, seconds: float) -> bytes:

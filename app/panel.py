@@ -356,6 +356,7 @@ class Readouts:
         self._listen_fn = listen
         self._listen_wanted = False
         self._drawn_campbell: tuple | None = None
+        self._campbell_frame: dict[int, tuple] = {}
         with gui.add_folder("Readouts", order=order):
             self.banner = gui.add_html("")
             self.t = gui.add_text("sim time t", "0", disabled=True)
@@ -480,29 +481,39 @@ class Readouts:
         fin = freq[np.isfinite(freq)]
         fspan = (0.0, float(fin.max()) * 1.05) if fin.size else (0.0, 1.0)
         gin = grow[np.isfinite(grow)]
-        gspan = (float(gin.min()), float(gin.max())) if gin.size else (-1.0, 1.0)
+        gspan = (min(float(gin.min()), 0.0), max(float(gin.max()), 0.0)) if gin.size else (-1.0, 1.0)
         mode_series = []
+        count = {n: camp.names.count(n) for n in camp.names}
         seen: dict[str, int] = {}
         for name in camp.names:
             seen[name] = seen.get(name, 0) + 1
+            label = name if count[name] == 1 else f"{name} ({seen[name]})"
             dash = () if seen[name] == 1 else (6.0, 4.0)
-            mode_series.append(
-                uplot.Series(label=name, stroke=MODE_COLOURS.get(name, "#888888"), width=1.5, dash=dash)
-            )
+            colour = MODE_COLOURS.get(name, "#888888")
+            mode_series.append(uplot.Series(label=label, stroke=colour, width=1.5, dash=dash))
         tail = (
             uplot.Series(label="now", stroke=NOW_COLOUR, width=2.0),
             uplot.Series(label="v_c", stroke=CRITICAL_COLOUR, width=2.0, dash=(3.0, 3.0)),
         )
         x_label = f"v ({d.v_unit})"
+        frame = (id(camp), d.system)
         for handle, curves, span, y_label, title in (
             (self.camp_f, freq, fspan, f"f ({d.f_unit})", "frequency Im(λ)/2π of each mode"),
-            (self.camp_g, grow, gspan, f"Re(λ) ({d.growth_unit})", "growth rate Re(λ) of each mode"),
+            (self.camp_g, grow, gspan, f"Re(λ) ({d.growth_unit})", "growth rate Re(λ): above 0 grows"),
         ):
             xs, ys = _with_markers(vs, curves, marks, span)
-            series = (uplot.Series(label="v"), *mode_series, *tail)
-            if handle.series != series or handle.title != title:
+            if handle is self.camp_g:  # the stability boundary Re = 0
+                ys.append(np.zeros(len(xs)))
+            if self._campbell_frame.get(id(handle)) != frame:  # a new grid or units: set the chart up
+                self._campbell_frame[id(handle)] = frame
+                zero = (
+                    (uplot.Series(label="Re = 0", stroke="#999999", width=1.0),)
+                    if handle is self.camp_g
+                    else ()
+                )
+                pad = 0.05 * (span[1] - span[0])
                 with self.server.atomic():
-                    handle.series = series
+                    handle.series = (uplot.Series(label="v"), *mode_series, *tail, *zero)
                     handle.title = title
                     handle.axes = (
                         uplot.Axis(label=x_label, labelSize=18, size=30),
@@ -510,7 +521,11 @@ class Readouts:
                     )
                     handle.legend = uplot.Legend(show=True, live=False)
                     handle.cursor = uplot.Cursor(show=False)
-                    handle.scales = {"x": uplot.Scale(time=False, auto=True)}
+                    # a fixed y range: the NaN gaps (markers, lost modes) would spoil uPlot's own
+                    handle.scales = {
+                        "x": uplot.Scale(time=False, auto=True),
+                        "y": uplot.Scale(range=(span[0] - pad, span[1] + pad)),
+                    }
                     handle.data = (xs, *ys)
             else:
                 handle.data = (xs, *ys)
@@ -548,18 +563,23 @@ def _t_label(d: Display) -> str:
     return f"t − now ({d.t_unit})"
 
 
-def spectrum_db(rows: np.ndarray, n: int = 400) -> tuple[np.ndarray, np.ndarray]:
-    """x1's amplitude spectrum (model.analysis.spectrum) in dB re its peak, on the fixed grid
-    [0, SPECTRUM_MAX] of n points (so the chart's x range never moves); the floor without data."""
-    grid = np.linspace(0.0, SPECTRUM_MAX, n)
+def spectrum_db(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """x1's amplitude spectrum (model.analysis.spectrum) in dB re its peak, bins up to
+    SPECTRUM_MAX, starting at 0 and ending at SPECTRUM_MAX (the chart's x range never moves);
+    the floor where there is no data yet."""
+    floor = (np.array([0.0, SPECTRUM_MAX]), np.full(2, SPECTRUM_FLOOR_DB))
     if len(rows) < 64:
-        return grid, np.full(n, SPECTRUM_FLOOR_DB)
+        return floor
     f, amp = spectrum(rows[:, CH["t"]], rows[:, CH["x_u"]])
+    keep = f <= SPECTRUM_MAX
+    f, amp = f[keep], amp[keep]
     peak = amp[f > 0].max() if (f > 0).any() else 0.0
     if not peak > 0:
-        return grid, np.full(n, SPECTRUM_FLOOR_DB)
-    db = 20.0 * np.log10(np.maximum(amp, 1e-300) / peak)
-    return grid, np.maximum(np.interp(grid, f, db), SPECTRUM_FLOOR_DB)
+        return floor
+    db = np.maximum(20.0 * np.log10(np.maximum(amp, 1e-300) / peak), SPECTRUM_FLOOR_DB)
+    if f[-1] < SPECTRUM_MAX:
+        f, db = np.append(f, SPECTRUM_MAX), np.append(db, db[-1])
+    return f, db
 
 
 def audio_html(wav: bytes) -> str:
@@ -619,6 +639,9 @@ def table_html(snap: Snapshot, d: Display) -> str:
     else:
         rate = f"{snap.rate:g} time units/s"
     rate += "" if snap.playing else "  [paused]"
+    if getattr(snap, "phase", "running") != "running" and snap.steps_per_s == 0 and snap.t == 0.0:
+        wait = "once the kernels are ready" if snap.phase == "starting" else "—"
+        return f"<table style='font-size:0.8em'><tr><td>readouts {wait}</td></tr></table>"
     rows = (
         ("regime", regime_text(snap)),
         ("stick time", f"{100 * snap.stick_fraction:.1f} % of the last 5 units"),

@@ -1,8 +1,10 @@
-"""The live app without a browser: geometry, the command queue, pause/step/reset, the port."""
+"""The live app without a browser: geometry, the command queue, pause/step/reset, the port,
+the panel's axes and Campbell grid, start-up, failures, exit codes and the CLI's refusals."""
 
 from __future__ import annotations
 
 import socket
+import subprocess
 import threading
 import time
 
@@ -234,7 +236,316 @@ def test_cli_live_records_until_sigterm(tmp_path) -> None:
     wait_for(lambda: out.exists() and out.stat().st_size > 200_000, 60)
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 0, err
+    assert proc.returncode == 143, err  # 128 + SIGTERM, as a shell reports a terminated job
     rec = rrd.read(out)
     t, _ = rec.series("pads/upper/x")
     assert rec.complete and t[-1] > 1.0
+
+
+def test_cli_live_ctrl_c_exits_130_with_a_complete_recording(tmp_path) -> None:
+    import os
+    import signal
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from app import rrd
+    from tests.browser import free_port, wait_port
+
+    out = tmp_path / "live.rrd"
+    port = free_port()
+    exe = Path(sys.executable).parent / "stickslip"
+    proc = subprocess.Popen(
+        [str(exe), "live", "--port", str(port), "--rate", "20", "--record", str(out)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env={**os.environ, "RERUN_ANALYTICS": "0"},
+    )
+    wait_port(port, 60)
+    wait_for(lambda: out.exists() and out.stat().st_size > 100_000, 60)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert rrd.read(out).complete
+
+
+# --- the panel: axes, Campbell grid, units -------------------------------------------------
+def uplot_ticks(lo: float, hi: float, n: int = 6) -> list[str]:
+    """Tick labels as uPlot prints them by default: evenly spaced, at most three decimals."""
+    return [f"{round(v, 3):g}" for v in np.linspace(lo, hi, n)]
+
+
+@pytest.mark.parametrize(
+    ("lo", "hi"),
+    [
+        (0.011, 0.011 + 2e-6),  # x at v = 2 (steady sliding): the reported "0.011" at every tick
+        (0.0110423, 0.0110423),  # exactly flat
+        (0.0, 0.0),
+        (-3e-9, 4e-9),  # tiny around zero
+        (0.25, 0.5),  # mu in stick-slip: no scaling needed
+        (-0.05, 0.06),
+    ],
+)
+def test_y_frame_keeps_tick_labels_distinct(lo: float, hi: float) -> None:
+    from app.panel import y_frame
+
+    frame = y_frame(lo, hi)
+    shown = frame.apply(np.array([lo, hi]))
+    assert frame.lo <= shown[0] <= shown[1] <= frame.hi  # the data lies inside the range
+    ticks = uplot_ticks(frame.lo, frame.hi)
+    assert len(set(ticks)) == len(ticks), ticks
+    if hi - lo >= 0.01:
+        assert frame.offset == 0.0 and frame.exponent == 0  # plain numbers where they suffice
+    label = frame.label("x")
+    assert ("×10" in label) == (frame.exponent != 0) and ("−" in label or "+" in label) == (frame.offset != 0)
+
+
+def test_y_frame_is_kept_while_the_data_stays_inside() -> None:
+    from app.panel import y_frame
+
+    frame = y_frame(0.0110, 0.0110 + 2e-6)
+    assert frame.holds(0.0110 + 1e-7, 0.0110 + 1.9e-6)  # a little movement: the axis stays
+    assert not frame.holds(0.0, 0.05)  # stick-slip starts: re-frame
+    assert not frame.holds(0.0110, 0.0110 + 1e-9)  # the data shrank to a sliver: re-frame
+
+
+def test_campbell_growth_changes_sign_at_the_critical_speed(params: Params) -> None:
+    """The Campbell grid's largest growth rate is positive below v_c and negative above it,
+    crossing zero at stability.critical_speed; the unstable mode is the pads' x mode."""
+    from model import stability
+
+    grid = np.linspace(0.3, 2.0, 18)
+    camp = stability.campbell(params, grid)
+    v_c = camp.critical_speed
+    assert v_c == pytest.approx(stability.critical_speed(params))
+    top = np.nanmax(camp.growth, axis=1)
+    assert np.all(top[grid < v_c - 0.05] > 0) and np.all(top[grid > v_c + 0.05] < 0)
+    j = int(np.nanargmax(camp.growth[0]))
+    assert camp.names[j].startswith("pads x")
+    omega_x = stability.pad_frequencies_hz(params)["x"]
+    assert camp.frequency[0, j] == pytest.approx(omega_x, rel=0.05)
+    for k in (0, 9, 17):  # the grid agrees with the eigenvalues at that speed
+        ev = stability.analyse(params, grid[k]).eigenvalues
+        assert top[k] == pytest.approx(ev[0].real, abs=1e-9)
+
+
+def test_verdict_from_the_grid_matches_the_eigenvalues(params: Params) -> None:
+    from app.panel import CAMPBELL_POINTS, CAMPBELL_V_HI, CAMPBELL_V_LO, verdict_from
+    from model import stability
+
+    camp = stability.campbell(params, np.linspace(CAMPBELL_V_LO, CAMPBELL_V_HI, CAMPBELL_POINTS))
+    for v in (0.8, 1.0, 1.6):
+        got = verdict_from(camp, v)["max_real"]
+        assert got == pytest.approx(stability.max_real_part(params, v), abs=0.02)
+    assert verdict_from(camp, 0.0)["max_real"] is None
+
+
+def test_display_converts_through_model_units(params: Params) -> None:
+    from app.panel import Display
+    from model.units import Units
+
+    u = Units.of(params)
+    phys, dim = Display(u, "physical"), Display(u, "dimensionless")
+    assert dim.time(2.0) == 2.0 and dim.freq(3.09) == 3.09
+    assert phys.time(1.0) == pytest.approx(1e3 * u.seconds(1.0))  # ms
+    assert phys.freq(3.09) == pytest.approx(u.hz(3.09) / 1e3)  # kHz: ~4.46
+    assert phys.speed(1.0) == pytest.approx(u.speed_m_s(1.0))
+    assert phys.growth(0.2) == pytest.approx(u.rate_per_s(0.2))
+    assert "dimensionless" in dim.note() and "SI" in phys.note()
+
+
+def test_spectrum_db_peaks_at_the_stick_slip_frequency() -> None:
+    from app.panel import SPECTRUM_FLOOR_DB, SPECTRUM_MAX, spectrum_db
+    from tests.conftest import cached_run
+
+    run = cached_run(1.0, t_end=60.0, sample_every=50)
+    rows = run.trace[run.trace[:, 0] > 40.0]
+    f, db = spectrum_db(rows)
+    assert f[0] == 0.0 and f[-1] == SPECTRUM_MAX  # a fixed grid: the chart's x range never moves
+    assert db.max() == pytest.approx(0.0, abs=0.5) and db.min() >= SPECTRUM_FLOOR_DB
+    assert f[np.argmax(db)] == pytest.approx(3.09, abs=0.1)  # the paper's stick-slip at v = 1
+    assert np.all(spectrum_db(rows[:10])[1] == SPECTRUM_FLOOR_DB)  # too short: no spectrum
+
+
+# --- the live simulation: history, start-up, failures ----------------------------------------
+def test_row_ring_keeps_the_last_rows_in_order() -> None:
+    from app.live import RowRing
+    from model.integrate import N_CH
+
+    ring = RowRing(10)
+    for start in range(0, 37, 4):
+        rows = np.zeros((4, N_CH))
+        rows[:, 0] = np.arange(start, start + 4)
+        ring.extend(rows)
+    assert np.array_equal(ring.last(100.0)[:, 0], np.arange(30, 40))  # wrapped, oldest first
+    assert np.array_equal(ring.last(2.5)[:, 0], [37, 38, 39])  # t > 39 - 2.5
+    big = np.zeros((25, N_CH))
+    big[:, 0] = np.arange(100, 125)
+    ring.extend(big)  # more than the capacity at once
+    assert np.array_equal(ring.last(1e9)[:, 0], np.arange(115, 125))
+
+
+def test_kernels_cached_after_warm_up_and_compile_is_not_sim_speed(params: Params) -> None:
+    from model import warmup
+
+    assert warmup.warm_up(params) >= 0.0
+    assert warmup.kernels_cached(params)
+    assert warmup.expected_compile_s(params) == warmup.LOAD_S  # nothing left to compile
+    assert warmup.EXPECTED_COMPILE_S["reduced"] > 5 * warmup.LOAD_S
+
+
+def test_a_fresh_cache_says_compiling_with_the_expected_time(tmp_path) -> None:
+    """With an empty numba cache the live page's first message says that it compiles, and
+    for about how long (the snapshot exists before any kernel runs)."""
+    import os
+    import subprocess
+    import sys
+
+    code = (
+        "from app.live import LiveSim; from model.params import Params; "
+        "from model.warmup import EXPECTED_COMPILE_S as E; s = LiveSim(Params()); "
+        "print(s.cached, s.snapshot().phase, round(E['reduced']), s.snapshot().message, sep='|')"
+    )
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
+    r = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=60)
+    cached, phase, expected, message = r.stdout.strip().split("|")
+    assert (cached, phase) == ("False", "starting")
+    assert message == f"compiling kernels (first start only, about {expected} s)"
+
+
+def test_step_says_how_far_it_stepped(live: LiveSim) -> None:
+    live.post("pause")
+    live.post("step")
+    wait_for(lambda: "stepped" in live.snapshot().message)
+    assert live.snapshot().message == f"stepped {STEP_TIME:g} time units (100 RK4 steps)"
+
+
+class FailingLogger:
+    """An observer whose writes fail after a few chunks, like a disk that fills up."""
+
+    def __init__(self, path) -> None:
+        self.path, self.n = path, 0
+
+    def start(self, sim) -> None:
+        pass
+
+    def chunk(self, chunk) -> None:
+        self.n += 1
+        if self.n > 3:
+            raise OSError(28, "No space left on device")
+
+    def end(self, result) -> None:
+        pass
+
+
+def test_a_recording_failure_stops_the_run_with_a_one_line_error(tmp_path) -> None:
+    sim = LiveSim(Params(), rate=50.0, record=tmp_path / "x.rrd", logger_factory=FailingLogger)
+    sim.start()
+    try:
+        wait_for(lambda: sim.failed)
+        snap = sim.snapshot()
+        assert snap.phase == "failed" and not snap.playing
+        assert (
+            snap.error
+            == f"simulation stopped: recording to {tmp_path / 'x.rrd'} failed: No space left on device"
+        )
+        assert "\n" not in snap.error
+        t = snap.t
+        time.sleep(0.3)
+        assert sim.snapshot().t == t  # the thread ended: nothing moves behind a stale page
+    finally:
+        sim.stop()
+
+
+def test_the_live_history_feeds_the_listen_clip(live: LiveSim) -> None:
+    import io
+    import wave
+
+    from app.live_cli import _clip
+
+    wait_for(lambda: live.snapshot().t > 3.0)
+    rows = live.recent(2.0)
+    assert 2.0 - 0.02 < rows[-1, 0] - rows[0, 0] <= 2.0 and np.all(np.diff(rows[:, 0]) > 0)
+    wav = _clip(live, 0.5)
+    with wave.open(io.BytesIO(wav)) as w:
+        assert abs(w.getnframes() / w.getframerate() - 0.5) < 0.01
+
+
+# --- the command line: what starts, what is refused ---------------------------------------
+def test_slider_ranges_hold_every_allowed_start_value() -> None:
+    from app.live_cli import slider_range
+
+    assert slider_range("v", 0.0, 2.3, 1.0) == (0.0, 2.3)
+    assert slider_range("v", 0.0, 2.3, 3.0) == (0.0, 3.0)
+    assert slider_range("c_x", 0.0, 1000.0, 2000.0) == (0.0, 2000.0)
+    assert slider_range("decel", -0.05, 0.0, -1.0) == (-1.0, 0.0)
+
+
+def _stickslip(*args: str) -> subprocess.Popen:
+    import os
+    import sys
+    from pathlib import Path
+
+    exe = Path(sys.executable).parent / "stickslip"
+    return subprocess.Popen(
+        [str(exe), *args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env={**os.environ, "RERUN_ANALYTICS": "0"},
+    )
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        (("--rate", "inf"), "--rate=inf: must be in [0.0001, 100000]"),
+        (("--rate", "nan"), "--rate=nan"),
+        (("--rate", "0"), "--rate=0.0"),
+        (("--rate", "-1"), "--rate=-1.0"),
+        (("--rate", "1e6"), "--rate=1000000.0"),
+        (("--set", "v=60"), "v must be in [0, 50]"),
+        (("--record", "F.txt"), "--record F.txt: must end in .rrd"),
+        (("--duration", "nan"), "--duration=nan"),
+    ],
+)
+def test_cli_live_refuses_bad_values_in_one_line(args: tuple[str, ...], needle: str) -> None:
+    proc = _stickslip("live", "--port", "0", *args)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 2, err
+    assert needle in err and "Traceback" not in err and len(err.strip().splitlines()) == 1, err
+
+
+@pytest.mark.slow
+def test_cli_live_starts_with_every_value_params_allows() -> None:
+    """Values outside the sliders' usual ranges start the scene (they used to crash it)."""
+    cases = (
+        ("--set", "v=3"),
+        ("--set", "c_x=2000"),
+        ("--set", "decel=-1"),
+        ("--rate", "5000"),
+        ("--rate", "0.001"),
+        ("--set", "f_s=2", "--set", "delta=40"),
+    )
+    procs = [_stickslip("live", "--port", "0", "--duration", "4", *case) for case in cases]
+    for case, proc in zip(cases, procs, strict=True):
+        out, err = proc.communicate(timeout=120)
+        assert proc.returncode == 0, (case, err)
+        assert "Traceback" not in err, (case, err)
+        assert "stickslip live: t = " in out
+
+
+@pytest.mark.slow
+def test_cli_live_recording_failure_is_one_line_and_exit_1(tmp_path) -> None:
+    """A recording that cannot be written (a file on a full disk: /dev/full) ends the session:
+    one line on the terminal, exit 1, no traceback."""
+    full = tmp_path / "full.rrd"
+    full.symlink_to("/dev/full")
+    proc = _stickslip("live", "--port", "0", "--record", str(full), "--duration", "30")
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 1, err
+    lines = [line for line in err.splitlines() if line.startswith("stickslip live: error:")]
+    assert len(lines) == 1, err
+    assert lines[0].startswith(f"stickslip live: error: simulation stopped: recording to {full} failed: ")
+    assert "Traceback" not in err  # the reason is the recorder's (app/recorder.py) wording
