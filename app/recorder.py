@@ -6,14 +6,28 @@ documented in docs/recordings.md; `ENTITIES` below is the single list of them.
 Static data (mesh topology, colours, the blueprint, the parameters as
 recording properties) is sent once; per frame only vertex positions and the
 pads' stick/slip colour change.
+
+Chunks are coalesced before they are written: `stickslip live` hands the
+logger a few rows every ~10 ms, `stickslip run` thousands at a time, and both
+files come out the same (one Rerun chunk per entity per `FLUSH_ROWS` rows or
+`FLUSH_S` wall seconds, whichever comes first). Rerun keeps a few hundred bytes
+per chunk in memory until the footer is written, so the chunk count is what
+bounds the process's memory on a long live session.
+
+Write failures (disk full, a file system gone read-only) stop the run with
+`RecordingWriteError`, one line naming the file and the reason; the part
+already written stays readable (`stickslip check` reports it as cut off).
 """
 
 from __future__ import annotations
 
 import math
+import os
 import queue
 import threading
+import time
 from collections.abc import Mapping
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -71,6 +85,26 @@ FRAME_RATE = 10.0
 SPECTRUM_INTERVAL = 10.0
 SPECTRUM_WINDOW = 10.0
 SPECTRUM_MAX_HZ = 10.0  # the pads' frequencies are 1.3-3.1 Hz
+#: Coalescing: write a batch once it holds this many scalar rows (20 time units at the
+#: default sample rate) or once its first row has waited this many wall seconds.
+FLUSH_ROWS = 4096
+FLUSH_S = 2.0
+#: Free space kept for the end-of-run record and the footer; below it the run stops cleanly.
+RESERVE_BYTES = 512 * 1024
+#: How long a flush may wait for the file writer before the recording counts as failed.
+FLUSH_TIMEOUT_S = 30.0
+
+
+class RecordingWriteError(RuntimeError):
+    """The recording could not be written on (disk full, read-only, ...): one line, path and reason."""
+
+
+@dataclass
+class _Batch:
+    """Coalesced rows (and, for the FD model, W at the nodes per row)."""
+
+    rows: np.ndarray
+    w_field: np.ndarray | None = None
 
 
 def blueprint(scene: geo.Scene) -> rrb.Blueprint:
@@ -117,6 +151,15 @@ def _both(pattern: str) -> list[str]:
     return [pattern.format(pad) for pad, _ in PADS]
 
 
+def _free_bytes(path: Path) -> int | None:
+    """Bytes free for unprivileged writers on the file system holding ``path`` (None if unknown)."""
+    try:
+        st = os.statvfs(path.parent if not path.exists() else path)
+    except OSError:
+        return None
+    return st.f_bavail * st.f_frsize
+
+
 def _time(t: np.ndarray) -> list[rr.TimeColumn]:
     return [rr.TimeColumn(TIMELINE, duration=np.asarray(t, dtype=np.float64))]
 
@@ -140,9 +183,13 @@ class RerunLogger:
         properties: Mapping[str, object] | None = None,
         recording_id: str | None = None,
         threaded: bool = True,
+        flush_rows: int = FLUSH_ROWS,
+        flush_s: float = FLUSH_S,
     ) -> None:
         if frame_rate <= 0:
             raise ValueError("frame_rate must be > 0")
+        if flush_rows < 1 or not flush_s > 0:
+            raise ValueError("flush_rows must be >= 1 and flush_s > 0")
         self.path = Path(path)
         self.frame_rate = frame_rate
         self.spectrum_interval = spectrum_interval
@@ -156,17 +203,36 @@ class RerunLogger:
         self._window: np.ndarray | None = None
         self.frames = 0
         self.threaded = threaded
-        self._queue: queue.Queue[Chunk | None] = queue.Queue(maxsize=8)
+        self.flush_rows = int(flush_rows)
+        self.flush_s = float(flush_s)
+        self.batches = 0  # batches written (each is one Rerun chunk per entity)
+        self.t_written = 0.0  # time of the last row written
+        self._queue: queue.Queue[_Batch | None] = queue.Queue(maxsize=4)
         self._worker: threading.Thread | None = None
         self._error: BaseException | None = None
+        self._failed = False  # the file writer itself failed: never wait on it again
+        self._lock = threading.Lock()  # guards the pending rows (simulation thread vs worker)
+        self._pending: list[Chunk] = []
+        self._pending_rows = 0
+        self._pending_since = 0.0
+        self._bytes_per_row = 0.0
+        self._rows_total = 0
 
     # --- observer protocol ---------------------------------------------------
     def start(self, sim: Simulator) -> None:
-        self.path.parent.mkdir(parents=True, exist_ok=True)
+        from app.paths import check_output_path
+
+        try:
+            check_output_path(self.path, None, "recording")
+        except Exception as exc:  # CliError: a plain one-line reason
+            raise RecordingWriteError(str(exc)) from None
         self.rec = rec = rr.RecordingStream(APP_ID, recording_id=self.recording_id)
         p = sim.params
         self.scene = geo.build_scene(p)
-        rec.save(self.path, default_blueprint=blueprint(self.scene))
+        try:
+            rec.save(self.path, default_blueprint=blueprint(self.scene))
+        except RuntimeError:
+            raise RecordingWriteError(f"recording {self.path}: {self._reason()}") from None
         # the phase portrait is drawn as (x1, x1'/omega_x): a cycle looks round, not a line
         self.omega_x = 2.0 * math.pi * pad_frequencies_hz(p)["x"]
         rec.send_property("params", rr.AnyValues(**p.as_dict()))
@@ -205,26 +271,115 @@ class RerunLogger:
                 static=True,
             )
         rec.log(PHASE, rr.Points2D.from_fields(radii=0.0015, colors=[[40, 120, 220]]), static=True)
-        self._write(Chunk(sim.row()[None, :], p))
+        self._pending, self._pending_rows = [Chunk(sim.row()[None, :], p)], 1
+        self._pending_since = time.monotonic()
         if self.threaded:
             self._worker = threading.Thread(target=self._drain, name="rerun-logger", daemon=True)
             self._worker.start()
 
     def chunk(self, chunk: Chunk) -> None:
-        if self._worker is None:
-            self._write(chunk)
-        elif self._error is None:
-            self._queue.put(chunk)
+        """Take a chunk of rows; write them once enough rows or wall time have gathered.
+
+        Raises `RecordingWriteError` (the run should stop) once writing has failed.
+        """
+        if self._error is not None:
+            raise self._error
+        if self.rec is None or len(chunk.rows) == 0:
+            return
+        with self._lock:
+            if not self._pending:
+                self._pending_since = time.monotonic()
+            self._pending.append(chunk)
+            self._pending_rows += len(chunk.rows)
+            due = (
+                self._pending_rows >= self.flush_rows
+                or time.monotonic() - self._pending_since >= self.flush_s
+            )
+            batch = self._take_pending() if due else None
+        if batch is not None:
+            if self._worker is None:
+                self._write_batch(batch)
+                if self._error is not None:
+                    raise self._error
+            else:
+                self._queue.put(batch)  # blocks while the worker is 4 batches behind: memory stays bounded
+
+    def _take_pending(self) -> _Batch | None:
+        """The pending rows as one batch (call with the lock held)."""
+        if not self._pending:
+            return None
+        parts, self._pending, self._pending_rows = self._pending, [], 0
+        rows = np.concatenate([c.rows for c in parts])
+        fields = [getattr(c, "w_field", None) for c in parts]
+        w_field = None
+        if all(f is not None and len(f) == len(c.rows) for f, c in zip(fields, parts, strict=True)):
+            w_field = np.concatenate(fields)  # type: ignore[arg-type]
+        return _Batch(rows, w_field)
 
     def _drain(self) -> None:
-        while (chunk := self._queue.get()) is not None:
+        """The worker: write batches as they come; flush rows that waited too long (a paused session)."""
+        while True:
             try:
-                if self._error is None:
-                    self._write(chunk)
-            except BaseException as exc:  # re-raised in end()
-                self._error = exc
+                batch = self._queue.get(timeout=self.flush_s / 2)
+            except queue.Empty:
+                with self._lock:
+                    stale = time.monotonic() - self._pending_since >= self.flush_s
+                    batch = self._take_pending() if stale else None
+                if batch is None:
+                    continue
+            if batch is None:
+                return
+            self._write_batch(batch)
 
-    def _write(self, chunk: Chunk) -> None:
+    def _write_batch(self, batch: _Batch) -> None:
+        """Write one batch and wait for the file writer; on failure keep the error and stop writing."""
+        if self._error is not None or self.rec is None:
+            return
+        try:
+            need = self._bytes_per_row * len(batch.rows) * 1.5 + RESERVE_BYTES
+            free = _free_bytes(self.path)
+            if free is not None and free < need:
+                raise RecordingWriteError(
+                    f"recording {self.path}: no space left on the device ({free / 1e6:.1f} MB free, "
+                    f"about {need / 1e6:.1f} MB needed); stopped at t = {self.t_written:.6g}"
+                )
+            self._write(batch)
+            self.rec.flush(timeout_sec=FLUSH_TIMEOUT_S)
+        except RecordingWriteError as exc:
+            self._error = exc
+            return
+        except RuntimeError:  # the file writer failed (the Rust side says only that it stopped)
+            self._failed = True
+            self._error = RecordingWriteError(
+                f"recording {self.path}: {self._reason()}; stopped at t = {self.t_written:.6g}"
+            )
+            return
+        except BaseException as exc:  # re-raised by chunk() and end()
+            self._error = exc
+            return
+        self.batches += 1
+        self.t_written = float(batch.rows[-1, CH["t"]])
+        self._rows_total += len(batch.rows)
+        try:
+            self._bytes_per_row = self.path.stat().st_size / self._rows_total
+        except OSError:
+            pass
+
+    def _reason(self) -> str:
+        """Why writing to the file fails, as far as the file system tells."""
+        from app.paths import os_reason
+
+        free = _free_bytes(self.path)
+        if free is not None and free < RESERVE_BYTES:
+            return "no space left on the device"
+        try:
+            with open(self.path, "ab"):
+                pass
+        except OSError as exc:
+            return os_reason(exc)
+        return "the file writer stopped (see Rerun's message above)"
+
+    def _write(self, chunk: Chunk | _Batch) -> None:
         rows = chunk.rows
         if self.rec is None or len(rows) == 0:
             return
@@ -243,28 +398,52 @@ class RerunLogger:
         self._spectra(rows)
 
     def end(self, result: Result) -> None:
+        """Write what is pending and the end-of-run record, and close the file.
+
+        After a write failure the file is closed as it is (marked cut off when
+        there is room for that) and `RecordingWriteError` is raised.
+        """
+        if self.rec is None:
+            return
+        self.close(result.status, result.message, result.t_end, result.steps, result.wall_s)
+
+    def close(self, status: str, message: str, t_end: float, steps: int = 0, wall_s: float = 0.0) -> None:
+        """Close the recording with a result record (also after a failure: then status is cut-off)."""
         if self.rec is None:
             return
         if self._worker is not None:
             self._queue.put(None)
             self._worker.join()
             self._worker = None
-        self.rec.send_property(
-            "result",
-            rr.AnyValues(
-                status=result.status,
-                message=result.message,
-                t_end=result.t_end,
-                steps=result.steps,
-                wall_s=result.wall_s,
-                complete=True,
-            ),
-        )
-        self.rec.flush()
-        self.rec.disconnect()
-        self.rec = None
-        if self._error is not None:
-            raise RuntimeError(f"writing {self.path} failed: {self._error}") from self._error
+        with self._lock:
+            batch = self._take_pending()
+        if batch is not None:
+            self._write_batch(batch)
+        error = self._error
+        if isinstance(error, RecordingWriteError):
+            status, message, t_end = "cut-off", str(error), self.t_written
+        rec, self.rec = self.rec, None
+        if not self._failed:
+            try:
+                rec.send_property(
+                    "result",
+                    rr.AnyValues(
+                        status=status,
+                        message=message,
+                        t_end=t_end,
+                        steps=steps,
+                        wall_s=wall_s,
+                        complete=error is None,
+                    ),
+                )
+                rec.flush(timeout_sec=FLUSH_TIMEOUT_S)
+                rec.disconnect()
+            except RuntimeError:
+                self._failed = True  # never disconnect a failed writer: Rerun can hang on it
+                if error is None:
+                    error = RecordingWriteError(f"recording {self.path}: {self._reason()}")
+        if error is not None:
+            raise error
 
     # --- parts ---------------------------------------------------------------
     def _frames(self, chunk: Chunk) -> None:

@@ -156,7 +156,7 @@ def test_interrupt_leaves_a_valid_recording(tmp_path: Path, sig: signal.Signals)
     proc = _start_long_run(out)
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 130, err
+    assert proc.returncode == 128 + sig, err  # 130 for SIGINT, 143 for SIGTERM
     assert "Traceback" not in err
     assert rrd_verify(out).returncode == 0
     c = stickslip("check", str(out), "--json")
