@@ -30,7 +30,12 @@ def register(sub: argparse._SubParsersAction, add_param_options: Callable) -> No
     p.add_argument("--t-end", type=float, help="end time (dimensionless)")
     p.add_argument("--model", choices=SPECS["model"].choices, help="reduced (Eq. 9) or fd (Sec. 2.1)")
     p.add_argument("--friction", choices=SPECS["friction"].choices, help="sign law of the friction")
-    p.add_argument("--out", type=Path, default=Path("recordings/run.rrd"), help="recording to write")
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=Path("recordings/run.rrd"),
+        help="recording to write (default recordings/run.rrd; an existing file is overwritten)",
+    )
     p.add_argument(
         "--sample-every",
         type=int,
@@ -71,7 +76,12 @@ def register(sub: argparse._SubParsersAction, add_param_options: Callable) -> No
 
     p = sub.add_parser("reproduce", help="the paper's cases as recordings, figures and a table")
     add_param_options(p)
-    p.add_argument("--out", type=Path, default=Path("recordings/paper"), help="output folder")
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=Path("recordings/paper"),
+        help="output folder (created if missing; files of an earlier run there are overwritten)",
+    )
     p.add_argument("--quick", action="store_true", help="shorter runs (for a smoke test)")
     p.set_defaults(func=cmd_reproduce)
 
@@ -115,7 +125,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     from app.cli import EXIT_SIGINT, CliError, announce_run, finite, params_from_args
     from app.geometry import EXAGGERATION
     from app.paths import check_output_path
-    from app.recorder import FRAME_RATE, RerunLogger
+    from app.recorder import FRAME_RATE, RecordingWriteError, RerunLogger
     from app.sound import write_wav
     from model.analysis import summarize
     from model.simulate import simulate
@@ -130,8 +140,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     finite("--frame-rate", frame_rate)
     exaggeration = EXAGGERATION if args.exaggeration is None else args.exaggeration
     finite("--exaggeration", exaggeration, lo_open=False)
-    if args.out.suffix != ".rrd":
-        raise CliError(f"--out {args.out}: a recording must end in .rrd")
+    args.out = check_output_path(args.out, suffix=".rrd", flag="--out")
     wav = None if args.wav is None else check_output_path(args.wav, suffix=".wav", flag="--wav")
     if wav is not None and params.t_end < 3 * args.sample_every * params.dt:
         raise CliError(
@@ -146,6 +155,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     wall0 = time.perf_counter()
     try:
         result = simulate(params, observers=(logger, Progress(params.t_end)), sample_every=args.sample_every)
+    except RecordingWriteError as exc:  # disk full, file system gone read-only: stop, keep what is written
+        logger.close_quietly()
+        raise CliError(f"{exc} (the part written is readable: stickslip check {args.out})") from None
     finally:
         signal.signal(signal.SIGTERM, previous)
     wall = time.perf_counter() - wall0
@@ -303,9 +315,19 @@ def cmd_check(args: argparse.Namespace) -> int:
 
 # --- reproduce -------------------------------------------------------------------
 def cmd_reproduce(args: argparse.Namespace) -> int:
-    from app.cli import params_from_args
+    from app.cli import CliError, params_from_args
+    from app.paths import check_output_dir
+    from app.recorder import RecordingWriteError
     from app.reproduce import reproduce
 
     params = params_from_args(args)
-    reproduce(params, args.out, quick=args.quick)
+    out = check_output_dir(args.out, flag="--out")
+    try:
+        reproduce(params, out, quick=args.quick)
+    except RecordingWriteError as exc:
+        raise CliError(str(exc)) from None
+    except OSError as exc:  # a figure or the table could not be written
+        from app.paths import os_reason
+
+        raise CliError(f"--out {out}: {exc.filename or out}: {os_reason(exc)}") from None
     return 0
