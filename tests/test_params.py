@@ -91,3 +91,50 @@ def test_cli_params_lists_every_key() -> None:
     )
     listed = {line.split()[0] for line in r.stdout.splitlines()[1:]}
     assert listed == set(SPECS)
+
+
+@pytest.mark.parametrize(
+    ("text", "fragment"),
+    [
+        (b"[a.b.c]\nbogus = 1\n", "key a.b.c.bogus: unknown parameter 'bogus'"),
+        (b"[a.b]\nv = 99.0\n", "key a.b.v: v=99.0 is out of range"),
+        (b"v = 1.0\n[op]\nv = 2.0\n", "v is given twice, as v and as op.v"),
+        (b"[x]\nm = 0.2\n[y.z]\nm = 0.3\n", "m is given twice, as x.m and as y.z.m"),
+        (b"v = [1, 2]\n", "key v: v=[1, 2] is not a number"),
+        (b"\x00\x01\xff\xfe", "not UTF-8 text (byte 0xff at offset 2)"),
+        (b"v = 1.0\nv = 2.0\n", "not valid TOML"),
+    ],
+)
+def test_bad_toml_is_refused_naming_the_key_where_it_is(tmp_path: Path, text: bytes, fragment: str) -> None:
+    cfg = tmp_path / "bad.toml"
+    cfg.write_bytes(text)
+    with pytest.raises(ParamError) as err:
+        load_toml(cfg)
+    assert fragment in str(err.value) and str(cfg) in str(err.value)
+
+
+def test_nested_tables_only_group_keys(tmp_path: Path) -> None:
+    cfg = tmp_path / "nested.toml"
+    cfg.write_text("[pads.upper]\nm = 0.2\n[operating.point]\nv = 0.5\n")
+    assert load_toml(cfg) == {"m": 0.2, "v": 0.5}
+
+
+@pytest.mark.parametrize(
+    ("values", "fragment"),
+    [
+        ({"dt": 1e-320}, "dt must be in [1e-07, 0.01]"),
+        ({"dt": 5e-8}, "dt must be in [1e-07, 0.01]"),
+        ({"t_end": 1e-9}, "t_end must be >= dt = 0.0001"),
+        ({"t_end": 5e-5}, "t_end must be >= dt"),
+        ({"t_end": 1e305}, "t_end must be at most 1e+12 dt = 1e+08"),
+        ({"t_end": 1.0, "dt": 1e-7}, None),  # 1e7 steps: allowed
+        ({"t_end": 1e6, "dt": 1e-7}, "more than 1e+12 RK4 steps"),
+    ],
+)
+def test_time_step_and_end_are_bounded_together(values: dict, fragment: str | None) -> None:
+    if fragment is None:
+        Params(values)
+        return
+    with pytest.raises(ParamError) as err:
+        Params(values)
+    assert fragment in str(err.value)
