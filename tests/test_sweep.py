@@ -62,6 +62,50 @@ def test_cli_rejects_bad_input_with_exit_2(capsys) -> None:
     assert cli.main(["sweep", "--v", "2:1:3", "--table", "x.txt"]) == 2
 
 
+@pytest.mark.parametrize(
+    ("argv", "fragment"),
+    [
+        (["--executor", "serial", "--scheduler", "tcp://127.0.0.1:1"], "needs --executor dask"),
+        (["--executor", "prange", "--scheduler", "tcp://127.0.0.1:1"], "needs --executor dask"),
+        (["--executor", "prange", "--workers", "5"], "--workers 5 sizes a local Dask cluster"),
+        (["--executor", "serial", "--workers", "1"], "--workers 1 sizes a local Dask cluster"),
+        (["--workers", "0"], "--workers 0: must be in [1,"),
+        (["--t-transient", "-1"], "--t-transient -1: must be a finite time >= 0"),
+        (["--t-transient", "inf"], "--t-transient inf"),
+        (["--t-record", "nan"], "--t-record nan"),
+        (["--t-record", "0"], "--t-record 0: must be a finite time > 0"),
+    ],
+)
+def test_contradictory_or_non_finite_options_are_refused(argv: list[str], fragment: str, capsys) -> None:
+    assert cli.main(["sweep", "--v", "2:1:3", *argv]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and fragment in err[0], err
+
+
+def test_an_interrupted_sweep_keeps_its_finished_points_marked_partial(tmp_path) -> None:
+    """Ctrl-C (or SIGTERM raised as KeyboardInterrupt) in the second job: the first job's points survive."""
+    import pyarrow.csv as pcsv
+
+    from app.sweep import write_table
+
+    spec = SweepSpec(Params(), parse_range("2:0.5:6"), "independent", t_transient=2.0, t_record=2.0)
+    full = run_sweep(spec, "serial", chunk_lanes=2)
+    first = make_jobs(spec, 2)[0]
+
+    def interrupt(done: int, total: int) -> None:
+        if done > first.run_steps:
+            raise KeyboardInterrupt
+
+    cut = run_sweep(spec, "serial", chunk_lanes=2, progress=interrupt)
+    assert cut.partial and not full.partial
+    kept = {lane.speeds[0] for lane in first.lanes}
+    assert {p.v for p in cut.points} == kept
+    assert compare(cut.points, [p for p in full.points if p.v in kept])
+    write_table(cut, tmp_path / "cut.csv")
+    rows = pcsv.read_csv(tmp_path / "cut.csv").to_pylist()
+    assert len(rows) == 2 and all(r["partial"] is True for r in rows)
+
+
 # --- executors give the same numbers ------------------------------------------------------
 SMALL = SweepSpec(Params(), parse_range("0.6:2.0:24"), "independent", t_transient=10.0, t_record=10.0)
 
