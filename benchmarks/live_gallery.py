@@ -75,18 +75,19 @@ def shoot(name: str, args: tuple[str, ...], t_shot: float, units: str | None, ou
         page.goto(url)
         page.wait_for_selector("canvas", timeout=60_000)
         wait_for_scene(page, f"gallery_{name}")
-        if units is not None and not set_units(page, units):
-            print(f"{name}: the page has no '{UNITS_LABEL}' toggle with '{units}': skipped")
-            return
         deadline = time.time() + 180
         while time.time() < deadline and not sim_time(page) >= t_shot:
             time.sleep(0.5)
+        t_now = sim_time(page)  # read before a units toggle relabels the field
+        if units is not None and not set_units(page, units):
+            print(f"{name}: the page has no '{UNITS_LABEL}' toggle with '{units}': skipped")
+            return
         dismiss_toasts(page)
         page.mouse.move(1, 1)  # no hover highlight
         time.sleep(1.0)
         path = out / f"live-{name}.png"
         page.screenshot(path=str(path))
-        print(f"{name}: t = {sim_time(page):.2f}, wrote {path.relative_to(ROOT)}")
+        print(f"{name}: t = {t_now:.2f} (dimensionless), wrote {path.relative_to(ROOT)}")
 
 
 def main() -> None:
