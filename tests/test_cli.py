@@ -47,7 +47,25 @@ def test_run_can_log_every_step(tmp_path: Path) -> None:
     assert len(t) == 5001 and np.allclose(np.diff(t), 1e-4, atol=2e-9)
 
 
-@pytest.mark.parametrize("arg", [["--sample-every", "0"], ["--frame-rate", "-1"], ["--out", "x.txt"]])
+@pytest.mark.parametrize(
+    "arg",
+    [
+        ["--sample-every", "0"],
+        ["--frame-rate", "-1"],
+        ["--frame-rate", "inf"],
+        ["--exaggeration", "nan"],
+        ["--out", "x.txt"],
+        ["--set", "dt=5e-3"],
+        ["--t-end", "1e305"],
+    ],
+)
 def test_run_refuses_bad_options_in_one_line(arg: list[str]) -> None:
     r = run("run", "--t-end", "0.1", *arg)
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1
+
+
+def test_force_runs_above_the_step_limit_with_a_warning(tmp_path: Path) -> None:
+    out = tmp_path / "forced.rrd"
+    r = run("run", "--t-end", "1", "--set", "dt=2e-3", "--force", "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    assert "warning: dt=0.002 is above the limit 0.001" in r.stderr and out.exists()
