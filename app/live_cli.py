@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import signal
 import sys
 import threading
 import time
@@ -100,10 +101,37 @@ def slider_range(key: str, lo: float, hi: float, value: float) -> tuple[float, f
     return min(lo, value), max(hi, value)
 
 
+class Terminated(Exception):
+    """SIGTERM arrived before the waiting loop (app.server.wait_for_stop) took it over."""
+
+
+def _on_early_sigterm(*_: object) -> None:
+    raise Terminated
+
+
+def _sigterm_exits(cmd: Callable[[argparse.Namespace], int]) -> Callable[[argparse.Namespace], int]:
+    """Run ``cmd`` with SIGTERM ending it as exit 143 even during start-up (cleanup runs in
+    its ``finally`` blocks); once it waits, `wait_for_stop` handles the signal."""
+
+    def run(args: argparse.Namespace) -> int:
+        from app.server import EXIT_SIGTERM
+
+        signal.signal(signal.SIGTERM, _on_early_sigterm)
+        try:
+            return cmd(args)
+        except Terminated:
+            return EXIT_SIGTERM
+
+    run.__doc__ = cmd.__doc__
+    return run
+
+
 # --- live -------------------------------------------------------------------------
+@_sigterm_exits
 def cmd_live(args: argparse.Namespace) -> int:
+    """`stickslip live`: checks every value, serves the page, runs until stopped or failed."""
     from app.cli import params_from_args
-    from app.server import serve_args, wait_for_stop
+    from app.server import serve_args
 
     params = params_from_args(args, model=args.model)
     rate = _rate_arg(args.rate, "--rate")
@@ -119,6 +147,25 @@ def cmd_live(args: argparse.Namespace) -> int:
         check_step(params, params.fd_frame, params.fd_stencil)  # ParamError: one line, exit 2
 
     server = serve_args(args)
+    stop, holder = threading.Event(), {}
+    try:
+        return _serve_live(args, params, rate, record, server, stop, holder)
+    finally:
+        stop.set()
+        renderer, sim = holder.get("renderer"), holder.get("sim")
+        if renderer is not None:
+            renderer.join(5)
+        if sim is not None:
+            sim.stop()  # closes the recording
+        server.stop()
+        if sim is not None and sim.failed and not holder.get("reported"):
+            print(f"stickslip live: error: {sim.error}", file=sys.stderr, flush=True)  # on closing
+
+
+def _serve_live(args, params: Params, rate: float, record, server, stop, holder: dict) -> int:
+    """The live session on a started server; ``holder`` gets the threads for the cleanup."""
+    from app.server import wait_for_stop
+
     url = f"http://{args.host}:{server.get_port()}"
     print(f"stickslip live: open {url}  (Ctrl-C to stop)", flush=True)
 
@@ -126,14 +173,13 @@ def cmd_live(args: argparse.Namespace) -> int:
     from app.panel import Readouts, configure_layout
     from app.scene import SceneView, render_loop
 
-    sim = LiveSim(params, rate=rate, record=record, playing=not args.paused)
+    sim = holder["sim"] = LiveSim(params, rate=rate, record=record, playing=not args.paused)
     if not sim.cached:
         print(f"stickslip live: {sim.snapshot().message}", flush=True)
     configure_layout(server)
     view = SceneView(server, params)
     readouts = Readouts(server, params, listen=lambda seconds: _clip(sim, seconds), order=1.0)
     follow = _live_controls(server, sim, view)
-    stop = threading.Event()
     stats: dict[str, float] = {}
 
     def frame(plots_due: bool) -> None:
@@ -152,25 +198,19 @@ def cmd_live(args: argparse.Namespace) -> int:
             readouts.update_slow(snap, sim.recent)
             follow(snap)
 
-    renderer = threading.Thread(
+    renderer = holder["renderer"] = threading.Thread(
         target=lambda: stats.update(render_loop(server, frame, stop)), name="render", daemon=True
     )
     sim.start()  # compiles (or loads the cached kernels) in its own thread: the page is already up
     renderer.start()
-    code = 0
-    try:
-        code = wait_for_stop(stop, args.duration, until=lambda: sim.failed)
-        if sim.failed:
-            print(f"stickslip live: error: {sim.error}", file=sys.stderr, flush=True)
-            _linger(server)  # the page shows the error before the server goes
-    finally:
-        stop.set()
-        renderer.join(5)
-        was_failed = sim.failed
-        sim.stop()  # closes the recording
-        server.stop()
-    if sim.failed and not was_failed:  # closing the recording failed
+    code = wait_for_stop(stop, args.duration, until=lambda: sim.failed)
+    if sim.failed:
         print(f"stickslip live: error: {sim.error}", file=sys.stderr, flush=True)
+        holder["reported"] = True
+        _linger(server)  # the page shows the error before the server goes
+    stop.set()
+    renderer.join(5)
+    sim.stop()  # closes the recording (a failure to close it sets sim.error)
     if args.duration is not None:  # the benchmark reads these
         snap = sim.snapshot()
         print(
@@ -274,11 +314,13 @@ def _poster(sim, key: str, handle, touched: dict[str, float]) -> Callable[[objec
 
 
 # --- replay -----------------------------------------------------------------------
+@_sigterm_exits
 def cmd_replay(args: argparse.Namespace) -> int:
+    """`stickslip replay`: the recording on the live page, its clock started by the first viewer."""
     from app.cli import CliError
     from app.replay import Player
     from app.rrd import RecordingError
-    from app.server import serve_args, wait_for_stop
+    from app.server import serve_args
 
     speed = _rate_arg(args.speed, "--speed")
     _check_duration(args.duration)
@@ -287,6 +329,15 @@ def cmd_replay(args: argparse.Namespace) -> int:
     except RecordingError as exc:
         raise CliError(str(exc)) from None
     server = serve_args(args)
+    try:
+        return _serve_replay(args, player, server)
+    finally:
+        server.stop()
+
+
+def _serve_replay(args, player, server) -> int:
+    from app.server import wait_for_stop
+
     print(f"stickslip replay: {args.recording} at http://{args.host}:{server.get_port()}", flush=True)
     from app.live import regime_text
     from app.panel import Readouts, configure_layout
@@ -315,12 +366,10 @@ def cmd_replay(args: argparse.Namespace) -> int:
     renderer = threading.Thread(target=lambda: render_loop(server, frame, stop), daemon=True)
     renderer.start()
     try:
-        code = wait_for_stop(stop, args.duration)
+        return wait_for_stop(stop, args.duration)
     finally:
         stop.set()
         renderer.join(5)
-        server.stop()
-    return code
 
 
 __all__ = ["register", "slider_range"]

@@ -44,6 +44,7 @@ def test_rows_and_params_come_back_from_the_file(recording) -> None:
 def test_player_clock_seeks_pauses_and_plays(recording) -> None:
     path, result = recording
     player = Player.load(path, speed=2.0)
+    player.start_clock()
     player.set_playing(False)
     player.seek(4.0)
     row = player.row_now()
@@ -82,3 +83,94 @@ def test_replay_serves_the_scene(recording) -> None:
             page.wait_for_selector("canvas", timeout=60_000)
             shot, grey, pads = wait_for_scene(page, "replay_scene")
             assert grey > 0.02 and pads >= 2, f"scene not drawn in {shot}"
+
+
+def test_the_clock_starts_with_the_first_viewer_not_the_server(recording) -> None:
+    path, result = recording
+    player = Player.load(path, speed=5.0)
+    time.sleep(0.3)  # the server is up, nobody watches yet
+    assert player.row_now()[CH["t"]] == result["t"][0]
+    player.start_clock()
+    time.sleep(0.3)
+    t = player.row_now()[CH["t"]]
+    assert 1.0 < t < 3.0  # ~0.3 s at 5 units/s, not the time since loading
+    player.start_clock()  # a second viewer changes nothing
+    assert player.row_now()[CH["t"]] >= t
+
+
+def test_loop_starts_again_and_stop_holds_the_end(recording) -> None:
+    path, result = recording
+    t0, t1 = result["t"][0], result["t"][-1]
+    player = Player.load(path, speed=10.0, loop=True)
+    player.start_clock()
+    player.seek(t1 - 0.5)
+    player.row_now()
+    time.sleep(0.3)  # 3 units later: past the end, so around t0 + 2.5
+    t = player.row_now()[CH["t"]]
+    assert t0 + 1.0 < t < t0 + 5.0 and player.playing
+    player.set_loop(False)
+    player.seek(t1 - 0.5)
+    player.row_now()
+    time.sleep(0.3)
+    assert player.row_now()[CH["t"]] == pytest.approx(t1) and not player.playing
+    player.set_playing(True)  # Play at the end starts from the beginning
+    assert player.row_now()[CH["t"]] < t0 + 1.0
+
+
+def test_replay_snapshot_is_the_live_pages_snapshot(recording) -> None:
+    """The replay page draws the same Snapshot as the live one: the last 5 units of rows up
+    to the clock, the regime statistics, and the verdict from the Campbell grid."""
+    from app.live import HISTORY_TIME
+    from app.panel import CampbellSource
+
+    path, _ = recording
+    player = Player.load(path)
+    player.seek(8.0)
+    panel = type("Panel", (), {"campbell": CampbellSource()})()
+    panel.campbell.request(player.params)
+    deadline = time.time() + 60
+    while panel.campbell.latest() is None and time.time() < deadline:
+        time.sleep(0.1)
+    snap = player.snapshot(panel)
+    h = snap.history[:, CH["t"]]
+    assert snap.t == pytest.approx(8.0, abs=0.01) and h[-1] == snap.t
+    assert h[-1] - h[0] == pytest.approx(HISTORY_TIME, abs=0.01)
+    assert snap.stick_fraction > 0.02  # v = 1: stick-slip
+    assert snap.dominant_hz == pytest.approx(3.09, abs=0.15)
+    from model import stability
+
+    assert snap.verdict["max_real"] == pytest.approx(stability.max_real_part(player.params, 1.0), abs=0.02)
+    assert snap.verdict["critical_speed"] == pytest.approx(stability.critical_speed(player.params))
+
+
+@pytest.mark.parametrize("speed", ["0", "-5", "nan", "inf"])
+def test_replay_refuses_a_bad_speed_in_one_line(recording, speed: str) -> None:
+    path, _ = recording
+    r = subprocess.run(
+        [str(BIN / "stickslip"), "replay", str(path), "--port", "0", "--speed", speed],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert r.returncode == 2, r.stderr
+    assert f"--speed={float(speed)}: must be in" in r.stderr
+    assert "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1
+
+
+def test_replay_exits_143_on_sigterm(recording) -> None:
+    import signal
+
+    from tests.browser import free_port, wait_port
+
+    path, _ = recording
+    port = free_port()
+    proc = subprocess.Popen(
+        [str(BIN / "stickslip"), "replay", str(path), "--port", str(port)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    wait_port(port, 60)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 143, err
