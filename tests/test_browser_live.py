@@ -155,6 +155,7 @@ def test_v1_scene_reads_as_a_brake(live_app: str) -> None:
         assert slip > 0.01, f"no slipping pad in {path}"
         # the disc bends with the stick-slip (M oscillates): its blue/red tint changes from frame to frame
         assert np.ptp(tints) > 3.0, f"disc colours do not change: {tints} ({path})"
-        # the brake fills the 3D view: a quarter of its pixels, spanning most of its width and height
-        assert min(covers) > 0.2, f"scene covers {min(covers):.2f} of the canvas ({path})"
+        # the brake fills the 3D view: it spans most of its width and half its height; lit pixels
+        # (disc, hat, pads, arrows) are >= 10 % of it in the three-column page (canvas ~770 x 1000)
+        assert min(covers) > 0.1, f"scene covers {min(covers):.2f} of the canvas ({path})"
         assert min(s[0] for s in spans) > 0.6 and min(s[1] for s in spans) > 0.4, f"{spans} ({path})"

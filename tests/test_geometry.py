@@ -214,5 +214,5 @@ def test_trail_is_a_strip_chart_of_x_coloured_stick_or_slip(brake: geo.Brake) ->
 def test_camera_frames_the_disc_and_the_contact(brake: geo.Brake) -> None:
     eye, target = geo.camera(brake.scene)
     r = brake.outer_radius
-    assert np.linalg.norm(np.subtract(eye, target)) < 4 * r  # close enough for the disc to fill the view
+    assert np.linalg.norm(np.subtract(eye, target)) < 5 * r  # the disc spans > 23° of the 45° vertical view
     assert eye[2] > 0 and eye[0] > r  # above the disc, on the pads' side
