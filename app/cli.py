@@ -70,6 +70,42 @@ def check_step(args: argparse.Namespace, params: Params, speeds: Sequence[float]
     warn(args, f"{why}; running anyway (--force): expect wrong stick phases or a blow-up")
 
 
+#: The in-memory trace of a run may take at most this fraction of the machine's memory.
+TRACE_MEMORY_FRACTION = 0.5
+
+
+def check_sampling(args: argparse.Namespace, params: Params, sample_every: int) -> None:
+    """--sample-every against the run: enough samples, a trace that fits in memory, aliasing (warned)."""
+    import os
+
+    from model.integrate import N_CH
+    from model.stability import pad_frequencies_hz
+
+    steps = round(params.t_end / params.dt)
+    if sample_every > steps // 4:
+        raise CliError(
+            f"--sample-every {sample_every} leaves fewer than 4 samples in t_end/dt = {steps:,} steps: "
+            f"must be at most {max(1, steps // 4):,}"
+        )
+    trace_bytes = (steps // sample_every + 1) * N_CH * 8
+    memory = os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    if trace_bytes > TRACE_MEMORY_FRACTION * memory:
+        raise CliError(
+            f"--t-end {params.t_end:g} with --sample-every {sample_every} keeps {trace_bytes / 1e9:.3g} GB "
+            f"of trace in memory, more than {TRACE_MEMORY_FRACTION:.0%} of this machine's "
+            f"{memory / 1e9:.3g} GB: sample less often or run shorter"
+        )
+    f_max = max(pad_frequencies_hz(params).values())
+    interval = sample_every * params.dt
+    if interval > 0.5 / f_max:
+        warn(
+            args,
+            f"--sample-every {sample_every} samples every {interval:.3g} time units, coarser than half a "
+            f"period of the fastest pad mode ({f_max:.3g} Hz needs < {0.5 / f_max:.3g}): the reported "
+            "frequency may be aliased",
+        )
+
+
 def _floor_2sig(x: float) -> float:
     """x rounded down to two significant digits (a dt to suggest that is within the limit)."""
     scale = 10.0 ** (math.floor(math.log10(x)) - 1)

@@ -122,7 +122,7 @@ def _terminate(signum: int, frame: FrameType | None) -> None:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from app.cli import EXIT_SIGINT, CliError, announce_run, finite, params_from_args
+    from app.cli import EXIT_SIGINT, CliError, announce_run, check_sampling, finite, params_from_args
     from app.geometry import EXAGGERATION
     from app.paths import check_output_path
     from app.recorder import FRAME_RATE, RecordingWriteError, RerunLogger
@@ -136,6 +136,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     )
     if args.sample_every < 1:
         raise CliError(f"--sample-every={args.sample_every}: must be an integer >= 1")
+    check_sampling(args, params, args.sample_every)
+    announce_run(args, params)
     frame_rate = FRAME_RATE if args.frame_rate is None else args.frame_rate
     finite("--frame-rate", frame_rate)
     exaggeration = EXAGGERATION if args.exaggeration is None else args.exaggeration
@@ -150,7 +152,6 @@ def cmd_run(args: argparse.Namespace) -> int:
     logger = RerunLogger(
         args.out, frame_rate=frame_rate, exaggeration=exaggeration, properties={"command": " ".join(sys.argv)}
     )
-    announce_run(args, params)
     previous = signal.signal(signal.SIGTERM, _terminate)
     wall0 = time.perf_counter()
     try:

@@ -57,6 +57,8 @@ def test_run_can_log_every_step(tmp_path: Path) -> None:
         ["--out", "x.txt"],
         ["--set", "dt=5e-3"],
         ["--t-end", "1e305"],
+        ["--sample-every", "1000000000000"],  # fewer than 4 samples
+        ["--t-end", "1e6", "--sample-every", "1"],  # 2.4 TB of trace in memory
     ],
 )
 def test_run_refuses_bad_options_in_one_line(arg: list[str]) -> None:
@@ -69,3 +71,12 @@ def test_force_runs_above_the_step_limit_with_a_warning(tmp_path: Path) -> None:
     r = run("run", "--t-end", "1", "--set", "dt=2e-3", "--force", "--out", str(out))
     assert r.returncode == 0, r.stderr
     assert "warning: dt=0.002 is above the limit 0.001" in r.stderr and out.exists()
+
+
+def test_a_sampling_too_coarse_for_the_pads_is_warned_about(tmp_path: Path) -> None:
+    """Every 0.2 time units cannot resolve the 3.12 Hz pad mode (Nyquist: 0.16): the frequency may alias."""
+    r = run("run", "--t-end", "5", "--sample-every", "2000", "--out", str(tmp_path / "coarse.rrd"))
+    assert r.returncode == 0, r.stderr
+    assert "may be aliased" in r.stderr and "3.12 Hz" in r.stderr
+    ok = run("run", "--t-end", "5", "--sample-every", "1000", "--out", str(tmp_path / "fine.rrd"))
+    assert ok.returncode == 0 and "aliased" not in ok.stderr
