@@ -20,6 +20,7 @@ from model.reduced import (
     DECEL,
     IX,
     IY,
+    N_DOF,
     N_STATE,
     S_REF,
     STATE_NAMES,
@@ -80,7 +81,7 @@ def stuck_rate(params: Params) -> float:
     The stick law pulls v_r to 0 at the rate 1/stick_tau; tanh(v_r/eps) has the slope mu P / eps
     there; the sign law as printed (sgn) has none (it chatters instead).
     """
-    from model.reduced import N_DOF, N_STATE, rhs
+    from model.reduced import rhs
 
     par = pack(params, v0=params.v, decel=0.0)
     s = initial_state(params.with_(init="preload", perturb=0.0))
@@ -156,17 +157,20 @@ def diagnose_blowup(
     dt = params.dt
     if v > 0.0:
         try:
-            ev = analyse(params, v).eigenvalues
+            eq = analyse(params, v)
+            ev, vec = np.linalg.eig(eq.jacobian)
         except RuntimeError:  # no relative equilibrium at this speed
-            ev = np.zeros(0, dtype=complex)
-        real = ev[(np.abs(ev.imag) <= 1e-9 * np.abs(ev)) & (ev.real > 0.0)]
+            ev, vec = np.zeros(0, dtype=complex), np.zeros((N_STATE, 0))
+        real = np.nonzero((np.abs(ev.imag) <= 1e-9 * np.abs(ev)) & (ev.real > 0.0))[0]
         if real.size:
+            k = real[np.argmax(ev[real].real)]
+            name = STATE_NAMES[int(np.argmax(np.abs(vec[:N_DOF, k])))]
+            what = "the disc's static divergence" if name == "M" else f"a static divergence, mostly in {name}"
             onset = divergence_speed(params, v)
-            above = f" (real eigenvalues appear above v ~ {onset:.3f})" if onset is not None else ""
+            above = f"; real eigenvalues appear above v ~ {onset:.3f}" if onset is not None else ""
             return (
                 f"the divergence is physical, not numerical: the linearisation at v={v:.4g} has a real "
-                f"eigenvalue +{real.real.max():.4g}, the disc's static divergence{above}; a smaller dt "
-                "will not remove it"
+                f"eigenvalue +{ev[k].real:.4g} ({what}{above}); a smaller dt will not remove it"
             )
         lam = float(np.max(np.abs(ev))) if ev.size else 0.0
         if params.friction == "tanh":

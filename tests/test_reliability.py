@@ -156,8 +156,10 @@ def test_a_physical_divergence_is_named_as_such() -> None:
     t_c, t_f = (float(r.message.split("t=")[1].split(":")[0]) for r in (coarse, fine))
     assert t_c == pytest.approx(t_f, abs=0.01)  # the same t with dt / 4: physics, not numerics
     msg = coarse.message
-    assert "physical" in msg and "real eigenvalue +11.55" in msg and "v ~ 2.36" in msg
-    assert "use dt" not in msg
+    assert "physical" in msg and "real eigenvalue +11.55 (the disc's static divergence" in msg
+    assert "v ~ 2.36" in msg and "use dt" not in msg
+    pads = simulate(Params({"k_t2": 3e10}), t_end=1.0)  # a stiff tangential contact: the pads diverge
+    assert pads.status == "blowup" and "a static divergence, mostly in x_" in pads.message
 
 
 def test_a_numerical_blowup_names_the_step_limit_and_the_named_dt_works() -> None:
