@@ -217,6 +217,7 @@ class RerunLogger:
         self._pending_since = 0.0
         self._bytes_per_row = 0.0
         self._rows_total = 0
+        self._size0: int | None = None
 
     # --- observer protocol ---------------------------------------------------
     def start(self, sim: Simulator) -> None:
@@ -271,8 +272,9 @@ class RerunLogger:
                 static=True,
             )
         rec.log(PHASE, rr.Points2D.from_fields(radii=0.0015, colors=[[40, 120, 220]]), static=True)
-        self._pending, self._pending_rows = [Chunk(sim.row()[None, :], p)], 1
-        self._pending_since = time.monotonic()
+        self._write_batch(_Batch(sim.row()[None, :]))  # t = 0 (the FD field comes with the first chunk)
+        if self._error is not None:
+            raise self._error
         if self.threaded:
             self._worker = threading.Thread(target=self._drain, name="rerun-logger", daemon=True)
             self._worker.start()
@@ -359,11 +361,15 @@ class RerunLogger:
             return
         self.batches += 1
         self.t_written = float(batch.rows[-1, CH["t"]])
-        self._rows_total += len(batch.rows)
-        try:
-            self._bytes_per_row = self.path.stat().st_size / self._rows_total
+        try:  # bytes per row of the data batches (the first holds the static data too), for the space check
+            size = self.path.stat().st_size
         except OSError:
-            pass
+            return
+        if self._size0 is None:
+            self._size0 = size
+        else:
+            self._rows_total += len(batch.rows)
+            self._bytes_per_row = (size - self._size0) / self._rows_total
 
     def _reason(self) -> str:
         """Why writing to the file fails, as far as the file system tells."""

@@ -1,12 +1,25 @@
 """Reading recordings back with Rerun's own reader (no viewer, no display).
 
-Works on cut-off files too: a file without a footer is streamed as far as it
-goes (`RrdReader.stream`), and `complete` says whether the run ended cleanly
-(the logger's final "result" property is there).
+The file is streamed chunk by chunk (`RrdReader.stream`), keeping only the
+entities asked for, so a recording of gigabytes is read in bounded memory.
+
+Cut-off files (SIGKILL, power loss, a full disk) are read as far as they are
+consistent: the RRD framing (a 12-byte stream header, then messages of
+`kind: u64, length: u64, payload`) is scanned first; a torn last message is
+skipped (Rerun's reader refuses the whole file otherwise: the consistent part
+is then read from a temporary copy); scalar series are trimmed to their common
+end (one batch writes the entities one after the other, and a kill can land
+between them). `complete` says whether the run's end-of-run record is there.
 """
 
 from __future__ import annotations
 
+import os
+import struct
+import tempfile
+import warnings
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -16,9 +29,53 @@ from rerun.chunk import RrdReader
 
 from app.recorder import TIMELINE
 
+STREAM_HEADER = 12  # b"RRF2", 4 bytes of version, 4 bytes of options
+MESSAGE_HEADER = struct.Struct("<QQ")  # kind, payload length
+KIND_END = 0  # end of stream: the footer follows
+KINDS = range(0, 16)  # message kinds this format uses are small numbers; anything else is not a message
+
 
 class RecordingError(Exception):
     """The file cannot be read as a stickslip recording (one-line reason)."""
+
+
+@dataclass(frozen=True)
+class Framing:
+    """Where the consistent part of an .rrd file ends."""
+
+    size: int  # bytes in the file
+    consistent: int  # bytes up to the end of the last whole message (or the whole file with a footer)
+    messages: int
+    ended: bool  # the end-of-stream marker is there (the writer closed the file)
+
+    @property
+    def torn(self) -> bool:
+        """A message was cut off part-way (its bytes past `consistent` are ignored)."""
+        return not self.ended and self.consistent < self.size
+
+
+def scan(path: str | Path) -> Framing:
+    """Walk the message headers of an .rrd file (reads 16 bytes per message)."""
+    path = Path(path)
+    size = path.stat().st_size
+    with open(path, "rb") as f:
+        head = f.read(STREAM_HEADER)
+        if len(head) < STREAM_HEADER and b"RRF2".startswith(head[:4]):
+            return Framing(size=size, consistent=0, messages=0, ended=False)  # killed before the header
+        if not head.startswith(b"RRF"):
+            raise RecordingError(f"{path}: not a Rerun recording (no RRD stream header)")
+        off, n, ended = STREAM_HEADER, 0, False
+        while off + MESSAGE_HEADER.size <= size:
+            f.seek(off)
+            kind, length = MESSAGE_HEADER.unpack(f.read(MESSAGE_HEADER.size))
+            end = off + MESSAGE_HEADER.size + length
+            if kind not in KINDS or end > size:
+                break
+            off, n = end, n + 1
+            if kind == KIND_END:
+                ended = True
+                break
+    return Framing(size=size, consistent=size if ended else off, messages=n, ended=ended)
 
 
 @dataclass
@@ -31,10 +88,24 @@ class Recording:
     meshes: dict[str, list[tuple[float, np.ndarray]]] = field(default_factory=dict)
     static: dict[str, pa.RecordBatch] = field(default_factory=dict)
     n_blueprints: int = 0
+    torn: bool = False  # the last message was cut off part-way and skipped
+    trimmed: int = 0  # scalar samples dropped to bring the series to a common end
+
+    @property
+    def result(self) -> dict[str, object]:
+        return self.properties.get("result", {})
 
     @property
     def complete(self) -> bool:
-        return bool(self.properties.get("result", {}).get("complete", False))
+        """The run reached its end and the file was closed cleanly (the end-of-run record says so)."""
+        return bool(self.result.get("complete", False))
+
+    @property
+    def status(self) -> str:
+        """ok | blowup | interrupted (as the run reported it) or cut-off (no end-of-run record)."""
+        if not self.result:
+            return "cut-off"
+        return str(self.result.get("status", "cut-off")) if self.complete else "cut-off"
 
     def series(self, entity: str) -> tuple[np.ndarray, np.ndarray]:
         try:
@@ -54,55 +125,126 @@ def _first(value: object) -> object:
     return value
 
 
-def read(path: str | Path, content: str = "/**", meshes: bool = False) -> Recording:
-    """Read scalars (and optionally mesh vertex positions) and the properties."""
+@contextmanager
+def _consistent_file(path: Path, framing: Framing) -> Iterator[Path]:
+    """``path`` itself, or a temporary copy of its consistent part when its last message is torn."""
+    if not framing.torn:
+        yield path
+        return
+    fd, tmp = tempfile.mkstemp(suffix=".rrd", prefix="stickslip-check-")
+    try:
+        with open(path, "rb") as src, os.fdopen(fd, "wb") as dst:
+            left = framing.consistent
+            while left > 0:
+                done = os.copy_file_range(src.fileno(), dst.fileno(), left)
+                if done == 0:
+                    break
+                left -= done
+        yield Path(tmp)
+    except OSError as exc:
+        raise RecordingError(f"{path}: cut off mid-message, and no room for a trimmed copy ({exc})") from None
+    finally:
+        Path(tmp).unlink(missing_ok=True)
+
+
+def read(
+    path: str | Path, content: str = "/**", meshes: bool = False, entities: Sequence[str] | None = None
+) -> Recording:
+    """Read scalars (and optionally mesh vertex positions) and the properties, chunk by chunk.
+
+    ``entities`` (paths without the leading slash) limits what is kept to those
+    scalar series and the properties: what `stickslip check` needs of a file of
+    any size.
+    """
     path = Path(path)
     if path.is_dir():
-        raise RecordingError(f"{path}: is a directory, not a recording (give a .rrd file)")
+        raise RecordingError(f"{path}: is a directory, not a recording")
     if not path.is_file():
         raise RecordingError(f"{path}: no such file")
-    rec = Recording(path)
     try:
-        reader = RrdReader(path)
-        rec.n_blueprints = len(reader.blueprints())
-        chunks = reader.stream().to_chunks()
-    except Exception as exc:  # the reader's errors are not typed; report them in one line
-        raise RecordingError(f"{path}: not a readable Rerun recording ({str(exc).splitlines()[0]})") from None
+        framing = scan(path)
+    except OSError as exc:
+        raise RecordingError(f"{path}: cannot be read ({exc.strerror})") from None
+    rec = Recording(path, torn=framing.torn)
+    if framing.consistent < STREAM_HEADER:
+        return rec  # an empty file (or a torn header): cut off before anything was recorded
+    wanted: list[str] | None = None if content == "/**" else [content]  # "/**" misses /__properties
+    if entities is not None:
+        wanted = [f"/{e.lstrip('/')}" for e in entities]
+    if wanted is not None:
+        wanted.append("/__properties/**")
     parts: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {}
-    for ch in chunks:
-        entity = ch.entity_path.lstrip("/")
-        batch = ch.to_record_batch()
-        names = batch.schema.names
-        if entity.startswith("__properties/"):
-            key = entity.split("/", 1)[1]
-            props = rec.properties.setdefault(key, {})
-            for n in names:
-                if not n.startswith("rerun."):
-                    props[n.split(":")[-1]] = _first(batch.column(n).to_pylist()[-1])
-            continue
-        if ch.is_static:
-            rec.static[entity] = batch
-            continue
-        if TIMELINE not in names:
-            continue
-        t = _seconds(batch.column(TIMELINE))
-        if "Scalars:scalars" in names:
-            vals = batch.column("Scalars:scalars").flatten().to_numpy(zero_copy_only=False)
-            parts.setdefault(entity, []).append((t, np.asarray(vals, dtype=np.float64)))
-        elif meshes and "Mesh3D:vertex_positions" in names:
-            col = batch.column("Mesh3D:vertex_positions").to_pylist()
-            rec.meshes.setdefault(entity, []).extend(
-                (float(ti), np.asarray(v, dtype=np.float32))
-                for ti, v in zip(t, col, strict=True)
-                if v is not None
-            )
+    with _consistent_file(path, framing) as source:
+        try:
+            with warnings.catch_warnings():  # a file without footer is read by a scan: say so via `complete`
+                warnings.simplefilter("ignore")
+                reader = RrdReader(source)
+                rec.n_blueprints = len(reader.blueprints())
+                stream = reader.stream()
+                if wanted is not None:
+                    stream = stream.filter(content=wanted)
+            for ch in stream:
+                _take(rec, parts, ch, meshes)
+        except RecordingError:
+            raise
+        except Exception as exc:  # the reader's errors are not typed; report them in one line
+            msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+            if not (framing.ended or "No recording store" not in msg):
+                return rec  # cut off before the recording's first message: nothing recorded yet
+            raise RecordingError(f"{path}: not a readable Rerun recording ({msg})") from None
     for entity, items in parts.items():
         t = np.concatenate([a for a, _ in items])
         v = np.concatenate([b for _, b in items])
         order = np.argsort(t, kind="stable")
         rec.scalars[entity] = (t[order], v[order])
+    _trim_to_common_end(rec)
     for entity in rec.meshes:
         rec.meshes[entity].sort(key=lambda item: item[0])
-    if not rec.scalars:
+    if not rec.scalars and (framing.ended or rec.result):
         raise RecordingError(f"{path}: holds no scalars (is it a stickslip recording?)")
-    return rec
+    return rec  # a cut-off file may hold no scalars yet: `complete` is False, `status` cut-off
+
+
+def _take(rec: Recording, parts: dict, ch: object, meshes: bool) -> None:
+    """Keep what one chunk holds (properties, static batches, scalars, mesh frames)."""
+    entity = ch.entity_path.lstrip("/")  # type: ignore[attr-defined]
+    batch = ch.to_record_batch()  # type: ignore[attr-defined]
+    names = batch.schema.names
+    if entity.startswith("__properties/"):
+        key = entity.split("/", 1)[1]
+        props = rec.properties.setdefault(key, {})
+        for n in names:
+            if not n.startswith("rerun."):
+                props[n.split(":")[-1]] = _first(batch.column(n).to_pylist()[-1])
+        return
+    if ch.is_static:  # type: ignore[attr-defined]
+        rec.static[entity] = batch
+        return
+    if TIMELINE not in names:
+        return
+    t = _seconds(batch.column(TIMELINE))
+    if "Scalars:scalars" in names:
+        vals = batch.column("Scalars:scalars").flatten().to_numpy(zero_copy_only=False)
+        parts.setdefault(entity, []).append((t, np.asarray(vals, dtype=np.float64)))
+    elif meshes and "Mesh3D:vertex_positions" in names:
+        col = batch.column("Mesh3D:vertex_positions").to_pylist()
+        rec.meshes.setdefault(entity, []).extend(
+            (float(ti), np.asarray(v, dtype=np.float32))
+            for ti, v in zip(t, col, strict=True)
+            if v is not None
+        )
+
+
+def _trim_to_common_end(rec: Recording) -> None:
+    """Cut every scalar series at the earliest last time among them (a kill can land mid-batch)."""
+    if not rec.scalars:
+        return
+    ends = [t[-1] for t, _ in rec.scalars.values() if len(t)]
+    if not ends:
+        return
+    t_common = min(ends)
+    for entity, (t, v) in rec.scalars.items():
+        keep = t <= t_common + 1e-12
+        if not keep.all():
+            rec.trimmed += int((~keep).sum())
+            rec.scalars[entity] = (t[keep], v[keep])
