@@ -48,6 +48,8 @@ NONNEG = {"lo": 0.0}
 #: The smallest time step: 1e-7 resolves the fastest mode (period ~0.3) and the stick relaxation
 #: (stick_tau = 2e-3) a thousand times over; below it a run is only round-off and wall time.
 DT_MIN = 1e-7
+#: A --config file larger than this is refused unread (a parameter file is a few kB).
+MAX_CONFIG_BYTES = 1 << 20
 #: The most RK4 steps one run may ask for (t_end / dt): about a day at ~10 M steps/s.
 MAX_STEPS = 1e12
 
@@ -269,9 +271,13 @@ def load_toml(path: str | Path) -> dict[str, Any]:
     """
     try:
         with open(path, "rb") as fh:
-            data = tomllib.load(fh)
+            raw = fh.read(MAX_CONFIG_BYTES + 1)  # bounded: /dev/zero or a huge file is not a config
     except OSError as exc:
         raise ParamError(f"--config {path}: cannot read ({exc.strerror})") from None
+    if len(raw) > MAX_CONFIG_BYTES:
+        raise ParamError(f"--config {path}: larger than {MAX_CONFIG_BYTES >> 20} MiB, not a parameter file")
+    try:
+        data = tomllib.loads(raw.decode("utf-8"))
     except UnicodeDecodeError as exc:
         raise ParamError(
             f"--config {path}: not UTF-8 text (byte 0x{exc.object[exc.start]:02x} at offset {exc.start}); "

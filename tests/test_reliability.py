@@ -61,6 +61,8 @@ REFUSED = [
     (["params", "--config", "{cfg:nested_bad.toml}"], "key a.b.v: v=99.0 is out of range"),
     (["params", "--config", "{cfg:dup.toml}"], "v is given twice, as v and as operating.v"),
     (["params", "--config", "{cfg:dup_tables.toml}"], "f_s is given twice, as one.f_s and as two.f_s"),
+    (["params", "--config", "/dev/zero"], "larger than 1 MiB, not a parameter file"),
+    (["params", "--config", "."], "cannot read (Is a directory)"),
     (["sweep", "--v", "1:2:3", "--t-transient", "nan"], "--t-transient nan"),
     (["sweep", "--v", "1:2:3", "--t-record", "inf"], "--t-record inf"),
     (["sweep", "--v", "1:2:3", "--t-record", "1e300"], "steps per point"),
@@ -99,6 +101,11 @@ def test_long_runs_and_sweeps_announce_their_time(capsys) -> None:
     assert "1e+10 RK4 steps" in line and " h;" in line
     cli.announce_run(args, Params())  # the default run: a few seconds, not announced
     assert capsys.readouterr().err == ""
+    from app.sweep import RATE_PER_CORE, estimate_s
+    from model.sweep import SweepSpec, parse_range
+
+    chain = SweepSpec(Params(), parse_range("1:2:100000"), "down")  # one chain of 1e5 speeds: one core
+    assert estimate_s(chain, "prange", None) == pytest.approx(1e5 * 2.5e6 / RATE_PER_CORE["narrow"])
 
 
 # --- the time step ----------------------------------------------------------------------------
