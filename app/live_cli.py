@@ -203,7 +203,7 @@ def _serve_live(args, params: Params, rate: float, record, server, stop, holder:
     )
     sim.start()  # compiles (or loads the cached kernels) in its own thread: the page is already up
     renderer.start()
-    code = wait_for_stop(stop, args.duration, until=lambda: sim.failed)
+    code = wait_for_stop(threading.Event(), args.duration, until=lambda: sim.failed)  # frames go on
     if sim.failed:
         print(f"stickslip live: error: {sim.error}", file=sys.stderr, flush=True)
         holder["reported"] = True

@@ -46,7 +46,7 @@ SPECTRUM_WINDOW = 20.0
 SPECTRUM_MAX = 10.0
 SPECTRUM_FLOOR_DB = -80.0
 #: Campbell grid: speeds from CAMPBELL_V_LO to max(CAMPBELL_V_HI, 1.25 v), this many points.
-CAMPBELL_V_LO, CAMPBELL_V_HI, CAMPBELL_POINTS = 0.05, 2.5, 60
+CAMPBELL_V_LO, CAMPBELL_V_HI, CAMPBELL_POINTS = 0.2, 2.5, 60
 LISTEN_SECONDS = 2.0
 #: Pads: upper solid blue, lower dashed orange (told apart by colour and by dash).
 PAD_STYLE = (

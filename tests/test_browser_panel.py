@@ -1,0 +1,153 @@
+"""The live page's panels in a real headless Chromium at 1600x1000: the plots on screen without
+scrolling, the units toggle, Listen's audio, the Campbell panel, the v slider following a
+brake, the compiling notice and a failure shown on the page."""
+
+from __future__ import annotations
+
+import base64
+import io
+import time
+import wave
+
+import pytest
+
+from tests.browser import browser_page, require_browser, save_screenshot, served
+
+W, H = 1600, 1000
+
+READ_FIELD = """(label) => {
+  const l = [...document.querySelectorAll('label')].find(e => e.textContent.trim() === label);
+  let n = l;
+  for (let i = 0; i < 8 && n; i++) {
+    n = n.parentElement;
+    const input = n && n.querySelector('input');
+    if (input) return input.value;
+  }
+  return null;
+}"""
+
+AXIS_LABELS = """() => Object.values(window.__viserTestpoints?.uplots ?? {})
+  .flatMap(u => u.chart.axes.map(a => a.label))"""
+
+CANVAS_BOXES = """() => [...document.querySelectorAll('.uplot canvas')]
+  .map(c => c.getBoundingClientRect())
+  .filter(r => r.width > 0 && r.height > 0)
+  .map(r => [r.left, r.top, r.right, r.bottom])"""
+
+
+def field(page, label: str) -> str | None:
+    return page.evaluate(READ_FIELD, label)
+
+
+def wait_until(pred, timeout: float, what: str) -> None:
+    deadline = time.time() + timeout
+    while time.time() < deadline:
+        try:
+            if pred():
+                return
+        except (TypeError, ValueError):
+            pass
+        time.sleep(0.5)
+    raise AssertionError(f"not reached in {timeout} s: {what}")
+
+
+def open_page(page, url: str) -> None:
+    page.goto(url)
+    page.wait_for_selector("canvas", timeout=60_000)
+    wait_until(lambda: float(field(page, "sim time t")) > 1.0, 180, "the simulation runs")
+
+
+@pytest.mark.slow
+def test_plots_readouts_units_listen_and_campbell_at_1600x1000() -> None:
+    require_browser()
+    with served("live", "--rate", "5") as url, browser_page(W, H) as page:
+        open_page(page, url)
+        time.sleep(3)  # a few plot updates
+        shot, _ = save_screenshot(page, "panel_signals")
+
+        # x(t), v_r(t), mu(t) and the spectrum: four charts, all inside the viewport, no scrolling
+        boxes = page.evaluate(CANVAS_BOXES)
+        assert len(boxes) >= 4, f"{len(boxes)} charts in {shot}"
+        for left, top, right, bottom in boxes:
+            assert left >= 0 and top >= 0 and right <= W and bottom <= H, (boxes, shot)
+        body, axes = page.inner_text("body"), page.evaluate(AXIS_LABELS)
+        for text in ("x, upper pad", "x, lower pad", "v_r, lower pad", "mu, upper pad"):
+            assert text in body, f"{text!r} missing in {shot}"  # the legends tell the pads apart
+        for text in ("t − now (dimensionless)", "x = X/L", "v_r", "mu", "dB re peak"):
+            assert text in axes, f"axis {text!r} missing in {axes}"
+
+        # units: physical readouts in ms and m/s, through model.units
+        from model.params import Params
+        from model.units import Units
+
+        page.locator("input[value='dimensionless']").first.click()
+        page.get_by_role("option", name="physical").click()
+        wait_until(lambda: field(page, "disc speed v (m/s)") is not None, 10, "physical labels")
+        v_phys = float(field(page, "disc speed v (m/s)"))
+        assert v_phys == pytest.approx(Units.of(Params()).speed_m_s(1.0), rel=1e-3)
+        assert float(field(page, "sim time t (ms)")) > 0
+        wait_until(lambda: "t − now (ms)" in page.evaluate(AXIS_LABELS), 10, "plots in ms")
+
+        # Listen: an <audio> element with a WAV of about 2 s that the browser loads
+        page.get_by_role("button", name="Listen (last 2 s)").click()
+        page.wait_for_selector("audio", timeout=30_000)
+        src = page.eval_on_selector("audio", "a => a.src")
+        assert src.startswith("data:audio/wav;base64,")
+        with wave.open(io.BytesIO(base64.b64decode(src.split(",", 1)[1]))) as w:
+            assert w.getnframes() / w.getframerate() == pytest.approx(2.0, abs=0.05)
+        wait_until(lambda: page.eval_on_selector("audio", "a => a.readyState") >= 1, 15, "the audio loads")
+        assert page.eval_on_selector("audio", "a => a.duration") == pytest.approx(2.0, abs=0.05)
+
+        # Campbell: the modes against v, the current speed and v_c marked
+        page.get_by_role("tab", name="Campbell").click()
+        wait_until(lambda: "critical speed v_c" in page.inner_text("body"), 60, "the Campbell grid")
+        time.sleep(1)
+        shot, _ = save_screenshot(page, "panel_campbell")
+        body = page.inner_text("body")
+        assert "now v = 1444 m/s" in body and "unstable" in body, shot
+        assert len(page.evaluate(CANVAS_BOXES)) >= 2, shot
+
+
+@pytest.mark.slow
+def test_v_slider_follows_the_brake() -> None:
+    require_browser()
+    with served("live", "--rate", "5") as url, browser_page(W, H) as page:
+        open_page(page, url)
+        box = page.locator("input[value='-0.005']").first.element_handle()  # brake a-bar (its default)
+        box.fill("-0.05")
+        box.press("Enter")
+        page.get_by_role("button", name="Brake").click()
+        thumb = page.locator('[role="slider"][aria-valuemax="2.3"]')
+        value = lambda: float(thumb.get_attribute("aria-valuenow"))  # noqa: E731
+        wait_until(lambda: value() < 0.9, 30, "the slider follows the falling speed")
+        assert float(field(page, "disc speed v")) > 0.0  # while the disc still turns
+        wait_until(lambda: float(field(page, "disc speed v")) == 0.0, 60, "the disc stops")
+        wait_until(lambda: value() == 0.0, 5, "the slider ends at the disc's speed, 0")
+        save_screenshot(page, "panel_braking")
+
+
+@pytest.mark.slow
+def test_compiling_notice_on_a_fresh_cache(tmp_path, monkeypatch) -> None:
+    """With an empty numba cache the page says that it compiles, and for about how long."""
+    require_browser()
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path))
+    with served("live") as url, browser_page(W, H) as page:
+        page.goto(url)
+        page.wait_for_selector("#stickslip-compiling", timeout=60_000)
+        text = page.inner_text("#stickslip-compiling")
+        assert text.startswith("compiling kernels (first start only, about "), text
+        assert float(field(page, "sim time t")) == 0.0
+        save_screenshot(page, "panel_compiling")
+
+
+@pytest.mark.slow
+def test_a_recording_failure_shows_on_the_page(tmp_path) -> None:
+    require_browser()
+    full = tmp_path / "full.rrd"
+    full.symlink_to("/dev/full")  # a disk that is full: every write fails
+    with served("live", "--record", str(full)) as url, browser_page(W, H) as page:
+        page.goto(url)
+        page.wait_for_selector("#stickslip-error", timeout=60_000)
+        text = page.inner_text("#stickslip-error")
+        assert text.startswith(f"error: simulation stopped: recording to {full} failed"), text
+        save_screenshot(page, "panel_error")
