@@ -57,9 +57,10 @@ def check_rate(rate: float, what: str = "rate") -> float:
 class RecordingFailed(RuntimeError):
     """Writing the live recording failed (the message names the file and the reason)."""
 
-    def __init__(self, path: Path | str, cause: BaseException) -> None:
+    def __init__(self, path: Path | str, cause: BaseException | str) -> None:
         reason = cause.strerror if isinstance(cause, OSError) and cause.strerror else str(cause)
-        super().__init__(f"recording to {path} failed: {reason}")
+        # the recorder's own messages name the file already: say it once
+        super().__init__(reason if str(path) in reason else f"recording to {path} failed: {reason}")
 
 
 class RowRing:

@@ -149,5 +149,5 @@ def test_a_recording_failure_shows_on_the_page(tmp_path) -> None:
         page.goto(url)
         page.wait_for_selector("#stickslip-error", timeout=60_000)
         text = page.inner_text("#stickslip-error")
-        assert text.startswith(f"error: simulation stopped: recording to {full} failed"), text
+        assert text.startswith("error: simulation stopped: recording") and text.count(str(full)) == 1, text
         save_screenshot(page, "panel_error")

@@ -547,5 +547,7 @@ def test_cli_live_recording_failure_is_one_line_and_exit_1(tmp_path) -> None:
     assert proc.returncode == 1, err
     lines = [line for line in err.splitlines() if line.startswith("stickslip live: error:")]
     assert len(lines) == 1, err
-    assert lines[0].startswith(f"stickslip live: error: simulation stopped: recording to {full} failed: ")
+    assert (
+        lines[0].startswith("stickslip live: error: simulation stopped: recording") and str(full) in lines[0]
+    )
     assert "Traceback" not in err  # the reason is the recorder's (app/recorder.py) wording
