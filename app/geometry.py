@@ -461,8 +461,8 @@ FRICTION_LENGTH = 0.08
 #: The pads' trail: the last TRAIL_TIME of x drawn as a strip chart outward from the rim,
 #: age along the radius (TRAIL_LENGTH m for TRAIL_TIME), x along the tangent (true scale).
 TRAIL_TIME = 0.7
-TRAIL_LENGTH = 0.09
-TRAIL_GAP = 0.045
+TRAIL_LENGTH = 0.075
+TRAIL_GAP = 0.04
 
 
 def force_arrows(
@@ -546,16 +546,31 @@ def nice_scale(peak: float, floor: float = W_SCALE_FLOOR) -> float:
     return 10.0 ** (k + 1)
 
 
+#: The default view: azimuth and elevation (degrees) of the eye seen from the target, and its
+#: distance in mean radii R. Chosen for a canvas ~0.75 as wide as tall (the page's 3D view between
+#: its two panels) down to ~1.3 wider than tall: the disc, both pads' outer faces and the trails show.
+CAMERA_AZIMUTH = -38.0
+CAMERA_ELEVATION = 38.0
+CAMERA_DISTANCE = 4.5
+
+
 def camera(scene: Scene) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
     """(eye position, look-at target) framing the disc with the contact at the front right.
 
-    Above the disc's plane on the pads' side, so that both pads, the caliper, the
-    trails and the whole disc with its hat show at once.
+    Above the disc's plane on the pads' side (`CAMERA_AZIMUTH`, `CAMERA_ELEVATION`,
+    `CAMERA_DISTANCE`), aimed between the disc's centre and the contact.
     """
     r = scene.disc.radius
-    target = np.array([0.15, -0.05, -0.15]) * r
-    eye = target + 1.45 * (np.array([2.45, -2.1, 1.45]) * r - target)  # fits a canvas 0.7 as wide as tall
-    return tuple(float(c) for c in eye), tuple(float(c) for c in target)  # type: ignore[return-value]
+    az, el = math.radians(CAMERA_AZIMUTH), math.radians(CAMERA_ELEVATION)
+    target = np.array([0.3, -0.05, -0.1]) * r
+    eye = target + CAMERA_DISTANCE * r * np.array(
+        [math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)]
+    )
+    return (float(eye[0]), float(eye[1]), float(eye[2])), (
+        float(target[0]),
+        float(target[1]),
+        float(target[2]),
+    )
 
 
 __all__ = [

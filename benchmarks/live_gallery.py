@@ -85,9 +85,9 @@ def shoot(name: str, args: tuple[str, ...], t_shot: float, units: str | None, ou
         dismiss_toasts(page)
         page.mouse.move(1, 1)  # no hover highlight
         time.sleep(1.0)
-        path = out / f"live-{name}.png"
+        path = (out / f"live-{name}.png").resolve()
         page.screenshot(path=str(path))
-        print(f"{name}: t = {t_now:.2f} (dimensionless), wrote {path.relative_to(ROOT)}")
+        print(f"{name}: t = {t_now:.2f} (dimensionless), wrote {path}")
 
 
 def main() -> None:
