@@ -12,8 +12,11 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 from model.params import ParamError
@@ -182,11 +185,10 @@ def check_outputs(args: argparse.Namespace) -> dict[str, Path]:
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
-    import os
     import signal
 
     from app.cli import EXIT_SIGINT, announce, check_step
-    from model.sweep import run_sweep
+    from model.sweep import SweepResult, run_sweep
 
     executor = executor_from_args(args)
     spec = spec_from_args(args)
@@ -210,16 +212,33 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     previous = signal.signal(signal.SIGTERM, on_term)
     bar = ProgressBar(f"sweep {spec.direction}, {spec.n_points} points")
     try:
-        result = run_sweep(spec, executor, workers=args.workers, scheduler=args.scheduler, progress=bar)
-    except OSError as exc:
-        from app.cli import CliError
+        try:
+            result = run_sweep(spec, executor, workers=args.workers, scheduler=args.scheduler, progress=bar)
+        except OSError as exc:
+            from app.cli import CliError
 
-        raise CliError(f"--scheduler {args.scheduler}: cannot reach the cluster ({exc})") from None
+            raise CliError(f"--scheduler {args.scheduler}: cannot reach the cluster ({exc})") from None
+        except KeyboardInterrupt:  # before any work was handed out (e.g. while the cluster started)
+            result = SweepResult(spec, [], {}, executor, 0.0, 0, partial=True)
+        finally:
+            bar.close()
+        if result.partial:
+            return _write_partial(args, result, outputs, 128 + signalled[-1] if signalled else EXIT_SIGINT)
+        return _write_outputs(args, result, outputs)
+    except KeyboardInterrupt:  # while writing: each output file is written whole or not at all
+        code = 128 + signalled[-1] if signalled else EXIT_SIGINT
+        what = "interrupted" if code == EXIT_SIGINT else "stopped by SIGTERM"
+        print(
+            f"stickslip sweep: {what} while writing the outputs; any not yet written is absent",
+            file=sys.stderr,
+        )
+        return code
     finally:
         signal.signal(signal.SIGTERM, previous)
-        bar.close()
-    if result.partial:
-        return _write_partial(args, result, outputs, 128 + signalled[-1] if signalled else EXIT_SIGINT)
+
+
+def _write_outputs(args: argparse.Namespace, result, outputs: dict[str, Path]) -> int:
+    """The complete sweep's outputs and summary."""
     if args.floquet:
         result.add_floquet()
     if "table" in outputs:
@@ -256,6 +275,20 @@ def _write_partial(args: argparse.Namespace, result, outputs: dict[str, Path], c
 
 
 # --- outputs ---------------------------------------------------------------------
+@contextmanager
+def whole(path: Path) -> Iterator[Path]:
+    """A temporary name beside ``path``, renamed onto it only once the writer is done.
+
+    An interrupted or failed write leaves no file at ``path`` that looks complete.
+    """
+    tmp = path.with_name(f".{path.stem}.writing{path.suffix}")
+    try:
+        yield tmp
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
 def _json_default(x: object) -> object:
     if isinstance(x, float) and not math.isfinite(x):
         return None
@@ -335,14 +368,15 @@ def write_table(result, path: Path) -> None:
     if result.partial:
         table = table.replace_schema_metadata({"stickslip.partial": "true"})
     path.parent.mkdir(parents=True, exist_ok=True)
-    if path.suffix == ".parquet":
-        import pyarrow.parquet as pq
+    with whole(path) as tmp:
+        if path.suffix == ".parquet":
+            import pyarrow.parquet as pq
 
-        pq.write_table(table, path)
-    else:
-        import pyarrow.csv as pcsv
+            pq.write_table(table, tmp)
+        else:
+            import pyarrow.csv as pcsv
 
-        pcsv.write_csv(table, path)
+            pcsv.write_csv(table, tmp)
 
 
 def _samples(result, direction: str, value=None):
@@ -402,7 +436,8 @@ def draw_png(result, path: Path) -> None:
             ax.set_title(f"{d}: steady (blue), oscillating (yellow), stick-slip (red)", fontsize=8)
             ax.legend(fontsize=7, loc="lower right")
     fig.tight_layout()
-    fig.savefig(path)
+    with whole(path) as tmp:
+        fig.savefig(tmp)
     plt.close(fig)
 
 
@@ -418,13 +453,23 @@ def _edges(centres):
 
 def write_recording(result, path: Path) -> None:
     """A Rerun recording: Fig. 8 samples as 2-D points, the critical speed, per-speed measures as columns."""
+    import rerun as rr
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    rec = rr.RecordingStream("stickslip-sweep")
+    with whole(path) as tmp:
+        rec.save(tmp)
+        _log_diagram(rec, result)
+        rec.flush()
+        rec.disconnect()
+
+
+def _log_diagram(rec, result) -> None:
+    """The diagram's entities into the open recording ``rec``."""
     import numpy as np
     import rerun as rr
 
     spec = result.spec
-    path.parent.mkdir(parents=True, exist_ok=True)
-    rec = rr.RecordingStream("stickslip-sweep")
-    rec.save(path)
     rec.send_property("sweep", rr.AnyValues(direction=spec.direction, param=spec.param_key or ""))
     for d in spec.directions:
         for value in spec.values:
@@ -447,8 +492,6 @@ def write_recording(result, path: Path) -> None:
             x_lo = min((p.x_min for p in result.points if math.isfinite(p.x_min)), default=-0.1)
             x_hi = max((p.x_max for p in result.points if math.isfinite(p.x_max)), default=0.1)
             rec.log(f"critical/{tag}", rr.LineStrips2D([[[v_c, x_lo], [v_c, x_hi]]]), static=True)
-    rec.flush()
-    rec.disconnect()
 
 
 # --- the hook for `stickslip reproduce` ----------------------------------------------

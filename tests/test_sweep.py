@@ -256,3 +256,16 @@ def test_floquet_multipliers_of_the_stick_slip_cycle() -> None:
     assert 1.0 / f.period == pytest.approx(3.09, abs=0.03)  # the stick-slip frequency
     assert f.residual < 5e-2  # Newton stalls at ~1e-2: see model/floquet.py
     assert f.stable and 0.9 < f.max_modulus < 1.0
+
+
+def test_an_output_is_written_whole_or_not_at_all(tmp_path) -> None:
+    from app.sweep import whole
+
+    target = tmp_path / "t.csv"
+    with pytest.raises(KeyboardInterrupt), whole(target) as tmp:  # SIGTERM halfway through the write
+        tmp.write_text("half")
+        raise KeyboardInterrupt
+    assert list(tmp_path.iterdir()) == []
+    with whole(target) as tmp:
+        tmp.write_text("all")
+    assert target.read_text() == "all" and list(tmp_path.iterdir()) == [target]
