@@ -4,6 +4,10 @@
 `Params`; `advance` runs one compiled chunk of RK4 steps. `simulate` is the loop
 that the CLI, the recorder and the tests use; the live scene drives a
 `Simulator` from its own thread. Nothing here imports a viewer.
+
+The time step is owned here too: `step_limit` is the largest dt a run allows
+(RK4 on the stiffest linear mode, the sticking contact), and `diagnose_blowup`
+says why a run diverged (physics, or the step), for the message of `BlowUp`.
 """
 
 from __future__ import annotations
