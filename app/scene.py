@@ -35,7 +35,7 @@ BACKGROUND_RGB = ((46, 52, 64), (118, 126, 140))
 PEAK_DECAY = 0.99
 #: The colour scale is this share of that peak: W is coloured most of the cycle, saturating at its peaks.
 SCALE_SHARE = 0.6
-CALIPER_OPACITY = 0.35
+CALIPER_OPACITY = 0.45
 BACKING_SHADE = 0.7
 PADS = ("upper", "lower")
 _SUFFIX = ("u", "l")

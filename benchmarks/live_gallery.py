@@ -4,7 +4,9 @@ Run:  .venv/bin/python benchmarks/live_gallery.py [--only NAME ...] [--out docs/
 
 Each view starts its own `stickslip live` (tests/browser.served), waits until the
 simulation has reached the time where the behaviour is established, closes viser's
-notifications and takes one screenshot:
+notifications and takes `SHOTS` screenshots about half a second apart; it keeps the one
+that shows the most (a stuck pad's orange first, then the disc's W colours), as a person
+glancing at the screen a few times would remember it:
 
 * live-v1-stick-slip.png  v = 1: stick-slip (Fig. 5's regime), pads turn stick/slip
 * live-v2-steady.png      v = 2: steady sliding above the critical speed
@@ -23,7 +25,18 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from tests.browser import browser_page, dismiss_toasts, served, wait_for_scene  # noqa: E402
+import numpy as np  # noqa: E402
+
+from tests.browser import (  # noqa: E402
+    browser_page,
+    canvas_box,
+    colour_masks,
+    dismiss_toasts,
+    served,
+    wait_for_scene,
+)
+
+SHOTS = 10
 
 READ_FIELD = """(label) => {
   const l = [...document.querySelectorAll('label')].find(e => e.textContent.trim() === label);
@@ -85,9 +98,31 @@ def shoot(name: str, args: tuple[str, ...], t_shot: float, units: str | None, ou
         dismiss_toasts(page)
         page.mouse.move(1, 1)  # no hover highlight
         time.sleep(1.0)
+        x0, y0, x1, y1 = canvas_box(page)
+        best: tuple[float, bytes, str] | None = None
+        for _ in range(SHOTS):
+            png = page.screenshot()
+            rgb = _pixels(png)[y0:y1, x0:x1]
+            m = colour_masks(rgb)
+            c = rgb.astype(float)
+            tint = float(np.abs(c[..., 0] - c[..., 2])[m["disc"]].mean()) if m["disc"].any() else 0.0
+            score = 1000.0 * float(m["stick"].mean() > 1e-3) + tint
+            note = f"stuck pad {m['stick'].mean():.4f}, disc tint {tint:.1f}"
+            if best is None or score > best[0]:
+                best = (score, png, note)
+            time.sleep(0.4)
+        assert best is not None
         path = (out / f"live-{name}.png").resolve()
-        page.screenshot(path=str(path))
-        print(f"{name}: t = {t_now:.2f} (dimensionless), wrote {path}")
+        path.write_bytes(best[1])
+        print(f"{name}: t = {t_now:.2f} (dimensionless), {best[2]}, wrote {path}")
+
+
+def _pixels(png: bytes) -> np.ndarray:
+    import io
+
+    from matplotlib import image
+
+    return (image.imread(io.BytesIO(png), format="png")[:, :, :3] * 255).astype(np.uint8)
 
 
 def main() -> None:
