@@ -318,7 +318,7 @@ def cmd_check(args: argparse.Namespace) -> int:
         "window": (
             f"t in [{s.t_start:.6g}, {s.t_end:.6g}] (the run after its first {100 * args.transient:.0f} %)"
             if s
-            else "no samples"
+            else None
         ),
         "samples": len(t),
         "torn": rec.torn,
@@ -373,9 +373,12 @@ def _check_text(path: Path, out: dict) -> str:
     if status != "ok":
         head += f"  [{str(status).upper()} at t = {out['t_stop']:.6g}]"
     lines = [head]
-    if status != "ok" and out.get("message"):
+    if status not in ("ok", "cut-off") and out.get("message"):
         lines.append(f"  {out['message']}")
-    lines.append(f"  {out['window']}, {out['samples']:,} samples" if out["samples"] else "  no samples")
+    if out["stick_fraction"] is None:
+        lines.append(f"  {out['samples']} samples: too few to judge")
+    else:
+        lines.append(f"  {out['window']}, {out['samples']:,} samples")
     if out["stick_fraction"] is not None:
         dom = out["dominant_hz"]
         phys = out["dominant_hz_physical"]

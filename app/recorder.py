@@ -30,6 +30,10 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
+# Rerun's file writer logs a write failure as several lines of its own; the logger reports it in
+# one line (RecordingWriteError). Read by rerun_bindings when first imported; a user's RUST_LOG wins.
+os.environ.setdefault("RUST_LOG", "warn,re_log_encoding::rrd=off,re_sdk::recording_stream=off")
+
 import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
@@ -338,7 +342,7 @@ class RerunLogger:
         if self._error is not None or self.rec is None:
             return
         try:
-            need = self._bytes_per_row * len(batch.rows) * 1.5 + RESERVE_BYTES
+            need = self._batch_bytes(batch) * 1.2 + RESERVE_BYTES
             free = _free_bytes(self.path)
             if free is not None and free < need:
                 raise RecordingWriteError(
@@ -370,6 +374,16 @@ class RerunLogger:
         else:
             self._rows_total += len(batch.rows)
             self._bytes_per_row = (size - self._size0) / self._rows_total
+
+    def _batch_bytes(self, batch: _Batch) -> float:
+        """Bytes a batch will take on disk: measured on the batches so far, else an upper estimate."""
+        n = len(batch.rows)
+        if self._bytes_per_row > 0:
+            return self._bytes_per_row * n
+        span = float(batch.rows[-1, CH["t"]] - batch.rows[0, CH["t"]])
+        frames = span * self.frame_rate + 1
+        verts = len(self.scene.disc.vertices) + len(SCENE_PADS) * len(self.scene.pad.vertices)
+        return n * (len(ENTITIES) + 2) * 16 + frames * verts * 12
 
     def _reason(self) -> str:
         """Why writing to the file fails, as far as the file system tells."""
@@ -412,6 +426,13 @@ class RerunLogger:
         if self.rec is None:
             return
         self.close(result.status, result.message, result.t_end, result.steps, result.wall_s)
+
+    def close_quietly(self) -> None:
+        """Close after the run was stopped by a write error (already reported): raises nothing."""
+        try:
+            self.close("cut-off", "stopped by a write error", self.t_written)
+        except RecordingWriteError:
+            pass
 
     def close(self, status: str, message: str, t_end: float, steps: int = 0, wall_s: float = 0.0) -> None:
         """Close the recording with a result record (also after a failure: then status is cut-off)."""

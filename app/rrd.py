@@ -22,6 +22,7 @@ from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import BinaryIO
 
 import numpy as np
 import pyarrow as pa
@@ -134,17 +135,33 @@ def _consistent_file(path: Path, framing: Framing) -> Iterator[Path]:
     fd, tmp = tempfile.mkstemp(suffix=".rrd", prefix="stickslip-check-")
     try:
         with open(path, "rb") as src, os.fdopen(fd, "wb") as dst:
-            left = framing.consistent
-            while left > 0:
-                done = os.copy_file_range(src.fileno(), dst.fileno(), left)
-                if done == 0:
-                    break
-                left -= done
+            _copy_prefix(src, dst, framing.consistent)
         yield Path(tmp)
     except OSError as exc:
         raise RecordingError(f"{path}: cut off mid-message, and no room for a trimmed copy ({exc})") from None
     finally:
         Path(tmp).unlink(missing_ok=True)
+
+
+def _copy_prefix(src: BinaryIO, dst: BinaryIO, n: int) -> None:
+    """Copy the first n bytes (in the kernel where it can, else in 8 MB blocks)."""
+    left = n
+    try:
+        while left > 0:
+            done = os.copy_file_range(src.fileno(), dst.fileno(), left)
+            if done == 0:
+                return
+            left -= done
+        return
+    except OSError:  # across file systems on older kernels (EXDEV), or not supported
+        src.seek(n - left)
+        dst.seek(n - left)
+    while left > 0:
+        block = src.read(min(left, 8 << 20))
+        if not block:
+            return
+        dst.write(block)
+        left -= len(block)
 
 
 def read(
