@@ -195,23 +195,25 @@ class Plot:
         x_span: tuple[float, float] = (-1.0, 0.0),
     ) -> None:
         self.server, self.y_name, self.x_label, self.fixed_y = server, y_label, x_label, fixed_y
+        self.title = title
         self.frame: YFrame | None = None
         n = len(series)
-        # the x data always spans x_span (the chart keeps the x range it was made with: viser's
-        # client re-applies the old relative x bounds when the x data range moves)
+        # a fixed x range (x_span): viser's client would otherwise carry the old relative x bounds
+        # into a chart that was made again (a new y frame), and show an empty window
         self.x_span = x_span
         self.handle = server.gui.add_uplot(
             (np.array(x_span, dtype=float), *(np.zeros(2) for _ in range(n - 1))),
             series,
             title=title,
             height=height,
-            scales={"x": uplot.Scale(time=False, auto=True), "y": uplot.Scale(auto=fixed_y is None)},
+            scales=self._scales(fixed_y or (-1.0, 1.0)),
             axes=self._axes(y_label),
             legend=uplot.Legend(show=True, live=False),
             cursor=uplot.Cursor(show=False),
         )
-        if fixed_y is not None:
-            self.handle.scales = {"x": uplot.Scale(time=False, auto=True), "y": uplot.Scale(range=fixed_y)}
+
+    def _scales(self, y_range: tuple[float, float]) -> dict[str, uplot.Scale]:
+        return {"x": uplot.Scale(time=False, range=self.x_span), "y": uplot.Scale(range=y_range)}
 
     def _axes(self, y_label: str) -> tuple[uplot.Axis, uplot.Axis]:
         return (
@@ -223,7 +225,9 @@ class Plot:
         """New axis names and x span (the units changed): the chart is made again."""
         if (x_label, y_label, x_span) != (self.x_label, self.y_name, self.x_span):
             self.x_label, self.y_name, self.x_span, self.frame = x_label, y_label, x_span, None
-            self.handle.axes = self._axes(y_label)
+            with self.server.atomic():
+                self.handle.axes = self._axes(y_label)
+                self.handle.scales = self._scales(self.fixed_y or (-1.0, 1.0))
 
     def draw(self, x: np.ndarray, ys: list[np.ndarray]) -> None:
         """Show ys against x (display units); frames the y axis unless it is fixed."""
@@ -233,11 +237,12 @@ class Plot:
             if self.frame is None or not self.frame.holds(lo, hi):
                 self.frame = y_frame(lo, hi)
                 with self.server.atomic():  # one client update
-                    self.handle.axes = self._axes(self.frame.label(self.y_name))
-                    self.handle.scales = {
-                        "x": uplot.Scale(time=False, auto=True),
-                        "y": uplot.Scale(range=(self.frame.lo, self.frame.hi)),
-                    }
+                    # the y axis keeps its name; the title says how the ticks are shifted and scaled
+                    # (a vertical axis label has no room for it)
+                    sym = self.y_name.split(" ", 1)[0]
+                    shown = self.frame.label(sym)
+                    self.handle.title = self.title if shown == sym else f"{self.title}:  axis = {shown}"
+                    self.handle.scales = self._scales((self.frame.lo, self.frame.hi))
             ys = [self.frame.apply(y) for y in ys]
         self.handle.data = (np.asarray(x, dtype=float), *(np.asarray(y, dtype=float) for y in ys))
 
@@ -523,7 +528,7 @@ class Readouts:
                     handle.cursor = uplot.Cursor(show=False)
                     # a fixed y range: the NaN gaps (markers, lost modes) would spoil uPlot's own
                     handle.scales = {
-                        "x": uplot.Scale(time=False, auto=True),
+                        "x": uplot.Scale(time=False, range=(float(xs[0]), float(xs[-1]))),
                         "y": uplot.Scale(range=(span[0] - pad, span[1] + pad)),
                     }
                     handle.data = (xs, *ys)

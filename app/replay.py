@@ -199,7 +199,7 @@ class Player:
 
     def sync_gui(self) -> None:
         """Move the time slider with the clock (without seeking)."""
-        if self._slider is not None and self.playing:
+        if self._slider is not None and self._slider.value != self.t_now:  # type: ignore[attr-defined]
             self._syncing = True
             try:
                 self._slider.value = self.t_now  # type: ignore[attr-defined]
