@@ -161,6 +161,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     logger = RerunLogger(
         args.out, frame_rate=frame_rate, exaggeration=exaggeration, properties={"command": " ".join(sys.argv)}
     )
+    _SIGNALLED.clear()  # a second run in the same process starts unsignalled
     previous = signal.signal(signal.SIGTERM, _terminate)
     wall0 = time.perf_counter()
     try:
