@@ -10,7 +10,7 @@ glancing at the screen a few times would remember it:
 
 * live-v1-stick-slip.png  v = 1: stick-slip (Fig. 5's regime), pads turn stick/slip
 * live-v2-steady.png      v = 2: steady sliding above the critical speed
-* live-braking.png        braking from v = 1.6 with a-bar = -0.02, through the critical speed
+* live-braking.png        braking from v = 1.6 with a-bar = -0.01, below the critical speed (1.24)
 * live-physical-units.png v = 1 with the page's units toggle set to "physical" (skipped, with a
                           message, while the page has no such toggle)
 """
@@ -26,6 +26,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 import numpy as np  # noqa: E402
+from playwright.sync_api import Error as PlaywrightError  # noqa: E402
 
 from tests.browser import (  # noqa: E402
     browser_page,
@@ -53,7 +54,7 @@ READ_FIELD = """(label) => {
 VIEWS: dict[str, tuple[tuple[str, ...], float, str | None]] = {
     "v1-stick-slip": (("--rate", "1"), 12.0, None),
     "v2-steady": (("--set", "v=2", "--rate", "1"), 12.0, None),
-    "braking": (("--set", "v=1.6", "--set", "decel=-0.02", "--rate", "2"), 27.0, None),
+    "braking": (("--set", "v=1.6", "--set", "decel=-0.01", "--rate", "1"), 55.0, None),
     "physical-units": (("--rate", "1"), 12.0, "physical"),
 }
 UNITS_LABEL = "units"
@@ -101,7 +102,11 @@ def shoot(name: str, args: tuple[str, ...], t_shot: float, units: str | None, ou
         x0, y0, x1, y1 = canvas_box(page)
         best: tuple[float, bytes, str] | None = None
         for _ in range(SHOTS):
-            png = page.screenshot()
+            try:
+                png = page.screenshot(timeout=60_000)
+            except PlaywrightError as exc:  # software WebGL under load: skip this frame
+                print(f"{name}: a screenshot failed ({str(exc).splitlines()[0]})")
+                continue
             rgb = _pixels(png)[y0:y1, x0:x1]
             m = colour_masks(rgb)
             c = rgb.astype(float)
@@ -111,7 +116,8 @@ def shoot(name: str, args: tuple[str, ...], t_shot: float, units: str | None, ou
             if best is None or score > best[0]:
                 best = (score, png, note)
             time.sleep(0.4)
-        assert best is not None
+        if best is None:
+            raise SystemExit(f"{name}: no screenshot")
         path = (out / f"live-{name}.png").resolve()
         path.write_bytes(best[1])
         print(f"{name}: t = {t_now:.2f} (dimensionless), {best[2]}, wrote {path}")
