@@ -61,7 +61,8 @@ def test_pads_grip_the_disc_from_both_sides(scene: geo.Scene) -> None:
     r = scene.disc.radius
     assert up[:, 0].mean() == pytest.approx(r, abs=1e-6)  # over the ring, at world angle 0
     moved = geo.pad_vertices(scene, 0, 0.02, scene.y_static[0], 0.0, 0.0, 2000.0)
-    assert np.allclose(moved[:, 1] - up[:, 1], 0.02 * scene.length, atol=1e-6)  # x slides it along
+    # x slides it along the disc's direction of motion, which is -y at the contact (app/geometry.py)
+    assert np.allclose(moved[:, 1] - up[:, 1], -0.02 * scene.length, atol=1e-6)
     mesh = trimesh.Trimesh(up, scene.pad.faces, process=False)
     assert mesh.is_watertight and mesh.volume == pytest.approx(0.1 * 0.05 * 0.01, rel=1e-6)
 
