@@ -39,13 +39,13 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from app import geometry as geo
+from app.rrd import TIMELINE
 from app.version import code_version
 from model.analysis import spectrum
 from model.integrate import CH
 from model.simulate import Chunk, Result, Simulator
 from model.stability import pad_frequencies_hz
 
-TIMELINE = "t"
 APP_ID = "stickslip"
 PADS = (("upper", "u"), ("lower", "l"))
 

@@ -28,7 +28,8 @@ import numpy as np
 import pyarrow as pa
 from rerun.chunk import RrdReader
 
-from app.recorder import TIMELINE
+#: The recording's one timeline: the paper's dimensionless time, stored as a duration.
+TIMELINE = "t"
 
 STREAM_HEADER = 12  # b"RRF2", 4 bytes of version, 4 bytes of options
 MESSAGE_HEADER = struct.Struct("<QQ")  # kind, payload length
@@ -143,6 +144,17 @@ def _consistent_file(path: Path, framing: Framing) -> Iterator[Path]:
         Path(tmp).unlink(missing_ok=True)
 
 
+def _chunks(reader: RrdReader, framing: Framing) -> object:
+    """The file's chunks: through its footer's manifest when it has one (only the chunks a filter
+    keeps are loaded), else by reading the file from the start."""
+    if framing.ended:
+        try:
+            return reader.store().stream()
+        except (ValueError, RuntimeError):  # a footer Rerun cannot use: read it from the start
+            pass
+    return reader.stream()
+
+
 def _copy_prefix(src: BinaryIO, dst: BinaryIO, n: int) -> None:
     """Copy the first n bytes (in the kernel where it can, else in 8 MB blocks)."""
     left = n
@@ -197,7 +209,7 @@ def read(
                 warnings.simplefilter("ignore")
                 reader = RrdReader(source)
                 rec.n_blueprints = len(reader.blueprints())
-                stream = reader.stream()
+                stream = _chunks(reader, framing)
                 if wanted is not None:
                     stream = stream.filter(content=wanted)
             for ch in stream:
