@@ -283,6 +283,11 @@ class RerunLogger:
             self._worker = threading.Thread(target=self._drain, name="rerun-logger", daemon=True)
             self._worker.start()
 
+    @property
+    def error(self) -> BaseException | None:
+        """The write failure that stopped the recording (None while all is well)."""
+        return self._error
+
     def chunk(self, chunk: Chunk) -> None:
         """Take a chunk of rows; write them once enough rows or wall time have gathered.
 

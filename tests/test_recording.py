@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import itertools
 import json
 import os
@@ -189,3 +190,107 @@ def test_fd_model_records_the_whole_deflection(tmp_path: Path) -> None:
     assert len(strips) >= 30  # 10 frames per time unit
     assert {len(s[0]) for s in strips} == {50}  # p = 50 nodes, (x, W) each
     assert rrd.read(out).properties["params"]["model"] == "fd"
+
+
+# --- coalescing (issue 10) ------------------------------------------------------------
+def test_tiny_chunks_are_written_like_a_run(tmp_path: Path) -> None:
+    """The live loop hands the logger 2 rows at a time: the file must match `run`'s, not grow 30x."""
+    p = Params({"v": 1.0})
+    big, tiny = tmp_path / "big.rrd", tmp_path / "tiny.rrd"
+    simulate(p, t_end=20.0, sample_every=50, observers=(RerunLogger(big),))
+    simulate(p, t_end=20.0, sample_every=50, chunk_steps=100, observers=(RerunLogger(tiny),))
+    rb, rt = rrd.read(big), rrd.read(tiny)
+    for entity, _, _ in ENTITIES:
+        assert np.array_equal(rb.series(entity)[1], rt.series(entity)[1]), entity
+    n_big, n_tiny = rrd.scan(big).messages, rrd.scan(tiny).messages
+    assert n_tiny <= 3 * n_big, (n_big, n_tiny)  # one message per call would be ~2000 x 33
+    assert tiny.stat().st_size < 1.5 * big.stat().st_size
+    assert rrd_verify(tiny).returncode == 0
+
+
+def test_rows_of_a_paused_session_reach_the_disk(tmp_path: Path) -> None:
+    """Rows wait at most flush_s of wall time, even when no further chunk comes (a paused live view)."""
+    from model.simulate import make_simulator
+
+    out = tmp_path / "paused.rrd"
+    sim = make_simulator(Params({"v": 1.0}), sample_every=50)
+    logger = RerunLogger(out, flush_s=0.3)
+    logger.start(sim)
+    logger.chunk(sim.advance(1000))  # 20 rows, far fewer than a batch
+    time.sleep(1.5)
+    t, _ = rrd.read(out).series("pads/upper/x")  # read while the file is still open
+    assert t[-1] == pytest.approx(0.1)
+    logger.close("ok", "test", sim.t)
+    assert rrd.read(out).complete
+
+
+# --- output paths (issue 11.2, 11.3) -----------------------------------------------------
+def _refused(capsys: pytest.CaptureFixture, argv: list[str], fragment: str) -> None:
+    from app import cli
+
+    assert cli.main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1, err
+    assert fragment in err[0] and str(argv[-1]) in err[0], err[0]
+
+
+def test_bad_output_paths_are_one_line_before_the_run(tmp_path: Path, capsys) -> None:
+    as_dir = tmp_path / "dir.rrd"
+    as_dir.mkdir()
+    a_file = tmp_path / "file"
+    a_file.write_text("x")
+    run = ["run", "--t-end", "1", "--out"]
+    _refused(capsys, [*run, str(tmp_path)], "is a directory")
+    _refused(capsys, [*run, str(as_dir)], "is a directory")
+    _refused(capsys, [*run, str(tmp_path / "run.txt")], "must end in .rrd")
+    _refused(capsys, [*run, str(a_file / "x.rrd")], "is not a directory")
+    _refused(capsys, [*run, "/proc/no/such/x.rrd"], "cannot be created")
+    _refused(capsys, ["reproduce", "--quick", "--out", str(a_file)], "is a file, not a folder")
+    assert not (tmp_path / "run.txt").exists()
+
+
+def test_permission_denied_is_one_line(tmp_path: Path, capsys) -> None:
+    locked = tmp_path / "locked"
+    locked.mkdir()
+    if subprocess.run(["chattr", "+i", str(locked)], capture_output=True).returncode != 0:
+        pytest.skip("chattr +i is not permitted here")
+    try:  # immutable: even root is refused (EPERM)
+        _refused(capsys, ["run", "--t-end", "1", "--out", str(locked / "x.rrd")], "permission denied")
+        _refused(capsys, ["reproduce", "--quick", "--out", str(locked / "sub")], "permission denied")
+    finally:
+        subprocess.run(["chattr", "-i", str(locked)], check=True)
+
+
+@contextlib.contextmanager
+def _mounted(target: Path, *args: str):
+    target.mkdir(exist_ok=True)
+    r = subprocess.run(["mount", *args, str(target)], capture_output=True, text=True)
+    if r.returncode != 0:
+        pytest.skip(f"mounting is not permitted here ({r.stderr.strip()})")
+    try:
+        yield target
+    finally:
+        subprocess.run(["umount", "-l", str(target)], check=False)
+
+
+def test_read_only_file_system_is_one_line(tmp_path: Path, capsys) -> None:
+    src = tmp_path / "src"
+    src.mkdir()
+    with _mounted(tmp_path / "ro", "--bind", "-o", "ro", str(src)) as ro:
+        _refused(capsys, ["run", "--t-end", "1", "--out", str(ro / "x.rrd")], "read-only file system")
+
+
+def test_a_full_disk_stops_the_run_and_leaves_a_readable_file(tmp_path: Path) -> None:
+    """Issue 11.3: a 16 MB tmpfs fills mid-run: one line, exit 2, and check reads the part written."""
+    with _mounted(tmp_path / "small", "-t", "tmpfs", "-o", "size=16M", "tmpfs") as small:
+        out = small / "full.rrd"
+        r = stickslip("run", "--v", "1", "--t-end", "2000", "--out", str(out))
+        assert r.returncode == 2, r.stderr
+        lines = r.stderr.strip().splitlines()
+        assert len(lines) == 1 and "no space left" in lines[0] and str(out) in lines[0], r.stderr
+        c = stickslip("check", str(out), "--json")
+        assert c.returncode == 0, c.stderr
+        info = json.loads(c.stdout)
+        assert info["status"] == "cut-off" and info["complete"] is False
+        assert 20.0 < info["t_stop"] < 2000.0 and info["samples"] > 1000
+        assert stickslip("check", str(out), "--expect", "stick-slip").returncode == 1
