@@ -484,23 +484,23 @@ class LiveSim:
         self._message = f"recording saved: {logger.path}"
 
 
-def verdict_text(snap: Snapshot) -> str:
-    """A readable line of the linear-stability verdict at the current speed."""
-    re = snap.verdict.get("max_real")
-    vc = snap.verdict.get("critical_speed")
-    v = snap["v"]
-    crit = f"critical speed {vc:.3f}" if vc is not None else "no critical speed in [0.2, 2]"
-    if re is None:
-        return f"v = {v:.3f}: disc at rest, no sliding equilibrium; {crit}"
-    state = "UNSTABLE (stick-slip expected)" if re > 0 else "stable (oscillations decay)"
-    return f"v = {v:.3f}: largest real part {re:+.3f}, equilibrium {state}; {crit}"
-
-
 def regime_text(snap: Snapshot) -> str:
+    """stick-slip, sliding (oscillating) or steady sliding, from the snapshot's window."""
+    if snap.phase != "running":
+        return snap.phase  # starting (kernels loading) or failed: no regime to tell yet
     if snap.stick_fraction > 1e-3:
         return "stick-slip"
     x = snap.history[:, CH["x_u"]]
     return "sliding (oscillating)" if len(x) and np.ptp(x) > 2e-5 else "steady sliding"
 
 
-__all__ = ["Command", "LiveSim", "Snapshot", "regime_text", "verdict_text"]
+__all__ = [
+    "RATE_RANGE",
+    "Command",
+    "LiveSim",
+    "RecordingFailed",
+    "RowRing",
+    "Snapshot",
+    "check_rate",
+    "regime_text",
+]
