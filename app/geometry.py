@@ -234,26 +234,34 @@ def pad_pose(
     w_under: np.ndarray | float,
     disc_exaggeration: float,
     pad_exaggeration: float | None = None,
+    *,
+    w_drawn: np.ndarray | float | None = None,
+    slope_drawn: np.ndarray | float = 0.0,
 ) -> tuple[np.ndarray, np.ndarray]:
     """(pivot (n, 3), tilt (n,)) of pad 0 (upper) or 1 (lower): the centre of its friction face.
 
-    The face rests on the drawn disc face (W under it × disc exaggeration) at the
-    static y; it moves off it by the change of the contact's compression
-    y − y_static − W (× pad exaggeration), along the tangent by x·L (true scale, in
-    the disc's direction of motion, `SURFACE_Y`), and tilts by φ about the radial
-    axis through the pivot (at `TILT_SHARE` of the pad exaggeration).
+    The face rests on the drawn disc face at the static y: lifted by W under it
+    (× disc exaggeration); ``w_drawn`` and ``slope_drawn`` (dW/ds, s along the tangent)
+    give the drawn disc's W where the pad is drawn (x moves it off the model's contact
+    point σ, so an exaggerated disc is higher or lower there), default ``w_under`` and
+    flat. It moves off the face by the change of the contact's compression
+    y − y_static − W (× pad exaggeration), along the tangent by x·L (true scale, in the
+    disc's direction of motion, `SURFACE_Y`), and tilts with the drawn face and by φ
+    about the radial axis through the pivot (at `TILT_SHARE` of the pad exaggeration).
     """
     if pad_exaggeration is None:  # one factor given: keep the defaults' ratio
         pad_exaggeration = disc_exaggeration * PAD_EXAGGERATION / DISC_EXAGGERATION
     pad_ex = pad_exaggeration
     x, y, phi, w_under = (np.atleast_1d(np.asarray(a, dtype=np.float64)) for a in (x, y, phi, w_under))
+    w_face = w_under if w_drawn is None else np.atleast_1d(np.asarray(w_drawn, dtype=np.float64))
     side = 1.0 - 2.0 * pad
     pivot = np.empty((len(x), 3))
     pivot[:, 0] = scene.disc.radius
     pivot[:, 1] = SURFACE_Y * x * scene.length
     own = y - scene.y_static[pad] - w_under
-    pivot[:, 2] = side * scene.disc.thickness / 2 + scene.h * (w_under * disc_exaggeration + own * pad_ex)
-    return pivot, phi * pad_ex * TILT_SHARE * side
+    pivot[:, 2] = side * scene.disc.thickness / 2 + scene.h * (w_face * disc_exaggeration + own * pad_ex)
+    face_tilt = np.arctan(np.asarray(slope_drawn, dtype=np.float64) * scene.h * disc_exaggeration)
+    return pivot, phi * pad_ex * TILT_SHARE * side + face_tilt
 
 
 def pad_vertices(

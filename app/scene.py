@@ -38,6 +38,7 @@ SCALE_SHARE = 0.6
 CALIPER_OPACITY = 0.45
 BACKING_SHADE = 0.7
 PADS = ("upper", "lower")
+_PAD_ORIGIN = (np.zeros((2, 3)), np.zeros(2))  # pivots and tilts that make force_arrows pad-local
 _SUFFIX = ("u", "l")
 
 
@@ -172,12 +173,19 @@ class SceneView:
                 )
             )
         self._stuck = [False, False]
-        pts, colours = geo.force_arrows(
-            b, np.zeros((2, 3)), np.zeros(2), np.zeros(2), np.zeros(2), np.ones(2)
-        )
-        self.arrows = scene.add_arrows(
-            "/forces", pts, colours, shaft_radius=0.0022, head_radius=0.0055, head_length=0.012
-        )
+        # the force arrows are children of their pad's frame (pad coordinates), so that they move with it
+        pts, colours = geo.force_arrows(b, *_PAD_ORIGIN, np.zeros(2), np.zeros(2), np.ones(2))
+        self.arrows = [
+            scene.add_arrows(
+                f"/pads/{name}/forces",
+                pts[2 * i : 2 * i + 2],
+                colours[2 * i : 2 * i + 2],
+                shaft_radius=0.0022,
+                head_radius=0.0055,
+                head_length=0.012,
+            )
+            for i, name in enumerate(PADS)
+        ]
         self.trails = scene.add_line_segments(
             "/trails",
             np.zeros((1, 2, 3)),
@@ -206,21 +214,25 @@ class SceneView:
         the rows it was given.
         """
         b, g = self.brake, self.geom
-        theta = b.sector_theta
         if w_field is not None and x_nodes is not None:
-            w = geo.field_deflection(theta, x_nodes, w_field, g.length)
+
+            def w_at(theta: np.ndarray) -> np.ndarray:
+                return geo.field_deflection(theta, x_nodes, w_field, g.length)
         else:
-            w = geo.mode_deflection(theta, row[CH["M"]])
+
+            def w_at(theta: np.ndarray) -> np.ndarray:
+                return geo.mode_deflection(theta, row[CH["M"]])
+
+        w = w_at(b.sector_theta)
         self._peak = max(float(np.abs(w).max()), self._peak * PEAK_DECAY)
         w_scale = geo.nice_scale(SCALE_SHARE * self._peak)
         pos, wxyz = geo.sector_poses(b, w, self.disc_exaggeration)
         colours = geo.diverging_rgb(w, w_scale)
         angle = float(geo.disc_angle(row[CH["sigma"]], g.length))
-        pivots, tilts = self._pad_poses(row)
-        arrows, _ = geo.force_arrows(
+        pivots, tilts = self._pad_poses(row, w_at, angle)
+        arrows, _ = geo.force_arrows(  # in each pad's own frame
             b,
-            pivots,
-            tilts,
+            *_PAD_ORIGIN,
             row[[CH[f"P_{s}"] for s in _SUFFIX]],
             row[[CH[f"F_{s}"] for s in _SUFFIX]],
             row[[CH[f"s_{s}"] for s in _SUFFIX]],
@@ -240,26 +252,36 @@ class SceneView:
                     self.linings[i].color = rgb
                     self.backings[i].color = _shade(rgb)
                     self._stuck[i] = stuck[i]
-            self.arrows.points = arrows.astype(np.float32)
+            for i in range(2):
+                self.arrows[i].points = arrows[2 * i : 2 * i + 2].astype(np.float32)
             if len(seg):
                 self.trails.points = seg.astype(np.float32)
                 self.trails.colors = seg_rgb
             self.label.text = label
             self._update_legend(w_scale)
 
-    def _pad_poses(self, row: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Both pads' friction-face pivots (2, 3) and tilts (2,) for a trace row."""
+    def _pad_poses(
+        self, row: np.ndarray, w_at: Callable[[np.ndarray], np.ndarray], angle: float
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Both pads' friction-face pivots (2, 3) and tilts (2,), riding on the drawn disc face."""
+        g = self.geom
         pivots, tilts = np.empty((2, 3)), np.empty(2)
+        d = 1e-3  # rad, for the drawn face's slope
         for i, s in enumerate(_SUFFIX):
+            x = row[CH[f"x_{s}"]]
+            theta = math.atan2(geo.SURFACE_Y * x * g.length, g.disc.radius) - angle  # material angle there
+            w3 = w_at(np.array([theta - d, theta, theta + d]))
             p, t = geo.pad_pose(
-                self.geom,
+                g,
                 i,
-                row[CH[f"x_{s}"]],
+                x,
                 row[CH[f"y_{s}"]],
                 row[CH[f"phi_{s}"]],
                 row[CH["w"]],
                 self.disc_exaggeration,
                 self.pad_exaggeration,
+                w_drawn=w3[1],
+                slope_drawn=(w3[2] - w3[0]) / (2 * d * g.disc.radius),
             )
             pivots[i], tilts[i] = p[0], t[0]
         return pivots, tilts

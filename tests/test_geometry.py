@@ -67,6 +67,19 @@ def test_pads_touch_the_disc_faces_at_static_y(brake: geo.Brake) -> None:
         assert own[0, 2] - pivot[0, 2] == pytest.approx(w * s.h * 600.0)
 
 
+def test_a_pad_drawn_off_the_contact_point_rides_on_the_drawn_face(brake: geo.Brake) -> None:
+    """x moves the drawn pad off σ, where an exaggerated disc is higher or lower: it follows the face."""
+    s = brake.scene
+    w_drawn, slope = 1.5e-4, 2e-4  # W and dW/ds of the drawn disc where the pad is drawn
+    for pad in (0, 1):
+        flat, t0 = geo.pad_pose(s, pad, 0.05, s.y_static[pad], 0.0, 0.0, 3000.0, 600.0)
+        on, t1 = geo.pad_pose(
+            s, pad, 0.05, s.y_static[pad], 0.0, 0.0, 3000.0, 600.0, w_drawn=w_drawn, slope_drawn=slope
+        )
+        assert on[0, 2] - flat[0, 2] == pytest.approx(w_drawn * s.h * 3000.0)  # both faces lift with W
+        assert t1[0] - t0[0] == pytest.approx(math.atan(slope * s.h * 3000.0))  # and tilt with it
+
+
 def test_recorder_box_pads_grip_the_disc_and_move_with_its_surface(brake: geo.Brake) -> None:
     s = brake.scene
     h = s.disc.thickness
