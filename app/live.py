@@ -422,7 +422,7 @@ class LiveSim:
         """Linear stability at the current speed (re-solved when v moves by 0.01 or params change)."""
         v = self.sim.speed()[0]
         key = (
-            round(v, 2),
+            round(v, 2) if v > 0.0 else -1.0,  # at rest is its own case (no sliding equilibrium)
             tuple(
                 sorted((k, val) for k, val in self.params.values.items() if k not in ("v", "decel", "t_end"))
             ),
@@ -488,6 +488,8 @@ def regime_text(snap: Snapshot) -> str:
     """stick-slip, sliding (oscillating) or steady sliding, from the snapshot's window."""
     if snap.phase != "running":
         return snap.phase  # starting (kernels loading) or failed: no regime to tell yet
+    if snap["v"] <= 0.0:
+        return "disc at rest" + (", pads stuck" if snap.stick_fraction > 0.99 else "")
     if snap.stick_fraction > 1e-3:
         return "stick-slip"
     x = snap.history[:, CH["x_u"]]

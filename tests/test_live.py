@@ -158,6 +158,10 @@ def test_brake_decelerates_from_the_current_speed(live: LiveSim) -> None:
     live.post("brake", -0.5)
     wait_for(lambda: live.snapshot()["v"] < 0.9)
     wait_for(lambda: live.snapshot()["v"] == 0.0)
+    from app.live import regime_text
+
+    wait_for(lambda: live.snapshot().verdict.get("max_real", 0.0) is None)  # no sliding equilibrium
+    assert regime_text(live.snapshot()).startswith("disc at rest")
 
 
 def test_record_start_stop_writes_a_valid_file(live: LiveSim, tmp_path) -> None:
