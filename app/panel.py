@@ -29,6 +29,7 @@ from model import stability
 from model.analysis import spectrum
 from model.integrate import CH
 from model.params import Params
+from model.reduced import PAD_SUFFIX
 from model.units import SYSTEMS, Units
 
 if TYPE_CHECKING:
@@ -48,7 +49,8 @@ SPECTRUM_FLOOR_DB = -80.0
 #: Campbell grid: speeds from CAMPBELL_V_LO to max(CAMPBELL_V_HI, 1.25 v), this many points.
 CAMPBELL_V_LO, CAMPBELL_V_HI, CAMPBELL_POINTS = 0.2, 2.5, 60
 LISTEN_SECONDS = 2.0
-#: Pads: upper solid blue, lower dashed orange (told apart by colour and by dash).
+#: Pads (model.reduced.PAD_SUFFIX order): upper solid blue, lower dashed orange (told apart by
+#: colour and by dash).
 PAD_STYLE = (
     ("upper pad", "#1f77b4", ()),
     ("lower pad", "#e8710a", (7.0, 5.0)),
@@ -373,7 +375,7 @@ class Readouts:
             with gui.add_folder("Listen", order=order + 0.5, expand_by_default=True):
                 self.listen_button = gui.add_button(
                     f"Listen (last {LISTEN_SECONDS:g} s)",
-                    hint="plays the pads' motion x1(t) as sound, in physical time",
+                    hint="the run's sound (app/sound.py), in physical time",
                 )
                 self.audio = gui.add_html("")
             self.listen_button.on_click(lambda _: self._want_listen())
@@ -448,9 +450,9 @@ class Readouts:
         self.plot_x.relabel(tl, d.x_label, span)
         self.plot_vr.relabel(tl, "v_r" + (" (m/s)" if d.physical else ""), span)
         self.plot_mu.relabel(tl, "mu", span)
-        self.plot_x.draw(t, [d.x(h[:, CH["x_u"]]), d.x(h[:, CH["x_l"]])])
-        self.plot_vr.draw(t, [d.speed(h[:, CH["vr_u"]]), d.speed(h[:, CH["vr_l"]])])
-        self.plot_mu.draw(t, [h[:, CH["mu_u"]], h[:, CH["mu_l"]]])
+        self.plot_x.draw(t, [d.x(h[:, CH[f"x_{s}"]]) for s in PAD_SUFFIX])
+        self.plot_vr.draw(t, [d.speed(h[:, CH[f"vr_{s}"]]) for s in PAD_SUFFIX])
+        self.plot_mu.draw(t, [h[:, CH[f"mu_{s}"]] for s in PAD_SUFFIX])
         f, db = spectrum_db(rows_for(SPECTRUM_WINDOW))
         self.plot_f.relabel(f"f ({d.f_unit})", "dB re peak", (0.0, float(d.freq(SPECTRUM_MAX))))
         self.plot_f.draw(d.freq(f), [db])
