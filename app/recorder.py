@@ -89,9 +89,9 @@ FRAME_RATE = 10.0
 SPECTRUM_INTERVAL = 10.0
 SPECTRUM_WINDOW = 10.0
 SPECTRUM_MAX_HZ = 10.0  # the pads' frequencies are 1.3-3.1 Hz
-#: Coalescing: write a batch once it holds this many scalar rows (20 time units at the
+#: Coalescing: write a batch once it holds this many scalar rows (82 time units at the
 #: default sample rate) or once its first row has waited this many wall seconds.
-FLUSH_ROWS = 4096
+FLUSH_ROWS = 16384
 FLUSH_S = 2.0
 #: Free space kept for the end-of-run record and the footer; below it the run stops cleanly.
 RESERVE_BYTES = 512 * 1024

@@ -281,10 +281,10 @@ def test_read_only_file_system_is_one_line(tmp_path: Path, capsys) -> None:
 
 
 def test_a_full_disk_stops_the_run_and_leaves_a_readable_file(tmp_path: Path) -> None:
-    """Issue 11.3: a 16 MB tmpfs fills mid-run: one line, exit 2, and check reads the part written."""
-    with _mounted(tmp_path / "small", "-t", "tmpfs", "-o", "size=16M", "tmpfs") as small:
+    """Issue 11.3: a 48 MB tmpfs fills mid-run: one line, exit 2, and check reads the part written."""
+    with _mounted(tmp_path / "small", "-t", "tmpfs", "-o", "size=48M", "tmpfs") as small:
         out = small / "full.rrd"
-        r = stickslip("run", "--v", "1", "--t-end", "2000", "--out", str(out))
+        r = stickslip("run", "--v", "1", "--t-end", "5000", "--out", str(out))
         assert r.returncode == 2, r.stderr
         lines = r.stderr.strip().splitlines()
         assert len(lines) == 1 and "no space left" in lines[0] and str(out) in lines[0], r.stderr
@@ -292,5 +292,5 @@ def test_a_full_disk_stops_the_run_and_leaves_a_readable_file(tmp_path: Path) ->
         assert c.returncode == 0, c.stderr
         info = json.loads(c.stdout)
         assert info["status"] == "cut-off" and info["complete"] is False
-        assert 20.0 < info["t_stop"] < 2000.0 and info["samples"] > 1000
+        assert 20.0 < info["t_stop"] < 5000.0 and info["samples"] > 1000
         assert stickslip("check", str(out), "--expect", "stick-slip").returncode == 1
