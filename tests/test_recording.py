@@ -294,3 +294,26 @@ def test_a_full_disk_stops_the_run_and_leaves_a_readable_file(tmp_path: Path) ->
         assert info["status"] == "cut-off" and info["complete"] is False
         assert 20.0 < info["t_stop"] < 5000.0 and info["samples"] > 1000
         assert stickslip("check", str(out), "--expect", "stick-slip").returncode == 1
+
+
+def test_live_session_records_like_a_run(tmp_path: Path) -> None:
+    """Issue 10: the real live loop (tiny chunks every ~10 ms) writes ~0.2 MB per time unit, not ~5-7."""
+    from app.live import LiveSim
+
+    out = tmp_path / "live.rrd"
+    sim = LiveSim(Params({"v": 1.0}), rate=40.0, record=out)
+    sim.start()
+    deadline = time.time() + 90
+    while time.time() < deadline and sim.snapshot().t < 60.0 and not sim.failed:
+        time.sleep(0.2)
+    sim.stop()
+    assert not sim.failed, sim.error
+    rec = rrd.read(out)
+    assert rec.complete
+    t, _ = rec.series("pads/upper/x")
+    assert t[-1] >= 40.0
+    assert np.all(np.diff(t) > 0)
+    static = 0.3e6  # blueprint, mesh topology, properties
+    mb_per_unit = (out.stat().st_size - static) / 1e6 / t[-1]
+    assert mb_per_unit < 0.3, mb_per_unit
+    assert rrd.scan(out).messages < 40 * 34, rrd.scan(out).messages  # ~34 per batch of 2 s or 82 units
