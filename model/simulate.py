@@ -155,36 +155,37 @@ def diagnose_blowup(
     mode (or the tanh law's stuck mode) is the step; otherwise the last stretch, from ``state0``
     at step ``steps0`` of the time grid anchored at ``t0``, runs again with dt/2.
     """
-    from model.stability import analyse
+    from model.stability import analyse, pad_frequencies_hz
 
     v, _, _ = disc_motion(t_fail, par)
     dt = params.dt
+    ev, vec = np.zeros(0, dtype=complex), np.zeros((N_STATE, 0))
     if v > 0.0:
         try:
-            eq = analyse(params, v)
-            ev, vec = np.linalg.eig(eq.jacobian)
+            ev, vec = np.linalg.eig(analyse(params, v).jacobian)
         except RuntimeError:  # no relative equilibrium at this speed
-            ev, vec = np.zeros(0, dtype=complex), np.zeros((N_STATE, 0))
-        real = np.nonzero((np.abs(ev.imag) <= 1e-9 * np.abs(ev)) & (ev.real > 0.0))[0]
-        if real.size:
-            k = real[np.argmax(ev[real].real)]
-            name = STATE_NAMES[int(np.argmax(np.abs(vec[:N_DOF, k])))]
-            what = "the disc's static divergence" if name == "M" else f"a static divergence, mostly in {name}"
-            onset = divergence_speed(params, v)
-            above = f"; real eigenvalues appear above v ~ {onset:.3f}" if onset is not None else ""
-            return (
-                f"the divergence is physical, not numerical: the linearisation at v={v:.4g} has a real "
-                f"eigenvalue +{ev[k].real:.4g} ({what}{above}); a smaller dt will not remove it"
-            )
-        lam = float(np.max(np.abs(ev))) if ev.size else 0.0
-        if params.friction == "tanh":
-            lam = max(lam, stuck_rate(params))
-        if lam * dt > RK4_LIMIT:
-            return (
-                f"the step is too large: |lambda| dt = {lam * dt:.3g} is beyond RK4's stability limit "
-                f"{RK4_LIMIT} for the stiffest mode at v={v:.4g} (|lambda| = {lam:.4g}); use dt <= "
-                f"{RK4_LIMIT / lam:.3g}"
-            )
+            pass
+    real = np.nonzero((np.abs(ev.imag) <= 1e-9 * np.abs(ev)) & (ev.real > 0.0))[0]
+    if real.size:
+        k = real[np.argmax(ev[real].real)]
+        name = STATE_NAMES[int(np.argmax(np.abs(vec[:N_DOF, k])))]
+        what = "the disc's static divergence" if name == "M" else f"a static divergence, mostly in {name}"
+        onset = divergence_speed(params, v)
+        above = f"; real eigenvalues appear above v ~ {onset:.3f}" if onset is not None else ""
+        return (
+            f"the divergence is physical, not numerical: the linearisation at v={v:.4g} has a real "
+            f"eigenvalue +{ev[k].real:.4g} ({what}{above}); a smaller dt will not remove it"
+        )
+    # the stiffest mode: the linearisation's, or (v = 0: no sliding equilibrium) the pads' own
+    lam = float(np.max(np.abs(ev))) if ev.size else 2.0 * np.pi * max(pad_frequencies_hz(params).values())
+    if params.friction == "tanh":
+        lam = max(lam, stuck_rate(params))
+    if lam * dt > RK4_LIMIT:
+        return (
+            f"the step is too large: |lambda| dt = {lam * dt:.3g} is beyond RK4's stability limit "
+            f"{RK4_LIMIT} for the stiffest mode at v={v:.4g} (|lambda| = {lam:.4g}); use dt <= "
+            f"{RK4_LIMIT / lam:.3g}"
+        )
     half = dt / 2.0
     n = 2 * (round((t_fail - (t0 + steps0 * dt)) / dt) + 1)
     state = np.array(state0, dtype=float)

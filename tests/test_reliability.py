@@ -177,6 +177,28 @@ def test_a_numerical_blowup_names_the_step_limit_and_the_named_dt_works() -> Non
     assert simulate(Params({**stiff, "dt": dt_ok}), t_end=10.0, keep_trace=False).ok
 
 
+def test_a_blowup_at_rest_is_held_to_the_pads_own_modes() -> None:
+    """v = 0 has no sliding equilibrium: the pads' natural frequencies bound the step instead."""
+    r = simulate(Params({"v": 0.0, "k_en": 3e12, "dt": 1e-3}), t_end=10.0)
+    assert r.status == "blowup" and "beyond RK4's stability limit 2.78" in r.message and "v=0" in r.message
+
+
+def test_the_half_step_rerun_reports_what_it_saw() -> None:
+    """The last resort of `diagnose_blowup`: re-run the stretch with dt/2 and say whether it stayed finite."""
+    from model.reduced import IX, pack
+    from model.simulate import diagnose_blowup, initial_state
+
+    p = Params({"v": 1.0})  # no real eigenvalue, |lambda| dt far inside RK4's limit: only the re-run is left
+    par = pack(p)
+    calm = diagnose_blowup(p, par, initial_state(p), 0.0, 0, 1.0)
+    assert "dt=5e-05 stays finite" in calm and "use dt <= 5e-05" in calm
+    wild = initial_state(p)
+    wild[IX] = 5e7  # beyond any motion the model allows: its velocity leaves the finite range at any dt
+    assert "dt=5e-05 diverges too: the step size is not the cause" in diagnose_blowup(
+        p, par, wild, 0.0, 0, 1.0
+    )
+
+
 def test_the_end_time_is_reported_truthfully() -> None:
     r = simulate(Params(), t_end=0.00021)  # not a whole number of steps: says where it stopped
     assert r.ok and r.steps == 2 and "reached t=0.0002 after 2 steps" in r.message
