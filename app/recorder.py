@@ -307,13 +307,16 @@ class RerunLogger:
                 or time.monotonic() - self._pending_since >= self.flush_s
             )
             batch = self._take_pending() if due else None
+            if batch is not None and self._worker is not None:
+                # enqueued under the lock, so batches reach the worker in time order; put() blocks
+                # while the worker is 4 batches behind (memory stays bounded), and the worker's
+                # get() needs no lock
+                self._queue.put(batch)
+                return
         if batch is not None:
-            if self._worker is None:
-                self._write_batch(batch)
-                if self._error is not None:
-                    raise self._error
-            else:
-                self._queue.put(batch)  # blocks while the worker is 4 batches behind: memory stays bounded
+            self._write_batch(batch)
+            if self._error is not None:
+                raise self._error
 
     def _take_pending(self) -> _Batch | None:
         """The pending rows as one batch (call with the lock held)."""
@@ -333,9 +336,9 @@ class RerunLogger:
             try:
                 batch = self._queue.get(timeout=self.flush_s / 2)
             except queue.Empty:
-                with self._lock:
+                with self._lock:  # rows that waited too long, if no earlier batch is still queued
                     stale = time.monotonic() - self._pending_since >= self.flush_s
-                    batch = self._take_pending() if stale else None
+                    batch = self._take_pending() if stale and self._queue.empty() else None
                 if batch is None:
                     continue
             if batch is None:
