@@ -74,6 +74,8 @@ REFUSED = [
     (["sweep", "--v", "1:2:3", "--executor", "prange", "--workers", "5"], "--workers 5 sizes a local Dask"),
     (["sweep", "--v", "1:2:3", "--workers", "100000"], "--workers 100000: must be in [1,"),
     (["sweep", "--v", "1:2:3", "--set", "dt=5e-3"], "dt=0.005 is above the limit"),
+    (["sweep", "--v", "1:2:3", "--table", "t.txt"], "--table t.txt: the file must end in .csv or .parquet"),
+    (["sweep", "--v", "1:2:3", "--png", "/proc/no/f.png"], "--png /proc/no/f.png: parent /proc/no"),
     (["live", "--port", "70000"], "--port 70000: must be an integer in [0, 65535]"),
     (["live", "--port", "-1"], "--port -1: must be an integer in [0, 65535]"),
     (["live", "--port", "99999999999999999999"], "--port 99999999999999999999"),
