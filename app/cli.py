@@ -208,7 +208,11 @@ def cmd_eig(args: argparse.Namespace) -> int:
         if z.imag >= 0:
             hz = abs(z.imag) / (2 * math.pi)
             print(f"  {z.real: .4f} {'+' if z.imag >= 0 else '-'} {abs(z.imag):.4f}i   ({hz:.3f} Hz)")
-    verdict = "UNSTABLE" if eq.eigenvalues[0].real > 0 else "stable"
+    top = eq.eigenvalues[0]
+    verdict = "UNSTABLE" if top.real > 0 else "stable"
+    if top.real > 0:
+        real = abs(top.imag) <= 1e-9 * abs(top)
+        verdict += " (a real eigenvalue: static divergence)" if real else " (a complex pair: flutter)"
     print(f"largest real part {eq.eigenvalues[0].real:+.4f}: equilibrium {verdict}")
     print("critical speed: " + (f"{v_c:.4f}" if v_c is not None else "none in [0.2, 2]"))
     print("pad natural frequencies: " + ", ".join(f"Omega_{k} = {f:.3f} Hz" for k, f in freqs.items()))

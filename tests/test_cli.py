@@ -35,6 +35,8 @@ def test_eig_json() -> None:
 def test_eig_table_and_a_bad_speed() -> None:
     r = run("eig", "--v", "2")
     assert r.returncode == 0 and "critical speed" in r.stdout and "stable" in r.stdout
+    assert "UNSTABLE (a complex pair: flutter)" in run("eig", "--v", "1").stdout
+    assert "UNSTABLE (a real eigenvalue: static divergence)" in run("eig", "--v", "3").stdout
     bad = run("eig", "--v", "-1")
     assert bad.returncode == 2 and "v must be in" in bad.stderr
 
