@@ -3,7 +3,7 @@
 Run:  .venv/bin/python benchmarks/bench_check.py [--gb 1.0] [--dir /tmp] [--keep FILE.rrd]
 
 Generates a recording of about ``--gb`` GB with `stickslip run --sample-every 1`
-(every RK4 step logged: about 6.4 MB per time unit) into ``--dir``, then times
+(every RK4 step logged: about 6.3 MB per time unit) into ``--dir``, then times
 `stickslip check --json` on it and on a copy cut off mid-message (the torn-tail
 path, which reads a trimmed temporary copy), with the peak RSS of each check
 process (from wait4). For scale it also times reading the file's bytes once
@@ -23,7 +23,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent
-MB_PER_UNIT = 6.4  # at --sample-every 1 with the default frame rate (measured)
+MB_PER_UNIT = 6.2  # at --sample-every 1 with the default frame rate (measured 6.3; a little low, so >= --gb)
 
 
 def timed(cmd: list[str]) -> tuple[float, float, int]:
