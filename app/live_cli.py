@@ -229,18 +229,18 @@ def _linger(server) -> None:
     time.sleep(FAIL_LINGER_S)
 
 
-def _clip(sim, seconds: float) -> bytes:
-    """The Listen clip: app.sound.clip_wav over the longest history the simulation keeps."""
+def _clip(source, seconds: float, params: Params | None = None) -> bytes:
+    """The Listen clip: app.sound.clip_wav over the longest history ``source`` keeps (the live
+    simulation, or a replay's rows up to its clock), at most ``seconds`` of physical time."""
     from app.live import LONG_HISTORY_TIME
     from app.sound import clip_wav
     from model.units import Units
 
-    snap = sim.snapshot()
-    units = Units.of(snap.params)
-    rows = sim.recent(min(LONG_HISTORY_TIME, seconds * units.sqrt_eta0))
+    params = source.snapshot().params if params is None else params
+    rows = source.recent(min(LONG_HISTORY_TIME, seconds * Units.of(params).sqrt_eta0))
     if len(rows) < 64:
         raise ValueError("not enough of the run yet: play it for a moment first")
-    return clip_wav(rows, snap.params, seconds=seconds)
+    return clip_wav(rows, params, seconds=seconds)
 
 
 def _live_controls(server, sim, view) -> Callable[[object], None]:
@@ -345,7 +345,7 @@ def _serve_replay(args, player, server) -> int:
 
     configure_layout(server)
     view = SceneView(server, player.params)
-    readouts = Readouts(server, player.params, order=1.0)
+    readouts = Readouts(server, player.params, listen=lambda s: _clip(player, s, player.params), order=1.0)
     player.controls(server, view)
     server.on_client_connect(lambda _client: player.start_clock())  # the clock starts with a viewer
     stop = threading.Event()

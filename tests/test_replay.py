@@ -174,3 +174,18 @@ def test_replay_exits_143_on_sigterm(recording) -> None:
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 143, err
+
+
+def test_replay_listen_plays_the_rows_up_to_the_clock(recording) -> None:
+    import io
+    import wave
+
+    from app.live_cli import _clip
+
+    path, _ = recording
+    player = Player.load(path)
+    player.seek(2.0)
+    rows = player.recent(100.0)
+    assert rows[-1, CH["t"]] == pytest.approx(2.0, abs=0.01) and rows[0, CH["t"]] == 0.0  # nothing later
+    with wave.open(io.BytesIO(_clip(player, 0.5, player.params))) as w:
+        assert abs(w.getnframes() / w.getframerate() - 0.5) < 0.01
