@@ -156,12 +156,9 @@ class LiveSim:
         self.compile_s: float | None = None  # the warm-up's seconds (not counted as sim speed)
         self.error: str | None = None
         self._phase, self._phase_since = "starting", time.perf_counter()
-        self.cached = warmup.kernels_cached(params)
-        self._message = (
-            "loading the numba kernels (about 1 s)"
-            if self.cached
-            else f"compiling kernels (first start only, about {warmup.expected_compile_s(params):.0f} s)"
-        )
+        notice = warmup.compile_notice(params)
+        self.cached = notice is None
+        self._message = notice or "loading the numba kernels (about 1 s)"
         self._snapshot = self._placeholder()
 
     # --- public API (any thread) ---------------------------------------------

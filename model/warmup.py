@@ -9,7 +9,9 @@ questions a front end needs to tell the user what is happening:
 * `expected_compile_s(params)`: about how long the compile of the missing kernels takes on
   the project's 2-core machine (`EXPECTED_COMPILE_S[model]` from an empty cache), so a
   message can say "compiling kernels (first start only, about N s)";
-* `warm_up(params)`: compile (or load) them now; returns the seconds it took.
+* `warm_up(params)`: compile (or load) them now; returns the seconds it took;
+* `compile_notice(params)`: the line to show meanwhile (None when cached), the same in
+  `stickslip live`'s page and terminal.
 
 Compile time is start-up cost, not simulation speed: front ends time the run after `warm_up`.
 """
@@ -68,6 +70,14 @@ def expected_compile_s(params: Params) -> float:
     return missing if missing > 0 else LOAD_S
 
 
+def compile_notice(params: Params) -> str | None:
+    """The line a front end shows while `warm_up(params)` compiles, or None when the kernels
+    are cached: "compiling kernels (first start only, about N s)"."""
+    if kernels_cached(params):
+        return None
+    return f"compiling kernels (first start only, about {expected_compile_s(params):.0f} s)"
+
+
 def warm_up(params: Params) -> float:
     """Compile (or load from the cache) the kernels ``params`` needs; return the seconds taken.
 
@@ -107,6 +117,7 @@ __all__ = [
     "EXPECTED_COMPILE_S",
     "KERNELS",
     "LOAD_S",
+    "compile_notice",
     "expected_compile_s",
     "kernels_cached",
     "measure_compile_s",
