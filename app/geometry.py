@@ -33,9 +33,10 @@ from model.params import Params
 
 #: Default exaggerations (drawing only). W at v = 1 peaks at ~4 µm (M ≈ 2.3e-4 h): ×3000 lifts the
 #: disc by ~1 cm. The pads' own normal motion relative to the disc face (y − y_static − W) is
-#: ±4e-4 h (±6 µm) and their tilt φ 0.6-1.7e-4 rad: ×600 draws ±4 mm and 1-3°.
+#: ±4e-4 h (±6 µm, nearly in phase with x) and their tilt φ 0.6-1.7e-4 rad: ×200 draws ±1.3 mm
+#: and 0.7-1.9°, visible without showing a contact that opens or a pad sunk into the disc.
 DISC_EXAGGERATION = 3000.0
-PAD_EXAGGERATION = 600.0
+PAD_EXAGGERATION = 200.0
 EXAGGERATION = DISC_EXAGGERATION  # the single factor of the recorder (and of older callers)
 #: The disc's surface at the contact moves along −y (it turns clockwise seen from +z).
 SURFACE_Y = -1.0
@@ -221,8 +222,8 @@ def disc_angle(sigma: np.ndarray | float, length: float) -> np.ndarray | float:
     return -2.0 * math.pi * np.asarray(sigma) / length
 
 
-#: φ is drawn at this fraction of the pad exaggeration, so that the tilted pads stay clear of the disc.
-TILT_SHARE = 0.5
+#: φ is drawn at this share of the pad exaggeration (a pad tilted by 2° dips 1.7 mm into the disc at its end).
+TILT_SHARE = 1.0
 
 
 def pad_pose(

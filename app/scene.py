@@ -25,8 +25,9 @@ from model.params import Params
 
 FRAME_HZ = 30.0
 PLOT_HZ = 5.0
-#: The GUI layout the scene is framed for (app/panel.py's `configure_theme` should use these):
-#: a fixed side panel never covers the canvas, so zooming cannot push the pads behind it.
+#: The GUI layout the scene is framed for: docked side panels (app/panel.py `configure_layout`:
+#: controls right, plots left) never cover the canvas, so zooming cannot push the pads behind them.
+#: viser 1.1.1 deprecates configure_theme(control_layout=...) for main_panel.dock_right().
 CONTROL_LAYOUT = "fixed"
 CONTROL_WIDTH = "medium"
 #: The background: a vertical gradient (top, bottom) behind a ground grid.
@@ -86,7 +87,8 @@ class SceneView:
     """The disc turning and bending, and both pads with their forces, for one parameter set.
 
     ``disc_exaggeration`` scales W, ``pad_exaggeration`` the pads' own normal motion and
-    tilt (x is drawn at true scale); ``exaggeration`` sets both (the older single factor).
+    tilt (x is drawn at true scale); ``exaggeration`` (the older single factor) sets both,
+    keeping the defaults' ratio.
     """
 
     def __init__(self, server: viser.ViserServer, params: Params) -> None:
@@ -117,7 +119,9 @@ class SceneView:
 
     @exaggeration.setter
     def exaggeration(self, value: float) -> None:
-        self.disc_exaggeration = self.pad_exaggeration = float(value)
+        """One factor for both: the disc's, and the pads' at the defaults' ratio (as `pad_vertices`)."""
+        self.disc_exaggeration = float(value)
+        self.pad_exaggeration = float(value) * geo.PAD_EXAGGERATION / geo.DISC_EXAGGERATION
 
     def rebuild(self, params: Params) -> None:
         """(Re)build every mesh for ``params``; handles with the same names replace the old ones."""
