@@ -95,8 +95,12 @@ FLUSH_ROWS = 16384
 FLUSH_S = 2.0
 #: Free space kept for the end-of-run record and the footer; below it the run stops cleanly.
 RESERVE_BYTES = 512 * 1024
-#: How long a flush may wait for the file writer before the recording counts as failed.
-FLUSH_TIMEOUT_S = 30.0
+#: A write failure with less than this free is reported as a full disk.
+FULL_BYTES = 1 << 20
+#: How long a flush may wait for the file writer before the recording counts as failed
+#: (polled every FLUSH_POLL_S; a full disk fails at the first poll).
+FLUSH_TIMEOUT_S = 60.0
+FLUSH_POLL_S = 2.0
 
 
 class RecordingWriteError(RuntimeError):
@@ -358,12 +362,12 @@ class RerunLogger:
                     f"about {need / 1e6:.1f} MB needed); stopped at t = {self.t_written:.6g}"
                 )
             self._write(batch)
-            self.rec.flush(timeout_sec=FLUSH_TIMEOUT_S)
+            self._flush()
         except RecordingWriteError as exc:
             self._error = exc
             return
         except RuntimeError:  # the file writer failed (the Rust side says only that it stopped)
-            self._failed = True
+            self._writer_failed()
             self._error = RecordingWriteError(
                 f"recording {self.path}: {self._reason()}; stopped at t = {self.t_written:.6g}"
             )
@@ -383,6 +387,34 @@ class RerunLogger:
             self._rows_total += len(batch.rows)
             self._bytes_per_row = (size - self._size0) / self._rows_total
 
+    def _writer_failed(self) -> None:
+        """Rerun's file writer failed: never wait on it again.
+
+        Disconnecting a failed writer (or Rerun's own flush at interpreter exit) was seen to block
+        for good after a "flush timed out": the recording is left open, and Rerun's exit hook is
+        removed (every recording this app makes is flushed and closed explicitly by `close`).
+        """
+        self._failed = True
+        rr.unregister_shutdown()
+
+    def _flush(self) -> None:
+        """Wait until Rerun's file writer has written everything; raise RuntimeError if it failed.
+
+        A slow disk may take long: the wait goes on (up to FLUSH_TIMEOUT_S) while there is space;
+        a writer that stopped, or a wait with the disk full, fails at once.
+        """
+        waited = 0.0
+        while True:
+            try:
+                self.rec.flush(timeout_sec=FLUSH_POLL_S)  # type: ignore[union-attr]
+                return
+            except RuntimeError as exc:
+                waited += FLUSH_POLL_S
+                free = _free_bytes(self.path)
+                full = free is not None and free < FULL_BYTES
+                if "timed out" not in str(exc) or full or waited >= FLUSH_TIMEOUT_S:
+                    raise
+
     def _batch_bytes(self, batch: _Batch) -> float:
         """Bytes a batch will take on disk: measured on the batches so far, else an upper estimate."""
         n = len(batch.rows)
@@ -398,7 +430,7 @@ class RerunLogger:
         from app.paths import os_reason
 
         free = _free_bytes(self.path)
-        if free is not None and free < RESERVE_BYTES:
+        if free is not None and free < FULL_BYTES:
             return "no space left on the device"
         try:
             with open(self.path, "ab"):
@@ -474,7 +506,7 @@ class RerunLogger:
                 rec.flush(timeout_sec=FLUSH_TIMEOUT_S)
                 rec.disconnect()
             except RuntimeError:
-                self._failed = True  # never disconnect a failed writer: Rerun can hang on it
+                self._writer_failed()
                 if error is None:
                     error = RecordingWriteError(f"recording {self.path}: {self._reason()}")
         if error is not None:

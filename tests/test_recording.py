@@ -317,3 +317,34 @@ def test_live_session_records_like_a_run(tmp_path: Path) -> None:
     mb_per_unit = (out.stat().st_size - static) / 1e6 / t[-1]
     assert mb_per_unit < 0.3, mb_per_unit
     assert rrd.scan(out).messages < 40 * 34, rrd.scan(out).messages  # ~34 per batch of 2 s or 82 units
+
+
+FILL_UP = """
+import sys
+import app.recorder as recorder
+from app.recorder import RecordingWriteError, RerunLogger
+from model.params import Params
+from model.simulate import simulate
+
+recorder.RESERVE_BYTES = -(10**15)  # no space check: Rerun's own file writer meets the full disk
+logger = RerunLogger(sys.argv[1])
+try:
+    simulate(Params({"v": 1.0}), t_end=2000.0, keep_trace=False, observers=(logger,))
+except RecordingWriteError as exc:
+    logger.close_quietly()
+    print(exc)
+    sys.exit(2)
+"""
+
+
+def test_a_failing_file_writer_stops_the_run_in_one_line(tmp_path: Path) -> None:
+    """When Rerun's writer itself hits the full disk: one line, no hang, and the file reads as cut off."""
+    with _mounted(tmp_path / "tiny", "-t", "tmpfs", "-o", "size=3M", "tmpfs") as tiny:
+        out = tiny / "full.rrd"
+        cmd = [sys.executable, "-c", FILL_UP, str(out)]
+        r = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, env=ENV, timeout=180)
+        assert r.returncode == 2, r.stderr
+        assert "no space left" in r.stdout and str(out) in r.stdout
+        assert r.stderr.strip() == "", r.stderr  # Rerun's own multi-line error log is silenced
+        info = json.loads(stickslip("check", str(out), "--json").stdout)
+        assert info["status"] == "cut-off" and info["complete"] is False and info["samples"] > 100
