@@ -443,8 +443,8 @@ class Readouts:
             return
         h = h[:: max(1, len(h) // PLOT_POINTS)]
         t = h[:, CH["t"]] - h[-1, CH["t"]]  # time before now: the x range stays [-5, 0]
-        if t[0] > -HISTORY_TIME:  # a young run: hold the first sample back to the window's start
-            h, t = np.concatenate([h[:1], h]), np.concatenate([[-HISTORY_TIME], t])
+        if t[0] > -HISTORY_TIME:  # a young run: a gap (NaN, not drawn) back to the window's start
+            h, t = np.concatenate([np.full((1, h.shape[1]), np.nan), h]), np.concatenate([[-HISTORY_TIME], t])
         t = d.time(t)
         tl, span = _t_label(d), (-float(d.time(HISTORY_TIME)), 0.0)
         self.plot_x.relabel(tl, d.x_label, span)

@@ -17,7 +17,7 @@ from app.replay import Player, recorded_params, recorded_rows
 from model.integrate import CH
 from model.params import Params
 from model.simulate import simulate
-from tests.browser import browser_page, require_browser, served, wait_for_scene
+from tests.browser import browser_page, require_browser, save_screenshot, served, wait_for_scene
 
 BIN = Path(sys.executable).parent
 ROOT = Path(__file__).resolve().parents[1]
@@ -189,3 +189,24 @@ def test_replay_listen_plays_the_rows_up_to_the_clock(recording) -> None:
     assert rows[-1, CH["t"]] == pytest.approx(2.0, abs=0.01) and rows[0, CH["t"]] == 0.0  # nothing later
     with wave.open(io.BytesIO(_clip(player, 0.5, player.params))) as w:
         assert abs(w.getnframes() / w.getframerate() - 0.5) < 0.01
+
+
+@pytest.mark.slow
+def test_replay_page_has_the_live_readouts_and_starts_its_clock_with_the_viewer(recording) -> None:
+    """The replay page shows the live page's readouts and charts; its clock starts when the
+    browser connects (a late viewer still sees the run from its start)."""
+    from tests.test_browser_panel import CANVAS_BOXES, field, wait_until
+
+    require_browser()
+    path, _ = recording
+    with served("replay", str(path), "--speed", "0.2") as url:
+        time.sleep(15)  # the server waits for a viewer: a clock from its start would show t >= 3
+        with browser_page(1600, 1000) as page:
+            page.goto(url)
+            page.wait_for_selector("canvas", timeout=60_000)
+            wait_until(lambda: field(page, "sim time t") is not None, 30, "the readouts")
+            t_first = float(field(page, "sim time t"))
+            assert t_first < 3.5, t_first  # counted from the connection, not from the server's start
+            wait_until(lambda: len(page.evaluate(CANVAS_BOXES)) >= 4, 30, "x, v_r, mu and the spectrum")
+            assert "regime" in page.inner_text("body") and "critical speed" in page.inner_text("body")
+            save_screenshot(page, "replay_panel")
