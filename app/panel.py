@@ -16,6 +16,7 @@ import html
 import math
 import os
 import threading
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
@@ -606,9 +607,10 @@ def banner_html(snap: Snapshot) -> str:
             f"border-radius:4px;font-weight:600'>error: {html.escape(snap.error)}</div>"
         )
     if getattr(snap, "phase", "running") == "starting":
+        elapsed = time.perf_counter() - snap.phase_since if snap.phase_since else 0.0
         return (
             "<div id='stickslip-compiling' style='background:#fff4d6;color:#6b4e00;padding:6px;"
-            f"border-radius:4px'>{html.escape(snap.message)}</div>"
+            f"border-radius:4px'>{html.escape(snap.message)}: {elapsed:.0f} s so far</div>"
         )
     if snap.message:
         return f"<div style='color:#333;font-size:0.85em'>{html.escape(snap.message)}</div>"
