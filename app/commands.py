@@ -139,6 +139,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     from model.analysis import summarize
     from model.simulate import simulate
     from model.units import Units
+    from model.warmup import compile_notice, warm_up
 
     params = params_from_args(
         args, v=args.v, decel=args.decel, t_end=args.t_end, model=args.model, friction=args.friction
@@ -158,6 +159,10 @@ def cmd_run(args: argparse.Namespace) -> int:
             f"--wav {wav}: t_end={params.t_end:g} gives too few samples to sound: t_end must be >= "
             f"3 * sample_every * dt = {3 * args.sample_every * params.dt:g}"
         )
+    notice = compile_notice(params)
+    if notice is not None:  # a fresh clone or an edited model: say why the first run waits
+        print(f"stickslip run: {notice}", file=sys.stderr, flush=True)
+    compile_s = warm_up(params)  # compile (or load) here, so that wall_s and steps/s time the run alone
     logger = RerunLogger(
         args.out, frame_rate=frame_rate, exaggeration=exaggeration, properties={"command": " ".join(sys.argv)}
     )
@@ -183,11 +188,14 @@ def cmd_run(args: argparse.Namespace) -> int:
         "v0": params.v,
         "decel": params.decel,
         "wall_s": wall,
+        "compile_s": compile_s,
         "steps": result.steps,
         "steps_per_s": result.steps / wall,
         "recording": str(args.out),
         "recording_mb": size / 1e6,
     }
+    if result.status == "blowup":  # the statistics of a diverged run describe no regime
+        summary["regime"] = "blowup"
     units = Units.of(params)
     summary.update(
         duration=result.t_end,
@@ -241,7 +249,8 @@ def _run_text(s: dict) -> str:
             f"  amplitude     {s['amplitude']:.4g} = {s['amplitude_mm']:.4g} mm "
             f"(half peak-to-peak of x1 = X1/L; x1 in [{s['x1_min']:.4g}, {s['x1_max']:.4g}])",
             f"  wall time     {s['wall_s']:.2f} s, {s['steps']:,} RK4 steps, "
-            f"{s['steps_per_s'] / 1e6:.2f} M steps/s (logging included)",
+            f"{s['steps_per_s'] / 1e6:.2f} M steps/s (logging included; kernels compiled or "
+            f"loaded in {s['compile_s']:.1f} s before, not counted)",
             f"  recording     {s['recording']} ({s['recording_mb']:.1f} MB)",
             *([_wav_text(s["wav"])] if s.get("wav") else []),
         ]
