@@ -58,7 +58,9 @@ def run_live(rate: float, seconds: float, record: Path | None, browser: bool) ->
         while proc.poll() is None:
             now = time.monotonic() - t0
             with contextlib.suppress(OSError):
-                samples.append((now, rss_mb(proc.pid)))
+                rss = rss_mb(proc.pid)
+                if rss == rss:  # not NaN (the process may have just exited)
+                    samples.append((now, rss))
             time.sleep(1.0)
     out = proc.communicate(timeout=60)[0]
     m = re.search(r"t = ([\d.]+), frames = (\d+) in ([\d.]+) s", out)
