@@ -16,8 +16,15 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 from types import FrameType
+from typing import TYPE_CHECKING
 
 from model.params import SPECS
+
+if TYPE_CHECKING:  # heavy modules, imported by the subcommands that need them
+    import numpy as np
+
+    from app.rrd import Recording
+    from model.units import Units
 
 EXIT_EXPECT = 1
 
@@ -352,11 +359,11 @@ def cmd_check(args: argparse.Namespace) -> int:
     return _check_expect(args, out)
 
 
-def _check_series(rec: object) -> tuple:
+def _check_series(rec: Recording) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """t, x1 and stick1 of a recording, on their common samples (empty where the file has none)."""
     import numpy as np
 
-    series = [rec.scalars.get(e) for e in ("pads/upper/x", "pads/upper/stick")]  # type: ignore[attr-defined]
+    series = [rec.scalars.get(e) for e in ("pads/upper/x", "pads/upper/stick")]
     if any(s is None for s in series):
         empty = np.zeros(0)
         return empty, empty, empty
@@ -365,12 +372,12 @@ def _check_series(rec: object) -> tuple:
     return t[:n], x[:n], stick[:n]
 
 
-def _recording_units(rec: object) -> object:
+def _recording_units(rec: Recording) -> Units | None:
     """`Units` of the recording's own parameters (None if they do not make a valid Params)."""
     from model.params import ParamError, Params
     from model.units import Units
 
-    props = rec.properties.get("params") or {}  # type: ignore[attr-defined]
+    props = rec.properties.get("params") or {}
     try:
         return Units.of(Params(dict(props)))
     except (ParamError, TypeError, ValueError, KeyError):
