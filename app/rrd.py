@@ -218,7 +218,7 @@ def read(
             raise
         except Exception as exc:  # the reader's errors are not typed; report them in one line
             msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-            if not (framing.ended or "No recording store" not in msg):
+            if not framing.ended and "No recording store" in msg:
                 return rec  # cut off before the recording's first message: nothing recorded yet
             raise RecordingError(f"{path}: not a readable Rerun recording ({msg})") from None
     for entity, items in parts.items():
