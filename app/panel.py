@@ -266,6 +266,7 @@ class CampbellSource:
 
     def __init__(self) -> None:
         self._lock = threading.Lock()
+        self.error: str | None = None  # why the last grid could not be computed
         self._wanted: tuple | None = None
         self._params: Params | None = None
         self._result: tuple[tuple, stability.Campbell] | None = None
@@ -303,9 +304,14 @@ class CampbellSource:
                 continue
             p = params.with_(model="reduced")  # the linear analysis is the reduced model's
             grid = np.linspace(CAMPBELL_V_LO, grid_top(params.v), CAMPBELL_POINTS)
-            result = stability.campbell(p, grid)
+            try:
+                result = stability.campbell(p, grid)
+            except Exception as exc:  # shown on the page (`error`), the worker goes on
+                with self._lock:
+                    self.error, self._result = f"{type(exc).__name__}: {exc}", None
+                continue
             with self._lock:
-                self._result = (key, result)
+                self.error, self._result = None, (key, result)
 
 
 def grid_top(v: float) -> float:
@@ -462,7 +468,12 @@ class Readouts:
         self.campbell.request(snap.params)
         camp = self.campbell.latest()
         if camp is None:
-            self.camp_md.content = "*Campbell diagram: computing the eigenvalues over v ...*"
+            why = self.campbell.error
+            self.camp_md.content = (
+                f"**Campbell diagram failed:** {html.escape(why)}"
+                if why
+                else "*Campbell diagram: computing the eigenvalues over v ...*"
+            )
             return
         v_now = snap["v"]
         key = (id(camp), round(v_now, 3), d.system)
