@@ -187,7 +187,7 @@ def read(
     """
     path = Path(path)
     if path.is_dir():
-        raise RecordingError(f"{path}: is a directory, not a recording")
+        raise RecordingError(f"{path}: is a directory, not a recording (give a .rrd file)")
     if not path.is_file():
         raise RecordingError(f"{path}: no such file")
     try:
