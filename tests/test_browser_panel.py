@@ -151,3 +151,23 @@ def test_a_recording_failure_shows_on_the_page(tmp_path) -> None:
         text = page.inner_text("#stickslip-error")
         assert text.startswith("error: simulation stopped: recording") and text.count(str(full)) == 1, text
         save_screenshot(page, "panel_error")
+
+
+Y_TICKS = """() => Object.values(window.__viserTestpoints?.uplots ?? {})
+  .map(u => [u.chart.axes[1].label, u.chart.axes[1]._values ?? [], u.chart.root.innerText])"""
+
+
+@pytest.mark.slow
+def test_y_ticks_stay_distinct_when_the_signal_is_flat() -> None:
+    """v = 2 (above the critical speed): x, v_r and mu settle to nearly constant values; the
+    ticks that uPlot prints stay distinct, and each title says how the axis is shifted and scaled."""
+    require_browser()
+    with served("live", "--rate", "20", "--set", "v=2") as url, browser_page(W, H) as page:
+        open_page(page, url)
+        time.sleep(20)  # the sliding oscillation decays to micro-units
+        charts = {label: (ticks, text) for label, ticks, text in page.evaluate(Y_TICKS)}
+        shot, _ = save_screenshot(page, "panel_flat_ticks")
+        for label in ("x = X/L", "v_r", "mu"):
+            ticks, text = charts[label]
+            assert len(ticks) >= 2 and len(set(ticks)) == len(ticks), (label, ticks, shot)
+            assert "axis = " in text, (label, text, shot)  # e.g. "axis = x − 0.011074  (×10⁻⁹)"
