@@ -192,7 +192,7 @@ def _serve_live(args, params: Params, rate: float, record, server, stop, holder:
             f"v = {d.speed(snap['v']):.3f} {'m/s' if d.physical else ''}   {regime_text(snap)}   "
             f"t = {d.time(snap.t):.2f}{' ms' if d.physical else ''}"
         )
-        view.update(snap.row, snap.w_field, x_nodes, label)
+        view.update(snap.row, snap.w_field, x_nodes, label, history=snap.history)
         readouts.update_fast(snap)
         if plots_due:
             readouts.update_slow(snap, sim.recent)
@@ -357,7 +357,7 @@ def _serve_replay(args, player, server) -> int:
             f"replay   v = {d.speed(snap['v']):.3f}   {regime_text(snap)}   "
             f"t = {d.time(snap.t):.2f}{' ms' if d.physical else ''}"
         )
-        view.update(snap.row, None, None, label)
+        view.update(snap.row, None, None, label, history=snap.history)
         readouts.update_fast(snap)
         if plots_due:
             readouts.update_slow(snap, player.recent)

@@ -36,6 +36,9 @@ BACKGROUND_RGB = ((46, 52, 64), (118, 126, 140))
 PEAK_DECAY = 0.99
 #: The colour scale is this share of that peak: W is coloured most of the cycle, saturating at its peaks.
 SCALE_SHARE = 0.6
+#: The drawn lift of the disc never exceeds this fraction of its radius: a larger W (the FD disc's
+#: flutter, a diverging run) lowers the effective exaggeration instead of tearing the sectors apart.
+MAX_LIFT_SHARE = 0.1
 CALIPER_OPACITY = 0.45
 BACKING_SHADE = 0.7
 PADS = ("upper", "lower")
@@ -95,7 +98,7 @@ class SceneView:
         self.server = server
         self.disc_exaggeration = geo.DISC_EXAGGERATION
         self.pad_exaggeration = geo.PAD_EXAGGERATION
-        self._legend_key: tuple[float, float, float] | None = None
+        self._legend_key: tuple[float, str, float] | None = None
         self.legend = server.gui.add_html("", order=0.5)
         scene = server.scene
         scene.set_up_direction("+z")
@@ -202,6 +205,7 @@ class SceneView:
         )
         self._trail = np.zeros((0, 5))  # (t, x_u, x_l, stick_u, stick_l) kept when no history is given
         self._peak = 0.0
+        self.disc_ex_now = self.disc_exaggeration
 
     def update(
         self,
@@ -230,7 +234,8 @@ class SceneView:
         w = w_at(b.sector_theta)
         self._peak = max(float(np.abs(w).max()), self._peak * PEAK_DECAY)
         w_scale = geo.nice_scale(SCALE_SHARE * self._peak)
-        pos, wxyz = geo.sector_poses(b, w, self.disc_exaggeration)
+        self.disc_ex_now = self.effective_disc_exaggeration()
+        pos, wxyz = geo.sector_poses(b, w, self.disc_ex_now)
         colours = geo.diverging_rgb(w, w_scale)
         angle = float(geo.disc_angle(row[CH["sigma"]], g.length))
         pivots, tilts = self._pad_poses(row, w_at, angle)
@@ -264,6 +269,13 @@ class SceneView:
             self.label.text = label
             self._update_legend(w_scale)
 
+    def effective_disc_exaggeration(self) -> float:
+        """The disc exaggeration drawn now: the chosen one, lowered so that the lift stays within
+        ``MAX_LIFT_SHARE`` of the radius (the legend says which is in force)."""
+        cap_lift = MAX_LIFT_SHARE * self.geom.disc.radius
+        lift = self._peak * self.geom.h * self.disc_exaggeration
+        return self.disc_exaggeration if lift <= cap_lift else cap_lift / (self._peak * self.geom.h)
+
     def _pad_poses(
         self, row: np.ndarray, w_at: Callable[[np.ndarray], np.ndarray], angle: float
     ) -> tuple[np.ndarray, np.ndarray]:
@@ -282,7 +294,7 @@ class SceneView:
                 row[CH[f"y_{s}"]],
                 row[CH[f"phi_{s}"]],
                 row[CH["w"]],
-                self.disc_exaggeration,
+                self.disc_ex_now,
                 self.pad_exaggeration,
                 w_drawn=w3[1],
                 slope_drawn=(w3[2] - w3[0]) / (2 * d * g.disc.radius),
@@ -305,11 +317,11 @@ class SceneView:
         return seg.reshape(-1, 2, 3), rgb.reshape(-1, 2, 3)
 
     def _update_legend(self, w_scale: float) -> None:
-        key = (w_scale, self.disc_exaggeration, self.pad_exaggeration)
+        key = (w_scale, f"{self.disc_ex_now:.2g}", self.pad_exaggeration)
         if key == self._legend_key:
             return
         self._legend_key = key
-        self.legend.content = legend_html(w_scale, self.geom.h, self.disc_exaggeration, self.pad_exaggeration)
+        self.legend.content = legend_html(w_scale, self.geom.h, self.disc_ex_now, self.pad_exaggeration)
 
 
 def legend_html(w_scale: float, h: float, disc_ex: float, pad_ex: float) -> str:
@@ -325,7 +337,7 @@ def legend_html(w_scale: float, h: float, disc_ex: float, pad_ex: float) -> str:
 
     return (
         '<div style="font-size:0.8em;line-height:1.5;padding:2px 0">'
-        f"<b>disc deflection W</b> (colour; lift ×{disc_ex:g})"
+        f"<b>disc deflection W</b> (colour; lift ×{disc_ex:.3g})"
         f'<div style="height:0.9em;border-radius:2px;background:linear-gradient(to right, {bar})"></div>'
         '<div style="display:flex;justify-content:space-between">'
         f"<span>−{w_scale:.0e} h</span><span>0</span><span>+{w_scale:.0e} h</span></div>"

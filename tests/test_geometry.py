@@ -229,3 +229,29 @@ def test_camera_frames_the_disc_and_the_contact(brake: geo.Brake) -> None:
     r = brake.outer_radius
     assert np.linalg.norm(np.subtract(eye, target)) < 5 * r  # the disc spans > 23° of the 45° vertical view
     assert eye[2] > 0 and eye[0] > r  # above the disc, on the pads' side
+
+
+def test_a_large_deflection_lowers_the_drawn_disc_exaggeration() -> None:
+    """A real viser scene: the FD disc's flutter (W ~ 0.3 h) must not tear the sectors apart;
+    the effective exaggeration keeps the lift within MAX_LIFT_SHARE of the radius, while the
+    reduced model's v = 1 deflection (2.3e-4 h) is drawn at the chosen exaggeration."""
+    from app.scene import MAX_LIFT_SHARE, SceneView
+    from app.server import serve
+    from model.integrate import CH, N_CH
+
+    server = serve("127.0.0.1", 0)
+    try:
+        view = SceneView(server, Params())
+        row = np.zeros(N_CH)
+        row[CH["M"]] = 2.3e-4
+        view.update(row, None, None, "small")
+        assert view.disc_ex_now == view.disc_exaggeration
+        row[CH["M"]] = 0.3
+        view.update(row, None, None, "large")
+        lift = np.abs(np.asarray(view.sectors.batched_positions)[:, 2]).max()
+        assert lift <= MAX_LIFT_SHARE * view.geom.disc.radius * (1 + 1e-6)
+        assert lift > 0.5 * MAX_LIFT_SHARE * view.geom.disc.radius  # still visibly bent
+        assert view.disc_ex_now < 0.01 * view.disc_exaggeration
+        assert f"lift ×{view.disc_ex_now:.3g})" in view.legend.content  # the legend says what is drawn
+    finally:
+        server.stop()
