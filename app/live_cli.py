@@ -164,9 +164,9 @@ def cmd_live(args: argparse.Namespace) -> int:
 
 def _serve_live(args, params: Params, rate: float, record, server, stop, holder: dict) -> int:
     """The live session on a started server; ``holder`` gets the threads for the cleanup."""
-    from app.server import wait_for_stop
+    from app.server import server_url, wait_for_stop
 
-    url = f"http://{args.host}:{server.get_port()}"
+    url = server_url(args.host, server.get_port())
     print(f"stickslip live: open {url}  (Ctrl-C to stop)", flush=True)
 
     from app.live import LiveSim, regime_text
@@ -336,9 +336,9 @@ def cmd_replay(args: argparse.Namespace) -> int:
 
 
 def _serve_replay(args, player, server) -> int:
-    from app.server import wait_for_stop
+    from app.server import server_url, wait_for_stop
 
-    print(f"stickslip replay: {args.recording} at http://{args.host}:{server.get_port()}", flush=True)
+    print(f"stickslip replay: {args.recording} at {server_url(args.host, server.get_port())}", flush=True)
     from app.live import regime_text
     from app.panel import Readouts, configure_layout
     from app.scene import SceneView, render_loop

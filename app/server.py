@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import errno
+import logging
 import signal
 import socket
 import threading
@@ -72,6 +73,9 @@ def check_bind(host: str, port: int) -> None:
 def serve(host: str, port: int) -> viser.ViserServer:
     """A viser server on host:port, checked first by `check_bind`; never silently on another port."""
     check_bind(host, port)
+    # a bare TCP probe (a port check, a health check) is no error of ours: websockets would print
+    # a multi-line "opening handshake failed" traceback for it
+    logging.getLogger("websockets.server").setLevel(logging.CRITICAL)
     server = viser.ViserServer(host=host, port=port, verbose=False)
     if port != 0 and server.get_port() != port:  # viser moved to another port: refuse it
         server.stop()
