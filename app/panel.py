@@ -40,8 +40,8 @@ Num = float | np.ndarray
 
 PLOT_POINTS = 400
 PLOT_HEIGHT = 150
-PLOTS_WIDTH = 440  # px: the left panel
-CONTROLS_WIDTH = 380  # px: the right panel
+PLOTS_WIDTH = 360  # px: the left panel
+CONTROLS_WIDTH = 365  # px: the right panel
 #: Spectrum: window (time units) and upper frequency (cycles per time unit; the pads' modes
 #: lie at 1.3-3.1, stick-slip harmonics above).
 SPECTRUM_WINDOW = 20.0
@@ -63,7 +63,7 @@ SUP = str.maketrans("-0123456789", "⁻⁰¹²³⁴⁵⁶⁷⁸⁹")
 
 def configure_layout(server: viser.ViserServer) -> None:
     """Controls docked right, no share button; the plots panel (see `Readouts`) docks left."""
-    server.gui.configure_theme(control_width="large", show_share_button=False, brand_color=(31, 119, 180))
+    server.gui.configure_theme(control_width="medium", show_share_button=False, brand_color=(31, 119, 180))
     server.gui.main_panel.dock_right()
     server.gui.main_panel.set_width(CONTROLS_WIDTH)
 

@@ -324,6 +324,11 @@ class SceneView:
         self.legend.content = legend_html(w_scale, self.geom.h, self.disc_ex_now, self.pad_exaggeration)
 
 
+def _ex_text(ex: float) -> str:
+    """An exaggeration as people write it: 3000, 200, 3.3."""
+    return f"{ex:.0f}" if ex >= 10 else f"{ex:.2g}"
+
+
 def legend_html(w_scale: float, h: float, disc_ex: float, pad_ex: float) -> str:
     """The scene's key: the W colour bar with its scale, stick/slip swatches, arrows, trail, exaggerations."""
     bar = ", ".join(_hex(c) for c in geo.DIVERGING)
@@ -337,14 +342,14 @@ def legend_html(w_scale: float, h: float, disc_ex: float, pad_ex: float) -> str:
 
     return (
         '<div style="font-size:0.8em;line-height:1.5;padding:2px 0">'
-        f"<b>disc deflection W</b> (colour; lift ×{disc_ex:.3g})"
+        f"<b>disc deflection W</b> (colour; lift ×{_ex_text(disc_ex)})"
         f'<div style="height:0.9em;border-radius:2px;background:linear-gradient(to right, {bar})"></div>'
         '<div style="display:flex;justify-content:space-between">'
         f"<span>−{w_scale:.0e} h</span><span>0</span><span>+{w_scale:.0e} h</span></div>"
         '<div style="text-align:center;opacity:0.8">'
         f"±{w_scale:.0e} h = ±{um:.3g} µm (blue down, red up)</div>"
         f"<b>pads</b> {swatch(geo.STICK_RGB, 'stick')} &nbsp; {swatch(geo.SLIP_RGB, 'slip')}"
-        f" &nbsp;(normal motion, tilt ×{pad_ex:g}; x true scale)<br>"
+        f" &nbsp;(normal motion, tilt ×{_ex_text(pad_ex)}; x true scale)<br>"
         f"<b>forces on the pads</b> {swatch(geo.NORMAL_RGB, 'normal P', height='0.3em')}"
         f" ({100 * geo.NORMAL_LENGTH:.0f} cm = preload) &nbsp; "
         f"{swatch(geo.FRICTION_RGB, 'friction F', height='0.3em')}"

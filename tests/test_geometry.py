@@ -252,6 +252,6 @@ def test_a_large_deflection_lowers_the_drawn_disc_exaggeration() -> None:
         assert lift <= MAX_LIFT_SHARE * view.geom.disc.radius * (1 + 1e-6)
         assert lift > 0.5 * MAX_LIFT_SHARE * view.geom.disc.radius  # still visibly bent
         assert view.disc_ex_now < 0.01 * view.disc_exaggeration
-        assert f"lift ×{view.disc_ex_now:.3g})" in view.legend.content  # the legend says what is drawn
+        assert f"lift ×{view.disc_ex_now:.2g})" in view.legend.content  # the legend says what is drawn
     finally:
         server.stop()
