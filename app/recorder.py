@@ -178,6 +178,12 @@ class RerunLogger:
     With ``threaded`` (the default) the Rerun calls run on a worker thread fed by
     a bounded queue, so the simulation (whose kernel releases the GIL) goes on
     while the previous chunk is being encoded; `end` drains the queue.
+
+    ``footer=False`` is for sessions of unbounded length (`stickslip live`): Rerun
+    keeps ~3 KB per chunk in memory for the footer's manifest until the file is
+    closed (about 100 KB per batch of ~34 chunks, measured), so only a file without
+    a footer keeps the process flat. Such a file is read from the start (`rrd.read`,
+    the viewer); `rerun rrd verify` wants a footer (`rerun rrd optimize` adds one).
     """
 
     def __init__(
@@ -193,6 +199,7 @@ class RerunLogger:
         threaded: bool = True,
         flush_rows: int = FLUSH_ROWS,
         flush_s: float = FLUSH_S,
+        footer: bool = True,
     ) -> None:
         if frame_rate <= 0:
             raise ValueError("frame_rate must be > 0")
@@ -213,6 +220,7 @@ class RerunLogger:
         self.threaded = threaded
         self.flush_rows = int(flush_rows)
         self.flush_s = float(flush_s)
+        self.footer = footer
         self.batches = 0  # batches written (each is one Rerun chunk per entity)
         self.t_written = 0.0  # time of the last row written
         self._queue: queue.Queue[_Batch | None] = queue.Queue(maxsize=4)
@@ -239,7 +247,7 @@ class RerunLogger:
         p = sim.params
         self.scene = geo.build_scene(p)
         try:
-            rec.save(self.path, default_blueprint=blueprint(self.scene))
+            rec.save(self.path, default_blueprint=blueprint(self.scene), write_footer=self.footer)
         except RuntimeError:
             raise RecordingWriteError(f"recording {self.path}: {self._reason()}") from None
         # the phase portrait is drawn as (x1, x1'/omega_x): a cycle looks round, not a line

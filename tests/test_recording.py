@@ -348,3 +348,15 @@ def test_a_failing_file_writer_stops_the_run_in_one_line(tmp_path: Path) -> None
         assert r.stderr.strip() == "", r.stderr  # Rerun's own multi-line error log is silenced
         info = json.loads(stickslip("check", str(out), "--json").stdout)
         assert info["status"] == "cut-off" and info["complete"] is False and info["samples"] > 100
+
+
+def test_a_recording_without_footer_reads_and_checks_as_complete(tmp_path: Path, capsys) -> None:
+    """footer=False (long live sessions: flat memory) still gives a complete, checkable file."""
+    from app import cli
+
+    out = tmp_path / "nofooter.rrd"
+    simulate(Params({"v": 1.0}), t_end=20.0, observers=(RerunLogger(out, footer=False),))
+    assert not rrd.scan(out).ended  # no end-of-stream marker, no manifest
+    assert rrd.read(out).complete
+    assert cli.main(["check", str(out), "--expect", "stick-slip"]) == 0
+    capsys.readouterr()
