@@ -41,9 +41,22 @@ HISTORY_TIME = 5.0
 LONG_HISTORY_TIME = 100.0
 LONG_ROWS = 50_000
 SAMPLE_EVERY = 50
+#: A live recording's batches: at most this many rows, or this many wall seconds (a SIGKILL
+#: loses at most the last LIVE_FLUSH_S of the session).
+LIVE_FLUSH_ROWS = 65536
+LIVE_FLUSH_S = 10.0
 #: Allowed playback rates (simulated time units per wall second): slower than 1e-4 nothing
 #: moves, faster than 1e5 the machine only drops time.
 RATE_RANGE = (1e-4, 1e5)
+
+
+def next_recording_path(path: Path) -> Path:
+    """``run.rrd`` -> ``run-2.rrd`` -> ``run-3.rrd``: the file a reset session records into next."""
+    stem, n = path.stem, 2
+    head, _, tail = stem.rpartition("-")
+    if head and tail.isdigit() and len(tail) <= 3:  # a counter, not a time stamp (live-DATE-TIME)
+        stem, n = head, int(tail) + 1
+    return path.with_name(f"{stem}-{n}{path.suffix}")
 
 
 def check_rate(rate: float, what: str = "rate") -> float:
@@ -302,8 +315,7 @@ class LiveSim:
             self._run_steps(n)
             self._message = f"stepped {n * self.params.dt:g} time units ({n} RK4 steps)"
         elif k == "reset":
-            self._new_sim()
-            self._message = "reset to t = 0"
+            self._restart("reset to t = 0")
         elif k == "rate":
             self.rate, self._anchor = check_rate(float(val)), None  # type: ignore[arg-type]
         elif k == "set":
@@ -312,7 +324,7 @@ class LiveSim:
             speed_law = "v" in changes or "decel" in changes
             if "model" in changes or "p" in changes:  # a new state layout: start afresh
                 self.params = new
-                self._new_sim()
+                self._restart("restarted")
             else:
                 self.sim.set_params(new, restart_speed=speed_law)
                 self.params = new
@@ -380,7 +392,7 @@ class LiveSim:
                 raise RecordingFailed(self._logger.path, exc) from exc
             # the recorder's writer thread keeps its exception until end(): look now, so a
             # failing disk stops the session at once instead of at exit
-            failure = getattr(self._logger, "error", None) or getattr(self._logger, "_error", None)
+            failure = self._logger.error
             if failure is not None:
                 raise RecordingFailed(self._logger.path, failure)
 
@@ -441,6 +453,18 @@ class LiveSim:
         except RuntimeError:
             self._verdict["max_real"] = None
 
+    def _restart(self, message: str) -> None:
+        """A new run from t = 0. A recording in progress is closed and goes on in a new file
+        (``NAME-2.rrd``, ``NAME-3.rrd``, ...): one file holds one run, its time never steps back."""
+        recording = self._logger.path if self._logger is not None else None
+        if recording is not None:
+            self._close_logger("reset")
+        self._new_sim()
+        self._message = message
+        if recording is not None:
+            self._open_logger(next_recording_path(recording))
+            self._message = f"{message}; recording goes on in {self._logger.path}"
+
     # --- recording -------------------------------------------------------------
     def _default_record_path(self) -> Path:
         return Path("recordings") / f"live-{time.strftime('%Y%m%d-%H%M%S')}.rrd"
@@ -450,7 +474,15 @@ class LiveSim:
         if self._logger_factory is None:
             from app.recorder import RerunLogger
 
-            logger = RerunLogger(path, properties={"command": "stickslip live"})
+            # a live session has no end: batches are flushed every LIVE_FLUSH_S (not every 2 s),
+            # which keeps the footer's in-memory index (~3 KB per chunk) growing at ~35 MB/hour
+            # at rate 1 instead of ~170, while the file keeps its footer (rerun rrd verify)
+            logger = RerunLogger(
+                path,
+                properties={"command": "stickslip live"},
+                flush_rows=LIVE_FLUSH_ROWS,
+                flush_s=LIVE_FLUSH_S,
+            )
         else:
             logger = self._logger_factory(path)
         try:

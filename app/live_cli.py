@@ -45,7 +45,13 @@ def register(sub: argparse._SubParsersAction, add_param_options: Callable) -> No
     p = sub.add_parser("live", help="the live 3D scene in a browser tab (viser)")
     add_param_options(p)
     _server_options(p)
-    p.add_argument("--record", type=Path, metavar="FILE.rrd", help="record the session to this file")
+    p.add_argument(
+        "--record",
+        type=Path,
+        metavar="FILE.rrd",
+        help="record the session to this file (an existing file is overwritten; after a reset the "
+        "recording goes on in FILE-2.rrd)",
+    )
     p.add_argument("--model", choices=SPECS["model"].choices, help="reduced (Eq. 9) or fd (Sec. 2.1)")
     p.add_argument(
         "--rate",

@@ -34,7 +34,13 @@ def spectrum(t: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def dominant_frequency(t: np.ndarray, x: np.ndarray, f_min: float = 0.1) -> float:
-    """Frequency of the largest spectral peak above f_min, refined by a parabola."""
+    """Frequency of the largest spectral peak above f_min, refined by a parabola through the
+    log amplitudes of its bin and its neighbours.
+
+    The refinement is applied only at a true local maximum (the parabola opens downwards) and
+    moves the estimate by at most half a bin, so the result stays inside the peak's bin: the
+    largest bin at the f_min edge of a monotone spectrum (a diverging run) is not a peak and is
+    reported as it is, never extrapolated (once to -0.229 cycles per unit)."""
     f, a = spectrum(t, x)
     keep = f >= f_min
     if not keep.any() or a[keep].max() == 0.0:
@@ -44,8 +50,9 @@ def dominant_frequency(t: np.ndarray, x: np.ndarray, f_min: float = 0.1) -> floa
     if 0 < k < len(a) - 1:
         y0, y1, y2 = np.log(a[k - 1] + 1e-300), np.log(a[k] + 1e-300), np.log(a[k + 1] + 1e-300)
         den = y0 - 2.0 * y1 + y2
-        shift = 0.5 * (y0 - y2) / den if den != 0.0 else 0.0
-        return float(f[k] + shift * (f[1] - f[0]))
+        if den < 0.0 and y1 >= y0 and y1 >= y2:
+            shift = min(0.5, max(-0.5, 0.5 * (y0 - y2) / den))
+            return float(f[k] + shift * (f[1] - f[0]))
     return float(f[k])
 
 

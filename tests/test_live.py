@@ -179,6 +179,45 @@ def test_record_start_stop_writes_a_valid_file(live: LiveSim, tmp_path) -> None:
     assert rec.complete and t[-1] - t[0] > 1.0
 
 
+def test_reset_while_recording_goes_on_in_a_new_file(live: LiveSim, tmp_path) -> None:
+    """One file holds one run: a reset closes the recording (complete) and records the new run,
+    from t = 0, into NAME-2.rrd; neither file's time steps back."""
+    from app import rrd
+
+    out = tmp_path / "live.rrd"
+    live.post("record_start", str(out))
+    wait_for(lambda: live.snapshot().recording == str(out))
+    t0 = live.snapshot().t
+    wait_for(lambda: live.snapshot().t > t0 + 0.5)
+    live.post("reset")
+    second = tmp_path / "live-2.rrd"
+    wait_for(lambda: live.snapshot().recording == str(second))
+    wait_for(lambda: live.snapshot().t > 0.5)
+    live.post("record_stop")
+    wait_for(lambda: live.snapshot().recording is None)
+    for path in (out, second):
+        rec = rrd.read(path)
+        t, _ = rec.series("pads/upper/x")
+        assert rec.complete and np.all(np.diff(t) > 0) and t[-1] > 0.5
+    assert rrd.read(second).series("pads/upper/x")[0][0] < 0.1  # the new run starts at t = 0
+
+
+@pytest.mark.parametrize(
+    ("given", "next_"),
+    [
+        ("live.rrd", "live-2.rrd"),
+        ("live-2.rrd", "live-3.rrd"),
+        ("live-20261215-093000.rrd", "live-20261215-093000-2.rrd"),  # the default name's time stamp
+    ],
+)
+def test_next_recording_path(given: str, next_: str) -> None:
+    from pathlib import Path
+
+    from app.live import next_recording_path
+
+    assert next_recording_path(Path("recordings") / given) == Path("recordings") / next_
+
+
 # --- the server -----------------------------------------------------------------------
 def test_busy_port_is_refused_with_a_way_out() -> None:
     with socket.socket() as s:
@@ -431,6 +470,7 @@ class FailingLogger:
 
     def __init__(self, path) -> None:
         self.path, self.n = path, 0
+        self.error = None  # the recorder's writer-thread failure (none here: chunk() raises)
 
     def start(self, sim) -> None:
         pass

@@ -153,3 +153,23 @@ def test_braking_stays_bounded_to_standstill_and_beyond(decel: float) -> None:
 def test_faster_braking_shortens_the_stick_slip_phase() -> None:
     fast, slow = stick_slip_phase(-0.005), stick_slip_phase(-0.002)
     assert fast[1] - fast[0] < slow[1] - slow[0]
+
+
+def test_dominant_frequency_stays_inside_its_peak_bin() -> None:
+    """The parabolic refinement never leaves the peak's bin: a tone between bins is refined
+    (to better than a tenth of a bin), and the diverging v = 3 run (a monotone spectrum whose
+    largest bin above f_min sits at its edge) is reported at that bin, never at a negative
+    frequency (it was -0.229 before)."""
+    from model.analysis import dominant_frequency, spectrum
+    from model.simulate import simulate
+
+    t = np.arange(0.0, 20.0, 0.005)
+    f_true = 3.0 + 0.37 / 20.0  # between two bins of a 20-unit window
+    got = dominant_frequency(t, np.sin(2 * np.pi * f_true * t))
+    assert abs(got - f_true) < 0.1 / 20.0
+    run = simulate(Params({"v": 3.0}), t_end=20.0, sample_every=50)  # blows up at t = 2.65
+    half = len(run["t"]) // 2
+    tt, xx = run["t"][half:], run["x_u"][half:]
+    f, _ = spectrum(tt, xx)
+    got = dominant_frequency(tt, xx)
+    assert got >= 0.1 - 0.5 * (f[1] - f[0]) and got > 0.0
