@@ -29,6 +29,7 @@ import numpy as np  # noqa: E402
 from playwright.sync_api import Error as PlaywrightError  # noqa: E402
 
 from tests.browser import (  # noqa: E402
+    READ_FIELD,
     browser_page,
     canvas_box,
     colour_masks,
@@ -38,17 +39,6 @@ from tests.browser import (  # noqa: E402
 )
 
 SHOTS = 10
-
-READ_FIELD = """(label) => {
-  const l = [...document.querySelectorAll('label')].find(e => e.textContent.trim() === label);
-  let n = l;
-  for (let i = 0; i < 8 && n; i++) {
-    n = n.parentElement;
-    const input = n && n.querySelector('input');
-    if (input) return input.value;
-  }
-  return null;
-}"""
 
 #: name: (stickslip live arguments, simulated time to reach, units toggle value or None)
 VIEWS: dict[str, tuple[tuple[str, ...], float, str | None]] = {

@@ -202,3 +202,16 @@ def colour_fraction(rgb: np.ndarray, target: tuple[int, int, int], tol: int = 40
     """Fraction of pixels within ``tol`` (per channel) of ``target``."""
     d = np.abs(rgb.astype(int) - np.array(target)[None, None, :]).max(axis=2)
     return float(np.mean(d <= tol))
+
+
+#: JavaScript: the value of the input next to the GUI label ``label`` (viser's text/number fields).
+READ_FIELD = """(label) => {
+  const l = [...document.querySelectorAll('label')].find(e => e.textContent.trim() === label);
+  let n = l;
+  for (let i = 0; i < 8 && n; i++) {
+    n = n.parentElement;
+    const input = n && n.querySelector('input');
+    if (input) return input.value;
+  }
+  return null;
+}"""

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from tests.browser import (
+    READ_FIELD,
     browser_page,
     browser_pages,
     canvas_box,
@@ -24,17 +25,6 @@ from tests.browser import (
 
 BIN = Path(sys.executable).parent
 ROOT = Path(__file__).resolve().parents[1]
-
-READ_FIELD = """(label) => {
-  const l = [...document.querySelectorAll('label')].find(e => e.textContent.trim() === label);
-  let n = l;
-  for (let i = 0; i < 8 && n; i++) {
-    n = n.parentElement;
-    const input = n && n.querySelector('input');
-    if (input) return input.value;
-  }
-  return null;
-}"""
 
 
 def field(page, label: str) -> float:

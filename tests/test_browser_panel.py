@@ -11,20 +11,9 @@ import wave
 
 import pytest
 
-from tests.browser import browser_page, require_browser, save_screenshot, served
+from tests.browser import READ_FIELD, browser_page, require_browser, save_screenshot, served
 
 W, H = 1600, 1000
-
-READ_FIELD = """(label) => {
-  const l = [...document.querySelectorAll('label')].find(e => e.textContent.trim() === label);
-  let n = l;
-  for (let i = 0; i < 8 && n; i++) {
-    n = n.parentElement;
-    const input = n && n.querySelector('input');
-    if (input) return input.value;
-  }
-  return null;
-}"""
 
 AXIS_LABELS = """() => Object.values(window.__viserTestpoints?.uplots ?? {})
   .flatMap(u => u.chart.axes.map(a => a.label))"""
