@@ -12,7 +12,9 @@ import argparse
 import importlib
 import json
 import math
+import signal
 import sys
+import threading
 from collections.abc import Callable, Sequence
 
 from model.params import SPECS, ParamError, Params, build_params
@@ -257,20 +259,38 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM before a command took over the signal (while importing or compiling kernels)."""
+
+
+def _on_sigterm(signum: int, frame: object) -> None:
+    raise Terminated
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    # Until a command installs its own handler (run, live, replay, sweep do, to close their
+    # files), SIGTERM ends the command like Ctrl-C, with 143: also during start-up.
+    in_main = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, _on_sigterm) if in_main else None
     try:
         return int(args.func(args) or 0)
     except (ParamError, CliError) as exc:
         print(f"stickslip {args.command}: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
+    except Terminated:
+        print(f"stickslip {args.command}: stopped by SIGTERM", file=sys.stderr)
+        return EXIT_SIGTERM
     except KeyboardInterrupt:
         print(f"stickslip {args.command}: interrupted", file=sys.stderr)
         return EXIT_SIGINT
     except BrokenPipeError:  # output piped into head & co.
         sys.stderr.close()
         return 0
+    finally:
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":

@@ -40,6 +40,7 @@ Num = float | np.ndarray
 
 PLOT_POINTS = 400
 PLOT_HEIGHT = 150
+Y_TICK_SPACE_PX = 18
 PLOTS_WIDTH = 360  # px: the left panel
 CONTROLS_WIDTH = 365  # px: the right panel
 #: Spectrum: window (time units) and upper frequency (cycles per time unit; the pads' modes
@@ -221,7 +222,9 @@ class Plot:
     def _axes(self, y_label: str) -> tuple[uplot.Axis, uplot.Axis]:
         return (
             uplot.Axis(label=self.x_label, labelSize=18, size=30),
-            uplot.Axis(label=y_label, labelSize=18, size=52),
+            # space: the least pixels between y ticks (uPlot's 30 lets a short chart fall back to a
+            # single "0" tick when its range spans just under two increments)
+            uplot.Axis(label=y_label, labelSize=18, size=52, space=Y_TICK_SPACE_PX),
         )
 
     def relabel(self, x_label: str, y_label: str, x_span: tuple[float, float]) -> None:

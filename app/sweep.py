@@ -65,6 +65,11 @@ def register(sub: argparse._SubParsersAction, add_param_options) -> None:
     p.add_argument("--table", metavar="FILE.csv|.parquet", help="the per-point table")
     p.add_argument("--png", metavar="FILE.png", help="the figure (Fig. 8 style, or the 2-D map)")
     p.add_argument("--json", action="store_true", help="print one JSON object (see docs/sweeps.md)")
+    p.add_argument(
+        "--progress",
+        action="store_true",
+        help="report progress on stderr even when it is not a terminal (a line at most every second)",
+    )
     p.set_defaults(func=cmd_sweep)
 
 
@@ -93,12 +98,18 @@ def spec_from_args(args: argparse.Namespace):
 
 
 class ProgressBar:
-    """A one-line text bar on stderr (only when stderr is a terminal)."""
+    """A one-line text bar on stderr when it is a terminal; with ``lines`` (``--progress`` into a
+    pipe or a CI log) one plain line at most every LINE_S seconds instead."""
 
-    def __init__(self, label: str, enabled: bool | None = None) -> None:
+    LINE_S = 1.0
+
+    def __init__(self, label: str, enabled: bool | None = None, lines: bool = False) -> None:
         self.label = label
-        self.enabled = sys.stderr.isatty() if enabled is None else enabled
+        self.tty = sys.stderr.isatty()
+        self.enabled = (self.tty or lines) if enabled is None else enabled
+        self.lines = lines and not self.tty
         self.t0 = time.perf_counter()
+        self._last_line = -math.inf
 
     def __call__(self, done: int, total: int) -> None:
         if not self.enabled:
@@ -107,6 +118,16 @@ class ProgressBar:
         wall = time.perf_counter() - self.t0
         rate = done / wall / 1e6 if wall > 0 else 0.0
         eta = wall * (1 - frac) / frac if frac > 0 else math.inf
+        if self.lines:
+            if wall - self._last_line >= self.LINE_S or done >= total:
+                self._last_line = wall
+                print(
+                    f"{self.label}: {100 * frac:.1f} % ({done:,} of {total:,} run-steps), "
+                    f"{rate:.1f} M run-steps/s, ETA {eta:.0f} s",
+                    file=sys.stderr,
+                    flush=True,
+                )
+            return
         bar = "#" * int(30 * frac)
         sys.stderr.write(
             f"\r{self.label} [{bar:<30s}] {100 * frac:5.1f}%  {rate:6.1f} M run-steps/s  ETA {eta:5.0f} s"
@@ -114,7 +135,7 @@ class ProgressBar:
         sys.stderr.flush()
 
     def close(self) -> None:
-        if self.enabled:
+        if self.enabled and not self.lines:
             sys.stderr.write("\n")
 
 
@@ -196,11 +217,6 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         check_step(args, spec.point(max(spec.speeds), value), speeds=(min(spec.speeds), max(spec.speeds)))
     outputs = check_outputs(args)
     steps = spec.n_transient + spec.n_record
-    announce(
-        args,
-        f"{spec.n_points:,} points x {steps:,} steps = {spec.run_steps:.3g} run-steps ({executor})",
-        estimate_s(spec, executor, args.workers),
-    )
     signalled: list[int] = []
 
     def on_term(signum: int, frame: object) -> None:
@@ -210,9 +226,14 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     if executor == "dask":  # Dask's own log lines (a stopping worker's tracebacks) only on request
         os.environ.setdefault("DASK_LOGGING__DISTRIBUTED", DASK_LOG_LEVEL)
     previous = signal.signal(signal.SIGTERM, on_term)
-    bar = ProgressBar(f"sweep {spec.direction}, {spec.n_points} points")
+    bar = ProgressBar(f"sweep {spec.direction}, {spec.n_points} points", lines=args.progress)
     try:
         try:
+            announce(
+                args,
+                f"{spec.n_points:,} points x {steps:,} steps = {spec.run_steps:.3g} run-steps ({executor})",
+                estimate_s(spec, executor, args.workers),
+            )
             result = run_sweep(spec, executor, workers=args.workers, scheduler=args.scheduler, progress=bar)
         except OSError as exc:
             from app.cli import CliError

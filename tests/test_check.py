@@ -132,8 +132,11 @@ def test_cut_files_many_random_cuts(good: Path, tmp_path: Path, capsys) -> None:
 
 
 def _kill_at_random(tmp: Path, sample_every: int, delay: float, i: int) -> Path:
+    """SIGKILL a recorded run ``delay`` s after its file appears. The run is long enough (10-20 s
+    here) that the kill lands mid-run; one that ended first anyway fails the caller's check."""
     out = tmp / f"killed_{sample_every}_{i}.rrd"
-    argv = ["run", "--v", "1", "--t-end", "1000", "--sample-every", str(sample_every), "--out", str(out)]
+    t_end = "1000" if sample_every < 50 else "5000"  # logging every step is ~10x slower
+    argv = ["run", "--v", "1", "--t-end", t_end, "--sample-every", str(sample_every), "--out", str(out)]
     proc = subprocess.Popen(
         [str(BIN / "stickslip"), *argv],
         cwd=ROOT,
@@ -145,6 +148,7 @@ def _kill_at_random(tmp: Path, sample_every: int, delay: float, i: int) -> Path:
     while time.time() < deadline and not (out.exists() and out.stat().st_size > 0):
         time.sleep(0.05)  # the path check creates and removes the file before Rerun opens it
     time.sleep(delay)
+    assert proc.poll() is None, f"the run ended before the kill at {delay:.2f} s: lengthen it"
     proc.kill()
     proc.wait(timeout=60)
     return out

@@ -262,41 +262,65 @@ def test_run_exits_143_on_sigterm_and_130_on_sigint(tmp_path: Path) -> None:
 
 
 def _sweep_killed(tmp_path: Path, extra: list[str], after_s: float) -> tuple[int, str, Path, list]:
+    """SIGTERM a sweep ``after_s`` seconds after its first progress line (`--progress`: the work
+    has started, so the kill does not depend on how long imports and kernel loading take)."""
+    import threading
+
     import psutil
 
     table = tmp_path / "partial.csv"
-    argv = ["sweep", "--v", "2:0.5:16", "--t-transient", "100", "--t-record", "50", "--table", str(table)]
-    proc = _start([*argv, "--png", str(tmp_path / "f.png"), *extra], tmp_path)
+    argv = ["sweep", "--v", "2:0.5:16", "--t-transient", "400", "--t-record", "200", "--table", str(table)]
+    proc = _start([*argv, "--png", str(tmp_path / "f.png"), "--progress", *extra], tmp_path)
+    lines: list[str] = []
+    started = threading.Event()
+
+    def read() -> None:
+        for line in proc.stderr:  # type: ignore[union-attr]
+            lines.append(line)
+            if "run-steps/s" in line:
+                started.set()
+
+    reader = threading.Thread(target=read, daemon=True)
+    reader.start()
+    assert started.wait(300), "".join(lines)
     time.sleep(after_s)
+    assert proc.poll() is None, "the sweep ended before the signal: lengthen it"
     children = psutil.Process(proc.pid).children(recursive=True)
     os.kill(proc.pid, signal.SIGTERM)
-    _, err = proc.communicate(timeout=120)
-    return proc.returncode, err, table, children
+    proc.wait(timeout=120)
+    reader.join(10)
+    return proc.returncode, "".join(lines), table, children
 
 
-def _assert_partial(code: int, err: str, table: Path) -> None:
+def _assert_partial(code: int, err: str, table: Path, total: int = 16, kept: int = 0) -> None:
+    """143, one line saying so, a table of at least ``kept`` and fewer than ``total`` points, all
+    marked partial, and no figure."""
     import pyarrow.csv as pcsv
 
     assert code == 143, err
     assert "Traceback" not in err and "leaked" not in err
     assert "stopped by SIGTERM after" in err.strip().splitlines()[-1]
     rows = pcsv.read_csv(table).to_pylist()
-    assert len(rows) < 16 and all(r["partial"] is True for r in rows)
+    assert kept <= len(rows) < total and all(r["partial"] is True for r in rows)
     assert "partial" in table.read_text().splitlines()[0]
     assert not (table.parent / "f.png").exists()  # no figure that looks complete
 
 
 def test_sweep_on_sigterm_keeps_the_finished_points_and_exits_143(tmp_path: Path) -> None:
-    code, err, table, _ = _sweep_killed(tmp_path, ["--executor", "prange"], after_s=8.0)
+    code, err, table, _ = _sweep_killed(tmp_path, ["--executor", "prange"], after_s=2.0)
     _assert_partial(code, err, table)
 
 
 @pytest.mark.slow
 def test_sweep_on_a_dask_cluster_stops_its_workers_on_sigterm(tmp_path: Path) -> None:
     code, err, table, workers = _sweep_killed(
-        tmp_path, ["--workers", "2", "--direction", "both"], after_s=25.0
+        # 4 preloads x 2 directions = 8 chains on 2 workers: the first progress line comes when a
+        # chain is done, the others are still to run when the signal comes
+        tmp_path,
+        ["--workers", "2", "--direction", "both", "--param", "delta=12:16:4"],
+        after_s=0.5,
     )
-    _assert_partial(code, err, table)
+    _assert_partial(code, err, table, total=2 * 4 * 16, kept=16)  # at least the finished chain
     assert len(workers) >= 2  # the cluster was up when the signal came
     time.sleep(1.0)
     assert not [w.pid for w in workers if w.is_running() and w.status() != "zombie"]
