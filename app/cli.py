@@ -268,22 +268,23 @@ def _on_sigterm(signum: int, frame: object) -> None:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
     # Until a command installs its own handler (run, live, replay, sweep do, to close their
     # files), SIGTERM ends the command like Ctrl-C, with 143: also during start-up.
     in_main = threading.current_thread() is threading.main_thread()
     previous = signal.signal(signal.SIGTERM, _on_sigterm) if in_main else None
+    who = "stickslip"  # the prefix of a one-line message: "stickslip run: ..."
     try:
+        args = build_parser().parse_args(argv)
+        who = f"stickslip {args.command}"
         return int(args.func(args) or 0)
     except (ParamError, CliError) as exc:
-        print(f"stickslip {args.command}: error: {exc}", file=sys.stderr)
+        print(f"{who}: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
     except Terminated:
-        print(f"stickslip {args.command}: stopped by SIGTERM", file=sys.stderr)
+        print(f"{who}: stopped by SIGTERM", file=sys.stderr)
         return EXIT_SIGTERM
     except KeyboardInterrupt:
-        print(f"stickslip {args.command}: interrupted", file=sys.stderr)
+        print(f"{who}: interrupted", file=sys.stderr)
         return EXIT_SIGINT
     except BrokenPipeError:  # output piped into head & co.
         sys.stderr.close()

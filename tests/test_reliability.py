@@ -324,3 +324,30 @@ def test_sweep_on_a_dask_cluster_stops_its_workers_on_sigterm(tmp_path: Path) ->
     assert len(workers) >= 2  # the cluster was up when the signal came
     time.sleep(1.0)
     assert not [w.pid for w in workers if w.is_running() and w.status() != "zombie"]
+
+
+def test_sigterm_while_kernels_compile_is_one_line_and_143(tmp_path: Path) -> None:
+    """SIGTERM before a command has taken the signal over (here: `eig` compiling its kernels into
+    an empty numba cache) ends it with one line and 143, not the default death (rc -15)."""
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+    proc = subprocess.Popen(
+        [str(BIN / "stickslip"), "eig", "--v", "1"],
+        cwd=tmp_path,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    import psutil
+
+    # signal once the process has spent 2 s of CPU (imports take about 1 s; compiling eig's
+    # kernels into the empty cache takes several more): mid-compile, whatever the machine's load
+    child, deadline = psutil.Process(proc.pid), time.monotonic() + 120
+    while child.cpu_times().user < 2.0 and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert proc.poll() is None, "eig ended before the signal"
+    proc.send_signal(signal.SIGTERM)
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode == 143, err
+    assert err.strip().splitlines() == ["stickslip eig: stopped by SIGTERM"]
+    assert "eigenvalues" not in out
