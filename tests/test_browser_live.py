@@ -63,11 +63,11 @@ def test_live_scene_pause_and_speed_slider(live_app: str) -> None:
         assert field(page, "disc speed v") == pytest.approx(1.0)
         page.get_by_role("button", name="Play").click()
         thumb = page.locator('[role="slider"][aria-valuemax="2.3"]')
-        thumb.focus()
-        thumb.press("End")
-        deadline = time.time() + 20
+        deadline = time.time() + 60  # a loaded machine's software-WebGL client lags by seconds
         while time.time() < deadline and field(page, "disc speed v") < 2.29:
-            time.sleep(0.5)
+            thumb.focus()
+            thumb.press("End")  # again if a press was lost under load (the slider is then at 2.3)
+            time.sleep(5)
         assert field(page, "disc speed v") == pytest.approx(2.3)
         save_screenshot(page, "live_scene_after")
 
