@@ -91,7 +91,10 @@ SPECTRUM_WINDOW = 10.0
 SPECTRUM_MAX_HZ = 10.0  # the pads' frequencies are 1.3-3.1 Hz
 #: Coalescing: write a batch once it holds this many scalar rows (82 time units at the
 #: default sample rate) or once its first row has waited this many wall seconds.
-FLUSH_ROWS = 16384
+FLUSH_ROWS = 4096
+#: With less free space than this, each batch waits for Rerun's writer (a full disk is then seen at
+#: once); with more, the writer runs on beside the next batch (waiting cost ~0.5x in `run` time).
+FLUSH_CHECK_BYTES = 2e9
 FLUSH_S = 2.0
 #: Free space kept for the end-of-run record and the footer; below it the run stops cleanly.
 RESERVE_BYTES = 512 * 1024
@@ -370,7 +373,8 @@ class RerunLogger:
                     f"about {need / 1e6:.1f} MB needed); stopped at t = {self.t_written:.6g}"
                 )
             self._write(batch)
-            self._flush()
+            if free is None or free < FLUSH_CHECK_BYTES:  # a disk that may fill: confirm each batch
+                self._flush()
         except RecordingWriteError as exc:
             self._error = exc
             return
