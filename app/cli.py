@@ -12,6 +12,7 @@ import argparse
 import importlib
 import json
 import math
+import os
 import signal
 import sys
 import threading
@@ -259,30 +260,35 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-class Terminated(KeyboardInterrupt):
-    """SIGTERM before a command took over the signal (while importing or compiling kernels)."""
+def _sigterm_exit(who: str):
+    """A SIGTERM handler for the time before a command takes the signal over (imports, kernel
+    compiles): nothing is open yet, so say so in one line and exit 143 at once. (Raising from the
+    handler instead can land in a ctypes callback of numba's compiler, where it is printed and
+    ignored.)"""
 
+    def handler(signum: int, frame: object) -> None:
+        sys.stderr.write(f"{who}: stopped by SIGTERM\n")
+        sys.stderr.flush()
+        os._exit(EXIT_SIGTERM)
 
-def _on_sigterm(signum: int, frame: object) -> None:
-    raise Terminated
+    return handler
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     # Until a command installs its own handler (run, live, replay, sweep do, to close their
-    # files), SIGTERM ends the command like Ctrl-C, with 143: also during start-up.
+    # files), SIGTERM ends it at once with one line and 143: also during start-up.
     in_main = threading.current_thread() is threading.main_thread()
-    previous = signal.signal(signal.SIGTERM, _on_sigterm) if in_main else None
+    previous = signal.signal(signal.SIGTERM, _sigterm_exit("stickslip")) if in_main else None
     who = "stickslip"  # the prefix of a one-line message: "stickslip run: ..."
     try:
         args = build_parser().parse_args(argv)
         who = f"stickslip {args.command}"
+        if in_main:
+            signal.signal(signal.SIGTERM, _sigterm_exit(who))
         return int(args.func(args) or 0)
     except (ParamError, CliError) as exc:
         print(f"{who}: error: {exc}", file=sys.stderr)
         return EXIT_USAGE
-    except Terminated:
-        print(f"{who}: stopped by SIGTERM", file=sys.stderr)
-        return EXIT_SIGTERM
     except KeyboardInterrupt:
         print(f"{who}: interrupted", file=sys.stderr)
         return EXIT_SIGINT
