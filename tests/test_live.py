@@ -255,8 +255,10 @@ def test_cli_live_on_a_busy_port_exits_2_in_one_line() -> None:
     assert f"port {port}" in r.stderr and "--port" in r.stderr and "Traceback" not in r.stderr
 
 
-def test_cli_live_records_until_sigterm(tmp_path) -> None:
-    """`stickslip live --record FILE` leaves a complete recording when it is stopped."""
+@pytest.mark.parametrize(("sig", "code", "size"), [("SIGTERM", 143, 200_000), ("SIGINT", 130, 100_000)])
+def test_cli_live_records_until_a_signal(tmp_path, sig: str, code: int, size: int) -> None:
+    """`stickslip live --record FILE` leaves a complete recording when it is stopped: SIGTERM
+    exits 143, Ctrl-C 130 (128 + the signal, as a shell reports a terminated job)."""
     import os
     import signal
     import subprocess
@@ -277,41 +279,13 @@ def test_cli_live_records_until_sigterm(tmp_path) -> None:
         env={**os.environ, "RERUN_ANALYTICS": "0"},
     )
     wait_port(port, 60)
-    wait_for(lambda: out.exists() and out.stat().st_size > 200_000, 60)
-    proc.send_signal(signal.SIGTERM)
+    wait_for(lambda: out.exists() and out.stat().st_size > size, 60)
+    proc.send_signal(getattr(signal, sig))
     _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 143, err  # 128 + SIGTERM, as a shell reports a terminated job
+    assert proc.returncode == code, err
     rec = rrd.read(out)
     t, _ = rec.series("pads/upper/x")
     assert rec.complete and t[-1] > 1.0
-
-
-def test_cli_live_ctrl_c_exits_130_with_a_complete_recording(tmp_path) -> None:
-    import os
-    import signal
-    import subprocess
-    import sys
-    from pathlib import Path
-
-    from app import rrd
-    from tests.browser import free_port, wait_port
-
-    out = tmp_path / "live.rrd"
-    port = free_port()
-    exe = Path(sys.executable).parent / "stickslip"
-    proc = subprocess.Popen(
-        [str(exe), "live", "--port", str(port), "--rate", "20", "--record", str(out)],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env={**os.environ, "RERUN_ANALYTICS": "0"},
-    )
-    wait_port(port, 60)
-    wait_for(lambda: out.exists() and out.stat().st_size > 100_000, 60)
-    proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 130, err
-    assert rrd.read(out).complete
 
 
 # --- the panel: axes, Campbell grid, units -------------------------------------------------
