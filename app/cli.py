@@ -18,7 +18,7 @@ import sys
 import threading
 from collections.abc import Callable, Sequence
 
-from model.params import SPECS, ParamError, Params, build_params
+from stickslip.model.description.params import SPECS, ParamError, Params, build_params
 
 EXIT_USAGE = 2
 EXIT_SIGINT, EXIT_SIGTERM = 130, 143  # 128 + the signal's number, as shells report them
@@ -59,8 +59,8 @@ def params_from_args(args: argparse.Namespace, *, step_check: bool = True, **dir
 
 
 def check_step(args: argparse.Namespace, params: Params, speeds: Sequence[float] | None = None) -> None:
-    """Refuse a dt above the run's limit (`model.simulate.step_limit`), unless --force: then warn."""
-    from model.simulate import step_limit
+    """Refuse a dt above the run's limit (`simulate.step_limit`), unless --force: then warn."""
+    from stickslip.model.integration.simulate import step_limit
 
     limit = step_limit(params, tuple(speeds) if speeds else None)
     why = limit.refusal(params.dt)
@@ -81,8 +81,8 @@ def check_sampling(args: argparse.Namespace, params: Params, sample_every: int) 
     """--sample-every against the run: enough samples, a trace that fits in memory, aliasing (warned)."""
     import os
 
-    from model.integrate import N_CH
-    from model.stability import pad_frequencies_hz
+    from stickslip.model.analysis.stability import pad_frequencies_hz
+    from stickslip.model.integration.rk4 import N_CH
 
     steps = round(params.t_end / params.dt)
     if sample_every > steps // 4:
@@ -183,7 +183,7 @@ def _fmt(v: float | str) -> str:
 
 # --- eig ----------------------------------------------------------------------
 def cmd_eig(args: argparse.Namespace) -> int:
-    from model import stability
+    from stickslip.model.analysis import stability
 
     params = params_from_args(args, step_check=False, v=args.v)
     if params.v <= 0.0:
@@ -227,7 +227,7 @@ def _z(z: complex) -> dict[str, float]:
 
 
 def _state_names() -> tuple[str, ...]:
-    from model.reduced import STATE_NAMES
+    from stickslip.model.systems.reduced import STATE_NAMES
 
     return STATE_NAMES[:7]
 
@@ -236,7 +236,7 @@ def _state_names() -> tuple[str, ...]:
 Handler = Callable[[argparse.Namespace], int]
 #: Modules that add subcommands: each has register(subparsers, add_param_options) and
 #: imports nothing heavy at module level.
-COMMAND_MODULES = ("app.commands", "app.live_cli", "app.sweep")
+COMMAND_MODULES = ("stickslip.app.commands", "stickslip.app.live_cli", "stickslip.app.sweep")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -18,13 +18,12 @@ from pathlib import Path
 from types import FrameType
 from typing import TYPE_CHECKING
 
-from model.params import SPECS
+from stickslip.model.description.params import SPECS
 
 if TYPE_CHECKING:  # heavy modules, imported by the subcommands that need them
     import numpy as np
-
-    from app.rrd import Recording
-    from model.units import Units
+    from stickslip.app.rrd import Recording
+    from stickslip.model.description.units import Units
 
 EXIT_EXPECT = 1
 
@@ -138,15 +137,22 @@ def _terminate(signum: int, frame: FrameType | None) -> None:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from app.cli import EXIT_SIGINT, CliError, announce_run, check_sampling, finite, params_from_args
-    from app.geometry import EXAGGERATION
-    from app.paths import check_output_path
-    from app.recorder import FRAME_RATE, RecordingWriteError, RerunLogger
-    from app.sound import write_wav
-    from model.analysis import summarize
-    from model.simulate import simulate
-    from model.units import Units
-    from model.warmup import compile_notice, warm_up
+    from stickslip.app.cli import (
+        EXIT_SIGINT,
+        CliError,
+        announce_run,
+        check_sampling,
+        finite,
+        params_from_args,
+    )
+    from stickslip.app.geometry import EXAGGERATION
+    from stickslip.app.paths import check_output_path
+    from stickslip.app.recorder import FRAME_RATE, RecordingWriteError, RerunLogger
+    from stickslip.app.sound import write_wav
+    from stickslip.model.analysis.regime import summarize
+    from stickslip.model.description.units import Units
+    from stickslip.model.integration.simulate import simulate
+    from stickslip.model.integration.warmup import compile_notice, warm_up
 
     params = params_from_args(
         args, v=args.v, decel=args.decel, t_end=args.t_end, model=args.model, friction=args.friction
@@ -290,9 +296,9 @@ CHECK_STATUSES = ("ok", "blowup", "interrupted", "cut-off")
 
 def cmd_check(args: argparse.Namespace) -> int:
     """Recompute the regime of a recording, read as far as it is consistent; say how the run ended."""
-    from app.cli import CliError
-    from app.rrd import RecordingError, read
-    from model.analysis import summarize
+    from stickslip.app.cli import CliError
+    from stickslip.app.rrd import RecordingError, read
+    from stickslip.model.analysis.regime import summarize
 
     if not 0.0 <= args.transient < 1.0:
         raise CliError(f"--transient={args.transient}: must be in [0, 1)")
@@ -374,8 +380,8 @@ def _check_series(rec: Recording) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 def _recording_units(rec: Recording) -> Units | None:
     """`Units` of the recording's own parameters (None if they do not make a valid Params)."""
-    from model.params import ParamError, Params
-    from model.units import Units
+    from stickslip.model.description.params import ParamError, Params
+    from stickslip.model.description.units import Units
 
     props = rec.properties.get("params") or {}
     try:
@@ -428,10 +434,10 @@ def _check_expect(args: argparse.Namespace, out: dict) -> int:
 
 # --- reproduce -------------------------------------------------------------------
 def cmd_reproduce(args: argparse.Namespace) -> int:
-    from app.cli import CliError, params_from_args
-    from app.paths import check_output_dir
-    from app.recorder import RecordingWriteError
-    from app.reproduce import reproduce
+    from stickslip.app.cli import CliError, params_from_args
+    from stickslip.app.paths import check_output_dir
+    from stickslip.app.recorder import RecordingWriteError
+    from stickslip.app.reproduce import reproduce
 
     params = params_from_args(args)
     out = check_output_dir(args.out, flag="--out")
@@ -440,7 +446,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     except RecordingWriteError as exc:
         raise CliError(str(exc)) from None
     except OSError as exc:  # a figure or the table could not be written
-        from app.paths import os_reason
+        from stickslip.app.paths import os_reason
 
         raise CliError(f"--out {out}: {exc.filename or out}: {os_reason(exc)}") from None
     return 0

@@ -6,7 +6,7 @@ time units per wall second), and publishes a `Snapshot` under a lock. Readers
 (the scene's render loop, the plots) take the latest snapshot and never touch
 the simulation. Nothing here imports viser.
 
-Start-up: the thread first compiles (or loads) the numba kernels (model.warmup) and says
+Start-up: the thread first compiles (or loads) the numba kernels (stickslip.model.integration.warmup) and says
 so in the snapshot (``phase == "starting"``); the rate it reports starts after that.
 Failures are never silent: an exception in the simulation or the recording ends the
 thread with ``phase == "failed"`` and a one-line ``error`` that the page and the terminal
@@ -23,13 +23,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-
-from model import stability, warmup
-from model.analysis import dominant_frequency, stick_fraction
-from model.integrate import CH, N_CH
-from model.params import ParamError, Params
-from model.reduced import STATE_NAMES
-from model.simulate import BlowUp, Chunk, Result, make_simulator
+from stickslip.model.analysis import stability
+from stickslip.model.analysis.regime import dominant_frequency, stick_fraction
+from stickslip.model.description.params import ParamError, Params
+from stickslip.model.integration import warmup
+from stickslip.model.integration.rk4 import CH, N_CH
+from stickslip.model.integration.simulate import BlowUp, Chunk, Result, make_simulator
+from stickslip.model.systems.reduced import STATE_NAMES
 
 #: Wall time one iteration of the loop may spend integrating (keeps commands responsive).
 SLICE_S = 0.01
@@ -119,7 +119,7 @@ class Snapshot:
     """The latest published state: what the scene and the readouts draw."""
 
     t: float
-    row: np.ndarray  # the latest trace row (channels of model.integrate.CHANNELS)
+    row: np.ndarray  # the latest trace row (channels of stickslip.model.integration.rk4.CHANNELS)
     w_field: np.ndarray | None  # W at the nodes (FD model) or None
     playing: bool
     rate: float
@@ -219,7 +219,7 @@ class LiveSim:
 
     def _placeholder(self) -> Snapshot:
         """The initial state before the kernels are ready (pure Python: no compilation here)."""
-        from model.simulate import initial_state
+        from stickslip.model.integration.simulate import initial_state
 
         row = np.zeros(N_CH)
         row[1 : 1 + len(STATE_NAMES)] = initial_state(self.params)[: len(STATE_NAMES)]
@@ -337,8 +337,8 @@ class LiveSim:
             self.params = self.params.with_(decel=decel)
             self._message = f"braking at a-bar = {decel:g} from v = {self.sim.speed()[0]:.3f}"
         elif k == "record_start":
-            from app.cli import CliError
-            from app.paths import check_output_path
+            from stickslip.app.cli import CliError
+            from stickslip.app.paths import check_output_path
 
             try:  # a path refused before anything is written is a message, not a failure
                 path = check_output_path(Path(val) if val else self._default_record_path(), ".rrd", "record")
@@ -472,7 +472,7 @@ class LiveSim:
     def _open_logger(self, path: Path) -> None:
         self._close_logger("record restarted")
         if self._logger_factory is None:
-            from app.recorder import RerunLogger
+            from stickslip.app.recorder import RerunLogger
 
             # a live session has no end: batches are flushed every LIVE_FLUSH_S (not every 2 s),
             # which keeps the footer's in-memory index (~3 KB per chunk) growing at ~35 MB/hour

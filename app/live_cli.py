@@ -18,13 +18,13 @@ import time
 from collections.abc import Callable
 from pathlib import Path
 
-from model.params import SPECS, Params
+from stickslip.model.description.params import SPECS, Params
 
 #: How long a failed session keeps serving its page so that a browser shows the error: this
 #: long once a browser is connected, waiting up to FAIL_WAIT_S for one to connect.
 FAIL_LINGER_S, FAIL_WAIT_S = 3.0, 10.0
 #: (key, visible lo, visible hi, step, label): a slider's range is this, clipped to the key's
-#: allowed range (model.params.SPECS) and widened to hold the starting value.
+#: allowed range (stickslip.model.description.params.SPECS) and widened to hold the starting value.
 SLIDERS = (
     ("v", 0.0, 2.3, 0.01, "v (disc speed)"),
     ("decel", -0.05, 0.0, 0.001, "a-bar (deceleration)"),
@@ -40,7 +40,7 @@ FOLLOW_AFTER_S = 1.0
 
 
 def register(sub: argparse._SubParsersAction, add_param_options: Callable) -> None:
-    from app.live import RATE_RANGE
+    from stickslip.app.live import RATE_RANGE
 
     p = sub.add_parser("live", help="the live 3D scene in a browser tab (viser)")
     add_param_options(p)
@@ -84,15 +84,15 @@ def _server_options(p: argparse.ArgumentParser) -> None:
 
 
 def _check_duration(duration: float | None) -> None:
-    from app.cli import CliError
+    from stickslip.app.cli import CliError
 
     if duration is not None and not (math.isfinite(duration) and duration > 0):
         raise CliError(f"--duration={duration}: must be a finite number of seconds > 0")
 
 
 def _rate_arg(value: float, flag: str) -> float:
-    from app.cli import CliError
-    from app.live import check_rate
+    from stickslip.app.cli import CliError
+    from stickslip.app.live import check_rate
 
     try:
         return check_rate(value, flag)
@@ -108,7 +108,7 @@ def slider_range(key: str, lo: float, hi: float, value: float) -> tuple[float, f
 
 
 class Terminated(Exception):
-    """SIGTERM arrived before the waiting loop (app.server.wait_for_stop) took it over."""
+    """SIGTERM arrived before the waiting loop (stickslip.app.server.wait_for_stop) took it over."""
 
 
 def _on_early_sigterm(*_: object) -> None:
@@ -120,7 +120,7 @@ def _sigterm_exits(cmd: Callable[[argparse.Namespace], int]) -> Callable[[argpar
     its ``finally`` blocks); once it waits, `wait_for_stop` handles the signal."""
 
     def run(args: argparse.Namespace) -> int:
-        from app.server import EXIT_SIGTERM
+        from stickslip.app.server import EXIT_SIGTERM
 
         signal.signal(signal.SIGTERM, _on_early_sigterm)
         try:
@@ -136,19 +136,19 @@ def _sigterm_exits(cmd: Callable[[argparse.Namespace], int]) -> Callable[[argpar
 @_sigterm_exits
 def cmd_live(args: argparse.Namespace) -> int:
     """`stickslip live`: checks every value, serves the page, runs until stopped or failed."""
-    from app.cli import params_from_args
-    from app.server import serve_args
+    from stickslip.app.cli import params_from_args
+    from stickslip.app.server import serve_args
 
     params = params_from_args(args, model=args.model)
     rate = _rate_arg(args.rate, "--rate")
     _check_duration(args.duration)
     record = None
     if args.record is not None:
-        from app.paths import check_output_path
+        from stickslip.app.paths import check_output_path
 
         record = check_output_path(args.record, ".rrd", "--record")
     if params.model == "fd":
-        from model.fd import check_step
+        from stickslip.model.systems.fd import check_step
 
         check_step(params, params.fd_frame, params.fd_stencil)  # ParamError: one line, exit 2
 
@@ -170,14 +170,14 @@ def cmd_live(args: argparse.Namespace) -> int:
 
 def _serve_live(args, params: Params, rate: float, record, server, stop, holder: dict) -> int:
     """The live session on a started server; ``holder`` gets the threads for the cleanup."""
-    from app.server import server_url, wait_for_stop
+    from stickslip.app.server import server_url, wait_for_stop
 
     url = server_url(args.host, server.get_port())
     print(f"stickslip live: open {url}  (Ctrl-C to stop)", flush=True)
 
-    from app.live import LiveSim, regime_text
-    from app.panel import Readouts, configure_layout
-    from app.scene import SceneView, render_loop
+    from stickslip.app.live import LiveSim, regime_text
+    from stickslip.app.panel import Readouts, configure_layout
+    from stickslip.app.scene import SceneView, render_loop
 
     sim = holder["sim"] = LiveSim(params, rate=rate, record=record, playing=not args.paused)
     if not sim.cached:
@@ -236,11 +236,11 @@ def _linger(server) -> None:
 
 
 def _clip(source, seconds: float, params: Params | None = None) -> bytes:
-    """The Listen clip: app.sound.clip_wav over the longest history ``source`` keeps (the live
+    """The Listen clip: stickslip.app.sound.clip_wav over the longest history ``source`` keeps (the live
     simulation, or a replay's rows up to its clock), at most ``seconds`` of physical time."""
-    from app.live import LONG_HISTORY_TIME
-    from app.sound import clip_wav
-    from model.units import Units
+    from stickslip.app.live import LONG_HISTORY_TIME
+    from stickslip.app.sound import clip_wav
+    from stickslip.model.description.units import Units
 
     params = source.snapshot().params if params is None else params
     rows = source.recent(min(LONG_HISTORY_TIME, seconds * Units.of(params).sqrt_eta0))
@@ -252,8 +252,8 @@ def _clip(source, seconds: float, params: Params | None = None) -> bytes:
 def _live_controls(server, sim, view) -> Callable[[object], None]:
     """Buttons and sliders: each callback posts one command. Returns ``follow(snapshot)``,
     which moves the v slider with the running speed (braking) on the render thread."""
-    from app.live import STEP_TIME
-    from app.panel import exaggeration_sliders
+    from stickslip.app.live import STEP_TIME
+    from stickslip.app.panel import exaggeration_sliders
 
     gui = server.gui
     p: Params = sim.params
@@ -323,10 +323,10 @@ def _poster(sim, key: str, handle, touched: dict[str, float]) -> Callable[[objec
 @_sigterm_exits
 def cmd_replay(args: argparse.Namespace) -> int:
     """`stickslip replay`: the recording on the live page, its clock started by the first viewer."""
-    from app.cli import CliError
-    from app.replay import Player
-    from app.rrd import RecordingError
-    from app.server import serve_args
+    from stickslip.app.cli import CliError
+    from stickslip.app.replay import Player
+    from stickslip.app.rrd import RecordingError
+    from stickslip.app.server import serve_args
 
     speed = _rate_arg(args.speed, "--speed")
     _check_duration(args.duration)
@@ -342,12 +342,12 @@ def cmd_replay(args: argparse.Namespace) -> int:
 
 
 def _serve_replay(args, player, server) -> int:
-    from app.server import server_url, wait_for_stop
+    from stickslip.app.server import server_url, wait_for_stop
 
     print(f"stickslip replay: {args.recording} at {server_url(args.host, server.get_port())}", flush=True)
-    from app.live import regime_text
-    from app.panel import Readouts, configure_layout
-    from app.scene import SceneView, render_loop
+    from stickslip.app.live import regime_text
+    from stickslip.app.panel import Readouts, configure_layout
+    from stickslip.app.scene import SceneView, render_loop
 
     configure_layout(server)
     view = SceneView(server, player.params)

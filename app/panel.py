@@ -2,10 +2,10 @@
 
 Layout (`configure_layout`): the controls and readouts dock to the right, a second panel
 with the plots docks to the left, the 3D scene sits between them; at 1600x1000 every plot
-is on screen without scrolling. `Readouts` draws one `Snapshot` (app.live) at a time: the
+is on screen without scrolling. `Readouts` draws one `Snapshot` (stickslip.app.live) at a time: the
 fast numbers (t, v) with every frame, the tables and plots a few times a second. Values show
 in the paper's dimensionless units or in SI (`Display`, a units toggle on the page), through
-model.units. The Campbell panel's grid (model.stability.campbell) is computed on a worker
+model.description.units. The Campbell panel's grid (stability.campbell) is computed on a worker
 thread (`CampbellSource`), once per parameter set. Nothing here touches the simulation.
 """
 
@@ -23,18 +23,17 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 import viser
+from stickslip.app.live import HISTORY_TIME
+from stickslip.model.analysis import stability
+from stickslip.model.analysis.regime import spectrum
+from stickslip.model.description.params import Params
+from stickslip.model.description.units import SYSTEMS, Units
+from stickslip.model.integration.rk4 import CH
+from stickslip.model.systems.reduced import PAD_SUFFIX
 from viser import uplot
 
-from app.live import HISTORY_TIME
-from model import stability
-from model.analysis import spectrum
-from model.integrate import CH
-from model.params import Params
-from model.reduced import PAD_SUFFIX
-from model.units import SYSTEMS, Units
-
 if TYPE_CHECKING:
-    from app.live import Snapshot
+    from stickslip.app.live import Snapshot
 
 Num = float | np.ndarray
 
@@ -51,7 +50,7 @@ SPECTRUM_FLOOR_DB = -80.0
 #: Campbell grid: speeds from CAMPBELL_V_LO to max(CAMPBELL_V_HI, 1.25 v), this many points.
 CAMPBELL_V_LO, CAMPBELL_V_HI, CAMPBELL_POINTS = 0.2, 2.5, 60
 LISTEN_SECONDS = 2.0
-#: Pads (model.reduced.PAD_SUFFIX order): upper solid blue, lower dashed orange (told apart by
+#: Pads (model.systems.reduced.PAD_SUFFIX order): upper solid blue, lower dashed orange (told apart by
 #: colour and by dash).
 PAD_STYLE = (
     ("upper pad", "#1f77b4", ()),
@@ -72,7 +71,7 @@ def configure_layout(server: viser.ViserServer) -> None:
 # --- units -------------------------------------------------------------------------
 @dataclass(frozen=True)
 class Display:
-    """How a value is shown: the paper's dimensionless units, or SI via model.units."""
+    """How a value is shown: the paper's dimensionless units, or SI via stickslip.model.description.units."""
 
     units: Units
     system: str = "dimensionless"
@@ -586,7 +585,7 @@ def _t_label(d: Display) -> str:
 
 
 def spectrum_db(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """x1's amplitude spectrum (model.analysis.spectrum) in dB re its peak, bins up to
+    """x1's amplitude spectrum (stickslip.model.analysis.regime.spectrum) in dB re its peak, bins up to
     SPECTRUM_MAX, starting at 0 and ending at SPECTRUM_MAX (the chart's x range never moves);
     the floor where there is no data yet."""
     floor = (np.array([0.0, SPECTRUM_MAX]), np.full(2, SPECTRUM_FLOOR_DB))
@@ -644,7 +643,7 @@ def recording_text(path: str | None) -> str:
 
 def table_html(snap: Snapshot, d: Display) -> str:
     """Regime, statistics, rate, stability verdict and recording, as a compact table."""
-    from app.live import regime_text
+    from stickslip.app.live import regime_text
 
     re, v_c = snap.verdict.get("max_real"), snap.verdict.get("critical_speed")
     if re is None:

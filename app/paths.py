@@ -13,7 +13,7 @@ import errno
 import os
 from pathlib import Path
 
-from app.cli import CliError
+from stickslip.app.cli import CliError
 
 _REASONS = {
     errno.EISDIR: "is a directory",

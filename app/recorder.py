@@ -37,14 +37,13 @@ os.environ.setdefault("RUST_LOG", "warn,re_log_encoding::rrd=off,re_sdk::recordi
 import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
-
-from app import geometry as geo
-from app.rrd import TIMELINE
-from app.version import code_version
-from model.analysis import spectrum
-from model.integrate import CH
-from model.simulate import Chunk, Result, Simulator
-from model.stability import pad_frequencies_hz
+from stickslip.app import geometry as geo
+from stickslip.app.rrd import TIMELINE
+from stickslip.app.version import code_version
+from stickslip.model.analysis.regime import spectrum
+from stickslip.model.analysis.stability import pad_frequencies_hz
+from stickslip.model.integration.rk4 import CH
+from stickslip.model.integration.simulate import Chunk, Result, Simulator
 
 APP_ID = "stickslip"
 PADS = (("upper", "u"), ("lower", "l"))
@@ -240,7 +239,7 @@ class RerunLogger:
 
     # --- observer protocol ---------------------------------------------------
     def start(self, sim: Simulator) -> None:
-        from app.paths import check_output_path
+        from stickslip.app.paths import check_output_path
 
         try:
             check_output_path(self.path, None, "recording")
@@ -439,7 +438,7 @@ class RerunLogger:
 
     def _reason(self) -> str:
         """Why writing to the file fails, as far as the file system tells."""
-        from app.paths import os_reason
+        from stickslip.app.paths import os_reason
 
         free = _free_bytes(self.path)
         if free is not None and free < FULL_BYTES:

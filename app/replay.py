@@ -1,6 +1,6 @@
 """Playing a recording back in the live scene: the recorded scalars drive the same SceneView.
 
-The recording is read with Rerun's reader (app.rrd); its parameters come from
+The recording is read with Rerun's reader (stickslip.app.rrd); its parameters come from
 the recording's properties. A playback clock (play/pause, speed, a time
 slider, loop or stop at the end) picks the row to draw; GUI callbacks only
 change that clock. The clock starts when the first browser connects, not when
@@ -16,13 +16,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-
-from app import rrd
-from app.live import HISTORY_TIME, Snapshot
-from app.recorder import ENTITIES
-from model.analysis import dominant_frequency, stick_fraction
-from model.integrate import CH, N_CH
-from model.params import SPECS, Params
+from stickslip.app import rrd
+from stickslip.app.live import HISTORY_TIME, Snapshot
+from stickslip.app.recorder import ENTITIES
+from stickslip.model.analysis.regime import dominant_frequency, stick_fraction
+from stickslip.model.description.params import SPECS, Params
+from stickslip.model.integration.rk4 import CH, N_CH
 
 
 def recorded_rows(rec: rrd.Recording) -> np.ndarray:
@@ -111,14 +110,14 @@ class Player:
     def snapshot(self, panel=None) -> Snapshot:
         """The row now and the last HISTORY_TIME of rows, as the live page's `Snapshot`.
 
-        The stability verdict comes from ``panel``'s Campbell grid (app.panel.Readouts) once
+        The stability verdict comes from ``panel``'s Campbell grid (stickslip.app.panel.Readouts) once
         that is computed."""
         row = self.row_now()
         win = self.recent(HISTORY_TIME)
         verdict: dict[str, float | None] = {}
         camp = panel.campbell.latest() if panel is not None else None
         if camp is not None:
-            from app.panel import verdict_from
+            from stickslip.app.panel import verdict_from
 
             verdict = verdict_from(camp, float(row[CH["v"]]))
         self._seq += 1
@@ -162,7 +161,7 @@ class Player:
     def controls(self, server, view) -> None:
         gui = server.gui
         t0, t1 = self.t_range
-        from app.live import RATE_RANGE
+        from stickslip.app.live import RATE_RANGE
 
         with gui.add_folder("Replay", order=0):
             gui.add_markdown(
@@ -193,7 +192,7 @@ class Player:
 
             slider.on_update(seek)
         with gui.add_folder("View", order=3):
-            from app.panel import exaggeration_sliders
+            from stickslip.app.panel import exaggeration_sliders
 
             exaggeration_sliders(gui, view)
 

@@ -3,7 +3,7 @@
 Fig. 5 (v = 2), Fig. 6 (v = 1), Fig. 9 (phase portraits), Fig. 10 (braking at
 a-bar = -0.005 and -0.002), and `paper-vs-stickslip.md`. Fig. 8 (the
 bifurcation diagram) comes from the sweep module when it is installed
-(`app.sweep.fig8`); the table says so when it is not.
+(`stickslip.app.sweep.fig8`); the table says so when it is not.
 """
 
 from __future__ import annotations
@@ -13,12 +13,11 @@ import math
 from pathlib import Path
 
 import numpy as np
-
-from app.recorder import RerunLogger
-from model import stability
-from model.analysis import spectrum, stick_intervals, summarize
-from model.params import Params
-from model.simulate import Result, simulate
+from stickslip.app.recorder import RerunLogger
+from stickslip.model.analysis import stability
+from stickslip.model.analysis.regime import spectrum, stick_intervals, summarize
+from stickslip.model.description.params import Params
+from stickslip.model.integration.simulate import Result, simulate
 
 BRAKING = (-0.005, -0.002)
 
@@ -144,7 +143,7 @@ def reproduce(params: Params, out: Path, quick: bool = False) -> dict[str, objec
 def _fig8(out: Path, quick: bool) -> dict | None:
     """The hook for Fig. 8: the sweep module draws it when it is there."""
     try:
-        sweep = importlib.import_module("app.sweep")
+        sweep = importlib.import_module("stickslip.app.sweep")
     except ModuleNotFoundError:
         return None
     fig8 = getattr(sweep, "fig8", None)

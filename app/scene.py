@@ -1,6 +1,6 @@
 """The viser scene: one adapter that owns every 3D scene handle.
 
-`SceneView` builds the brake once from app.geometry (a vented disc of rigid
+`SceneView` builds the brake once from stickslip.app.geometry (a vented disc of rigid
 sectors coloured by its deflection W, the hat with its wheel studs, two pads with
 backing plates coloured stick or slip, the caliper bracket) plus overlays (force
 arrows, the pads' trails, a legend) and `update`s them from a snapshot inside one
@@ -18,10 +18,9 @@ from collections.abc import Callable
 
 import numpy as np
 import viser
-
-from app import geometry as geo
-from model.integrate import CH
-from model.params import Params
+from stickslip.app import geometry as geo
+from stickslip.model.description.params import Params
+from stickslip.model.integration.rk4 import CH
 
 FRAME_HZ = 30.0
 PLOT_HZ = 5.0

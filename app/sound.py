@@ -7,7 +7,7 @@ of a compact vibrating body follows its surface acceleration:
 
 the pads' tangential acceleration (summed over the pads axis) plus the disc's normal
 acceleration under the pads (W, the trace's ``w``), both converted from the paper's
-dimensionless units by `model.units.Units`. Time is physical: one unit of the
+dimensionless units by `stickslip.model.description.units.Units`. Time is physical: one unit of the
 paper's time is 1/√η0 s, so a t_end = 100 run is about 69 ms of sound.
 
 Levels are absolute: full scale (0 dBFS) is the fixed `A_REF` m/s² for every run, so
@@ -28,12 +28,11 @@ from pathlib import Path
 import numpy as np
 from scipy.interpolate import CubicSpline
 from scipy.signal import butter, sosfiltfilt
-
-from model.analysis import dominant_frequency
-from model.integrate import CH
-from model.params import Params
-from model.reduced import PAD_SUFFIX
-from model.units import Units
+from stickslip.model.analysis.regime import dominant_frequency
+from stickslip.model.description.params import Params
+from stickslip.model.description.units import Units
+from stickslip.model.integration.rk4 import CH
+from stickslip.model.systems.reduced import PAD_SUFFIX
 
 SAMPLE_RATE = 48_000  # Hz: the stick-slip's 5th harmonic (~22.3 kHz at v = 1) stays below Nyquist
 BAND_HZ = 20_000.0  # Hz: edge of the anti-alias low-pass, the top of hearing

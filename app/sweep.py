@@ -1,6 +1,6 @@
 """`stickslip sweep`: Fig. 8 (x1 where dx1/dt = 0, against v) and the critical speed, at scale.
 
-The sweep itself lives in `model.sweep`; this module parses the command line,
+The sweep itself lives in `stickslip.model.ensemble.sweep`; this module parses the command line,
 draws the progress bar, and writes the outputs: the table (csv or parquet), a
 PNG in the style of the paper's Fig. 8 (or a regime map for two parameters), a
 Rerun recording of the diagram, and JSON on stdout. `fig8` is the hook that
@@ -19,7 +19,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
-from model.params import ParamError
+from stickslip.model.description.params import ParamError
 
 COLORS = {"down": (20, 20, 20), "up": (214, 39, 40), "independent": (31, 119, 180)}
 REGIME_CODE = {"steady": 0, "oscillating": 1, "stick-slip": 2, "blowup": 3}
@@ -75,8 +75,8 @@ def register(sub: argparse._SubParsersAction, add_param_options) -> None:
 
 def spec_from_args(args: argparse.Namespace):
     """The `SweepSpec` the options describe (ParamError on bad input)."""
-    from app.cli import params_from_args
-    from model.sweep import T_RECORD, T_TRANSIENT, SweepSpec, parse_range
+    from stickslip.app.cli import params_from_args
+    from stickslip.model.ensemble.sweep import T_RECORD, T_TRANSIENT, SweepSpec, parse_range
 
     base = params_from_args(args)
     key, values = None, ()
@@ -154,7 +154,7 @@ def executor_from_args(args: argparse.Namespace) -> str:
     """The executor the options ask for; contradictory options are a CliError."""
     import os
 
-    from app.cli import CliError
+    from stickslip.app.cli import CliError
 
     executor = args.executor or "dask"
     if executor != "dask":
@@ -181,7 +181,7 @@ def estimate_s(spec, executor: str, workers: int | None) -> float:
     """Seconds the sweep should take on this machine (RATE_PER_CORE)."""
     import os
 
-    from model.sweep import make_jobs
+    from stickslip.model.ensemble.sweep import make_jobs
 
     cores = 1 if executor == "serial" else (workers or os.cpu_count() or 1)
     lanes = len(make_jobs(spec, 1 << 30)[0].lanes)
@@ -191,8 +191,8 @@ def estimate_s(spec, executor: str, workers: int | None) -> float:
 
 def check_outputs(args: argparse.Namespace) -> dict[str, Path]:
     """--table/--png/--out checked (suffix, writable) before any work starts."""
-    from app.cli import CliError
-    from app.paths import check_output_path
+    from stickslip.app.cli import CliError
+    from stickslip.app.paths import check_output_path
 
     out: dict[str, Path] = {}
     for opt, suffixes in OUTPUTS:
@@ -208,8 +208,8 @@ def check_outputs(args: argparse.Namespace) -> dict[str, Path]:
 def cmd_sweep(args: argparse.Namespace) -> int:
     import signal
 
-    from app.cli import EXIT_SIGINT, announce, check_step
-    from model.sweep import SweepResult, run_sweep
+    from stickslip.app.cli import EXIT_SIGINT, announce, check_step
+    from stickslip.model.ensemble.sweep import SweepResult, run_sweep
 
     executor = executor_from_args(args)
     spec = spec_from_args(args)
@@ -236,7 +236,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             )
             result = run_sweep(spec, executor, workers=args.workers, scheduler=args.scheduler, progress=bar)
         except OSError as exc:
-            from app.cli import CliError
+            from stickslip.app.cli import CliError
 
             raise CliError(f"--scheduler {args.scheduler}: cannot reach the cluster ({exc})") from None
         except KeyboardInterrupt:  # before any work was handed out (e.g. while the cluster started)
@@ -518,8 +518,8 @@ def _log_diagram(rec, result) -> None:
 # --- the hook for `stickslip reproduce` ----------------------------------------------
 def fig8(out_dir: Path, quick: bool = False) -> dict:
     """Fig. 8 into ``out_dir`` (fig8.png, fig8.csv, fig8.rrd): a down and an up sweep; the key numbers."""
-    from model.params import Params
-    from model.sweep import SweepSpec, parse_range, run_sweep
+    from stickslip.model.description.params import Params
+    from stickslip.model.ensemble.sweep import SweepSpec, parse_range, run_sweep
 
     out_dir = Path(out_dir)
     spec = SweepSpec(

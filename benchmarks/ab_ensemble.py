@@ -6,7 +6,7 @@
 
 Each argument is a copy of `model/ensemble.py` outside `model/`, imported as a top-level
 module named after its file (so the names must differ: numba's cache remembers the module
-name, and a copy inside `model/` would share `model.ensemble`'s cache files). All are
+name, and a copy inside `model/` would share `stickslip.model.ensemble.lanes`'s cache files). All are
 warmed (compiled, ~1.5 min each the first time, or loaded from numba's cache), then timed
 alternately, 30 repetitions of 20 000 steps, 64 lanes on one thread and 128 on all cores.
 The machine's speed drifts by tens of percent over minutes, so only the ratios within one
@@ -25,8 +25,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).parent))
 
 from bench_sweep import lanes
-
-from model.params import Params
+from stickslip.model.description.params import Params
 
 
 def load(path: Path):

@@ -9,7 +9,7 @@ is shared, take the best):
   * the wall time of solve_ivp (RK45, DOP853) on the same coupled FD right-hand side
     and time span, on a smooth case (tanh friction, eps = 0.05) where solve_ivp is at
     its best, and the ratio to our RK4 on the same case.
-p = 1000 needs dt <= 4e-5 (RK4's limit for the beam's fastest mode, `model.fd.check_step`);
+p = 1000 needs dt <= 4e-5 (RK4's limit for the beam's fastest mode, `stickslip.model.systems.fd.check_step`);
 it runs at the largest dt below that limit and says so.
 """
 
@@ -25,8 +25,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from model.fd import RK4_LIMIT, FDSimulator, omega_max, rhs_array  # noqa: E402
-from model.params import Params  # noqa: E402
+from stickslip.model.description.params import Params  # noqa: E402
+from stickslip.model.systems.fd import RK4_LIMIT, FDSimulator, omega_max, rhs_array  # noqa: E402
 
 
 def params_at(p: int, **kw: float | str) -> Params:

@@ -20,9 +20,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from app.recorder import FRAME_RATE, RerunLogger  # noqa: E402
-from model.params import Params  # noqa: E402
-from model.simulate import simulate  # noqa: E402
+from stickslip.app.recorder import FRAME_RATE, RerunLogger  # noqa: E402
+from stickslip.model.description.params import Params  # noqa: E402
+from stickslip.model.integration.simulate import simulate  # noqa: E402
 
 
 def main() -> None:

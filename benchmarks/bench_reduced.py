@@ -30,8 +30,8 @@ sys.path.insert(0, str(ROOT))
 COMPILE_SNIPPET = """
 import time
 t0 = time.perf_counter()
-from model.params import Params
-from model.simulate import Simulator
+from stickslip.model.description.params import Params
+from stickslip.model.integration.simulate import Simulator
 sim = Simulator(Params())
 sim.advance(10)
 print(time.perf_counter() - t0)
@@ -48,8 +48,8 @@ def compile_times() -> tuple[float, float]:
 
 
 def rk4_rate(values: dict, n_steps: int, repeats: int) -> float:
-    from model.params import Params
-    from model.simulate import Simulator
+    from stickslip.model.description.params import Params
+    from stickslip.model.integration.simulate import Simulator
 
     sim = Simulator(Params(values), sample_every=100)
     sim.advance(1000)
@@ -63,15 +63,15 @@ def rk4_rate(values: dict, n_steps: int, repeats: int) -> float:
 
 def on_the_attractor(values: dict) -> np.ndarray:
     """The state after 60 time units: on the limit cycle (or at rest)."""
-    from model.params import Params
-    from model.simulate import simulate
+    from stickslip.model.description.params import Params
+    from stickslip.model.integration.simulate import simulate
 
     return simulate(Params(values), t_end=60.0, keep_trace=False).final_state
 
 
 def rk4_wall(values: dict, t_end: float, state: np.ndarray) -> float:
-    from model.params import Params
-    from model.simulate import Simulator
+    from stickslip.model.description.params import Params
+    from stickslip.model.integration.simulate import Simulator
 
     p = Params(values)
     Simulator(p).advance(10)
@@ -88,9 +88,8 @@ def scipy_wall(
     values: dict, t_end: float, state: np.ndarray, method: str, budget_s: float
 ) -> tuple[float, str]:
     from scipy.integrate import solve_ivp
-
-    from model.params import Params
-    from model.reduced import N_AUX, N_STATE, pack, rhs
+    from stickslip.model.description.params import Params
+    from stickslip.model.systems.reduced import N_AUX, N_STATE, pack, rhs
 
     p = Params(values)
     par = pack(p)

@@ -22,12 +22,11 @@ import os
 import time
 
 import numpy as np
-
-from model.ensemble import run_lanes
-from model.params import Params
-from model.reduced import pack, rhs
-from model.simulate import initial_state, simulate
-from model.sweep import SweepSpec, parse_range, run_sweep
+from stickslip.model.description.params import Params
+from stickslip.model.ensemble.lanes import run_lanes
+from stickslip.model.ensemble.sweep import SweepSpec, parse_range, run_sweep
+from stickslip.model.integration.simulate import initial_state, simulate
+from stickslip.model.systems.reduced import pack, rhs
 
 
 def lanes(n: int) -> tuple[np.ndarray, np.ndarray]:

@@ -21,12 +21,13 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from model import modal, reduced  # noqa: E402
-from model.analysis import spectrum, summarize  # noqa: E402
-from model.fd import B_FRIC, W0, FDSimulator, fd_pack, fd_rhs, from_reduced, trial_shape  # noqa: E402
-from model.integrate import CH  # noqa: E402
-from model.params import Params  # noqa: E402
-from model.simulate import simulate  # noqa: E402
+from stickslip.model.analysis import modal  # noqa: E402
+from stickslip.model.analysis.regime import spectrum, summarize  # noqa: E402
+from stickslip.model.description.params import Params  # noqa: E402
+from stickslip.model.integration.rk4 import CH  # noqa: E402
+from stickslip.model.integration.simulate import simulate  # noqa: E402
+from stickslip.model.systems import reduced  # noqa: E402
+from stickslip.model.systems.fd import B_FRIC, W0, FDSimulator, fd_pack, fd_rhs, from_reduced, trial_shape  # noqa: E402
 
 OUT = ROOT / "docs" / "figures"
 K0, P0 = Params().k, 50

@@ -22,8 +22,9 @@ def drop_stale_kernel_cache(package: Path) -> bool:
     stamped hash, and stamp the new one. Returns whether files were dropped; a read-only
     install is left alone (numba then caches elsewhere)."""
     digest = hashlib.sha256()
-    for src in sorted(package.glob("*.py")):
-        digest.update(src.name.encode() + b"\0" + src.read_bytes())
+    sources = sorted(package.rglob("*.py"))
+    for src in sources:
+        digest.update(str(src.relative_to(package)).encode() + b"\0" + src.read_bytes())
     cache = package / "__pycache__"
     stamp = cache / STAMP
     try:
@@ -33,8 +34,8 @@ def drop_stale_kernel_cache(package: Path) -> bool:
         pass
     try:
         cache.mkdir(exist_ok=True)
-        for f in cache.iterdir():
-            if f.suffix in NUMBA_CACHE_SUFFIXES:
+        for folder in {src.parent / "__pycache__" for src in sources}:
+            for f in folder.glob("*.nb[ic]"):
                 f.unlink(missing_ok=True)
         tmp = cache / f"{STAMP}.{os.getpid()}"
         tmp.write_text(digest.hexdigest())

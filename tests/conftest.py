@@ -5,9 +5,8 @@ from __future__ import annotations
 import functools
 
 import pytest
-
-from model.params import Params
-from model.simulate import Result, simulate
+from stickslip.model.description.params import Params
+from stickslip.model.integration.simulate import Result, simulate
 
 
 @functools.cache
@@ -26,6 +25,6 @@ def warm_kernels() -> None:
     """Compile the numba kernels once (cache=True writes them to disk), so that the
     subprocesses the tests start (stickslip run/live) load them instead of compiling."""
     simulate(Params(), t_end=0.01, sample_every=10)
-    from model.stability import analyse
+    from stickslip.model.analysis.stability import analyse
 
     analyse(Params(), 1.0)

@@ -65,9 +65,9 @@ def test_plots_readouts_units_listen_and_campbell_at_1600x1000() -> None:
         for text in ("t − now (dimensionless)", "x = X/L", "v_r", "mu", "dB re peak"):
             assert text in axes, f"axis {text!r} missing in {axes}"
 
-        # units: physical readouts in ms and m/s, through model.units
-        from model.params import Params
-        from model.units import Units
+        # units: physical readouts in ms and m/s, through stickslip.model.description.units
+        from stickslip.model.description.params import Params
+        from stickslip.model.description.units import Units
 
         page.locator("input[value='dimensionless']").first.click()
         page.get_by_role("option", name="physical").click()

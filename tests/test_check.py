@@ -12,12 +12,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
-from app import cli, rrd
-from app.recorder import RerunLogger
-from model.params import Params
-from model.simulate import simulate
-from model.units import Units
+from stickslip.app import cli, rrd
+from stickslip.app.recorder import RerunLogger
+from stickslip.model.description.params import Params
+from stickslip.model.description.units import Units
+from stickslip.model.integration.simulate import simulate
 
 BIN = Path(sys.executable).parent
 ROOT = Path(__file__).resolve().parents[1]

@@ -9,8 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
-from app import rrd
+from stickslip.app import rrd
 
 BIN = Path(sys.executable).parent
 

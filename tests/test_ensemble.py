@@ -5,12 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from numba import njit
-
-from model import ensemble as E
-from model.analysis import STEADY_AMPLITUDE, STICK_FRACTION_MIN, summarize
-from model.params import Params
-from model.reduced import pack
-from model.simulate import initial_state, simulate
+from stickslip.model.analysis.regime import STEADY_AMPLITUDE, STICK_FRACTION_MIN, summarize
+from stickslip.model.description.params import Params
+from stickslip.model.ensemble import lanes as E
+from stickslip.model.integration.simulate import initial_state, simulate
+from stickslip.model.systems.reduced import pack
 
 
 @njit
@@ -61,8 +60,8 @@ def test_stribeck_exp_and_tilt_sin_cos_on_their_ranges() -> None:
 
 @pytest.mark.parametrize("law", ["sgn", "tanh", "stick"])
 def test_sign_value_as_selects_equals_the_friction_law(law: str) -> None:
-    """The ensemble's branch-free twin of `model.friction.sign_value`, value for value."""
-    from model.friction import LAW_CODES, sign_value
+    """The ensemble's branch-free twin of `model.description.friction.sign_value`, value for value."""
+    from stickslip.model.description.friction import LAW_CODES, sign_value
 
     code, v_stick, eps = LAW_CODES[law], 1e-3, 1e-4
     v_r = np.r_[RNG.normal(0.0, 2e-3, 5000), 0.0, v_stick, -v_stick]

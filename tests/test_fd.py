@@ -11,10 +11,12 @@ import math
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
-
-from model import modal, reduced
-from model.analysis import summarize
-from model.fd import (
+from stickslip.model.analysis import modal
+from stickslip.model.analysis.regime import summarize
+from stickslip.model.description.params import ParamError, Params
+from stickslip.model.integration.simulate import make_simulator, simulate
+from stickslip.model.systems import reduced
+from stickslip.model.systems.fd import (
     B_FRIC,
     B_HALF,
     B_NWIN,
@@ -31,8 +33,7 @@ from model.fd import (
     window_start,
     window_weight,
 )
-from model.params import ParamError, Params
-from model.simulate import make_simulator, simulate
+
 from tests.conftest import cached_run
 
 P0 = 50  # the paper's grid
@@ -351,7 +352,7 @@ def fd_run(
 
 
 def summary(rows: np.ndarray, t_start: float):
-    from model.integrate import CH
+    from stickslip.model.integration.rk4 import CH
 
     return summarize(rows[:, CH["t"]], rows[:, CH["x_u"]], rows[:, CH["stick_u"]], t_start=t_start)
 

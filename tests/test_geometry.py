@@ -7,9 +7,8 @@ import math
 import numpy as np
 import pytest
 import trimesh
-
-from app import geometry as geo
-from model.params import Params
+from stickslip.app import geometry as geo
+from stickslip.model.description.params import Params
 
 
 @pytest.fixture(scope="module")
@@ -235,9 +234,9 @@ def test_a_large_deflection_lowers_the_drawn_disc_exaggeration() -> None:
     """A real viser scene: the FD disc's flutter (W ~ 0.3 h) must not tear the sectors apart;
     the effective exaggeration keeps the lift within MAX_LIFT_SHARE of the radius, while the
     reduced model's v = 1 deflection (2.3e-4 h) is drawn at the chosen exaggeration."""
-    from app.scene import MAX_LIFT_SHARE, SceneView
-    from app.server import serve
-    from model.integrate import CH, N_CH
+    from stickslip.app.scene import MAX_LIFT_SHARE, SceneView
+    from stickslip.app.server import serve
+    from stickslip.model.integration.rk4 import CH, N_CH
 
     server = serve("127.0.0.1", 0)
     try:

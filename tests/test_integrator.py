@@ -8,10 +8,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
-
-from model.params import Params
-from model.reduced import N_AUX, N_STATE, pack, rhs
-from model.simulate import BlowUp, Simulator, initial_state, simulate
+from stickslip.model.description.params import Params
+from stickslip.model.integration.simulate import BlowUp, Simulator, initial_state, simulate
+from stickslip.model.systems.reduced import N_AUX, N_STATE, pack, rhs
 
 ROOT = Path(__file__).resolve().parents[1]
 #: A smooth case: regularised friction far from v_r = 0 (the pads slide at v = 2).

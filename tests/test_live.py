@@ -11,12 +11,11 @@ import time
 import numpy as np
 import pytest
 import trimesh
-
-from app import geometry as geo
-from app.live import STEP_TIME, LiveSim
-from app.server import PortBusy, serve
-from model.integrate import CH
-from model.params import Params
+from stickslip.app import geometry as geo
+from stickslip.app.live import STEP_TIME, LiveSim
+from stickslip.app.server import PortBusy, serve
+from stickslip.model.description.params import Params
+from stickslip.model.integration.rk4 import CH
 
 
 # --- geometry ---------------------------------------------------------------------
@@ -158,14 +157,14 @@ def test_brake_decelerates_from_the_current_speed(live: LiveSim) -> None:
     live.post("brake", -0.5)
     wait_for(lambda: live.snapshot()["v"] < 0.9)
     wait_for(lambda: live.snapshot()["v"] == 0.0)
-    from app.live import regime_text
+    from stickslip.app.live import regime_text
 
     wait_for(lambda: live.snapshot().verdict.get("max_real", 0.0) is None)  # no sliding equilibrium
     assert regime_text(live.snapshot()).startswith("disc at rest")
 
 
 def test_record_start_stop_writes_a_valid_file(live: LiveSim, tmp_path) -> None:
-    from app import rrd
+    from stickslip.app import rrd
 
     out = tmp_path / "live.rrd"
     live.post("record_start", str(out))
@@ -182,7 +181,7 @@ def test_record_start_stop_writes_a_valid_file(live: LiveSim, tmp_path) -> None:
 def test_reset_while_recording_goes_on_in_a_new_file(live: LiveSim, tmp_path) -> None:
     """One file holds one run: a reset closes the recording (complete) and records the new run,
     from t = 0, into NAME-2.rrd; neither file's time steps back."""
-    from app import rrd
+    from stickslip.app import rrd
 
     out = tmp_path / "live.rrd"
     live.post("record_start", str(out))
@@ -213,7 +212,7 @@ def test_reset_while_recording_goes_on_in_a_new_file(live: LiveSim, tmp_path) ->
 def test_next_recording_path(given: str, next_: str) -> None:
     from pathlib import Path
 
-    from app.live import next_recording_path
+    from stickslip.app.live import next_recording_path
 
     assert next_recording_path(Path("recordings") / given) == Path("recordings") / next_
 
@@ -265,7 +264,8 @@ def test_cli_live_records_until_a_signal(tmp_path, sig: str, code: int, size: in
     import sys
     from pathlib import Path
 
-    from app import rrd
+    from stickslip.app import rrd
+
     from tests.browser import free_port, wait_port
 
     out = tmp_path / "live.rrd"
@@ -306,7 +306,7 @@ def uplot_ticks(lo: float, hi: float, n: int = 6) -> list[str]:
     ],
 )
 def test_y_frame_keeps_tick_labels_distinct(lo: float, hi: float) -> None:
-    from app.panel import y_frame
+    from stickslip.app.panel import y_frame
 
     frame = y_frame(lo, hi)
     shown = frame.apply(np.array([lo, hi]))
@@ -320,7 +320,7 @@ def test_y_frame_keeps_tick_labels_distinct(lo: float, hi: float) -> None:
 
 
 def test_y_frame_is_kept_while_the_data_stays_inside() -> None:
-    from app.panel import y_frame
+    from stickslip.app.panel import y_frame
 
     frame = y_frame(0.0110, 0.0110 + 2e-6)
     assert frame.holds(0.0110 + 1e-7, 0.0110 + 1.9e-6)  # a little movement: the axis stays
@@ -331,7 +331,7 @@ def test_y_frame_is_kept_while_the_data_stays_inside() -> None:
 def test_campbell_growth_changes_sign_at_the_critical_speed(params: Params) -> None:
     """The Campbell grid's largest growth rate is positive below v_c and negative above it,
     crossing zero at stability.critical_speed; the unstable mode is the pads' x mode."""
-    from model import stability
+    from stickslip.model.analysis import stability
 
     grid = np.linspace(0.3, 2.0, 18)
     camp = stability.campbell(params, grid)
@@ -349,8 +349,8 @@ def test_campbell_growth_changes_sign_at_the_critical_speed(params: Params) -> N
 
 
 def test_verdict_from_the_grid_matches_the_eigenvalues(params: Params) -> None:
-    from app.panel import CAMPBELL_POINTS, CAMPBELL_V_HI, CAMPBELL_V_LO, verdict_from
-    from model import stability
+    from stickslip.app.panel import CAMPBELL_POINTS, CAMPBELL_V_HI, CAMPBELL_V_LO, verdict_from
+    from stickslip.model.analysis import stability
 
     camp = stability.campbell(params, np.linspace(CAMPBELL_V_LO, CAMPBELL_V_HI, CAMPBELL_POINTS))
     for v in (0.8, 1.0, 1.6):
@@ -360,8 +360,8 @@ def test_verdict_from_the_grid_matches_the_eigenvalues(params: Params) -> None:
 
 
 def test_display_converts_through_model_units(params: Params) -> None:
-    from app.panel import Display
-    from model.units import Units
+    from stickslip.app.panel import Display
+    from stickslip.model.description.units import Units
 
     u = Units.of(params)
     phys, dim = Display(u, "physical"), Display(u, "dimensionless")
@@ -374,7 +374,8 @@ def test_display_converts_through_model_units(params: Params) -> None:
 
 
 def test_spectrum_db_peaks_at_the_stick_slip_frequency() -> None:
-    from app.panel import SPECTRUM_FLOOR_DB, SPECTRUM_MAX, spectrum_db
+    from stickslip.app.panel import SPECTRUM_FLOOR_DB, SPECTRUM_MAX, spectrum_db
+
     from tests.conftest import cached_run
 
     run = cached_run(1.0, t_end=60.0, sample_every=50)
@@ -388,8 +389,8 @@ def test_spectrum_db_peaks_at_the_stick_slip_frequency() -> None:
 
 # --- the live simulation: history, start-up, failures ----------------------------------------
 def test_row_ring_keeps_the_last_rows_in_order() -> None:
-    from app.live import RowRing
-    from model.integrate import N_CH
+    from stickslip.app.live import RowRing
+    from stickslip.model.integration.rk4 import N_CH
 
     ring = RowRing(10)
     for start in range(0, 37, 4):
@@ -405,7 +406,7 @@ def test_row_ring_keeps_the_last_rows_in_order() -> None:
 
 
 def test_kernels_cached_after_warm_up_and_compile_is_not_sim_speed(params: Params) -> None:
-    from model import warmup
+    from stickslip.model.integration import warmup
 
     assert warmup.warm_up(params) >= 0.0
     assert warmup.kernels_cached(params)
@@ -421,8 +422,8 @@ def test_a_fresh_cache_says_compiling_with_the_expected_time(tmp_path) -> None:
     import sys
 
     code = (
-        "from app.live import LiveSim; from model.params import Params; "
-        "from model.warmup import EXPECTED_COMPILE_S as E; s = LiveSim(Params()); "
+        "from stickslip.app.live import LiveSim; from stickslip.model.description.params import Params; "
+        "from stickslip.model.integration.warmup import EXPECTED_COMPILE_S as E; s = LiveSim(Params()); "
         "print(s.cached, s.snapshot().phase, round(E['reduced']), s.snapshot().message, sep='|')"
     )
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
@@ -481,7 +482,7 @@ def test_the_live_history_feeds_the_listen_clip(live: LiveSim) -> None:
     import io
     import wave
 
-    from app.live_cli import _clip
+    from stickslip.app.live_cli import _clip
 
     wait_for(lambda: live.snapshot().t > 3.0)
     rows = live.recent(2.0)
@@ -493,7 +494,7 @@ def test_the_live_history_feeds_the_listen_clip(live: LiveSim) -> None:
 
 # --- the command line: what starts, what is refused ---------------------------------------
 def test_slider_ranges_hold_every_allowed_start_value() -> None:
-    from app.live_cli import slider_range
+    from stickslip.app.live_cli import slider_range
 
     assert slider_range("v", 0.0, 2.3, 1.0) == (0.0, 2.3)
     assert slider_range("v", 0.0, 2.3, 3.0) == (0.0, 3.0)

@@ -8,8 +8,7 @@ import sys
 from pathlib import Path
 
 import pytest
-
-from model.params import SPECS, ParamError, Params, build_params, load_toml
+from stickslip.model.description.params import SPECS, ParamError, Params, build_params, load_toml
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -77,7 +76,10 @@ def test_every_key_has_a_spec_in_range() -> None:
 @pytest.mark.parametrize("arg", ["m=-1", "f_s=0.1", "bogus=3", "v=fast", "dt=-1e-4"])
 def test_cli_refuses_in_one_line_with_exit_2(arg: str) -> None:
     r = subprocess.run(
-        [sys.executable, "-m", "app.cli", "params", "--set", arg], capture_output=True, text=True, cwd=ROOT
+        [sys.executable, "-m", "stickslip.app.cli", "params", "--set", arg],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
     )
     assert r.returncode == 2
     lines = r.stderr.strip().splitlines()
@@ -87,7 +89,11 @@ def test_cli_refuses_in_one_line_with_exit_2(arg: str) -> None:
 
 def test_cli_params_lists_every_key() -> None:
     r = subprocess.run(
-        [sys.executable, "-m", "app.cli", "params"], capture_output=True, text=True, cwd=ROOT, check=True
+        [sys.executable, "-m", "stickslip.app.cli", "params"],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        check=True,
     )
     listed = {line.split()[0] for line in r.stdout.splitlines()[1:]}
     assert listed == set(SPECS)

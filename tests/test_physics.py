@@ -6,10 +6,10 @@ import math
 
 import numpy as np
 import pytest
+from stickslip.model.analysis import stability
+from stickslip.model.analysis.regime import stick_intervals, summarize
+from stickslip.model.description.params import Params
 
-from model import stability
-from model.analysis import stick_intervals, summarize
-from model.params import Params
 from tests.conftest import cached_run
 
 
@@ -160,8 +160,8 @@ def test_dominant_frequency_stays_inside_its_peak_bin() -> None:
     (to better than a tenth of a bin), and the diverging v = 3 run (a monotone spectrum whose
     largest bin above f_min sits at its edge) is reported at that bin, never at a negative
     frequency (it was -0.229 before)."""
-    from model.analysis import dominant_frequency, spectrum
-    from model.simulate import simulate
+    from stickslip.model.analysis.regime import dominant_frequency, spectrum
+    from stickslip.model.integration.simulate import simulate
 
     t = np.arange(0.0, 20.0, 0.005)
     f_true = 3.0 + 0.37 / 20.0  # between two bins of a 20-unit window

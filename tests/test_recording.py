@@ -14,11 +14,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
-from app import rrd
-from app.recorder import ENTITIES, SCENE_DISC, SCENE_PADS, RerunLogger
-from model.params import Params
-from model.simulate import simulate
+from stickslip.app import rrd
+from stickslip.app.recorder import ENTITIES, SCENE_DISC, SCENE_PADS, RerunLogger
+from stickslip.model.description.params import Params
+from stickslip.model.integration.simulate import simulate
 
 BIN = Path(sys.executable).parent
 ROOT = Path(__file__).resolve().parents[1]
@@ -210,7 +209,7 @@ def test_tiny_chunks_are_written_like_a_run(tmp_path: Path) -> None:
 
 def test_rows_of_a_paused_session_reach_the_disk(tmp_path: Path) -> None:
     """Rows wait at most flush_s of wall time, even when no further chunk comes (a paused live view)."""
-    from model.simulate import make_simulator
+    from stickslip.model.integration.simulate import make_simulator
 
     out = tmp_path / "paused.rrd"
     sim = make_simulator(Params({"v": 1.0}), sample_every=50)
@@ -226,7 +225,7 @@ def test_rows_of_a_paused_session_reach_the_disk(tmp_path: Path) -> None:
 
 # --- output paths (issue 11.2, 11.3) -----------------------------------------------------
 def _refused(capsys: pytest.CaptureFixture, argv: list[str], fragment: str) -> None:
-    from app import cli
+    from stickslip.app import cli
 
     assert cli.main(argv) == 2
     err = capsys.readouterr().err.strip().splitlines()
@@ -298,7 +297,7 @@ def test_a_full_disk_stops_the_run_and_leaves_a_readable_file(tmp_path: Path) ->
 
 def test_live_session_records_like_a_run(tmp_path: Path) -> None:
     """Issue 10: the real live loop (tiny chunks every ~10 ms) writes ~0.2 MB per time unit, not ~5-7."""
-    from app.live import LiveSim
+    from stickslip.app.live import LiveSim
 
     out = tmp_path / "live.rrd"
     sim = LiveSim(Params({"v": 1.0}), rate=40.0, record=out)
@@ -321,10 +320,10 @@ def test_live_session_records_like_a_run(tmp_path: Path) -> None:
 
 FILL_UP = """
 import sys
-import app.recorder as recorder
-from app.recorder import RecordingWriteError, RerunLogger
-from model.params import Params
-from model.simulate import simulate
+import stickslip.app.recorder as recorder
+from stickslip.app.recorder import RecordingWriteError, RerunLogger
+from stickslip.model.description.params import Params
+from stickslip.model.integration.simulate import simulate
 
 recorder.RESERVE_BYTES = -(10**15)  # no space check: Rerun's own file writer meets the full disk
 logger = RerunLogger(sys.argv[1])
@@ -352,7 +351,7 @@ def test_a_failing_file_writer_stops_the_run_in_one_line(tmp_path: Path) -> None
 
 def test_a_recording_without_footer_reads_and_checks_as_complete(tmp_path: Path, capsys) -> None:
     """footer=False (long live sessions: flat memory) still gives a complete, checkable file."""
-    from app import cli
+    from stickslip.app import cli
 
     out = tmp_path / "nofooter.rrd"
     simulate(Params({"v": 1.0}), t_end=20.0, observers=(RerunLogger(out, footer=False),))

@@ -10,13 +10,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from stickslip.app import rrd
+from stickslip.app.recorder import RerunLogger
+from stickslip.app.replay import Player, recorded_params, recorded_rows
+from stickslip.model.description.params import Params
+from stickslip.model.integration.rk4 import CH
+from stickslip.model.integration.simulate import simulate
 
-from app import rrd
-from app.recorder import RerunLogger
-from app.replay import Player, recorded_params, recorded_rows
-from model.integrate import CH
-from model.params import Params
-from model.simulate import simulate
 from tests.browser import browser_page, require_browser, save_screenshot, served, wait_for_scene
 
 BIN = Path(sys.executable).parent
@@ -120,8 +120,8 @@ def test_loop_starts_again_and_stop_holds_the_end(recording) -> None:
 def test_replay_snapshot_is_the_live_pages_snapshot(recording) -> None:
     """The replay page draws the same Snapshot as the live one: the last 5 units of rows up
     to the clock, the regime statistics, and the verdict from the Campbell grid."""
-    from app.live import HISTORY_TIME
-    from app.panel import CampbellSource
+    from stickslip.app.live import HISTORY_TIME
+    from stickslip.app.panel import CampbellSource
 
     path, _ = recording
     player = Player.load(path)
@@ -137,7 +137,7 @@ def test_replay_snapshot_is_the_live_pages_snapshot(recording) -> None:
     assert h[-1] - h[0] == pytest.approx(HISTORY_TIME, abs=0.01)
     assert snap.stick_fraction > 0.02  # v = 1: stick-slip
     assert snap.dominant_hz == pytest.approx(3.09, abs=0.15)
-    from model import stability
+    from stickslip.model.analysis import stability
 
     assert snap.verdict["max_real"] == pytest.approx(stability.max_real_part(player.params, 1.0), abs=0.02)
     assert snap.verdict["critical_speed"] == pytest.approx(stability.critical_speed(player.params))
@@ -180,7 +180,7 @@ def test_replay_listen_plays_the_rows_up_to_the_clock(recording) -> None:
     import io
     import wave
 
-    from app.live_cli import _clip
+    from stickslip.app.live_cli import _clip
 
     path, _ = recording
     player = Player.load(path)

@@ -7,8 +7,7 @@ import sys
 from pathlib import Path
 
 import pytest
-
-from app import rrd
+from stickslip.app import rrd
 
 BIN = Path(sys.executable).parent
 

@@ -12,12 +12,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from stickslip.app import sound
+from stickslip.model.analysis.regime import dominant_frequency, summarize
+from stickslip.model.description.params import Params
+from stickslip.model.description.units import Units
+from stickslip.model.integration.rk4 import CH, N_CH
 
-from app import sound
-from model.analysis import dominant_frequency, summarize
-from model.integrate import CH, N_CH
-from model.params import Params
-from model.units import Units
 from tests.conftest import cached_run
 
 BIN = Path(sys.executable).parent

@@ -11,12 +11,11 @@ import time
 
 import numpy as np
 import pytest
+from stickslip.app import cli
+from stickslip.model.description.params import ParamError, Params
+from stickslip.model.ensemble.sweep import SweepSpec, compare, make_jobs, parse_range, run_sweep
 
-from app import cli
-from model.params import ParamError, Params
-from model.sweep import SweepSpec, compare, make_jobs, parse_range, run_sweep
-
-V_C = 1.2445  # model.stability.critical_speed(Params()), asserted in tests/test_physics.py
+V_C = 1.2445  # stickslip.model.analysis.stability.critical_speed(Params()), asserted in tests/test_physics.py
 
 
 # --- the description -------------------------------------------------------------------
@@ -85,8 +84,7 @@ def test_contradictory_or_non_finite_options_are_refused(argv: list[str], fragme
 def test_an_interrupted_sweep_keeps_its_finished_points_marked_partial(tmp_path) -> None:
     """Ctrl-C (or SIGTERM raised as KeyboardInterrupt) in the second job: the first job's points survive."""
     import pyarrow.csv as pcsv
-
-    from app.sweep import write_table
+    from stickslip.app.sweep import write_table
 
     spec = SweepSpec(Params(), parse_range("2:0.5:6"), "independent", t_transient=2.0, t_record=2.0)
     full = run_sweep(spec, "serial", chunk_lanes=2)
@@ -246,8 +244,8 @@ def test_cli_json_and_outputs(tmp_path, capsys) -> None:
 # --- the cycle's own stability ----------------------------------------------------------
 def test_floquet_multipliers_of_the_stick_slip_cycle() -> None:
     """At v = 1 the cycle is stable: one multiplier is 1 (the phase), all others inside the circle."""
-    from model.floquet import floquet
-    from model.simulate import simulate
+    from stickslip.model.analysis.floquet import floquet
+    from stickslip.model.integration.simulate import simulate
 
     p = Params({"v": 1.0})
     start = simulate(p, t_end=30.0, keep_trace=False).final_state
@@ -259,7 +257,7 @@ def test_floquet_multipliers_of_the_stick_slip_cycle() -> None:
 
 
 def test_an_output_is_written_whole_or_not_at_all(tmp_path) -> None:
-    from app.sweep import whole
+    from stickslip.app.sweep import whole
 
     target = tmp_path / "t.csv"
     with pytest.raises(KeyboardInterrupt), whole(target) as tmp:  # SIGTERM halfway through the write

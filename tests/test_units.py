@@ -1,4 +1,4 @@
-"""model.units: the paper's dimensionless units against hand-computed SI values, following Params."""
+"""model.description.units: dimensionless units against hand-computed SI values, following Params."""
 
 from __future__ import annotations
 
@@ -7,9 +7,8 @@ import re
 from pathlib import Path
 
 import pytest
-
-from model.params import Params
-from model.units import Units
+from stickslip.model.description.params import Params
+from stickslip.model.description.units import Units
 
 
 def hand_sqrt_eta0(e: float, i: float, rho: float, a: float, l: float, h: float) -> float:
@@ -67,7 +66,8 @@ def test_scalings_by_hand() -> None:
 
 def test_docs_units_table_matches_the_code() -> None:
     """docs/model.md's "Physical units" numbers (marked <!-- units:KEY -->) are recomputed here."""
-    from model.analysis import summarize
+    from stickslip.model.analysis.regime import summarize
+
     from tests.conftest import cached_run
 
     u = Units.of(Params())

@@ -1,7 +1,7 @@
 """The ensemble kernel: many runs (parameter points) advanced together, structure of arrays.
 
 Lane j of every array is one run: ``state[:, j]`` its 14 states, ``par[:, j]`` its
-packed parameters (`model.reduced.pack`). One step of a block of lanes (the RK4
+packed parameters (`stickslip.model.systems.reduced.pack`). One step of a block of lanes (the RK4
 step, the acceptance test and the statistics) is one loop over its lanes that LLVM
 vectorises (8 lanes per AVX-512 instruction); blocks run in parallel (``prange``).
 The equations are the lead's own: `pad_rhs`, `derivs` (Eqs. 4a-f, 9), `kinematics`
@@ -24,12 +24,12 @@ from llvmlite import ir as llvm_ir
 from numba import get_num_threads, njit, prange, set_num_threads
 from numba.core import types
 from numba.extending import intrinsic
-
-from model import friction, reduced
-from model.analysis import STEADY_AMPLITUDE, STICK_FRACTION_MIN
-from model.friction import FAST, STICK, TANH
-from model.integrate import CH, N_CH, rk4_chunk
-from model.reduced import EXPO, LAW, N_PAR, N_STATE
+from stickslip.model.analysis.regime import STEADY_AMPLITUDE, STICK_FRACTION_MIN
+from stickslip.model.description import friction
+from stickslip.model.description.friction import FAST, STICK, TANH
+from stickslip.model.integration.rk4 import CH, N_CH, rk4_chunk
+from stickslip.model.systems import reduced
+from stickslip.model.systems.reduced import EXPO, LAW, N_PAR, N_STATE
 
 #: Lanes per parallel block; runs are padded to a multiple of it (8 doubles = one AVX-512 vector).
 BLOCK = 16
@@ -212,7 +212,7 @@ _TC = tuple((-1.0) ** n / math.factorial(2 * n) for n in range(1, 6))  # cos's
 
 @VEC
 def sincos_tilt(a: float) -> tuple[float, float]:
-    """`model.reduced.sincos_small`'s Taylor series (error < 1e-16 for |a| < 0.1), branch-free and
+    """`model.systems.reduced.sincos_small`'s Taylor series (error < 1e-16 for |a| < 0.1), branch-free and
     by Horner with stored coefficients: the pads' tilt is ~1e-4, far below 0.1."""
     z = a * a
     sn = a + (a * z) * (_TS[0] + z * (_TS[1] + z * (_TS[2] + z * _TS[3])))
@@ -240,7 +240,7 @@ def tanh_poly(z: float) -> float:
 
 @VEC
 def stribeck_mu_poly(v_r: float, f_s: float, f_c: float, inv_v_s: float, expo: float) -> float:
-    """Eq. (6) as `model.friction.stribeck_mu`, with the polynomial exp and pow."""
+    """Eq. (6) as `stickslip.model.description.friction.stribeck_mu`, with the polynomial exp and pow."""
     r = abs(v_r) * inv_v_s
     y = r if expo == 1.0 else pow_poly(r, expo)
     return f_c + (f_s - f_c) * exp_neg_poly(-y)
@@ -260,7 +260,7 @@ def _no_tanh(z: float) -> float:
 
 @VEC
 def sign_value_select(v_r: float, law: int, eps: float, v_stick: float, s_req: float) -> tuple[float, bool]:
-    """`model.friction.sign_value` as selects (vector code computes every branch anyway):
+    """`model.description.friction.sign_value` as selects (vector code computes every branch anyway):
     inside the stick band of the stick law, s_req clamped to [-1, 1] and stuck while |s_req| <= 1;
     elsewhere the slip sign, stuck while |v_r| < v_stick. Rebuilt per variant with its sign_slip."""
     slip = friction.sign_slip(v_r, law, eps)
@@ -273,7 +273,7 @@ def sign_value_select(v_r: float, law: int, eps: float, v_stick: float, s_req: f
 
 def _poly_module(tanh) -> types_mod.ModuleType:
     """A stand-in for ``math`` inside the recompiled kernels."""
-    mod = types_mod.ModuleType("model.ensemble.poly")
+    mod = types_mod.ModuleType("stickslip.model.ensemble.lanes.poly")
     mod.sin, mod.cos, mod.exp, mod.tanh, mod.pi = sin_poly, cos_poly, exp_poly, tanh, math.pi
     return mod
 
@@ -292,7 +292,7 @@ def _rebuild(fn, **replace):
 
 def _generated(name: str, src: str):
     ns: dict = {}
-    exec(compile(src, f"<model.ensemble.{name}>", "exec"), ns)
+    exec(compile(src, f"<stickslip.model.ensemble.lanes.{name}>", "exec"), ns)
     return VEC(ns[name])
 
 
@@ -301,7 +301,9 @@ def _generated(name: str, src: str):
 # the general one, and a fast one for the sgn and stick laws with the Tustin exponent.
 def _derivs_variant(poly: types_mod.ModuleType, mu):
     sign_slip = _rebuild(friction.sign_slip, math=poly)
-    slip_mod = types_mod.ModuleType("model.ensemble.slip")  # a stand-in for `friction` in the twin
+    slip_mod = types_mod.ModuleType(
+        "stickslip.model.ensemble.lanes.slip"
+    )  # a stand-in for `friction` in the twin
     slip_mod.sign_slip = sign_slip
     sign_value = _rebuild(sign_value_select, friction=slip_mod)
     pad = _rebuild(reduced.pad_rhs, stribeck_mu=mu, sincos_small=sincos_tilt, sign_value=sign_value)
@@ -324,7 +326,7 @@ derivs_lane = derivs_fast  # rebound per variant below
 
 
 def rk4_lane(s, dt: float, par, kin0, t_half: float, t1: float):
-    """`model.integrate.rk4_step` of one lane (same arithmetic order) with the kinematics at t_half and t1;
+    """`rk4.rk4_step` of one lane (same arithmetic order) with the kinematics at t_half and t1;
     returns the new state, the stick flag of pad u at s and the kinematics at t1."""
     kin_half = kinematics_vec(t_half, par)
     kin1 = kinematics_vec(t1, par)
@@ -589,7 +591,7 @@ def advance_lanes_narrow(
 ) -> None:
     """`advance_lanes` for sweeps too narrow to fill vector blocks: one lane per core.
 
-    Each lane runs the single-run kernel itself (`model.integrate.rk4_chunk`, a
+    Each lane runs the single-run kernel itself (`stickslip.model.integration.rk4.rk4_chunk`, a
     trace row after every step), so its numbers are exactly those of `simulate`;
     the statistics are the same as in `advance_block`.
     """
@@ -638,7 +640,7 @@ def new_accumulators(n: int) -> np.ndarray:
 
 @dataclass(frozen=True)
 class LaneSummary:
-    """What one lane reports over its record window (the measures of `model.analysis.Summary`)."""
+    """What one lane reports over its record window (the measures of `model.analysis.regime.Summary`)."""
 
     regime: str  # "stick-slip", "oscillating", "steady" or "blowup"
     amplitude: float  # half peak-to-peak of x_u
@@ -651,7 +653,7 @@ class LaneSummary:
 
 
 def regime_of(amplitude: float, stick_fraction: float) -> str:
-    """The classification of `model.analysis.summarize`, from the same thresholds."""
+    """The classification of `stickslip.model.analysis.regime.summarize`, from the same thresholds."""
     if amplitude > STEADY_AMPLITUDE:
         return "stick-slip" if stick_fraction >= STICK_FRACTION_MIN else "oscillating"
     return "steady"

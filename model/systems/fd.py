@@ -42,12 +42,22 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from numba import njit
-
-from model.friction import FAST
-from model.integrate import CH, N_CH
-from model.params import ParamError, Params
-from model.reduced import DECEL, KERNEL, N_PAR, S_REF, STATE_NAMES, T_REF, V0, disc_motion, pack, pad_rhs
-from model.simulate import MAX_ABS, BlowUp, Chunk, initial_state
+from stickslip.model.description.friction import FAST
+from stickslip.model.description.params import ParamError, Params
+from stickslip.model.integration.rk4 import CH, N_CH
+from stickslip.model.integration.simulate import MAX_ABS, BlowUp, Chunk, initial_state
+from stickslip.model.systems.reduced import (
+    DECEL,
+    KERNEL,
+    N_PAR,
+    S_REF,
+    STATE_NAMES,
+    T_REF,
+    V0,
+    disc_motion,
+    pack,
+    pad_rhs,
+)
 
 N_PAD_STATE = 12
 W0 = N_PAD_STATE  # first beam node in the state

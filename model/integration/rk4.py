@@ -11,8 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 from numba import njit
-
-from model.reduced import (
+from stickslip.model.systems.reduced import (
     KERNEL,
     N_AUX,
     N_STATE,

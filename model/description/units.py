@@ -14,8 +14,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-
-from model.params import Params
+from stickslip.model.description.params import Params
 
 SYSTEMS = ("dimensionless", "physical")
 

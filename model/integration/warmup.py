@@ -22,7 +22,7 @@ import importlib
 import time
 from pathlib import Path
 
-from model.params import Params
+from stickslip.model.description.params import Params
 
 #: (module, function, compile seconds) of the cached kernels each model runs: the RK4 chunk and
 #: its trace row, and the reduced right-hand side that the stability analysis (live verdict,
@@ -31,11 +31,15 @@ from model.params import Params
 #: 2026-12-15; redo with `measure_compile_s`). Loading a cached kernel takes well under 1 s.
 KERNELS: dict[str, tuple[tuple[str, str, float], ...]] = {
     "reduced": (
-        ("model.integrate", "rk4_chunk", 21.0),
-        ("model.integrate", "_row", 2.5),
-        ("model.reduced", "rhs", 4.0),
+        ("stickslip.model.integration.rk4", "rk4_chunk", 21.0),
+        ("stickslip.model.integration.rk4", "_row", 2.5),
+        ("stickslip.model.systems.reduced", "rhs", 4.0),
     ),
-    "fd": (("model.fd", "rk4_chunk", 4.5), ("model.fd", "write_row", 5.0), ("model.reduced", "rhs", 4.0)),
+    "fd": (
+        ("stickslip.model.systems.fd", "rk4_chunk", 4.5),
+        ("stickslip.model.systems.fd", "write_row", 5.0),
+        ("stickslip.model.systems.reduced", "rhs", 4.0),
+    ),
 }
 #: Seconds `warm_up` takes from an empty cache, per model (the sum of its kernels' seconds).
 EXPECTED_COMPILE_S: dict[str, float] = {m: sum(k[2] for k in ks) for m, ks in KERNELS.items()}
@@ -83,8 +87,8 @@ def warm_up(params: Params) -> float:
 
     Runs a few RK4 steps of the model and one stability analysis; touches no global state.
     """
-    from model.simulate import make_simulator
-    from model.stability import analyse
+    from stickslip.model.analysis.stability import analyse
+    from stickslip.model.integration.simulate import make_simulator
 
     t0 = time.perf_counter()
     sim = make_simulator(params, sample_every=1)
@@ -103,7 +107,8 @@ def measure_compile_s(model: str) -> float:
     import tempfile
 
     code = (
-        "import sys; from model.params import Params; from model.warmup import warm_up; "
+        "import sys; from stickslip.model.description.params import Params; "
+        "from stickslip.model.integration.warmup import warm_up; "
         f"print(warm_up(Params({{'model': {model!r}}})))"
     )
     with tempfile.TemporaryDirectory() as cache:

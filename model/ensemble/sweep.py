@@ -1,10 +1,10 @@
 """Sweeps over the disc speed (and one more parameter): Fig. 8 and the critical speed at scale.
 
 A sweep is a `SweepSpec` (frozen, checked when built). Its work is a list of
-jobs, each one call chain of the ensemble kernel (`model.ensemble.run_lanes`):
+jobs, each one call chain of the ensemble kernel (`stickslip.model.ensemble.lanes.run_lanes`):
 
 * ``independent``: every point starts from its own perturbed relative
-  equilibrium (`model.simulate.initial_state` with init = equilibrium); a job is
+  equilibrium (`stickslip.model.integration.simulate.initial_state` with init = equilibrium); a job is
   a chunk of points, all integrated side by side in one call.
 * ``down`` / ``up``: continuation; each speed starts from the previous speed's
   final state (and contact position), like a slow brake and its reverse. A chain
@@ -25,9 +25,8 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
-
-from model.params import MAX_STEPS, ParamError, Params, coerce
-from model.reduced import pack
+from stickslip.model.description.params import MAX_STEPS, ParamError, Params, coerce
+from stickslip.model.systems.reduced import pack
 
 DIRECTIONS = ("down", "up", "independent", "both")
 #: The paper's run length near the critical speed: 2.5 million steps at dt = 1e-4.
@@ -113,7 +112,7 @@ class SweepSpec:
 
         Decided for the whole sweep, never per job, so chunking cannot change a number.
         """
-        from model.ensemble import BLOCK
+        from stickslip.model.ensemble.lanes import BLOCK
 
         n_lanes = len(self.values) * (
             len(self.speeds) if self.direction == "independent" else len(self.directions)
@@ -214,7 +213,7 @@ def run_job(
 
     Interrupted (Ctrl-C, SIGTERM), it raises `SweepInterrupted` with the points it finished.
     """
-    from model.simulate import initial_state
+    from stickslip.model.integration.simulate import initial_state
 
     spec, lanes = job.spec, job.lanes
     n_seg = max(len(lane.speeds) for lane in lanes)
@@ -231,7 +230,7 @@ def run_job(
 
 def _run_segments(spec, lanes, n_seg, states, sigma, steps_per_seg, threads, progress, out) -> None:
     """The speed steps of `run_job`, appending each finished point to ``out``."""
-    from model.ensemble import run_lanes
+    from stickslip.model.ensemble.lanes import run_lanes
 
     dt, length = spec.base.dt, spec.base.l
     for k in range(n_seg):
@@ -286,8 +285,8 @@ class SweepResult:
     partial: bool = False
 
     def add_floquet(self, t_settle: float = 30.0) -> None:
-        """Floquet multipliers (`model.floquet`) of every stick-slip point: is the cycle itself stable?"""
-        from model.floquet import cycle_multipliers
+        """Floquet multipliers (`floquet`) of every stick-slip point: is the cycle itself stable?"""
+        from stickslip.model.analysis.floquet import cycle_multipliers
 
         for i, f in cycle_multipliers(self.spec, self.points, t_settle).items():
             p = self.points[i]
@@ -363,8 +362,8 @@ def _order(p: PointResult) -> tuple:
 
 
 def linear_critical_speeds(spec: SweepSpec) -> dict[float | None, float | None]:
-    """The eigenvalue critical speed (`model.stability.critical_speed`) for each second-parameter value."""
-    from model.stability import critical_speed
+    """The eigenvalue critical speed (`stability.critical_speed`) for each second-parameter value."""
+    from stickslip.model.analysis.stability import critical_speed
 
     hi = max(2.0, 1.5 * max(spec.speeds))
     out: dict[float | None, float | None] = {}
@@ -425,7 +424,7 @@ def run_sweep(
 
 def default_chunk_lanes(spec: SweepSpec, n_workers: int) -> int:
     """A few chunks per worker (balance, and little lost work if one dies), whole blocks of lanes."""
-    from model.ensemble import BLOCK
+    from stickslip.model.ensemble.lanes import BLOCK
 
     lanes = len(make_jobs(spec, 1 << 30)[0].lanes)
     per = math.ceil(lanes / max(1, 3 * n_workers))

@@ -1,13 +1,13 @@
 """Floquet multipliers of a stick-slip limit cycle: is the cycle itself stable?
 
-The linear analysis (`model.stability`) says where the relative equilibrium
+The linear analysis (`stickslip.model.analysis.stability`) says where the relative equilibrium
 loses stability; this says where the periodic orbit does. As there, the contact
 is frozen (sigma = 0) so the system is autonomous, and the sign function is the
 regularised one (``tanh``, smooth, so the monodromy matrix exists). The orbit is
 found by Newton shooting on (x*, T) with the phase condition dx_u/dt = 0 (the
 Poincare section of Fig. 8); the monodromy matrix d phi_T / d x* comes from
 central differences, all 28 perturbed runs side by side as ensemble lanes
-(`model.ensemble.run_lanes`). One multiplier is 1 (the phase along the orbit);
+(`stickslip.model.ensemble.lanes.run_lanes`). One multiplier is 1 (the phase along the orbit);
 the cycle is stable when all the others lie inside the unit circle.
 """
 
@@ -17,9 +17,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-
-from model.params import Params
-from model.reduced import LENGTH, N_STATE, V0, pack
+from stickslip.model.description.params import Params
+from stickslip.model.systems.reduced import LENGTH, N_STATE, V0, pack
 
 IXD = 7  # x_u' : the section dx_u/dt = 0
 FROZEN_LENGTH = 1e300  # the kinematics' ring length: sigma / L = 0, the contact stays at sigma = 0
@@ -60,7 +59,7 @@ def frozen_par(params: Params, v: float) -> np.ndarray:
 
 def _flow(states: np.ndarray, par: np.ndarray, period: float, dt_max: float):
     """phi_T of each row of ``states``: n RK4 steps of dt = T / n <= dt_max, side by side."""
-    from model.ensemble import run_lanes
+    from stickslip.model.ensemble.lanes import run_lanes
 
     n = max(2, math.ceil(period / dt_max))
     pars = np.repeat(par[None, :], len(states), axis=0)
@@ -70,7 +69,7 @@ def _flow(states: np.ndarray, par: np.ndarray, period: float, dt_max: float):
 
 def _settle(state: np.ndarray, par: np.ndarray, dt: float, t_settle: float) -> tuple[np.ndarray, float]:
     """Run onto the cycle; return a point near the section and a first guess of the period."""
-    from model.ensemble import run_lanes
+    from stickslip.model.ensemble.lanes import run_lanes
 
     n = round(t_settle / dt)
     run = run_lanes(state[None, :], par[None, :], dt, n // 2, n - n // 2, narrow=True)
@@ -82,7 +81,7 @@ def _settle(state: np.ndarray, par: np.ndarray, dt: float, t_settle: float) -> t
 
 def _to_section(state: np.ndarray, par: np.ndarray, dt: float, t_max: float) -> tuple[np.ndarray, float]:
     """Integrate to the next maximum of x_u (dx_u/dt from + to -), refined by secant steps."""
-    from model.ensemble import run_lanes
+    from stickslip.model.ensemble.lanes import run_lanes
 
     def run(s: np.ndarray, h: float, n: int):
         return run_lanes(s[None, :], par[None, :], h, 0, n, narrow=True)
@@ -147,7 +146,7 @@ def floquet(
     x, _ = _to_section(s, par, dt, 5.0 * period if math.isfinite(period) else 50.0)
     x2, period = _to_section(x, par, dt, 5.0 * period if math.isfinite(period) else 50.0)
     x = x2
-    from model.reduced import rhs
+    from stickslip.model.systems.reduced import rhs
 
     scale = np.maximum(np.abs(x), 1e-2)
     eps = rel_eps * scale
@@ -187,7 +186,7 @@ def floquet(
 
 
 def cycle_multipliers(spec, points, t_settle: float = 30.0) -> dict[int, Floquet | None]:
-    """`floquet` for each stick-slip point of a sweep (`model.sweep`), by index; None where it fails."""
+    """`floquet` for each stick-slip point of a sweep (`ensemble.sweep`), by index; None where it fails."""
     out: dict[int, Floquet | None] = {}
     for i, p in enumerate(points):
         if p.regime == "stick-slip":

@@ -17,10 +17,9 @@ from dataclasses import dataclass, field
 from typing import Protocol
 
 import numpy as np
-
-from model.integrate import CH, CHANNELS, N_CH, rk4_chunk, trace_row
-from model.params import MAX_STEPS, ParamError, Params
-from model.reduced import (
+from stickslip.model.description.params import MAX_STEPS, ParamError, Params
+from stickslip.model.integration.rk4 import CH, CHANNELS, N_CH, rk4_chunk, trace_row
+from stickslip.model.systems.reduced import (
     DECEL,
     IX,
     IY,
@@ -85,7 +84,7 @@ def stuck_rate(params: Params) -> float:
     The stick law pulls v_r to 0 at the rate 1/stick_tau; tanh(v_r/eps) has the slope mu P / eps
     there; the sign law as printed (sgn) has none (it chatters instead).
     """
-    from model.reduced import rhs
+    from stickslip.model.systems.reduced import rhs
 
     par = pack(params, v0=params.v, decel=0.0)
     s = initial_state(params.with_(init="preload", perturb=0.0))
@@ -105,12 +104,12 @@ def step_limit(params: Params, speeds: tuple[float, ...] | None = None) -> StepL
     """The largest stable and accurate dt: RK4 on the stiffest linear mode, and the sticking contact.
 
     The linear modes are the eigenvalues of the linearisation at each speed (default params.v;
-    `model.stability.analyse`): RK4 needs |lambda| dt <= RK4_LIMIT. While a pad sticks, the
+    `stickslip.model.analysis.stability.analyse`): RK4 needs |lambda| dt <= RK4_LIMIT. While a pad sticks, the
     contact adds a fast real mode: the stick law's 1/stick_tau (dt <= STICK_LIMIT stick_tau, an
     accuracy limit) or the tanh law's `stuck_rate` (RK4_LIMIT). The printed sgn law chatters at
-    any dt. The FD disc checks its own grid (`model.fd`).
+    any dt. The FD disc checks its own grid (`stickslip.model.systems.fd`).
     """
-    from model.stability import analyse, pad_frequencies_hz
+    from stickslip.model.analysis.stability import analyse, pad_frequencies_hz
 
     limits = []
     for v in speeds or (params.v,):
@@ -155,7 +154,7 @@ def diagnose_blowup(
     mode (or the tanh law's stuck mode) is the step; otherwise the last stretch, from ``state0``
     at step ``steps0`` of the time grid anchored at ``t0``, runs again with dt/2.
     """
-    from model.stability import analyse, pad_frequencies_hz
+    from stickslip.model.analysis.stability import analyse, pad_frequencies_hz
 
     v, _, _ = disc_motion(t_fail, par)
     dt = params.dt
@@ -203,7 +202,7 @@ def diagnose_blowup(
 
 def divergence_speed(params: Params, v_hi: float, tol: float = 1e-3) -> float | None:
     """The lowest speed below v_hi from which the linearisation has a real positive eigenvalue (bisection)."""
-    from model.stability import analyse
+    from stickslip.model.analysis.stability import analyse
 
     def diverges(v: float) -> bool:
         try:
@@ -236,7 +235,7 @@ def initial_state(params: Params) -> np.ndarray:
     """The selected initial state (``init``): pressed by the preload, or the equilibrium."""
     s = np.zeros(N_STATE)
     if params.init == "equilibrium" and params.v > 0.0:
-        from model.stability import equilibrium_state
+        from stickslip.model.analysis.stability import equilibrium_state
 
         s = equilibrium_state(params, params.v)
     else:  # pads at rest, x = 0, y at its static value under the preload (Eq. 4b, 4e)
@@ -325,7 +324,7 @@ def make_simulator(
 ) -> Simulator:
     """The simulator for ``params.model``: the reduced model or the finite-difference disc."""
     if params.model == "fd":
-        from model.fd import FDSimulator
+        from stickslip.model.systems.fd import FDSimulator
 
         return FDSimulator(
             params,

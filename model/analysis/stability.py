@@ -14,9 +14,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy import optimize
-
-from model.params import Params
-from model.reduced import IM, IX, IY, N_DOF, N_STATE, pack, rhs
+from stickslip.model.description.params import Params
+from stickslip.model.systems.reduced import IM, IX, IY, N_DOF, N_STATE, pack, rhs
 
 
 @dataclass(frozen=True)

@@ -2,7 +2,7 @@
 
 The periodic beam's modes are the sin/cos pairs cos(k_n x), sin(k_n x) with
 k_n = 2 pi n / L, n = 0 .. p/2; on the grid they are exact eigenvectors of the
-stencils of `model.fd`, so the decomposition of the nodal field W_j is a
+stencils of `stickslip.model.systems.fd`, so the decomposition of the nodal field W_j is a
 discrete Fourier transform and the energy splits exactly (Parseval) into
 per-mode shares. Everything here takes plain arrays: a field of shape
 (n_rows, p) as `FDChunk.w_field` holds it.
@@ -14,9 +14,8 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-
-from model.fd import FRAMES, beam_accel, beam_coefficients, fd_pack, trial_shape
-from model.params import Params
+from stickslip.model.description.params import Params
+from stickslip.model.systems.fd import FRAMES, beam_accel, beam_coefficients, fd_pack, trial_shape
 
 
 def mode_numbers(p: int) -> np.ndarray:
@@ -238,7 +237,7 @@ __all__ = [
 # --- the coupled system linearised at the relative equilibrium -------------------
 @dataclass(frozen=True)
 class CoupledModes:
-    """Eigen analysis of the coupled FD model, the contact frozen at sigma (as `model.stability`)."""
+    """Eigen analysis of the coupled FD model, the contact frozen at sigma (as `model.analysis.stability`)."""
 
     v: float
     sigma: float
@@ -254,7 +253,7 @@ def _frozen_par(params: Params, v: float, sigma: float, frame: str, stencil: str
     par = fd_pack(params.with_(friction="sgn"), v0=v, decel=0.0, t_ref=0.0, sigma_ref=sigma,
                   frame=frame, stencil=stencil, contact=contact)  # fmt: skip
     if not friction_term:
-        from model.fd import B_FRIC
+        from stickslip.model.systems.fd import B_FRIC
 
         par[B_FRIC] = 0.0
     return par
@@ -265,8 +264,7 @@ def coupled_equilibrium(params: Params, v: float, sigma: float = 0.0, frame: str
                         contact: str = "point") -> np.ndarray:  # fmt: skip
     """The FD model's relative equilibrium at speed v with the contact frozen at sigma."""
     from scipy import optimize
-
-    from model.fd import N_PAD_STATE, rhs_array
+    from stickslip.model.systems.fd import N_PAD_STATE, rhs_array
 
     p = int(params.p)
     par = _frozen_par(params, v, sigma, frame, stencil, friction_term, contact)
@@ -298,7 +296,7 @@ def coupled_modes(params: Params, v: float, sigma: float = 0.0, frame: str = "pa
     ``friction_term=False`` drops Eq. (5)'s eta6 sum F s W_x load (to show what it does);
     ``contact`` is the FD model's point or distributed (pad length b) contact.
     """
-    from model.fd import N_PAD_STATE, rhs_array
+    from stickslip.model.systems.fd import N_PAD_STATE, rhs_array
 
     p = int(params.p)
     par = _frozen_par(params, v, sigma, frame, stencil, friction_term, contact)
@@ -322,7 +320,7 @@ def coupled_modes(params: Params, v: float, sigma: float = 0.0, frame: str = "pa
 # --- the friction-slope (follower) load of Eq. (5), mode by mode -----------------------
 def contact_weights(params: Params, sigma: float, contact: str = "point") -> tuple[np.ndarray, np.ndarray]:
     """(nodes, weights) of the FD contact at sigma: Fig. 3's split or the pad-length window."""
-    from model.fd import B_HALF, B_NWIN, load_weights, window_start, window_weight
+    from stickslip.model.systems.fd import B_HALF, B_NWIN, load_weights, window_start, window_weight
 
     p, dx = int(params.p), params.l / int(params.p)
     if contact == "point":
@@ -338,7 +336,7 @@ def contact_weights(params: Params, sigma: float, contact: str = "point") -> tup
 def follower_coefficient(params: Params, v: float, sigma: float = 0.0, frame: str = "paper",
                          contact: str = "point") -> float:  # fmt: skip
     """f = eta5 eta6 (F1 s1 + F2 s2) of Eq. (5) at the frozen relative equilibrium (`coupled_equilibrium`)."""
-    from model.fd import B_FRIC, fd_rhs
+    from stickslip.model.systems.fd import B_FRIC, fd_rhs
 
     s0 = coupled_equilibrium(params, v, sigma, frame, contact=contact)
     par = _frozen_par(params, v, sigma, frame, "consistent", True, contact)
@@ -351,7 +349,7 @@ def follower_matrix(params: Params, v: float, f: float, sigma: float = 0.0, fram
     """`beam_matrix` plus Eq. (5)'s follower load f W_x(sigma) delta(x - sigma) alone (no pads).
 
     The load vector is the contact weights / dx, the slope read back with the same
-    weights from the central differences, as `model.fd.fd_rhs` does.
+    weights from the central differences, as `stickslip.model.systems.fd.fd_rhs` does.
     """
     p, dx = int(params.p), params.l / int(params.p)
     a = beam_matrix(params, v, 0.0, frame)

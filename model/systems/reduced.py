@@ -17,9 +17,8 @@ import math
 
 import numpy as np
 from numba import njit
-
-from model.friction import FAST, LAW_CODES, STICK, sign_value, stribeck_mu
-from model.params import Params
+from stickslip.model.description.friction import FAST, LAW_CODES, STICK, sign_value, stribeck_mu
+from stickslip.model.description.params import Params
 
 N_PAD = 2
 N_DOF = 7
