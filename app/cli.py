@@ -18,148 +18,15 @@ import sys
 import threading
 from collections.abc import Callable, Sequence
 
-from stickslip.model.description.params import SPECS, ParamError, Params, build_params
-
-EXIT_USAGE = 2
-EXIT_SIGINT, EXIT_SIGTERM = 130, 143  # 128 + the signal's number, as shells report them
-#: Work estimated above this many seconds is announced (on stderr) before it starts.
-ANNOUNCE_S = 60.0
-
-
-class CliError(Exception):
-    """A user error: printed as one line, exit code 2."""
-
-
-def add_param_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--config", metavar="FILE", help="TOML file of parameters (see assets/paper.toml)")
-    p.add_argument(
-        "--set",
-        dest="sets",
-        metavar="KEY=VALUE",
-        action="append",
-        default=[],
-        help="set one parameter (repeatable); 'stickslip params' lists the keys",
-    )
-    p.add_argument(
-        "--force",
-        action="store_true",
-        help="run even when dt is above this run's stability/accuracy limit (with a warning)",
-    )
-
-
-def params_from_args(args: argparse.Namespace, *, step_check: bool = True, **direct: object) -> Params:
-    """Defaults < --config < --set < the subcommand's own flags (like --v).
-
-    With ``step_check`` (subcommands that integrate), dt is held to `check_step`.
-    """
-    params = build_params(getattr(args, "config", None), getattr(args, "sets", []), **direct)
-    if step_check:
-        check_step(args, params)
-    return params
-
-
-def check_step(args: argparse.Namespace, params: Params, speeds: Sequence[float] | None = None) -> None:
-    """Refuse a dt above the run's limit (`simulate.step_limit`), unless --force: then warn."""
-    from stickslip.model.integration.simulate import step_limit
-
-    limit = step_limit(params, tuple(speeds) if speeds else None)
-    why = limit.refusal(params.dt)
-    if why is None:
-        return
-    if not getattr(args, "force", False):
-        raise CliError(
-            f"{why}; use --set dt={_floor_2sig(limit.dt_max):g} or smaller, or --force to run anyway"
-        )
-    warn(args, f"{why}; running anyway (--force): expect wrong stick phases or a blow-up")
-
-
-#: The in-memory trace of a run may take at most this fraction of the machine's memory.
-TRACE_MEMORY_FRACTION = 0.5
-
-
-def check_sampling(args: argparse.Namespace, params: Params, sample_every: int) -> None:
-    """--sample-every against the run: enough samples, a trace that fits in memory, aliasing (warned)."""
-    import os
-
-    from stickslip.model.analysis.stability import pad_frequencies_hz
-    from stickslip.model.integration.rk4 import N_CH
-
-    steps = round(params.t_end / params.dt)
-    if sample_every > steps // 4:
-        raise CliError(
-            f"--sample-every {sample_every} leaves fewer than 4 samples in t_end/dt = {steps:,} steps: "
-            f"must be at most {max(1, steps // 4):,}"
-        )
-    trace_bytes = (steps // sample_every + 1) * N_CH * 8
-    memory = os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
-    if trace_bytes > TRACE_MEMORY_FRACTION * memory:
-        raise CliError(
-            f"--t-end {params.t_end:g} with --sample-every {sample_every} keeps {trace_bytes / 1e9:.3g} GB "
-            f"of trace in memory, more than {TRACE_MEMORY_FRACTION:.0%} of this machine's "
-            f"{memory / 1e9:.3g} GB: sample less often or run shorter"
-        )
-    f_max = max(pad_frequencies_hz(params).values())
-    interval = sample_every * params.dt
-    if interval > 0.5 / f_max:
-        warn(
-            args,
-            f"--sample-every {sample_every} samples every {interval:.3g} time units, coarser than half a "
-            f"period of the fastest pad mode ({f_max:.3g} Hz needs < {0.5 / f_max:.3g}): the reported "
-            "frequency may be aliased",
-        )
-
-
-def _floor_2sig(x: float) -> float:
-    """x rounded down to two significant digits (a dt to suggest that is within the limit)."""
-    scale = 10.0 ** (math.floor(math.log10(x)) - 1)
-    return math.floor(x / scale) * scale
-
-
-def warn(args: argparse.Namespace, message: str) -> None:
-    """One warning line on stderr, named by the subcommand."""
-    print(f"stickslip {getattr(args, 'command', '')}: warning: {message}", file=sys.stderr, flush=True)
-
-
-def announce(args: argparse.Namespace, work: str, seconds: float) -> None:
-    """Say how long a long job will take before it starts (when above ANNOUNCE_S)."""
-    if seconds > ANNOUNCE_S:
-        print(
-            f"stickslip {getattr(args, 'command', '')}: {work}: about {_duration(seconds)}; "
-            "Ctrl-C stops it cleanly",
-            file=sys.stderr,
-            flush=True,
-        )
-
-
-#: RK4 steps per second of `stickslip run`, logging included, for the estimate before a long run: the
-#: reduced model (measured with `stickslip run --t-end 100` on this 2-core machine); the FD disc costs
-#: about 20 ns per node and step (docs/fd.md).
-RUN_STEPS_PER_S = 2.0e6
-FD_NS_PER_NODE_STEP = 20.0
-
-
-def announce_run(args: argparse.Namespace, params: Params) -> None:
-    """Announce a run whose t_end / dt steps would take longer than ANNOUNCE_S."""
-    steps = params.t_end / params.dt
-    rate = RUN_STEPS_PER_S if params.model == "reduced" else 1e9 / (FD_NS_PER_NODE_STEP * params.p)
-    announce(args, f"t_end={params.t_end:g} at dt={params.dt:g} is {steps:.3g} RK4 steps", steps / rate)
-
-
-def _duration(seconds: float) -> str:
-    for unit, size in (("days", 86400.0), ("h", 3600.0), ("min", 60.0)):
-        if seconds >= size:
-            return f"{seconds / size:.3g} {unit}"
-    return f"{seconds:.0f} s"
-
-
-def finite(flag: str, value: float | None, lo: float = 0.0, lo_open: bool = True) -> None:
-    """Refuse a non-finite flag value, or one below ``lo`` (CliError naming the flag and the range)."""
-    if value is None:
-        return
-    below = value <= lo if lo_open else value < lo
-    if not math.isfinite(value) or below:
-        bracket = "(" if lo_open else "["
-        raise CliError(f"{flag} {value:g}: must be a finite number in {bracket}{lo:g}, inf)")
+from stickslip.app.options import (
+    EXIT_SIGINT,
+    EXIT_SIGTERM,
+    EXIT_USAGE,
+    CliError,
+    add_param_options,
+    params_from_args,
+)
+from stickslip.model.description.params import SPECS, ParamError
 
 
 # --- params -------------------------------------------------------------------

@@ -137,7 +137,8 @@ def _terminate(signum: int, frame: FrameType | None) -> None:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from stickslip.app.cli import (
+    from stickslip.app.geometry import EXAGGERATION
+    from stickslip.app.options import (
         EXIT_SIGINT,
         CliError,
         announce_run,
@@ -145,7 +146,6 @@ def cmd_run(args: argparse.Namespace) -> int:
         finite,
         params_from_args,
     )
-    from stickslip.app.geometry import EXAGGERATION
     from stickslip.app.paths import check_output_path
     from stickslip.app.recorder import FRAME_RATE, RecordingWriteError, RerunLogger
     from stickslip.app.sound import write_wav
@@ -296,7 +296,7 @@ CHECK_STATUSES = ("ok", "blowup", "interrupted", "cut-off")
 
 def cmd_check(args: argparse.Namespace) -> int:
     """Recompute the regime of a recording, read as far as it is consistent; say how the run ended."""
-    from stickslip.app.cli import CliError
+    from stickslip.app.options import CliError
     from stickslip.app.rrd import RecordingError, read
     from stickslip.model.analysis.regime import summarize
 
@@ -434,7 +434,7 @@ def _check_expect(args: argparse.Namespace, out: dict) -> int:
 
 # --- reproduce -------------------------------------------------------------------
 def cmd_reproduce(args: argparse.Namespace) -> int:
-    from stickslip.app.cli import CliError, params_from_args
+    from stickslip.app.options import CliError, params_from_args
     from stickslip.app.paths import check_output_dir
     from stickslip.app.recorder import RecordingWriteError
     from stickslip.app.reproduce import reproduce

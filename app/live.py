@@ -337,7 +337,7 @@ class LiveSim:
             self.params = self.params.with_(decel=decel)
             self._message = f"braking at a-bar = {decel:g} from v = {self.sim.speed()[0]:.3f}"
         elif k == "record_start":
-            from stickslip.app.cli import CliError
+            from stickslip.app.options import CliError
             from stickslip.app.paths import check_output_path
 
             try:  # a path refused before anything is written is a message, not a failure

@@ -84,15 +84,15 @@ def _server_options(p: argparse.ArgumentParser) -> None:
 
 
 def _check_duration(duration: float | None) -> None:
-    from stickslip.app.cli import CliError
+    from stickslip.app.options import CliError
 
     if duration is not None and not (math.isfinite(duration) and duration > 0):
         raise CliError(f"--duration={duration}: must be a finite number of seconds > 0")
 
 
 def _rate_arg(value: float, flag: str) -> float:
-    from stickslip.app.cli import CliError
     from stickslip.app.live import check_rate
+    from stickslip.app.options import CliError
 
     try:
         return check_rate(value, flag)
@@ -136,7 +136,7 @@ def _sigterm_exits(cmd: Callable[[argparse.Namespace], int]) -> Callable[[argpar
 @_sigterm_exits
 def cmd_live(args: argparse.Namespace) -> int:
     """`stickslip live`: checks every value, serves the page, runs until stopped or failed."""
-    from stickslip.app.cli import params_from_args
+    from stickslip.app.options import params_from_args
     from stickslip.app.server import serve_args
 
     params = params_from_args(args, model=args.model)
@@ -323,7 +323,7 @@ def _poster(sim, key: str, handle, touched: dict[str, float]) -> Callable[[objec
 @_sigterm_exits
 def cmd_replay(args: argparse.Namespace) -> int:
     """`stickslip replay`: the recording on the live page, its clock started by the first viewer."""
-    from stickslip.app.cli import CliError
+    from stickslip.app.options import CliError
     from stickslip.app.replay import Player
     from stickslip.app.rrd import RecordingError
     from stickslip.app.server import serve_args

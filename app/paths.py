@@ -13,7 +13,7 @@ import errno
 import os
 from pathlib import Path
 
-from stickslip.app.cli import CliError
+from stickslip.app.options import CliError
 
 _REASONS = {
     errno.EISDIR: "is a directory",

@@ -104,7 +104,7 @@ def exposure_warning(host: str, port: int) -> str | None:
 
 def serve_args(args: argparse.Namespace) -> viser.ViserServer:
     """`serve` for --host/--port: a BindError becomes a one-line CliError; a wildcard host is warned about."""
-    from stickslip.app.cli import CliError, warn
+    from stickslip.app.options import CliError, warn
 
     try:
         server = serve(args.host, args.port)

@@ -75,7 +75,7 @@ def register(sub: argparse._SubParsersAction, add_param_options) -> None:
 
 def spec_from_args(args: argparse.Namespace):
     """The `SweepSpec` the options describe (ParamError on bad input)."""
-    from stickslip.app.cli import params_from_args
+    from stickslip.app.options import params_from_args
     from stickslip.model.ensemble.sweep import T_RECORD, T_TRANSIENT, SweepSpec, parse_range
 
     base = params_from_args(args)
@@ -154,7 +154,7 @@ def executor_from_args(args: argparse.Namespace) -> str:
     """The executor the options ask for; contradictory options are a CliError."""
     import os
 
-    from stickslip.app.cli import CliError
+    from stickslip.app.options import CliError
 
     executor = args.executor or "dask"
     if executor != "dask":
@@ -191,7 +191,7 @@ def estimate_s(spec, executor: str, workers: int | None) -> float:
 
 def check_outputs(args: argparse.Namespace) -> dict[str, Path]:
     """--table/--png/--out checked (suffix, writable) before any work starts."""
-    from stickslip.app.cli import CliError
+    from stickslip.app.options import CliError
     from stickslip.app.paths import check_output_path
 
     out: dict[str, Path] = {}
@@ -208,7 +208,7 @@ def check_outputs(args: argparse.Namespace) -> dict[str, Path]:
 def cmd_sweep(args: argparse.Namespace) -> int:
     import signal
 
-    from stickslip.app.cli import EXIT_SIGINT, announce, check_step
+    from stickslip.app.options import EXIT_SIGINT, announce, check_step
     from stickslip.model.ensemble.sweep import SweepResult, run_sweep
 
     executor = executor_from_args(args)
@@ -236,7 +236,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             )
             result = run_sweep(spec, executor, workers=args.workers, scheduler=args.scheduler, progress=bar)
         except OSError as exc:
-            from stickslip.app.cli import CliError
+            from stickslip.app.options import CliError
 
             raise CliError(f"--scheduler {args.scheduler}: cannot reach the cluster ({exc})") from None
         except KeyboardInterrupt:  # before any work was handed out (e.g. while the cluster started)

@@ -17,7 +17,7 @@ import time
 from pathlib import Path
 
 import pytest
-from stickslip.app import cli
+from stickslip.app import cli, options
 from stickslip.app.server import BindError, PortBusy, check_bind, exposure_warning, serve, server_url
 from stickslip.model.analysis.regime import summarize
 from stickslip.model.description.params import Params
@@ -97,10 +97,10 @@ def test_bad_input_is_one_line_and_exit_2(argv, fragment, configs, capsys, tmp_p
 
 def test_long_runs_and_sweeps_announce_their_time(capsys) -> None:
     args = argparse.Namespace(command="run")
-    cli.announce_run(args, Params({"t_end": 1e6}))  # 1e10 steps
+    options.announce_run(args, Params({"t_end": 1e6}))  # 1e10 steps
     line = capsys.readouterr().err
     assert "1e+10 RK4 steps" in line and " h;" in line
-    cli.announce_run(args, Params())  # the default run: a few seconds, not announced
+    options.announce_run(args, Params())  # the default run: a few seconds, not announced
     assert capsys.readouterr().err == ""
     from stickslip.app.sweep import RATE_PER_CORE, estimate_s
     from stickslip.model.ensemble.sweep import SweepSpec, parse_range
@@ -147,9 +147,9 @@ def test_a_dt_sweep_agrees_with_dt_1e4_or_is_refused(law: str, accepted: tuple, 
 
 def test_the_refusal_names_the_limit_and_force_runs_with_a_warning(capsys) -> None:
     args = argparse.Namespace(command="run", force=False)
-    with pytest.raises(cli.CliError, match=r"above the limit 0\.001 .*stick_tau.*--force"):
-        cli.check_step(args, Params({"dt": 2e-3}))
-    cli.check_step(argparse.Namespace(command="run", force=True), Params({"dt": 2e-3}))
+    with pytest.raises(options.CliError, match=r"above the limit 0\.001 .*stick_tau.*--force"):
+        options.check_step(args, Params({"dt": 2e-3}))
+    options.check_step(argparse.Namespace(command="run", force=True), Params({"dt": 2e-3}))
     assert "warning: dt=0.002 is above the limit" in capsys.readouterr().err
     fast = step_limit(Params({"v": 50.0, "friction": "sgn"}))  # no contact limit: the linear modes rule
     assert "|lambda| = 313" in fast.reason and fast.dt_max == pytest.approx(2.78 / 313.8, rel=1e-3)
