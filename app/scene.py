@@ -1,9 +1,10 @@
 """The viser scene: one adapter that owns every 3D scene handle.
 
-`SceneView` builds the brake once from stickslip.app.geometry (a vented disc of rigid
+`SceneView` builds the brake once from stickslip.app.brake (a vented disc of rigid
 sectors coloured by its deflection W, the hat with its wheel studs, two pads with
-backing plates coloured stick or slip, the caliper bracket) plus overlays (force
-arrows, the pads' trails, a legend) and `update`s them from a snapshot inside one
+backing plates coloured stick or slip, the caliper bracket) plus the overlays of
+stickslip.app.overlays (force arrows, the pads' trails) and a legend, poses them with
+stickslip.app.geometry's kinematics, and `update`s them from a snapshot inside one
 atomic block. The readouts and plots live in app/panel.py, the server's start-up
 in app/server.py; controls live in app/live_cli.py and only post commands.
 `render_loop` paces updates at about 30 per second.
@@ -18,7 +19,9 @@ from collections.abc import Callable
 
 import numpy as np
 import viser
+from stickslip.app import brake as brk
 from stickslip.app import geometry as geo
+from stickslip.app import overlays as ov
 from stickslip.model.description.params import Params
 from stickslip.model.integration.rk4 import CH
 
@@ -128,7 +131,7 @@ class SceneView:
     def rebuild(self, params: Params) -> None:
         """(Re)build every mesh for ``params``; handles with the same names replace the old ones."""
         self.params = params
-        self.brake = b = geo.build_brake(params)
+        self.brake = b = brk.build_brake(params)
         self.geom = b.scene
         scene = self.server.scene
         n = len(b.sector_theta)
@@ -152,14 +155,14 @@ class SceneView:
             b.sector.faces,
             batched_wxyzs=geo.quat_zx(b.sector_theta, np.zeros(n)),
             batched_positions=np.zeros((n, 3)),
-            batched_colors=np.tile(np.asarray(geo.DIVERGING[4], dtype=np.uint8), (n, 1)),
+            batched_colors=np.tile(np.asarray(ov.DIVERGING[4], dtype=np.uint8), (n, 1)),
             lod="off",
             flat_shading=True,
         )
-        scene.add_mesh_simple("/disc/hat", b.hat.vertices, b.hat.faces, color=geo.HAT_RGB)
-        scene.add_mesh_simple("/disc/studs", b.studs.vertices, b.studs.faces, color=geo.STUD_RGB)
+        scene.add_mesh_simple("/disc/hat", b.hat.vertices, b.hat.faces, color=brk.HAT_RGB)
+        scene.add_mesh_simple("/disc/studs", b.studs.vertices, b.studs.faces, color=brk.STUD_RGB)
         scene.add_mesh_simple(
-            "/caliper", b.caliper.vertices, b.caliper.faces, color=geo.CALIPER_RGB, opacity=CALIPER_OPACITY
+            "/caliper", b.caliper.vertices, b.caliper.faces, color=brk.CALIPER_RGB, opacity=CALIPER_OPACITY
         )
         self.pad_frames, self.linings, self.backings = [], [], []
         for i, name in enumerate(PADS):
@@ -180,7 +183,7 @@ class SceneView:
             )
         self._stuck = [False, False]
         # the force arrows are children of their pad's frame (pad coordinates), so that they move with it
-        pts, colours = geo.force_arrows(b, *_PAD_ORIGIN, np.zeros(2), np.zeros(2), np.ones(2))
+        pts, colours = ov.force_arrows(b, *_PAD_ORIGIN, np.zeros(2), np.zeros(2), np.ones(2))
         self.arrows = [
             scene.add_arrows(
                 f"/pads/{name}/forces",
@@ -232,13 +235,13 @@ class SceneView:
 
         w = w_at(b.sector_theta)
         self._peak = max(float(np.abs(w).max()), self._peak * PEAK_DECAY)
-        w_scale = geo.nice_scale(SCALE_SHARE * self._peak)
+        w_scale = ov.nice_scale(SCALE_SHARE * self._peak)
         self.disc_ex_now = self.effective_disc_exaggeration()
-        pos, wxyz = geo.sector_poses(b, w, self.disc_ex_now)
-        colours = geo.diverging_rgb(w, w_scale)
+        pos, wxyz = brk.sector_poses(b, w, self.disc_ex_now)
+        colours = ov.diverging_rgb(w, w_scale)
         angle = float(geo.disc_angle(row[CH["sigma"]], g.length))
         pivots, tilts = self._pad_poses(row, w_at, angle)
-        arrows, _ = geo.force_arrows(  # in each pad's own frame
+        arrows, _ = ov.force_arrows(  # in each pad's own frame
             b,
             *_PAD_ORIGIN,
             row[[CH[f"P_{s}"] for s in _SUFFIX]],
@@ -306,13 +309,13 @@ class SceneView:
         t_now = float(row[CH["t"]])
         cols = [CH["t"], CH["x_u"], CH["x_l"], CH["stick_u"], CH["stick_l"]]
         if history is not None and len(history):
-            tr = history[history[:, CH["t"]] >= t_now - geo.TRAIL_TIME][:, cols]
+            tr = history[history[:, CH["t"]] >= t_now - ov.TRAIL_TIME][:, cols]
         else:
-            keep = self._trail[(self._trail[:, 0] >= t_now - geo.TRAIL_TIME) & (self._trail[:, 0] < t_now)]
+            keep = self._trail[(self._trail[:, 0] >= t_now - ov.TRAIL_TIME) & (self._trail[:, 0] < t_now)]
             self._trail = tr = np.concatenate([keep, row[cols][None, :]])
         step = max(1, len(tr) // 300)
         tr = np.concatenate([tr[:-1:step], tr[-1:]])
-        seg, rgb = geo.trail_segments(self.brake, tr[:, 0], tr[:, 1:3].T, tr[:, 3:5].T, t_now)
+        seg, rgb = ov.trail_segments(self.brake, tr[:, 0], tr[:, 1:3].T, tr[:, 3:5].T, t_now)
         return seg.reshape(-1, 2, 3), rgb.reshape(-1, 2, 3)
 
     def _update_legend(self, w_scale: float) -> None:
@@ -330,7 +333,7 @@ def _ex_text(ex: float) -> str:
 
 def legend_html(w_scale: float, h: float, disc_ex: float, pad_ex: float) -> str:
     """The scene's key: the W colour bar with its scale, stick/slip swatches, arrows, trail, exaggerations."""
-    bar = ", ".join(_hex(c) for c in geo.DIVERGING)
+    bar = ", ".join(_hex(c) for c in ov.DIVERGING)
     um = w_scale * h * 1e6
 
     def swatch(rgb: tuple[int, int, int], text: str, width: str = "1.4em", height: str = "0.9em") -> str:
@@ -349,11 +352,11 @@ def legend_html(w_scale: float, h: float, disc_ex: float, pad_ex: float) -> str:
         f"±{w_scale:.0e} h = ±{um:.3g} µm (blue down, red up)</div>"
         f"<b>pads</b> {swatch(geo.STICK_RGB, 'stick')} &nbsp; {swatch(geo.SLIP_RGB, 'slip')}"
         f" &nbsp;(normal motion, tilt ×{_ex_text(pad_ex)}; x true scale)<br>"
-        f"<b>forces on the pads</b> {swatch(geo.NORMAL_RGB, 'normal P', height='0.3em')}"
-        f" ({100 * geo.NORMAL_LENGTH:.0f} cm = preload) &nbsp; "
-        f"{swatch(geo.FRICTION_RGB, 'friction F', height='0.3em')}"
-        f" ({100 * geo.FRICTION_LENGTH:.0f} cm = f_s × preload)<br>"
-        f"<b>trail</b>: each pad's x over the last {geo.TRAIL_TIME:g} time unit, older further out"
+        f"<b>forces on the pads</b> {swatch(ov.NORMAL_RGB, 'normal P', height='0.3em')}"
+        f" ({100 * ov.NORMAL_LENGTH:.0f} cm = preload) &nbsp; "
+        f"{swatch(ov.FRICTION_RGB, 'friction F', height='0.3em')}"
+        f" ({100 * ov.FRICTION_LENGTH:.0f} cm = f_s × preload)<br>"
+        f"<b>trail</b>: each pad's x over the last {ov.TRAIL_TIME:g} time unit, older further out"
         "</div>"
     )
 

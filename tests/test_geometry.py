@@ -1,4 +1,5 @@
-"""app/geometry.py: the live brake is closed, sits where the physics says, and its colours are fair."""
+"""app/geometry.py, brake.py, overlays.py: the live brake is closed, sits where the physics says,
+and its colours are fair."""
 
 from __future__ import annotations
 
@@ -7,16 +8,18 @@ import math
 import numpy as np
 import pytest
 import trimesh
+from stickslip.app import brake as brk
 from stickslip.app import geometry as geo
+from stickslip.app import overlays as ov
 from stickslip.model.description.params import Params
 
 
 @pytest.fixture(scope="module")
-def brake() -> geo.Brake:
-    return geo.build_brake(Params())
+def brake() -> brk.Brake:
+    return brk.build_brake(Params())
 
 
-def _mesh(part: geo.Part) -> trimesh.Trimesh:
+def _mesh(part: brk.Part) -> trimesh.Trimesh:
     return trimesh.Trimesh(part.vertices, part.faces, process=False)
 
 
@@ -27,7 +30,7 @@ def _rotate(wxyz: np.ndarray, v: np.ndarray) -> np.ndarray:
 
 
 @pytest.mark.parametrize("name", ["sector", "hat", "studs", "caliper", "lining", "backing"])
-def test_every_part_is_a_closed_outward_facing_solid(brake: geo.Brake, name: str) -> None:
+def test_every_part_is_a_closed_outward_facing_solid(brake: brk.Brake, name: str) -> None:
     parts = getattr(brake, name)
     for part in parts if isinstance(parts, tuple) else (parts,):
         mesh = _mesh(part)
@@ -35,7 +38,7 @@ def test_every_part_is_a_closed_outward_facing_solid(brake: geo.Brake, name: str
         assert mesh.volume > 0, f"{name}: normals point inwards"
 
 
-def test_sectors_tile_the_ring_of_table_1(brake: geo.Brake) -> None:
+def test_sectors_tile_the_ring_of_table_1(brake: brk.Brake) -> None:
     r, w, h = geo.ring_dimensions(Params())
     assert (brake.inner_radius, brake.outer_radius) == pytest.approx((r - w / 2, r + w / 2))
     v = brake.sector.vertices
@@ -46,7 +49,7 @@ def test_sectors_tile_the_ring_of_table_1(brake: geo.Brake) -> None:
     assert 2 * half * len(brake.sector_theta) == pytest.approx(2 * math.pi, rel=1e-3)  # no gaps, no overlap
 
 
-def test_pads_touch_the_disc_faces_at_static_y(brake: geo.Brake) -> None:
+def test_pads_touch_the_disc_faces_at_static_y(brake: brk.Brake) -> None:
     s = brake.scene
     h = s.disc.thickness
     for pad, side in ((0, 1.0), (1, -1.0)):
@@ -66,7 +69,7 @@ def test_pads_touch_the_disc_faces_at_static_y(brake: geo.Brake) -> None:
         assert own[0, 2] - pivot[0, 2] == pytest.approx(w * s.h * 600.0)
 
 
-def test_a_pad_drawn_off_the_contact_point_rides_on_the_drawn_face(brake: geo.Brake) -> None:
+def test_a_pad_drawn_off_the_contact_point_rides_on_the_drawn_face(brake: brk.Brake) -> None:
     """x moves the drawn pad off σ, where an exaggerated disc is higher or lower: it follows the face."""
     s = brake.scene
     w_drawn, slope = 1.5e-4, 2e-4  # W and dW/ds of the drawn disc where the pad is drawn
@@ -79,7 +82,7 @@ def test_a_pad_drawn_off_the_contact_point_rides_on_the_drawn_face(brake: geo.Br
         assert t1[0] - t0[0] == pytest.approx(math.atan(slope * s.h * 3000.0))  # and tilt with it
 
 
-def test_recorder_box_pads_grip_the_disc_and_move_with_its_surface(brake: geo.Brake) -> None:
+def test_recorder_box_pads_grip_the_disc_and_move_with_its_surface(brake: brk.Brake) -> None:
     s = brake.scene
     h = s.disc.thickness
     up = geo.pad_vertices(s, 0, 0.0, s.y_static[0], 0.0, 0.0, 2000.0)
@@ -87,7 +90,7 @@ def test_recorder_box_pads_grip_the_disc_and_move_with_its_surface(brake: geo.Br
     assert up[:, 2].min() == pytest.approx(h / 2, abs=1e-6) and lo[:, 2].max() == pytest.approx(
         -h / 2, abs=1e-6
     )
-    assert _mesh(geo.Part(up, s.pad.faces)).volume == pytest.approx(0.1 * 0.05 * 0.01, rel=1e-5)
+    assert _mesh(brk.Part(up, s.pad.faces)).volume == pytest.approx(0.1 * 0.05 * 0.01, rel=1e-5)
     moved = geo.pad_vertices(s, 0, 0.02, s.y_static[0], 0.0, 0.0, 2000.0)
     assert np.allclose(moved[:, 1] - up[:, 1], -0.02 * s.length, atol=1e-6)
     frames = geo.pad_vertices(
@@ -96,7 +99,7 @@ def test_recorder_box_pads_grip_the_disc_and_move_with_its_surface(brake: geo.Br
     assert frames.shape == (2, 8, 3) and np.allclose(frames[0], lo, atol=1e-6)
 
 
-def test_a_stuck_pad_moves_with_the_disc_surface_under_it(brake: geo.Brake) -> None:
+def test_a_stuck_pad_moves_with_the_disc_surface_under_it(brake: brk.Brake) -> None:
     """While stuck, x' = v = σ': the drawn pad and the drawn material point under it move together."""
     s = brake.scene
     d_sigma = 1e-3  # a stuck pad's x grows by the same amount
@@ -113,8 +116,8 @@ def test_a_stuck_pad_moves_with_the_disc_surface_under_it(brake: geo.Brake) -> N
     assert surface[1] < 0  # the disc turns clockwise seen from +z: its surface at +x moves along -y
 
 
-def _vane_angles(brake: geo.Brake, sigma: float) -> np.ndarray:
-    pos, wxyz = geo.sector_poses(brake, np.zeros(len(brake.sector_theta)), 3000.0)
+def _vane_angles(brake: brk.Brake, sigma: float) -> np.ndarray:
+    pos, wxyz = brk.sector_poses(brake, np.zeros(len(brake.sector_theta)), 3000.0)
     angle = float(geo.disc_angle(sigma, brake.scene.length))
     disc = np.array([math.cos(angle / 2), 0.0, 0.0, math.sin(angle / 2)])
     centre = np.array([[brake.scene.disc.radius, 0.0, 0.0]])  # a vane's middle, sector frame
@@ -122,7 +125,7 @@ def _vane_angles(brake: geo.Brake, sigma: float) -> np.ndarray:
     return np.arctan2(world[:, 1], world[:, 0])
 
 
-def test_sigma_turns_the_vents(brake: geo.Brake) -> None:
+def test_sigma_turns_the_vents(brake: brk.Brake) -> None:
     n = len(brake.sector_theta)
     a0 = _vane_angles(brake, 0.0)
     assert np.allclose(np.sort(np.mod(a0, 2 * np.pi)), 2 * np.pi * np.arange(n) / n, atol=1e-9)
@@ -137,10 +140,10 @@ def test_sigma_turns_the_vents(brake: geo.Brake) -> None:
     assert gap == pytest.approx(np.pi / n, rel=1e-6)
 
 
-def test_sectors_lift_by_w_and_tilt_with_its_slope(brake: geo.Brake) -> None:
+def test_sectors_lift_by_w_and_tilt_with_its_slope(brake: brk.Brake) -> None:
     s = brake.scene
     w = geo.mode_deflection(brake.sector_theta, 2e-4)
-    pos, wxyz = geo.sector_poses(brake, w, 3000.0)
+    pos, wxyz = brk.sector_poses(brake, w, 3000.0)
     assert np.allclose(pos[:, 2], w * s.h * 3000.0)
     # neighbouring sectors' tangential ends meet (to the second order of the slope change)
     v = brake.sector.vertices.astype(float)
@@ -156,10 +159,10 @@ def test_sectors_lift_by_w_and_tilt_with_its_slope(brake: geo.Brake) -> None:
 def test_colour_map_is_symmetric_about_a_neutral_zero() -> None:
     scale = 3e-4
     w = np.linspace(0.0, scale, 41)
-    pos, neg = geo.diverging_rgb(w, scale).astype(int), geo.diverging_rgb(-w, scale).astype(int)
-    pal = np.asarray(geo.DIVERGING)
-    assert tuple(geo.diverging_rgb(np.array([0.0]), scale)[0]) == geo.DIVERGING[len(pal) // 2]
-    assert tuple(pos[-1]) == geo.DIVERGING[-1] and tuple(neg[-1]) == geo.DIVERGING[0]
+    pos, neg = ov.diverging_rgb(w, scale).astype(int), ov.diverging_rgb(-w, scale).astype(int)
+    pal = np.asarray(ov.DIVERGING)
+    assert tuple(ov.diverging_rgb(np.array([0.0]), scale)[0]) == ov.DIVERGING[len(pal) // 2]
+    assert tuple(pos[-1]) == ov.DIVERGING[-1] and tuple(neg[-1]) == ov.DIVERGING[0]
     # mirror colours: -W on the map equals +W on the mirrored map, and both are equally light
     mirrored = pal[::-1]
     u = (w / scale) * 0.5 * (len(pal) - 1) + 0.5 * (len(pal) - 1)
@@ -170,11 +173,11 @@ def test_colour_map_is_symmetric_about_a_neutral_zero() -> None:
     for side in (pos, neg):  # |W| reads as darkness on either side: the neutral zero is the lightest
         assert np.all(np.diff(side @ luma) < 0.5)
     assert np.all(pos[1:, 0] > pos[1:, 2]) and np.all(neg[1:, 2] > neg[1:, 0])  # red up, blue down
-    assert np.array_equal(geo.diverging_rgb(np.array([5 * scale]), scale), pos[-1:].astype(np.uint8))
+    assert np.array_equal(ov.diverging_rgb(np.array([5 * scale]), scale), pos[-1:].astype(np.uint8))
 
 
 def test_stick_slip_colours_are_apart_from_the_disc_map() -> None:
-    ramp = geo.diverging_rgb(np.linspace(-1, 1, 401), 1.0).astype(int)
+    ramp = ov.diverging_rgb(np.linspace(-1, 1, 401), 1.0).astype(int)
     for rgb in (geo.STICK_RGB, geo.SLIP_RGB):
         assert np.abs(ramp - np.array(rgb)).max(axis=1).min() > 50
     assert np.abs(np.subtract(geo.STICK_RGB, geo.SLIP_RGB)).max() > 120
@@ -182,48 +185,48 @@ def test_stick_slip_colours_are_apart_from_the_disc_map() -> None:
 
 def test_nice_scale_covers_the_peak_without_flicker() -> None:
     for peak in (1.2e-5, 7.7e-5, 1e-4, 2.31e-4, 6.1e-4, 3e-3):
-        s = geo.nice_scale(peak)
-        assert max(peak, geo.W_SCALE_FLOOR) <= s <= 1.5 * max(peak, geo.W_SCALE_FLOOR) * (1 + 1e-9)
-    assert geo.nice_scale(2.3e-4) == geo.nice_scale(2.4e-4)
-    assert geo.nice_scale(0.0) == geo.W_SCALE_FLOOR
+        s = ov.nice_scale(peak)
+        assert max(peak, ov.W_SCALE_FLOOR) <= s <= 1.5 * max(peak, ov.W_SCALE_FLOOR) * (1 + 1e-9)
+    assert ov.nice_scale(2.3e-4) == ov.nice_scale(2.4e-4)
+    assert ov.nice_scale(0.0) == ov.W_SCALE_FLOOR
 
 
-def test_force_arrows_are_scaled_and_point_the_right_way(brake: geo.Brake) -> None:
+def test_force_arrows_are_scaled_and_point_the_right_way(brake: brk.Brake) -> None:
     s = brake.scene
     pivots = np.array([[s.disc.radius, 0.0, s.h / 2], [s.disc.radius, 0.0, -s.h / 2]])
     mu = 0.3
     p = np.array([-s.p_ref, s.p_ref])  # the upper pad's P is negative (it presses the disc down)
-    pts, rgb = geo.force_arrows(
+    pts, rgb = ov.force_arrows(
         brake, pivots, np.zeros(2), p, mu * s.p_ref * np.ones(2), np.array([1.0, -1.0])
     )
     d = pts[:, 1] - pts[:, 0]
-    assert d[0] == pytest.approx((0, 0, geo.NORMAL_LENGTH)) and d[2] == pytest.approx(
-        (0, 0, -geo.NORMAL_LENGTH)
+    assert d[0] == pytest.approx((0, 0, ov.NORMAL_LENGTH)) and d[2] == pytest.approx(
+        (0, 0, -ov.NORMAL_LENGTH)
     )
-    f_len = geo.FRICTION_LENGTH * mu / brake.f_s
+    f_len = ov.FRICTION_LENGTH * mu / brake.f_s
     assert d[1] == pytest.approx((0, geo.SURFACE_Y * f_len, 0))  # s > 0: dragged along the disc's motion
     assert d[3] == pytest.approx((0, -geo.SURFACE_Y * f_len, 0))  # s < 0: against it
-    assert tuple(rgb[0]) == geo.NORMAL_RGB and tuple(rgb[1]) == geo.FRICTION_RGB
+    assert tuple(rgb[0]) == ov.NORMAL_RGB and tuple(rgb[1]) == ov.FRICTION_RGB
 
 
-def test_trail_is_a_strip_chart_of_x_coloured_stick_or_slip(brake: geo.Brake) -> None:
+def test_trail_is_a_strip_chart_of_x_coloured_stick_or_slip(brake: brk.Brake) -> None:
     t = np.linspace(9.5, 10.0, 6)
     x = np.stack([np.linspace(0.0, 0.05, 6), np.linspace(0.0, 0.04, 6)])
     stick = np.stack([np.array([1, 1, 1, 0, 0, 0]), np.zeros(6)])
-    seg, rgb = geo.trail_segments(brake, t, x, stick, 10.0)
+    seg, rgb = ov.trail_segments(brake, t, x, stick, 10.0)
     assert seg.shape == (2, 5, 2, 3) and rgb.shape == (2, 5, 2, 3)
     newest = seg[0, -1, 1]
     assert newest == pytest.approx(
-        (brake.outer_radius + geo.TRAIL_GAP, geo.SURFACE_Y * 0.05, brake.scene.h / 2)
+        (brake.outer_radius + ov.TRAIL_GAP, geo.SURFACE_Y * 0.05, brake.scene.h / 2)
     )
     assert seg[0, 0, 0, 0] - newest[0] == pytest.approx(
-        0.5 / geo.TRAIL_TIME * geo.TRAIL_LENGTH
+        0.5 / ov.TRAIL_TIME * ov.TRAIL_LENGTH
     )  # older: further out
     assert tuple(rgb[0, 0, 0]) == geo.STICK_RGB and tuple(rgb[0, -1, 0]) == geo.SLIP_RGB
     assert np.all(rgb[1] == geo.SLIP_RGB)
 
 
-def test_camera_frames_the_disc_and_the_contact(brake: geo.Brake) -> None:
+def test_camera_frames_the_disc_and_the_contact(brake: brk.Brake) -> None:
     eye, target = geo.camera(brake.scene)
     r = brake.outer_radius
     assert np.linalg.norm(np.subtract(eye, target)) < 5 * r  # the disc spans > 23° of the 45° vertical view

@@ -1,0 +1,138 @@
+"""What the live scene draws over the brake: force arrows, the pads' trails, the colours of W.
+
+`force_arrows` turns the contact forces P and F into arrows on each pad, `trail_segments`
+the pads' recent x into a stick/slip coloured strip chart beside the rim, `diverging_rgb`
+and `nice_scale` the deflection W into a steady colour scale (Paul Tol's BuRd). Pure numpy on
+the meshes of app/brake.py and the kinematics of app/geometry.py; app/scene.py shows them.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from stickslip.app.brake import BACKING_SHARE, Brake
+from stickslip.app.geometry import SLIP_RGB, STICK_RGB, SURFACE_Y, rotate_x
+
+FRICTION_RGB = (170, 40, 150)  # friction-force arrows: magenta, apart from the disc's and pads' hues
+NORMAL_RGB = (25, 25, 30)  # normal-force arrows
+#: Paul Tol's BuRd diverging scheme (blue = W < 0, neutral grey-white = 0, red = W > 0).
+DIVERGING = (
+    (33, 102, 172),
+    (67, 147, 195),
+    (146, 197, 222),
+    (209, 229, 240),
+    (247, 247, 247),
+    (253, 219, 199),
+    (244, 165, 130),
+    (214, 96, 77),
+    (178, 24, 43),
+)
+
+#: |P| at the preload is drawn NORMAL_LENGTH (m) long, the friction force at the static limit
+#: f_s |P(preload)| FRICTION_LENGTH: a friction arrow is μ / f_s of it.
+NORMAL_LENGTH = 0.06
+FRICTION_LENGTH = 0.08
+#: The pads' trail: the last TRAIL_TIME of x drawn as a strip chart outward from the rim,
+#: age along the radius (TRAIL_LENGTH m for TRAIL_TIME), x along the tangent (true scale).
+TRAIL_TIME = 0.7
+TRAIL_LENGTH = 0.075
+TRAIL_GAP = 0.04
+
+
+def force_arrows(
+    brake: Brake,
+    pivots: np.ndarray,
+    tilts: np.ndarray,
+    p_bar: np.ndarray,
+    f_bar: np.ndarray,
+    sign: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Arrow (start, end) points (4, 2, 3) and colours: per pad, normal then friction force on the pad.
+
+    The normal force |P| pushes the pad off the disc face: drawn from the back of the
+    backing plate outwards. The friction force F·s drags the pad along the disc's
+    motion (s > 0) or against it: drawn from the pad's end on that side, along the
+    tangent at the lining's mid-height. Scales: `NORMAL_LENGTH` per P(preload),
+    `FRICTION_LENGTH` per f_s P(preload).
+    """
+    scale = NORMAL_LENGTH / brake.scene.p_ref
+    f_scale = FRICTION_LENGTH / (brake.f_s * brake.scene.p_ref) if brake.f_s > 0 else 0.0
+    b, q = brake.scene.pad.length, brake.scene.pad.thickness
+    pts = np.empty((4, 2, 3))
+    for pad in range(2):
+        side = 1.0 - 2.0 * pad
+        tangential = SURFACE_Y * f_bar[pad] * sign[pad]
+        back = np.array([0.0, 0.0, side * q * (1.0 + BACKING_SHARE)])
+        end = np.array([0.0, math.copysign(b / 2, tangential), side * q / 2])
+        start_n, start_f = (pivots[pad] + rotate_x(v, tilts[pad]) for v in (back, end))
+        pts[2 * pad] = (start_n, start_n + np.array([0.0, 0.0, side * abs(p_bar[pad]) * scale]))
+        pts[2 * pad + 1] = (start_f, start_f + np.array([0.0, tangential * f_scale, 0.0]))
+    colours = np.array([NORMAL_RGB, FRICTION_RGB] * 2, dtype=np.uint8)
+    return pts, colours
+
+
+def trail_segments(
+    brake: Brake, t: np.ndarray, x: np.ndarray, stick: np.ndarray, t_now: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Line segments (2, n − 1, 2, 3) and colours (2, n − 1, 2, 3) of both pads' recent x.
+
+    ``t`` (n,), ``x`` and ``stick`` (2, n): samples of the last `TRAIL_TIME`; a segment is
+    coloured stick or slip by its older end. Each pad's trail lies in its friction-face plane.
+    """
+    n = len(t)
+    if n < 2:
+        return np.zeros((2, 0, 2, 3)), np.zeros((2, 0, 2, 3), dtype=np.uint8)
+    r = brake.outer_radius + TRAIL_GAP + (t_now - np.asarray(t)) / TRAIL_TIME * TRAIL_LENGTH
+    pts = np.empty((2, n, 3))
+    for pad in range(2):
+        pts[pad, :, 0] = r
+        pts[pad, :, 1] = SURFACE_Y * np.asarray(x[pad]) * brake.scene.length
+        pts[pad, :, 2] = (1.0 - 2.0 * pad) * brake.scene.disc.thickness / 2
+    seg = np.stack([pts[:, :-1], pts[:, 1:]], axis=2)
+    rgb = np.where((np.asarray(stick)[:, :-1] > 0.5)[..., None], STICK_RGB, SLIP_RGB).astype(np.uint8)
+    return seg, np.repeat(rgb[:, :, None, :], 2, axis=2)
+
+
+def diverging_rgb(w: np.ndarray, scale: float) -> np.ndarray:
+    """uint8 RGB of W on the symmetric `DIVERGING` map: −scale blue, 0 neutral, +scale red.
+
+    Piecewise linear between the scheme's nine colours; W beyond ±scale saturates.
+    """
+    u = np.clip(np.asarray(w, dtype=np.float64) / scale, -1.0, 1.0)
+    pal = np.asarray(DIVERGING, dtype=np.float64)
+    pos = (u + 1.0) * 0.5 * (len(pal) - 1)
+    i = np.minimum(np.floor(pos).astype(int), len(pal) - 2)
+    f = (pos - i)[..., None]
+    return np.rint(pal[i] * (1.0 - f) + pal[i + 1] * f).astype(np.uint8)
+
+
+#: The colour scale of W never drops below this (W/h): at v = 2 (steady, |W| ~ 1e-5) the disc stays pale.
+W_SCALE_FLOOR = 5e-5
+
+
+def nice_scale(peak: float, floor: float = W_SCALE_FLOOR) -> float:
+    """The smallest (1, 1.5, 2, 3, 5, 7) × 10^k at or above max(peak, floor): a steady scale."""
+    v = max(float(peak), floor)
+    k = math.floor(math.log10(v))
+    for m in (1.0, 1.5, 2.0, 3.0, 5.0, 7.0, 10.0):
+        if m * 10.0**k >= v * (1 - 1e-12):
+            return m * 10.0**k
+    return 10.0 ** (k + 1)
+
+
+__all__ = [
+    "DIVERGING",
+    "FRICTION_LENGTH",
+    "FRICTION_RGB",
+    "NORMAL_LENGTH",
+    "NORMAL_RGB",
+    "TRAIL_GAP",
+    "TRAIL_LENGTH",
+    "TRAIL_TIME",
+    "W_SCALE_FLOOR",
+    "diverging_rgb",
+    "force_arrows",
+    "nice_scale",
+    "trail_segments",
+]
