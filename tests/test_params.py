@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import copy
+import functools
 import math
+import pickle
 import subprocess
 import sys
 from pathlib import Path
@@ -57,6 +60,100 @@ def test_frozen(params: Params) -> None:
     with pytest.raises(AttributeError):
         params.v = 3.0  # type: ignore[misc]
     assert params.with_(v=3.0).v == 3.0 and params.v == 1.0
+
+
+def test_values_cannot_be_changed_after_validation(params: Params) -> None:
+    with pytest.raises(TypeError):
+        params.values["v"] = -5.0  # type: ignore[index]
+    with pytest.raises(TypeError):
+        del params.values["v"]  # type: ignore[attr-defined]
+    with pytest.raises(AttributeError):
+        params.values = {"v": -5.0}  # type: ignore[misc]
+    with pytest.raises(AttributeError):
+        params.groups = None  # type: ignore[misc]
+    with pytest.raises(AttributeError):
+        params.y_static = 0.0  # type: ignore[misc]
+    with pytest.raises(AttributeError):
+        params.not_a_key = 1.0  # type: ignore[attr-defined]
+    assert params.v == 1.0 and params.values["v"] == 1.0
+    # the caller's mapping is copied, not kept: changing it later changes nothing
+    raw = {"v": 2.0}
+    p = Params(raw)
+    raw["v"] = -5.0
+    assert p.v == 2.0
+    # as_dict is a plain copy to edit freely
+    d = params.as_dict()
+    d["v"] = -5.0
+    assert params.v == 1.0
+
+
+def test_equal_and_hashable_by_value(params: Params) -> None:
+    same = Params({"v": 1, "p": "50", "friction": " stick "})  # coerced to the defaults' values
+    assert same == params and hash(same) == hash(params)
+    other = params.with_(v=2.0)
+    assert other != params and other != params.as_dict()
+    assert {params: "a", same: "b", other: "c"} == {params: "b", other: "c"}
+    calls: list[Params] = []
+
+    @functools.lru_cache
+    def derived(p: Params) -> float:
+        calls.append(p)
+        return p.v * 2.0
+
+    assert (derived(params), derived(same), derived(other)) == (2.0, 2.0, 4.0)
+    assert calls == [params, other]  # `same` hit the cache
+
+
+def test_survives_pickle_and_copy(params: Params) -> None:
+    p = params.with_(v=2.5, friction="tanh")
+    for back in (pickle.loads(pickle.dumps(p)), copy.copy(p), copy.deepcopy(p)):
+        assert back == p and hash(back) == hash(p)
+        with pytest.raises(TypeError):
+            back.values["v"] = -5.0  # type: ignore[index]
+
+
+def test_with_returns_a_new_validated_object(params: Params) -> None:
+    other = params.with_(v=2.0, p=60)
+    assert other is not params and (other.v, other.p) == (2.0, 60)
+    assert params.v == 1.0 and params.p == 50
+    with pytest.raises(ParamError, match="v must be in"):
+        params.with_(v=-5.0)
+    with pytest.raises(ParamError, match="f_s"):
+        params.with_(f_s=0.1)
+    with pytest.raises(ParamError, match="unknown parameter 'bogus'"):
+        params.with_(bogus=1.0)
+    assert Params.from_mapping(other.as_dict()) == other
+    assert eval(repr(other), {"Params": Params}) == other  # repr shows the changed keys only
+    assert repr(params) == "Params({})"
+
+
+def test_groups_are_computed_once(params: Params) -> None:
+    assert params.groups is params.groups
+    assert params.with_(v=2.0).groups == params.groups  # v is not in the constant groups
+    assert params.with_(h=0.02).groups.eta6 == pytest.approx(0.02)
+
+
+def test_typed_attributes_for_every_key() -> None:
+    p = Params({"v": 2, "p": "60", "dt": "1e-4", "friction": "tanh"})  # ints and strings in
+    for key, spec in SPECS.items():
+        value = getattr(p, key)
+        assert type(value) is spec.kind, key
+        assert value == p.values[key], key
+        assert Params.__dict__[key].kind is spec.kind, key  # the declared (static) type agrees
+    assert (type(p.v), type(p.p), type(p.friction)) == (float, int, str)
+    assert (p.v, p.p, p.friction) == (2.0, 60, "tanh")
+    with pytest.raises(AttributeError):
+        p.bogus  # type: ignore[attr-defined]  # noqa: B018
+
+
+def test_y_static_balances_eq4b_under_the_preload(params: Params) -> None:
+    y = params.y_static
+    # at rest (x = phi = 0, no friction), Eq. (4b): K_y (Delta - y) = K_en y
+    assert params.k_y * (params.delta - y) == pytest.approx(params.k_en * y, rel=1e-14)
+    assert y == pytest.approx(7.25)  # Table 1: K_y = K_en, so half the preload Delta = 14.5
+    assert params.with_(k_en=1e12).y_static == pytest.approx(0.0, abs=1e-3)  # rigid contact: no travel
+    assert params.with_(k_en=1e-3).y_static == pytest.approx(params.delta)  # no contact: all of Delta
+    assert params.with_(delta=0.0).y_static == 0.0
 
 
 def test_precedence_config_then_set_then_flag(tmp_path: Path) -> None:

@@ -1,8 +1,11 @@
 """Parameters: the one place for every physical and numerical value.
 
-`Params` is a frozen, validated description of a run. Table 1 of the paper gives
-the defaults (SI units); the dimensionless groups of Eq. (3) are derived here,
-once, in `Groups`. Everything else in the project reads values from here.
+`Params` is an immutable, hashable, validated description of a run: every key of the table
+`SPECS` (model/description/specs.py; Table 1 of the paper gives the defaults, SI units) is a
+typed attribute (`params.k_y` is a float, `params.p` an int, `params.friction` a str). The
+dimensionless groups of Eq. (3) are derived here, once, in `Groups`; so is the pads' static
+deflection under the preload, `Params.y_static`. Everything else in the project reads values
+from here.
 """
 
 from __future__ import annotations
@@ -11,140 +14,21 @@ import math
 import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
-from typing import Any
+from types import MappingProxyType
+from typing import Any, Generic, TypeVar, cast, overload
+
+from stickslip.model.description.specs import DT_MIN, MAX_STEPS, NONNEG, POS, SPECS, Spec
+
+#: A --config file larger than this is refused unread (a parameter file is a few kB).
+MAX_CONFIG_BYTES = 1 << 20
+
+_T = TypeVar("_T", float, int, str)
 
 
 class ParamError(ValueError):
     """A parameter that is unknown, malformed or out of its allowed range."""
-
-
-@dataclass(frozen=True)
-class Spec:
-    """How one parameter is described, bounded and documented."""
-
-    default: float | str
-    unit: str
-    doc: str
-    lo: float = -math.inf
-    hi: float = math.inf
-    lo_open: bool = False  # True: lo itself is not allowed
-    choices: tuple[str, ...] = ()
-    integer: bool = False
-
-    def range_text(self) -> str:
-        if self.choices:
-            return "one of " + ", ".join(self.choices)
-        lo = "(" if self.lo_open else "["
-        lo_v = "-inf" if self.lo == -math.inf else f"{self.lo:g}"
-        hi_v = "inf" if self.hi == math.inf else f"{self.hi:g}"
-        hi = ")" if self.hi == math.inf else "]"
-        kind = "an integer in " if self.integer else "in "
-        return f"{kind}{lo}{lo_v}, {hi_v}{hi}"
-
-
-POS = {"lo": 0.0, "lo_open": True}
-NONNEG = {"lo": 0.0}
-#: The smallest time step: 1e-7 resolves the fastest mode (period ~0.3) and the stick relaxation
-#: (stick_tau = 2e-3) a thousand times over; below it a run is only round-off and wall time.
-DT_MIN = 1e-7
-#: A --config file larger than this is refused unread (a parameter file is a few kB).
-MAX_CONFIG_BYTES = 1 << 20
-#: The most RK4 steps one run may ask for (t_end / dt): about a day at ~10 M steps/s.
-MAX_STEPS = 1e12
-
-#: Every parameter: key -> Spec. Keys follow the paper's symbols in snake case.
-SPECS: dict[str, Spec] = {
-    # --- pads (Table 1, Section 2.1) ---
-    "m": Spec(0.1, "kg", "pad mass M", **POS),
-    "i_s": Spec(0.25, "kg m^2", "pad rotational inertia I_s", **POS),
-    "k_x": Spec(5.0e7, "N/m", "horizontal pad stiffness K_x (Sec. 2.1: 5.0e4 kN/m)", **POS),
-    "k_y": Spec(3.0e7, "N/m", "vertical pad stiffness K_y (Sec. 2.1: 3.0e4 kN/m)", **POS),
-    "k_s": Spec(3.5e7, "N m/rad", "angular pad stiffness K_s", **POS),
-    "c_x": Spec(100.0, "N s/m", "horizontal pad damping C_x", **NONNEG),
-    "c_y": Spec(100.0, "N s/m", "vertical pad damping C_y", **NONNEG),
-    "c_s": Spec(200.0, "N m s/rad", "angular pad damping C_s", **NONNEG),
-    "q": Spec(0.01, "m", "pad thickness q", **POS),
-    "b": Spec(0.10, "m", "pad length b", **POS),
-    # --- contact ---
-    "k_t1": Spec(3.0e7, "N/m", "tangential contact stiffness K_t1", **POS),
-    "k_t2": Spec(3.0e7, "N/m", "tangential contact stiffness K_t2", **NONNEG),
-    "k_en": Spec(3.0e7, "N/m", "normal contact stiffness K_en", **POS),
-    "delta": Spec(
-        14.5, "-", "preload Delta = Lambda/h (paper gives none; fitted to its eigenvalues)", **NONNEG
-    ),
-    # --- friction, Eq. (6) ---
-    "f_s": Spec(0.5, "-", "maximum static friction coefficient f_s", **NONNEG),
-    "f_c": Spec(0.25, "-", "minimum (Coulomb) friction coefficient f_c", **NONNEG),
-    "v_s": Spec(0.5, "- (dimensionless speed)", "Stribeck velocity v_s", **POS),
-    "stribeck_exp": Spec(1.0, "-", "Stribeck exponent delta of Eq. (6)", **POS),
-    "friction": Spec(
-        "stick",
-        "-",
-        "sign law: sgn (as printed), tanh (regularised), stick (Karnopp)",
-        choices=("sgn", "tanh", "stick"),
-    ),
-    "eps": Spec(1e-3, "- (dimensionless speed)", "tanh regularisation width epsilon", **POS),
-    "v_stick": Spec(
-        1e-3, "- (dimensionless speed)", "stick band |v_r| below which the stick law may hold", **POS
-    ),
-    "stick_tau": Spec(
-        2e-3, "- (dimensionless time)", "relaxation time that pulls v_r to 0 while stuck", **POS
-    ),
-    # --- disc (annular beam) ---
-    "rho": Spec(7.8e3, "kg/m^3", "disc density rho", **POS),
-    "e": Spec(196e9, "Pa", "disc Young's modulus E", **POS),
-    "area": Spec(8e-4, "m^2", "beam cross-section area A", **POS),
-    "i_beam": Spec(1.7e-8, "m^4", "beam second moment of area I", **POS),
-    "c": Spec(200.0, "N s/m^2", "disc damping c", **NONNEG),
-    "l": Spec(1.0, "m", "beam (ring) length L", **POS),
-    "h": Spec(0.016, "m", "beam thickness h", **POS),
-    "k": Spec(5.7e7, "N/m", "stiffness of each of the p boundary springs (Sec. 2.1, Fig. 4)", **NONNEG),
-    "p": Spec(50, "-", "number of beam elements / boundary springs p", lo=4, hi=100000, integer=True),
-    "disc": Spec(
-        "paper",
-        "-",
-        "reduced disc: paper (Eq. 9 with the flexible boundary, alpha02 = max) or literal (as printed)",
-        choices=("paper", "literal"),
-    ),
-    "model": Spec(
-        "reduced",
-        "-",
-        "disc model: reduced (Eq. 9, one Galerkin mode) or fd (finite differences, Sec. 2.1)",
-        choices=("reduced", "fd"),
-    ),
-    "fd_frame": Spec(
-        "paper",
-        "-",
-        "FD beam: paper (Eq. 5 as printed: moving load and axial terms) or material (disc-fixed)",
-        choices=("paper", "material"),
-    ),
-    "fd_stencil": Spec(
-        "consistent",
-        "-",
-        "FD axial W_xx stencil: consistent (square of the central difference) or compact (3-point)",
-        choices=("consistent", "compact"),
-    ),
-    "fd_contact": Spec(
-        "point",
-        "-",
-        "FD pad contact: point (Fig. 3's split at sigma) or distributed (uniform over the pad length b)",
-        choices=("point", "distributed"),
-    ),
-    # --- operating point ---
-    "v": Spec(1.0, "- (dimensionless speed)", "initial disc speed v0", lo=0.0, hi=50.0),
-    "decel": Spec(0.0, "- (dimensionless)", "disc acceleration a-bar (negative brakes)", lo=-10.0, hi=0.0),
-    # --- numerics ---
-    "dt": Spec(1e-4, "- (dimensionless time)", "RK4 time step", lo=DT_MIN, hi=0.01),
-    "t_end": Spec(100.0, "- (dimensionless time)", "end of the run", **POS),
-    "init": Spec(
-        "preload",
-        "-",
-        "initial state: preload (pads at rest, pressed on) or equilibrium (plus perturbation)",
-        choices=("preload", "equilibrium"),
-    ),
-    "perturb": Spec(1e-6, "- (dimensionless)", "size of the perturbation of the initial x", lo=0.0, hi=1.0),
-}
 
 
 @dataclass(frozen=True)
@@ -163,25 +47,120 @@ class Groups:
     kappa: float  # flexible boundary p k / L, scaled by eta5 (modal stiffness)
 
 
-@dataclass(frozen=True)
+class _Key(Generic[_T]):
+    """One key of `SPECS` read as a typed attribute: ``params.k_y`` is ``params.values["k_y"]``.
+
+    The attribute's name is the key; ``kind`` (float, int or str) must be the key's
+    `Spec.kind`, which is checked when `Params` is built, so a static type checker sees
+    the same type the value has at run time.
+    """
+
+    def __init__(self, kind: type[_T]) -> None:
+        self.kind = kind
+        self.key = ""
+
+    def __set_name__(self, owner: type, name: str) -> None:
+        spec = SPECS.get(name)
+        if spec is None or spec.kind is not self.kind:
+            want = "no such key" if spec is None else f"a {spec.kind.__name__}"
+            raise TypeError(f"{owner.__name__}.{name} is declared {self.kind.__name__} but SPECS has {want}")
+        self.key = name
+        self.__doc__ = f"{spec.doc} [{spec.unit}]"
+
+    @overload
+    def __get__(self, obj: None, owner: type | None = None) -> _Key[_T]: ...
+    @overload
+    def __get__(self, obj: Params, owner: type | None = None) -> _T: ...
+    def __get__(self, obj: Params | None, owner: type | None = None) -> _T | _Key[_T]:
+        if obj is None:
+            return self
+        return cast(_T, obj.values[self.key])
+
+
+@dataclass(frozen=True, eq=False, repr=False)
 class Params:
-    """A validated parameter set. Build with `Params()` or `Params.from_mapping`."""
+    """A validated, immutable parameter set. Build with `Params()`, `Params({...})` or `Params.from_mapping`.
+
+    ``values`` is a read-only mapping of every key (defaults filled in); each key is also a
+    typed attribute. Two Params with the same values are equal and hash alike, so a Params
+    is a dict or `functools.lru_cache` key. `with_` returns a new, validated Params.
+    """
 
     values: Mapping[str, float | str] = field(default_factory=dict)
+    _hash: int = field(init=False, repr=False, compare=False)
+
+    # --- pads (Table 1, Section 2.1) ---
+    m = _Key(float)
+    i_s = _Key(float)
+    k_x = _Key(float)
+    k_y = _Key(float)
+    k_s = _Key(float)
+    c_x = _Key(float)
+    c_y = _Key(float)
+    c_s = _Key(float)
+    q = _Key(float)
+    b = _Key(float)
+    # --- contact ---
+    k_t1 = _Key(float)
+    k_t2 = _Key(float)
+    k_en = _Key(float)
+    delta = _Key(float)
+    # --- friction, Eq. (6) ---
+    f_s = _Key(float)
+    f_c = _Key(float)
+    v_s = _Key(float)
+    stribeck_exp = _Key(float)
+    friction = _Key(str)
+    eps = _Key(float)
+    v_stick = _Key(float)
+    stick_tau = _Key(float)
+    # --- disc (annular beam) ---
+    rho = _Key(float)
+    e = _Key(float)
+    area = _Key(float)
+    i_beam = _Key(float)
+    c = _Key(float)
+    l = _Key(float)
+    h = _Key(float)
+    k = _Key(float)
+    p = _Key(int)
+    disc = _Key(str)
+    model = _Key(str)
+    fd_frame = _Key(str)
+    fd_stencil = _Key(str)
+    fd_contact = _Key(str)
+    # --- operating point ---
+    v = _Key(float)
+    decel = _Key(float)
+    # --- numerics ---
+    dt = _Key(float)
+    t_end = _Key(float)
+    init = _Key(str)
+    perturb = _Key(float)
 
     def __post_init__(self) -> None:
-        merged: dict[str, float | str] = {k: s.default for k, s in SPECS.items()}
+        merged = dict(_DEFAULTS)
         for key, raw in self.values.items():
             merged[key] = coerce(key, raw)
         check_relations(merged)
-        object.__setattr__(self, "values", merged)
+        object.__setattr__(self, "values", MappingProxyType(merged))
+        object.__setattr__(self, "_hash", hash(tuple(sorted(merged.items()))))
 
-    def __getattr__(self, key: str) -> Any:
-        values = object.__getattribute__(self, "values")
-        try:
-            return values[key]
-        except KeyError:
-            raise AttributeError(key) from None
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Params):
+            return NotImplemented
+        return self._hash == other._hash and self.values == other.values
+
+    def __hash__(self) -> int:
+        return self._hash
+
+    def __repr__(self) -> str:
+        changed = {k: val for k, val in self.values.items() if val != _DEFAULTS[k]}
+        return f"Params({changed!r})"
+
+    def __reduce__(self) -> tuple[type[Params], tuple[dict[str, float | str]]]:
+        # a mappingproxy does not pickle; rebuild (and revalidate) from the plain values
+        return Params, (dict(self.values),)
 
     def with_(self, **changes: float | str) -> Params:
         """A copy with some values changed (validated again)."""
@@ -191,8 +170,9 @@ class Params:
     def from_mapping(cls, mapping: Mapping[str, Any]) -> Params:
         return cls(dict(mapping))
 
-    @property
+    @cached_property
     def groups(self) -> Groups:
+        """The constant dimensionless groups of Eq. (3), computed on first access and kept."""
         ei = self.e * self.i_beam
         rho_a = self.rho * self.area
         eta0 = ei / (rho_a * self.l**2 * self.h**2)
@@ -205,6 +185,19 @@ class Params:
             eta6=self.h / self.l,
             kappa=eta5 * self.p * self.k / self.l,
         )
+
+    @property
+    def y_static(self) -> float:
+        """The pads' static normal deflection under the preload (dimensionless, y = Y/h).
+
+        At rest (x = phi = 0, no friction) Eqs. (4b) and (4e) balance the pad spring against
+        the contact spring: K_y (Delta - y_static) = K_en y_static, so
+
+            y_static = K_y Delta / (K_y + K_en).
+
+        The upper pad sits at y_1 = -y_static, the lower at y_2 = +y_static (mirror images).
+        """
+        return self.k_y * self.delta / (self.k_y + self.k_en)
 
     def as_dict(self) -> dict[str, float | str]:
         return dict(self.values)
@@ -248,6 +241,13 @@ def check_relations(v: Mapping[str, Any]) -> None:
             f"t_end={t_end:g} at dt={dt:g} is more than {MAX_STEPS:g} RK4 steps: t_end must be at most "
             f"{MAX_STEPS:g} dt = {MAX_STEPS * dt:g}"
         )
+
+
+#: Every key at its default, checked by `coerce` once (so a default has its key's type).
+_DEFAULTS: Mapping[str, float | str] = MappingProxyType({k: coerce(k, s.default) for k, s in SPECS.items()})
+_untyped = sorted(set(SPECS) - set(vars(Params)))
+if _untyped:  # every key must be a typed attribute: a key added to SPECS is added to Params too
+    raise TypeError(f"Params has no typed attribute for {', '.join(_untyped)}: add `key = _Key(kind)`")
 
 
 def parse_set(items: list[str]) -> dict[str, str]:
@@ -319,4 +319,19 @@ def build_params(config: str | Path | None = None, sets: list[str] | None = None
     return Params(values)
 
 
-__all__ = ["DT_MIN", "MAX_STEPS", "SPECS", "Groups", "ParamError", "Params", "Spec", "build_params", "coerce"]
+__all__ = [
+    "DT_MIN",
+    "MAX_CONFIG_BYTES",
+    "MAX_STEPS",
+    "NONNEG",
+    "POS",
+    "SPECS",
+    "Groups",
+    "ParamError",
+    "Params",
+    "Spec",
+    "build_params",
+    "coerce",
+    "load_toml",
+    "parse_set",
+]

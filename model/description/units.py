@@ -29,7 +29,7 @@ class Units:
 
     @classmethod
     def of(cls, params: Params) -> Units:
-        return cls(params.groups.sqrt_eta0, float(params.l), float(params.h))
+        return cls(params.groups.sqrt_eta0, params.l, params.h)
 
     @property
     def second_per_unit(self) -> float:
