@@ -11,6 +11,7 @@ import sys
 from pathlib import Path
 
 import pytest
+
 from stickslip.model.description.params import SPECS, ParamError, Params, build_params, load_toml
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -58,7 +59,7 @@ def test_f_s_below_f_c_is_refused() -> None:
 
 def test_frozen(params: Params) -> None:
     with pytest.raises(AttributeError):
-        params.v = 3.0  # type: ignore[misc]
+        params.v = 3.0  # type: ignore[assignment]
     assert params.with_(v=3.0).v == 3.0 and params.v == 1.0
 
 
@@ -70,7 +71,7 @@ def test_values_cannot_be_changed_after_validation(params: Params) -> None:
     with pytest.raises(AttributeError):
         params.values = {"v": -5.0}  # type: ignore[misc]
     with pytest.raises(AttributeError):
-        params.groups = None  # type: ignore[misc]
+        params.groups = None  # type: ignore[assignment]
     with pytest.raises(AttributeError):
         params.y_static = 0.0  # type: ignore[misc]
     with pytest.raises(AttributeError):

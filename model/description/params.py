@@ -13,11 +13,11 @@ from __future__ import annotations
 import math
 import tomllib
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import FrozenInstanceError, dataclass, field
 from functools import cached_property
 from pathlib import Path
 from types import MappingProxyType
-from typing import Any, Generic, TypeVar, cast, overload
+from typing import Any, Generic, Never, TypeVar, cast, overload
 
 from stickslip.model.description.specs import DT_MIN, MAX_STEPS, NONNEG, POS, SPECS, Spec
 
@@ -56,8 +56,8 @@ class _Key(Generic[_T]):
     """
 
     def __init__(self, kind: type[_T]) -> None:
-        self.kind = kind
-        self.key = ""
+        self.kind: type[_T] = kind
+        self.key: str = ""
 
     def __set_name__(self, owner: type, name: str) -> None:
         spec = SPECS.get(name)
@@ -75,6 +75,10 @@ class _Key(Generic[_T]):
         if obj is None:
             return self
         return cast(_T, obj.values[self.key])
+
+    def __set__(self, obj: Params, value: Never) -> None:
+        # `Never`: a type checker refuses `params.v = ...`; at run time the frozen dataclass does
+        raise FrozenInstanceError(f"cannot assign to field {self.key!r}: Params is immutable, use with_()")
 
 
 @dataclass(frozen=True, eq=False, repr=False)
@@ -209,10 +213,10 @@ def coerce(key: str, raw: Any) -> float | str:
     if spec is None:
         raise ParamError(f"unknown parameter '{key}' (see 'stickslip params' for the keys)")
     if spec.choices:
-        val = str(raw).strip()
-        if val not in spec.choices:
+        choice = str(raw).strip()
+        if choice not in spec.choices:
             raise ParamError(f"{key}={raw!r} is not allowed: {key} must be {spec.range_text()}")
-        return val
+        return choice
     if isinstance(raw, bool):
         raise ParamError(f"{key}={raw!r} is not a number: {key} must be {spec.range_text()}")
     try:
