@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import trimesh
+
 from stickslip.app.geometry import Scene, build_scene, quat_zx, ring_dimensions
 from stickslip.model.description.params import Params
 

@@ -30,6 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import trimesh
+
 from stickslip.model.description.params import Params
 
 #: Default exaggerations (drawing only). W at v = 1 peaks at ~4 µm (M ≈ 2.3e-4 h): ×3000 lifts the

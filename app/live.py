@@ -4,10 +4,14 @@ GUI callbacks (and tests) only `post` commands; the simulation thread drains
 the queue between chunks, advances the model at the requested rate (simulated
 time units per wall second), and publishes a `Snapshot` under a lock. Readers
 (the scene's render loop, the plots) take the latest snapshot and never touch
-the simulation. Nothing here imports viser.
+the simulation. Nothing here imports viser. What a snapshot holds (and the rows kept for
+the plots and the Listen clip) is stickslip.app.snapshot's; the recording that a session
+writes, stickslip.app.live_recording's; this module owns the thread, its commands and its
+clock.
 
-Start-up: the thread first compiles (or loads) the numba kernels (stickslip.model.integration.warmup) and says
-so in the snapshot (``phase == "starting"``); the rate it reports starts after that.
+Start-up: the thread first compiles (or loads) the numba kernels
+(stickslip.model.integration.warmup) and says so in the snapshot (``phase == "starting"``);
+the rate it reports starts after that.
 Failures are never silent: an exception in the simulation or the recording ends the
 thread with ``phase == "failed"`` and a one-line ``error`` that the page and the terminal
 show (the CLI then exits non-zero).
@@ -19,10 +23,15 @@ import math
 import queue
 import threading
 import time
-from dataclasses import dataclass, field
+from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
+
+from stickslip.app.live_recording import LiveRecording, RecordingFailed, next_recording_path
+from stickslip.app.snapshot import HISTORY_TIME, LONG_HISTORY_TIME, LONG_ROWS, RowRing, Snapshot, check_rate
 from stickslip.model.analysis import stability
 from stickslip.model.analysis.regime import dominant_frequency, stick_fraction
 from stickslip.model.description.params import ParamError, Params
@@ -35,75 +44,7 @@ from stickslip.model.systems.reduced import STATE_NAMES
 SLICE_S = 0.01
 #: Simulated time that a single step advances while paused.
 STEP_TIME = 0.01
-#: Simulated time kept for the plots and the window statistics.
-HISTORY_TIME = 5.0
-#: Simulated time kept for the spectrum and the Listen clip (at most LONG_ROWS rows).
-LONG_HISTORY_TIME = 100.0
-LONG_ROWS = 50_000
 SAMPLE_EVERY = 50
-#: A live recording's batches: at most this many rows, or this many wall seconds (a SIGKILL
-#: loses at most the last LIVE_FLUSH_S of the session).
-LIVE_FLUSH_ROWS = 65536
-LIVE_FLUSH_S = 10.0
-#: Allowed playback rates (simulated time units per wall second): slower than 1e-4 nothing
-#: moves, faster than 1e5 the machine only drops time.
-RATE_RANGE = (1e-4, 1e5)
-
-
-def next_recording_path(path: Path) -> Path:
-    """``run.rrd`` -> ``run-2.rrd`` -> ``run-3.rrd``: the file a reset session records into next."""
-    stem, n = path.stem, 2
-    head, _, tail = stem.rpartition("-")
-    if head and tail.isdigit() and len(tail) <= 3:  # a counter, not a time stamp (live-DATE-TIME)
-        stem, n = head, int(tail) + 1
-    return path.with_name(f"{stem}-{n}{path.suffix}")
-
-
-def check_rate(rate: float, what: str = "rate") -> float:
-    """``rate`` if it is a finite number in RATE_RANGE; ValueError naming the range otherwise."""
-    lo, hi = RATE_RANGE
-    if not (math.isfinite(rate) and lo <= rate <= hi):
-        raise ValueError(f"{what}={rate}: must be in [{lo:g}, {hi:g}] (simulated time units per wall second)")
-    return float(rate)
-
-
-class RecordingFailed(RuntimeError):
-    """Writing the live recording failed (the message names the file and the reason)."""
-
-    def __init__(self, path: Path | str, cause: BaseException | str) -> None:
-        reason = cause.strerror if isinstance(cause, OSError) and cause.strerror else str(cause)
-        # the recorder's own messages name the file already: say it once
-        super().__init__(reason if str(path) in reason else f"recording to {path} failed: {reason}")
-
-
-class RowRing:
-    """The last ``capacity`` trace rows, appended chunk by chunk without reallocating."""
-
-    def __init__(self, capacity: int) -> None:
-        self.buf = np.empty((max(2, capacity), N_CH))
-        self.n = 0  # rows written in all
-        self.lock = threading.Lock()
-
-    def extend(self, rows: np.ndarray) -> None:
-        cap = len(self.buf)
-        rows = rows[-cap:]
-        with self.lock:
-            i = self.n % cap
-            first = min(len(rows), cap - i)
-            self.buf[i : i + first] = rows[:first]
-            self.buf[: len(rows) - first] = rows[first:]
-            self.n += len(rows)
-
-    def last(self, duration: float) -> np.ndarray:
-        """A copy of the rows of the last ``duration`` time units, oldest first."""
-        cap = len(self.buf)
-        with self.lock:
-            k = min(self.n, cap)
-            if k == 0:
-                return np.empty((0, N_CH))
-            i = self.n % cap
-            rows = np.concatenate([self.buf[i:k], self.buf[:i]]) if self.n > cap else self.buf[:k].copy()
-        return rows[rows[:, 0] > rows[-1, 0] - duration]
 
 
 @dataclass(frozen=True)
@@ -112,32 +53,6 @@ class Command:
 
     kind: str  # play, pause, step, reset, set, brake, rate, record_start, record_stop, stop
     value: object = None
-
-
-@dataclass
-class Snapshot:
-    """The latest published state: what the scene and the readouts draw."""
-
-    t: float
-    row: np.ndarray  # the latest trace row (channels of stickslip.model.integration.rk4.CHANNELS)
-    w_field: np.ndarray | None  # W at the nodes (FD model) or None
-    playing: bool
-    rate: float
-    params: Params
-    history: np.ndarray  # (n, N_CH) rows of the last HISTORY_TIME
-    stick_fraction: float
-    dominant_hz: float
-    verdict: dict[str, float | None] = field(default_factory=dict)
-    recording: str | None = None
-    message: str = ""
-    steps_per_s: float = 0.0
-    seq: int = 0
-    phase: str = "running"  # starting (kernels compiling/loading), running, failed
-    phase_since: float = 0.0  # perf_counter() when the phase began
-    error: str | None = None
-
-    def __getitem__(self, name: str) -> float:
-        return float(self.row[CH[name]])
 
 
 class LiveSim:
@@ -149,15 +64,14 @@ class LiveSim:
         rate: float = 1.0,
         record: Path | None = None,
         playing: bool = True,
-        logger_factory=None,
+        logger_factory: Callable[[Path], Any] | None = None,
     ) -> None:
         self.params = params
         self.rate = rate
         self.playing = playing
         self.commands: queue.Queue[Command] = queue.Queue()
         self._lock = threading.Lock()
-        self._logger_factory = logger_factory
-        self._logger = None
+        self._recording = LiveRecording(logger_factory)
         self._record_path = record
         self._thread: threading.Thread | None = None
         self._running = False
@@ -256,12 +170,8 @@ class LiveSim:
         try:
             self._run()
         except Exception as exc:  # any failure reaches the page, the terminal and the exit code
-            logger, self._logger = self._logger, None
-            if logger is not None:
-                try:
-                    logger.end(self._result("failed"))
-                except Exception:
-                    pass  # the first error is the one reported
+            if self._recording.active:
+                self._recording.abandon(self._result("failed"))
             why = str(exc) if isinstance(exc, RecordingFailed) else f"{type(exc).__name__}: {exc}"
             self._fail(f"simulation stopped: {why}")
 
@@ -385,16 +295,7 @@ class LiveSim:
             field_ = getattr(chunk, "w_field", None)
             if field_ is not None and len(field_):
                 self._w_field = field_[-1].copy()
-        if self._logger is not None:
-            try:
-                self._logger.chunk(chunk)
-            except Exception as exc:
-                raise RecordingFailed(self._logger.path, exc) from exc
-            # the recorder's writer thread keeps its exception until end(): look now, so a
-            # failing disk stops the session at once instead of at exit
-            failure = self._logger.error
-            if failure is not None:
-                raise RecordingFailed(self._logger.path, failure)
+        self._recording.chunk(chunk)  # RecordingFailed ends the session
 
     def _publish(self) -> None:
         self._update_verdict()
@@ -419,7 +320,7 @@ class LiveSim:
             dominant_hz=dom,
             verdict=dict(self._verdict),
             steps_per_s=sps,
-            recording=str(self._logger.path) if self._logger is not None else None,
+            recording=str(self._recording.path) if self._recording.active else None,
             message=self._message,
             seq=self._seq,
             phase=self._phase,
@@ -456,14 +357,14 @@ class LiveSim:
     def _restart(self, message: str) -> None:
         """A new run from t = 0. A recording in progress is closed and goes on in a new file
         (``NAME-2.rrd``, ``NAME-3.rrd``, ...): one file holds one run, its time never steps back."""
-        recording = self._logger.path if self._logger is not None else None
+        recording = self._recording.path
         if recording is not None:
             self._close_logger("reset")
         self._new_sim()
         self._message = message
         if recording is not None:
             self._open_logger(next_recording_path(recording))
-            self._message = f"{message}; recording goes on in {self._logger.path}"
+            self._message = f"{message}; recording goes on in {self._recording.path}"
 
     # --- recording -------------------------------------------------------------
     def _default_record_path(self) -> Path:
@@ -471,25 +372,7 @@ class LiveSim:
 
     def _open_logger(self, path: Path) -> None:
         self._close_logger("record restarted")
-        if self._logger_factory is None:
-            from stickslip.app.recorder import RerunLogger
-
-            # a live session has no end: batches are flushed every LIVE_FLUSH_S (not every 2 s),
-            # which keeps the footer's in-memory index (~3 KB per chunk) growing at ~35 MB/hour
-            # at rate 1 instead of ~170, while the file keeps its footer (rerun rrd verify)
-            logger = RerunLogger(
-                path,
-                properties={"command": "stickslip live"},
-                flush_rows=LIVE_FLUSH_ROWS,
-                flush_s=LIVE_FLUSH_S,
-            )
-        else:
-            logger = self._logger_factory(path)
-        try:
-            logger.start(self.sim)
-        except Exception as exc:
-            raise RecordingFailed(path, exc) from exc
-        self._logger = logger
+        self._recording.open(path, self.sim)  # RecordingFailed ends the session
         self._message = "recording started"
 
     def _result(self, why: str) -> Result:
@@ -506,32 +389,16 @@ class LiveSim:
         )
 
     def _close_logger(self, why: str) -> None:
-        if self._logger is None:
+        if not self._recording.active:
             return
-        logger, self._logger = self._logger, None
-        logger.end(self._result(why))
-        self._message = f"recording saved: {logger.path}"
-
-
-def regime_text(snap: Snapshot) -> str:
-    """stick-slip, sliding (oscillating) or steady sliding, from the snapshot's window."""
-    if snap.phase != "running":
-        return snap.phase  # starting (kernels loading) or failed: no regime to tell yet
-    if snap["v"] <= 0.0:
-        return "disc at rest" + (", pads stuck" if snap.stick_fraction > 0.99 else "")
-    if snap.stick_fraction > 1e-3:
-        return "stick-slip"
-    x = snap.history[:, CH["x_u"]]
-    return "sliding (oscillating)" if len(x) and np.ptp(x) > 2e-5 else "steady sliding"
+        path = self._recording.close(self._result(why))
+        self._message = f"recording saved: {path}"
 
 
 __all__ = [
-    "RATE_RANGE",
+    "SAMPLE_EVERY",
+    "STEP_TIME",
     "Command",
     "LiveSim",
     "RecordingFailed",
-    "RowRing",
-    "Snapshot",
-    "check_rate",
-    "regime_text",
 ]

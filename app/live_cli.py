@@ -40,7 +40,7 @@ FOLLOW_AFTER_S = 1.0
 
 
 def register(sub: argparse._SubParsersAction, add_param_options: Callable) -> None:
-    from stickslip.app.live import RATE_RANGE
+    from stickslip.app.snapshot import RATE_RANGE
 
     p = sub.add_parser("live", help="the live 3D scene in a browser tab (viser)")
     add_param_options(p)
@@ -91,8 +91,8 @@ def _check_duration(duration: float | None) -> None:
 
 
 def _rate_arg(value: float, flag: str) -> float:
-    from stickslip.app.live import check_rate
     from stickslip.app.options import CliError
+    from stickslip.app.snapshot import check_rate
 
     try:
         return check_rate(value, flag)
@@ -175,9 +175,10 @@ def _serve_live(args, params: Params, rate: float, record, server, stop, holder:
     url = server_url(args.host, server.get_port())
     print(f"stickslip live: open {url}  (Ctrl-C to stop)", flush=True)
 
-    from stickslip.app.live import LiveSim, regime_text
+    from stickslip.app.live import LiveSim
     from stickslip.app.panel import Readouts, configure_layout
     from stickslip.app.scene import SceneView, render_loop
+    from stickslip.app.snapshot import regime_text
 
     sim = holder["sim"] = LiveSim(params, rate=rate, record=record, playing=not args.paused)
     if not sim.cached:
@@ -238,7 +239,7 @@ def _linger(server) -> None:
 def _clip(source, seconds: float, params: Params | None = None) -> bytes:
     """The Listen clip: stickslip.app.sound.clip_wav over the longest history ``source`` keeps (the live
     simulation, or a replay's rows up to its clock), at most ``seconds`` of physical time."""
-    from stickslip.app.live import LONG_HISTORY_TIME
+    from stickslip.app.snapshot import LONG_HISTORY_TIME
     from stickslip.app.sound import clip_wav
     from stickslip.model.description.units import Units
 
@@ -345,9 +346,9 @@ def _serve_replay(args, player, server) -> int:
     from stickslip.app.server import server_url, wait_for_stop
 
     print(f"stickslip replay: {args.recording} at {server_url(args.host, server.get_port())}", flush=True)
-    from stickslip.app.live import regime_text
     from stickslip.app.panel import Readouts, configure_layout
     from stickslip.app.scene import SceneView, render_loop
+    from stickslip.app.snapshot import regime_text
 
     configure_layout(server)
     view = SceneView(server, player.params)

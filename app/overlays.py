@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+
 from stickslip.app.brake import BACKING_SHARE, Brake
 from stickslip.app.geometry import SLIP_RGB, STICK_RGB, SURFACE_Y, rotate_x
 

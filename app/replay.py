@@ -16,9 +16,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+
 from stickslip.app import rrd
-from stickslip.app.live import HISTORY_TIME, Snapshot
 from stickslip.app.recorder import ENTITIES
+from stickslip.app.snapshot import HISTORY_TIME, Snapshot
 from stickslip.model.analysis.regime import dominant_frequency, stick_fraction
 from stickslip.model.description.params import SPECS, Params
 from stickslip.model.integration.rk4 import CH, N_CH
@@ -110,14 +111,14 @@ class Player:
     def snapshot(self, panel=None) -> Snapshot:
         """The row now and the last HISTORY_TIME of rows, as the live page's `Snapshot`.
 
-        The stability verdict comes from ``panel``'s Campbell grid (stickslip.app.panel.Readouts) once
-        that is computed."""
+        The stability verdict comes from ``panel``'s Campbell grid (its `campbell`:
+        stickslip.app.campbell_panel.CampbellSource) once that is computed."""
         row = self.row_now()
         win = self.recent(HISTORY_TIME)
         verdict: dict[str, float | None] = {}
         camp = panel.campbell.latest() if panel is not None else None
         if camp is not None:
-            from stickslip.app.panel import verdict_from
+            from stickslip.app.campbell_panel import verdict_from
 
             verdict = verdict_from(camp, float(row[CH["v"]]))
         self._seq += 1
@@ -161,7 +162,7 @@ class Player:
     def controls(self, server, view) -> None:
         gui = server.gui
         t0, t1 = self.t_range
-        from stickslip.app.live import RATE_RANGE
+        from stickslip.app.snapshot import RATE_RANGE
 
         with gui.add_folder("Replay", order=0):
             gui.add_markdown(

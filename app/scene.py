@@ -19,6 +19,7 @@ from collections.abc import Callable
 
 import numpy as np
 import viser
+
 from stickslip.app import brake as brk
 from stickslip.app import geometry as geo
 from stickslip.app import overlays as ov

@@ -28,6 +28,7 @@ from pathlib import Path
 import numpy as np
 from scipy.interpolate import CubicSpline
 from scipy.signal import butter, sosfiltfilt
+
 from stickslip.model.analysis.regime import dominant_frequency
 from stickslip.model.description.params import Params
 from stickslip.model.description.units import Units

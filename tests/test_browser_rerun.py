@@ -10,8 +10,8 @@ import time
 from pathlib import Path
 
 import pytest
-from stickslip.app import geometry as geo
 
+from stickslip.app import geometry as geo
 from tests.browser import (
     browser_page,
     colour_fraction,

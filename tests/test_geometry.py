@@ -8,6 +8,7 @@ import math
 import numpy as np
 import pytest
 import trimesh
+
 from stickslip.app import brake as brk
 from stickslip.app import geometry as geo
 from stickslip.app import overlays as ov
@@ -239,7 +240,7 @@ def test_a_large_deflection_lowers_the_drawn_disc_exaggeration() -> None:
     reduced model's v = 1 deflection (2.3e-4 h) is drawn at the chosen exaggeration."""
     from stickslip.app.scene import MAX_LIFT_SHARE, SceneView
     from stickslip.app.server import serve
-    from stickslip.model.integration.rk4 import CH, N_CH
+    from stickslip.model.systems.layout import CH, N_CH
 
     server = serve("127.0.0.1", 0)
     try:

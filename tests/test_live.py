@@ -11,11 +11,12 @@ import time
 import numpy as np
 import pytest
 import trimesh
+
 from stickslip.app import geometry as geo
 from stickslip.app.live import STEP_TIME, LiveSim
 from stickslip.app.server import PortBusy, serve
 from stickslip.model.description.params import Params
-from stickslip.model.integration.rk4 import CH
+from stickslip.model.systems.layout import CH
 
 
 # --- geometry ---------------------------------------------------------------------
@@ -157,7 +158,7 @@ def test_brake_decelerates_from_the_current_speed(live: LiveSim) -> None:
     live.post("brake", -0.5)
     wait_for(lambda: live.snapshot()["v"] < 0.9)
     wait_for(lambda: live.snapshot()["v"] == 0.0)
-    from stickslip.app.live import regime_text
+    from stickslip.app.snapshot import regime_text
 
     wait_for(lambda: live.snapshot().verdict.get("max_real", 0.0) is None)  # no sliding equilibrium
     assert regime_text(live.snapshot()).startswith("disc at rest")
@@ -212,7 +213,7 @@ def test_reset_while_recording_goes_on_in_a_new_file(live: LiveSim, tmp_path) ->
 def test_next_recording_path(given: str, next_: str) -> None:
     from pathlib import Path
 
-    from stickslip.app.live import next_recording_path
+    from stickslip.app.live_recording import next_recording_path
 
     assert next_recording_path(Path("recordings") / given) == Path("recordings") / next_
 
@@ -265,7 +266,6 @@ def test_cli_live_records_until_a_signal(tmp_path, sig: str, code: int, size: in
     from pathlib import Path
 
     from stickslip.app import rrd
-
     from tests.browser import free_port, wait_port
 
     out = tmp_path / "live.rrd"
@@ -306,7 +306,7 @@ def uplot_ticks(lo: float, hi: float, n: int = 6) -> list[str]:
     ],
 )
 def test_y_frame_keeps_tick_labels_distinct(lo: float, hi: float) -> None:
-    from stickslip.app.panel import y_frame
+    from stickslip.app.plots import y_frame
 
     frame = y_frame(lo, hi)
     shown = frame.apply(np.array([lo, hi]))
@@ -320,7 +320,7 @@ def test_y_frame_keeps_tick_labels_distinct(lo: float, hi: float) -> None:
 
 
 def test_y_frame_is_kept_while_the_data_stays_inside() -> None:
-    from stickslip.app.panel import y_frame
+    from stickslip.app.plots import y_frame
 
     frame = y_frame(0.0110, 0.0110 + 2e-6)
     assert frame.holds(0.0110 + 1e-7, 0.0110 + 1.9e-6)  # a little movement: the axis stays
@@ -349,7 +349,7 @@ def test_campbell_growth_changes_sign_at_the_critical_speed(params: Params) -> N
 
 
 def test_verdict_from_the_grid_matches_the_eigenvalues(params: Params) -> None:
-    from stickslip.app.panel import CAMPBELL_POINTS, CAMPBELL_V_HI, CAMPBELL_V_LO, verdict_from
+    from stickslip.app.campbell_panel import CAMPBELL_POINTS, CAMPBELL_V_HI, CAMPBELL_V_LO, verdict_from
     from stickslip.model.analysis import stability
 
     camp = stability.campbell(params, np.linspace(CAMPBELL_V_LO, CAMPBELL_V_HI, CAMPBELL_POINTS))
@@ -360,7 +360,7 @@ def test_verdict_from_the_grid_matches_the_eigenvalues(params: Params) -> None:
 
 
 def test_display_converts_through_model_units(params: Params) -> None:
-    from stickslip.app.panel import Display
+    from stickslip.app.display import Display
     from stickslip.model.description.units import Units
 
     u = Units.of(params)
@@ -374,8 +374,7 @@ def test_display_converts_through_model_units(params: Params) -> None:
 
 
 def test_spectrum_db_peaks_at_the_stick_slip_frequency() -> None:
-    from stickslip.app.panel import SPECTRUM_FLOOR_DB, SPECTRUM_MAX, spectrum_db
-
+    from stickslip.app.plots import SPECTRUM_FLOOR_DB, SPECTRUM_MAX, spectrum_db
     from tests.conftest import cached_run
 
     run = cached_run(1.0, t_end=60.0, sample_every=50)
@@ -389,8 +388,8 @@ def test_spectrum_db_peaks_at_the_stick_slip_frequency() -> None:
 
 # --- the live simulation: history, start-up, failures ----------------------------------------
 def test_row_ring_keeps_the_last_rows_in_order() -> None:
-    from stickslip.app.live import RowRing
-    from stickslip.model.integration.rk4 import N_CH
+    from stickslip.app.snapshot import RowRing
+    from stickslip.model.systems.layout import N_CH
 
     ring = RowRing(10)
     for start in range(0, 37, 4):

@@ -10,13 +10,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
 from stickslip.app import rrd
 from stickslip.app.recorder import RerunLogger
 from stickslip.app.replay import Player, recorded_params, recorded_rows
 from stickslip.model.description.params import Params
-from stickslip.model.integration.rk4 import CH
 from stickslip.model.integration.simulate import simulate
-
+from stickslip.model.systems.layout import CH
 from tests.browser import browser_page, require_browser, save_screenshot, served, wait_for_scene
 
 BIN = Path(sys.executable).parent
@@ -120,8 +120,8 @@ def test_loop_starts_again_and_stop_holds_the_end(recording) -> None:
 def test_replay_snapshot_is_the_live_pages_snapshot(recording) -> None:
     """The replay page draws the same Snapshot as the live one: the last 5 units of rows up
     to the clock, the regime statistics, and the verdict from the Campbell grid."""
-    from stickslip.app.live import HISTORY_TIME
-    from stickslip.app.panel import CampbellSource
+    from stickslip.app.campbell_panel import CampbellSource
+    from stickslip.app.snapshot import HISTORY_TIME
 
     path, _ = recording
     player = Player.load(path)

@@ -12,12 +12,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
 from stickslip.app import sound
 from stickslip.model.analysis.regime import dominant_frequency, summarize
 from stickslip.model.description.params import Params
 from stickslip.model.description.units import Units
-from stickslip.model.integration.rk4 import CH, N_CH
-
+from stickslip.model.systems.layout import CH, N_CH
 from tests.conftest import cached_run
 
 BIN = Path(sys.executable).parent
