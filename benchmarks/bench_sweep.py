@@ -22,11 +22,14 @@ import os
 import time
 
 import numpy as np
+
+from stickslip.app.cluster import run_sweep
+from stickslip.app.sweep import parse_range
 from stickslip.model.description.params import Params
 from stickslip.model.ensemble.lanes import run_lanes
-from stickslip.model.ensemble.sweep import SweepSpec, parse_range, run_sweep
-from stickslip.model.integration.simulate import initial_state, simulate
-from stickslip.model.systems.reduced import pack, rhs
+from stickslip.model.ensemble.sweep import SweepSpec
+from stickslip.model.integration.simulate import simulate
+from stickslip.model.systems.reduced import initial_state, pack, rhs
 
 
 def lanes(n: int) -> tuple[np.ndarray, np.ndarray]:

@@ -17,11 +17,13 @@ import time
 from pathlib import Path
 
 import pytest
+
 from stickslip.app import cli, options
 from stickslip.app.server import BindError, PortBusy, check_bind, exposure_warning, serve, server_url
 from stickslip.model.analysis.regime import summarize
 from stickslip.model.description.params import Params
-from stickslip.model.integration.simulate import simulate, step_limit
+from stickslip.model.integration.limits import step_limit
+from stickslip.model.integration.simulate import simulate
 
 BIN = Path(sys.executable).parent
 LONG_LABEL = "a" * 64 + ".invalid"  # refused by the IDNA codec before any lookup: no DNS query is sent
@@ -102,8 +104,8 @@ def test_long_runs_and_sweeps_announce_their_time(capsys) -> None:
     assert "1e+10 RK4 steps" in line and " h;" in line
     options.announce_run(args, Params())  # the default run: a few seconds, not announced
     assert capsys.readouterr().err == ""
-    from stickslip.app.sweep import RATE_PER_CORE, estimate_s
-    from stickslip.model.ensemble.sweep import SweepSpec, parse_range
+    from stickslip.app.sweep import RATE_PER_CORE, estimate_s, parse_range
+    from stickslip.model.ensemble.sweep import SweepSpec
 
     chain = SweepSpec(Params(), parse_range("1:2:100000"), "down")  # one chain of 1e5 speeds: one core
     assert estimate_s(chain, "prange", None) == pytest.approx(1e5 * 2.5e6 / RATE_PER_CORE["narrow"])
@@ -186,8 +188,8 @@ def test_a_blowup_at_rest_is_held_to_the_pads_own_modes() -> None:
 
 def test_the_half_step_rerun_reports_what_it_saw() -> None:
     """The last resort of `diagnose_blowup`: re-run the stretch with dt/2 and say whether it stayed finite."""
-    from stickslip.model.integration.simulate import diagnose_blowup, initial_state
-    from stickslip.model.systems.reduced import IX, pack
+    from stickslip.model.integration.limits import diagnose_blowup
+    from stickslip.model.systems.reduced import IX, initial_state, pack
 
     p = Params({"v": 1.0})  # no real eigenvalue, |lambda| dt far inside RK4's limit: only the re-run is left
     par = pack(p)

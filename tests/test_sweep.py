@@ -11,9 +11,14 @@ import time
 
 import numpy as np
 import pytest
+
 from stickslip.app import cli
+from stickslip.app.cluster import run_sweep
+from stickslip.app.options import CliError
+from stickslip.app.sweep import parse_range
 from stickslip.model.description.params import ParamError, Params
-from stickslip.model.ensemble.sweep import SweepSpec, compare, make_jobs, parse_range, run_sweep
+from stickslip.model.ensemble.sweep import SweepError, SweepSpec, make_jobs
+from stickslip.model.ensemble.sweep_result import compare
 
 V_C = 1.2445  # stickslip.model.analysis.stability.critical_speed(Params()), asserted in tests/test_physics.py
 
@@ -23,7 +28,7 @@ def test_parse_range() -> None:
     assert parse_range("2:0.5:4") == (2.0, 1.5, 1.0, 0.5)
     assert parse_range("1.2") == (1.2,)
     for bad in ("2:0.5", "a:b:3", "2:1:0"):
-        with pytest.raises(ParamError):
+        with pytest.raises(CliError):
             parse_range(bad)
 
 
@@ -42,6 +47,14 @@ def test_bad_sweeps_fail_at_the_boundary(kw: dict) -> None:
     args = {"base": Params(), "speeds": (1.0, 2.0), **kw}
     with pytest.raises(ParamError):
         SweepSpec(**args)
+
+
+def test_sweep_errors_name_the_field_and_the_cli_names_the_flag() -> None:
+    """The model's message names the SweepSpec field; the command line renders its flag instead."""
+    with pytest.raises(SweepError) as info:
+        SweepSpec(Params(), (1.0,), t_record=0.0)
+    assert str(info.value) == "t_record 0: must be a finite time > 0"
+    assert info.value.render({"t_record": "--t-record"}) == "--t-record 0: must be a finite time > 0"
 
 
 def test_jobs_cover_every_lane_once() -> None:
@@ -84,7 +97,8 @@ def test_contradictory_or_non_finite_options_are_refused(argv: list[str], fragme
 def test_an_interrupted_sweep_keeps_its_finished_points_marked_partial(tmp_path) -> None:
     """Ctrl-C (or SIGTERM raised as KeyboardInterrupt) in the second job: the first job's points survive."""
     import pyarrow.csv as pcsv
-    from stickslip.app.sweep import write_table
+
+    from stickslip.app.sweep_outputs import write_table
 
     spec = SweepSpec(Params(), parse_range("2:0.5:6"), "independent", t_transient=2.0, t_record=2.0)
     full = run_sweep(spec, "serial", chunk_lanes=2)
@@ -257,7 +271,7 @@ def test_floquet_multipliers_of_the_stick_slip_cycle() -> None:
 
 
 def test_an_output_is_written_whole_or_not_at_all(tmp_path) -> None:
-    from stickslip.app.sweep import whole
+    from stickslip.app.sweep_outputs import whole
 
     target = tmp_path / "t.csv"
     with pytest.raises(KeyboardInterrupt), whole(target) as tmp:  # SIGTERM halfway through the write

@@ -1,7 +1,8 @@
-"""Sweeps over the disc speed (and one more parameter): Fig. 8 and the critical speed at scale.
+"""Sweeps over the disc speed (and one more parameter): the points, the jobs, and running a job.
 
-A sweep is a `SweepSpec` (frozen, checked when built). Its work is a list of
-jobs, each one call chain of the ensemble kernel (`stickslip.model.ensemble.lanes.run_lanes`):
+A sweep is a `SweepSpec` (frozen, checked when built; a field out of range is a `SweepError`
+naming that field). Its work is a list of jobs (`make_jobs`), each one call chain of the
+ensemble kernel (`stickslip.model.ensemble.lanes.run_lanes`):
 
 * ``independent``: every point starts from its own perturbed relative
   equilibrium (`stickslip.model.integration.simulate.initial_state` with init = equilibrium); a job is
@@ -12,19 +13,20 @@ jobs, each one call chain of the ensemble kernel (`stickslip.model.ensemble.lane
   per value of the second parameter) side by side through all speeds.
 * ``both``: the down and the up chains together.
 
-Jobs are pure functions of their description, and a lane's numbers do not
-depend on which other lanes share its call, so the serial, ``prange`` and Dask
-executors return identical tables. With Dask, a worker that dies loses nothing:
-the scheduler runs its jobs again elsewhere.
+Jobs are pure functions of their description (`run_job`), and a lane's numbers do not depend on
+which other lanes share its call, so however the jobs are run (`run_jobs` here in this process; the
+app's executors on a Dask cluster) the table is the same. The results and their measures live in
+`stickslip.model.ensemble.sweep_result`.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
+
 from stickslip.model.description.params import MAX_STEPS, ParamError, Params, coerce
 from stickslip.model.systems.reduced import pack
 
@@ -33,6 +35,33 @@ DIRECTIONS = ("down", "up", "independent", "both")
 T_TRANSIENT, T_RECORD = 150.0, 100.0
 #: The most points one range may hold (a million speeds is already days of work).
 MAX_POINTS = 1_000_000
+#: Keys a sweep cannot take as its second parameter (the speed itself, the step, the laws).
+NOT_SWEEPABLE = ("v", "dt", "friction", "disc", "model", "init")
+
+
+class _Names(dict):
+    """Field names for a `SweepError` template: a field without a given name stands for itself."""
+
+    def __missing__(self, key: str) -> str:
+        return key
+
+
+class SweepError(ParamError):
+    """A `SweepSpec` field out of its allowed range: the message names the field and what is allowed.
+
+    The message is a template over `SweepSpec` field names (``"{t_record} {value}: must be > 0"``):
+    `str()` names the fields themselves; a front end renders its own names for them (`render`,
+    e.g. the command line's flags). Values (which may hold any text) are filled in apart.
+    """
+
+    def __init__(self, template: str, **values: object) -> None:
+        self.template = template
+        self.values = {k: str(v) for k, v in values.items()}
+        super().__init__(self.render())
+
+    def render(self, names: Mapping[str, str] | None = None) -> str:
+        """The message with each field called by ``names`` (by its own name where missing)."""
+        return self.template.format_map(_Names({**(names or {}), **self.values}))
 
 
 @dataclass(frozen=True)
@@ -49,14 +78,21 @@ class SweepSpec:
 
     def __post_init__(self) -> None:
         if self.direction not in DIRECTIONS:
-            raise ParamError(f"--direction {self.direction!r}: must be one of {', '.join(DIRECTIONS)}")
+            raise SweepError(
+                "{direction} {value}: must be one of " + ", ".join(DIRECTIONS), value=repr(self.direction)
+            )
         if not self.speeds or min(self.speeds) <= 0.0:
-            raise ParamError("--v: every speed must be > 0 (the relative equilibrium needs a sliding disc)")
+            raise SweepError(
+                "{speeds}: every speed must be > 0 (the relative equilibrium needs a sliding disc)"
+            )
         for v in self.speeds:
             coerce("v", v)
         if self.param_key is not None:
-            if self.param_key in ("v", "dt", "friction", "disc", "model", "init"):
-                raise ParamError(f"--param {self.param_key}: not sweepable here (use a numeric physical key)")
+            if self.param_key in NOT_SWEEPABLE:
+                raise SweepError(
+                    "{param_key} {value}: not sweepable here (use a numeric physical key)",
+                    value=self.param_key,
+                )
             for val in self.param_values:
                 self.base.with_(**{self.param_key: val})  # validates key and range
         if self.base.decel != 0.0:
@@ -64,14 +100,21 @@ class SweepSpec:
         if self.base.model != "reduced":
             raise ParamError("sweeps use the reduced model: model must be 'reduced'")
         if not 0.0 <= self.t_transient < math.inf:
-            raise ParamError(f"--t-transient {self.t_transient:g}: must be a finite time >= 0")
+            raise SweepError(
+                "{t_transient} {value}: must be a finite time >= 0", value=f"{self.t_transient:g}"
+            )
         if not 0.0 < self.t_record < math.inf:
-            raise ParamError(f"--t-record {self.t_record:g}: must be a finite time > 0")
+            raise SweepError("{t_record} {value}: must be a finite time > 0", value=f"{self.t_record:g}")
         per_point = (self.t_transient + self.t_record) / self.base.dt
         if per_point > MAX_STEPS:
-            raise ParamError(
-                f"--t-transient + --t-record = {self.t_transient + self.t_record:g} at dt={self.base.dt:g} "
-                f"is {per_point:.3g} steps per point: at most {MAX_STEPS:g} dt = {MAX_STEPS * self.base.dt:g}"
+            raise SweepError(
+                "{t_transient} + {t_record} = {total} at dt={dt} is {steps} steps per point: "
+                "at most {most} dt = {longest}",
+                total=f"{self.t_transient + self.t_record:g}",
+                dt=f"{self.base.dt:g}",
+                steps=f"{per_point:.3g}",
+                most=f"{MAX_STEPS:g}",
+                longest=f"{MAX_STEPS * self.base.dt:g}",
             )
         object.__setattr__(self, "speeds", tuple(float(v) for v in self.speeds))
         object.__setattr__(self, "param_values", tuple(float(p) for p in self.param_values))
@@ -118,22 +161,6 @@ class SweepSpec:
             len(self.speeds) if self.direction == "independent" else len(self.directions)
         )
         return n_lanes < BLOCK
-
-
-def parse_range(text: str, name: str = "--v") -> tuple[float, ...]:
-    """START:STOP:N (N points, both ends included), or a single number."""
-    parts = text.split(":")
-    try:
-        if len(parts) == 1:
-            return (float(parts[0]),)
-        if len(parts) != 3:
-            raise ValueError
-        start, stop, n = float(parts[0]), float(parts[1]), int(parts[2])
-    except ValueError:
-        raise ParamError(f"{name} {text!r} is malformed: use START:STOP:N (e.g. 2:0.5:31)") from None
-    if not 1 <= n <= MAX_POINTS or not (math.isfinite(start) and math.isfinite(stop)):
-        raise ParamError(f"{name} {text!r}: N must be in [1, {MAX_POINTS:,}] and START, STOP finite")
-    return tuple(float(x) for x in np.linspace(start, stop, n))
 
 
 # --- jobs ------------------------------------------------------------------------
@@ -213,7 +240,7 @@ def run_job(
 
     Interrupted (Ctrl-C, SIGTERM), it raises `SweepInterrupted` with the points it finished.
     """
-    from stickslip.model.integration.simulate import initial_state
+    from stickslip.model.systems.reduced import initial_state
 
     spec, lanes = job.spec, job.lanes
     n_seg = max(len(lane.speeds) for lane in lanes)
@@ -268,160 +295,6 @@ def _run_segments(spec, lanes, n_seg, states, sigma, steps_per_seg, threads, pro
             sigma[i] = math.fmod(sigma[i] + v * steps_per_seg * dt, length)
 
 
-# --- executors --------------------------------------------------------------------
-@dataclass
-class SweepResult:
-    """Every point of a sweep, in a fixed order, plus the linear-theory critical speeds."""
-
-    spec: SweepSpec
-    points: list[PointResult]
-    linear_critical: dict[float | None, float | None]  # second-parameter value -> v_c from the eigenvalues
-    executor: str
-    wall_s: float
-    chunks: int
-    #: (direction, v, value) -> largest nontrivial |Floquet multiplier| of the cycle there (`add_floquet`)
-    cycle_mu: dict[tuple, float] = field(default_factory=dict)
-    #: True when the sweep was interrupted: `points` holds only the points finished before that
-    partial: bool = False
-
-    def add_floquet(self, t_settle: float = 30.0) -> None:
-        """Floquet multipliers (`floquet`) of every stick-slip point: is the cycle itself stable?"""
-        from stickslip.model.analysis.floquet import cycle_multipliers
-
-        for i, f in cycle_multipliers(self.spec, self.points, t_settle).items():
-            p = self.points[i]
-            self.cycle_mu[(p.direction, p.v, p.value)] = f.max_modulus if f is not None else math.nan
-
-    def for_direction(self, direction: str, value: float | None = None) -> list[PointResult]:
-        return sorted(
-            (p for p in self.points if p.direction == direction and p.value == value), key=lambda p: p.v
-        )
-
-    def max_stick_slip_speed(self, direction: str, value: float | None = None) -> float | None:
-        """The highest speed still in stick-slip along a direction (None if there is none)."""
-        vs = [p.v for p in self.for_direction(direction, value) if p.regime == "stick-slip"]
-        return max(vs) if vs else None
-
-    def onset_speed(self, direction: str, value: float | None = None) -> float | None:
-        """The highest speed where the relative equilibrium is seen unstable (`unstable`).
-
-        On a down sweep this is the simulation's critical speed (the first grid speed
-        below the linear one, where stick-slip may not have had time to build up).
-        """
-        vs = [p.v for p in self.for_direction(direction, value) if unstable(p)]
-        return max(vs) if vs else None
-
-    def rows(self) -> list[dict[str, object]]:
-        """The table: one row per point, sorted by direction, second parameter and speed."""
-        out = []
-        for p in sorted(self.points, key=_order):
-            v_c = self.linear_critical.get(p.value)
-            row: dict[str, object] = {"direction": p.direction, "v": p.v}
-            if self.spec.param_key:
-                row[self.spec.param_key] = p.value
-            row.update(
-                regime=p.regime,
-                amplitude=p.amplitude,
-                stick_fraction=p.stick_fraction,
-                dominant_hz=p.dominant_hz,
-                growth_rate=p.growth_rate,
-                x_min=p.x_min,
-                x_max=p.x_max,
-                chain_step=p.step,
-                linear_critical_speed=v_c,
-                v_minus_linear_critical=(p.v - v_c) if v_c is not None else None,
-                fail_time=p.fail_time,
-                unstable=unstable(p),
-                n_fig8=len(p.fig8),
-            )
-            if self.cycle_mu:
-                mu = self.cycle_mu.get((p.direction, p.v, p.value))
-                row["floquet_max_modulus"] = mu
-                row["cycle_stable"] = None if mu is None or not math.isfinite(mu) else bool(mu < 1.0)
-            out.append(row)
-        return out
-
-
-#: A growth rate of x_u's amplitude above this (one e-fold per 1000 time units) counts as growing.
-GROWTH_MIN = 1e-3
-
-
-def unstable(p: PointResult) -> bool:
-    """Stick-slip, or a motion that still grows (the relative equilibrium has lost stability).
-
-    Tiny steady motions forced by the moving contact have growth rates near 0 of
-    either sign; GROWTH_MIN keeps them out.
-    """
-    rate = p.growth_rate
-    growing = p.regime in ("oscillating", "steady") and math.isfinite(rate) and rate > GROWTH_MIN
-    return p.regime == "stick-slip" or growing
-
-
-def _order(p: PointResult) -> tuple:
-    return (DIRECTIONS.index(p.direction), -math.inf if p.value is None else p.value, p.v)
-
-
-def linear_critical_speeds(spec: SweepSpec) -> dict[float | None, float | None]:
-    """The eigenvalue critical speed (`stability.critical_speed`) for each second-parameter value."""
-    from stickslip.model.analysis.stability import critical_speed
-
-    hi = max(2.0, 1.5 * max(spec.speeds))
-    out: dict[float | None, float | None] = {}
-    for value in spec.values:
-        p = spec.point(spec.speeds[0], value)
-        out[value] = critical_speed(p, v_lo=min(0.2, min(spec.speeds)), v_hi=hi)
-    return out
-
-
-def run_sweep(
-    spec: SweepSpec,
-    executor: str = "prange",
-    workers: int | None = None,
-    scheduler: str | None = None,
-    client=None,
-    chunk_lanes: int | None = None,
-    progress: Callable[[int, int], None] | None = None,
-) -> SweepResult:
-    """Run a sweep: ``serial`` (one thread), ``prange`` (all cores) or ``dask`` (cluster).
-
-    ``progress(done, total)`` hears run-steps done. For Dask, pass ``client``, or
-    ``scheduler`` (tcp://HOST:PORT of a running cluster), or neither for a local
-    cluster of ``workers`` processes (default: one per core). Interrupted (Ctrl-C, or
-    SIGTERM raised as KeyboardInterrupt), it stops the work and returns the finished
-    points with ``partial`` set.
-    """
-    import time
-
-    wall0 = time.perf_counter()
-    total = spec.run_steps
-    if executor in ("serial", "prange"):
-        if chunk_lanes is None:
-            chunk_lanes = 1 << 30 if executor == "prange" else 64
-        jobs = make_jobs(spec, chunk_lanes)
-        points: list[PointResult] = []
-        done_before = 0
-        partial = False
-        try:
-            for job in jobs:
-
-                def job_progress(done: int, base: int = done_before) -> None:
-                    if progress is not None:
-                        progress(base + done, total)
-
-                points += run_job(job, threads=1 if executor == "serial" else None, progress=job_progress)
-                done_before += job.run_steps
-        except SweepInterrupted as exc:
-            points += exc.points
-            partial = True
-    elif executor == "dask":
-        jobs, points, partial = _run_dask(spec, workers, scheduler, client, chunk_lanes, progress)
-    else:
-        raise ValueError(f"executor must be serial, prange or dask, not {executor!r}")
-    linear = linear_critical_speeds(spec)
-    wall = time.perf_counter() - wall0
-    return SweepResult(spec, points, linear, executor, wall, len(jobs), partial=partial)
-
-
 def default_chunk_lanes(spec: SweepSpec, n_workers: int) -> int:
     """A few chunks per worker (balance, and little lost work if one dies), whole blocks of lanes."""
     from stickslip.model.ensemble.lanes import BLOCK
@@ -431,71 +304,40 @@ def default_chunk_lanes(spec: SweepSpec, n_workers: int) -> int:
     return max(BLOCK, math.ceil(per / BLOCK) * BLOCK) if spec.direction == "independent" else max(1, per)
 
 
-def _run_dask(spec, workers, scheduler, client, chunk_lanes, progress):
-    from dask.distributed import Client, LocalCluster, as_completed
+def run_jobs(
+    jobs: Sequence[Job], threads: int | None = 1, progress: Callable[[int, int], None] | None = None
+) -> tuple[list[PointResult], bool]:
+    """Run ``jobs`` one after the other in this process: (their points in job order, partial).
 
-    own_cluster = own_client = None
+    ``threads``: 1 for one thread, None for numba's (all cores). ``progress(done, total)`` hears
+    run-steps done. Interrupted (Ctrl-C, or SIGTERM raised as KeyboardInterrupt), it returns the
+    points finished so far with ``partial`` True.
+    """
+    total = jobs[0].spec.run_steps if jobs else 0
+    points: list[PointResult] = []
+    done_before = 0
     try:
-        if client is None:
-            if scheduler:
-                client = own_client = Client(scheduler)
-            else:
-                import os
+        for job in jobs:
 
-                n = workers or os.cpu_count() or 1
-                own_cluster = LocalCluster(
-                    n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None
-                )
-                client = own_client = Client(own_cluster)
-        n_workers = max(1, len(client.scheduler_info()["workers"]))
-        jobs = make_jobs(spec, chunk_lanes or default_chunk_lanes(spec, n_workers))
-        futures = client.map(run_job, jobs, pure=False, retries=2)
-        index = {f.key: job for f, job in zip(futures, jobs, strict=True)}
-        results: dict[int, list[PointResult]] = {}
-        done, total = 0, spec.run_steps
-        partial = False
-        try:
-            for fut, res in as_completed(futures, with_results=True):
-                job = index[fut.key]
-                results[job.index] = res
-                done += job.run_steps
+            def job_progress(done: int, base: int = done_before) -> None:
                 if progress is not None:
-                    progress(done, total)
-        except KeyboardInterrupt:  # keep the finished jobs; the finally below stops the workers
-            client.cancel(futures)
-            partial = True
-        points = [p for i in range(len(jobs)) if i in results for p in results[i]]
-        return jobs, points, partial
-    finally:
-        if own_client is not None:
-            own_client.close()
-        if own_cluster is not None:
-            own_cluster.close()
+                    progress(base + done, total)
 
-
-def compare(a: Sequence[PointResult], b: Sequence[PointResult]) -> bool:
-    """True when two runs of the same sweep gave bit-identical measures and Fig. 8 samples."""
-    if len(a) != len(b):
-        return False
-    ka, kb = sorted(a, key=_order), sorted(b, key=_order)
-    for p, q in zip(ka, kb, strict=True):
-        same = (p.direction, p.v, p.value, p.regime) == (q.direction, q.v, q.value, q.regime)
-        nums = np.array([p.amplitude, p.stick_fraction, p.dominant_hz, p.growth_rate, p.x_min, p.x_max])
-        mums = np.array([q.amplitude, q.stick_fraction, q.dominant_hz, q.growth_rate, q.x_min, q.x_max])
-        if not (same and np.array_equal(nums, mums, equal_nan=True) and np.array_equal(p.fig8, q.fig8)):
-            return False
-    return True
+            points += run_job(job, threads=threads, progress=job_progress)
+            done_before += job.run_steps
+    except SweepInterrupted as exc:
+        return points + exc.points, True
+    return points, False
 
 
 __all__ = [
     "DIRECTIONS",
     "Job",
     "PointResult",
-    "SweepResult",
+    "SweepError",
     "SweepSpec",
-    "compare",
+    "default_chunk_lanes",
     "make_jobs",
-    "parse_range",
     "run_job",
-    "run_sweep",
+    "run_jobs",
 ]

@@ -1,0 +1,240 @@
+"""The outputs of `stickslip sweep`: the table, the figure, the Rerun recording and the summary.
+
+Each takes a finished (or, for the table, a partial) `SweepResult`: `write_table` (csv or parquet,
+rows marked ``partial`` after an interrupt), `draw_png` (Fig. 8's style: x1 where dx1/dt = 0 against
+v; or the regime map of two parameters), `write_recording` (the diagram as Rerun entities),
+`json_summary` and `print_summary` (what stdout shows). Every file is written under a temporary name
+and renamed whole (`whole`), so an interrupted write leaves nothing that looks complete. Heavy
+modules (pyarrow, matplotlib, rerun) are imported inside the functions.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
+COLORS = {"down": (20, 20, 20), "up": (214, 39, 40), "independent": (31, 119, 180)}
+REGIME_CODE = {"steady": 0, "oscillating": 1, "stick-slip": 2, "blowup": 3}
+
+
+@contextmanager
+def whole(path: Path) -> Iterator[Path]:
+    """A temporary name beside ``path``, renamed onto it only once the writer is done.
+
+    An interrupted or failed write leaves no file at ``path`` that looks complete.
+    """
+    tmp = path.with_name(f".{path.stem}.writing{path.suffix}")
+    try:
+        yield tmp
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+def json_default(x: object) -> object:
+    """`json.dumps`'s ``default``: non-finite floats as null, numbers as floats, the rest as text."""
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    return float(x) if hasattr(x, "__float__") else str(x)
+
+
+def _clean(x: object) -> object:
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    return x
+
+
+def json_summary(result) -> dict:
+    """The --json object: linear critical speed, and per direction the highest stick-slip speed and points."""
+    spec = result.spec
+    out: dict[str, object] = {"linear_critical_speed": result.linear_critical.get(spec.values[0])}
+    directions: dict[str, object] = {}
+    for d in spec.directions:
+        points = [{k: _clean(v) for k, v in row.items()} for row in result.rows() if row["direction"] == d]
+        entry: dict[str, object] = {}
+        if spec.param_key is None:
+            top = result.max_stick_slip_speed(d)
+            entry["max_stick_slip_speed"] = top
+            v_c = result.linear_critical.get(None)
+            if top is not None and v_c is not None:
+                entry["stick_slip_above_linear_critical"] = top - v_c
+        else:
+            entry["max_stick_slip_speed"] = [result.max_stick_slip_speed(d, val) for val in spec.values]
+        entry["points"] = points
+        directions[d] = entry
+    out["directions"] = directions
+    if spec.param_key is not None:
+        out["param"] = {
+            "key": spec.param_key,
+            "values": list(spec.values),
+            "linear_critical_speed": [result.linear_critical.get(val) for val in spec.values],
+        }
+    out["run"] = {
+        "executor": result.executor,
+        "chunks": result.chunks,
+        "wall_s": result.wall_s,
+        "run_steps": spec.run_steps,
+        "steps_per_point": spec.n_transient + spec.n_record,
+    }
+    return out
+
+
+def print_summary(result, summary: dict) -> None:
+    spec = result.spec
+    v_c = summary["linear_critical_speed"]
+    print(f"linear critical speed (eigenvalues): {v_c:.4f}" if v_c else "linear critical speed: none found")
+    for d, entry in summary["directions"].items():
+        top = entry["max_stick_slip_speed"]
+        if spec.param_key is None:
+            extra = f" ({entry['stick_slip_above_linear_critical']:+.3f} from linear)" if top and v_c else ""
+            print(f"{d:12s} highest speed in stick-slip: {top if top is None else f'{top:.4f}'}{extra}")
+        else:
+            for val, t, lc in zip(spec.values, top, summary["param"]["linear_critical_speed"], strict=True):
+                print(f"{d:12s} {spec.param_key}={val:g}: highest stick-slip speed {t}, linear {lc}")
+    r = summary["run"]
+    print(
+        f"{spec.n_points} points x {r['steps_per_point']} steps in {r['wall_s']:.1f} s "
+        f"({r['run_steps'] / r['wall_s'] / 1e6:.1f} M run-steps/s, {r['executor']}, {r['chunks']} chunks)"
+    )
+
+
+def write_table(result, path: Path) -> None:
+    """The per-point table as csv or parquet (pyarrow)."""
+    import pyarrow as pa
+
+    rows = result.rows()
+    if result.partial:  # a table cut short says so in every row (and in the parquet metadata)
+        rows = [{**row, "partial": True} for row in rows]
+    table = pa.Table.from_pylist(rows)
+    if result.partial and not rows:  # nothing finished: the header alone, still marked
+        table = pa.table({"direction": pa.array([], pa.string()), "partial": pa.array([], pa.bool_())})
+    if result.partial:
+        table = table.replace_schema_metadata({"stickslip.partial": "true"})
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with whole(path) as tmp:
+        if path.suffix == ".parquet":
+            import pyarrow.parquet as pq
+
+            pq.write_table(table, tmp)
+        else:
+            import pyarrow.csv as pcsv
+
+            pcsv.write_csv(table, tmp)
+
+
+def _samples(result, direction: str, value=None):
+    import numpy as np
+
+    pts = result.for_direction(direction, value)
+    v = np.concatenate([np.full(len(p.fig8), p.v) for p in pts]) if pts else np.zeros(0)
+    x = np.concatenate([p.fig8 for p in pts]) if pts else np.zeros(0)
+    return v, x
+
+
+def draw_png(result, path: Path) -> None:
+    """Fig. 8's style: x1 sampled where dx1/dt = 0 against v; or, for two parameters, the regime map."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    spec = result.spec
+    path.parent.mkdir(parents=True, exist_ok=True)
+    if spec.param_key is None:
+        fig, ax = plt.subplots(figsize=(6.4, 4.2), dpi=150)
+        for d in spec.directions:
+            v, x = _samples(result, d)
+            c = np.array(COLORS[d]) / 255
+            ax.scatter(
+                v, x, s=1.5, color=c, label=f"{d} (max stick-slip v = {result.max_stick_slip_speed(d)})"
+            )
+        v_c = result.linear_critical.get(None)
+        if v_c is not None:
+            ax.axvline(v_c, color="0.5", ls="--", lw=1, label=f"linear critical speed {v_c:.3f}")
+        ax.set_xlabel("v (dimensionless disc speed)")
+        ax.set_ylabel("x1 at dx1/dt = 0")
+        ax.set_title("Bifurcation of the pad's horizontal motion (Fig. 8)")
+        ax.legend(fontsize=7, loc="best")
+    else:
+        n = len(spec.directions)
+        fig, axes = plt.subplots(1, n, figsize=(5.2 * n, 4.2), dpi=150, squeeze=False)
+        speeds = np.array(sorted(set(spec.speeds)))
+        vals = np.array(spec.values)
+        for ax, d in zip(axes[0], spec.directions, strict=True):
+            grid = np.full((len(vals), len(speeds)), np.nan)
+            for p in result.points:
+                if p.direction == d:
+                    grid[list(vals).index(p.value), int(np.searchsorted(speeds, p.v))] = REGIME_CODE[p.regime]
+            cmap = matplotlib.colors.ListedColormap(["#d9ecff", "#ffe9a8", "#e34a33", "#444444"])
+            ax.pcolormesh(_edges(speeds), _edges(vals), grid, cmap=cmap, vmin=-0.5, vmax=3.5, shading="flat")
+            lin = [result.linear_critical.get(val) for val in spec.values]
+            ok = [i for i, x in enumerate(lin) if x is not None]
+            ax.plot([lin[i] for i in ok], vals[ok], "k-", lw=1.5, label="linear critical speed")
+            top = [result.max_stick_slip_speed(d, val) for val in spec.values]
+            okt = [i for i, x in enumerate(top) if x is not None]
+            ax.plot([top[i] for i in okt], vals[okt], "wo", mec="k", ms=4, label="highest stick-slip speed")
+            ax.set_xlabel("v")
+            ax.set_ylabel(spec.param_key)
+            ax.set_title(f"{d}: steady (blue), oscillating (yellow), stick-slip (red)", fontsize=8)
+            ax.legend(fontsize=7, loc="lower right")
+    fig.tight_layout()
+    with whole(path) as tmp:
+        fig.savefig(tmp)
+    plt.close(fig)
+
+
+def _edges(centres):
+    import numpy as np
+
+    c = np.asarray(centres, dtype=float)
+    if len(c) == 1:
+        return np.array([c[0] - 0.5, c[0] + 0.5])
+    mid = 0.5 * (c[1:] + c[:-1])
+    return np.concatenate([[2 * c[0] - mid[0]], mid, [2 * c[-1] - mid[-1]]])
+
+
+def write_recording(result, path: Path) -> None:
+    """A Rerun recording: Fig. 8 samples as 2-D points, the critical speed, per-speed measures as columns."""
+    import rerun as rr
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    rec = rr.RecordingStream("stickslip-sweep")
+    with whole(path) as tmp:
+        rec.save(tmp)
+        _log_diagram(rec, result)
+        rec.flush()
+        rec.disconnect()
+
+
+def _log_diagram(rec, result) -> None:
+    """The diagram's entities into the open recording ``rec``."""
+    import numpy as np
+    import rerun as rr
+
+    spec = result.spec
+    rec.send_property("sweep", rr.AnyValues(direction=spec.direction, param=spec.param_key or ""))
+    for d in spec.directions:
+        for value in spec.values:
+            tag = d if value is None else f"{d}/{spec.param_key}={value:g}"
+            v, x = _samples(result, d, value)
+            rec.log(f"fig8/{tag}", rr.Points2D(np.c_[v, x], radii=0.004, colors=[COLORS[d]]), static=True)
+            pts = result.for_direction(d, value)
+            if not pts:
+                continue
+            idx = [rr.TimeColumn("speed_step", sequence=np.arange(len(pts)))]
+            for name in ("v", "amplitude", "stick_fraction", "dominant_hz"):
+                col = np.array([getattr(p, name) for p in pts], dtype=float)
+                rec.send_columns(
+                    f"measures/{tag}/{name}", indexes=idx, columns=rr.Scalars.columns(scalars=col)
+                )
+    for value in spec.values:
+        v_c = result.linear_critical.get(value)
+        if v_c is not None:
+            tag = "linear" if value is None else f"linear/{spec.param_key}={value:g}"
+            x_lo = min((p.x_min for p in result.points if math.isfinite(p.x_min)), default=-0.1)
+            x_hi = max((p.x_max for p in result.points if math.isfinite(p.x_max)), default=0.1)
+            rec.log(f"critical/{tag}", rr.LineStrips2D([[[v_c, x_lo], [v_c, x_hi]]]), static=True)
