@@ -81,7 +81,7 @@ class _Key(Generic[_T]):
         raise FrozenInstanceError(f"cannot assign to field {self.key!r}: Params is immutable, use with_()")
 
 
-@dataclass(frozen=True, eq=False, repr=False)
+@dataclass(frozen=True, init=False, eq=False, repr=False)
 class Params:
     """A validated, immutable parameter set. Build with `Params()`, `Params({...})` or `Params.from_mapping`.
 
@@ -90,7 +90,7 @@ class Params:
     is a dict or `functools.lru_cache` key. `with_` returns a new, validated Params.
     """
 
-    values: Mapping[str, float | str] = field(default_factory=dict)
+    values: Mapping[str, float | str]
     _hash: int = field(init=False, repr=False, compare=False)
 
     # --- pads (Table 1, Section 2.1) ---
@@ -142,9 +142,10 @@ class Params:
     init = _Key(str)
     perturb = _Key(float)
 
-    def __post_init__(self) -> None:
+    def __init__(self, values: Mapping[str, object] | None = None) -> None:
+        """Defaults, overridden by ``values``: raw values (a TOML number, a --set string) are coerced."""
         merged = dict(_DEFAULTS)
-        for key, raw in self.values.items():
+        for key, raw in (values or {}).items():
             merged[key] = coerce(key, raw)
         check_relations(merged)
         object.__setattr__(self, "values", MappingProxyType(merged))
