@@ -31,9 +31,16 @@ from typing import Any
 import numpy as np
 
 from stickslip.app.live_recording import LiveRecording, RecordingFailed, next_recording_path
-from stickslip.app.snapshot import HISTORY_TIME, LONG_HISTORY_TIME, LONG_ROWS, RowRing, Snapshot, check_rate
-from stickslip.model.analysis import stability
-from stickslip.model.analysis.regime import dominant_frequency, stick_fraction
+from stickslip.app.snapshot import (
+    HISTORY_TIME,
+    LONG_HISTORY_TIME,
+    LONG_ROWS,
+    RowRing,
+    Snapshot,
+    StabilityVerdict,
+    check_rate,
+    window_statistics,
+)
 from stickslip.model.description.params import ParamError, Params
 from stickslip.model.integration import warmup
 from stickslip.model.integration.rk4 import CH, N_CH
@@ -77,8 +84,7 @@ class LiveSim:
         self._running = False
         self._message = ""
         self._seq = 0
-        self._verdict: dict[str, float | None] = {}
-        self._verdict_key: tuple | None = None
+        self._verdict = StabilityVerdict()
         self.sim = None  # built (and its kernels compiled or loaded) in the simulation thread
         self.compile_s: float | None = None  # the warm-up's seconds (not counted as sim speed)
         self.error: str | None = None
@@ -298,7 +304,7 @@ class LiveSim:
         self._recording.chunk(chunk)  # RecordingFailed ends the session
 
     def _publish(self) -> None:
-        self._update_verdict()
+        self._verdict.update(self.params, self.sim.speed()[0])
         snap = self._make_snapshot(getattr(self, "_sps", 0.0))
         with self._lock:
             self._snapshot = snap
@@ -306,7 +312,7 @@ class LiveSim:
     def _make_snapshot(self, sps: float) -> Snapshot:
         h = self.history
         win = h[h[:, 0] > h[-1, 0] - HISTORY_TIME]
-        dom = dominant_frequency(win[:, 0], win[:, CH["x_u"]]) if len(win) > 64 else 0.0
+        stick, dom = window_statistics(win)
         self._seq += 1
         return Snapshot(
             t=self.sim.t,
@@ -316,9 +322,9 @@ class LiveSim:
             rate=self.rate,
             params=self.params,
             history=win.copy(),
-            stick_fraction=stick_fraction(win[:, CH["stick_u"]]),
+            stick_fraction=stick,
             dominant_hz=dom,
-            verdict=dict(self._verdict),
+            verdict=self._verdict.now(),
             steps_per_s=sps,
             recording=str(self._recording.path) if self._recording.active else None,
             message=self._message,
@@ -327,32 +333,6 @@ class LiveSim:
             phase_since=self._phase_since,
             error=self.error,
         )
-
-    def _update_verdict(self) -> None:
-        """Linear stability at the current speed (re-solved when v moves by 0.01 or params change)."""
-        v = self.sim.speed()[0]
-        key = (
-            round(v, 2) if v > 0.0 else -1.0,  # at rest is its own case (no sliding equilibrium)
-            tuple(
-                sorted((k, val) for k, val in self.params.values.items() if k not in ("v", "decel", "t_end"))
-            ),
-        )
-        if key == self._verdict_key:
-            return
-        crit_key = key[1]
-        if self._verdict_key is None or self._verdict_key[1] != crit_key:
-            try:
-                self._verdict["critical_speed"] = stability.critical_speed(self.params)
-            except RuntimeError:
-                self._verdict["critical_speed"] = None
-        self._verdict_key = key
-        if v <= 0.0:
-            self._verdict["max_real"] = None
-            return
-        try:
-            self._verdict["max_real"] = stability.max_real_part(self.params, v)
-        except RuntimeError:
-            self._verdict["max_real"] = None
 
     def _restart(self, message: str) -> None:
         """A new run from t = 0. A recording in progress is closed and goes on in a new file

@@ -5,6 +5,8 @@ playback clock (replay); the render loop reads snapshots at ~30 Hz. Every
 value is checked before the server starts (one line, exit 2); a failure later
 (simulation or recording) shows on the page, prints one line and exits 1;
 SIGTERM exits 143 and Ctrl-C 130, the recording closed cleanly either way.
+This module owns the commands' options, start-up, the render frames and the
+exit codes; the live page's controls are app/live_controls.py's.
 """
 
 from __future__ import annotations
@@ -23,20 +25,6 @@ from stickslip.model.description.params import SPECS, Params
 #: How long a failed session keeps serving its page so that a browser shows the error: this
 #: long once a browser is connected, waiting up to FAIL_WAIT_S for one to connect.
 FAIL_LINGER_S, FAIL_WAIT_S = 3.0, 10.0
-#: (key, visible lo, visible hi, step, label): a slider's range is this, clipped to the key's
-#: allowed range (stickslip.model.description.params.SPECS) and widened to hold the starting value.
-SLIDERS = (
-    ("v", 0.0, 2.3, 0.01, "v (disc speed)"),
-    ("decel", -0.05, 0.0, 0.001, "a-bar (deceleration)"),
-    ("delta", 0.0, 30.0, 0.1, "preload delta"),
-    ("f_s", 0.0, 1.0, 0.01, "f_s (static)"),
-    ("f_c", 0.0, 1.0, 0.01, "f_c (Coulomb)"),
-    ("v_s", 0.05, 2.0, 0.01, "v_s (Stribeck)"),
-    ("c_x", 0.0, 1000.0, 5.0, "c_x (pad damping)"),
-)
-RATE_LOG10 = (-2.0, 3.0)  # the rate slider's visible range (log10 of time units per second)
-#: The v slider follows the running speed (braking) unless the user moved it this recently.
-FOLLOW_AFTER_S = 1.0
 
 
 def register(sub: argparse._SubParsersAction, add_param_options: Callable) -> None:
@@ -98,13 +86,6 @@ def _rate_arg(value: float, flag: str) -> float:
         return check_rate(value, flag)
     except ValueError as exc:
         raise CliError(str(exc)) from None
-
-
-def slider_range(key: str, lo: float, hi: float, value: float) -> tuple[float, float]:
-    """The visible range (lo, hi) clipped to SPECS[key] and widened to hold ``value``."""
-    spec = SPECS[key]
-    lo, hi = max(lo, spec.lo), min(hi, spec.hi)
-    return min(lo, value), max(hi, value)
 
 
 class Terminated(Exception):
@@ -176,6 +157,7 @@ def _serve_live(args, params: Params, rate: float, record, server, stop, holder:
     print(f"stickslip live: open {url}  (Ctrl-C to stop)", flush=True)
 
     from stickslip.app.live import LiveSim
+    from stickslip.app.live_controls import live_controls
     from stickslip.app.panel import Readouts, configure_layout
     from stickslip.app.scene import SceneView, render_loop
     from stickslip.app.snapshot import regime_text
@@ -186,7 +168,7 @@ def _serve_live(args, params: Params, rate: float, record, server, stop, holder:
     configure_layout(server)
     view = SceneView(server, params)
     readouts = Readouts(server, params, listen=lambda seconds: _clip(sim, seconds), order=1.0)
-    follow = _live_controls(server, sim, view)
+    follow = live_controls(server, sim, view)
     stats: dict[str, float] = {}
 
     def frame(plots_due: bool) -> None:
@@ -250,76 +232,6 @@ def _clip(source, seconds: float, params: Params | None = None) -> bytes:
     return clip_wav(rows, params, seconds=seconds)
 
 
-def _live_controls(server, sim, view) -> Callable[[object], None]:
-    """Buttons and sliders: each callback posts one command. Returns ``follow(snapshot)``,
-    which moves the v slider with the running speed (braking) on the render thread."""
-    from stickslip.app.live import STEP_TIME
-    from stickslip.app.panel import exaggeration_sliders
-
-    gui = server.gui
-    p: Params = sim.params
-    with gui.add_folder("Run", order=0):
-        step_label = f"Step +{STEP_TIME:g}"
-        run = gui.add_button_group(
-            "run",
-            ("Play", "Pause", step_label, "Reset"),
-            hint=f"{step_label} advances a paused run by {STEP_TIME:g} time units "
-            f"({max(1, round(STEP_TIME / p.dt))} RK4 steps of dt = {p.dt:g})",
-        )
-        actions = {"Play": "play", "Pause": "pause", step_label: "step", "Reset": "reset"}
-        run.on_click(lambda ev: sim.post(actions[ev.target.value]))
-        lo, hi = RATE_LOG10
-        now = round(math.log10(sim.rate), 1)
-        rate = gui.add_slider(
-            "rate log10 (time units/s)", min=min(lo, now), max=max(hi, now), step=0.1, initial_value=now
-        )
-        rate.on_update(lambda ev: ev.client is not None and sim.post("rate", 10.0**rate.value))
-    touched: dict[str, float] = {}
-    sliders = {}
-    with gui.add_folder("Physics", order=2):
-        for key, lo, hi, step, label in SLIDERS:
-            value = float(p.values[key])
-            s_lo, s_hi = slider_range(key, lo, hi, value)
-            slider = gui.add_slider(label, min=s_lo, max=s_hi, step=step, initial_value=value)
-            slider.on_update(_poster(sim, key, slider, touched))
-            sliders[key] = slider
-        law = gui.add_dropdown("friction law", SPECS["friction"].choices, initial_value=p.friction)
-        law.on_update(lambda ev: ev.client is not None and sim.post("set", {"friction": law.value}))
-        d_lo = SPECS["decel"].lo
-        brake = gui.add_number("brake a-bar", -0.005, min=d_lo, max=-1e-6, step=0.001)
-        hint = f"decelerate from the current speed at a-bar (in [{d_lo:g}, 0))"
-        gui.add_button("Brake", hint=hint).on_click(lambda _: sim.post("brake", brake.value))
-    with gui.add_folder("View", order=3):
-        exaggeration_sliders(gui, view)
-    with gui.add_folder("Record", order=4):
-        gui.add_button("Start recording", hint="to recordings/live-DATE-TIME.rrd").on_click(
-            lambda _: sim.post("record_start")
-        )
-        gui.add_button("Stop recording").on_click(lambda _: sim.post("record_stop"))
-
-    v_slider = sliders["v"]
-
-    def follow(snap) -> None:
-        """The v slider shows the running speed while it changes (braking), unless touched."""
-        v = snap["v"]
-        if time.monotonic() - touched.get("v", -1e9) < FOLLOW_AFTER_S:
-            return
-        if abs(v_slider.value - v) > 0.5 * v_slider.step:
-            v_slider.value = min(max(round(v, 2), v_slider.min), v_slider.max)
-
-    return follow
-
-
-def _poster(sim, key: str, handle, touched: dict[str, float]) -> Callable[[object], None]:
-    def post(ev) -> None:
-        if ev.client is None:  # set by the program (the v slider following the brake): no command
-            return
-        touched[key] = time.monotonic()
-        sim.post("set", {key: handle.value})
-
-    return post
-
-
 # --- replay -----------------------------------------------------------------------
 @_sigterm_exits
 def cmd_replay(args: argparse.Namespace) -> int:
@@ -379,4 +291,4 @@ def _serve_replay(args, player, server) -> int:
         renderer.join(5)
 
 
-__all__ = ["register", "slider_range"]
+__all__ = ["register"]

@@ -19,8 +19,7 @@ import numpy as np
 
 from stickslip.app import rrd
 from stickslip.app.recorder import ENTITIES
-from stickslip.app.snapshot import HISTORY_TIME, Snapshot
-from stickslip.model.analysis.regime import dominant_frequency, stick_fraction
+from stickslip.app.snapshot import HISTORY_TIME, Snapshot, window_statistics
 from stickslip.model.description.params import SPECS, Params
 from stickslip.model.integration.rk4 import CH, N_CH
 
@@ -122,7 +121,7 @@ class Player:
 
             verdict = verdict_from(camp, float(row[CH["v"]]))
         self._seq += 1
-        dom = dominant_frequency(win[:, 0], win[:, CH["x_u"]]) if len(win) > 64 else 0.0
+        stick, dom = window_statistics(win)
         state = "playing" if self.playing and self.started else "paused"
         if not self.started:
             state = "waiting for a viewer"
@@ -136,7 +135,7 @@ class Player:
             rate=self.speed,
             params=self.params,
             history=win,
-            stick_fraction=stick_fraction(win[:, CH["stick_u"]]),
+            stick_fraction=stick,
             dominant_hz=dom,
             verdict=verdict,
             message=f"replay of {self.path.name}: {state}",

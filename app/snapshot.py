@@ -5,9 +5,10 @@ the window's statistics, the stability verdict, the session's phase and message)
 simulation thread (stickslip.app.live) and a replay's clock (stickslip.app.replay) both make
 them; the scene, the readouts and the plots only read them. This module also owns the rows
 kept for the spectrum and the Listen clip (`RowRing`, `LONG_HISTORY_TIME`), the playback
-rates both accept (`RATE_RANGE`, `check_rate`), and `regime_text`, the regime shown for a
-snapshot's window with the thresholds of stickslip.model.analysis.regime. Nothing here
-imports viser or starts a thread.
+rates both accept (`RATE_RANGE`, `check_rate`), a window's statistics (`window_statistics`),
+the stability verdict at the running speed (`StabilityVerdict`), and `regime_text`, the
+regime shown for a snapshot's window with the thresholds of stickslip.model.analysis.regime.
+Nothing here imports viser or starts a thread.
 """
 
 from __future__ import annotations
@@ -18,7 +19,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from stickslip.model.analysis.regime import STEADY_AMPLITUDE, STICK_FRACTION_MIN
+from stickslip.model.analysis import stability
+from stickslip.model.analysis.regime import (
+    STEADY_AMPLITUDE,
+    STICK_FRACTION_MIN,
+    dominant_frequency,
+    stick_fraction,
+)
 from stickslip.model.description.params import Params
 from stickslip.model.integration.rk4 import CH, N_CH
 
@@ -30,6 +37,8 @@ LONG_ROWS = 50_000
 #: Allowed playback rates (simulated time units per wall second): slower than 1e-4 nothing
 #: moves, faster than 1e5 the machine only drops time.
 RATE_RANGE = (1e-4, 1e5)
+#: A window's dominant frequency is computed from more rows than this (0 below: too short).
+MIN_WINDOW_ROWS = 64
 #: A disc at rest whose pads stick for at least this share of the window is shown as "pads stuck".
 AT_REST_STUCK_SHARE = 0.99
 
@@ -98,6 +107,49 @@ class Snapshot:
         return float(self.row[CH[name]])
 
 
+class StabilityVerdict:
+    """Linear stability at the running speed: the snapshot's ``verdict``.
+
+    ``max_real`` (the largest growth rate, stability.max_real_part; None at rest, where there
+    is no sliding equilibrium) is solved again when v moves by 0.01, ``critical_speed``
+    (stability.critical_speed) when a parameter other than the speed law changes."""
+
+    def __init__(self) -> None:
+        self._verdict: dict[str, float | None] = {}
+        self._key: tuple | None = None
+
+    def now(self) -> dict[str, float | None]:
+        return dict(self._verdict)
+
+    def update(self, params: Params, v: float) -> None:
+        key = (
+            round(v, 2) if v > 0.0 else -1.0,  # at rest is its own case (no sliding equilibrium)
+            tuple(sorted((k, val) for k, val in params.values.items() if k not in ("v", "decel", "t_end"))),
+        )
+        if key == self._key:
+            return
+        if self._key is None or self._key[1] != key[1]:
+            try:
+                self._verdict["critical_speed"] = stability.critical_speed(params)
+            except RuntimeError:
+                self._verdict["critical_speed"] = None
+        self._key = key
+        if v <= 0.0:
+            self._verdict["max_real"] = None
+            return
+        try:
+            self._verdict["max_real"] = stability.max_real_part(params, v)
+        except RuntimeError:
+            self._verdict["max_real"] = None
+
+
+def window_statistics(win: np.ndarray) -> tuple[float, float]:
+    """(stick fraction, dominant frequency) of the upper pad over a window of trace rows: the
+    snapshot's statistics, the same for the live run and a replay."""
+    dom = dominant_frequency(win[:, CH["t"]], win[:, CH["x_u"]]) if len(win) > MIN_WINDOW_ROWS else 0.0
+    return stick_fraction(win[:, CH["stick_u"]]), dom
+
+
 def regime_text(snap: Snapshot) -> str:
     """stick-slip, sliding (oscillating) or steady sliding, from the snapshot's window.
 
@@ -121,6 +173,8 @@ __all__ = [
     "RATE_RANGE",
     "RowRing",
     "Snapshot",
+    "StabilityVerdict",
     "check_rate",
     "regime_text",
+    "window_statistics",
 ]

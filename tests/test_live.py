@@ -493,12 +493,47 @@ def test_the_live_history_feeds_the_listen_clip(live: LiveSim) -> None:
 
 # --- the command line: what starts, what is refused ---------------------------------------
 def test_slider_ranges_hold_every_allowed_start_value() -> None:
-    from stickslip.app.live_cli import slider_range
+    from stickslip.app.live_controls import SLIDERS, slider_range
 
-    assert slider_range("v", 0.0, 2.3, 1.0) == (0.0, 2.3)
-    assert slider_range("v", 0.0, 2.3, 3.0) == (0.0, 3.0)
-    assert slider_range("c_x", 0.0, 1000.0, 2000.0) == (0.0, 2000.0)
-    assert slider_range("decel", -0.05, 0.0, -1.0) == (-1.0, 0.0)
+    span = {s.key: s for s in SLIDERS}
+    assert slider_range(span["v"], 1.0) == (0.0, 2.3)
+    assert slider_range(span["v"], 3.0) == (0.0, 3.0)
+    assert slider_range(span["c_x"], 2000.0) == (0.0, 2000.0)
+    assert slider_range(span["decel"], -1.0) == (-1.0, 0.0)
+
+
+def _allowed(key: str, value: float) -> bool:
+    from stickslip.model.description.params import ParamError, coerce
+
+    try:
+        coerce(key, value)
+    except ParamError:
+        return False
+    return True
+
+
+def test_every_control_range_lies_within_its_specs_range() -> None:
+    """A slider (or the Brake input) offers only values Params takes, whatever the run started
+    with: its ends (and so every step between them) are in SPECS[key]'s range."""
+    import math
+
+    from stickslip.app.live_controls import BRAKE, SLIDERS, UiSpan, slider_range
+    from stickslip.model.description.params import SPECS
+
+    for span in (*SLIDERS, BRAKE):
+        spec = SPECS[span.key]
+        starts = [float(spec.default), span.lo, span.hi, spec.hi, spec.lo + (1e-9 if spec.lo_open else 0.0)]
+        for value in (v for v in starts if math.isfinite(v) and _allowed(span.key, v)):
+            lo, hi = slider_range(span, value)
+            assert lo <= value <= hi, (span, value)
+            assert _allowed(span.key, lo) and _allowed(span.key, hi), (span, value, lo, hi)
+            assert lo >= spec.lo and hi <= spec.hi and not (spec.lo_open and lo == spec.lo)
+    lo, hi = slider_range(BRAKE, -0.005)
+    assert (lo, hi) == (SPECS["decel"].lo, -1e-6)  # every brake the command takes (a-bar < 0), no more
+    # an open lower end is never offered: the slider starts one step above it
+    assert slider_range(UiSpan("v_s", 0.0, 2.0, 0.01, "v_s"), 0.5) == (0.01, 2.0)
+    with pytest.raises(ValueError, match="outside"):
+        slider_range(UiSpan("v", 60.0, 70.0, 1.0, "v"), 1.0)
 
 
 def _stickslip(*args: str) -> subprocess.Popen:

@@ -1,0 +1,143 @@
+"""The live page's controls: Run, Physics, View and Record, each callback posting one command.
+
+`live_controls` lays them out on a viser server for a `LiveSim` (stickslip.app.live); every
+callback only posts a command to the simulation thread (or sets a drawing-only view
+setting), and the returned ``follow`` moves the v slider with the running speed while the
+disc brakes. What a physics control may offer is the parameter's own range,
+stickslip.model.description.params.SPECS: `SLIDERS` and `BRAKE` keep only each control's
+typical display span and step (`UiSpan`), and `slider_range` clips that span to SPECS (an
+open lower end starts one step above it) and widens it to hold the starting value, so a
+control never offers a value `Params` refuses and never hides the value a run started with.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import viser
+
+from stickslip.app.live import STEP_TIME, LiveSim
+from stickslip.app.panel import exaggeration_sliders
+from stickslip.app.snapshot import Snapshot
+from stickslip.model.description.params import SPECS, Params
+
+
+@dataclass(frozen=True)
+class UiSpan:
+    """A control's typical display span [lo, hi] and step; what it may offer is SPECS[key]'s."""
+
+    key: str
+    lo: float
+    hi: float
+    step: float
+    label: str
+
+
+SLIDERS = (
+    UiSpan("v", 0.0, 2.3, 0.01, "v (disc speed)"),
+    UiSpan("decel", -0.05, 0.0, 0.001, "a-bar (deceleration)"),
+    UiSpan("delta", 0.0, 30.0, 0.1, "preload delta"),
+    UiSpan("f_s", 0.0, 1.0, 0.01, "f_s (static)"),
+    UiSpan("f_c", 0.0, 1.0, 0.01, "f_c (Coulomb)"),
+    UiSpan("v_s", 0.05, 2.0, 0.01, "v_s (Stribeck)"),
+    UiSpan("c_x", 0.0, 1000.0, 5.0, "c_x (pad damping)"),
+)
+#: The Brake input: a deceleration from SPECS["decel"]'s lowest down to the gentlest brake
+#: (a brake needs a-bar < 0: 0 is no braking), starting at BRAKE_START.
+BRAKE = UiSpan("decel", -math.inf, -1e-6, 0.001, "brake a-bar")
+BRAKE_START = -0.005
+RATE_LOG10 = (-2.0, 3.0)  # the rate slider's visible range (log10 of time units per second)
+#: The v slider follows the running speed (braking) unless the user moved it this recently.
+FOLLOW_AFTER_S = 1.0
+
+
+def slider_range(span: UiSpan, value: float) -> tuple[float, float]:
+    """``span``'s (lo, hi) clipped to SPECS[span.key] and widened to hold ``value``.
+
+    An open lower end (``lo_open``: the value itself is refused) starts one step above it.
+    ValueError when the span and SPECS do not overlap (a table entry to fix).
+    """
+    spec = SPECS[span.key]
+    lo, hi = max(span.lo, spec.lo), min(span.hi, spec.hi)
+    if spec.lo_open and lo <= spec.lo:
+        lo = spec.lo + span.step
+    if not lo <= hi:
+        raise ValueError(
+            f"control {span.label!r}: span [{span.lo:g}, {span.hi:g}] outside {spec.range_text()}"
+        )
+    return min(lo, value), max(hi, value)
+
+
+def live_controls(server: viser.ViserServer, sim: LiveSim, view: object) -> Callable[[Snapshot], None]:
+    """Buttons and sliders: each callback posts one command. Returns ``follow(snapshot)``,
+    which moves the v slider with the running speed (braking) on the render thread."""
+    gui = server.gui
+    p: Params = sim.params
+    with gui.add_folder("Run", order=0):
+        step_label = f"Step +{STEP_TIME:g}"
+        run = gui.add_button_group(
+            "run",
+            ("Play", "Pause", step_label, "Reset"),
+            hint=f"{step_label} advances a paused run by {STEP_TIME:g} time units "
+            f"({max(1, round(STEP_TIME / p.dt))} RK4 steps of dt = {p.dt:g})",
+        )
+        actions = {"Play": "play", "Pause": "pause", step_label: "step", "Reset": "reset"}
+        run.on_click(lambda ev: sim.post(actions[ev.target.value]))
+        lo, hi = RATE_LOG10
+        now = round(math.log10(sim.rate), 1)
+        rate = gui.add_slider(
+            "rate log10 (time units/s)", min=min(lo, now), max=max(hi, now), step=0.1, initial_value=now
+        )
+        rate.on_update(lambda ev: ev.client is not None and sim.post("rate", 10.0**rate.value))
+    touched: dict[str, float] = {}
+    sliders = {}
+    with gui.add_folder("Physics", order=2):
+        for span in SLIDERS:
+            value = float(p.values[span.key])
+            s_lo, s_hi = slider_range(span, value)
+            slider = gui.add_slider(span.label, min=s_lo, max=s_hi, step=span.step, initial_value=value)
+            slider.on_update(_poster(sim, span.key, slider, touched))
+            sliders[span.key] = slider
+        law = gui.add_dropdown("friction law", SPECS["friction"].choices, initial_value=p.friction)
+        law.on_update(lambda ev: ev.client is not None and sim.post("set", {"friction": law.value}))
+        b_lo, b_hi = slider_range(BRAKE, BRAKE_START)
+        brake = gui.add_number(BRAKE.label, BRAKE_START, min=b_lo, max=b_hi, step=BRAKE.step)
+        hint = f"decelerate from the current speed at a-bar (in [{b_lo:g}, 0))"
+        gui.add_button("Brake", hint=hint).on_click(lambda _: sim.post("brake", brake.value))
+    with gui.add_folder("View", order=3):
+        exaggeration_sliders(gui, view)
+    with gui.add_folder("Record", order=4):
+        gui.add_button("Start recording", hint="to recordings/live-DATE-TIME.rrd").on_click(
+            lambda _: sim.post("record_start")
+        )
+        gui.add_button("Stop recording").on_click(lambda _: sim.post("record_stop"))
+
+    v_slider = sliders["v"]
+
+    def follow(snap: Snapshot) -> None:
+        """The v slider shows the running speed while it changes (braking), unless touched."""
+        v = snap["v"]
+        if time.monotonic() - touched.get("v", -1e9) < FOLLOW_AFTER_S:
+            return
+        if abs(v_slider.value - v) > 0.5 * v_slider.step:
+            v_slider.value = min(max(round(v, 2), v_slider.min), v_slider.max)
+
+    return follow
+
+
+def _poster(
+    sim: LiveSim, key: str, handle: viser.GuiSliderHandle, touched: dict[str, float]
+) -> Callable[[viser.GuiEvent], None]:
+    def post(ev: viser.GuiEvent) -> None:
+        if ev.client is None:  # set by the program (the v slider following the brake): no command
+            return
+        touched[key] = time.monotonic()
+        sim.post("set", {key: handle.value})
+
+    return post
+
+
+__all__ = ["BRAKE", "SLIDERS", "UiSpan", "live_controls", "slider_range"]
