@@ -1,5 +1,5 @@
-"""app/geometry.py, brake.py, overlays.py: the live brake is closed, sits where the physics says,
-and its colours are fair."""
+"""app/geometry.py, brake.py, overlays.py: the live brake and the recorder's ring are closed, sit
+where the physics says, and their colours are fair."""
 
 from __future__ import annotations
 
@@ -258,3 +258,51 @@ def test_a_large_deflection_lowers_the_drawn_disc_exaggeration() -> None:
         assert f"lift ×{view.disc_ex_now:.2g})" in view.legend.content  # the legend says what is drawn
     finally:
         server.stop()
+
+
+# --- the recorder's plain ring and box pads (geometry.Scene) ---------------------------
+@pytest.fixture(scope="module")
+def scene() -> geo.Scene:
+    return geo.build_scene(Params())
+
+
+def test_disc_is_watertight_with_the_papers_dimensions(scene: geo.Scene) -> None:
+    mesh = trimesh.Trimesh(scene.disc.vertices, scene.disc.faces, process=False)
+    assert mesh.is_watertight and mesh.is_winding_consistent
+    r, w, h = scene.disc.radius, scene.disc.width, scene.disc.thickness
+    assert r == pytest.approx(1.0 / (2 * np.pi)) and w == pytest.approx(8e-4 / 0.016) and h == 0.016
+    assert mesh.volume == pytest.approx(2 * np.pi * r * w * h, rel=2e-3)
+
+
+def test_deformation_changes_only_z_and_keeps_the_vertex_count(scene: geo.Scene) -> None:
+    w = geo.mode_deflection(scene.disc.theta, 3e-4)
+    flat = geo.disc_vertices(scene, np.zeros_like(w), 0.0, 2000.0)
+    bent = geo.disc_vertices(scene, w, 0.0, 2000.0)
+    assert bent.shape == flat.shape == scene.disc.vertices.shape
+    assert np.array_equal(bent[:, :2], flat[:, :2])
+    dz = bent[:, 2] - flat[:, 2]
+    assert np.allclose(dz, w[scene.disc.column] * scene.h * 2000.0, atol=1e-7)
+    assert np.abs(dz).max() > 0
+
+
+def test_rotation_turns_the_disc_about_z(scene: geo.Scene) -> None:
+    w = np.zeros(len(scene.disc.theta))
+    a = geo.disc_vertices(scene, w, 0.0, 1.0)
+    b = geo.disc_vertices(scene, w, float(geo.disc_angle(0.25, 1.0)), 1.0)  # a quarter turn
+    assert np.allclose(b[:, 0], a[:, 1], atol=1e-6) and np.allclose(b[:, 1], -a[:, 0], atol=1e-6)
+    assert np.array_equal(a[:, 2], b[:, 2])
+
+
+def test_pads_grip_the_disc_from_both_sides(scene: geo.Scene) -> None:
+    up = geo.pad_vertices(scene, 0, 0.0, scene.y_static[0], 0.0, 0.0, 2000.0)
+    lo = geo.pad_vertices(scene, 1, 0.0, scene.y_static[1], 0.0, 0.0, 2000.0)
+    h = scene.disc.thickness
+    assert up[:, 2].min() == pytest.approx(h / 2, abs=1e-6)  # resting on the top face
+    assert lo[:, 2].max() == pytest.approx(-h / 2, abs=1e-6)  # against the bottom face
+    r = scene.disc.radius
+    assert up[:, 0].mean() == pytest.approx(r, abs=1e-6)  # over the ring, at world angle 0
+    moved = geo.pad_vertices(scene, 0, 0.02, scene.y_static[0], 0.0, 0.0, 2000.0)
+    # x slides it along the disc's direction of motion, which is -y at the contact (app/geometry.py)
+    assert np.allclose(moved[:, 1] - up[:, 1], -0.02 * scene.length, atol=1e-6)
+    mesh = trimesh.Trimesh(up, scene.pad.faces, process=False)
+    assert mesh.is_watertight and mesh.volume == pytest.approx(0.1 * 0.05 * 0.01, rel=1e-6)

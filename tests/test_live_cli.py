@@ -1,0 +1,198 @@
+"""`stickslip live` from the command line: the port, signals and exit codes, the controls'
+ranges (within SPECS), what starts and what is refused in one line."""
+
+from __future__ import annotations
+
+import socket
+import subprocess
+
+import pytest
+
+from stickslip.app.server import PortBusy, serve
+from tests.test_live import wait_for
+
+
+# --- the server -----------------------------------------------------------------------
+def test_busy_port_is_refused_with_a_way_out() -> None:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        s.listen()
+        port = s.getsockname()[1]
+        with pytest.raises(PortBusy, match=f"port {port}.*--port"):
+            serve("127.0.0.1", port)
+
+
+def test_server_binds_loopback_and_frees_its_port() -> None:
+    server = serve("127.0.0.1", 0)
+    port = server.get_port()
+    assert server.get_host() == "127.0.0.1"
+    server.stop()
+    with socket.socket() as s:  # the port is free again
+        s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        s.bind(("127.0.0.1", port))
+
+
+def test_cli_live_on_a_busy_port_exits_2_in_one_line() -> None:
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        s.listen()
+        port = s.getsockname()[1]
+        exe = Path(sys.executable).parent / "stickslip"
+        r = subprocess.run(
+            [str(exe), "live", "--port", str(port)], capture_output=True, text=True, timeout=60
+        )
+    assert r.returncode == 2
+    assert f"port {port}" in r.stderr and "--port" in r.stderr and "Traceback" not in r.stderr
+
+
+@pytest.mark.parametrize(("sig", "code", "size"), [("SIGTERM", 143, 200_000), ("SIGINT", 130, 100_000)])
+def test_cli_live_records_until_a_signal(tmp_path, sig: str, code: int, size: int) -> None:
+    """`stickslip live --record FILE` leaves a complete recording when it is stopped: SIGTERM
+    exits 143, Ctrl-C 130 (128 + the signal, as a shell reports a terminated job)."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from stickslip.app import rrd
+    from tests.browser import free_port, wait_port
+
+    out = tmp_path / "live.rrd"
+    port = free_port()
+    exe = Path(sys.executable).parent / "stickslip"
+    proc = subprocess.Popen(
+        [str(exe), "live", "--port", str(port), "--rate", "20", "--record", str(out)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env={**os.environ, "RERUN_ANALYTICS": "0"},
+    )
+    wait_port(port, 60)
+    wait_for(lambda: out.exists() and out.stat().st_size > size, 60)
+    proc.send_signal(getattr(signal, sig))
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == code, err
+    rec = rrd.read(out)
+    t, _ = rec.series("pads/upper/x")
+    assert rec.complete and t[-1] > 1.0
+
+
+# --- the command line: what starts, what is refused ---------------------------------------
+def test_slider_ranges_hold_every_allowed_start_value() -> None:
+    from stickslip.app.live_controls import SLIDERS, slider_range
+
+    span = {s.key: s for s in SLIDERS}
+    assert slider_range(span["v"], 1.0) == (0.0, 2.3)
+    assert slider_range(span["v"], 3.0) == (0.0, 3.0)
+    assert slider_range(span["c_x"], 2000.0) == (0.0, 2000.0)
+    assert slider_range(span["decel"], -1.0) == (-1.0, 0.0)
+
+
+def _allowed(key: str, value: float) -> bool:
+    from stickslip.model.description.params import ParamError, coerce
+
+    try:
+        coerce(key, value)
+    except ParamError:
+        return False
+    return True
+
+
+def test_every_control_range_lies_within_its_specs_range() -> None:
+    """A slider (or the Brake input) offers only values Params takes, whatever the run started
+    with: its ends (and so every step between them) are in SPECS[key]'s range."""
+    import math
+
+    from stickslip.app.live_controls import BRAKE, SLIDERS, UiSpan, slider_range
+    from stickslip.model.description.params import SPECS
+
+    for span in (*SLIDERS, BRAKE):
+        spec = SPECS[span.key]
+        starts = [float(spec.default), span.lo, span.hi, spec.hi, spec.lo + (1e-9 if spec.lo_open else 0.0)]
+        for value in (v for v in starts if math.isfinite(v) and _allowed(span.key, v)):
+            lo, hi = slider_range(span, value)
+            assert lo <= value <= hi, (span, value)
+            assert _allowed(span.key, lo) and _allowed(span.key, hi), (span, value, lo, hi)
+            assert lo >= spec.lo and hi <= spec.hi and not (spec.lo_open and lo == spec.lo)
+    lo, hi = slider_range(BRAKE, -0.005)
+    assert (lo, hi) == (SPECS["decel"].lo, -1e-6)  # every brake the command takes (a-bar < 0), no more
+    # an open lower end is never offered: the slider starts one step above it
+    assert slider_range(UiSpan("v_s", 0.0, 2.0, 0.01, "v_s"), 0.5) == (0.01, 2.0)
+    with pytest.raises(ValueError, match="outside"):
+        slider_range(UiSpan("v", 60.0, 70.0, 1.0, "v"), 1.0)
+
+
+def _stickslip(*args: str) -> subprocess.Popen:
+    import os
+    import sys
+    from pathlib import Path
+
+    exe = Path(sys.executable).parent / "stickslip"
+    return subprocess.Popen(
+        [str(exe), *args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env={**os.environ, "RERUN_ANALYTICS": "0"},
+    )
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        (("--rate", "inf"), "--rate=inf: must be in [0.0001, 100000]"),
+        (("--rate", "nan"), "--rate=nan"),
+        (("--rate", "0"), "--rate=0.0"),
+        (("--rate", "-1"), "--rate=-1.0"),
+        (("--rate", "1e6"), "--rate=1000000.0"),
+        (("--set", "v=60"), "v must be in [0, 50]"),
+        (("--record", "F.txt"), "--record F.txt: must end in .rrd"),
+        (("--duration", "nan"), "--duration=nan"),
+    ],
+)
+def test_cli_live_refuses_bad_values_in_one_line(args: tuple[str, ...], needle: str) -> None:
+    proc = _stickslip("live", "--port", "0", *args)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 2, err
+    assert needle in err and "Traceback" not in err and len(err.strip().splitlines()) == 1, err
+
+
+@pytest.mark.slow
+def test_cli_live_starts_with_every_value_params_allows() -> None:
+    """Values outside the sliders' usual ranges start the scene (they used to crash it)."""
+    cases = (
+        ("--set", "v=3"),
+        ("--set", "c_x=2000"),
+        ("--set", "decel=-1"),
+        ("--rate", "5000"),
+        ("--rate", "0.001"),
+        ("--set", "f_s=2", "--set", "delta=40"),
+    )
+    procs = [_stickslip("live", "--port", "0", "--duration", "4", *case) for case in cases]
+    for case, proc in zip(cases, procs, strict=True):
+        out, err = proc.communicate(timeout=120)
+        assert proc.returncode == 0, (case, err)
+        assert "Traceback" not in err, (case, err)
+        assert "stickslip live: t = " in out
+
+
+@pytest.mark.slow
+def test_cli_live_recording_failure_is_one_line_and_exit_1(tmp_path) -> None:
+    """A recording that cannot be written (a file on a full disk: /dev/full) ends the session:
+    one line on the terminal, exit 1, no traceback."""
+    full = tmp_path / "full.rrd"
+    full.symlink_to("/dev/full")
+    proc = _stickslip("live", "--port", "0", "--record", str(full), "--duration", "30")
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 1, err
+    lines = [line for line in err.splitlines() if line.startswith("stickslip live: error:")]
+    assert len(lines) == 1, err
+    assert (
+        lines[0].startswith("stickslip live: error: simulation stopped: recording") and str(full) in lines[0]
+    )
+    assert "Traceback" not in err  # the reason is the recorder's (app/recorder.py) wording
