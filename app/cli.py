@@ -103,7 +103,12 @@ def _state_names() -> tuple[str, ...]:
 Handler = Callable[[argparse.Namespace], int]
 #: Modules that add subcommands: each has register(subparsers, add_param_options) and
 #: imports nothing heavy at module level.
-COMMAND_MODULES = ("stickslip.app.commands", "stickslip.app.live_cli", "stickslip.app.sweep")
+COMMAND_MODULES = (
+    "stickslip.app.commands",
+    "stickslip.app.check_command",
+    "stickslip.app.live_cli",
+    "stickslip.app.sweep",
+)
 
 
 def build_parser() -> argparse.ArgumentParser:

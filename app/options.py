@@ -2,7 +2,8 @@
 
 `CliError` is a user error (one line, exit code 2); `add_param_options` and `params_from_args` are the
 `--config`/`--set`/`--force` options every subcommand takes. The command line (`app.cli`) and the
-subcommand modules (`app.commands`, `app.live_cli`, `app.sweep`) all import this module, never each other.
+subcommand modules (`app.commands`, `app.check_command`, `app.live_cli`, `app.sweep`) all import this
+module, never each other.
 """
 
 from __future__ import annotations

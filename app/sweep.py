@@ -16,11 +16,11 @@ import math
 import os
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 from stickslip.app.options import CliError
-from stickslip.model.description.params import ParamError
 
 if TYPE_CHECKING:
     from stickslip.model.ensemble.sweep import SweepSpec
@@ -37,7 +37,9 @@ FLAGS = {
 }
 
 
-def register(sub: argparse._SubParsersAction, add_param_options) -> None:
+def register(
+    sub: argparse._SubParsersAction, add_param_options: Callable[[argparse.ArgumentParser], None]
+) -> None:
     p = sub.add_parser(
         "sweep",
         help="bifurcation diagram (Fig. 8) and critical speed over v; a 2-D regime map with --param",
@@ -106,7 +108,7 @@ def parse_range(text: str, flag: str = "--v") -> tuple[float, ...]:
 
 
 def spec_from_args(args: argparse.Namespace) -> SweepSpec:
-    """The `SweepSpec` the options describe (ParamError or CliError, naming the flag, on bad input)."""
+    """The `SweepSpec` the options describe (CliError naming the flag, or ParamError, on bad input)."""
     from stickslip.app.options import params_from_args
     from stickslip.model.ensemble.sweep import T_RECORD, T_TRANSIENT, SweepError, SweepSpec
 
@@ -115,7 +117,7 @@ def spec_from_args(args: argparse.Namespace) -> SweepSpec:
     if args.param:
         key, sep, rng = args.param.partition("=")
         if not sep or not key.strip():
-            raise ParamError(f"--param {args.param!r} is malformed: use KEY=START:STOP:N")
+            raise CliError(f"--param {args.param!r} is malformed: use KEY=START:STOP:N")
         key = key.strip()
         values = parse_range(rng, f"--param {key}")
     try:

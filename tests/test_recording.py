@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
 from stickslip.app import rrd
 from stickslip.app.recorder import ENTITIES, SCENE_DISC, SCENE_PADS, RerunLogger
 from stickslip.model.description.params import Params
@@ -320,12 +321,12 @@ def test_live_session_records_like_a_run(tmp_path: Path) -> None:
 
 FILL_UP = """
 import sys
-import stickslip.app.recorder as recorder
+import stickslip.app.rrd_writer as writer
 from stickslip.app.recorder import RecordingWriteError, RerunLogger
 from stickslip.model.description.params import Params
 from stickslip.model.integration.simulate import simulate
 
-recorder.RESERVE_BYTES = -(10**15)  # no space check: Rerun's own file writer meets the full disk
+writer.RESERVE_BYTES = -(10**15)  # no space check: Rerun's own file writer meets the full disk
 logger = RerunLogger(sys.argv[1])
 try:
     simulate(Params({"v": 1.0}), t_end=2000.0, keep_trace=False, observers=(logger,))

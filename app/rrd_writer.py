@@ -1,0 +1,314 @@
+"""The batching file writer under the Rerun logger: coalescing, a writer thread, and write failures.
+
+`BatchWriter` owns the recording's file sink and when data is written, not what: it coalesces the
+chunks the simulation hands over (a few rows every ~10 ms from `stickslip live`, thousands at a time
+from `stickslip run`) into batches of `FLUSH_ROWS` rows or `FLUSH_S` wall seconds, whichever comes
+first, and passes each batch to a ``draw`` callback that sends the columns (the logger's drawing).
+With a thread, the Rerun calls run beside the simulation, fed by a bounded queue. Rerun keeps a few
+hundred bytes per chunk in memory until the footer is written, so the batch count is what bounds the
+memory of a long live session. Write failures (disk full, a file system gone read-only, a writer
+that stopped) become `RecordingWriteError`, one line naming the file and the reason, kept until the
+caller looks (`error`, `add`, `close`); the part already written stays readable.
+"""
+
+from __future__ import annotations
+
+import os
+import queue
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+# Rerun's file writer logs a write failure as several lines of its own; the writer reports it in
+# one line (RecordingWriteError). Read by rerun_bindings when first imported; a user's RUST_LOG wins.
+os.environ.setdefault("RUST_LOG", "warn,re_log_encoding::rrd=off,re_sdk::recording_stream=off")
+
+import numpy as np
+import rerun as rr
+
+from stickslip.model.integration.rk4 import CH
+
+#: Coalescing: write a batch once it holds this many scalar rows (82 time units at the
+#: default sample rate) or once its first row has waited this many wall seconds.
+FLUSH_ROWS = 4096
+FLUSH_S = 2.0
+#: With less free space than this, each batch waits for Rerun's writer (a full disk is then seen at
+#: once); with more, the writer runs on beside the next batch (waiting cost ~0.5x in `run` time).
+FLUSH_CHECK_BYTES = 2e9
+#: Free space kept for the end-of-run record and the footer; below it the run stops cleanly.
+RESERVE_BYTES = 512 * 1024
+#: A write failure with less than this free is reported as a full disk.
+FULL_BYTES = 1 << 20
+#: How long a flush may wait for the file writer before the recording counts as failed
+#: (polled every FLUSH_POLL_S; a full disk fails at the first poll).
+FLUSH_TIMEOUT_S = 60.0
+FLUSH_POLL_S = 2.0
+#: Batches the writer thread may be behind before the simulation waits (memory stays bounded).
+QUEUE_BATCHES = 4
+
+
+class RecordingWriteError(RuntimeError):
+    """The recording could not be written on (disk full, read-only, ...): one line, path and reason."""
+
+
+@dataclass
+class Batch:
+    """Coalesced rows (and, for the FD model, W at the nodes per row)."""
+
+    rows: np.ndarray
+    w_field: np.ndarray | None = None
+
+
+def free_bytes(path: Path) -> int | None:
+    """Bytes free for unprivileged writers on the file system holding ``path`` (None if unknown)."""
+    try:
+        st = os.statvfs(path.parent if not path.exists() else path)
+    except OSError:
+        return None
+    return st.f_bavail * st.f_frsize
+
+
+class BatchWriter:
+    """Coalesce chunks into batches and write each through ``draw`` into the recording at ``path``.
+
+    ``estimate(batch)`` is an upper estimate of a batch's bytes on disk, used until the batches
+    written so far give a measured size per row (for the free-space check before each batch).
+    """
+
+    def __init__(
+        self,
+        path: Path,
+        draw: Callable[[Batch], None],
+        estimate: Callable[[Batch], float],
+        *,
+        threaded: bool = True,
+        flush_rows: int = FLUSH_ROWS,
+        flush_s: float = FLUSH_S,
+    ) -> None:
+        if flush_rows < 1 or not flush_s > 0:
+            raise ValueError("flush_rows must be >= 1 and flush_s > 0")
+        self.path = path
+        self.draw = draw
+        self.estimate = estimate
+        self.threaded = threaded
+        self.flush_rows = int(flush_rows)
+        self.flush_s = float(flush_s)
+        self.rec: rr.RecordingStream | None = None
+        self.batches = 0  # batches written (each is one Rerun chunk per entity)
+        self.t_written = 0.0  # time of the last row written
+        self._queue: queue.Queue[Batch | None] = queue.Queue(maxsize=QUEUE_BATCHES)
+        self._worker: threading.Thread | None = None
+        self._error: BaseException | None = None
+        self._failed = False  # the file writer itself failed: never wait on it again
+        self._lock = threading.Lock()  # guards the pending rows (simulation thread vs worker)
+        self._pending: list[Any] = []
+        self._pending_rows = 0
+        self._pending_since = 0.0
+        self._bytes_per_row = 0.0
+        self._rows_total = 0
+        self._size0: int | None = None
+
+    @property
+    def error(self) -> BaseException | None:
+        """The write failure that stopped the recording (None while all is well)."""
+        return self._error
+
+    def open(self, rec: rr.RecordingStream, blueprint: Any, footer: bool) -> None:
+        """Send ``rec`` to the file (with its default blueprint); RecordingWriteError if it cannot."""
+        self.rec = rec
+        try:
+            rec.save(self.path, default_blueprint=blueprint, write_footer=footer)
+        except RuntimeError:
+            raise RecordingWriteError(f"recording {self.path}: {self.reason()}") from None
+
+    def write_now(self, batch: Batch) -> None:
+        """Write one batch at once, on this thread; raise the failure if there is one."""
+        self._write_batch(batch)
+        if self._error is not None:
+            raise self._error
+
+    def start_thread(self) -> None:
+        """From now on batches are written by a worker thread (when ``threaded``)."""
+        if self.threaded:
+            self._worker = threading.Thread(target=self._drain, name="rerun-logger", daemon=True)
+            self._worker.start()
+
+    def add(self, chunk: Any) -> None:
+        """Take a chunk (``rows``, and ``w_field`` for the FD model); write once enough has gathered.
+
+        Raises `RecordingWriteError` (the run should stop) once writing has failed.
+        """
+        if self._error is not None:
+            raise self._error
+        if self.rec is None or len(chunk.rows) == 0:
+            return
+        with self._lock:
+            if not self._pending:
+                self._pending_since = time.monotonic()
+            self._pending.append(chunk)
+            self._pending_rows += len(chunk.rows)
+            due = (
+                self._pending_rows >= self.flush_rows
+                or time.monotonic() - self._pending_since >= self.flush_s
+            )
+            batch = self._take_pending() if due else None
+            if batch is not None and self._worker is not None:
+                # enqueued under the lock, so batches reach the worker in time order; put() blocks
+                # while the worker is QUEUE_BATCHES behind (memory stays bounded), and the worker's
+                # get() needs no lock
+                self._queue.put(batch)
+                return
+        if batch is not None:
+            self.write_now(batch)
+
+    def _take_pending(self) -> Batch | None:
+        """The pending rows as one batch (call with the lock held)."""
+        if not self._pending:
+            return None
+        parts, self._pending, self._pending_rows = self._pending, [], 0
+        rows = np.concatenate([c.rows for c in parts])
+        fields = [getattr(c, "w_field", None) for c in parts]
+        w_field = None
+        if all(f is not None and len(f) == len(c.rows) for f, c in zip(fields, parts, strict=True)):
+            w_field = np.concatenate(fields)  # type: ignore[arg-type]
+        return Batch(rows, w_field)
+
+    def _drain(self) -> None:
+        """The worker: write batches as they come; flush rows that waited too long (a paused session)."""
+        while True:
+            try:
+                batch = self._queue.get(timeout=self.flush_s / 2)
+            except queue.Empty:
+                with self._lock:  # rows that waited too long, if no earlier batch is still queued
+                    stale = time.monotonic() - self._pending_since >= self.flush_s
+                    batch = self._take_pending() if stale and self._queue.empty() else None
+                if batch is None:
+                    continue
+            if batch is None:
+                return
+            self._write_batch(batch)
+
+    def _write_batch(self, batch: Batch) -> None:
+        """Write one batch and wait for the file writer; on failure keep the error and stop writing."""
+        if self._error is not None or self.rec is None:
+            return
+        try:
+            need = self._batch_bytes(batch) * 1.2 + RESERVE_BYTES
+            free = free_bytes(self.path)
+            if free is not None and free < need:
+                raise RecordingWriteError(
+                    f"recording {self.path}: no space left on the device ({free / 1e6:.1f} MB free, "
+                    f"about {need / 1e6:.1f} MB needed); stopped at t = {self.t_written:.6g}"
+                )
+            self.draw(batch)
+            if free is None or free < FLUSH_CHECK_BYTES:  # a disk that may fill: confirm each batch
+                self._flush()
+        except RecordingWriteError as exc:
+            self._error = exc
+            return
+        except RuntimeError:  # the file writer failed (the Rust side says only that it stopped)
+            self._writer_failed()
+            self._error = RecordingWriteError(
+                f"recording {self.path}: {self.reason()}; stopped at t = {self.t_written:.6g}"
+            )
+            return
+        except BaseException as exc:  # re-raised by add() and close()
+            self._error = exc
+            return
+        self.batches += 1
+        self.t_written = float(batch.rows[-1, CH["t"]])
+        try:  # bytes per row of the data batches (the first holds the static data too), for the space check
+            size = self.path.stat().st_size
+        except OSError:
+            return
+        if self._size0 is None:
+            self._size0 = size
+        else:
+            self._rows_total += len(batch.rows)
+            self._bytes_per_row = (size - self._size0) / self._rows_total
+
+    def _writer_failed(self) -> None:
+        """Rerun's file writer failed: never wait on it again.
+
+        Disconnecting a failed writer (or Rerun's own flush at interpreter exit) was seen to block
+        for good after a "flush timed out": the recording is left open, and Rerun's exit hook is
+        removed (every recording this app makes is flushed and closed explicitly by `close`).
+        """
+        self._failed = True
+        rr.unregister_shutdown()
+
+    def _flush(self) -> None:
+        """Wait until Rerun's file writer has written everything; raise RuntimeError if it failed.
+
+        A slow disk may take long: the wait goes on (up to FLUSH_TIMEOUT_S) while there is space;
+        a writer that stopped, or a wait with the disk full, fails at once.
+        """
+        waited = 0.0
+        while True:
+            try:
+                self.rec.flush(timeout_sec=FLUSH_POLL_S)  # type: ignore[union-attr]
+                return
+            except RuntimeError as exc:
+                waited += FLUSH_POLL_S
+                free = free_bytes(self.path)
+                full = free is not None and free < FULL_BYTES
+                if "timed out" not in str(exc) or full or waited >= FLUSH_TIMEOUT_S:
+                    raise
+
+    def _batch_bytes(self, batch: Batch) -> float:
+        """Bytes a batch will take on disk: measured on the batches so far, else the upper estimate."""
+        if self._bytes_per_row > 0:
+            return self._bytes_per_row * len(batch.rows)
+        return self.estimate(batch)
+
+    def reason(self) -> str:
+        """Why writing to the file fails, as far as the file system tells."""
+        from stickslip.app.paths import os_reason
+
+        free = free_bytes(self.path)
+        if free is not None and free < FULL_BYTES:
+            return "no space left on the device"
+        try:
+            with open(self.path, "ab"):
+                pass
+        except OSError as exc:
+            return os_reason(exc)
+        return "the file writer stopped (see Rerun's message above)"
+
+    def close(self, result: dict[str, object]) -> None:
+        """Write what is pending, then ``result`` as the end-of-run record, and close the file.
+
+        ``result`` holds status, message and t_end (and more); after a write failure the status
+        becomes cut-off (when there is room to say so) and `RecordingWriteError` is raised.
+        """
+        if self.rec is None:
+            return
+        if self._worker is not None:
+            self._queue.put(None)
+            self._worker.join()
+            self._worker = None
+        with self._lock:
+            batch = self._take_pending()
+        if batch is not None:
+            self._write_batch(batch)
+        error = self._error
+        if isinstance(error, RecordingWriteError):
+            result = {**result, "status": "cut-off", "message": str(error), "t_end": self.t_written}
+        rec, self.rec = self.rec, None
+        if not self._failed:
+            try:
+                rec.send_property("result", rr.AnyValues(**result, complete=error is None))
+                rec.flush(timeout_sec=FLUSH_TIMEOUT_S)
+                rec.disconnect()
+            except RuntimeError:
+                self._writer_failed()
+                if error is None:
+                    error = RecordingWriteError(f"recording {self.path}: {self.reason()}")
+        if error is not None:
+            raise error
+
+
+__all__ = ["FLUSH_ROWS", "FLUSH_S", "Batch", "BatchWriter", "RecordingWriteError", "free_bytes"]
