@@ -26,7 +26,9 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from stickslip.model.description.params import Params  # noqa: E402
-from stickslip.model.systems.fd import RK4_LIMIT, FDSimulator, omega_max, rhs_array  # noqa: E402
+from stickslip.model.integration.simulate import Simulator  # noqa: E402
+from stickslip.model.systems.fd import RK4_LIMIT, omega_max, rhs_array, variant  # noqa: E402
+from stickslip.model.systems.system import build  # noqa: E402
 
 
 def params_at(p: int, **kw: float | str) -> Params:
@@ -39,7 +41,7 @@ def params_at(p: int, **kw: float | str) -> Params:
 
 
 def rk4_rate(prm: Params, n_steps: int, repeats: int) -> float:
-    sim = FDSimulator(prm, sample_every=1000)
+    sim = Simulator(build(variant(prm)), sample_every=1000)
     sim.advance(1000)
     best = np.inf
     for _ in range(repeats):
@@ -51,9 +53,9 @@ def rk4_rate(prm: Params, n_steps: int, repeats: int) -> float:
 
 def rk4_wall(prm: Params, t_end: float, repeats: int) -> tuple[float, np.ndarray]:
     best, final = np.inf, None
-    FDSimulator(prm).advance(10)
+    Simulator(build(variant(prm))).advance(10)
     for _ in range(repeats):
-        sim = FDSimulator(prm, sample_every=10**9)
+        sim = Simulator(build(variant(prm)), sample_every=10**9)
         t0 = time.perf_counter()
         sim.advance(round(t_end / prm.dt))
         best = min(best, time.perf_counter() - t0)
@@ -64,7 +66,7 @@ def rk4_wall(prm: Params, t_end: float, repeats: int) -> tuple[float, np.ndarray
 def ivp_wall(prm: Params, t_end: float, method: str, rtol: float) -> tuple[float, np.ndarray, int]:
     from scipy.integrate import solve_ivp
 
-    sim = FDSimulator(prm)
+    sim = Simulator(build(variant(prm)))
     par = sim.par
     rhs_array(0.0, sim.state, par)
     t0 = time.perf_counter()

@@ -31,8 +31,9 @@ COMPILE_SNIPPET = """
 import time
 t0 = time.perf_counter()
 from stickslip.model.description.params import Params
+from stickslip.model.systems.system import build
 from stickslip.model.integration.simulate import Simulator
-sim = Simulator(Params())
+sim = Simulator(build(Params()))
 sim.advance(10)
 print(time.perf_counter() - t0)
 """
@@ -50,8 +51,9 @@ def compile_times() -> tuple[float, float]:
 def rk4_rate(values: dict, n_steps: int, repeats: int) -> float:
     from stickslip.model.description.params import Params
     from stickslip.model.integration.simulate import Simulator
+    from stickslip.model.systems.system import build
 
-    sim = Simulator(Params(values), sample_every=100)
+    sim = Simulator(build(Params(values)), sample_every=100)
     sim.advance(1000)
     best = np.inf
     for _ in range(repeats):
@@ -72,12 +74,13 @@ def on_the_attractor(values: dict) -> np.ndarray:
 def rk4_wall(values: dict, t_end: float, state: np.ndarray) -> float:
     from stickslip.model.description.params import Params
     from stickslip.model.integration.simulate import Simulator
+    from stickslip.model.systems.system import build
 
     p = Params(values)
-    Simulator(p).advance(10)
+    Simulator(build(p)).advance(10)
     best = np.inf
     for _ in range(3):
-        sim = Simulator(p, state=state, sample_every=100)
+        sim = Simulator(build(p), state=state, sample_every=100)
         t0 = time.perf_counter()
         sim.advance(round(t_end / p.dt))
         best = min(best, time.perf_counter() - t0)
@@ -88,6 +91,7 @@ def scipy_wall(
     values: dict, t_end: float, state: np.ndarray, method: str, budget_s: float
 ) -> tuple[float, str]:
     from scipy.integrate import solve_ivp
+
     from stickslip.model.description.params import Params
     from stickslip.model.systems.reduced import N_AUX, N_STATE, pack, rhs
 

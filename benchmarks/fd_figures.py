@@ -24,10 +24,11 @@ sys.path.insert(0, str(ROOT))
 from stickslip.model.analysis import modal  # noqa: E402
 from stickslip.model.analysis.regime import spectrum, summarize  # noqa: E402
 from stickslip.model.description.params import Params  # noqa: E402
-from stickslip.model.integration.rk4 import CH  # noqa: E402
-from stickslip.model.integration.simulate import simulate  # noqa: E402
+from stickslip.model.integration.simulate import Simulator, simulate  # noqa: E402
 from stickslip.model.systems import reduced  # noqa: E402
-from stickslip.model.systems.fd import B_FRIC, W0, FDSimulator, fd_pack, fd_rhs, from_reduced, trial_shape  # noqa: E402
+from stickslip.model.systems.fd import B_FRIC, W0, fd_pack, from_reduced, rhs_array, trial_shape, variant  # noqa: E402
+from stickslip.model.systems.layout import CH  # noqa: E402
+from stickslip.model.systems.system import build  # noqa: E402
 
 OUT = ROOT / "docs" / "figures"
 K0, P0 = Params().k, 50
@@ -47,22 +48,18 @@ def fd_run(
 ):
     """Rows (every 10 steps) and W, W' fields (every 100 steps) of an FD run."""
     f0 = prm.groups.eta5 * prm.k_en * prm.k_y * prm.delta / (prm.k_y + prm.k_en)
-    sim = FDSimulator(
-        prm,
-        sample_every=10,
-        frame=frame,
-        coupled=not load_alone,
-        load=f0 if load_alone else 0.0,
-        contact=contact,
+    system = build(
+        variant(prm, frame, contact=contact), coupled=not load_alone, load=f0 if load_alone else 0.0
     )
+    sim = Simulator(system, sample_every=10)
     if not friction_term:
         sim.par[B_FRIC] = 0.0
     rows, w, wd = [], [], []
     for _ in range(round(t_end / prm.dt) // 100_000):
         ch = sim.advance(100_000)
         rows.append(ch.rows)
-        w.append(ch.w_field[9::10])
-        wd.append(ch.wd_field[9::10])
+        w.append(ch.fields["w"][9::10])
+        wd.append(ch.fields["wd"][9::10])
     rows = np.concatenate(rows)
     return rows, rows[9::10, 0], np.concatenate(w), np.concatenate(wd), sim
 
@@ -81,7 +78,7 @@ def projection_errors(ps: tuple[int, ...]) -> list[float]:
         x = np.arange(p) * prm.l / p
         s = from_reduced(s14, x, prm.l)
         ds = np.zeros_like(s)
-        fd_rhs(0.337, s, fd_pack(prm), ds)
+        ds[:] = rhs_array(0.337, s, fd_pack(prm))
         mdd = (2.0 / p) * trial_shape(x, prm.l) @ ds[W0 + p :]
         errs.append(abs(mdd - ds14[13]) / abs(ds14[13]))
     return errs
@@ -241,13 +238,13 @@ CASES = (("point", "paper"), ("point", "material"), ("distributed", "paper"), ("
 def coupled_growth(p: int, v: float, frame: str, contact: str, t_end: float = 150.0):
     """Beam-energy growth rate over [100, 150] of the coupled FD run, its dominant mode and n = 1 share."""
     prm = refined(p, v=v)
-    sim = FDSimulator(prm, sample_every=1000, frame=frame, contact=contact)
+    sim = Simulator(build(variant(prm, frame, contact=contact)), sample_every=1000)
     chunks = [sim.advance(100_000) for _ in range(round(t_end / prm.dt) // 100_000)]
     t = np.concatenate([c["t"] for c in chunks])
     k = t >= 100.0
-    w = np.concatenate([c.w_field for c in chunks])[k]
-    wd = np.concatenate([c.wd_field for c in chunks])[k]
-    return modal.modal_report(t[k], w, wd, sim.x_nodes, prm)
+    w = np.concatenate([c.fields["w"] for c in chunks])[k]
+    wd = np.concatenate([c.fields["wd"] for c in chunks])[k]
+    return modal.modal_report(t[k], w, wd, sim.system.x_nodes, prm)
 
 
 def frozen_top(p: int, v: float, contact: str) -> tuple[float, int]:
@@ -377,7 +374,7 @@ def distributed_numbers() -> None:
         for a, b in ((50.0, 100.0), (100.0, 150.0)):
             s = pads(rows[(rows[:, 0] >= a) & (rows[:, 0] <= b)], a)
             k = (t >= a) & (t <= b)
-            rep = modal.modal_report(t[k], w[k], wd[k], sim.x_nodes, sim.params)
+            rep = modal.modal_report(t[k], w[k], wd[k], sim.system.x_nodes, sim.params)
             print(
                 f"v={v:g} [{a:g}, {b:g}]: {s.regime} f={s.dominant_hz:.4f} amp={s.amplitude:.4g} "
                 f"stick={s.stick_fraction:.4f} (reduced [50, 100]: {s_red.regime} f={s_red.dominant_hz:.4f} "
@@ -388,7 +385,7 @@ def distributed_numbers() -> None:
     _, t, w, wd, sim = fd_run(Params({"v": 2.0}), 150.0, frame="material", contact="distributed")
     for a, b in ((50.0, 100.0), (100.0, 150.0)):
         k = (t >= a) & (t <= b)
-        rep = modal.modal_report(t[k], w[k], wd[k], sim.x_nodes, sim.params)
+        rep = modal.modal_report(t[k], w[k], wd[k], sim.system.x_nodes, sim.params)
         print(
             f"coupled, distributed, v=2, material [{a:g}, {b:g}]: share(n=1) {rep.first_mode_share:.3f}, "
             f"dominant n={rep.dominant_mode}, energy rate {rep.energy_growth_rate:+.4f}"
@@ -399,7 +396,7 @@ def distributed_numbers() -> None:
                 Params({"v": v}), 60.0, frame=frame, load_alone=True, contact="distributed"
             )
             k = t >= 30.0
-            rep = modal.modal_report(t[k], w[k], wd[k], sim.x_nodes, sim.params)
+            rep = modal.modal_report(t[k], w[k], wd[k], sim.system.x_nodes, sim.params)
             print(
                 f"load alone, distributed, v={v:g}, {frame}: share(n=1) {rep.first_mode_share:.3f}, "
                 f"dominant n={rep.dominant_mode}, energy rate {rep.energy_growth_rate:+.4f}"
@@ -412,13 +409,13 @@ def undamped_paper_frame() -> None:
     for c in (0.0, 200.0):
         for p in (*GROWTH_PS[1:], 800):
             prm = refined(p, v=2.0, c=c, dt=5e-5 if p > 400 else 1e-4)
-            sim = FDSimulator(prm, sample_every=1000)
+            sim = Simulator(build(variant(prm)), sample_every=1000)
             chunks = [sim.advance(100_000) for _ in range(round(150.0 / prm.dt) // 100_000)]
             t = np.concatenate([ch["t"] for ch in chunks])
             k = t >= 100.0
-            w = np.concatenate([ch.w_field for ch in chunks])[k]
-            wd = np.concatenate([ch.wd_field for ch in chunks])[k]
-            rep = modal.modal_report(t[k], w, wd, sim.x_nodes, prm)
+            w = np.concatenate([ch.fields["w"] for ch in chunks])[k]
+            wd = np.concatenate([ch.fields["wd"] for ch in chunks])[k]
+            rep = modal.modal_report(t[k], w, wd, sim.system.x_nodes, prm)
             print(f"c={c:g} p={p}: {rep.energy_growth_rate:+.4f} (n{rep.dominant_mode})")
 
 
@@ -475,18 +472,20 @@ def main() -> None:
             _, t, w, wd, sim = fd_run(Params({"v": v}), 60.0, frame=frame, load_alone=True)
             k = t >= 30.0
             cases[f"load alone, v={v:g}, {frame}"] = modal.modal_report(
-                t[k], w[k], wd[k], sim.x_nodes, sim.params
+                t[k], w[k], wd[k], sim.system.x_nodes, sim.params
             )
     for v, (t, w, wd, sim) in ((1.0, (t1, w1, wd1, sim1)), (2.0, (t2, w2, wd2, sim2))):
         for a, b in ((50.0, 100.0), (100.0, 150.0)):
             k = (t >= a) & (t <= b)
             cases[f"coupled, v={v:g}, paper, t in [{a:g},{b:g}]"] = modal.modal_report(
-                t[k], w[k], wd[k], sim.x_nodes, sim.params
+                t[k], w[k], wd[k], sim.system.x_nodes, sim.params
             )
     for v in (1.0, 2.0):
         _, t, w, wd, sim = fd_run(Params({"v": v}), 150.0, frame="material")
         k = t >= 75.0
-        cases[f"coupled, v={v:g}, material"] = modal.modal_report(t[k], w[k], wd[k], sim.x_nodes, sim.params)
+        cases[f"coupled, v={v:g}, material"] = modal.modal_report(
+            t[k], w[k], wd[k], sim.system.x_nodes, sim.params
+        )
     for label, rep in cases.items():
         top = np.argsort(rep.shares)[::-1][:3]
         print(
@@ -524,7 +523,7 @@ def main() -> None:
                         f"n={cm.mode[i]}); top pad mode {pad[j].real:+.4f} {abs(pad[j].imag):.3f}i"
                     )
     sel = t2 >= t2[-1] - 3.0
-    fig_flutter(runs, (t2[sel], w2[sel], sim2.x_nodes))
+    fig_flutter(runs, (t2[sel], w2[sel], sim2.system.x_nodes))
     distributed_numbers()
     undamped_paper_frame()
     fig_growth_vs_p()

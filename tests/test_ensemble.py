@@ -5,11 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from numba import njit
+
 from stickslip.model.analysis.regime import STEADY_AMPLITUDE, STICK_FRACTION_MIN, summarize
 from stickslip.model.description.params import Params
 from stickslip.model.ensemble import lanes as E
-from stickslip.model.integration.simulate import initial_state, simulate
-from stickslip.model.systems.reduced import pack
+from stickslip.model.integration.simulate import simulate
+from stickslip.model.systems.reduced import initial_state, pack
 
 
 @njit

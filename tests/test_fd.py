@@ -11,30 +11,44 @@ import math
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
+
 from stickslip.model.analysis import modal
 from stickslip.model.analysis.regime import summarize
 from stickslip.model.description.params import ParamError, Params
-from stickslip.model.integration.simulate import make_simulator, simulate
+from stickslip.model.integration.simulate import Simulator, simulate
 from stickslip.model.systems import reduced
 from stickslip.model.systems.fd import (
+    B_CONTACT,
     B_FRIC,
     B_HALF,
     B_NWIN,
     W0,
-    FDChunk,
-    FDSimulator,
     check_step,
     fd_pack,
-    fd_rhs,
     from_reduced,
-    load_weights,
     rhs_array,
     trial_shape,
-    window_start,
-    window_weight,
+    variant,
 )
-
+from stickslip.model.systems.fd_grid import load_weights, window_start, window_weight
+from stickslip.model.systems.layout import CH
+from stickslip.model.systems.system import build
 from tests.conftest import cached_run
+
+
+def fd_sim(
+    prm: Params,
+    sample_every: int = 100,
+    state: np.ndarray | None = None,
+    frame: str | None = None,
+    stencil: str | None = None,
+    contact: str | None = None,
+    coupled: bool = True,
+    load: float = 0.0,
+) -> Simulator:
+    """A Simulator of the FD System of ``prm`` with the variant of Eq. (5) given (None: prm's)."""
+    system = build(variant(prm, frame, stencil, contact), coupled=coupled, load=load)
+    return Simulator(system, state=state, sample_every=sample_every)
 
 P0 = 50  # the paper's grid
 K0 = Params().k
@@ -118,14 +132,14 @@ def test_distributed_contact_tends_to_the_point_split(sigma: float) -> None:
 
 
 def test_fd_contact_is_a_params_key_through_the_one_entry_point() -> None:
-    sim = make_simulator(Params({"model": "fd", "fd_contact": "distributed"}))
-    assert sim.contact == "distributed"
-    assert make_simulator(Params({"model": "fd"})).contact == "point"  # the default: Sec. 2.1's split
+    sim = Simulator(build(Params({"model": "fd", "fd_contact": "distributed"})))
+    assert sim.system.par[B_CONTACT] == 1.0
+    assert build(Params({"model": "fd"})).par[B_CONTACT] == 0.0  # the default: Sec. 2.1's split
     with pytest.raises(ParamError, match="fd_contact"):
         Params({"fd_contact": "line"})
     # same pads and a flat disc: the distributed contact changes nothing but where the load goes
     prm = Params({"v": 1.0})
-    flat = FDSimulator(prm).state
+    flat = fd_sim(prm).state
     flat[W0 : W0 + prm.p] = -0.01
     d_pt = rhs_array(0.3, flat, fd_pack(prm))
     d_ds = rhs_array(0.3, flat, fd_pack(prm, contact="distributed"))
@@ -144,7 +158,7 @@ def projected_rhs(p: int) -> tuple[float, float, np.ndarray, np.ndarray]:
     x = np.arange(p) * prm.l / p
     s = from_reduced(s14, x, prm.l)
     ds = np.zeros_like(s)
-    fd_rhs(t, s, fd_pack(prm), ds)
+    ds = rhs_array(t, s, fd_pack(prm))
     mdd = (2.0 / prm.l) * (prm.l / p) * trial_shape(x, prm.l) @ ds[W0 + p :]
     return ds14[13], mdd, ds14[[7, 8, 9, 10, 11, 12]], ds[6:12]
 
@@ -254,8 +268,8 @@ def smooth(**kw: float | str) -> Params:
     return Params({"friction": "tanh", "eps": 0.05, "v": 1.0, **kw})
 
 
-def run_fd(prm: Params, t_end: float, **kw: object) -> FDSimulator:
-    sim = FDSimulator(prm, sample_every=10**9, **kw)
+def run_fd(prm: Params, t_end: float, **kw: object) -> Simulator:
+    sim = fd_sim(prm, sample_every=10**9, **kw)  # type: ignore[arg-type]
     sim.advance(round(t_end / prm.dt))
     return sim
 
@@ -275,7 +289,7 @@ def test_rk4_agrees_with_solve_ivp() -> None:
     ref = solve_ivp(
         lambda t, y: rhs_array(t, y, sim.par),
         (0.0, 0.5),
-        FDSimulator(prm).state,
+        fd_sim(prm).state,
         method="DOP853",
         rtol=1e-11,
         atol=1e-12,
@@ -300,31 +314,31 @@ def test_simulate_takes_the_fd_model_through_the_same_entry_point() -> None:
 
 def test_fd_chunk_rows_and_whole_field_agree() -> None:
     prm = Params({"v": 1.0})
-    sim = FDSimulator(prm, sample_every=100)
+    sim = fd_sim(prm, sample_every=100)
     sim.advance(2000)
     ch = sim.advance(3000)
-    assert isinstance(ch, FDChunk)
-    assert ch.w_field.shape == ch.wd_field.shape == (30, prm.p)
+    assert set(ch.fields) == set(sim.system.fields) == {"w", "wd"}
+    assert ch.fields["w"].shape == ch.fields["wd"].shape == (30, prm.p)
     assert np.allclose(
-        ch["M"], modal.trial_projection(ch.w_field, sim.x_nodes, prm.l), rtol=1e-12, atol=1e-15
+        ch["M"], modal.trial_projection(ch.fields["w"], sim.system.x_nodes, prm.l), rtol=1e-12, atol=1e-15
     )
     e, th = np.array([load_weights(s, prm.l / prm.p, prm.p) for s in ch["sigma"]]).T
     e = e.astype(int)
-    under = (1 - th) * ch.w_field[np.arange(30), e] + th * ch.w_field[np.arange(30), (e + 1) % prm.p]
+    under = (1 - th) * ch.fields["w"][np.arange(30), e] + th * ch.fields["w"][np.arange(30), (e + 1) % prm.p]
     assert np.allclose(ch["w"], under, rtol=1e-12, atol=1e-15)
     assert np.allclose(sim.row(), ch.rows[-1], rtol=1e-12, atol=1e-15)
 
 
 def test_state_layout_and_regridding() -> None:
     prm = Params()
-    sim = FDSimulator(prm, state=state14())
+    sim = fd_sim(prm, state=state14())
     assert sim.state.shape == (12 + 2 * prm.p,)
-    assert sim.row()[7] == pytest.approx(0.5)  # M of W = 0.5 phi
+    assert sim.row()[CH["M"]] == pytest.approx(0.5)  # M of W = 0.5 phi
     sim.set_params(refined(80))
-    assert sim.state.shape == (12 + 160,) and sim.x_nodes.shape == (80,)
-    assert sim.row()[7] == pytest.approx(0.5, rel=1e-12)
+    assert sim.state.shape == (12 + 160,) and sim.system.x_nodes.shape == (80,)
+    assert sim.row()[CH["M"]] == pytest.approx(0.5, rel=1e-12)
     with pytest.raises(ValueError, match="needs 112"):
-        FDSimulator(prm, state=np.zeros(20))
+        fd_sim(prm, state=np.zeros(20))
 
 
 # --- the pads against the reduced model ----------------------------------------------------
@@ -339,20 +353,20 @@ def fd_run(
 ):
     """An FD run at speed v, sampled every 10 steps (rows) and every 100 steps (field)."""
     prm = refined(p, v=v)
-    sim = FDSimulator(prm, sample_every=10, frame=frame, contact=contact)
+    sim = fd_sim(prm, sample_every=10, frame=frame, contact=contact)
     if not friction_term:
         sim.par[B_FRIC] = 0.0
     rows, fields, dfields = [], [], []
     for _ in range(round(t_end / prm.dt) // 100_000):
         ch = sim.advance(100_000)
         rows.append(ch.rows)
-        fields.append(ch.w_field[::10])
-        dfields.append(ch.wd_field[::10])
+        fields.append(ch.fields["w"][::10])
+        dfields.append(ch.fields["wd"][::10])
     return np.concatenate(rows), np.concatenate(fields), np.concatenate(dfields), sim
 
 
 def summary(rows: np.ndarray, t_start: float):
-    from stickslip.model.integration.rk4 import CH
+    from stickslip.model.systems.layout import CH
 
     return summarize(rows[:, CH["t"]], rows[:, CH["x_u"]], rows[:, CH["stick_u"]], t_start=t_start)
 
@@ -404,13 +418,13 @@ def test_at_v2_the_fd_pads_are_driven_by_the_growing_disc() -> None:
 def shares_of(v: float, frame: str, coupled: bool, t_end: float = 60.0) -> modal.ModalReport:
     prm = Params({"v": v})
     f0 = prm.groups.eta5 * prm.k_en * prm.k_y * prm.delta / (prm.k_y + prm.k_en)
-    sim = FDSimulator(prm, sample_every=100, frame=frame, coupled=coupled, load=0.0 if coupled else f0)
+    sim = fd_sim(prm, sample_every=100, frame=frame, coupled=coupled, load=0.0 if coupled else f0)
     chunks = [sim.advance(100_000) for _ in range(round(t_end / prm.dt) // 100_000)]
     t = np.concatenate([c["t"] for c in chunks])
-    w = np.concatenate([c.w_field for c in chunks])
-    wd = np.concatenate([c.wd_field for c in chunks])
+    w = np.concatenate([c.fields["w"] for c in chunks])
+    wd = np.concatenate([c.fields["wd"] for c in chunks])
     keep = t >= t_end / 2
-    return modal.modal_report(t[keep], w[keep], wd[keep], sim.x_nodes, prm)
+    return modal.modal_report(t[keep], w[keep], wd[keep], sim.system.x_nodes, prm)
 
 
 def test_moving_load_alone_at_v2_in_the_material_frame_is_first_mode() -> None:
@@ -433,7 +447,7 @@ def test_coupled_fd_disc_is_not_first_mode_dominated(v: float) -> None:
     rows, w, wd, sim = fd_run(v, t_end=100.0)
     t = rows[::10, 0]
     keep = t >= 50.0
-    rep = modal.modal_report(t[keep], w[keep], wd[keep], sim.x_nodes, sim.params)
+    rep = modal.modal_report(t[keep], w[keep], wd[keep], sim.system.x_nodes, sim.params)
     assert rep.first_mode_share < 0.05
     assert 3 <= rep.dominant_mode <= 8
     assert rep.energy_growth_rate > 0.05  # flutter, see the next test
@@ -515,7 +529,7 @@ def growth(p: int, v: float, frame: str, contact: str) -> modal.ModalReport:
     rows, w, wd, sim = fd_run(v, p=p, t_end=150.0, frame=frame, contact=contact)
     t = rows[::10, 0]
     keep = t >= 100.0
-    return modal.modal_report(t[keep], w[keep], wd[keep], sim.x_nodes, sim.params)
+    return modal.modal_report(t[keep], w[keep], wd[keep], sim.system.x_nodes, sim.params)
 
 
 @pytest.mark.slow

@@ -8,9 +8,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
+
 from stickslip.model.description.params import Params
-from stickslip.model.integration.simulate import BlowUp, Simulator, initial_state, simulate
-from stickslip.model.systems.reduced import N_AUX, N_STATE, pack, rhs
+from stickslip.model.integration.simulate import BlowUp, Simulator, simulate
+from stickslip.model.systems.reduced import N_AUX, N_STATE, initial_state, pack, rhs
+from stickslip.model.systems.system import build
 
 ROOT = Path(__file__).resolve().parents[1]
 #: A smooth case: regularised friction far from v_r = 0 (the pads slide at v = 2).
@@ -19,7 +21,7 @@ SMOOTH = {"v": 2.0, "friction": "tanh", "eps": 0.05}
 
 def final_state(dt: float, t_end: float = 1.0) -> np.ndarray:
     p = Params({**SMOOTH, "dt": dt})
-    sim = Simulator(p, sample_every=10**9)
+    sim = Simulator(build(p), sample_every=10**9)
     sim.advance(round(t_end / dt))
     return sim.state.copy()
 
@@ -69,7 +71,7 @@ def test_blowup_is_reported_with_time_and_state() -> None:
 
 
 def test_advance_raises_blowup_with_partial_chunk() -> None:
-    sim = Simulator(Params({"v": 2.0, "disc": "literal"}), sample_every=10)
+    sim = Simulator(build(Params({"v": 2.0, "disc": "literal"})), sample_every=10)
     with pytest.raises(BlowUp) as err:
         sim.advance(200_000)
     assert len(err.value.chunk.rows) > 0
@@ -78,16 +80,16 @@ def test_advance_raises_blowup_with_partial_chunk() -> None:
 
 def test_time_does_not_drift_and_chunks_compose() -> None:
     p = Params({"v": 1.0})
-    a = Simulator(p, sample_every=7)
+    a = Simulator(build(p), sample_every=7)
     rows_a = np.concatenate([a.advance(n).rows for n in (1000, 333, 2667)])
-    b = Simulator(p, sample_every=7)
+    b = Simulator(build(p), sample_every=7)
     rows_b = b.advance(4000).rows
     assert np.array_equal(rows_a, rows_b)
     assert a.t == pytest.approx(4000 * p.dt, abs=1e-15)
 
 
 def test_braking_holds_speed_at_zero() -> None:
-    sim = Simulator(Params({"v": 0.1, "decel": -0.05}), sample_every=1000)
+    sim = Simulator(build(Params({"v": 0.1, "decel": -0.05})), sample_every=1000)
     rows = sim.advance(40_000).rows  # stops at t = 2, runs to t = 4
     v = rows[:, -3]
     assert v.min() == 0.0 and np.all(np.diff(v) <= 0.0)

@@ -14,8 +14,10 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+
 from stickslip.model.description.params import Params
 from stickslip.model.systems.fd import FRAMES, beam_accel, beam_coefficients, fd_pack, trial_shape
+from stickslip.model.systems.reduced import disc_motion
 
 
 def mode_numbers(p: int) -> np.ndarray:
@@ -264,6 +266,7 @@ def coupled_equilibrium(params: Params, v: float, sigma: float = 0.0, frame: str
                         contact: str = "point") -> np.ndarray:  # fmt: skip
     """The FD model's relative equilibrium at speed v with the contact frozen at sigma."""
     from scipy import optimize
+
     from stickslip.model.systems.fd import N_PAD_STATE, rhs_array
 
     p = int(params.p)
@@ -320,7 +323,8 @@ def coupled_modes(params: Params, v: float, sigma: float = 0.0, frame: str = "pa
 # --- the friction-slope (follower) load of Eq. (5), mode by mode -----------------------
 def contact_weights(params: Params, sigma: float, contact: str = "point") -> tuple[np.ndarray, np.ndarray]:
     """(nodes, weights) of the FD contact at sigma: Fig. 3's split or the pad-length window."""
-    from stickslip.model.systems.fd import B_HALF, B_NWIN, load_weights, window_start, window_weight
+    from stickslip.model.systems.fd import B_HALF, B_NWIN
+    from stickslip.model.systems.fd_grid import load_weights, window_start, window_weight
 
     p, dx = int(params.p), params.l / int(params.p)
     if contact == "point":
@@ -336,11 +340,11 @@ def contact_weights(params: Params, sigma: float, contact: str = "point") -> tup
 def follower_coefficient(params: Params, v: float, sigma: float = 0.0, frame: str = "paper",
                          contact: str = "point") -> float:  # fmt: skip
     """f = eta5 eta6 (F1 s1 + F2 s2) of Eq. (5) at the frozen relative equilibrium (`coupled_equilibrium`)."""
-    from stickslip.model.systems.fd import B_FRIC, fd_rhs
+    from stickslip.model.systems.fd import B_FRIC, fd_stage
 
     s0 = coupled_equilibrium(params, v, sigma, frame, contact=contact)
     par = _frozen_par(params, v, sigma, frame, "consistent", True, contact)
-    aux = fd_rhs(0.0, s0, par, np.empty_like(s0))
+    aux = fd_stage(s0, par, disc_motion(0.0, par), np.empty_like(s0))[1]
     return float(par[B_FRIC] * (aux[1] * aux[4] + aux[7] * aux[10]))
 
 
@@ -349,7 +353,7 @@ def follower_matrix(params: Params, v: float, f: float, sigma: float = 0.0, fram
     """`beam_matrix` plus Eq. (5)'s follower load f W_x(sigma) delta(x - sigma) alone (no pads).
 
     The load vector is the contact weights / dx, the slope read back with the same
-    weights from the central differences, as `stickslip.model.systems.fd.fd_rhs` does.
+    weights from the central differences, as `systems.fd.fd_stage` does.
     """
     p, dx = int(params.p), params.l / int(params.p)
     a = beam_matrix(params, v, 0.0, frame)

@@ -24,12 +24,14 @@ from llvmlite import ir as llvm_ir
 from numba import get_num_threads, njit, prange, set_num_threads
 from numba.core import types
 from numba.extending import intrinsic
+
 from stickslip.model.analysis.regime import STEADY_AMPLITUDE, STICK_FRACTION_MIN
-from stickslip.model.description import friction
-from stickslip.model.description.friction import FAST, STICK, TANH
-from stickslip.model.integration.rk4 import CH, N_CH, rk4_chunk
+from stickslip.model.description.friction import FAST, STICK, TANH, make_sign_law
+from stickslip.model.integration.rk4 import make_step
+from stickslip.model.jit import kernel
 from stickslip.model.systems import reduced
-from stickslip.model.systems.reduced import EXPO, LAW, N_PAR, N_STATE
+from stickslip.model.systems.layout import CH, N_CH
+from stickslip.model.systems.reduced import EXPO, LAW, N_PAR, N_STATE, make_equations
 
 #: Lanes per parallel block; runs are padded to a multiple of it (8 doubles = one AVX-512 vector).
 BLOCK = 16
@@ -258,92 +260,53 @@ def _no_tanh(z: float) -> float:
     return math.nan
 
 
-@VEC
-def sign_value_select(v_r: float, law: int, eps: float, v_stick: float, s_req: float) -> tuple[float, bool]:
-    """`model.description.friction.sign_value` as selects (vector code computes every branch anyway):
-    inside the stick band of the stick law, s_req clamped to [-1, 1] and stuck while |s_req| <= 1;
-    elsewhere the slip sign, stuck while |v_r| < v_stick. Rebuilt per variant with its sign_slip."""
-    slip = friction.sign_slip(v_r, law, eps)
-    in_band = abs(v_r) < v_stick
-    hold = (law == STICK) & in_band
-    s = min(max(s_req, -1.0), 1.0) if hold else slip
-    stuck = (abs(s_req) <= 1.0) if hold else in_band
-    return s, stuck
-
-
-def _poly_module(tanh) -> types_mod.ModuleType:
-    """A stand-in for ``math`` inside the recompiled kernels."""
-    mod = types_mod.ModuleType("stickslip.model.ensemble.lanes.poly")
-    mod.sin, mod.cos, mod.exp, mod.tanh, mod.pi = sin_poly, cos_poly, exp_poly, tanh, math.pi
-    return mod
-
-
-POLY, POLY_FAST = _poly_module(tanh_poly), _poly_module(_no_tanh)
-
-
-def _rebuild(fn, **replace):
-    """`fn` (a lead's kernel) compiled again from its own code with some globals replaced."""
-    py = fn.py_func
-    glb = {**py.__globals__, **replace}
-    clone = types_mod.FunctionType(py.__code__, glb, py.__name__, py.__defaults__, py.__closure__)
-    clone.__qualname__ = f"vec_{py.__qualname__}"
-    return VEC(clone)
-
-
 def _generated(name: str, src: str):
     ns: dict = {}
     exec(compile(src, f"<stickslip.model.ensemble.lanes.{name}>", "exec"), ns)
     return VEC(ns[name])
 
 
-# The lead's equations with vectorisable elementary functions (same code objects).
-# In vector code both sides of every branch are computed, so there are two variants:
-# the general one, and a fast one for the sgn and stick laws with the Tustin exponent.
-def _derivs_variant(poly: types_mod.ModuleType, mu):
-    sign_slip = _rebuild(friction.sign_slip, math=poly)
-    slip_mod = types_mod.ModuleType(
-        "stickslip.model.ensemble.lanes.slip"
-    )  # a stand-in for `friction` in the twin
-    slip_mod.sign_slip = sign_slip
-    sign_value = _rebuild(sign_value_select, friction=slip_mod)
-    pad = _rebuild(reduced.pad_rhs, stribeck_mu=mu, sincos_small=sincos_tilt, sign_value=sign_value)
-    return _rebuild(reduced.derivs, pad_rhs=pad)
+# The reduced model's equations (`systems.reduced.make_equations`) on vectorisable elementary
+# functions, stepped by the one RK4 step (`integration.rk4.make_step`). In vector code both sides
+# of every branch are computed, so there are two variants: the general one, and a fast one for
+# the sgn and stick laws with the Tustin exponent.
+@VEC
+def sincos_angle(a: float) -> tuple[float, float]:
+    return sincos_poly(a)
 
 
-derivs_vec = _derivs_variant(POLY, stribeck_mu_poly)
-derivs_fast = _derivs_variant(POLY_FAST, stribeck_mu_tustin)
-kinematics_vec = _rebuild(reduced.kinematics, math=POLY)
+def _lane_step(tanh, mu):
+    sign_slip = make_sign_law(tanh)[0]
 
-_rk4_combine = _generated(
-    "rk4_combine",
-    "def rk4_combine(s, sixth, k1, k2, k3, k4):\n    return ("
-    + ", ".join(f"s[{r}] + sixth * (k1[{r}] + 2.0 * (k2[{r}] + k3[{r}]) + k4[{r}])" for r in range(N_STATE))
-    + ",)\n",
-)
+    @VEC
+    def sign_value(v_r: float, law: int, eps: float, v_stick: float, s_req: float) -> tuple[float, bool]:
+        """`friction.sign_value` as selects (vector code computes every branch anyway)."""
+        slip = sign_slip(v_r, law, eps)
+        in_band = abs(v_r) < v_stick
+        hold = (law == STICK) & in_band
+        s = min(max(s_req, -1.0), 1.0) if hold else slip
+        stuck = (abs(s_req) <= 1.0) if hold else in_band
+        return s, stuck
+
+    eq = make_equations(mu, sign_value, sincos_tilt, sincos_angle)
+    step = make_step(eq.rhs, reduced.axpy)
+    kinematics = eq.kinematics
+
+    @VEC
+    def rk4_lane(s, dt: float, par, kin0, t_half: float, t1: float):  # type: ignore[no-untyped-def]
+        """One RK4 step of one lane with the kinematics at t_half and t1; returns the new state,
+        the stick flag of pad u at s and the kinematics at t1."""
+        kin_half = kinematics(t_half, par)
+        kin1 = kinematics(t1, par)
+        new, aux = step(s, dt, par, kin0, kin_half, kin1, (0.0, 0.0, 0.0))
+        return new, aux[5], kin1
+
+    return eq, rk4_lane
 
 
-derivs_lane = derivs_fast  # rebound per variant below
-
-
-def rk4_lane(s, dt: float, par, kin0, t_half: float, t1: float):
-    """`rk4.rk4_step` of one lane (same arithmetic order) with the kinematics at t_half and t1;
-    returns the new state, the stick flag of pad u at s and the kinematics at t1."""
-    kin_half = kinematics_vec(t_half, par)
-    kin1 = kinematics_vec(t1, par)
-    half = 0.5 * dt
-    k1, aux = derivs_lane(s, par, kin0)
-    k2 = derivs_lane(reduced.axpy(s, half, k1), par, kin_half)[0]
-    k3 = derivs_lane(reduced.axpy(s, half, k2), par, kin_half)[0]
-    k4 = derivs_lane(reduced.axpy(s, dt, k3), par, kin1)[0]
-    return _rk4_combine(s, dt / 6.0, k1, k2, k3, k4), aux[5], kin1
-
-
-rk4_lane_vec = VEC(
-    types_mod.FunctionType(rk4_lane.__code__, {**globals(), "derivs_lane": derivs_vec}, "rk4_lane_vec")
-)
-rk4_lane_fast = VEC(
-    types_mod.FunctionType(rk4_lane.__code__, {**globals(), "derivs_lane": derivs_fast}, "rk4_lane_fast")
-)
+EQ_VEC, rk4_lane_vec = _lane_step(tanh_poly, stribeck_mu_poly)
+EQ_FAST, rk4_lane_fast = _lane_step(_no_tanh, stribeck_mu_tustin)
+derivs_vec, derivs_fast, kinematics_vec = EQ_VEC.derivs, EQ_FAST.derivs, EQ_VEC.kinematics
 
 
 # --- block kernels: BLOCK lanes in flat arrays, one vectorised lane loop per step -------
@@ -542,7 +505,7 @@ WIDE = build_block_kernels(BLOCK)
 _advance_wide = WIDE["advance_block"]
 
 
-@njit(cache=True, parallel=True, error_model="numpy")
+@kernel("ensemble.advance_lanes", parallel=True)
 def advance_lanes(
     state: np.ndarray,
     par: np.ndarray,
@@ -575,7 +538,7 @@ NARROW_SLICE = 2048  # steps per call of the single-run kernel in a narrow lane
 _X, _XD, _STICK = CH["x_u"], CH["xd_u"], CH["stick_u"]
 
 
-@njit(cache=True, parallel=True, error_model="numpy")
+@kernel("ensemble.advance_lanes_narrow", parallel=True)
 def advance_lanes_narrow(
     state: np.ndarray,
     par: np.ndarray,
@@ -599,10 +562,11 @@ def advance_lanes_narrow(
         s = state[:, j].copy()
         p = par[:, j].copy()
         out = np.empty((NARROW_SLICE, N_CH))
+        no_fields = np.empty((NARROW_SLICE, 0))
         done = 0
         while done < n_steps and acc[A_ALIVE, j] == 1.0:
             k = min(NARROW_SLICE, n_steps - done)
-            n_ok, rows, bad = rk4_chunk(s, t_origin, step0 + done, dt, k, 1, p, out, max_abs)
+            n_ok, rows, bad = reduced.chunk(s, t_origin, step0 + done, dt, k, 1, p, out, no_fields, max_abs)
             for r in range(rows):
                 step = step0 + done + r
                 if step < rec_step:

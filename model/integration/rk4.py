@@ -1,140 +1,159 @@
-"""Fixed-step RK4 (the paper's integrator) for the reduced model.
+"""One explicit Runge-Kutta integrator for every system: the method is data, the kernels are built.
 
-`rk4_chunk` advances many steps in one compiled call and fills a decimated
-trace; it stops before a step that would leave a state non-finite or beyond
-``max_abs`` and says which state it was. The state lives in registers (a
-tuple) inside the loop; the disc kinematics at t + dt/2 is shared by the two
-middle stages and the one at t + dt is reused by the next step.
+The paper integrates with the classical fourth-order Runge-Kutta method; `RK4` is its Butcher
+tableau. In the numbakit-ode style, a builder closes over a system's operations and returns a
+compiled function:
+
+* `make_step(rhs, axpy)`: one step of the tableau. The single-run chunk below and the
+  ensemble's vector lanes (`ensemble.lanes`) both use it.
+* `make_chunk(ops, key)`: the cached kernel that advances a state by many steps in one call,
+  writes a decimated trace row every ``every`` steps, and stops before a step that would leave
+  the state non-finite or beyond ``max_abs``, saying which entry.
+
+A system's operations (`Ops`) come in one of two flavours, and the same step serves both:
+
+* value states (the reduced model's 14 states, a tuple that stays in registers): ``rhs``
+  returns a new tuple, ``axpy`` returns ``y + h k`` as a tuple and the work arrays are unused;
+* array states (the FD disc's 12 + 2p): ``rhs`` and ``axpy`` write into the work arrays
+  they are handed (``ws``: k, accumulator, stage state) and return them, and ``accept``
+  swaps the new state with the old one's storage (no copy).
+
+The stage times come from the tableau's nodes c = (0, 1/2, 1/2, 1): the system's ``clock``
+(the disc's speed law and contact position) is evaluated at t + dt/2 once for both middle
+stages, and its value at t + dt is the next step's at t.
 """
 
 from __future__ import annotations
 
-import numpy as np
-from numba import njit
-from stickslip.model.systems.reduced import (
-    KERNEL,
-    N_AUX,
-    N_STATE,
-    STATE_NAMES,
-    as_tuple,
-    axpy,
-    derivs,
-    disc_motion,
-    kinematics,
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from stickslip.model.jit import inline, kernel
+
+
+@dataclass(frozen=True)
+class Tableau:
+    """An explicit Runge-Kutta method whose stage i uses only stage i - 1 (a_ij = 0 for j < i - 1)."""
+
+    name: str
+    c: tuple[float, ...]  # nodes
+    a: tuple[float, ...]  # sub-diagonal a_{i, i-1}, i = 2..s
+    b: tuple[float, ...]  # weights
+    order: int
+
+
+#: The classical Runge-Kutta method (the paper's integrator).
+RK4 = Tableau(
+    "classical RK4", c=(0.0, 0.5, 0.5, 1.0), a=(0.5, 0.5, 1.0), b=(1 / 6, 1 / 3, 1 / 3, 1 / 6), order=4
 )
 
-AUX_NAMES = ("P", "F", "mu", "vr", "s", "stick")
-CHANNELS: tuple[str, ...] = (
-    "t",
-    *STATE_NAMES,
-    *(f"{name}_{pad}" for name in AUX_NAMES for pad in ("u", "l")),
-    "v",
-    "sigma",
-    "w",
-)
-CH = {name: i for i, name in enumerate(CHANNELS)}
-N_CH = len(CHANNELS)
-_AUX0 = 1 + N_STATE
+
+def make_step(
+    rhs: Callable[..., Any], axpy: Callable[..., Any], tableau: Tableau = RK4
+) -> Callable[..., Any]:
+    """One step of ``tableau`` for ``rhs(y, par, kin, k_out) -> (k, aux)``.
+
+    The returned helper ``step(y, dt, par, kin0, kin_half, kin1, ws) -> (y_new, aux)`` takes the
+    system's clock at t, t + dt/2 and t + dt; ``aux`` is the first stage's (the contact values at
+    y). ``ws`` is the work tuple (k, accumulator, stage state).
+    """
+    if tableau.c != (0.0, 0.5, 0.5, 1.0) or len(tableau.b) != 4:
+        raise ValueError(f"{tableau.name}: the step is built for four stages at c = (0, 1/2, 1/2, 1)")
+    a21, a32, a43 = tableau.a
+    b1, b2, b3, b4 = tableau.b
+
+    @inline
+    def step(y, dt, par, kin0, kin_half, kin1, ws):  # type: ignore[no-untyped-def]
+        k, aux = rhs(y, par, kin0, ws[0])
+        acc = axpy(y, b1 * dt, k, ws[1])
+        k = rhs(axpy(y, a21 * dt, k, ws[2]), par, kin_half, ws[0])[0]
+        acc = axpy(acc, b2 * dt, k, ws[1])
+        k = rhs(axpy(y, a32 * dt, k, ws[2]), par, kin_half, ws[0])[0]
+        acc = axpy(acc, b3 * dt, k, ws[1])
+        k = rhs(axpy(y, a43 * dt, k, ws[2]), par, kin1, ws[0])[0]
+        return axpy(acc, b4 * dt, k, ws[1]), aux
+
+    return step
 
 
-@KERNEL
-def rk4_step(s, dt: float, par: np.ndarray, kin0, kin_half, kin1):
-    """One classical RK4 step of `derivs`, with the kinematics at t, t + dt/2, t + dt."""
-    half = 0.5 * dt
-    k1 = derivs(s, par, kin0)[0]
-    k2 = derivs(axpy(s, half, k1), par, kin_half)[0]
-    k3 = derivs(axpy(s, half, k2), par, kin_half)[0]
-    k4 = derivs(axpy(s, dt, k3), par, kin1)[0]
-    sixth = dt / 6.0
-    return (
-        s[0] + sixth * (k1[0] + 2.0 * (k2[0] + k3[0]) + k4[0]),
-        s[1] + sixth * (k1[1] + 2.0 * (k2[1] + k3[1]) + k4[1]),
-        s[2] + sixth * (k1[2] + 2.0 * (k2[2] + k3[2]) + k4[2]),
-        s[3] + sixth * (k1[3] + 2.0 * (k2[3] + k3[3]) + k4[3]),
-        s[4] + sixth * (k1[4] + 2.0 * (k2[4] + k3[4]) + k4[4]),
-        s[5] + sixth * (k1[5] + 2.0 * (k2[5] + k3[5]) + k4[5]),
-        s[6] + sixth * (k1[6] + 2.0 * (k2[6] + k3[6]) + k4[6]),
-        s[7] + sixth * (k1[7] + 2.0 * (k2[7] + k3[7]) + k4[7]),
-        s[8] + sixth * (k1[8] + 2.0 * (k2[8] + k3[8]) + k4[8]),
-        s[9] + sixth * (k1[9] + 2.0 * (k2[9] + k3[9]) + k4[9]),
-        s[10] + sixth * (k1[10] + 2.0 * (k2[10] + k3[10]) + k4[10]),
-        s[11] + sixth * (k1[11] + 2.0 * (k2[11] + k3[11]) + k4[11]),
-        s[12] + sixth * (k1[12] + 2.0 * (k2[12] + k3[12]) + k4[12]),
-        s[13] + sixth * (k1[13] + 2.0 * (k2[13] + k3[13]) + k4[13]),
-    )
+@dataclass(frozen=True)
+class Ops:
+    """What the integrator needs of a system (all numba helpers; see the module docstring).
+
+    clock(t, par) -> kin; rhs(y, par, kin, k_out) -> (k, aux); axpy(y, h, k, out) -> y + h k;
+    workspace(state) -> ws; load(state, ws) -> y; store(y, state); accept(y, y_new, ws) -> (y, ws);
+    first_bad(y, max_abs) -> index of an entry that is non-finite or beyond max_abs, or -1;
+    write_row(t, y, par, kin, row, fields_row, ws) -> None (one trace row and its field values).
+    """
+
+    clock: Callable[..., Any]
+    rhs: Callable[..., Any]
+    axpy: Callable[..., Any]
+    workspace: Callable[..., Any]
+    load: Callable[..., Any]
+    store: Callable[..., Any]
+    accept: Callable[..., Any]
+    first_bad: Callable[..., Any]
+    write_row: Callable[..., Any]
 
 
-@KERNEL
-def write_row(t: float, s, par: np.ndarray, row: np.ndarray) -> None:
-    """One trace row: t, the state, per-pad P, F, mu, v_r, s, stick, then v, sigma, W."""
-    aux = derivs(s, par, kinematics(t, par))[1]
-    row[0] = t
-    for j in range(N_STATE):
-        row[1 + j] = s[j]
-    for q in range(6):
-        for i in range(2):
-            row[_AUX0 + 2 * q + i] = aux[6 * i + q]
-    v, _, sigma = disc_motion(t, par)
-    row[_AUX0 + 12] = v
-    row[_AUX0 + 13] = sigma
-    row[_AUX0 + 14] = aux[12]
-
-
-@njit(cache=True, error_model="numpy", nogil=True)
-def rk4_chunk(
-    state: np.ndarray,
-    t_origin: float,
-    step0: int,
-    dt: float,
-    n_steps: int,
-    every: int,
-    par: np.ndarray,
-    out: np.ndarray,
-    max_abs: float,
-) -> tuple[int, int, int]:
-    """Advance ``state`` in place by up to n_steps RK4 steps.
+def make_chunk(ops: Ops, key: str, tableau: Tableau = RK4) -> Callable[..., tuple[int, int, int]]:
+    """The cached kernel ``chunk(state, t_origin, step0, dt, n_steps, every, par, out, fields, max_abs)``.
 
     ``step0`` steps of the run are already done: step n of this call runs from
-    t_origin + (step0 + n) dt, so chunking never changes the time grid. A row goes
-    to ``out`` after every ``every``-th step of the run.
-    Returns (steps done, rows written, 1 + index of the failing state or 0).
+    t_origin + (step0 + n) dt, so chunking never changes the time grid. A row goes to ``out``
+    (and the system's field values to ``fields``) after every ``every``-th step of the run.
+    ``state`` is advanced in place. Returns (steps done, rows written, 1 + index of the failing
+    state entry or 0).
     """
-    s = as_tuple(state)
-    rows = 0
-    countdown = every - step0 % every  # steps until the next row (no division in the loop)
-    kin0 = kinematics(t_origin + step0 * dt, par)
-    for n in range(n_steps):
-        t = t_origin + (step0 + n) * dt
-        kin_half = kinematics(t + 0.5 * dt, par)
-        kin1 = kinematics(t_origin + (step0 + n + 1) * dt, par)
-        new = rk4_step(s, dt, par, kin0, kin_half, kin1)
-        for j in range(N_STATE):
-            if not abs(new[j]) < max_abs:  # catches NaN too
-                for i in range(N_STATE):
-                    state[i] = s[i]
-                return n, rows, j + 1
-        s = new
-        kin0 = kin1
-        countdown -= 1
-        if countdown == 0:
-            countdown = every
-            write_row(t_origin + (step0 + n + 1) * dt, s, par, out[rows])
-            rows += 1
-    for i in range(N_STATE):
-        state[i] = s[i]
-    return n_steps, rows, 0
+    step = make_step(ops.rhs, ops.axpy, tableau)
+    clock, workspace, load, store = ops.clock, ops.workspace, ops.load, ops.store
+    accept, first_bad, write_row = ops.accept, ops.first_bad, ops.write_row
+
+    @kernel(key, nogil=True)
+    def chunk(state, t_origin, step0, dt, n_steps, every, par, out, fields, max_abs):  # type: ignore[no-untyped-def]
+        ws = workspace(state)
+        y = load(state, ws)
+        rows = 0
+        countdown = every - step0 % every  # steps until the next row (no division in the loop)
+        kin0 = clock(t_origin + step0 * dt, par)
+        for n in range(n_steps):
+            t = t_origin + (step0 + n) * dt
+            t1 = t_origin + (step0 + n + 1) * dt
+            kin_half = clock(t + 0.5 * dt, par)
+            kin1 = clock(t1, par)
+            new = step(y, dt, par, kin0, kin_half, kin1, ws)[0]
+            bad = first_bad(new, max_abs)
+            if bad >= 0:
+                store(y, state)
+                return n, rows, bad + 1
+            y, ws = accept(y, new, ws)
+            kin0 = kin1
+            countdown -= 1
+            if countdown == 0:
+                countdown = every
+                write_row(t1, y, par, kin1, out[rows], fields[rows], ws)
+                rows += 1
+        store(y, state)
+        return n_steps, rows, 0
+
+    return chunk
 
 
-@njit(cache=True, error_model="numpy")
-def _row(t: float, state: np.ndarray, par: np.ndarray, row: np.ndarray) -> None:
-    write_row(t, as_tuple(state), par, row)
+def make_row(ops: Ops, key: str) -> Callable[..., None]:
+    """The cached kernel ``row(t, state, par, out_row, fields_row)``: the trace row of one state."""
+    clock, workspace, load, write_row = ops.clock, ops.workspace, ops.load, ops.write_row
 
+    @kernel(key)
+    def row(t, state, par, out_row, fields_row):  # type: ignore[no-untyped-def]
+        ws = workspace(state)
+        write_row(t, load(state, ws), par, clock(t, par), out_row, fields_row, ws)
 
-def trace_row(t: float, state: np.ndarray, par: np.ndarray) -> np.ndarray:
-    """A single trace row (for the initial state)."""
-    row = np.empty(N_CH)
-    _row(t, state, par, row)
     return row
 
 
-__all__ = ["CH", "CHANNELS", "N_AUX", "N_CH", "rk4_chunk", "rk4_step", "trace_row"]
+__all__ = ["RK4", "Ops", "Tableau", "make_chunk", "make_row", "make_step"]
+
+# Transitional re-export for app/ modules that still import the channel map from here (issue 12).
+from stickslip.model.systems.layout import CH, CHANNELS, N_CH  # noqa: E402, F401

@@ -1,6 +1,6 @@
 """Compiling the numba kernels before the interactive part starts, and saying how long it takes.
 
-The kernels are compiled on first use and cached on disk (``cache=True``, see model/__init__.py);
+The kernels are compiled on first use and cached on disk (`model.jit`: stamped with the package's sources);
 a fresh clone or an edited model file pays the compile once. This module answers the three
 questions a front end needs to tell the user what is happening:
 
@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import importlib
 import time
-from pathlib import Path
 
 from stickslip.model.description.params import Params
 
@@ -31,13 +30,13 @@ from stickslip.model.description.params import Params
 #: 2026-12-15; redo with `measure_compile_s`). Loading a cached kernel takes well under 1 s.
 KERNELS: dict[str, tuple[tuple[str, str, float], ...]] = {
     "reduced": (
-        ("stickslip.model.integration.rk4", "rk4_chunk", 21.0),
-        ("stickslip.model.integration.rk4", "_row", 2.5),
+        ("stickslip.model.systems.reduced", "chunk", 21.0),
+        ("stickslip.model.systems.reduced", "row", 2.5),
         ("stickslip.model.systems.reduced", "rhs", 4.0),
     ),
     "fd": (
-        ("stickslip.model.systems.fd", "rk4_chunk", 4.5),
-        ("stickslip.model.systems.fd", "write_row", 5.0),
+        ("stickslip.model.systems.fd", "chunk", 4.5),
+        ("stickslip.model.systems.fd", "row", 5.0),
         ("stickslip.model.systems.reduced", "rhs", 4.0),
     ),
 }
@@ -46,31 +45,33 @@ EXPECTED_COMPILE_S: dict[str, float] = {m: sum(k[2] for k in ks) for m, ks in KE
 LOAD_S = 1.0  # about what loading a fully cached kernel set takes
 
 
-def _index_files(module: str, func: str) -> list[Path]:
-    """The numba cache index files (``*.nbi``) of one kernel, wherever numba caches it."""
+def _cached(module: str, func: str) -> bool:
+    """Whether one kernel has a cache index on disk whose stamp matches the package's sources
+    (numba ignores an index with another stamp: `model.jit`)."""
     dispatcher = getattr(importlib.import_module(module), func)
     cache = getattr(dispatcher, "_cache", None)
-    folder = Path(getattr(cache, "cache_path", "")) if cache is not None else None
-    if folder is None or not folder.is_dir():
-        return []
-    stem = module.rsplit(".", 1)[-1]
-    return sorted(folder.glob(f"{stem}.{func}-*.nbi"))
+    index = getattr(cache, "_cache_file", None)
+    if index is None:  # NUMBA_DISABLE_JIT: nothing to compile
+        return True
+    try:
+        return bool(index._load_index())
+    except OSError:
+        return False
 
 
 def kernels_cached(params: Params) -> bool:
     """True when every kernel that ``params.model`` needs has its numba cache file on disk.
 
-    A present file can still miss an entry for this CPU or signature (then numba compiles
-    anyway); the package drops the files whenever a model source changed, so a present file
-    is not stale.
+    A present index can still miss an entry for this CPU or signature (then numba compiles
+    anyway); an index written before any model source changed does not count.
     """
-    return all(_index_files(mod, func) for mod, func, _ in KERNELS[params.model])
+    return all(_cached(mod, func) for mod, func, _ in KERNELS[params.model])
 
 
 def expected_compile_s(params: Params) -> float:
     """About how long `warm_up(params)` will take now: the compile seconds of the kernels whose
     cache files are missing, or `LOAD_S` when all are there."""
-    missing = sum(s for mod, func, s in KERNELS[params.model] if not _index_files(mod, func))
+    missing = sum(s for mod, func, s in KERNELS[params.model] if not _cached(mod, func))
     return missing if missing > 0 else LOAD_S
 
 
@@ -88,10 +89,11 @@ def warm_up(params: Params) -> float:
     Runs a few RK4 steps of the model and one stability analysis; touches no global state.
     """
     from stickslip.model.analysis.stability import analyse
-    from stickslip.model.integration.simulate import make_simulator
+    from stickslip.model.integration.simulate import Simulator
+    from stickslip.model.systems.system import build
 
     t0 = time.perf_counter()
-    sim = make_simulator(params, sample_every=1)
+    sim = Simulator(build(params), sample_every=1)
     sim.row()
     sim.advance(2)
     analyse(params.with_(model="reduced"), max(params.v, 0.5))

@@ -38,26 +38,16 @@ the beam. Time: the same classical RK4 and the same step dt for pads and beam.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
 
 import numpy as np
 from numba import njit
-from stickslip.model.description.friction import FAST
+
 from stickslip.model.description.params import ParamError, Params
-from stickslip.model.integration.rk4 import CH, N_CH
-from stickslip.model.integration.simulate import MAX_ABS, BlowUp, Chunk, initial_state
-from stickslip.model.systems.reduced import (
-    DECEL,
-    KERNEL,
-    N_PAR,
-    S_REF,
-    STATE_NAMES,
-    T_REF,
-    V0,
-    disc_motion,
-    pack,
-    pad_rhs,
-)
+from stickslip.model.integration.rk4 import Ops, make_chunk, make_row
+from stickslip.model.jit import OPTIONS, inline
+from stickslip.model.systems.fd_grid import load_weights, node_accel, window_start, window_weight, wrap
+from stickslip.model.systems.layout import STATE_NAMES, write_channels
+from stickslip.model.systems.reduced import N_PAR, disc_motion, pack, pad_rhs
 
 N_PAD_STATE = 12
 W0 = N_PAD_STATE  # first beam node in the state
@@ -78,8 +68,8 @@ RK4_LIMIT = 2.6
 # fmt: on
 N_FPAR = N_PAR + 16
 
-#: Hot kernels: compiled once, cached, not inlined at numba level (LLVM decides).
-HOT = njit(cache=True, error_model="numpy", fastmath=FAST)
+#: The hot functions: compiled into the cached chunk, not inlined at numba level (LLVM decides).
+HOT = njit(**OPTIONS)
 
 
 def fd_pack(
@@ -158,77 +148,7 @@ def check_step(params: Params, frame: str = "paper", stencil: str = "consistent"
 
 
 # --- kernels -----------------------------------------------------------------
-@KERNEL
-def load_weights(sigma: float, dx: float, p: int) -> tuple[int, float]:
-    """Sec. 2.1, Fig. 3: the load at sigma (mod L) sits between nodes e and e+1 at fraction theta.
-
-    The node forces are (1 - theta, theta) times the load; case (1) C dx = v dt gives
-    theta = 0 at every step, case (2) dx = C v dt gives theta = i/C.
-    """
-    s = sigma / dx
-    f = math.floor(s)
-    theta = s - f
-    e = int(f) % p
-    if e < 0:
-        e += p
-    return e, theta
-
-
-@KERNEL
-def _hat_integral(u: float, dx: float) -> float:
-    """int_{-inf}^{u} of Fig. 3's hat max(0, 1 - |x|/dx): the share of a node in a load spread below u."""
-    if u <= -dx:
-        return 0.0
-    if u >= dx:
-        return dx
-    if u <= 0.0:
-        return 0.5 * (u + dx) * (u + dx) / dx
-    return dx - 0.5 * (dx - u) * (dx - u) / dx
-
-
-@KERNEL
-def window_start(sigma: float, dx: float, p: int, half: float) -> tuple[int, float]:
-    """First node j0 (mod p) a pad spread over [sigma - half, sigma + half] can touch, and
-    sigma's distance from that node (sigma - x_j0 in the unwrapped coordinate)."""
-    s = (sigma - half) / dx
-    f = math.floor(s)
-    j0 = int(f) % p
-    if j0 < 0:
-        j0 += p
-    return j0, (s - f) * dx + half
-
-
-@KERNEL
-def window_weight(u: float, half: float, dx: float) -> float:
-    """Weight of a node at distance u = sigma - x_j from the pad centre: the distributed contact.
-
-    A uniform load over [sigma - half, sigma + half] (the pad length b = 2 half), each
-    of its elements split onto the nodes by Fig. 3's linear rule: (1/2 half) int hat_j.
-    The weights sum to 1 and their first moment is sigma (linear interpolation is exact
-    for 1 and x); half -> 0 gives the point split (1 - theta, theta).
-    """
-    return (_hat_integral(u + half, dx) - _hat_integral(u - half, dx)) / (2.0 * half)
-
-
-@KERNEL
-def wrap(j: int, p: int) -> int:
-    """j mod p for -p <= j < 2p (Eq. 7's periodic continuity), without a division."""
-    if j < 0:
-        return j + p
-    if j >= p:
-        return j - p
-    return j
-
-
-@KERNEL
-def _node_accel(w: np.ndarray, v: np.ndarray, j: int, p: int, a0: float, a1: float, a2: float,
-                eta1: float, g1: float) -> float:  # fmt: skip
-    """W_tt at node j from its periodic neighbours (Eq. 5's linear part, Eq. 7's wrap)."""
-    jm1, jp1, jm2, jp2 = wrap(j - 1, p), wrap(j + 1, p), wrap(j - 2, p), wrap(j + 2, p)
-    return a0 * w[j] + a1 * (w[jp1] + w[jm1]) + a2 * (w[jp2] + w[jm2]) - eta1 * v[j] - g1 * (v[jp1] - v[jm1])
-
-
-@KERNEL
+@inline
 def beam_coefficients(v: float, vdot: float, par: np.ndarray) -> tuple[float, float, float, float, float]:
     """(a0, a1, a2, eta1, g1): the 5-point stencil of Eq. (5)'s linear terms at speed v."""
     bend, inv_dx = par[B_BEND], par[B_INV_DX]
@@ -246,7 +166,7 @@ def beam_coefficients(v: float, vdot: float, par: np.ndarray) -> tuple[float, fl
     return a0, a1, a2, par[B_ETA1], g1
 
 
-@KERNEL
+@inline
 def beam_accel(w: np.ndarray, v: np.ndarray, dv: np.ndarray, a0: float, a1: float, a2: float,
                eta1: float, g1: float) -> None:  # fmt: skip
     """dv = W_tt of Eq. (5)'s linear part on the periodic grid (Eq. 7), without the load."""
@@ -260,19 +180,19 @@ def beam_accel(w: np.ndarray, v: np.ndarray, dv: np.ndarray, a0: float, a1: floa
             - g1 * (v[j + 1] - v[j - 1])
         )
     for j in (0, 1, p - 2, p - 1):
-        dv[j] = _node_accel(w, v, j, p, a0, a1, a2, eta1, g1)
+        dv[j] = node_accel(w, v, j, p, a0, a1, a2, eta1, g1)
 
 
 @HOT
-def fd_rhs(t: float, s: np.ndarray, par: np.ndarray, ds: np.ndarray):
-    """Eqs. (4a-f) and (5) on the grid: ds/dt of the coupled state s at time t.
+def fd_stage(s: np.ndarray, par: np.ndarray, kin: tuple[float, float, float], ds: np.ndarray):
+    """Eqs. (4a-f) and (5) on the grid: ds/dt of the coupled state s, with kin = (v, dv/dt, sigma).
 
-    Returns the contact values (P, F, mu, v_r, s, stick) of each pad, pad-major,
-    then W under the pads (13 floats, as the reduced model's `derivs`).
+    Returns (ds, aux): aux is the contact values (P, F, mu, v_r, s, stick) of each pad,
+    pad-major, then W under the pads (`layout.N_AUX` floats, as the reduced model's `derivs`).
     """
     p = int(par[B_P])
     dx = par[B_DX]
-    v, vdot, sigma = disc_motion(t, par)
+    v, vdot, sigma = kin
     distributed = par[B_CONTACT] == 1.0
     e, th = load_weights(sigma, dx, p)
     e1, em1, e2 = wrap(e + 1, p), wrap(e - 1, p), wrap(e + 2, p)
@@ -317,99 +237,87 @@ def fd_rhs(t: float, s: np.ndarray, par: np.ndarray, ds: np.ndarray):
     else:
         ds[W0 + p + e] += (1.0 - th) * q
         ds[W0 + p + e1] += th * q
-    return (
+    aux = (
         u[5], u[6], u[7], u[8], u[9], 1.0 if u[10] else 0.0,
         lo[5], lo[6], lo[7], lo[8], lo[9], 1.0 if lo[10] else 0.0,
         w,
     )  # fmt: skip
+    return ds, aux
 
 
-@HOT
-def write_row(
-    t: float, s: np.ndarray, par: np.ndarray, phi: np.ndarray, ds: np.ndarray, row: np.ndarray,
-    wrow: np.ndarray, wdrow: np.ndarray,
-) -> None:  # fmt: skip
-    """One trace row in the reduced model's CHANNELS layout (M = projection on Eq. 8) and W, W'."""
-    p = int(par[B_P])
-    aux = fd_rhs(t, s, par, ds)
-    m, md = 0.0, 0.0
-    for j in range(p):
-        m += phi[j] * s[W0 + j]
-        md += phi[j] * s[W0 + p + j]
-        wrow[j] = s[W0 + j]
-        wdrow[j] = s[W0 + p + j]
-    scale = 2.0 * par[B_DX] / par[B_L]  # (2/L) sum phi_j W_j dx
-    row[0] = t
-    for i in range(6):
-        row[1 + i] = s[i]
-        row[8 + i] = s[6 + i]
-    row[7], row[14] = m * scale, md * scale
-    for q in range(6):
-        for i in range(2):
-            row[15 + 2 * q + i] = aux[6 * i + q]
-    v, _, sigma = disc_motion(t, par)
-    row[27], row[28], row[29] = v, sigma, aux[12]
+# --- what the integrator needs of this system: an array state, work arrays ----------
+@inline
+def axpy(y: np.ndarray, h: float, k: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """out = y + h k (out may be y)."""
+    for i in range(y.size):
+        out[i] = y[i] + h * k[i]
+    return out
 
 
-@HOT
-def rk4_chunk(
-    state: np.ndarray, t0: float, step0: int, dt: float, n_steps: int, every: int, par: np.ndarray,
-    phi: np.ndarray, out: np.ndarray, wout: np.ndarray, wdout: np.ndarray, max_abs: float,
-) -> tuple[int, int, int]:  # fmt: skip
-    """Advance ``state`` in place by up to n_steps classical RK4 steps (pads and beam together).
-
-    Rows go to out/wout/wdout after every ``every``-th step counted from step0.
-    Stops before a step whose new state is non-finite or sums beyond max_abs;
-    returns (steps done, rows written, 1 + index of the largest bad state or 0).
-    """
+@inline
+def workspace(state: np.ndarray):  # type: ignore[no-untyped-def]
+    """The step's work arrays: k, the accumulator, the stage state."""
     n = state.size
-    y = state.copy()
-    acc = np.empty(n)
-    tmp = np.empty(n)
-    k = np.empty(n)
-    half, sixth, third = 0.5 * dt, dt / 6.0, dt / 3.0
-    rows = 0
-    for step in range(n_steps):
-        t = t0 + step * dt
-        fd_rhs(t, y, par, k)
-        for i in range(n):
-            acc[i] = y[i] + sixth * k[i]
-            tmp[i] = y[i] + half * k[i]
-        fd_rhs(t + half, tmp, par, k)
-        for i in range(n):
-            acc[i] += third * k[i]
-            tmp[i] = y[i] + half * k[i]
-        fd_rhs(t + half, tmp, par, k)
-        for i in range(n):
-            acc[i] += third * k[i]
-            tmp[i] = y[i] + dt * k[i]
-        fd_rhs(t + dt, tmp, par, k)
-        total = 0.0
-        for i in range(n):
-            acc[i] += sixth * k[i]
-            total += abs(acc[i])
-        if not total < max_abs:  # catches NaN too
-            bad = 0
-            for i in range(n):
-                if not abs(acc[i]) <= abs(acc[bad]):
-                    bad = i
-            state[:] = y
-            return step, rows, bad + 1
-        y, acc = acc, y
-        if (step0 + step + 1) % every == 0:
-            write_row(t + dt, y, par, phi, k, out[rows], wout[rows], wdout[rows])
-            rows += 1
+    return (np.empty(n), np.empty(n), np.empty(n))
+
+
+@inline
+def load(state: np.ndarray, ws) -> np.ndarray:  # type: ignore[no-untyped-def]
+    return state.copy()
+
+
+@inline
+def store(y: np.ndarray, state: np.ndarray) -> None:
     state[:] = y
-    return n_steps, rows, 0
 
 
-# --- the simulator -------------------------------------------------------------
-@dataclass
-class FDChunk(Chunk):
-    """A `Chunk` of the FD model: the rows plus W and W' at every node for each row."""
+@inline
+def accept(y: np.ndarray, new: np.ndarray, ws):  # type: ignore[no-untyped-def]
+    """The new state (it lives in the accumulator ws[1]); the old state's storage becomes the accumulator."""
+    return new, (ws[0], y, ws[2])
 
-    w_field: np.ndarray = field(default_factory=lambda: np.empty((0, 0)))  # (n_rows, p)
-    wd_field: np.ndarray = field(default_factory=lambda: np.empty((0, 0)))  # (n_rows, p)
+
+@inline
+def first_bad(y: np.ndarray, max_abs: float) -> int:
+    """-1 while sum |y| < max_abs; else the index of the largest (or a non-finite) entry."""
+    total = 0.0
+    for i in range(y.size):
+        total += abs(y[i])
+    if total < max_abs:  # catches NaN too
+        return -1
+    bad = 0
+    for i in range(y.size):
+        if not abs(y[i]) <= abs(y[bad]):
+            bad = i
+    return bad
+
+
+@inline
+def write_row(t, y, par, kin, row, fields_row, ws) -> None:  # type: ignore[no-untyped-def]
+    """One trace row (`layout.CHANNELS`; M is the projection (2/L) sum phi_j W_j dx on Eq. 8's
+    trial function phi) and the fields W, W' at the nodes."""
+    p = int(par[B_P])
+    aux = fd_stage(y, par, kin, ws[0])[1]
+    m, md = 0.0, 0.0
+    k = 2.0 * math.pi / p
+    for j in range(p):
+        phi = math.sin(k * j + 0.25 * math.pi)  # sin(2 pi x_j / L + pi/4), x_j = j L / p
+        m += phi * y[W0 + j]
+        md += phi * y[W0 + p + j]
+        fields_row[j] = y[W0 + j]
+        fields_row[p + j] = y[W0 + p + j]
+    scale = 2.0 * par[B_DX] / par[B_L]
+    s14 = (y[0], y[1], y[2], y[3], y[4], y[5], m * scale, y[6], y[7], y[8], y[9], y[10], y[11], md * scale)
+    write_channels(row, t, s14, aux, kin[0], kin[2])
+
+
+OPS = Ops(
+    clock=disc_motion, rhs=fd_stage, axpy=axpy, workspace=workspace, load=load, store=store,
+    accept=accept, first_bad=first_bad, write_row=write_row,
+)  # fmt: skip
+#: The compiled RK4 chunk and row writer of the FD disc (`integration.rk4`).
+chunk = make_chunk(OPS, "fd.chunk")
+row = make_row(OPS, "fd.row")
 
 
 def trial_shape(x: np.ndarray, l: float) -> np.ndarray:
@@ -443,148 +351,69 @@ def resample(field_: np.ndarray, p_new: int) -> np.ndarray:
     return np.fft.irfft(c_new * p_new, n=p_new)
 
 
-class FDSimulator:
-    """A run of the FD model with `Simulator`'s interface (advance, set_params, brake, speed, row).
+def variant(params: Params, frame: str | None = None, stencil: str | None = None,
+            contact: str | None = None) -> Params:  # fmt: skip
+    """``params`` for the FD disc (model = fd) with the given variant of Eq. (5) (None: keep params')."""
+    keys = (("fd_frame", frame), ("fd_stencil", stencil), ("fd_contact", contact))
+    return params.with_(model="fd", **{k: v for k, v in keys if v is not None})
 
-    ``frame``, ``stencil`` and ``contact`` select the variants of Eq. (5) (module docstring);
-    ``coupled=False`` with ``load`` runs Sec. 2.1's moving load on its own.
-    """
 
-    def __init__(
-        self,
-        params: Params,
-        state: np.ndarray | None = None,
-        t: float = 0.0,
-        sample_every: int = 100,
-        frame: str = "paper",
-        stencil: str = "consistent",
-        coupled: bool = True,
-        load: float = 0.0,
-        contact: str = "point",
-    ) -> None:
-        if sample_every < 1:
-            raise ValueError("sample_every must be >= 1")
-        self.frame, self.stencil, self.coupled, self.load = frame, stencil, coupled, load
-        self.contact = contact
-        check_step(params, frame, stencil)
-        self.params = params
-        self.sample_every = int(sample_every)
-        self.p = int(params.p)
-        self.x_nodes = np.arange(self.p) * (params.l / self.p)
-        self.phi = trial_shape(self.x_nodes, params.l)
-        self.t0 = t
-        self.steps = 0
-        if state is None:
-            state = from_reduced(initial_state(params), self.x_nodes, params.l)
+def system(params: Params, coupled: bool = True, load: float = 0.0):  # type: ignore[no-untyped-def]
+    """The FD disc as a `systems.system.System`; its variant of Eq. (5) comes from params (fd_frame,
+    fd_stencil, fd_contact). ``coupled=False`` with ``load`` runs Sec. 2.1's moving load on its own."""
+    from types import MappingProxyType
+
+    from stickslip.model.systems.layout import PadAxis
+    from stickslip.model.systems.reduced import initial_state
+    from stickslip.model.systems.system import System
+
+    frame, stencil, contact = params.fd_frame, params.fd_stencil, params.fd_contact
+    check_step(params, frame, stencil)
+    p = int(params.p)
+    x_nodes = np.arange(p) * (params.l / p)
+
+    def repack(prm: Params) -> np.ndarray:
+        return fd_pack(prm, frame=frame, stencil=stencil, coupled=coupled, load=load, contact=contact)
+
+    def state0(prm: Params) -> np.ndarray:
+        return from_reduced(initial_state(prm), x_nodes, prm.l)
+
+    def convert(state: np.ndarray, other: object = None) -> np.ndarray:
         state = np.array(state, dtype=float)
         if state.size == 14:
-            state = from_reduced(state, self.x_nodes, params.l)
-        if state.size != N_PAD_STATE + 2 * self.p:
+            return from_reduced(state, x_nodes, params.l)
+        if other is not None and getattr(other, "kind", "") == "fd" and state.size != N_PAD_STATE + 2 * p:
+            q = (state.size - N_PAD_STATE) // 2
+            w, wd = state[W0 : W0 + q], state[W0 + q :]
+            return np.concatenate([state[:W0], resample(w, p), resample(wd, p)])
+        if state.size != N_PAD_STATE + 2 * p:
             raise ValueError(
-                f"state has {state.size} entries: the FD model at p={self.p} needs {12 + 2 * self.p}"
+                f"state has {state.size} entries: the FD model at p={p} needs {N_PAD_STATE + 2 * p}"
             )
-        self.state = state
-        self.par = self._pack(params, params.v, params.decel, t, 0.0)
+        return state
 
-    @property
-    def t(self) -> float:
-        return self.t0 + self.steps * self.params.dt
-
-    def speed(self) -> tuple[float, float, float]:
-        """(v, dv/dt, sigma) now."""
-        return disc_motion(self.t, self.par)
-
-    def _pack(self, params: Params, v0: float, decel: float, t_ref: float, sigma_ref: float) -> np.ndarray:
-        variant = (self.frame, self.stencil, self.coupled, self.load, self.contact)
-        return fd_pack(params, v0, decel, t_ref, sigma_ref, *variant)
-
-    def set_params(self, params: Params, restart_speed: bool = False) -> None:
-        """Take new parameters from the next chunk on (as `Simulator.set_params`).
-
-        A new p resamples W and W' onto the new grid.
-        """
-        check_step(params, self.frame, self.stencil)
-        _, _, sigma = self.speed()
-        old = self.par
-        if params.dt != self.params.dt:
-            self.t0, self.steps = self.t, 0
-        if int(params.p) != self.p:
-            p = int(params.p)
-            w, wd = self.state[W0 : W0 + self.p], self.state[W0 + self.p :]
-            self.state = np.concatenate([self.state[:W0], resample(w, p), resample(wd, p)])
-            self.p = p
-            self.x_nodes = np.arange(p) * (params.l / p)
-            self.phi = trial_shape(self.x_nodes, params.l)
-        self.params = params
-        if restart_speed:
-            self.par = self._pack(params, params.v, params.decel, self.t, sigma)
-        else:
-            self.par = self._pack(params, old[V0], old[DECEL], old[T_REF], old[S_REF])
-
-    def brake(self, decel: float) -> None:
-        """Start a deceleration ``decel`` from the current speed, now."""
-        v, _, sigma = self.speed()
-        self.par = self._pack(self.params, v, decel, self.t, sigma)
-
-    def row(self) -> np.ndarray:
-        """The trace row of the current state."""
-        row, w, wd = np.empty(N_CH), np.empty(self.p), np.empty(self.p)
-        write_row(self.t, self.state, self.par, self.phi, np.empty_like(self.state), row, w, wd)
-        return row
-
-    def field(self) -> tuple[np.ndarray, np.ndarray]:
-        """(W, W') at the nodes now."""
-        return self.state[W0 : W0 + self.p].copy(), self.state[W0 + self.p :].copy()
-
-    def advance(self, n_steps: int) -> FDChunk:
-        """Run n_steps RK4 steps in one compiled call; raise `BlowUp` on divergence."""
-        every = self.sample_every
-        n_rows = (self.steps + n_steps) // every - self.steps // every
-        out = np.empty((n_rows, N_CH))
-        wout, wdout = np.empty((n_rows, self.p)), np.empty((n_rows, self.p))
-        done, rows, bad = rk4_chunk(
-            self.state, self.t, self.steps, self.params.dt, n_steps, every, self.par, self.phi,
-            out, wout, wdout, MAX_ABS,
-        )  # fmt: skip
-        t_fail = self.t + done * self.params.dt
-        self.steps += done
-        chunk = FDChunk(out[:rows], self.params, wout[:rows], wdout[:rows])
-        if bad:
-            name = state_names(self.p)[bad - 1]
-            raise BlowUp(
-                f"run stopped at t={t_fail:.6g}: state {name} became non-finite or the state exceeded "
-                f"{MAX_ABS:g}; the FD disc is unstable here (see docs/fd.md: frame, stencil, dt)",
-                chunk,
-            )
-        return chunk
+    par = repack(params)
+    par.flags.writeable = False
+    names = state_names(p)
+    return System(
+        kind="fd", params=params, par=par, state_names=names, pads=PadAxis.of(names),
+        fields=MappingProxyType({"w": slice(0, p), "wd": slice(p, 2 * p)}), n_fields=2 * p,
+        chunk=chunk, row_kernel=row, state0=state0, convert=convert, repack=repack,
+        variant=MappingProxyType({"coupled": coupled, "load": load}), x_nodes=x_nodes,
+    )  # fmt: skip
 
 
 def rhs_array(t: float, s: np.ndarray, par: np.ndarray) -> np.ndarray:
     """ds/dt as a new array (for scipy's solve_ivp and the tests)."""
     ds = np.empty_like(s)
-    fd_rhs(t, s, par, ds)
+    fd_stage(s, par, disc_motion(t, par), ds)
     return ds
 
 
 __all__ = [
-    "CH",
-    "CONTACTS",
-    "FRAMES",
-    "N_PAD_STATE",
-    "STENCILS",
-    "W0",
-    "FDChunk",
-    "FDSimulator",
-    "beam_coefficients",
-    "check_step",
-    "fd_pack",
-    "fd_rhs",
-    "from_reduced",
-    "load_weights",
-    "omega_max",
-    "rhs_array",
-    "rk4_chunk",
+    "CONTACTS", "FRAMES", "N_PAD_STATE", "OPS", "STENCILS", "W0", "beam_coefficients", "check_step", "chunk",
+    "fd_pack", "fd_stage", "from_reduced", "omega_max", "resample", "rhs_array", "row", "state_names",
+    "system",
     "trial_shape",
-    "window_start",
-    "window_weight",
-]
+    "variant",
+]  # fmt: skip

@@ -1,43 +1,45 @@
 """The reduced 7-DOF model: Eqs. (4a-f) for the pads and Eq. (9) for the disc.
 
-State vector (dimensionless, 14 entries)::
+The state is the 14 entries of `layout` (pads an axis of length 2, side sign +1, -1);
+Eqs. (4a-c) and (4d-f) are written once, in `pad_rhs`. The parameters travel to the
+kernels as one flat float64 array built by `pack`: the coefficients of each equation
+already divided by its mass, so the kernels do no divisions.
 
-    [x_u, x_l, y_u, y_l, phi_u, phi_l, M,  x_u', x_l', y_u', y_l', phi_u', phi_l', M']
-
-Pads are an axis of length 2 (index 0 upper, 1 lower) with the side sign
-``side = +1, -1``; Eqs. (4a-c) and (4d-f) are written once, in `pad_rhs`.
-The parameters travel to the kernels as one flat float64 array built by `pack`:
-the coefficients of each equation already divided by its mass, so the kernels
-do no divisions.
+The equations are built by `make_equations` from the elementary functions they use
+(Eq. 6's Stribeck law, the sign law, the sine and cosine of the tilt and of the contact
+angle): libm's here (`EQUATIONS`), vectorisable polynomials in the ensemble's lanes.
+`OPS` is what the one integrator (`integration.rk4`) needs of this system: the state is
+a 14-tuple that stays in registers.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from types import SimpleNamespace
 
 import numpy as np
-from numba import njit
-from stickslip.model.description.friction import FAST, LAW_CODES, STICK, sign_value, stribeck_mu
+
+from stickslip.model.description.friction import LAW_CODES, STICK, sign_value, stribeck_mu
 from stickslip.model.description.params import Params
-
-N_PAD = 2
-N_DOF = 7
-N_STATE = 2 * N_DOF
-IX, IY, IPHI, IM = 0, 2, 4, 6  # offsets of x, y, phi (each 2 long) and M
-# fmt: off
-STATE_NAMES = (
-    "x_u", "x_l", "y_u", "y_l", "phi_u", "phi_l", "M",
-    "xd_u", "xd_l", "yd_u", "yd_l", "phid_u", "phid_l", "Md",
+from stickslip.model.integration.rk4 import Ops, make_chunk, make_row
+from stickslip.model.jit import inline, kernel
+from stickslip.model.systems.layout import (
+    IM,
+    IPHI,
+    IX,
+    IY,
+    N_AUX,
+    N_DOF,
+    N_PAD,
+    N_STATE,
+    PAD_NAMES,
+    PAD_SUFFIX,
+    STATE_NAMES,
+    write_channels,
 )
-# fmt: on
-PAD_NAMES = ("upper", "lower")
-PAD_SUFFIX = ("u", "l")
-DISC_CODES = {"paper": 0, "literal": 1}
-N_AUX = 13
 
-#: How every kernel here is compiled: cached, inlined into its caller (so the
-#: state stays in registers), no Python division checks, fast-math flags FAST.
-KERNEL = njit(cache=True, inline="always", error_model="numpy", fastmath=FAST)
+DISC_CODES = {"paper": 0, "literal": 1}
 
 # --- the packed parameter array: one index per entry -------------------------
 # fmt: off
@@ -105,7 +107,7 @@ def pack(
     return par
 
 
-@KERNEL
+@inline
 def disc_motion(t: float, par: np.ndarray) -> tuple[float, float, float]:
     """Speed v, acceleration dv/dt and contact position sigma = int v dt.
 
@@ -119,21 +121,7 @@ def disc_motion(t: float, par: np.ndarray) -> tuple[float, float, float]:
     return v0 + a * tau, a, par[S_REF] + v0 * tau + 0.5 * a * tau * tau
 
 
-@KERNEL
-def kinematics(t: float, par: np.ndarray) -> tuple[float, float, float, float]:
-    """(v, dv/dt, shape, wave) at time t.
-
-    shape = sin(2 pi sigma/L + pi/4) is Eq. (8)'s trial function under the pads;
-    wave = sin(4 pi sigma/L + pi/2) = 2 sin(.) cos(.) is the factor of Eq. (9)'s
-    friction term; both from one angle.
-    """
-    v, vdot, sigma = disc_motion(t, par)
-    angle = 2.0 * math.pi * sigma / par[LENGTH] + 0.25 * math.pi
-    sn, cs = math.sin(angle), math.cos(angle)
-    return v, vdot, sn, 2.0 * sn * cs
-
-
-@KERNEL
+@inline
 def sincos_small(a: float) -> tuple[float, float]:
     """(sin a, cos a): Taylor series (error < 1e-16) for |a| < 0.1, the pads' tilt; libm beyond."""
     if abs(a) < 0.1:
@@ -144,119 +132,227 @@ def sincos_small(a: float) -> tuple[float, float]:
     return math.sin(a), math.cos(a)
 
 
-@KERNEL
-def pad_rhs(
-    x: float,
-    y: float,
-    ph: float,
-    xd: float,
-    yd: float,
-    phd: float,
-    side: float,
-    w: float,
-    v: float,
-    vdot: float,
-    par: np.ndarray,
-):
-    """Eqs. (4a-c) for the upper pad (side = +1) and (4d-f) for the lower (side = -1).
-
-    Returns (x'', y'', phi'', alpha, gap, P, F, mu, v_r, s, stuck): alpha is
-    min(0, y - W) for the upper pad and max(0, y - W) for the lower, gap = y - W.
-    """
-    gap = y - w
-    alpha = side * min(0.0, side * gap)
-    p_bar = par[KEN] * alpha  # P = int_0^L (K_en / L) alpha db = K_en alpha
-    v_r = v - xd
-    mu = stribeck_mu(v_r, par[F_S], par[F_C], par[INV_VS], par[EXPO])
-    f_bar = mu * abs(p_bar)
-    sph, cph = sincos_small(ph)
-    a_x = -par[X_K] * x - par[X_C] * xd - par[X_P] * p_bar * sph
-    b_x = (-par[X_T] * x + par[X_TF] * f_bar) * cph  # the term carrying sgn(v - x')
-    s_req = 0.0
-    if par[LAW] == STICK and b_x != 0.0:
-        s_req = (vdot + v_r * par[INV_TAU] - a_x) / b_x
-    sgn, stuck = sign_value(v_r, int(par[LAW]), par[EPS], par[V_STICK], s_req)
-    xdd = a_x + b_x * sgn
-    ydd = (
-        -par[Y_K] * (y + side * par[Y_DELTA])
-        - par[Y_C] * yd
-        - par[Y_P] * p_bar * cph
-        - (par[Y_T] * x - par[Y_TF] * f_bar) * sgn * sph
-    )
-    phdd = -par[PH_K] * ph - par[PH_C] * phd - par[PH_X] * x + par[PH_F] * f_bar
-    return xdd, ydd, phdd, alpha, gap, p_bar, f_bar, mu, v_r, sgn, stuck
+@inline
+def libm_sincos(a: float) -> tuple[float, float]:
+    return math.sin(a), math.cos(a)
 
 
-@KERNEL
-def derivs(s, par: np.ndarray, kin):
-    """Eqs. (4a-f) and (9): the time derivative of the state tuple ``s``.
+def make_equations(
+    mu_law: Callable[..., float] = stribeck_mu,
+    sign_law: Callable[..., tuple[float, bool]] = sign_value,
+    sincos_tilt: Callable[[float], tuple[float, float]] = sincos_small,
+    sincos: Callable[[float], tuple[float, float]] = libm_sincos,
+) -> SimpleNamespace:
+    """Eqs. (4a-f), (6), (8), (9) built on the given elementary functions: a namespace of the
+    helpers ``kinematics``, ``pad_rhs``, ``derivs`` and ``rhs`` (the integrator's form)."""
 
-    ``kin`` = (v, dv/dt, shape, wave) from `kinematics`. Returns (ds, aux) with
-    aux = (P, F, mu, v_r, s, stick) of each pad, pad-major, then W under the pads.
-    """
-    v, vdot, shape, wave = kin
-    w = s[IM] * shape
-    u = pad_rhs(s[0], s[2], s[4], s[7], s[9], s[11], 1.0, w, v, vdot, par)
-    lo = pad_rhs(s[1], s[3], s[5], s[8], s[10], s[12], -1.0, w, v, vdot, par)
-    if par[LITERAL] == 1.0:  # Eq. (9) as printed: alpha_02 = min(y_2 - W, 0)
-        alpha_sum = min(0.0, u[4]) + min(0.0, lo[4])
-    else:
-        alpha_sum = u[3] + lo[3]
-    friction_sum = u[6] * u[9] + lo[6] * lo[9]
-    # Eq. (9) divided by L/2, with the flexible boundary of Sec. 2.1 in D_K0
-    mdd = (
-        -par[D_ETA1] * s[13]
-        - (par[D_K0] - par[D_V] * (v * v + vdot)) * s[IM]
-        + par[D_F] * friction_sum * wave * s[IM]
-        + par[D_A] * shape * alpha_sum
-    )
-    ds = (s[7], s[8], s[9], s[10], s[11], s[12], s[13], u[0], lo[0], u[1], lo[1], u[2], lo[2], mdd)
-    aux = (
-        u[5],
-        u[6],
-        u[7],
-        u[8],
-        u[9],
-        1.0 if u[10] else 0.0,
-        lo[5],
-        lo[6],
-        lo[7],
-        lo[8],
-        lo[9],
-        1.0 if lo[10] else 0.0,
-        w,
-    )
-    return ds, aux
+    @inline
+    def kinematics(t: float, par: np.ndarray) -> tuple[float, float, float, float]:
+        """(v, dv/dt, shape, wave) at time t.
+
+        shape = sin(2 pi sigma/L + pi/4) is Eq. (8)'s trial function under the pads;
+        wave = sin(4 pi sigma/L + pi/2) = 2 sin(.) cos(.) is the factor of Eq. (9)'s
+        friction term; both from one angle.
+        """
+        v, vdot, sigma = disc_motion(t, par)
+        angle = 2.0 * math.pi * sigma / par[LENGTH] + 0.25 * math.pi
+        sn, cs = sincos(angle)
+        return v, vdot, sn, 2.0 * sn * cs
+
+    @inline
+    def pad_rhs(
+        x: float,
+        y: float,
+        ph: float,
+        xd: float,
+        yd: float,
+        phd: float,
+        side: float,
+        w: float,
+        v: float,
+        vdot: float,
+        par: np.ndarray,
+    ):
+        """Eqs. (4a-c) for the upper pad (side = +1) and (4d-f) for the lower (side = -1).
+
+        Returns (x'', y'', phi'', alpha, gap, P, F, mu, v_r, s, stuck): alpha is
+        min(0, y - W) for the upper pad and max(0, y - W) for the lower, gap = y - W.
+        """
+        gap = y - w
+        alpha = side * min(0.0, side * gap)
+        p_bar = par[KEN] * alpha  # P = int_0^L (K_en / L) alpha db = K_en alpha
+        v_r = v - xd
+        mu = mu_law(v_r, par[F_S], par[F_C], par[INV_VS], par[EXPO])
+        f_bar = mu * abs(p_bar)
+        sph, cph = sincos_tilt(ph)
+        a_x = -par[X_K] * x - par[X_C] * xd - par[X_P] * p_bar * sph
+        b_x = (-par[X_T] * x + par[X_TF] * f_bar) * cph  # the term carrying sgn(v - x')
+        s_req = 0.0
+        if par[LAW] == STICK and b_x != 0.0:
+            s_req = (vdot + v_r * par[INV_TAU] - a_x) / b_x
+        sgn, stuck = sign_law(v_r, int(par[LAW]), par[EPS], par[V_STICK], s_req)
+        xdd = a_x + b_x * sgn
+        ydd = (
+            -par[Y_K] * (y + side * par[Y_DELTA])
+            - par[Y_C] * yd
+            - par[Y_P] * p_bar * cph
+            - (par[Y_T] * x - par[Y_TF] * f_bar) * sgn * sph
+        )
+        phdd = -par[PH_K] * ph - par[PH_C] * phd - par[PH_X] * x + par[PH_F] * f_bar
+        return xdd, ydd, phdd, alpha, gap, p_bar, f_bar, mu, v_r, sgn, stuck
+
+    @inline
+    def derivs(s, par: np.ndarray, kin):
+        """Eqs. (4a-f) and (9): the time derivative of the state tuple ``s``.
+
+        ``kin`` = (v, dv/dt, shape, wave) from `kinematics`. Returns (ds, aux) with
+        aux = (P, F, mu, v_r, s, stick) of each pad, pad-major, then W under the pads.
+        """
+        v, vdot, shape, wave = kin
+        w = s[IM] * shape
+        u = pad_rhs(s[0], s[2], s[4], s[7], s[9], s[11], 1.0, w, v, vdot, par)
+        lo = pad_rhs(s[1], s[3], s[5], s[8], s[10], s[12], -1.0, w, v, vdot, par)
+        if par[LITERAL] == 1.0:  # Eq. (9) as printed: alpha_02 = min(y_2 - W, 0)
+            alpha_sum = min(0.0, u[4]) + min(0.0, lo[4])
+        else:
+            alpha_sum = u[3] + lo[3]
+        friction_sum = u[6] * u[9] + lo[6] * lo[9]
+        # Eq. (9) divided by L/2, with the flexible boundary of Sec. 2.1 in D_K0
+        mdd = (
+            -par[D_ETA1] * s[13]
+            - (par[D_K0] - par[D_V] * (v * v + vdot)) * s[IM]
+            + par[D_F] * friction_sum * wave * s[IM]
+            + par[D_A] * shape * alpha_sum
+        )
+        ds = (s[7], s[8], s[9], s[10], s[11], s[12], s[13], u[0], lo[0], u[1], lo[1], u[2], lo[2], mdd)
+        aux = (
+            u[5],
+            u[6],
+            u[7],
+            u[8],
+            u[9],
+            1.0 if u[10] else 0.0,
+            lo[5],
+            lo[6],
+            lo[7],
+            lo[8],
+            lo[9],
+            1.0 if lo[10] else 0.0,
+            w,
+        )
+        return ds, aux
+
+    @inline
+    def rhs(s, par, kin, k_out):  # type: ignore[no-untyped-def]
+        """`derivs` in the integrator's form (the work array is unused: the state is a tuple)."""
+        return derivs(s, par, kin)
+
+    return SimpleNamespace(kinematics=kinematics, pad_rhs=pad_rhs, derivs=derivs, rhs=rhs)
 
 
-@KERNEL
-def axpy(s, h: float, k):
-    """s + h k for 14-tuples (kept as a tuple so it stays in registers)."""
+#: The equations with libm's elementary functions (the single-run path).
+EQUATIONS = make_equations()
+kinematics, pad_rhs, derivs = EQUATIONS.kinematics, EQUATIONS.pad_rhs, EQUATIONS.derivs
+
+
+# --- what the integrator needs of this system: a 14-tuple state ---------------
+@inline
+def axpy(s, h: float, k, out):  # type: ignore[no-untyped-def]
+    """s + h k for 14-tuples (kept as a tuple so it stays in registers); ``out`` is unused."""
     return (
-        s[0] + h * k[0],
-        s[1] + h * k[1],
-        s[2] + h * k[2],
-        s[3] + h * k[3],
-        s[4] + h * k[4],
-        s[5] + h * k[5],
-        s[6] + h * k[6],
-        s[7] + h * k[7],
-        s[8] + h * k[8],
-        s[9] + h * k[9],
-        s[10] + h * k[10],
-        s[11] + h * k[11],
-        s[12] + h * k[12],
-        s[13] + h * k[13],
-    )
+        s[0] + h * k[0], s[1] + h * k[1], s[2] + h * k[2], s[3] + h * k[3], s[4] + h * k[4],
+        s[5] + h * k[5], s[6] + h * k[6], s[7] + h * k[7], s[8] + h * k[8], s[9] + h * k[9],
+        s[10] + h * k[10], s[11] + h * k[11], s[12] + h * k[12], s[13] + h * k[13],
+    )  # fmt: skip
 
 
-@KERNEL
-def as_tuple(a: np.ndarray):
+@inline
+def as_tuple(a: np.ndarray, ws=None):  # type: ignore[no-untyped-def]
     """A 14-array as a 14-tuple."""
     return (a[0], a[1], a[2], a[3], a[4], a[5], a[6], a[7], a[8], a[9], a[10], a[11], a[12], a[13])
 
 
-@njit(cache=True, error_model="numpy", fastmath=FAST)
+@inline
+def no_workspace(state: np.ndarray):  # type: ignore[no-untyped-def]
+    """The tuple state needs no work arrays: three empty ones keep the step's signature."""
+    e = np.empty(0)
+    return (e, e, e)
+
+
+@inline
+def store(s, state: np.ndarray) -> None:  # type: ignore[no-untyped-def]
+    for i in range(N_STATE):
+        state[i] = s[i]
+
+
+@inline
+def accept(s, new, ws):  # type: ignore[no-untyped-def]
+    return new, ws
+
+
+@inline
+def first_bad(s, max_abs: float) -> int:  # type: ignore[no-untyped-def]
+    """The first entry that is non-finite or beyond max_abs, or -1."""
+    for j in range(N_STATE):
+        if not abs(s[j]) < max_abs:  # catches NaN too
+            return j
+    return -1
+
+
+@inline
+def write_row(t, s, par, kin, row, fields_row, ws) -> None:  # type: ignore[no-untyped-def]
+    """One trace row (`layout.CHANNELS`); the reduced model has no fields."""
+    aux = derivs(s, par, kin)[1]
+    v, _, sigma = disc_motion(t, par)
+    write_channels(row, t, s, aux, v, sigma)
+
+
+OPS = Ops(
+    clock=kinematics, rhs=EQUATIONS.rhs, axpy=axpy, workspace=no_workspace, load=as_tuple, store=store,
+    accept=accept, first_bad=first_bad, write_row=write_row,
+)  # fmt: skip
+#: The compiled RK4 chunk and row writer of the reduced model (`integration.rk4`).
+chunk = make_chunk(OPS, "reduced.chunk")
+row = make_row(OPS, "reduced.row")
+
+
+def initial_state(params: Params) -> np.ndarray:
+    """The selected initial state (``init``): pressed by the preload, or the equilibrium."""
+    s = np.zeros(N_STATE)
+    if params.init == "equilibrium" and params.v > 0.0:
+        from stickslip.model.analysis.stability import equilibrium_state
+
+        s = equilibrium_state(params, params.v)
+    else:  # pads at rest, x = 0, y at its static value under the preload (Eq. 4b, 4e)
+        y_static = params.k_y * params.delta / (params.k_y + params.k_en)
+        s[IY], s[IY + 1] = -y_static, y_static
+    s[IX] += params.perturb
+    s[IX + 1] += params.perturb
+    return s
+
+
+def _convert(state: np.ndarray, other: object = None) -> np.ndarray:
+    state = np.array(state, dtype=float)
+    if state.shape != (N_STATE,):
+        raise ValueError(f"state has {state.size} entries: the reduced model needs {N_STATE}")
+    return state
+
+
+def system(params: Params):  # type: ignore[no-untyped-def]
+    """The reduced model as a `systems.system.System`."""
+    from stickslip.model.systems.layout import PadAxis
+    from stickslip.model.systems.system import System
+
+    par = pack(params)
+    par.flags.writeable = False
+    return System(
+        kind="reduced", params=params, par=par, state_names=STATE_NAMES, pads=PadAxis.of(STATE_NAMES),
+        fields={}, n_fields=0, chunk=chunk, row_kernel=row, state0=initial_state, convert=_convert,
+        repack=pack,
+    )  # fmt: skip
+
+
+@kernel("reduced.rhs")
 def rhs(t: float, s: np.ndarray, par: np.ndarray, ds: np.ndarray, aux: np.ndarray) -> None:
     """Array form of `derivs` at time t: ds/dt into ``ds``, the contact values into ``aux``."""
     d, a = derivs(as_tuple(s), par, kinematics(t, par))
@@ -264,3 +360,31 @@ def rhs(t: float, s: np.ndarray, par: np.ndarray, ds: np.ndarray, aux: np.ndarra
         ds[j] = d[j]
     for j in range(N_AUX):
         aux[j] = a[j]
+
+
+__all__ = [
+    "EQUATIONS",
+    "IM",
+    "IPHI",
+    "IX",
+    "IY",
+    "N_AUX",
+    "N_DOF",
+    "N_PAD",
+    "N_STATE",
+    "OPS",
+    "PAD_NAMES",
+    "PAD_SUFFIX",
+    "STATE_NAMES",
+    "chunk",
+    "derivs",
+    "disc_motion",
+    "initial_state",
+    "kinematics",
+    "make_equations",
+    "pack",
+    "pad_rhs",
+    "rhs",
+    "row",
+    "system",
+]  # fmt: skip

@@ -1,0 +1,104 @@
+"""`System`: the frozen description of one model at one parameter set, built by `build(params)`.
+
+A System carries everything the integrator, the analysis, the recorder and the live scene need,
+and nothing they must look up elsewhere: the packed coefficients, the state layout (names, the
+pads as an axis), the trace channels, the declared extra fields (the FD disc's W and W' at its
+nodes), and the compiled kernels (the RK4 chunk and the row writer of `integration.rk4`). The
+reduced model (Eq. 9, one Galerkin mode) and the finite-difference disc (Sec. 2.1) are two
+Systems; code that takes a System never asks which.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import Any
+
+import numpy as np
+
+from stickslip.model.description.params import Params
+from stickslip.model.systems.layout import CH, CHANNELS, N_CH, PadAxis
+
+# The entries of the packed array that hold the disc's speed law v(t) = v0 + a (t - t_ref),
+# sigma(t_ref) = sigma_ref: the same four in every system (`systems.reduced.pack`).
+from stickslip.model.systems.reduced import DECEL, S_REF, T_REF, V0
+
+Kernel = Callable[..., Any]
+
+
+@dataclass(frozen=True, eq=False)
+class System:
+    """One model at one parameter set (see the module docstring)."""
+
+    kind: str  # "reduced" or "fd"
+    params: Params
+    par: np.ndarray  # the packed coefficients (read-only), speed law from params
+    state_names: tuple[str, ...]
+    pads: PadAxis
+    #: Extra per-row outputs: name -> columns of the fields block (FD: "w", "wd" at the nodes).
+    fields: Mapping[str, slice]
+    n_fields: int
+    chunk: Kernel  # rk4.make_chunk's kernel
+    row_kernel: Kernel  # rk4.make_row's kernel
+    state0: Callable[[Params], np.ndarray]  # the initial state for params (init, perturb)
+    convert: Callable[[np.ndarray, System | None], np.ndarray]  # a state of another system (or 14-state)
+    repack: Callable[[Params], np.ndarray]  # the packed coefficients of params in this system's variant
+    variant: Mapping[str, Any] = field(default_factory=lambda: MappingProxyType({}))
+    x_nodes: np.ndarray | None = None  # FD: the nodes' positions along the ring
+    channels: tuple[str, ...] = CHANNELS
+
+    @property
+    def n_state(self) -> int:
+        return len(self.state_names)
+
+    @property
+    def ch(self) -> Mapping[str, int]:
+        return CH
+
+    def initial_state(self) -> np.ndarray:
+        return self.state0(self.params)
+
+    def with_speed_law(self, v0: float, decel: float, t_ref: float, sigma_ref: float) -> np.ndarray:
+        """A writable copy of the coefficients with the speed law anchored at (t_ref, sigma_ref)."""
+        par = self.par.copy()
+        par[V0], par[DECEL], par[T_REF], par[S_REF] = v0, decel, t_ref, sigma_ref
+        return par
+
+    def rebuild(self, params: Params) -> System:
+        """The same model (whatever params.model says) and variant at other parameters."""
+        return build(params if params.model == self.kind else params.with_(model=self.kind), **self.variant)
+
+    def trace_row(self, t: float, state: np.ndarray, par: np.ndarray | None = None) -> np.ndarray:
+        """The trace row (`CHANNELS`) of one state at time t."""
+        out, fields = np.empty(N_CH), np.empty(self.n_fields)
+        self.row_kernel(
+            t, np.ascontiguousarray(state, dtype=float), self.par if par is None else par, out, fields
+        )
+        return out
+
+    def field_values(self, state: np.ndarray, t: float = 0.0) -> dict[str, np.ndarray]:
+        """The declared fields of one state (e.g. W and W' at the FD nodes)."""
+        out, fields = np.empty(N_CH), np.empty(self.n_fields)
+        self.row_kernel(t, np.ascontiguousarray(state, dtype=float), self.par, out, fields)
+        return {name: fields[sl].copy() for name, sl in self.fields.items()}
+
+
+def build(params: Params, **variant: Any) -> System:
+    """The System for ``params.model``: the reduced model, or the FD disc.
+
+    ``variant`` passes model-specific options (the FD disc's ``coupled`` and ``load``: the
+    moving load on its own, Sec. 2.1).
+    """
+    if params.model == "fd":
+        from stickslip.model.systems import fd
+
+        return fd.system(params, **variant)
+    if variant:
+        raise ValueError(f"the reduced model has no variants (got {', '.join(variant)})")
+    from stickslip.model.systems import reduced
+
+    return reduced.system(params)
+
+
+__all__ = ["System", "build"]
