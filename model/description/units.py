@@ -12,11 +12,16 @@ The paper scales time by the disc's bending time, t = √η0 · t_phys with
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TypeVar
 
 import numpy as np
+
 from stickslip.model.description.params import Params
 
 SYSTEMS = ("dimensionless", "physical")
+
+#: A value to convert: a float gives a float, an array an array (the type checker keeps which).
+_X = TypeVar("_X", float, np.ndarray)
 
 
 @dataclass(frozen=True)
@@ -36,27 +41,27 @@ class Units:
         """Seconds of physical time in one unit of dimensionless time (1/√η0)."""
         return 1.0 / self.sqrt_eta0
 
-    def seconds(self, t: float | np.ndarray) -> float | np.ndarray:
+    def seconds(self, t: _X) -> _X:
         """Dimensionless time → s."""
         return t / self.sqrt_eta0
 
-    def hz(self, f: float | np.ndarray) -> float | np.ndarray:
+    def hz(self, f: _X) -> _X:
         """Cycles per unit of dimensionless time → Hz."""
         return f * self.sqrt_eta0
 
-    def rate_per_s(self, rate: float | np.ndarray) -> float | np.ndarray:
+    def rate_per_s(self, rate: _X) -> _X:
         """A growth rate (1/unit of dimensionless time, e.g. an eigenvalue's real part) → 1/s."""
         return rate * self.sqrt_eta0
 
-    def x_mm(self, x: float | np.ndarray) -> float | np.ndarray:
+    def x_mm(self, x: _X) -> _X:
         """Tangential pad displacement x = X/L → mm."""
         return x * self.length * 1e3
 
-    def y_mm(self, y: float | np.ndarray) -> float | np.ndarray:
+    def y_mm(self, y: _X) -> _X:
         """Normal displacement y = Y/h (or the disc's W, also scaled by h) → mm."""
         return y * self.thickness * 1e3
 
-    def speed_m_s(self, v: float | np.ndarray) -> float | np.ndarray:
+    def speed_m_s(self, v: _X) -> _X:
         """A dimensionless speed (the disc's v, a pad's dx/dt, v_r) → m/s."""
         return v * self.length * self.sqrt_eta0
 
