@@ -6,7 +6,7 @@ backing plates coloured stick or slip, the caliper bracket) plus the overlays of
 stickslip.app.overlays (force arrows, the pads' trails) and a legend, poses them with
 stickslip.app.geometry's kinematics, and `update`s them from a snapshot inside one
 atomic block. The readouts and plots live in app/panel.py, the server's start-up
-in app/server.py; controls live in app/live_cli.py and only post commands.
+in app/server.py; the controls live in app/live_controls.py and only post commands.
 `render_loop` paces updates at about 30 per second.
 """
 

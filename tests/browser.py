@@ -130,7 +130,7 @@ def served(*args: str, timeout: float = 60.0) -> Iterator[str]:
 
 
 def _hue_masks(rgb: np.ndarray) -> dict[str, np.ndarray]:
-    """Pixel masks of the live scene's colours (app/geometry.py's palette), robust to lighting."""
+    """Pixel masks of the live scene's colours (app/geometry.py's, overlays.py's), robust to lighting."""
     c = rgb.astype(int)
     r, g, b = c[..., 0], c[..., 1], c[..., 2]
     mean, spread = c.mean(axis=2), np.ptp(c, axis=2)
