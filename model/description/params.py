@@ -51,8 +51,8 @@ class _Key(Generic[_T]):
     """One key of `SPECS` read as a typed attribute: ``params.k_y`` is ``params.values["k_y"]``.
 
     The attribute's name is the key; ``kind`` (float, int or str) must be the key's
-    `Spec.kind`, which is checked when `Params` is built, so a static type checker sees
-    the same type the value has at run time.
+    `Spec.kind` (checked when the class is defined, at import), so a static type checker
+    sees the type the value has at run time. A key in `SPECS` without one fails the import.
     """
 
     def __init__(self, kind: type[_T]) -> None:
