@@ -242,3 +242,20 @@ def test_time_step_and_end_are_bounded_together(values: dict, fragment: str | No
     with pytest.raises(ParamError) as err:
         Params(values)
     assert fragment in str(err.value)
+
+
+def test_a_typed_attribute_must_match_its_spec() -> None:
+    from stickslip.model.description.params import _Key
+
+    # Python 3.11 wraps an error in __set_name__ in a RuntimeError; 3.12 raises it as it is
+    with pytest.raises((TypeError, RuntimeError)) as err:
+
+        class Wrong:
+            v = _Key(int)
+
+    cause = err.value if isinstance(err.value, TypeError) else err.value.__cause__
+    assert "Wrong.v is declared int but SPECS has a float" in str(cause)
+    with pytest.raises((TypeError, RuntimeError)):
+
+        class Unknown:
+            bogus = _Key(float)
