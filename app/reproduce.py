@@ -13,6 +13,7 @@ import math
 from pathlib import Path
 
 import numpy as np
+
 from stickslip.app.recorder import RerunLogger
 from stickslip.model.analysis import stability
 from stickslip.model.analysis.regime import spectrum, stick_intervals, summarize
