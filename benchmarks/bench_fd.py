@@ -27,8 +27,8 @@ sys.path.insert(0, str(ROOT))
 
 from stickslip.model.description.params import Params  # noqa: E402
 from stickslip.model.integration.simulate import Simulator  # noqa: E402
+from stickslip.model.systems.build import build  # noqa: E402
 from stickslip.model.systems.fd import RK4_LIMIT, omega_max, rhs_array, variant  # noqa: E402
-from stickslip.model.systems.system import build  # noqa: E402
 
 
 def params_at(p: int, **kw: float | str) -> Params:

@@ -31,7 +31,7 @@ COMPILE_SNIPPET = """
 import time
 t0 = time.perf_counter()
 from stickslip.model.description.params import Params
-from stickslip.model.systems.system import build
+from stickslip.model.systems.build import build
 from stickslip.model.integration.simulate import Simulator
 sim = Simulator(build(Params()))
 sim.advance(10)
@@ -51,7 +51,7 @@ def compile_times() -> tuple[float, float]:
 def rk4_rate(values: dict, n_steps: int, repeats: int) -> float:
     from stickslip.model.description.params import Params
     from stickslip.model.integration.simulate import Simulator
-    from stickslip.model.systems.system import build
+    from stickslip.model.systems.build import build
 
     sim = Simulator(build(Params(values)), sample_every=100)
     sim.advance(1000)
@@ -74,7 +74,7 @@ def on_the_attractor(values: dict) -> np.ndarray:
 def rk4_wall(values: dict, t_end: float, state: np.ndarray) -> float:
     from stickslip.model.description.params import Params
     from stickslip.model.integration.simulate import Simulator
-    from stickslip.model.systems.system import build
+    from stickslip.model.systems.build import build
 
     p = Params(values)
     Simulator(build(p)).advance(10)

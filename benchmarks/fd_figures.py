@@ -26,9 +26,9 @@ from stickslip.model.analysis.regime import spectrum, summarize  # noqa: E402
 from stickslip.model.description.params import Params  # noqa: E402
 from stickslip.model.integration.simulate import Simulator, simulate  # noqa: E402
 from stickslip.model.systems import reduced  # noqa: E402
+from stickslip.model.systems.build import build  # noqa: E402
 from stickslip.model.systems.fd import B_FRIC, W0, fd_pack, from_reduced, rhs_array, trial_shape, variant  # noqa: E402
 from stickslip.model.systems.layout import CH  # noqa: E402
-from stickslip.model.systems.system import build  # noqa: E402
 
 OUT = ROOT / "docs" / "figures"
 K0, P0 = Params().k, 50

@@ -1,4 +1,5 @@
-"""The ensemble kernel: its elementary functions, and the same numbers as the single-run kernel."""
+"""The ensemble kernel: the same numbers as the single-run kernel (its elementary functions:
+tests/test_vecmath.py)."""
 
 from __future__ import annotations
 
@@ -9,54 +10,12 @@ from numba import njit
 from stickslip.model.analysis.regime import STEADY_AMPLITUDE, STICK_FRACTION_MIN, summarize
 from stickslip.model.description.params import Params
 from stickslip.model.ensemble import lanes as E
+from stickslip.model.integration.limits import MAX_ABS
 from stickslip.model.integration.simulate import simulate
-from stickslip.model.systems.reduced import initial_state, pack
-
-
-@njit
-def _apply(f, xs):
-    out = np.empty_like(xs)
-    for i in range(xs.size):
-        out[i] = f(xs[i])
-    return out
-
+from stickslip.model.systems.reduced import pack
+from stickslip.model.systems.states import initial_state
 
 RNG = np.random.default_rng(7)
-
-
-@pytest.mark.parametrize(
-    ("name", "ref", "xs"),
-    [
-        ("exp_poly", np.exp, RNG.uniform(-700.0, 700.0, 20000)),
-        ("expm1_poly", np.expm1, RNG.uniform(-40.0, 0.0, 20000)),
-        ("tanh_poly", np.tanh, RNG.uniform(-30.0, 30.0, 20000)),
-        ("log_poly", np.log, np.exp(RNG.uniform(-50.0, 50.0, 20000))),
-    ],
-)
-def test_polynomial_functions_are_accurate_to_a_few_ulp(name, ref, xs) -> None:
-    got, want = _apply(getattr(E, name), xs), ref(xs)
-    err = np.abs(got - want) / np.maximum(np.abs(want), 1.0 if name == "log_poly" else 1e-300)
-    assert err.max() < 1e-15
-
-
-@pytest.mark.parametrize("scale", [1.0, 1e2, 3e5])
-def test_polynomial_sin_cos_with_range_reduction(scale: float) -> None:
-    a = RNG.uniform(-scale, scale, 20000)
-    assert np.max(np.abs(_apply(E.sin_poly, a) - np.sin(a))) < 3e-16
-    assert np.max(np.abs(_apply(E.cos_poly, a) - np.cos(a))) < 3e-16
-
-
-def test_stribeck_exp_and_tilt_sin_cos_on_their_ranges() -> None:
-    """The branch-free versions the fast variant uses: e**x for x <= 0 (floored at e**-40) and
-    the Taylor sin/cos of the pads' tilt for |a| < 0.1."""
-    x = np.r_[-RNG.uniform(0.0, 45.0, 20000), -np.logspace(-300, 1.6, 500), 0.0]
-    want = np.exp(np.maximum(x, -40.0))
-    assert np.max(np.abs(_apply(E.exp_neg_poly, x) - want) / want) < 1e-15
-    a = RNG.uniform(-0.1, 0.1, 20000)
-    sin_cos = njit(lambda xs: [E.sincos_tilt(v) for v in xs])(a)
-    sn, cs = np.array(sin_cos).T
-    assert np.max(np.abs(sn - np.sin(a)) / np.abs(np.sin(a))) < 5e-16
-    assert np.max(np.abs(cs - np.cos(a))) < 2.3e-16
 
 
 @pytest.mark.parametrize("law", ["sgn", "tanh", "stick"])
@@ -80,10 +39,6 @@ def test_sign_value_as_selects_equals_the_friction_law(law: str) -> None:
     out = both(E.sign_value_select, sign_value, v_r, s_req)
     assert np.array_equal(out[:, :2], out[:, 2:])
     assert 0 < out[:, 1].sum() < v_r.size  # both stuck and slipping contacts were seen
-
-
-def test_exp_below_its_range_is_zero() -> None:
-    assert _apply(E.exp_poly, np.array([-800.0, -708.0]))[0] == 0.0
 
 
 def _lanes(cases: list[Params]) -> tuple[np.ndarray, np.ndarray]:
@@ -163,7 +118,7 @@ def test_a_diverging_lane_stops_alone() -> None:
     run = E.run_lanes(st, pa, cases[0].dt, 10, 100_000, narrow=False)
     assert run.summaries[0].regime == "blowup"
     assert 0.0 < run.summaries[0].fail_time < 10.0
-    assert np.all(np.abs(run.final_state[0]) < E.MAX_ABS)
+    assert np.all(np.abs(run.final_state[0]) < MAX_ABS)
     assert run.summaries[1].regime == "steady"
 
 
@@ -174,14 +129,3 @@ def test_a_diverging_lane_stops_alone() -> None:
 def test_regime_uses_the_analysis_thresholds(amp: float, frac: float, regime: str) -> None:
     assert E.regime_of(amp, frac) == regime
     assert STEADY_AMPLITUDE < 1e-3
-
-
-def test_stribeck_exp_is_accurate_on_the_negative_axis() -> None:
-    xs = np.random.default_rng(11).uniform(-40.0, 0.0, 20000)
-    got, want = _apply(E.exp_neg_poly, xs), np.exp(xs)
-    assert np.max(np.abs(got - want) / want) < 1e-15
-    assert _apply(E.exp_neg_poly, np.array([-1e3, -np.inf, 0.0])).tolist() == [
-        pytest.approx(np.exp(-40.0), rel=1e-15),
-        pytest.approx(np.exp(-40.0), rel=1e-15),
-        1.0,
-    ]

@@ -17,6 +17,7 @@ from stickslip.model.analysis.regime import summarize
 from stickslip.model.description.params import ParamError, Params
 from stickslip.model.integration.simulate import Simulator, simulate
 from stickslip.model.systems import reduced
+from stickslip.model.systems.build import build
 from stickslip.model.systems.fd import (
     B_CONTACT,
     B_FRIC,
@@ -32,7 +33,6 @@ from stickslip.model.systems.fd import (
 )
 from stickslip.model.systems.fd_grid import load_weights, window_start, window_weight
 from stickslip.model.systems.layout import CH
-from stickslip.model.systems.system import build
 from tests.conftest import cached_run
 
 

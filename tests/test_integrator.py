@@ -11,8 +11,9 @@ from scipy.integrate import solve_ivp
 
 from stickslip.model.description.params import Params
 from stickslip.model.integration.simulate import BlowUp, Simulator, simulate
-from stickslip.model.systems.reduced import N_AUX, N_STATE, initial_state, pack, rhs
-from stickslip.model.systems.system import build
+from stickslip.model.systems.build import build
+from stickslip.model.systems.reduced import N_AUX, N_STATE, pack, rhs
+from stickslip.model.systems.states import initial_state
 
 ROOT = Path(__file__).resolve().parents[1]
 #: A smooth case: regularised friction far from v_r = 0 (the pads slide at v = 2).

@@ -14,8 +14,11 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy import optimize
+
 from stickslip.model.description.params import Params
-from stickslip.model.systems.reduced import IM, IX, IY, N_DOF, N_STATE, pack, rhs
+from stickslip.model.systems.layout import N_AUX
+from stickslip.model.systems.reduced import IM, IX, IY, N_DOF, N_STATE, rhs
+from stickslip.model.systems.states import equilibrium_state, frozen_pack
 
 
 @dataclass(frozen=True)
@@ -26,39 +29,10 @@ class Equilibrium:
     eigenvalues: np.ndarray  # sorted, largest real part first
 
 
-def _frozen(params: Params, v: float, sigma: float) -> np.ndarray:
-    # steady sliding: constant speed v, contact frozen at sigma (t = 0)
-    return pack(params.with_(friction="sgn"), v0=v, decel=0.0, t_ref=0.0, sigma_ref=sigma)
-
-
-def equilibrium_state(params: Params, v: float | None = None, sigma: float = 0.0) -> np.ndarray:
-    """Solve Eqs. (4, 9) with all velocities zero for the positions."""
-    v = params.v if v is None else v
-    if v <= 0.0:
-        raise ValueError("the relative equilibrium needs v > 0 (the pads must slide)")
-    par = _frozen(params, v, sigma)
-    ds, aux = np.zeros(N_STATE), np.zeros(13)
-    scale = np.ones(N_DOF)
-
-    def residual(q: np.ndarray) -> np.ndarray:
-        s = np.concatenate([q * scale, np.zeros(N_DOF)])
-        rhs(0.0, s, par, ds, aux)
-        return ds[N_DOF:].copy()
-
-    q0 = np.zeros(N_DOF)
-    y_static = params.k_y * params.delta / (params.k_y + params.k_en)
-    q0[IY], q0[IY + 1] = -y_static, y_static
-    sol = optimize.root(residual, q0, method="hybr", tol=1e-13)
-    force_scale = max(1.0, params.k_y * max(params.delta, 1.0) / (params.m * params.groups.eta0))
-    if np.max(np.abs(residual(sol.x))) > 1e-9 * force_scale:
-        raise RuntimeError(f"no relative equilibrium found at v={v}: {sol.message}")
-    return np.concatenate([sol.x, np.zeros(N_DOF)])
-
-
 def jacobian(params: Params, state: np.ndarray, v: float, sigma: float = 0.0) -> np.ndarray:
     """Central-difference Jacobian of the right-hand side at ``state``."""
-    par = _frozen(params, v, sigma)
-    aux = np.zeros(13)
+    par = frozen_pack(params, v, sigma)
+    aux = np.zeros(N_AUX)
     jac = np.zeros((N_STATE, N_STATE))
     f_plus, f_minus = np.zeros(N_STATE), np.zeros(N_STATE)
     for j in range(N_STATE):

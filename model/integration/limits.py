@@ -15,7 +15,8 @@ import numpy as np
 
 from stickslip.model.description.params import Params
 from stickslip.model.systems.layout import IX, N_AUX, N_CH, N_DOF, N_STATE, STATE_NAMES
-from stickslip.model.systems.reduced import disc_motion, initial_state, pack
+from stickslip.model.systems.reduced import disc_motion, pack
+from stickslip.model.systems.states import initial_state
 
 if TYPE_CHECKING:
     from stickslip.model.systems.system import System

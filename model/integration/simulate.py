@@ -20,9 +20,10 @@ import numpy as np
 
 from stickslip.model.description.params import MAX_STEPS, ParamError, Params
 from stickslip.model.integration.limits import MAX_ABS, diagnose_blowup
+from stickslip.model.systems.build import build
 from stickslip.model.systems.layout import CH, CHANNELS, N_CH
 from stickslip.model.systems.reduced import DECEL, S_REF, T_REF, V0, disc_motion
-from stickslip.model.systems.system import System, build
+from stickslip.model.systems.system import System
 
 #: Said of every blow-up of a disc variant whose cause is known from the parameters alone.
 WHY = {"literal": "the 'literal' disc (Eq. 9 as printed) has a negative modal stiffness: see docs/model.md"}
@@ -34,8 +35,6 @@ class Status(StrEnum):
     OK = "ok"
     BLOWUP = "blowup"
     INTERRUPTED = "interrupted"
-
-
 
 
 @dataclass
@@ -286,4 +285,4 @@ __all__ = ["BlowUp", "Chunk", "Observer", "Result", "Simulator", "Status", "Trac
 
 # Transitional re-exports for app/ modules that still import these from here (issue 12).
 from stickslip.model.integration.limits import step_limit  # noqa: E402, F401
-from stickslip.model.systems.reduced import initial_state  # noqa: E402, F401
+from stickslip.model.systems.states import initial_state  # noqa: E402, F401

@@ -90,7 +90,7 @@ def warm_up(params: Params) -> float:
     """
     from stickslip.model.analysis.stability import analyse
     from stickslip.model.integration.simulate import Simulator
-    from stickslip.model.systems.system import build
+    from stickslip.model.systems.build import build
 
     t0 = time.perf_counter()
     sim = Simulator(build(params), sample_every=1)

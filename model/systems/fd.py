@@ -358,51 +358,6 @@ def variant(params: Params, frame: str | None = None, stencil: str | None = None
     return params.with_(model="fd", **{k: v for k, v in keys if v is not None})
 
 
-def system(params: Params, coupled: bool = True, load: float = 0.0):  # type: ignore[no-untyped-def]
-    """The FD disc as a `systems.system.System`; its variant of Eq. (5) comes from params (fd_frame,
-    fd_stencil, fd_contact). ``coupled=False`` with ``load`` runs Sec. 2.1's moving load on its own."""
-    from types import MappingProxyType
-
-    from stickslip.model.systems.layout import PadAxis
-    from stickslip.model.systems.reduced import initial_state
-    from stickslip.model.systems.system import System
-
-    frame, stencil, contact = params.fd_frame, params.fd_stencil, params.fd_contact
-    check_step(params, frame, stencil)
-    p = int(params.p)
-    x_nodes = np.arange(p) * (params.l / p)
-
-    def repack(prm: Params) -> np.ndarray:
-        return fd_pack(prm, frame=frame, stencil=stencil, coupled=coupled, load=load, contact=contact)
-
-    def state0(prm: Params) -> np.ndarray:
-        return from_reduced(initial_state(prm), x_nodes, prm.l)
-
-    def convert(state: np.ndarray, other: object = None) -> np.ndarray:
-        state = np.array(state, dtype=float)
-        if state.size == 14:
-            return from_reduced(state, x_nodes, params.l)
-        if other is not None and getattr(other, "kind", "") == "fd" and state.size != N_PAD_STATE + 2 * p:
-            q = (state.size - N_PAD_STATE) // 2
-            w, wd = state[W0 : W0 + q], state[W0 + q :]
-            return np.concatenate([state[:W0], resample(w, p), resample(wd, p)])
-        if state.size != N_PAD_STATE + 2 * p:
-            raise ValueError(
-                f"state has {state.size} entries: the FD model at p={p} needs {N_PAD_STATE + 2 * p}"
-            )
-        return state
-
-    par = repack(params)
-    par.flags.writeable = False
-    names = state_names(p)
-    return System(
-        kind="fd", params=params, par=par, state_names=names, pads=PadAxis.of(names),
-        fields=MappingProxyType({"w": slice(0, p), "wd": slice(p, 2 * p)}), n_fields=2 * p,
-        chunk=chunk, row_kernel=row, state0=state0, convert=convert, repack=repack,
-        variant=MappingProxyType({"coupled": coupled, "load": load}), x_nodes=x_nodes,
-    )  # fmt: skip
-
-
 def rhs_array(t: float, s: np.ndarray, par: np.ndarray) -> np.ndarray:
     """ds/dt as a new array (for scipy's solve_ivp and the tests)."""
     ds = np.empty_like(s)
@@ -413,7 +368,6 @@ def rhs_array(t: float, s: np.ndarray, par: np.ndarray) -> np.ndarray:
 __all__ = [
     "CONTACTS", "FRAMES", "N_PAD_STATE", "OPS", "STENCILS", "W0", "beam_coefficients", "check_step", "chunk",
     "fd_pack", "fd_stage", "from_reduced", "omega_max", "resample", "rhs_array", "row", "state_names",
-    "system",
     "trial_shape",
     "variant",
 ]  # fmt: skip

@@ -316,42 +316,6 @@ chunk = make_chunk(OPS, "reduced.chunk")
 row = make_row(OPS, "reduced.row")
 
 
-def initial_state(params: Params) -> np.ndarray:
-    """The selected initial state (``init``): pressed by the preload, or the equilibrium."""
-    s = np.zeros(N_STATE)
-    if params.init == "equilibrium" and params.v > 0.0:
-        from stickslip.model.analysis.stability import equilibrium_state
-
-        s = equilibrium_state(params, params.v)
-    else:  # pads at rest, x = 0, y at its static value under the preload (Eq. 4b, 4e)
-        y_static = params.k_y * params.delta / (params.k_y + params.k_en)
-        s[IY], s[IY + 1] = -y_static, y_static
-    s[IX] += params.perturb
-    s[IX + 1] += params.perturb
-    return s
-
-
-def _convert(state: np.ndarray, other: object = None) -> np.ndarray:
-    state = np.array(state, dtype=float)
-    if state.shape != (N_STATE,):
-        raise ValueError(f"state has {state.size} entries: the reduced model needs {N_STATE}")
-    return state
-
-
-def system(params: Params):  # type: ignore[no-untyped-def]
-    """The reduced model as a `systems.system.System`."""
-    from stickslip.model.systems.layout import PadAxis
-    from stickslip.model.systems.system import System
-
-    par = pack(params)
-    par.flags.writeable = False
-    return System(
-        kind="reduced", params=params, par=par, state_names=STATE_NAMES, pads=PadAxis.of(STATE_NAMES),
-        fields={}, n_fields=0, chunk=chunk, row_kernel=row, state0=initial_state, convert=_convert,
-        repack=pack,
-    )  # fmt: skip
-
-
 @kernel("reduced.rhs")
 def rhs(t: float, s: np.ndarray, par: np.ndarray, ds: np.ndarray, aux: np.ndarray) -> None:
     """Array form of `derivs` at time t: ds/dt into ``ds``, the contact values into ``aux``."""
@@ -379,12 +343,10 @@ __all__ = [
     "chunk",
     "derivs",
     "disc_motion",
-    "initial_state",
     "kinematics",
     "make_equations",
     "pack",
     "pad_rhs",
     "rhs",
     "row",
-    "system",
 ]  # fmt: skip

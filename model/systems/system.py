@@ -5,7 +5,7 @@ and nothing they must look up elsewhere: the packed coefficients, the state layo
 pads as an axis), the trace channels, the declared extra fields (the FD disc's W and W' at its
 nodes), and the compiled kernels (the RK4 chunk and the row writer of `integration.rk4`). The
 reduced model (Eq. 9, one Galerkin mode) and the finite-difference disc (Sec. 2.1) are two
-Systems; code that takes a System never asks which.
+Systems (`systems.build`); code that takes a System never asks which.
 """
 
 from __future__ import annotations
@@ -19,10 +19,6 @@ import numpy as np
 
 from stickslip.model.description.params import Params
 from stickslip.model.systems.layout import CH, CHANNELS, N_CH, PadAxis
-
-# The entries of the packed array that hold the disc's speed law v(t) = v0 + a (t - t_ref),
-# sigma(t_ref) = sigma_ref: the same four in every system (`systems.reduced.pack`).
-from stickslip.model.systems.reduced import DECEL, S_REF, T_REF, V0
 
 Kernel = Callable[..., Any]
 
@@ -44,6 +40,9 @@ class System:
     state0: Callable[[Params], np.ndarray]  # the initial state for params (init, perturb)
     convert: Callable[[np.ndarray, System | None], np.ndarray]  # a state of another system (or 14-state)
     repack: Callable[[Params], np.ndarray]  # the packed coefficients of params in this system's variant
+    make: Callable[[Params], System]  # the same model and variant at other parameters
+    #: Entries of ``par`` holding the speed law v(t) = v0 + a (t - t_ref), sigma(t_ref) = sigma_ref.
+    speed_index: tuple[int, int, int, int]
     variant: Mapping[str, Any] = field(default_factory=lambda: MappingProxyType({}))
     x_nodes: np.ndarray | None = None  # FD: the nodes' positions along the ring
     channels: tuple[str, ...] = CHANNELS
@@ -62,12 +61,17 @@ class System:
     def with_speed_law(self, v0: float, decel: float, t_ref: float, sigma_ref: float) -> np.ndarray:
         """A writable copy of the coefficients with the speed law anchored at (t_ref, sigma_ref)."""
         par = self.par.copy()
-        par[V0], par[DECEL], par[T_REF], par[S_REF] = v0, decel, t_ref, sigma_ref
+        i_v0, i_decel, i_t, i_sigma = self.speed_index
+        par[i_v0], par[i_decel], par[i_t], par[i_sigma] = v0, decel, t_ref, sigma_ref
         return par
+
+    def speed_law(self, par: np.ndarray) -> tuple[float, float, float, float]:
+        """(v0, decel, t_ref, sigma_ref) of a packed array of this system."""
+        return tuple(float(par[i]) for i in self.speed_index)  # type: ignore[return-value]
 
     def rebuild(self, params: Params) -> System:
         """The same model (whatever params.model says) and variant at other parameters."""
-        return build(params if params.model == self.kind else params.with_(model=self.kind), **self.variant)
+        return self.make(params if params.model == self.kind else params.with_(model=self.kind))
 
     def trace_row(self, t: float, state: np.ndarray, par: np.ndarray | None = None) -> np.ndarray:
         """The trace row (`CHANNELS`) of one state at time t."""
@@ -84,21 +88,4 @@ class System:
         return {name: fields[sl].copy() for name, sl in self.fields.items()}
 
 
-def build(params: Params, **variant: Any) -> System:
-    """The System for ``params.model``: the reduced model, or the FD disc.
-
-    ``variant`` passes model-specific options (the FD disc's ``coupled`` and ``load``: the
-    moving load on its own, Sec. 2.1).
-    """
-    if params.model == "fd":
-        from stickslip.model.systems import fd
-
-        return fd.system(params, **variant)
-    if variant:
-        raise ValueError(f"the reduced model has no variants (got {', '.join(variant)})")
-    from stickslip.model.systems import reduced
-
-    return reduced.system(params)
-
-
-__all__ = ["System", "build"]
+__all__ = ["System"]
