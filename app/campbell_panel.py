@@ -85,7 +85,7 @@ class CampbellSource:
             self._wake.clear()
             with self._lock:
                 key, params = self._wanted, self._params
-            if params is None:
+            if params is None or key is None:
                 continue
             p = params.with_(model="reduced")  # the linear analysis is the reduced model's
             grid = np.linspace(CAMPBELL_V_LO, grid_top(params.v), CAMPBELL_POINTS)

@@ -9,12 +9,15 @@ format every number through it; nothing here touches viser.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TypeVar
 
 import numpy as np
 
 from stickslip.model.description.units import Units
 
 Num = float | np.ndarray
+#: A value or an array of them: each conversion returns what it was given.
+_X = TypeVar("_X", float, np.ndarray)
 
 
 @dataclass(frozen=True)
@@ -28,19 +31,19 @@ class Display:
     def physical(self) -> bool:
         return self.system == "physical"
 
-    def time(self, t: Num) -> Num:
+    def time(self, t: _X) -> _X:
         return self.units.seconds(t) * 1e3 if self.physical else t
 
-    def speed(self, v: Num) -> Num:
+    def speed(self, v: _X) -> _X:
         return self.units.speed_m_s(v) if self.physical else v
 
-    def freq(self, f: Num) -> Num:
+    def freq(self, f: _X) -> _X:
         return self.units.hz(f) / 1e3 if self.physical else f
 
-    def growth(self, r: Num) -> Num:
+    def growth(self, r: _X) -> _X:
         return self.units.rate_per_s(r) if self.physical else r
 
-    def x(self, x: Num) -> Num:
+    def x(self, x: _X) -> _X:
         return self.units.x_mm(x) if self.physical else x
 
     @property

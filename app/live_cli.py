@@ -19,6 +19,7 @@ import threading
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 from stickslip.model.description.params import SPECS, Params
 
@@ -134,7 +135,8 @@ def cmd_live(args: argparse.Namespace) -> int:
         check_step(params, params.fd_frame, params.fd_stencil)  # ParamError: one line, exit 2
 
     server = serve_args(args)
-    stop, holder = threading.Event(), {}
+    stop = threading.Event()
+    holder: dict[str, Any] = {}  # the threads, for the cleanup
     try:
         return _serve_live(args, params, rate, record, server, stop, holder)
     finally:

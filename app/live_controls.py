@@ -91,7 +91,12 @@ def live_controls(server: viser.ViserServer, sim: LiveSim, view: object) -> Call
         rate = gui.add_slider(
             "rate log10 (time units/s)", min=min(lo, now), max=max(hi, now), step=0.1, initial_value=now
         )
-        rate.on_update(lambda ev: ev.client is not None and sim.post("rate", 10.0**rate.value))
+
+        def set_rate(ev: viser.GuiEvent) -> None:
+            if ev.client is not None:  # the user's move (the program never sets it)
+                sim.post("rate", 10.0**rate.value)
+
+        rate.on_update(set_rate)
     touched: dict[str, float] = {}
     sliders = {}
     with gui.add_folder("Physics", order=2):
@@ -102,7 +107,12 @@ def live_controls(server: viser.ViserServer, sim: LiveSim, view: object) -> Call
             slider.on_update(_poster(sim, span.key, slider, touched))
             sliders[span.key] = slider
         law = gui.add_dropdown("friction law", SPECS["friction"].choices, initial_value=p.friction)
-        law.on_update(lambda ev: ev.client is not None and sim.post("set", {"friction": law.value}))
+
+        def set_law(ev: viser.GuiEvent) -> None:
+            if ev.client is not None:
+                sim.post("set", {"friction": law.value})
+
+        law.on_update(set_law)
         b_lo, b_hi = slider_range(BRAKE, BRAKE_START)
         brake = gui.add_number(BRAKE.label, BRAKE_START, min=b_lo, max=b_hi, step=BRAKE.step)
         hint = f"decelerate from the current speed at a-bar (in [{b_lo:g}, 0))"

@@ -203,10 +203,11 @@ def audio_html(wav: bytes) -> str:
 
 def banner_html(snap: Snapshot) -> str:
     """The status line on top of the readouts: an error (red), start-up (amber), a message."""
-    if getattr(snap, "error", None):
+    error: str | None = getattr(snap, "error", None)
+    if error:
         return (
             "<div id='stickslip-error' style='background:#fde8e8;color:#8b0000;padding:6px;"
-            f"border-radius:4px;font-weight:600'>error: {html.escape(snap.error)}</div>"
+            f"border-radius:4px;font-weight:600'>error: {html.escape(error)}</div>"
         )
     if getattr(snap, "phase", "running") == "starting":
         elapsed = time.perf_counter() - snap.phase_since if snap.phase_since else 0.0
