@@ -1,0 +1,111 @@
+"""The layout of docs/architecture.md, checked: one top-level package, subpackages that import
+only what they may (no cycles, lazy imports included), no file over the size a reader can hold."""
+
+from __future__ import annotations
+
+import ast
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+#: Longest module (lines); the issue asks for "about 400".
+MAX_LINES = 420
+#: What each model subpackage may import from the others (docs/architecture.md).
+MAY_IMPORT = {
+    "description": set(),
+    "systems": {"description", "integration"},
+    "integration": {"description", "systems", "analysis"},
+    "analysis": {"description", "systems", "integration", "ensemble"},
+    "ensemble": {"description", "systems", "integration", "analysis"},
+}
+
+
+def _modules() -> dict[str, Path]:
+    out = {}
+    for top in ("model", "app"):
+        for path in (ROOT / top).rglob("*.py"):
+            parts = list(path.relative_to(ROOT).with_suffix("").parts)
+            if parts[-1] == "__init__":
+                parts = parts[:-1]
+            out[".".join(["stickslip", *parts])] = path
+    return out
+
+
+MODULES = _modules()
+
+
+def _imports(path: Path) -> set[str]:
+    """The stickslip modules ``path`` imports anywhere (function-level imports included)."""
+    out: set[str] = set()
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        if isinstance(node, ast.ImportFrom) and node.module and node.module.startswith("stickslip"):
+            out.add(node.module)
+            out.update(f"{node.module}.{a.name}" for a in node.names if f"{node.module}.{a.name}" in MODULES)
+        elif isinstance(node, ast.Import):
+            out.update(a.name for a in node.names if a.name.startswith("stickslip"))
+    return {m for m in out if m in MODULES}
+
+
+GRAPH = {name: _imports(path) - {name} for name, path in MODULES.items()}
+
+
+def test_no_import_cycle_anywhere() -> None:
+    done: set[str] = set()
+
+    def visit(name: str, path: list[str]) -> None:
+        for dep in sorted(GRAPH[name]):
+            assert dep not in path, "import cycle: " + " -> ".join([*path[path.index(dep) :], dep])
+            if dep not in done:
+                visit(dep, [*path, dep])
+        done.add(name)
+
+    for name in sorted(GRAPH):
+        visit(name, [name])
+
+
+def test_model_subpackages_import_only_what_they_may() -> None:
+    for name, deps in GRAPH.items():
+        parts = name.split(".")
+        if parts[1] != "model":
+            continue
+        assert not any(d.startswith("stickslip.app") for d in deps), f"{name} imports a viewer module"
+        if len(parts) < 4:  # model/__init__.py, model/jit.py
+            continue
+        allowed = MAY_IMPORT[parts[2]] | {parts[2]}
+        for dep in deps:
+            sub = dep.split(".")[2] if dep.count(".") >= 3 else None
+            assert sub is None or sub in allowed, f"{name} imports {dep}"
+
+
+def test_no_module_is_too_long() -> None:
+    long = {
+        str(p.relative_to(ROOT)): n
+        for p in MODULES.values()
+        if (n := len(p.read_text().splitlines())) > MAX_LINES
+    }
+    assert not long, long
+
+
+def test_one_top_level_package_and_no_bare_model_import(tmp_path: Path) -> None:
+    """The distribution installs `stickslip` only; outside the repository `import model` fails."""
+    code = (
+        "import importlib.util as u, stickslip.model.systems.build as b, stickslip.app.cli as c; "
+        "print(u.find_spec('model') is None, u.find_spec('app') is None, b.__file__, c.__file__)"
+    )
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    out = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env=env, capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    no_model, no_app, build_file, cli_file = out.stdout.split()
+    assert no_model == no_app == "True"
+    assert Path(build_file) == ROOT / "model" / "systems" / "build.py"  # the repository's folders
+    assert Path(cli_file) == ROOT / "app" / "cli.py"
+
+
+@pytest.mark.parametrize("word", ["exec(", "__code__", "FunctionType(", ".py_func"])
+def test_no_code_generation_or_cloning_in_the_model(word: str) -> None:
+    hits = [str(p.relative_to(ROOT)) for p in (ROOT / "model").rglob("*.py") if word in p.read_text()]
+    assert not hits, hits
