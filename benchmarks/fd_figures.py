@@ -47,7 +47,7 @@ def fd_run(
     contact: str = "point",
 ):
     """Rows (every 10 steps) and W, W' fields (every 100 steps) of an FD run."""
-    f0 = prm.groups.eta5 * prm.k_en * prm.k_y * prm.delta / (prm.k_y + prm.k_en)
+    f0 = prm.groups.eta5 * prm.k_en * prm.y_static
     system = build(
         variant(prm, frame, contact=contact), coupled=not load_alone, load=f0 if load_alone else 0.0
     )

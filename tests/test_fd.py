@@ -417,7 +417,7 @@ def test_at_v2_the_fd_pads_are_driven_by_the_growing_disc() -> None:
 # --- the paper's claim: only the first mode is excited ---------------------------------------
 def shares_of(v: float, frame: str, coupled: bool, t_end: float = 60.0) -> modal.ModalReport:
     prm = Params({"v": v})
-    f0 = prm.groups.eta5 * prm.k_en * prm.k_y * prm.delta / (prm.k_y + prm.k_en)
+    f0 = prm.groups.eta5 * prm.k_en * prm.y_static
     sim = fd_sim(prm, sample_every=100, frame=frame, coupled=coupled, load=0.0 if coupled else f0)
     chunks = [sim.advance(100_000) for _ in range(round(t_end / prm.dt) // 100_000)]
     t = np.concatenate([c["t"] for c in chunks])

@@ -17,7 +17,9 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+
 from stickslip.model.description.params import Params
+from stickslip.model.systems.layout import N_AUX
 from stickslip.model.systems.reduced import LENGTH, N_STATE, V0, pack
 
 IXD = 7  # x_u' : the section dx_u/dt = 0
@@ -59,11 +61,11 @@ def frozen_par(params: Params, v: float) -> np.ndarray:
 
 def _flow(states: np.ndarray, par: np.ndarray, period: float, dt_max: float):
     """phi_T of each row of ``states``: n RK4 steps of dt = T / n <= dt_max, side by side."""
-    from stickslip.model.ensemble.lanes import run_lanes
+    from stickslip.model.ensemble.lanes import BLOCK, run_lanes
 
     n = max(2, math.ceil(period / dt_max))
     pars = np.repeat(par[None, :], len(states), axis=0)
-    run = run_lanes(states, pars, period / n, 0, n, narrow=len(states) < 16)
+    run = run_lanes(states, pars, period / n, 0, n, narrow=len(states) < BLOCK)
     return run.final_state, run
 
 
@@ -165,7 +167,7 @@ def floquet(
         residual = float(max(np.max(np.abs(g) / scale), abs(x[IXD]) / scale[IXD]))
         if residual < tol:
             break
-        f_end, aux = np.zeros(N_STATE), np.zeros(13)
+        f_end, aux = np.zeros(N_STATE), np.zeros(N_AUX)
         rhs(0.0, end, par, f_end, aux)
         jac = np.zeros((N_STATE + 1, N_STATE + 1))
         jac[:N_STATE, :N_STATE] = mono - np.eye(N_STATE)

@@ -283,7 +283,7 @@ def coupled_equilibrium(params: Params, v: float, sigma: float = 0.0, frame: str
         return np.concatenate([d[6:12], d[N_PAD_STATE + p :]])
 
     q0 = np.zeros(npos)
-    y_static = params.k_y * params.delta / (params.k_y + params.k_en)
+    y_static = params.y_static
     q0[2], q0[3] = -y_static, y_static
     sol = optimize.root(residual, q0, method="hybr", tol=1e-13)
     if not sol.success and np.max(np.abs(residual(sol.x))) > 1e-6:

@@ -11,7 +11,7 @@ import numpy as np
 from scipy import optimize
 
 from stickslip.model.description.params import Params
-from stickslip.model.systems.layout import IX, IY, N_DOF, N_STATE
+from stickslip.model.systems.layout import IX, IY, N_AUX, N_DOF, N_STATE
 from stickslip.model.systems.reduced import pack, rhs
 
 
@@ -27,7 +27,7 @@ def equilibrium_state(params: Params, v: float | None = None, sigma: float = 0.0
     if v <= 0.0:
         raise ValueError("the relative equilibrium needs v > 0 (the pads must slide)")
     par = frozen_pack(params, v, sigma)
-    ds, aux = np.zeros(N_STATE), np.zeros(13)
+    ds, aux = np.zeros(N_STATE), np.zeros(N_AUX)
     scale = np.ones(N_DOF)
 
     def residual(q: np.ndarray) -> np.ndarray:
@@ -36,7 +36,7 @@ def equilibrium_state(params: Params, v: float | None = None, sigma: float = 0.0
         return ds[N_DOF:].copy()
 
     q0 = np.zeros(N_DOF)
-    y_static = params.k_y * params.delta / (params.k_y + params.k_en)
+    y_static = params.y_static
     q0[IY], q0[IY + 1] = -y_static, y_static
     sol = optimize.root(residual, q0, method="hybr", tol=1e-13)
     force_scale = max(1.0, params.k_y * max(params.delta, 1.0) / (params.m * params.groups.eta0))
@@ -51,7 +51,7 @@ def initial_state(params: Params) -> np.ndarray:
     if params.init == "equilibrium" and params.v > 0.0:
         s = equilibrium_state(params, params.v)
     else:  # pads at rest, x = 0, y at its static value under the preload (Eq. 4b, 4e)
-        y_static = params.k_y * params.delta / (params.k_y + params.k_en)
+        y_static = params.y_static
         s[IY], s[IY + 1] = -y_static, y_static
     s[IX] += params.perturb
     s[IX + 1] += params.perturb
