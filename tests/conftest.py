@@ -5,6 +5,7 @@ from __future__ import annotations
 import functools
 
 import pytest
+
 from stickslip.model.description.params import Params
 from stickslip.model.integration.simulate import Result, simulate
 

@@ -8,10 +8,10 @@ from collections.abc import Callable
 from pathlib import Path
 
 import pytest
+
 from stickslip.model.analysis import stability
 from stickslip.model.analysis.regime import summarize
 from stickslip.model.description.params import Params
-
 from tests.conftest import cached_run
 from tests.test_physics import stick_slip_phase
 

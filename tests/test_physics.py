@@ -6,10 +6,10 @@ import math
 
 import numpy as np
 import pytest
+
 from stickslip.model.analysis import stability
 from stickslip.model.analysis.regime import stick_intervals, summarize
 from stickslip.model.description.params import Params
-
 from tests.conftest import cached_run
 
 

@@ -7,6 +7,7 @@ import re
 from pathlib import Path
 
 import pytest
+
 from stickslip.model.description.params import Params
 from stickslip.model.description.units import Units
 
@@ -67,7 +68,6 @@ def test_scalings_by_hand() -> None:
 def test_docs_units_table_matches_the_code() -> None:
     """docs/model.md's "Physical units" numbers (marked <!-- units:KEY -->) are recomputed here."""
     from stickslip.model.analysis.regime import summarize
-
     from tests.conftest import cached_run
 
     u = Units.of(Params())
