@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
 from stickslip.app import cli, rrd
 from stickslip.app.recorder import RerunLogger
 from stickslip.model.description.params import Params

@@ -189,16 +189,19 @@ def test_a_blowup_at_rest_is_held_to_the_pads_own_modes() -> None:
 def test_the_half_step_rerun_reports_what_it_saw() -> None:
     """The last resort of `diagnose_blowup`: re-run the stretch with dt/2 and say whether it stayed finite."""
     from stickslip.model.integration.limits import diagnose_blowup
-    from stickslip.model.systems.reduced import IX, initial_state, pack
+    from stickslip.model.systems.build import build
+    from stickslip.model.systems.reduced import IX
+    from stickslip.model.systems.states import initial_state
 
     p = Params({"v": 1.0})  # no real eigenvalue, |lambda| dt far inside RK4's limit: only the re-run is left
-    par = pack(p)
-    calm = diagnose_blowup(p, par, initial_state(p), 0.0, 0, 1.0)
+    system = build(p)
+    par = system.par
+    calm = diagnose_blowup(system, par, initial_state(p), 0.0, 0, 1.0)
     assert "dt=5e-05 stays finite" in calm and "use dt <= 5e-05" in calm
     wild = initial_state(p)
     wild[IX] = 5e7  # beyond any motion the model allows: its velocity leaves the finite range at any dt
     assert "dt=5e-05 diverges too: the step size is not the cause" in diagnose_blowup(
-        p, par, wild, 0.0, 0, 1.0
+        system, par, wild, 0.0, 0, 1.0
     )
 
 

@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 
 import pytest
+
 from stickslip.app import rrd
 
 BIN = Path(sys.executable).parent
