@@ -33,7 +33,7 @@ class Part:
 
     @classmethod
     def of(cls, *meshes: trimesh.Trimesh) -> Part:
-        m = trimesh.util.concatenate(list(meshes)) if len(meshes) > 1 else meshes[0]
+        m: trimesh.Trimesh = trimesh.util.concatenate(list(meshes)) if len(meshes) > 1 else meshes[0]  # type: ignore[assignment]
         return cls(np.asarray(m.vertices, dtype=np.float32), np.asarray(m.faces, dtype=np.uint32))
 
 

@@ -95,8 +95,8 @@ def build_disc(params: Params, n_theta: int = 128, n_r: int = 3) -> DiscMesh:
     r = np.linspace(radius - width / 2, radius + width / 2, n_r)
     theta = np.linspace(0.0, 2.0 * math.pi, n_theta, endpoint=False)
     # vertex (layer, i_r, j_theta): layer 0 top (z = +h/2), 1 bottom
-    lay, ir, jt = np.meshgrid(np.arange(2), np.arange(n_r), np.arange(n_theta), indexing="ij")
-    lay, ir, jt = lay.ravel(), ir.ravel(), jt.ravel()
+    grid = np.meshgrid(np.arange(2), np.arange(n_r), np.arange(n_theta), indexing="ij")
+    lay, ir, jt = (g.ravel() for g in grid)
     verts = np.column_stack(
         [
             r[ir] * np.cos(theta[jt]),
@@ -109,8 +109,8 @@ def build_disc(params: Params, n_theta: int = 128, n_r: int = 3) -> DiscMesh:
         return (np.asarray(layer) * n_r + np.asarray(i)) * n_theta + np.asarray(j) % n_theta
 
     faces = []
-    i, j = np.meshgrid(np.arange(n_r - 1), np.arange(n_theta), indexing="ij")
-    i, j = i.ravel(), j.ravel()
+    i2, j2 = np.meshgrid(np.arange(n_r - 1), np.arange(n_theta), indexing="ij")
+    i, j = i2.ravel(), j2.ravel()
     for layer, flip in ((0, False), (1, True)):  # top faces up, bottom faces down
         a, b, c, d = vid(layer, i, j), vid(layer, i + 1, j), vid(layer, i + 1, j + 1), vid(layer, i, j + 1)
         tri = [np.column_stack([a, b, c]), np.column_stack([a, c, d])]

@@ -43,8 +43,9 @@ from stickslip.app.snapshot import (
 )
 from stickslip.model.description.params import ParamError, Params
 from stickslip.model.integration import warmup
-from stickslip.model.integration.rk4 import CH, N_CH
-from stickslip.model.integration.simulate import BlowUp, Chunk, Result, make_simulator
+from stickslip.model.integration.simulate import BlowUp, Chunk, Result, Simulator, Status
+from stickslip.model.systems.build import build
+from stickslip.model.systems.layout import CH, N_CH
 from stickslip.model.systems.reduced import STATE_NAMES
 
 #: Wall time one iteration of the loop may spend integrating (keeps commands responsive).
@@ -85,7 +86,9 @@ class LiveSim:
         self._message = ""
         self._seq = 0
         self._verdict = StabilityVerdict()
-        self.sim = None  # built (and its kernels compiled or loaded) in the simulation thread
+        self.sim: Simulator | None = (
+            None  # built (and its kernels compiled or loaded) in the simulation thread
+        )
         self.compile_s: float | None = None  # the warm-up's seconds (not counted as sim speed)
         self.error: str | None = None
         self._phase, self._phase_since = "starting", time.perf_counter()
@@ -126,20 +129,27 @@ class LiveSim:
         ring = getattr(self, "long", None)
         return ring.last(duration) if ring is not None else np.empty((0, N_CH))
 
+    @property
+    def running(self) -> Simulator:
+        """The simulator, once the simulation thread has built it (`_new_sim`)."""
+        if self.sim is None:
+            raise RuntimeError("the live simulator is not built yet")
+        return self.sim
+
     # --- the loop (simulation thread only) -----------------------------------
     def _new_sim(self) -> None:
-        self.sim = make_simulator(self.params, sample_every=SAMPLE_EVERY)
+        self.sim = Simulator(build(self.params), sample_every=SAMPLE_EVERY)
         rows_per_unit = 1.0 / (self.params.dt * SAMPLE_EVERY)
         ring = RowRing(min(LONG_ROWS, math.ceil(LONG_HISTORY_TIME * rows_per_unit) + 1))
-        ring.extend(self.sim.row()[None, :])
+        ring.extend(self.running.row()[None, :])
         self.long = ring
-        self.history = self.sim.row()[None, :]
+        self.history = self.running.row()[None, :]
         self._w_field = None
-        self._anchor = None  # (wall time, sim time) of the rate clock
+        self._anchor: tuple[float, float] | None = None  # (wall time, sim time) of the rate clock
 
     def _placeholder(self) -> Snapshot:
         """The initial state before the kernels are ready (pure Python: no compilation here)."""
-        from stickslip.model.integration.simulate import initial_state
+        from stickslip.model.systems.states import initial_state
 
         row = np.zeros(N_CH)
         row[1 : 1 + len(STATE_NAMES)] = initial_state(self.params)[: len(STATE_NAMES)]
@@ -242,22 +252,24 @@ class LiveSim:
                 self.params = new
                 self._restart("restarted")
             else:
-                self.sim.set_params(new, restart_speed=speed_law)
+                self.running.set_params(new, restart_speed=speed_law)
                 self.params = new
             self._message = ", ".join(f"{a} = {b}" for a, b in changes.items())
         elif k == "brake":
             decel = float(val) if val is not None else self.params.decel  # type: ignore[arg-type]
             if not decel < 0:
                 raise ValueError(f"brake: deceleration a-bar={decel} must be < 0")
-            self.sim.brake(decel)
+            self.running.brake(decel)
             self.params = self.params.with_(decel=decel)
-            self._message = f"braking at a-bar = {decel:g} from v = {self.sim.speed()[0]:.3f}"
+            self._message = f"braking at a-bar = {decel:g} from v = {self.running.speed()[0]:.3f}"
         elif k == "record_start":
             from stickslip.app.options import CliError
             from stickslip.app.paths import check_output_path
 
             try:  # a path refused before anything is written is a message, not a failure
-                path = check_output_path(Path(val) if val else self._default_record_path(), ".rrd", "record")
+                path = check_output_path(
+                    Path(str(val)) if val else self._default_record_path(), ".rrd", "record"
+                )
             except CliError as exc:
                 self._message = f"not recording: {exc}"
                 return
@@ -270,12 +282,12 @@ class LiveSim:
     def _advance_to_clock(self) -> int:
         now = time.perf_counter()
         if self._anchor is None:
-            self._anchor = (now, self.sim.t)
+            self._anchor = (now, self.running.t)
         wall0, t0 = self._anchor
         target = t0 + self.rate * (now - wall0)
-        lag = target - self.sim.t
+        lag = target - self.running.t
         if lag > self.rate * 1.0:  # more than a second behind: the machine cannot keep up; drop
-            self._anchor = (now, self.sim.t)
+            self._anchor = (now, self.running.t)
             lag = self.rate * SLICE_S
         steps = int(lag / self.params.dt)
         if steps <= 0:
@@ -285,7 +297,7 @@ class LiveSim:
 
     def _run_steps(self, n: int) -> int:
         try:
-            chunk = self.sim.advance(n)
+            chunk = self.running.advance(n)
         except BlowUp as exc:
             chunk = exc.chunk
             self.playing = False
@@ -298,13 +310,13 @@ class LiveSim:
             keep = self.history[self.history[:, 0] > chunk.rows[-1, 0] - HISTORY_TIME]
             self.history = np.concatenate([keep, chunk.rows])
             self.long.extend(chunk.rows)
-            field_ = getattr(chunk, "w_field", None)
+            field_ = chunk.fields.get("w")
             if field_ is not None and len(field_):
                 self._w_field = field_[-1].copy()
         self._recording.chunk(chunk)  # RecordingFailed ends the session
 
     def _publish(self) -> None:
-        self._verdict.update(self.params, self.sim.speed()[0])
+        self._verdict.update(self.params, self.running.speed()[0])
         snap = self._make_snapshot(getattr(self, "_sps", 0.0))
         with self._lock:
             self._snapshot = snap
@@ -315,7 +327,7 @@ class LiveSim:
         stick, dom = window_statistics(win)
         self._seq += 1
         return Snapshot(
-            t=self.sim.t,
+            t=self.running.t,
             row=h[-1].copy(),
             w_field=self._w_field,
             playing=self.playing,
@@ -356,11 +368,11 @@ class LiveSim:
         self._message = "recording started"
 
     def _result(self, why: str) -> Result:
-        sim = self.sim
+        sim = self.running
         return Result(
             params=self.params,
             trace=np.empty((0, N_CH)),
-            status="ok",
+            status=Status.OK,
             message=f"live session ({why}) at t={sim.t:.6g}",
             steps=sim.steps,
             wall_s=0.0,

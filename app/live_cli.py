@@ -177,7 +177,7 @@ def _serve_live(args, params: Params, rate: float, record, server, stop, holder:
         snap = sim.snapshot()  # one snapshot for the label, the numbers and the plots
         if snap.params.p != view.params.p or snap.params.l != view.params.l:
             view.rebuild(snap.params)
-        x_nodes = getattr(sim.sim, "x_nodes", None)
+        x_nodes = sim.sim.system.x_nodes if sim.sim is not None else None
         d = readouts.display
         label = (
             f"v = {d.speed(snap['v']):.3f} {'m/s' if d.physical else ''}   {regime_text(snap)}   "

@@ -133,7 +133,7 @@ def live_controls(server: viser.ViserServer, sim: LiveSim, view: object) -> Call
         if time.monotonic() - touched.get("v", -1e9) < FOLLOW_AFTER_S:
             return
         if abs(v_slider.value - v) > 0.5 * v_slider.step:
-            v_slider.value = min(max(round(v, 2), v_slider.min), v_slider.max)
+            v_slider.value = min(max(round(v, 2), v_slider.min), v_slider.max)  # type: ignore[misc]  # viser: a setter
 
     return follow
 

@@ -35,7 +35,7 @@ from stickslip.app.plots import (
 from stickslip.app.snapshot import HISTORY_TIME, Snapshot, regime_text
 from stickslip.model.description.params import Params
 from stickslip.model.description.units import SYSTEMS, Units
-from stickslip.model.integration.rk4 import CH
+from stickslip.model.systems.layout import CH
 from stickslip.model.systems.reduced import PAD_SUFFIX
 
 PLOT_POINTS = 400
@@ -121,8 +121,8 @@ class Readouts:
         d = self.display
         self.t.label = "sim time t" + (f" ({d.t_unit})" if d.physical else "")
         self.v.label = "disc speed v" + (f" ({d.v_unit})" if d.physical else "")
-        self.t.value = f"{d.time(snap.t):.4f}"
-        self.v.value = f"{d.speed(snap['v']):.4f}"
+        self.t.value = f"{d.time(snap.t):.4f}"  # type: ignore[misc]  # viser's stubs: read-only; a setter at run time
+        self.v.value = f"{d.speed(snap['v']):.4f}"  # type: ignore[misc]
 
     def update_slow(self, snap: Snapshot, rows_for: Callable[[float], np.ndarray]) -> None:
         """Status, tables and plots (a few times a second). ``rows_for(duration)`` gives the

@@ -17,7 +17,7 @@ import viser
 from viser import uplot
 
 from stickslip.model.analysis.regime import spectrum
-from stickslip.model.integration.rk4 import CH
+from stickslip.model.systems.layout import CH
 
 PLOT_HEIGHT = 150
 Y_TICK_SPACE_PX = 18

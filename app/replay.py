@@ -21,7 +21,7 @@ from stickslip.app import rrd
 from stickslip.app.recorder import ENTITIES
 from stickslip.app.snapshot import HISTORY_TIME, Snapshot, window_statistics
 from stickslip.model.description.params import SPECS, Params
-from stickslip.model.integration.rk4 import CH, N_CH
+from stickslip.model.systems.layout import CH, N_CH
 
 
 def recorded_rows(rec: rrd.Recording) -> np.ndarray:

@@ -24,7 +24,7 @@ from stickslip.app import brake as brk
 from stickslip.app import geometry as geo
 from stickslip.app import overlays as ov
 from stickslip.model.description.params import Params
-from stickslip.model.integration.rk4 import CH
+from stickslip.model.systems.layout import CH
 
 FRAME_HZ = 30.0
 PLOT_HZ = 5.0
@@ -76,7 +76,8 @@ def _look_down(elevation: float, azimuth: float) -> tuple[float, float, float, f
     s = float(np.linalg.norm(axis))
     ang = math.atan2(s, float(d[2]))
     axis = axis / s if s > 0 else np.array([1.0, 0.0, 0.0])
-    return (math.cos(ang / 2), *(float(a) * math.sin(ang / 2) for a in axis))
+    sn = math.sin(ang / 2)
+    return (math.cos(ang / 2), float(axis[0]) * sn, float(axis[1]) * sn, float(axis[2]) * sn)
 
 
 def _hex(rgb: tuple[int, int, int] | np.ndarray) -> str:

@@ -27,7 +27,7 @@ from stickslip.model.analysis.regime import (
     stick_fraction,
 )
 from stickslip.model.description.params import Params
-from stickslip.model.integration.rk4 import CH, N_CH
+from stickslip.model.systems.layout import CH, N_CH
 
 #: Simulated time kept for the plots and the window statistics.
 HISTORY_TIME = 5.0

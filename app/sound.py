@@ -32,7 +32,7 @@ from scipy.signal import butter, sosfiltfilt
 from stickslip.model.analysis.regime import dominant_frequency
 from stickslip.model.description.params import Params
 from stickslip.model.description.units import Units
-from stickslip.model.integration.rk4 import CH
+from stickslip.model.systems.layout import CH
 from stickslip.model.systems.reduced import PAD_SUFFIX
 
 SAMPLE_RATE = 48_000  # Hz: the stick-slip's 5th harmonic (~22.3 kHz at v = 1) stays below Nyquist
@@ -122,7 +122,7 @@ def _wav(pcm: bytes, sample_rate: int) -> bytes:
     return buf.getvalue()
 
 
-def level_stats(audio: Audio, clipped: int | None = None) -> dict[str, float | int]:
+def level_stats(audio: Audio, clipped: int | None = None) -> dict[str, float | int | str]:
     """Duration, RMS and peak (dBFS re `A_REF`), clipped samples and rates of an `Audio`.
 
     ``clipped`` defaults to the count `pcm16` would clip. ``note`` is there only when
@@ -165,7 +165,7 @@ def wav_bytes(rows: np.ndarray, params: Params) -> bytes:
     return _wav(pcm, SAMPLE_RATE)
 
 
-def write_wav(path: str | Path, rows: np.ndarray, params: Params) -> dict[str, float | int]:
+def write_wav(path: str | Path, rows: np.ndarray, params: Params) -> dict[str, float | int | str]:
     """Write the run's sound to ``path``; returns its stats (see `level_stats`)."""
     audio = to_audio(rows, params)
     pcm, clipped = pcm16(audio.samples)
@@ -228,7 +228,9 @@ def clip_audio(rows: np.ndarray, params: Params, seconds: float = 2.0) -> Audio:
     if not seconds > 0.0:
         raise ValueError(f"seconds={seconds}: must be > 0")
     rows = np.asarray(rows, dtype=float)
-    back = np.nonzero(np.diff(rows[:, CH["t"]]) <= 0.0)[0] if rows.ndim == 2 and len(rows) > 1 else []
+    back: np.ndarray | list[int] = (
+        np.nonzero(np.diff(rows[:, CH["t"]]) <= 0.0)[0] if rows.ndim == 2 and len(rows) > 1 else []
+    )
     if len(back):
         rows = rows[back[-1] + 1 :]
     t_s, a, edge = band_limit(*proxy(rows, params))
