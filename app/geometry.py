@@ -149,7 +149,7 @@ def build_pad(params: Params) -> PadMesh:
 
 def build_scene(params: Params) -> Scene:
     """The recorder's ring and box pads, and the static state: y_s = K_y δ / (K_y + K_en), P = K_en y_s."""
-    y_static = params.k_y * params.delta / (params.k_y + params.k_en)
+    y_static = params.y_static
     p_ref = params.k_en * y_static
     return Scene(
         build_disc(params),
