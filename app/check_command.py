@@ -72,7 +72,8 @@ def cmd_check(args: argparse.Namespace) -> int:
         raise CliError(str(exc)) from None
     t, x, stick = _check_series(rec)
     status = rec.status
-    t_stop = float(rec.result.get("t_end", math.nan)) if rec.complete else math.nan
+    t_end = rec.result.get("t_end", math.nan)
+    t_stop = float(t_end) if rec.complete and isinstance(t_end, int | float | str) else math.nan
     if not math.isfinite(t_stop):
         t_stop = float(t[-1]) if len(t) else 0.0
     s = summarize(t, x, stick, transient_fraction=args.transient) if len(t) >= 2 else None
@@ -133,11 +134,11 @@ def _check_series(rec: Recording) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """t, x1 and stick1 of a recording, on their common samples (empty where the file has none)."""
     import numpy as np
 
-    series = [rec.scalars.get(e) for e in ("pads/upper/x", "pads/upper/stick")]
-    if any(s is None for s in series):
+    xs, sticks = (rec.scalars.get(e) for e in ("pads/upper/x", "pads/upper/stick"))
+    if xs is None or sticks is None:
         empty = np.zeros(0)
         return empty, empty, empty
-    (t, x), (ts, stick) = series
+    (t, x), (ts, stick) = xs, sticks
     n = min(len(t), len(ts))
     return t[:n], x[:n], stick[:n]
 

@@ -191,17 +191,18 @@ def cmd_run(args: argparse.Namespace) -> int:
     )
     if wav is not None and len(result.trace) >= 4:  # fewer only when the run blew up at once
         try:
-            summary["wav"] = write_wav(wav, result.trace, params)
+            wav_stats = write_wav(wav, result.trace, params)
         except OSError as exc:
             raise CliError(f"--wav {wav}: cannot write ({exc.strerror})") from None
         except ValueError as exc:
             raise CliError(f"--wav {wav}: {exc}") from None
-        if summary["wav"].get("note"):
-            print(f"stickslip run: warning: --wav {wav}: {summary['wav']['note']}", file=sys.stderr)
-        if summary["wav"]["clipped_samples"]:
+        summary["wav"] = wav_stats
+        if wav_stats.get("note"):
+            print(f"stickslip run: warning: --wav {wav}: {wav_stats['note']}", file=sys.stderr)
+        if wav_stats["clipped_samples"]:
             print(
-                f"stickslip run: warning: --wav {wav}: {summary['wav']['clipped_samples']:,} samples clipped "
-                f"(beyond 0 dBFS = {summary['wav']['a_ref_m_s2']:g} m/s^2)",
+                f"stickslip run: warning: --wav {wav}: {wav_stats['clipped_samples']:,} samples clipped "
+                f"(beyond 0 dBFS = {wav_stats['a_ref_m_s2']:g} m/s^2)",
                 file=sys.stderr,
             )
     if args.json:

@@ -55,7 +55,7 @@ def params_from_args(args: argparse.Namespace, *, step_check: bool = True, **dir
 
 def check_step(args: argparse.Namespace, params: Params, speeds: Sequence[float] | None = None) -> None:
     """Refuse a dt above the run's limit (`simulate.step_limit`), unless --force: then warn."""
-    from stickslip.model.integration.simulate import step_limit
+    from stickslip.model.integration.limits import step_limit
 
     limit = step_limit(params, tuple(speeds) if speeds else None)
     why = limit.refusal(params.dt)
@@ -77,7 +77,7 @@ def check_sampling(args: argparse.Namespace, params: Params, sample_every: int) 
     import os
 
     from stickslip.model.analysis.stability import pad_frequencies_hz
-    from stickslip.model.integration.rk4 import N_CH
+    from stickslip.model.systems.layout import N_CH
 
     steps = round(params.t_end / params.dt)
     if sample_every > steps // 4:

@@ -39,8 +39,8 @@ from stickslip.app.rrd_layout import (
 from stickslip.app.version import code_version
 from stickslip.model.analysis.regime import spectrum
 from stickslip.model.analysis.stability import pad_frequencies_hz
-from stickslip.model.integration.rk4 import CH
 from stickslip.model.integration.simulate import Chunk, Result, Simulator
+from stickslip.model.systems.layout import CH
 
 #: Defaults: scalars every 50 RK4 steps (set on the Simulator), 10 mesh frames per
 #: unit of simulated time, a spectrum (over the last 10 time units) every 10.
@@ -140,7 +140,7 @@ class RerunLogger:
         self._writer.open(rec, blueprint(self.scene), self.footer)
         # the phase portrait is drawn as (x1, x1'/omega_x): a cycle looks round, not a line
         self.omega_x = 2.0 * math.pi * pad_frequencies_hz(p)["x"]
-        rec.send_property("params", rr.AnyValues(**p.as_dict()))
+        rec.send_property("params", rr.AnyValues(**p.as_dict()))  # type: ignore[arg-type]  # stubs: bool
         rec.send_property(
             "run",
             rr.AnyValues(
@@ -153,10 +153,10 @@ class RerunLogger:
                 frame_rate=self.frame_rate,
                 exaggeration=self.exaggeration,
                 phase_scale=self.omega_x,
-                **{k: str(v) for k, v in self.extra.items()},
+                **{k: str(v) for k, v in self.extra.items()},  # type: ignore[arg-type]  # stubs: bool
             ),
         )
-        self.x_nodes = getattr(sim, "x_nodes", None)
+        self.x_nodes = sim.system.x_nodes
         for path, _, _ in ENTITIES:
             rec.log(path, rr.SeriesLines(names=path.split("/", 1)[1]), static=True)
         disc = self.scene.disc
@@ -237,6 +237,9 @@ class RerunLogger:
 
     def _frames(self, chunk: Batch) -> None:
         """The mesh frames due in this batch (``frame_rate`` per unit of time): disc, pads, FD field."""
+        rec = self.rec
+        if rec is None:
+            return
         rows = chunk.rows
         t = rows[:, CH["t"]]
         k = np.floor(t * self.frame_rate + 1e-9).astype(np.int64)
@@ -246,21 +249,19 @@ class RerunLogger:
         self._last_frame = int(k[new[-1]])
         sel = rows[new]
         tf = sel[:, CH["t"]]
-        field = getattr(chunk, "w_field", None)
+        field = chunk.w_field
         theta = self.scene.disc.theta
         if field is not None and self.x_nodes is not None:
             w_theta = geo.field_deflection(theta, self.x_nodes, field[new], self.scene.length)
             strips = [np.column_stack([self.x_nodes, w]) for w in field[new]]
-            self.rec.send_columns(
-                DISC_FIELD, indexes=_time(tf), columns=rr.LineStrips2D.columns(strips=strips)
-            )
+            rec.send_columns(DISC_FIELD, indexes=_time(tf), columns=rr.LineStrips2D.columns(strips=strips))
         else:
             w_theta = geo.mode_deflection(theta, sel[:, CH["M"]])
         disc = geo.disc_vertices(
             self.scene, w_theta, geo.disc_angle(sel[:, CH["sigma"]], self.scene.length), self.exaggeration
         )
         n_f = len(sel)
-        self.rec.send_columns(
+        rec.send_columns(
             SCENE_DISC,
             indexes=_time(tf),
             columns=rr.Mesh3D.columns(vertex_positions=disc.reshape(-1, 3)).partition([disc.shape[1]] * n_f),
@@ -277,7 +278,7 @@ class RerunLogger:
             )
             stuck = sel[:, CH[f"stick_{s}"]] > 0.5
             colors = np.where(stuck[:, None], [*geo.STICK_RGB, 255], [*geo.SLIP_RGB, 255]).astype(np.uint8)
-            self.rec.send_columns(
+            rec.send_columns(
                 path,
                 indexes=_time(tf),
                 columns=[
@@ -291,6 +292,9 @@ class RerunLogger:
 
     def _spectra(self, rows: np.ndarray) -> None:
         """A spectrum of each pad's x and y every interval, over the last window."""
+        rec = self.rec
+        if rec is None:
+            return
         cols = [CH["t"]] + [CH[c] for _, c in SPECTRA]
         win = rows[:, cols]
         buf = win if self._window is None else np.concatenate([self._window, win])
@@ -299,11 +303,11 @@ class RerunLogger:
             t_s = self._next_spectrum
             w = buf[(buf[:, 0] > t_s - self.spectrum_window - 1e-12) & (buf[:, 0] <= t_s + 1e-12)]
             if len(w) >= 16:
-                self.rec.set_time(TIMELINE, duration=t_s)
+                rec.set_time(TIMELINE, duration=t_s)
                 for j, (path, _) in enumerate(SPECTRA):
                     f, amp = spectrum(w[:, 0], w[:, 1 + j])
                     keep = f <= SPECTRUM_MAX_HZ
-                    self.rec.log(
+                    rec.log(
                         path,
                         rr.BarChart(amp[keep], abscissa=f[keep], widths=np.full(keep.sum(), f[1] - f[0])),
                     )

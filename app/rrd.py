@@ -22,7 +22,7 @@ from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import BinaryIO
+from typing import Any, BinaryIO
 
 import numpy as np
 import pyarrow as pa
@@ -144,7 +144,7 @@ def _consistent_file(path: Path, framing: Framing) -> Iterator[Path]:
         Path(tmp).unlink(missing_ok=True)
 
 
-def _chunks(reader: RrdReader, framing: Framing) -> object:
+def _chunks(reader: RrdReader, framing: Framing) -> Any:
     """The file's chunks: through its footer's manifest when it has one (only the chunks a filter
     keeps are loaded), else by reading the file from the start."""
     if framing.ended:

@@ -29,7 +29,7 @@ os.environ.setdefault("RUST_LOG", "warn,re_log_encoding::rrd=off,re_sdk::recordi
 import numpy as np
 import rerun as rr
 
-from stickslip.model.integration.rk4 import CH
+from stickslip.model.systems.layout import CH
 
 #: Coalescing: write a batch once it holds this many scalar rows (82 time units at the
 #: default sample rate) or once its first row has waited this many wall seconds.
@@ -170,7 +170,7 @@ class BatchWriter:
             return None
         parts, self._pending, self._pending_rows = self._pending, [], 0
         rows = np.concatenate([c.rows for c in parts])
-        fields = [getattr(c, "w_field", None) for c in parts]
+        fields = [c.fields.get("w") for c in parts]
         w_field = None
         if all(f is not None and len(f) == len(c.rows) for f, c in zip(fields, parts, strict=True)):
             w_field = np.concatenate(fields)  # type: ignore[arg-type]
@@ -300,7 +300,7 @@ class BatchWriter:
         rec, self.rec = self.rec, None
         if not self._failed:
             try:
-                rec.send_property("result", rr.AnyValues(**result, complete=error is None))
+                rec.send_property("result", rr.AnyValues(**result, complete=error is None))  # type: ignore[arg-type]
                 rec.flush(timeout_sec=FLUSH_TIMEOUT_S)
                 rec.disconnect()
             except RuntimeError:

@@ -113,7 +113,8 @@ def spec_from_args(args: argparse.Namespace) -> SweepSpec:
     from stickslip.model.ensemble.sweep import T_RECORD, T_TRANSIENT, SweepError, SweepSpec
 
     base = params_from_args(args)
-    key, values = None, ()
+    key: str | None = None
+    values: tuple[float, ...] = ()
     if args.param:
         key, sep, rng = args.param.partition("=")
         if not sep or not key.strip():

@@ -210,10 +210,11 @@ def test_tiny_chunks_are_written_like_a_run(tmp_path: Path) -> None:
 
 def test_rows_of_a_paused_session_reach_the_disk(tmp_path: Path) -> None:
     """Rows wait at most flush_s of wall time, even when no further chunk comes (a paused live view)."""
-    from stickslip.model.integration.simulate import make_simulator
+    from stickslip.model.integration.simulate import Simulator
+    from stickslip.model.systems.build import build
 
     out = tmp_path / "paused.rrd"
-    sim = make_simulator(Params({"v": 1.0}), sample_every=50)
+    sim = Simulator(build(Params({"v": 1.0})), sample_every=50)
     logger = RerunLogger(out, flush_s=0.3)
     logger.start(sim)
     logger.chunk(sim.advance(1000))  # 20 rows, far fewer than a batch

@@ -5,7 +5,7 @@ k_n = 2 pi n / L, n = 0 .. p/2; on the grid they are exact eigenvectors of the
 stencils of `stickslip.model.systems.fd`, so the decomposition of the nodal field W_j is a
 discrete Fourier transform and the energy splits exactly (Parseval) into
 per-mode shares. Everything here takes plain arrays: a field of shape
-(n_rows, p) as `FDChunk.w_field` holds it.
+(n_rows, p) as a chunk's `fields["w"]` holds it.
 """
 
 from __future__ import annotations

@@ -129,7 +129,7 @@ class SweepSpec:
 
     def point(self, v: float, value: float | None) -> Params:
         """The parameters of one point: the base, speed v, the second parameter, the perturbed equilibrium."""
-        extra = {self.param_key: value} if self.param_key else {}
+        extra: dict[str, float] = {self.param_key: value} if self.param_key and value is not None else {}
         return self.base.with_(v=v, init="equilibrium", **extra)
 
     @property
@@ -240,7 +240,7 @@ def run_job(
 
     Interrupted (Ctrl-C, SIGTERM), it raises `SweepInterrupted` with the points it finished.
     """
-    from stickslip.model.systems.reduced import initial_state
+    from stickslip.model.systems.states import initial_state
 
     spec, lanes = job.spec, job.lanes
     n_seg = max(len(lane.speeds) for lane in lanes)

@@ -155,5 +155,3 @@ def make_row(ops: Ops, key: str) -> Callable[..., None]:
 
 __all__ = ["RK4", "Ops", "Tableau", "make_chunk", "make_row", "make_step"]
 
-# Transitional re-export for app/ modules that still import the channel map from here (issue 12).
-from stickslip.model.systems.layout import CH, CHANNELS, N_CH  # noqa: E402, F401

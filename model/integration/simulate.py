@@ -48,10 +48,6 @@ class Chunk:
     def __getitem__(self, name: str) -> np.ndarray:
         return self.rows[:, CH[name]]
 
-    @property
-    def w_field(self) -> np.ndarray | None:  # transitional, for app/ (issue 12): use fields["w"]
-        return self.fields.get("w")
-
 
 class BlowUp(RuntimeError):
     """The integration left the finite range; the message says when and which state."""
@@ -274,15 +270,5 @@ def simulate(
     return sim.run(t_end, keep + tuple(observers), chunk_steps=chunk_steps, should_stop=should_stop)
 
 
-def make_simulator(
-    params: Params, state: np.ndarray | None = None, t: float = 0.0, sample_every: int = 100
-) -> Simulator:
-    """``Simulator(build(params), ...)``."""
-    return Simulator(build(params), state=state, t=t, sample_every=sample_every)
-
-
 __all__ = ["BlowUp", "Chunk", "Observer", "Result", "Simulator", "Status", "TraceRecorder", "simulate"]
 
-# Transitional re-exports for app/ modules that still import these from here (issue 12).
-from stickslip.model.integration.limits import step_limit  # noqa: E402, F401
-from stickslip.model.systems.states import initial_state  # noqa: E402, F401
