@@ -36,7 +36,7 @@ if config.DISABLE_JIT:
 
     def as_int(x: Any) -> np.int64:
         """Reinterpret a float64 as the int64 with the same bits."""
-        return np.array(x, dtype=np.float64).view(np.int64)[()]
+        return np.int64(np.array(x, dtype=np.float64).view(np.int64)[()])
 
     def wide_vectors() -> None:
         """No compiler to instruct."""
@@ -49,7 +49,7 @@ else:
     from llvmlite import ir as llvm_ir
     from numba.core import types
     from numba.extending import intrinsic
-    from numba.np.unsafe.ndarray import to_fixed_tuple as gather
+    from numba.np.unsafe.ndarray import to_fixed_tuple as gather  # type: ignore[no-redef]
 
     @intrinsic
     def as_float(typingctx, bits):  # type: ignore[no-untyped-def]
