@@ -1,16 +1,19 @@
-"""Side-by-side timing of ensemble-kernel variants, interleaved in one process.
+"""Side-by-side timing of ensemble kernels from different trees, interleaved in one process.
 
-    mkdir -p /tmp/ab && cp model/ensemble.py /tmp/ab/base.py && cp model/ensemble.py /tmp/ab/try1.py
-    # ... edit /tmp/ab/try1.py ...
-    .venv/bin/python benchmarks/ab_ensemble.py /tmp/ab/base.py /tmp/ab/try1.py
+    .venv/bin/python benchmarks/ab_ensemble.py stickslip.model.ensemble.lanes /tmp/base:model.ensemble
 
-Each argument is a copy of `model/ensemble.py` outside `model/`, imported as a top-level
-module named after its file (so the names must differ: numba's cache remembers the module
-name, and a copy inside `model/` would share `stickslip.model.ensemble.lanes`'s cache files). All are
-warmed (compiled, ~1.5 min each the first time, or loaded from numba's cache), then timed
-alternately, 30 repetitions of 20 000 steps, 64 lanes on one thread and 128 on all cores.
-The machine's speed drifts by tens of percent over minutes, so only the ratios within one
-run mean anything; best and median are both printed.
+Each argument names a module with a ``run_lanes`` (`stickslip.model.ensemble.lanes.run_lanes`'s
+signature), as ``[PATH:]MODULE``: PATH (a checkout of another commit) goes first on sys.path.
+Trees from before issue 12 import as ``model.*``, later ones as ``stickslip.model.*``, so an
+old and a new tree load side by side without a name clash; two trees of the same era cannot
+(copy one to a differently named package). All are warmed (compiled, ~1.5 min each from an
+empty cache, or loaded from numba's cache; set NUMBA_CACHE_DIR to keep an old tree's cache
+files out of its checkout), then timed alternately: ``--repeats`` rounds of ``--steps`` steps,
+64 lanes on one thread and 128 on two. Every variant integrates the same inputs (the current
+tree's `pack`, unchanged since before issue 12; the first lines printed compare the final
+states). The machine's speed drifts by tens of
+percent over minutes, so only the ratios within one run mean anything; best and median are
+both printed.
 """
 
 from __future__ import annotations
@@ -21,34 +24,42 @@ import statistics
 import sys
 import time
 from pathlib import Path
+from types import ModuleType
+
+import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
 
 from bench_sweep import lanes
+
 from stickslip.model.description.params import Params
 
 
-def load(path: Path):
-    path = path.resolve()
-    if path.parent == Path(__file__).resolve().parents[1] / "model":
-        raise SystemExit(f"{path}: copy it out of model/ first (see the docstring)")
-    sys.path.insert(0, str(path.parent))
-    return importlib.import_module(path.stem)
+def load(spec: str) -> ModuleType:
+    """The module of ``[PATH:]MODULE``."""
+    path, _, name = spec.rpartition(":")
+    if path:
+        sys.path.insert(0, str(Path(path).resolve()))
+    return importlib.import_module(name)
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("variants", nargs="+", type=Path)
+    ap = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
+    ap.add_argument("variants", nargs="+", help="[PATH:]MODULE with a run_lanes")
     ap.add_argument("--repeats", type=int, default=30)
     ap.add_argument("--steps", type=int, default=20_000)
     args = ap.parse_args()
-    if len({p.stem for p in args.variants}) != len(args.variants):
-        raise SystemExit("the variants' file names must differ")
-    mods = {str(p): load(p) for p in args.variants}
+    mods = {spec: load(spec) for spec in args.variants}
     dt = Params().dt
     st, pa = lanes(128)
-    for m in mods.values():
-        m.run_lanes(st, pa, dt, 10, 10)
+    finals = {}
+    for k, m in mods.items():
+        t0 = time.perf_counter()
+        finals[k] = m.run_lanes(st, pa, dt, 100, 100).final_state
+        print(f"warm {k}: {time.perf_counter() - t0:.1f} s", flush=True)
+    ref = next(iter(finals.values()))
+    for k, f in finals.items():
+        print(f"  {k}: max |final - first variant's| = {np.max(np.abs(f - ref)):.3g}")
     sizes = ((1, 64), (2, 128))
     walls: dict[tuple[str, int], list[float]] = {(k, th): [] for k in mods for th, _ in sizes}
     for _ in range(args.repeats):

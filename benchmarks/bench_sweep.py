@@ -29,7 +29,8 @@ from stickslip.model.description.params import Params
 from stickslip.model.ensemble.lanes import run_lanes
 from stickslip.model.ensemble.sweep import SweepSpec
 from stickslip.model.integration.simulate import simulate
-from stickslip.model.systems.reduced import initial_state, pack, rhs
+from stickslip.model.systems.reduced import pack, rhs
+from stickslip.model.systems.states import initial_state
 
 
 def lanes(n: int) -> tuple[np.ndarray, np.ndarray]:
