@@ -129,3 +129,19 @@ def test_a_diverging_lane_stops_alone() -> None:
 def test_regime_uses_the_analysis_thresholds(amp: float, frac: float, regime: str) -> None:
     assert E.regime_of(amp, frac) == regime
     assert STEADY_AMPLITUDE < 1e-3
+
+
+def test_the_block_accessors_are_as_wide_as_the_model() -> None:
+    """ensemble.block writes its gathers out at constant offsets: their widths must be the model's."""
+    from stickslip.model.ensemble import block
+    from stickslip.model.ensemble.lanes import N_KIN
+    from stickslip.model.systems.reduced import N_PAR, N_STATE
+
+    assert block.WIDTHS == {"state": N_STATE, "par": N_PAR, "kin": N_KIN}
+    a = np.arange(N_PAR * block.BLOCK, dtype=float)
+    for i in (0, 5, block.BLOCK - 1):
+        assert block.lane_par(a, i) == tuple(a[i :: block.BLOCK])
+        assert block.lane_state(a, i) == tuple(a[i :: block.BLOCK][:N_STATE])
+        out = np.zeros_like(a)
+        block.store_state(out, i, block.lane_state(a, i))
+        assert np.array_equal(out[i :: block.BLOCK][:N_STATE], a[i :: block.BLOCK][:N_STATE])

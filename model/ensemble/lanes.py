@@ -10,7 +10,7 @@ one, and a fast one for the sgn and stick laws with the Tustin exponent (`lane_s
 One step of a block of BLOCK lanes (the RK4 step, the acceptance test and the statistics) is
 one loop over its lanes that LLVM vectorises (8 lanes per AVX-512 instruction); blocks run in
 parallel (``prange``). Inside a block every array is flat, row r of lane i at r * BLOCK + i:
-each access is then a unit-stride vector load at a constant offset (`gather`, `scatter`).
+each access is then a unit-stride vector load at a constant offset (`ensemble.block`).
 `make_step_block` builds the block step of one variant. After the transient every lane
 collects its statistics (`ensemble.summary`); `run_lanes` is the driver.
 
@@ -27,6 +27,16 @@ import numpy as np
 from numba import get_num_threads, njit, prange, set_num_threads
 
 from stickslip.model.description.friction import STICK, TANH, make_sign_law, sign_slip
+from stickslip.model.ensemble.block import (
+    BLOCK,
+    choose,
+    inside,
+    lane_kin,
+    lane_par,
+    lane_state,
+    store_kin,
+    store_state,
+)
 from stickslip.model.ensemble.narrow import advance_lanes_narrow
 from stickslip.model.ensemble.summary import (
     A_ALIVE,
@@ -53,7 +63,6 @@ from stickslip.model.ensemble.summary import (
     summarize_lanes,
 )
 from stickslip.model.ensemble.vecmath import (
-    gather,
     no_tanh,
     sincos_poly,
     sincos_tilt,
@@ -69,8 +78,6 @@ from stickslip.model.systems import reduced
 from stickslip.model.systems.layout import AUX_NAMES, IX, N_DOF
 from stickslip.model.systems.reduced import EXPO, LAW, N_PAR, N_STATE, make_equations
 
-#: Lanes per parallel block; runs are padded to a multiple of it (two AVX-512 vectors of doubles).
-BLOCK = 16
 N_KIN = 4  # the clock's values: (v, dv/dt, shape, wave) of `kinematics`
 _X, _XD = IX, N_DOF + IX  # x_u and x_u' in the state
 _STICK_U = AUX_NAMES.index("stick")  # pad u's stick flag in the contact values (pad-major)
@@ -121,38 +128,12 @@ EQ_FAST, rk4_lane_fast = lane_step(no_tanh, stribeck_mu_tustin)
 derivs_vec, derivs_fast, kinematics_vec = EQ_VEC.derivs, EQ_FAST.derivs, EQ_VEC.kinematics
 
 
-# --- block arrays: row r of lane i at r * BLOCK + i ----------------------------------
-@inline
-def lane_state(a: np.ndarray, i: int):  # type: ignore[no-untyped-def]
-    """Lane i's state (14-tuple) from a flat block array."""
-    return gather(a[i::BLOCK], N_STATE)
-
-
-@inline
-def lane_par(a: np.ndarray, i: int):  # type: ignore[no-untyped-def]
-    """Lane i's packed parameters (N_PAR-tuple) from a flat block array."""
-    return gather(a[i::BLOCK], N_PAR)
-
-
-@inline
-def lane_kin(a: np.ndarray, i: int):  # type: ignore[no-untyped-def]
-    """Lane i's clock values (4-tuple) from a flat block array."""
-    return gather(a[i::BLOCK], N_KIN)
-
-
-@inline
-def scatter(a: np.ndarray, i: int, v) -> None:  # type: ignore[no-untyped-def]
-    """Lane i's values ``v`` (a tuple) into a flat block array."""
-    for r in range(len(v)):
-        a[r * BLOCK + i] = v[r]
-
-
 @njit(**OPTIONS)
 def kinematics_block(t: float, par: np.ndarray, kin: np.ndarray) -> None:
     """`kinematics` (v, dv/dt, Eq. 8's shape and Eq. 9's wave) of BLOCK lanes at time t."""
     wide_vectors()
     for i in range(BLOCK):
-        scatter(kin, i, kinematics_vec(t, lane_par(par, i)))
+        store_kin(kin, i, kinematics_vec(t, lane_par(par, i)))
 
 
 # rows of the crossing block written by the block step: flag, x_u and x_u' before the step
@@ -184,18 +165,15 @@ def make_step_block(rk4_lane: Callable[..., Any]) -> Callable[..., int]:
             s0 = lane_state(s, i)
             new, stuck, kin1 = rk4_lane(s0, dt, lane_par(par, i), lane_kin(k0, i), t_half, t1)
             alive = loc[A_ALIVE * BLOCK + i] == 1.0
-            ok = alive
-            for r in range(N_STATE):
-                ok = ok & (abs(new[r]) < max_abs)  # NaN fails too
-            for r in range(N_STATE):
-                s[r * BLOCK + i] = new[r] if ok else s0[r]
-            scatter(k0, i, kin1)
+            ok = alive & inside(new, max_abs)  # NaN fails too
+            s1 = choose(ok, new, s0)
+            store_state(s, i, s1)
+            store_kin(k0, i, kin1)
             loc[A_ALIVE * BLOCK + i] = 1.0 if ok else 0.0
             fail = loc[A_FAIL_STEP * BLOCK + i]
             loc[A_FAIL_STEP * BLOCK + i] = step_f if alive != ok else fail
             live, live1, live2 = ok & rec, ok & rec1, ok & rec2
-            x = new[_X] if ok else s0[_X]
-            xd = new[_XD] if ok else s0[_XD]
+            x, xd = s1[_X], s1[_XD]
             lo, hi = loc[A_XMIN * BLOCK + i], loc[A_XMAX * BLOCK + i]
             loc[A_XMIN * BLOCK + i] = min(lo, x) if live else lo
             loc[A_XMAX * BLOCK + i] = max(hi, x) if live else hi
