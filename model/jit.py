@@ -37,8 +37,16 @@ OPTIONS: dict[str, Any] = {"error_model": "numpy", "fastmath": FAST}
 
 
 def inline(fn: F) -> F:
-    """A helper compiled into its callers (``inline="always"``), not cached itself."""
-    return njit(inline="always", **OPTIONS)(fn)
+    """A helper compiled into its callers (``inline="always"``).
+
+    A module-level helper is also cached for the calls Python makes to it directly (such as
+    `systems.reduced.disc_motion` from the Simulator), keyed by its module and name; a closure
+    (a builder's helper, several per name) is not: it is only ever compiled into a kernel.
+    """
+    dispatcher = njit(inline="always", **OPTIONS)(fn)
+    if not config.DISABLE_JIT and fn.__closure__ is None and fn.__module__.startswith("stickslip.model"):
+        dispatcher._cache = _stable_cache(fn, f"{fn.__module__}.{fn.__qualname__}", KERNELS.stamp)
+    return dispatcher
 
 
 class Kernels:

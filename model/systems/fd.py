@@ -40,11 +40,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
 from stickslip.model.description.params import ParamError, Params
 from stickslip.model.integration.rk4 import Ops, make_chunk, make_row
-from stickslip.model.jit import OPTIONS, inline
+from stickslip.model.jit import inline, kernel
 from stickslip.model.systems.fd_grid import load_weights, node_accel, window_start, window_weight, wrap
 from stickslip.model.systems.layout import STATE_NAMES, write_channels
 from stickslip.model.systems.reduced import N_PAR, disc_motion, pack, pad_rhs
@@ -68,8 +67,6 @@ RK4_LIMIT = 2.6
 # fmt: on
 N_FPAR = N_PAR + 16
 
-#: The hot functions: compiled into the cached chunk, not inlined at numba level (LLVM decides).
-HOT = njit(**OPTIONS)
 
 
 def fd_pack(
@@ -183,7 +180,7 @@ def beam_accel(w: np.ndarray, v: np.ndarray, dv: np.ndarray, a0: float, a1: floa
         dv[j] = node_accel(w, v, j, p, a0, a1, a2, eta1, g1)
 
 
-@HOT
+@kernel("fd.stage")
 def fd_stage(s: np.ndarray, par: np.ndarray, kin: tuple[float, float, float], ds: np.ndarray):
     """Eqs. (4a-f) and (5) on the grid: ds/dt of the coupled state s, with kin = (v, dv/dt, sigma).
 
