@@ -81,7 +81,8 @@ def save_screenshot(page: object, name: str) -> tuple[Path, np.ndarray]:
 
     ARTIFACTS.mkdir(exist_ok=True)
     path = ARTIFACTS / f"{name}.png"
-    png = page.screenshot(path=str(path))  # type: ignore[attr-defined]
+    # software WebGL on a loaded 2-core machine can take longer than the default 30 s to settle
+    png = page.screenshot(path=str(path), timeout=120_000)  # type: ignore[attr-defined]
     rgb = (image.imread(io.BytesIO(png), format="png")[:, :, :3] * 255).astype(np.uint8)
     return path, rgb
 
