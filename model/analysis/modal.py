@@ -340,11 +340,11 @@ def contact_weights(params: Params, sigma: float, contact: str = "point") -> tup
 def follower_coefficient(params: Params, v: float, sigma: float = 0.0, frame: str = "paper",
                          contact: str = "point") -> float:  # fmt: skip
     """f = eta5 eta6 (F1 s1 + F2 s2) of Eq. (5) at the frozen relative equilibrium (`coupled_equilibrium`)."""
-    from stickslip.model.systems.fd import B_FRIC, fd_stage
+    from stickslip.model.systems.fd import B_FRIC, fd_rhs
 
     s0 = coupled_equilibrium(params, v, sigma, frame, contact=contact)
     par = _frozen_par(params, v, sigma, frame, "consistent", True, contact)
-    aux = fd_stage(s0, par, disc_motion(0.0, par), np.empty_like(s0))[1]
+    aux = fd_rhs(s0, par, disc_motion(0.0, par), np.empty_like(s0))
     return float(par[B_FRIC] * (aux[1] * aux[4] + aux[7] * aux[10]))
 
 
@@ -353,7 +353,7 @@ def follower_matrix(params: Params, v: float, f: float, sigma: float = 0.0, fram
     """`beam_matrix` plus Eq. (5)'s follower load f W_x(sigma) delta(x - sigma) alone (no pads).
 
     The load vector is the contact weights / dx, the slope read back with the same
-    weights from the central differences, as `systems.fd.fd_stage` does.
+    weights from the central differences, as `systems.fd.fd_rhs` does.
     """
     p, dx = int(params.p), params.l / int(params.p)
     a = beam_matrix(params, v, 0.0, frame)

@@ -50,18 +50,38 @@ RK4 = Tableau(
 
 
 def make_step(
-    rhs: Callable[..., Any], axpy: Callable[..., Any], tableau: Tableau = RK4
+    rhs: Callable[..., Any],
+    axpy: Callable[..., Any],
+    tableau: Tableau = RK4,
+    stage: Callable[..., Any] | None = None,
 ) -> Callable[..., Any]:
     """One step of ``tableau`` for ``rhs(y, par, kin, k_out) -> (k, aux)``.
 
     The returned helper ``step(y, dt, par, kin0, kin_half, kin1, ws) -> (y_new, aux)`` takes the
     system's clock at t, t + dt/2 and t + dt; ``aux`` is the first stage's (the contact values at
-    y). ``ws`` is the work tuple (k, accumulator, stage state).
+    y). ``ws`` is the work tuple (k, accumulator, stage state). An array system may pass
+    ``stage(y, acc, k, b_dt, a_dt, ws) -> (acc + b_dt k, y + a_dt k)`` to make both in one pass
+    over the state (the same arithmetic as two axpys).
     """
     if tableau.c != (0.0, 0.5, 0.5, 1.0) or len(tableau.b) != 4:
         raise ValueError(f"{tableau.name}: the step is built for four stages at c = (0, 1/2, 1/2, 1)")
     a21, a32, a43 = tableau.a
     b1, b2, b3, b4 = tableau.b
+
+    if stage is not None:
+
+        @inline
+        def fused_step(y, dt, par, kin0, kin_half, kin1, ws):  # type: ignore[no-untyped-def]
+            k, aux = rhs(y, par, kin0, ws[0])
+            acc, yi = stage(y, y, k, b1 * dt, a21 * dt, ws)
+            k = rhs(yi, par, kin_half, ws[0])[0]
+            acc, yi = stage(y, acc, k, b2 * dt, a32 * dt, ws)
+            k = rhs(yi, par, kin_half, ws[0])[0]
+            acc, yi = stage(y, acc, k, b3 * dt, a43 * dt, ws)
+            k = rhs(yi, par, kin1, ws[0])[0]
+            return axpy(acc, b4 * dt, k, ws[1]), aux
+
+        return fused_step
 
     @inline
     def step(y, dt, par, kin0, kin_half, kin1, ws):  # type: ignore[no-untyped-def]
@@ -96,6 +116,7 @@ class Ops:
     accept: Callable[..., Any]
     first_bad: Callable[..., Any]
     write_row: Callable[..., Any]
+    stage: Callable[..., Any] | None = None  # optional fused accumulate-and-stage (`make_step`)
 
 
 def make_chunk(ops: Ops, key: str, tableau: Tableau = RK4) -> Callable[..., tuple[int, int, int]]:
@@ -107,7 +128,7 @@ def make_chunk(ops: Ops, key: str, tableau: Tableau = RK4) -> Callable[..., tupl
     ``state`` is advanced in place. Returns (steps done, rows written, 1 + index of the failing
     state entry or 0).
     """
-    step = make_step(ops.rhs, ops.axpy, tableau)
+    step = make_step(ops.rhs, ops.axpy, tableau, ops.stage)
     clock, workspace, load, store = ops.clock, ops.workspace, ops.load, ops.store
     accept, first_bad, write_row = ops.accept, ops.first_bad, ops.write_row
 
@@ -154,4 +175,3 @@ def make_row(ops: Ops, key: str) -> Callable[..., None]:
 
 
 __all__ = ["RK4", "Ops", "Tableau", "make_chunk", "make_row", "make_step"]
-

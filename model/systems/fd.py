@@ -68,7 +68,6 @@ RK4_LIMIT = 2.6
 N_FPAR = N_PAR + 16
 
 
-
 def fd_pack(
     params: Params,
     v0: float | None = None,
@@ -180,12 +179,13 @@ def beam_accel(w: np.ndarray, v: np.ndarray, dv: np.ndarray, a0: float, a1: floa
         dv[j] = node_accel(w, v, j, p, a0, a1, a2, eta1, g1)
 
 
-@kernel("fd.stage")
-def fd_stage(s: np.ndarray, par: np.ndarray, kin: tuple[float, float, float], ds: np.ndarray):
+@kernel("fd.contact_rhs")
+def fd_rhs(s: np.ndarray, par: np.ndarray, kin: tuple[float, float, float], ds: np.ndarray):
     """Eqs. (4a-f) and (5) on the grid: ds/dt of the coupled state s, with kin = (v, dv/dt, sigma).
 
-    Returns (ds, aux): aux is the contact values (P, F, mu, v_r, s, stick) of each pad,
-    pad-major, then W under the pads (`layout.N_AUX` floats, as the reduced model's `derivs`).
+    Writes ds; returns aux, the contact values (P, F, mu, v_r, s, stick) of each pad, pad-major,
+    then W under the pads (`layout.N_AUX` floats, as the reduced model's `derivs`). It returns
+    no array: an array returned across a call costs a reference-count pair every stage.
     """
     p = int(par[B_P])
     dx = par[B_DX]
@@ -239,6 +239,13 @@ def fd_stage(s: np.ndarray, par: np.ndarray, kin: tuple[float, float, float], ds
         lo[5], lo[6], lo[7], lo[8], lo[9], 1.0 if lo[10] else 0.0,
         w,
     )  # fmt: skip
+    return aux
+
+
+@inline
+def fd_stage(s: np.ndarray, par: np.ndarray, kin: tuple[float, float, float], ds: np.ndarray):  # type: ignore[no-untyped-def]
+    """`fd_rhs` in the integrator's form: (ds, aux)."""
+    aux = fd_rhs(s, par, kin, ds)
     return ds, aux
 
 
@@ -249,6 +256,16 @@ def axpy(y: np.ndarray, h: float, k: np.ndarray, out: np.ndarray) -> np.ndarray:
     for i in range(y.size):
         out[i] = y[i] + h * k[i]
     return out
+
+
+@inline
+def stage(y: np.ndarray, acc: np.ndarray, k: np.ndarray, b_dt: float, a_dt: float, ws):  # type: ignore[no-untyped-def]
+    """(acc + b_dt k, y + a_dt k) into (ws[1], ws[2]) in one pass (acc may be y or ws[1])."""
+    out, yi = ws[1], ws[2]
+    for i in range(y.size):
+        out[i] = acc[i] + b_dt * k[i]
+        yi[i] = y[i] + a_dt * k[i]
+    return out, yi
 
 
 @inline
@@ -294,7 +311,7 @@ def write_row(t, y, par, kin, row, fields_row, ws) -> None:  # type: ignore[no-u
     """One trace row (`layout.CHANNELS`; M is the projection (2/L) sum phi_j W_j dx on Eq. 8's
     trial function phi) and the fields W, W' at the nodes."""
     p = int(par[B_P])
-    aux = fd_stage(y, par, kin, ws[0])[1]
+    aux = fd_rhs(y, par, kin, ws[0])
     m, md = 0.0, 0.0
     k = 2.0 * math.pi / p
     for j in range(p):
@@ -310,7 +327,7 @@ def write_row(t, y, par, kin, row, fields_row, ws) -> None:  # type: ignore[no-u
 
 OPS = Ops(
     clock=disc_motion, rhs=fd_stage, axpy=axpy, workspace=workspace, load=load, store=store,
-    accept=accept, first_bad=first_bad, write_row=write_row,
+    accept=accept, first_bad=first_bad, write_row=write_row, stage=stage,
 )  # fmt: skip
 #: The compiled RK4 chunk and row writer of the FD disc (`integration.rk4`).
 chunk = make_chunk(OPS, "fd.chunk")
@@ -358,13 +375,14 @@ def variant(params: Params, frame: str | None = None, stencil: str | None = None
 def rhs_array(t: float, s: np.ndarray, par: np.ndarray) -> np.ndarray:
     """ds/dt as a new array (for scipy's solve_ivp and the tests)."""
     ds = np.empty_like(s)
-    fd_stage(s, par, disc_motion(t, par), ds)
+    fd_rhs(s, par, disc_motion(t, par), ds)
     return ds
 
 
 __all__ = [
     "CONTACTS", "FRAMES", "N_PAD_STATE", "OPS", "STENCILS", "W0", "beam_coefficients", "check_step", "chunk",
-    "fd_pack", "fd_stage", "from_reduced", "omega_max", "resample", "rhs_array", "row", "state_names",
+    "fd_pack", "fd_rhs", "fd_stage", "from_reduced", "omega_max", "resample", "rhs_array", "row",
+    "state_names",
     "trial_shape",
     "variant",
 ]  # fmt: skip
