@@ -94,12 +94,15 @@ def test_fig8_samples_are_the_extremes_of_x(wide_and_single) -> None:
     assert x.min() == pytest.approx(s.x_min, abs=1e-5)
 
 
-def test_narrow_lane_is_the_single_run_kernel_exactly() -> None:
+def test_narrow_lane_is_the_single_run_kernel_to_rounding() -> None:
+    """The same kernel on the same time grid; compiled inside the parallel lanes, LLVM may contract
+    other multiply-adds than in the standalone chunk, so the two agree to rounding, not bitwise."""
     q = CASES[1]
     st, pa = _lanes([q])
     run = E.run_lanes(st, pa, q.dt, 50_000, 50_000, narrow=True)
     ref = simulate(q, t_end=10.0, sample_every=1000, keep_trace=False)
-    assert np.array_equal(run.final_state[0], ref.final_state)
+    scale = np.maximum(np.abs(ref.final_state), 1e-12)
+    assert np.max(np.abs(run.final_state[0] - ref.final_state) / scale) < 1e-12
 
 
 def test_a_lane_does_not_depend_on_its_block_mates() -> None:

@@ -15,7 +15,7 @@ each access is then a unit-stride vector load at a constant offset (`ensemble.bl
 collects its statistics (`ensemble.summary`); `run_lanes` is the driver.
 
 Sweeps too narrow to fill a block run each lane through the single-run kernel instead
-(`ensemble.narrow.advance_lanes_narrow`), so their numbers are exactly those of `simulate`.
+(`ensemble.narrow.advance_lanes_narrow`), so their numbers are, to rounding, those of `simulate`.
 """
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """The ensemble's narrow lanes: sweeps too narrow to fill a vector block run one lane per core.
 
-Each lane runs the single-run kernel itself (`systems.reduced.chunk`), so its numbers are exactly
+Each lane runs the single-run kernel itself (`systems.reduced.chunk`), so its numbers are, to rounding,
 those of `simulate`; it collects the statistics of `ensemble.summary` from the kernel's trace
 rows, as the vector blocks of `ensemble.lanes` do in their step.
 """
@@ -49,7 +49,7 @@ def advance_lanes_narrow(
     """`advance_lanes` for sweeps too narrow to fill vector blocks: one lane per core.
 
     Each lane runs the single-run kernel itself (`systems.reduced.chunk`, a trace row after every
-    step), so its numbers are exactly those of `simulate`; the statistics are those of the block
+    step), so its numbers are, to rounding, those of `simulate`; the statistics are those of the block
     step.
     """
     for j in prange(state.shape[1]):
