@@ -1,13 +1,15 @@
 """Benchmark: cold start, the time a newcomer waits for the first result of `run`, `live` and `sweep`
 with an empty numba cache (a fresh NUMBA_CACHE_DIR), and with the cache warm.
 
-Run:  .venv/bin/python benchmarks/bench_compile.py [--tree DIR] [--repeats N]
+Run:  .venv/bin/python benchmarks/bench_compile.py [--tree DIR] [--repeats N] [--only run live sweep sweep16]
 
 ``--tree`` points at another checkout to time it the same way (e.g. a `git worktree` of an
 older commit, whose package is the bare `model`/`app` of before issue 12: detected from its
 pyproject.toml). `live`'s first result is its kernel warm-up (`warm_up`), which the page waits
 for before the first frame; `run` is `stickslip run --t-end 1`; `sweep` is a 4-speed sweep of
-1 + 1 time units on the in-process executor (the ensemble kernel; no Dask start-up in it).
+1 + 1 time units on the in-process executor (narrow lanes: the single-run kernel; no Dask
+start-up in it); `sweep16` is the same with 16 independent speeds, a full vector block (the ensemble
+kernel).
 """
 
 from __future__ import annotations
@@ -38,6 +40,9 @@ def jobs(tree: Path) -> dict[str, list[str]]:
         "live": [py, "-c", f"from {params} import Params; from {warm} import warm_up; warm_up(Params())"],
         "sweep": [py, "-m", cli, "sweep", "--v", "0.8:1.6:4", "--t-transient", "1", "--t-record", "1",
                   "--executor", "prange"],
+        "sweep16": [py, "-m", cli, "sweep", "--v", "0.8:1.6:16", "--direction", "independent",
+                    "--t-transient", "1", "--t-record", "1",
+                    "--executor", "prange"],
     }  # fmt: skip
 
 
@@ -54,10 +59,13 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--tree", type=Path, default=ROOT)
     ap.add_argument("--repeats", type=int, default=1)
+    ap.add_argument("--only", nargs="*", choices=["run", "live", "sweep", "sweep16"], help="time only these jobs")
     args = ap.parse_args()
     tree = args.tree.resolve()
     print(f"tree {tree}")
     for name, cmd in jobs(tree).items():
+        if args.only and name not in args.only:
+            continue
         cold, warm = [], []
         for _ in range(args.repeats):
             with tempfile.TemporaryDirectory() as cache:

@@ -54,6 +54,7 @@ def make_step(
     axpy: Callable[..., Any],
     tableau: Tableau = RK4,
     stage: Callable[..., Any] | None = None,
+    finish: Callable[..., Any] | None = None,
 ) -> Callable[..., Any]:
     """One step of ``tableau`` for ``rhs(y, par, kin, k_out) -> (k, aux)``.
 
@@ -61,7 +62,8 @@ def make_step(
     system's clock at t, t + dt/2 and t + dt; ``aux`` is the first stage's (the contact values at
     y). ``ws`` is the work tuple (k, accumulator, stage state). An array system may pass
     ``stage(y, acc, k, b_dt, a_dt, ws) -> (acc + b_dt k, y + a_dt k)`` to make both in one pass
-    over the state (the same arithmetic as two axpys).
+    over the state (the same arithmetic as two axpys), and ``finish(acc, h, k, ws) -> acc + h k``
+    for the last one, which may keep what the blow-up test needs (e.g. sum |y|) in ``ws``.
     """
     if tableau.c != (0.0, 0.5, 0.5, 1.0) or len(tableau.b) != 4:
         raise ValueError(f"{tableau.name}: the step is built for four stages at c = (0, 1/2, 1/2, 1)")
@@ -69,6 +71,7 @@ def make_step(
     b1, b2, b3, b4 = tableau.b
 
     if stage is not None:
+        last = axpy if finish is None else finish
 
         @inline
         def fused_step(y, dt, par, kin0, kin_half, kin1, ws):  # type: ignore[no-untyped-def]
@@ -79,7 +82,7 @@ def make_step(
             k = rhs(yi, par, kin_half, ws[0])[0]
             acc, yi = stage(y, acc, k, b3 * dt, a43 * dt, ws)
             k = rhs(yi, par, kin1, ws[0])[0]
-            return axpy(acc, b4 * dt, k, ws[1]), aux
+            return last(acc, b4 * dt, k, ws), aux
 
         return fused_step
 
@@ -103,7 +106,7 @@ class Ops:
 
     clock(t, par) -> kin; rhs(y, par, kin, k_out) -> (k, aux); axpy(y, h, k, out) -> y + h k;
     workspace(state) -> ws; load(state, ws) -> y; store(y, state); accept(y, y_new, ws) -> (y, ws);
-    first_bad(y, max_abs) -> index of an entry that is non-finite or beyond max_abs, or -1;
+    first_bad(y, max_abs, ws) -> index of an entry that is non-finite or beyond max_abs, or -1;
     write_row(t, y, par, kin, row, fields_row, ws) -> None (one trace row and its field values).
     """
 
@@ -117,6 +120,7 @@ class Ops:
     first_bad: Callable[..., Any]
     write_row: Callable[..., Any]
     stage: Callable[..., Any] | None = None  # optional fused accumulate-and-stage (`make_step`)
+    finish: Callable[..., Any] | None = None  # optional last accumulation (`make_step`), with stage
 
 
 def make_chunk(ops: Ops, key: str, tableau: Tableau = RK4) -> Callable[..., tuple[int, int, int]]:
@@ -128,7 +132,7 @@ def make_chunk(ops: Ops, key: str, tableau: Tableau = RK4) -> Callable[..., tupl
     ``state`` is advanced in place. Returns (steps done, rows written, 1 + index of the failing
     state entry or 0).
     """
-    step = make_step(ops.rhs, ops.axpy, tableau, ops.stage)
+    step = make_step(ops.rhs, ops.axpy, tableau, ops.stage, ops.finish)
     clock, workspace, load, store = ops.clock, ops.workspace, ops.load, ops.store
     accept, first_bad, write_row = ops.accept, ops.first_bad, ops.write_row
 
@@ -145,7 +149,7 @@ def make_chunk(ops: Ops, key: str, tableau: Tableau = RK4) -> Callable[..., tupl
             kin_half = clock(t + 0.5 * dt, par)
             kin1 = clock(t1, par)
             new = step(y, dt, par, kin0, kin_half, kin1, ws)[0]
-            bad = first_bad(new, max_abs)
+            bad = first_bad(new, max_abs, ws)
             if bad >= 0:
                 store(y, state)
                 return n, rows, bad + 1

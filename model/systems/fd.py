@@ -269,10 +269,23 @@ def stage(y: np.ndarray, acc: np.ndarray, k: np.ndarray, b_dt: float, a_dt: floa
 
 
 @inline
+def finish(acc: np.ndarray, h: float, k: np.ndarray, ws):  # type: ignore[no-untyped-def]
+    """The step's last accumulation acc + h k into ws[1], with sum |y| of the result kept in
+    ws[3][0] for `first_bad` (one pass over the state instead of two)."""
+    out = ws[1]
+    total = 0.0
+    for i in range(acc.size):
+        out[i] = acc[i] + h * k[i]
+        total += abs(out[i])
+    ws[3][0] = total
+    return out
+
+
+@inline
 def workspace(state: np.ndarray):  # type: ignore[no-untyped-def]
-    """The step's work arrays: k, the accumulator, the stage state."""
+    """The step's work arrays: k, the accumulator, the stage state, and sum |y| of the new state."""
     n = state.size
-    return (np.empty(n), np.empty(n), np.empty(n))
+    return (np.empty(n), np.empty(n), np.empty(n), np.zeros(1))
 
 
 @inline
@@ -288,16 +301,14 @@ def store(y: np.ndarray, state: np.ndarray) -> None:
 @inline
 def accept(y: np.ndarray, new: np.ndarray, ws):  # type: ignore[no-untyped-def]
     """The new state (it lives in the accumulator ws[1]); the old state's storage becomes the accumulator."""
-    return new, (ws[0], y, ws[2])
+    return new, (ws[0], y, ws[2], ws[3])
 
 
 @inline
-def first_bad(y: np.ndarray, max_abs: float) -> int:
-    """-1 while sum |y| < max_abs; else the index of the largest (or a non-finite) entry."""
-    total = 0.0
-    for i in range(y.size):
-        total += abs(y[i])
-    if total < max_abs:  # catches NaN too
+def first_bad(y: np.ndarray, max_abs: float, ws) -> int:  # type: ignore[no-untyped-def]
+    """-1 while sum |y| (kept by `finish`) < max_abs; else the index of the largest (or a
+    non-finite) entry."""
+    if ws[3][0] < max_abs:  # catches NaN too
         return -1
     bad = 0
     for i in range(y.size):
@@ -327,7 +338,7 @@ def write_row(t, y, par, kin, row, fields_row, ws) -> None:  # type: ignore[no-u
 
 OPS = Ops(
     clock=disc_motion, rhs=fd_stage, axpy=axpy, workspace=workspace, load=load, store=store,
-    accept=accept, first_bad=first_bad, write_row=write_row, stage=stage,
+    accept=accept, first_bad=first_bad, write_row=write_row, stage=stage, finish=finish,
 )  # fmt: skip
 #: The compiled RK4 chunk and row writer of the FD disc (`integration.rk4`).
 chunk = make_chunk(OPS, "fd.chunk")

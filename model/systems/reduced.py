@@ -291,7 +291,7 @@ def accept(s, new, ws):  # type: ignore[no-untyped-def]
 
 
 @inline
-def first_bad(s, max_abs: float) -> int:  # type: ignore[no-untyped-def]
+def first_bad(s, max_abs: float, ws) -> int:  # type: ignore[no-untyped-def]
     """The first entry that is non-finite or beyond max_abs, or -1."""
     for j in range(N_STATE):
         if not abs(s[j]) < max_abs:  # catches NaN too
