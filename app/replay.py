@@ -20,7 +20,7 @@ import numpy as np
 from stickslip.app import rrd
 from stickslip.app.recorder import ENTITIES
 from stickslip.app.snapshot import HISTORY_TIME, Snapshot, window_statistics
-from stickslip.model.description.params import SPECS, Params
+from stickslip.model.description.params import RENAMED, SPECS, Params
 from stickslip.model.systems.layout import CH, N_CH
 
 
@@ -37,8 +37,10 @@ def recorded_rows(rec: rrd.Recording) -> np.ndarray:
 
 
 def recorded_params(rec: rrd.Recording) -> Params:
+    """The recording's parameters; an older recording's ``fd_frame`` is read as ``frame``
+    (`params.renamed`), keys no longer known are dropped."""
     stored = rec.properties.get("params", {})
-    return Params({k: v for k, v in stored.items() if k in SPECS})
+    return Params({k: v for k, v in stored.items() if k in SPECS or k in RENAMED})
 
 
 @dataclass

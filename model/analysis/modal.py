@@ -132,7 +132,7 @@ def dominant_ring_mode(w: np.ndarray) -> np.ndarray:
     return np.argmax(folded, axis=0)
 
 
-def beam_matrix(params: Params, v: float, vdot: float = 0.0, frame: str = "paper",
+def beam_matrix(params: Params, v: float, vdot: float = 0.0, frame: str | None = None,
                 stencil: str = "consistent") -> np.ndarray:  # fmt: skip
     """The FD beam's first-order system matrix A (2p x 2p): d(W, W')/dt = A (W, W'), no pads.
 
@@ -164,7 +164,7 @@ class BeamModes:
 
 
 def natural_frequencies(
-    params: Params, v: float, frame: str = "paper", stencil: str = "consistent"
+    params: Params, v: float, frame: str | None = None, stencil: str = "consistent"
 ) -> BeamModes:
     """The FD beam's natural frequencies and growth rates at speed v (Eq. 5's linear part)."""
     p = int(params.p)
@@ -176,7 +176,7 @@ def natural_frequencies(
     return BeamModes(hz=np.abs(ev.imag[order]) / (2 * math.pi), growth=ev.real[order], mode=n[order])
 
 
-def continuum_frequencies(params: Params, v: float, n: int, frame: str = "paper") -> tuple[float, float]:
+def continuum_frequencies(params: Params, v: float, n: int, frame: str | None = None) -> tuple[float, float]:
     """The continuous ring's two frequencies of mode n (undamped): |v k_n -+ Omega_n| / 2 pi.
 
     Omega_n^2 = (h^2/L^2) k_n^4 + kappa; in the paper frame the axial terms Doppler-shift
@@ -184,19 +184,19 @@ def continuum_frequencies(params: Params, v: float, n: int, frame: str = "paper"
     """
     k = 2.0 * math.pi * n / params.l
     om = math.sqrt((params.h / params.l) ** 2 * k**4 + params.groups.kappa)
-    shift = FRAMES[frame] * v * k
+    shift = FRAMES[params.frame if frame is None else frame] * v * k
     lo, hi = sorted((abs(shift - om), abs(shift + om)))
     return lo / (2 * math.pi), hi / (2 * math.pi)
 
 
-def grid_frequencies(params: Params, v: float, n: int, frame: str = "paper",
+def grid_frequencies(params: Params, v: float, n: int, frame: str | None = None,
                      stencil: str = "consistent") -> tuple[float, float]:  # fmt: skip
     """The same pair for the FD grid (undamped), from the stencils' symbols; exact for the grid."""
     p, l = int(params.p), params.l
     dx = l / p
     th = 2.0 * math.pi * n / p
     lam = stiffness_eigenvalues(params)[n]
-    axial = FRAMES[frame]
+    axial = FRAMES[params.frame if frame is None else frame]
     s = axial * v * math.sin(th) / dx  # symbol of 2 v D1 / 2
     c2 = (math.sin(th) / dx) ** 2 if stencil == "consistent" else (2.0 - 2.0 * math.cos(th)) / dx**2
     disc = s * s - axial * v * v * c2 + lam
@@ -250,7 +250,7 @@ class CoupledModes:
     beam_fraction: np.ndarray  # share of each eigenvector's norm in W, W'
 
 
-def _frozen_par(params: Params, v: float, sigma: float, frame: str, stencil: str, friction_term: bool,
+def _frozen_par(params: Params, v: float, sigma: float, frame: str | None, stencil: str, friction_term: bool,
                 contact: str = "point") -> np.ndarray:  # fmt: skip
     par = fd_pack(params.with_(friction="sgn"), v0=v, decel=0.0, t_ref=0.0, sigma_ref=sigma,
                   frame=frame, stencil=stencil, contact=contact)  # fmt: skip
@@ -261,7 +261,7 @@ def _frozen_par(params: Params, v: float, sigma: float, frame: str, stencil: str
     return par
 
 
-def coupled_equilibrium(params: Params, v: float, sigma: float = 0.0, frame: str = "paper",
+def coupled_equilibrium(params: Params, v: float, sigma: float = 0.0, frame: str | None = None,
                         stencil: str = "consistent", friction_term: bool = True,
                         contact: str = "point") -> np.ndarray:  # fmt: skip
     """The FD model's relative equilibrium at speed v with the contact frozen at sigma."""
@@ -291,7 +291,7 @@ def coupled_equilibrium(params: Params, v: float, sigma: float = 0.0, frame: str
     return full(sol.x)
 
 
-def coupled_modes(params: Params, v: float, sigma: float = 0.0, frame: str = "paper",
+def coupled_modes(params: Params, v: float, sigma: float = 0.0, frame: str | None = None,
                   stencil: str = "consistent", friction_term: bool = True,
                   contact: str = "point") -> CoupledModes:  # fmt: skip
     """Eigenvalues of the coupled FD model (pads + beam) linearised at its relative equilibrium.
@@ -337,7 +337,7 @@ def contact_weights(params: Params, sigma: float, contact: str = "point") -> tup
     return nodes, np.array([window_weight(u0 - i * dx, half, dx) for i in range(n_win)])
 
 
-def follower_coefficient(params: Params, v: float, sigma: float = 0.0, frame: str = "paper",
+def follower_coefficient(params: Params, v: float, sigma: float = 0.0, frame: str | None = None,
                          contact: str = "point") -> float:  # fmt: skip
     """f = eta5 eta6 (F1 s1 + F2 s2) of Eq. (5) at the frozen relative equilibrium (`coupled_equilibrium`)."""
     from stickslip.model.systems.fd import B_FRIC, fd_rhs
@@ -348,7 +348,7 @@ def follower_coefficient(params: Params, v: float, sigma: float = 0.0, frame: st
     return float(par[B_FRIC] * (aux[1] * aux[4] + aux[7] * aux[10]))
 
 
-def follower_matrix(params: Params, v: float, f: float, sigma: float = 0.0, frame: str = "paper",
+def follower_matrix(params: Params, v: float, f: float, sigma: float = 0.0, frame: str | None = None,
                     contact: str = "point") -> np.ndarray:  # fmt: skip
     """`beam_matrix` plus Eq. (5)'s follower load f W_x(sigma) delta(x - sigma) alone (no pads).
 

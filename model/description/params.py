@@ -19,7 +19,7 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any, Generic, Never, TypeVar, cast, overload
 
-from stickslip.model.description.specs import DT_MIN, MAX_STEPS, NONNEG, POS, SPECS, Spec
+from stickslip.model.description.specs import DT_MIN, MAX_STEPS, NONNEG, POS, RENAMED, SPECS, Spec
 
 #: A --config file larger than this is refused unread (a parameter file is a few kB).
 MAX_CONFIG_BYTES = 1 << 20
@@ -130,7 +130,7 @@ class Params:
     p = _Key(int)
     disc = _Key(str)
     model = _Key(str)
-    fd_frame = _Key(str)
+    frame = _Key(str)
     fd_stencil = _Key(str)
     fd_contact = _Key(str)
     # --- operating point ---
@@ -143,9 +143,12 @@ class Params:
     perturb = _Key(float)
 
     def __init__(self, values: Mapping[str, object] | None = None) -> None:
-        """Defaults, overridden by ``values``: raw values (a TOML number, a --set string) are coerced."""
+        """Defaults, overridden by ``values``: raw values (a TOML number, a --set string) are coerced.
+
+        A key of `RENAMED` (``fd_frame`` of older recordings and configs) is read as its new key.
+        """
         merged = dict(_DEFAULTS)
-        for key, raw in (values or {}).items():
+        for key, raw in renamed(values or {}).items():
             merged[key] = coerce(key, raw)
         check_relations(merged)
         object.__setattr__(self, "values", MappingProxyType(merged))
@@ -192,6 +195,11 @@ class Params:
         )
 
     @property
+    def fd_frame(self) -> str:
+        """The old name of `frame` (it chose the FD disc's frame only); kept for callers not yet moved."""
+        return self.frame
+
+    @property
     def y_static(self) -> float:
         """The pads' static normal deflection under the preload (dimensionless, y = Y/h).
 
@@ -208,9 +216,30 @@ class Params:
         return dict(self.values)
 
 
+def renamed(values: Mapping[str, Any]) -> dict[str, Any]:
+    """``values`` with the keys of `RENAMED` under their new names.
+
+    ``fd_frame`` becomes ``frame``. Recordings made before the two models shared a frame store
+    ``fd_frame`` (default ``paper``) and no ``frame``; their reduced model was Eq. (9) as printed,
+    i.e. the ``paper`` frame, so the mapping replays them as they were run (except an old reduced
+    run with ``fd_frame = material``, where that key did not reach the reduced model). Both keys
+    with different values are refused.
+    """
+    out = dict(values)
+    for old, new in RENAMED.items():
+        if old in out:
+            raw = out.pop(old)
+            if new in out and str(out[new]).strip() != str(raw).strip():
+                raise ParamError(
+                    f"{old}={raw!r} and {new}={out[new]!r} disagree: {old} is the old name of {new}, give one"
+                )
+            out.setdefault(new, raw)
+    return out
+
+
 def coerce(key: str, raw: Any) -> float | str:
     """Turn a raw value (str from --set, number from TOML) into a checked value."""
-    spec = SPECS.get(key)
+    spec = SPECS.get(RENAMED.get(key, key))
     if spec is None:
         raise ParamError(f"unknown parameter '{key}' (see 'stickslip params' for the keys)")
     if spec.choices:
@@ -318,8 +347,8 @@ def build_params(config: str | Path | None = None, sets: list[str] | None = None
     """Defaults, then a TOML file, then --set items, then direct keyword values."""
     values: dict[str, Any] = {}
     if config is not None:
-        values.update(load_toml(config))
-    values.update(parse_set(sets or []))
+        values.update(renamed(load_toml(config)))
+    values.update(renamed(parse_set(sets or [])))
     values.update({k: val for k, val in direct.items() if val is not None})
     return Params(values)
 
@@ -330,6 +359,7 @@ __all__ = [
     "MAX_STEPS",
     "NONNEG",
     "POS",
+    "RENAMED",
     "SPECS",
     "Groups",
     "ParamError",
@@ -339,4 +369,5 @@ __all__ = [
     "coerce",
     "load_toml",
     "parse_set",
+    "renamed",
 ]

@@ -69,7 +69,10 @@ _TABLE: dict[str, Spec] = {
     "k_t2": Spec(3.0e7, "N/m", "tangential contact stiffness K_t2", **NONNEG),
     "k_en": Spec(3.0e7, "N/m", "normal contact stiffness K_en", **POS),
     "delta": Spec(
-        14.5, "-", "preload Delta = Lambda/h (paper gives none; fitted to its eigenvalues)", **NONNEG
+        14.59,
+        "-",
+        "preload Delta = Lambda/h (paper gives none; fitted to its 0.22, -0.27 and v_c = 1.25)",
+        **NONNEG,
     ),
     # --- friction, Eq. (6) ---
     "f_s": Spec(0.5, "-", "maximum static friction coefficient f_s", **NONNEG),
@@ -97,7 +100,12 @@ _TABLE: dict[str, Spec] = {
     "c": Spec(200.0, "N s/m^2", "disc damping c", **NONNEG),
     "l": Spec(1.0, "m", "beam (ring) length L", **POS),
     "h": Spec(0.016, "m", "beam thickness h", **POS),
-    "k": Spec(5.7e7, "N/m", "stiffness of each of the p boundary springs (Sec. 2.1, Fig. 4)", **NONNEG),
+    "k": Spec(
+        1.58e7,
+        "N/m",
+        "stiffness of each of the p boundary springs (Sec. 2.1, Fig. 4; fitted: disc mode 1.25 Hz)",
+        **NONNEG,
+    ),
     "p": Spec(50, "-", "number of beam elements / boundary springs p", lo=4, hi=100000, integer=True),
     "disc": Spec(
         "paper",
@@ -111,11 +119,12 @@ _TABLE: dict[str, Spec] = {
         "disc model: reduced (Eq. 9, one Galerkin mode) or fd (finite differences, Sec. 2.1)",
         choices=("reduced", "fd"),
     ),
-    "fd_frame": Spec(
-        "paper",
+    "frame": Spec(
+        "material",
         "-",
-        "FD beam: paper (Eq. 5 as printed: moving load and axial terms) or material (disc-fixed)",
-        choices=("paper", "material"),
+        "disc frame, both models: material (pads move over a disc at rest, no axial terms) or "
+        "paper (Eqs. 5, 9 as printed: moving contact and axial terms, the motion counted twice)",
+        choices=("material", "paper"),
     ),
     "fd_stencil": Spec(
         "consistent",
@@ -145,6 +154,9 @@ _TABLE: dict[str, Spec] = {
 }
 #: Every parameter: key -> Spec (read-only). Keys follow the paper's symbols in snake case.
 SPECS: Mapping[str, Spec] = MappingProxyType(_TABLE)
+#: Keys of older recordings and configs -> the key that replaced them (same values). `fd_frame`
+#: chose the FD disc's frame only; `frame` chooses it for both models (docs/model.md, "The disc").
+RENAMED: Mapping[str, str] = MappingProxyType({"fd_frame": "frame"})
 
 
-__all__ = ["DT_MIN", "MAX_STEPS", "NONNEG", "POS", "SPECS", "Spec"]
+__all__ = ["DT_MIN", "MAX_STEPS", "NONNEG", "POS", "RENAMED", "SPECS", "Spec"]

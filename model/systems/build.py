@@ -43,10 +43,10 @@ def reduced_system(params: Params) -> System:
 
 
 def fd_system(params: Params, coupled: bool = True, load: float = 0.0) -> System:
-    """The FD disc (Eqs. 4, 5, 7) in the variant of Eq. (5) that params names (fd_frame,
+    """The FD disc (Eqs. 4, 5, 7) in the variant of Eq. (5) that params names (frame,
     fd_stencil, fd_contact); ``coupled=False`` with ``load`` runs Sec. 2.1's moving load alone.
     Fields: W and W' at the p nodes."""
-    frame, stencil, contact = params.fd_frame, params.fd_stencil, params.fd_contact
+    frame, stencil, contact = params.frame, params.fd_stencil, params.fd_contact
     fd.check_step(params, frame, stencil)
     p = int(params.p)
     x_nodes = np.arange(p) * (params.l / p)

@@ -7,10 +7,11 @@ continuity is the periodic index j mod p). Eq. (5), dimensionless::
         = eta5 [K_en (alpha1 + alpha2) + eta6 sum_i F_i s_i W_x] delta(x - sigma)
 
 with the p boundary springs k of Fig. 4 as the foundation kappa = eta5 p k / L
-(k per node over dx), sigma(t) = int v dt the contact position and A = 1 in the
-``paper`` frame (Eq. 5 as printed: the load moves *and* the axial terms are
-there) or A = 0 in the ``material`` frame (disc-fixed coordinate: the load moves,
-no axial terms). See docs/fd.md for what each frame means physically.
+(k per node over dx), sigma(t) = int v dt the contact position and A = 0 in the
+``material`` frame (`Params.frame`, the default: disc-fixed coordinate, the load
+moves, no axial terms) or A = 1 in the ``paper`` frame (Eq. 5 as printed: the
+load moves *and* the axial terms are there, the motion counted twice). See
+docs/fd.md for what each frame means physically.
 
 Space: W_xxxx by the 5-point periodic stencil, W_xt by central differences of
 the velocity, W_xx of the axial term by the square of the central first
@@ -46,13 +47,12 @@ from stickslip.model.integration.rk4 import Ops, make_chunk, make_row
 from stickslip.model.jit import inline, kernel
 from stickslip.model.systems.fd_grid import load_weights, node_accel, window_start, window_weight, wrap
 from stickslip.model.systems.layout import STATE_NAMES, write_channels
-from stickslip.model.systems.reduced import N_PAR, disc_motion, pack, pad_rhs
+from stickslip.model.systems.reduced import FRAMES, N_PAR, disc_motion, pack, pad_rhs
 
 N_PAD_STATE = 12
 W0 = N_PAD_STATE  # first beam node in the state
 #: FD pad state index i holds reduced-state index PAD_FROM_REDUCED[i].
 PAD_FROM_REDUCED = (0, 1, 2, 3, 4, 5, 7, 8, 9, 10, 11, 12)
-FRAMES = {"paper": 1.0, "material": 0.0}
 STENCILS = {"consistent": 0.0, "compact": 1.0}
 CONTACTS = {"point": 0.0, "distributed": 1.0}
 #: RK4 is stable on the imaginary axis up to |omega dt| = 2 sqrt(2); keep a margin.
@@ -74,7 +74,7 @@ def fd_pack(
     decel: float | None = None,
     t_ref: float = 0.0,
     sigma_ref: float = 0.0,
-    frame: str = "paper",
+    frame: str | None = None,
     stencil: str = "consistent",
     coupled: bool = True,
     load: float = 0.0,
@@ -85,8 +85,10 @@ def fd_pack(
     ``coupled=False`` freezes the pads and drops their forces; ``load`` is a constant
     dimensionless force added at sigma (Sec. 2.1's moving load on its own).
     ``contact`` is ``point`` (Fig. 3's split of a point load) or ``distributed``
-    (uniform over the pad length b, Eq. 2's P = int (K_en/L) alpha db).
+    (uniform over the pad length b, Eq. 2's P = int (K_en/L) alpha db). ``frame``
+    None is ``params.frame``.
     """
+    frame = params.frame if frame is None else frame
     if frame not in FRAMES:
         raise ParamError(f"frame={frame!r} is not allowed: frame must be one of {', '.join(FRAMES)}")
     if stencil not in STENCILS:
@@ -119,8 +121,9 @@ def fd_pack(
     return np.concatenate([pack(params, v0, decel, t_ref, sigma_ref), beam])
 
 
-def omega_max(params: Params, frame: str = "paper", stencil: str = "consistent") -> float:
+def omega_max(params: Params, frame: str | None = None, stencil: str = "consistent") -> float:
     """The FD beam's largest |eigenvalue| over the grid's modes (undamped, at v0), from the symbols."""
+    frame = params.frame if frame is None else frame
     p, l = int(params.p), params.l
     dx = l / p
     th = 2.0 * np.pi * np.arange(p // 2 + 1) / p
@@ -133,7 +136,7 @@ def omega_max(params: Params, frame: str = "paper", stencil: str = "consistent")
     return float(np.max(np.where(disc >= 0.0, np.abs(s) + root, np.hypot(s, root))))
 
 
-def check_step(params: Params, frame: str = "paper", stencil: str = "consistent") -> None:
+def check_step(params: Params, frame: str | None = None, stencil: str = "consistent") -> None:
     """Fail loudly when dt is beyond RK4's stability limit for this grid."""
     w = omega_max(params, frame, stencil)
     if w * params.dt > RK4_LIMIT:
@@ -379,7 +382,7 @@ def resample(field_: np.ndarray, p_new: int) -> np.ndarray:
 def variant(params: Params, frame: str | None = None, stencil: str | None = None,
             contact: str | None = None) -> Params:  # fmt: skip
     """``params`` for the FD disc (model = fd) with the given variant of Eq. (5) (None: keep params')."""
-    keys = (("fd_frame", frame), ("fd_stencil", stencil), ("fd_contact", contact))
+    keys = (("frame", frame), ("fd_stencil", stencil), ("fd_contact", contact))
     return params.with_(model="fd", **{k: v for k, v in keys if v is not None})
 
 

@@ -40,6 +40,10 @@ from stickslip.model.systems.layout import (
 )
 
 DISC_CODES = {"paper": 0, "literal": 1}
+#: The disc's frame (`Params.frame`): the factor on the axial terms of Eqs. (5) and (9).
+#: ``material``: pads moving over a disc at rest, sigma = int v dt and no axial terms;
+#: ``paper``: Eqs. (5), (9) as printed, sigma moves and -4 pi^2 (v^2 + a) stays (docs/model.md).
+FRAMES = {"material": 0.0, "paper": 1.0}
 
 # --- the packed parameter array: one index per entry -------------------------
 # fmt: off
@@ -95,7 +99,7 @@ def pack(
     literal = params.disc == "literal"
     par[D_ETA1] = g.eta1
     par[D_K0] = (2.0 / l) * (h * h / (2.0 * l)) * (2.0 * math.pi / l) ** 4 + (0.0 if literal else g.kappa)
-    par[D_V] = (2.0 / l) * 2.0 * math.pi**2 / l
+    par[D_V] = FRAMES[params.frame] * (2.0 / l) * 2.0 * math.pi**2 / l  # 0 in the material frame
     par[D_F] = (2.0 / l) * g.eta5 * g.eta6 * math.pi / l
     par[D_A] = (2.0 / l) * g.eta5 * params.k_en
     par[LITERAL] = 1.0 if literal else 0.0
