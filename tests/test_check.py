@@ -48,7 +48,8 @@ def good(tmp_path_factory: pytest.TempPathFactory) -> Path:
 def test_a_blown_up_run_is_reported_and_fails_expect(tmp_path: Path, capsys) -> None:
     """Issue 11.1: v = 3 diverges at t ~ 2.65; check said 'stick-slip' at -0.229 Hz and exited 0."""
     out = tmp_path / "b.rrd"
-    r = stickslip("run", "--v", "3", "--t-end", "20", "--out", str(out))
+    paper_frame = ("--set", "frame=paper", "--set", "k=5.7e7", "--set", "delta=14.5")  # diverges at v > 2.36
+    r = stickslip("run", "--v", "3", *paper_frame, "--t-end", "20", "--out", str(out))
     assert r.returncode == 1
     code, info, err = check(capsys, out, "--expect", "stick-slip")
     assert code == 1 and "blew up" in err

@@ -26,9 +26,9 @@ def test_eig_json() -> None:
     assert out["v"] == 1.0
     re = [z["re"] for z in out["eigenvalues"]]
     assert re == sorted(re, reverse=True) and len(re) == 14
-    assert out["eigenvalues"][0]["re"] == pytest.approx(0.22, abs=0.02)
-    assert out["eigenvalues"][0]["im"] == pytest.approx(19.58, abs=0.05)
-    assert out["critical_speed"] == pytest.approx(1.25, abs=0.03)
+    assert out["eigenvalues"][0]["re"] == pytest.approx(0.22, abs=0.005)
+    assert out["eigenvalues"][0]["im"] == pytest.approx(19.58, abs=0.005)
+    assert out["critical_speed"] == pytest.approx(1.25, abs=0.005)
     assert set(out["frequencies_hz"]) == {"x", "y", "phi"}
 
 
@@ -36,7 +36,8 @@ def test_eig_table_and_a_bad_speed() -> None:
     r = run("eig", "--v", "2")
     assert r.returncode == 0 and "critical speed" in r.stdout and "stable" in r.stdout
     assert "UNSTABLE (a complex pair: flutter)" in run("eig", "--v", "1").stdout
-    assert "UNSTABLE (a real eigenvalue: static divergence)" in run("eig", "--v", "3").stdout
+    paper_frame = ("--set", "frame=paper")  # -4 pi^2 v^2 kept: the disc diverges
+    assert "UNSTABLE (a real eigenvalue: static divergence)" in run("eig", "--v", "3", *paper_frame).stdout
     bad = run("eig", "--v", "-1")
     assert bad.returncode == 2 and "v must be in" in bad.stderr
 

@@ -151,7 +151,7 @@ def test_y_static_balances_eq4b_under_the_preload(params: Params) -> None:
     y = params.y_static
     # at rest (x = phi = 0, no friction), Eq. (4b): K_y (Delta - y) = K_en y
     assert params.k_y * (params.delta - y) == pytest.approx(params.k_en * y, rel=1e-14)
-    assert y == pytest.approx(7.25)  # Table 1: K_y = K_en, so half the preload Delta = 14.5
+    assert y == pytest.approx(0.5 * params.delta)  # Table 1: K_y = K_en, so half the preload Delta
     assert params.with_(k_en=1e12).y_static == pytest.approx(0.0, abs=1e-3)  # rigid contact: no travel
     assert params.with_(k_en=1e-3).y_static == pytest.approx(params.delta)  # no contact: all of Delta
     assert params.with_(delta=0.0).y_static == 0.0
@@ -259,3 +259,19 @@ def test_a_typed_attribute_must_match_its_spec() -> None:
 
         class Unknown:
             bogus = _Key(float)
+
+
+def test_the_old_fd_frame_key_is_read_as_frame(tmp_path: Path) -> None:
+    """Recordings and configs written before the models shared a frame say fd_frame."""
+    assert Params({"fd_frame": "paper"}).frame == "paper"
+    assert Params({"fd_frame": "paper", "frame": "paper"}).frame == "paper"
+    assert Params().frame == "material" and Params().fd_frame == "material"
+    with pytest.raises(ParamError, match="fd_frame is the old name of frame"):
+        Params({"fd_frame": "paper", "frame": "material"})
+    cfg = tmp_path / "old.toml"
+    cfg.write_text('fd_frame = "paper"\n')
+    assert build_params(cfg).frame == "paper"
+    assert build_params(cfg, sets=["frame=material"]).frame == "material"  # --set wins over the file
+    assert build_params(sets=["fd_frame=material"]).frame == "material"
+    with pytest.raises(ParamError, match="frame must be one of material, paper"):
+        Params({"fd_frame": "lab"})

@@ -158,10 +158,15 @@ def test_the_refusal_names_the_limit_and_force_runs_with_a_warning(capsys) -> No
 
 
 # --- blow-ups say why -------------------------------------------------------------------------
+#: Eq. (9) in the paper frame at the previous calibration: the disc diverges above v ~ 2.36.
+DIVERGING = {"v": 3.0, "frame": "paper", "k": 5.7e7, "delta": 14.5}
+
+
 def test_a_physical_divergence_is_named_as_such() -> None:
-    """v = 3 is above the disc's static divergence: a real eigenvalue, and dt does not matter."""
-    coarse = simulate(Params({"v": 3.0}), t_end=5.0)
-    fine = simulate(Params({"v": 3.0, "dt": 2.5e-5}), t_end=5.0)
+    """v = 3 is above the disc's static divergence of the paper frame (its -4 pi^2 v^2 term, at the
+    previous calibration k = 5.7e7, Delta = 14.5): a real eigenvalue, and dt does not matter."""
+    coarse = simulate(Params(DIVERGING), t_end=5.0)
+    fine = simulate(Params({**DIVERGING, "dt": 2.5e-5}), t_end=5.0)
     assert coarse.status == fine.status == "blowup"
     t_c, t_f = (float(r.message.split("t=")[1].split(":")[0]) for r in (coarse, fine))
     assert t_c == pytest.approx(t_f, abs=0.01)  # the same t with dt / 4: physics, not numerics

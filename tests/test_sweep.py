@@ -4,6 +4,7 @@ when one of its workers is killed mid-sweep)."""
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 import signal
@@ -16,11 +17,19 @@ from stickslip.app import cli
 from stickslip.app.cluster import run_sweep
 from stickslip.app.options import CliError
 from stickslip.app.sweep import parse_range
+from stickslip.model.analysis import stability
 from stickslip.model.description.params import ParamError, Params
 from stickslip.model.ensemble.sweep import SweepError, SweepSpec, make_jobs
 from stickslip.model.ensemble.sweep_result import compare
 
-V_C = 1.2445  # stickslip.model.analysis.stability.critical_speed(Params()), asserted in tests/test_physics.py
+
+@functools.cache
+def linear_v_c() -> float:
+    """The stability analysis's critical speed at the defaults (1.2476; the paper's 1.25, to its
+    printed digits, is asserted in tests/test_physics.py and tests/test_calibration.py)."""
+    v_c = stability.critical_speed(Params())
+    assert v_c is not None
+    return v_c
 
 
 # --- the description -------------------------------------------------------------------
@@ -191,7 +200,7 @@ def fig8_sweep():
 @pytest.mark.slow
 def test_down_sweep_finds_the_linear_critical_speed(fig8_sweep) -> None:
     v_c = fig8_sweep.linear_critical[None]
-    assert v_c == pytest.approx(V_C, abs=1e-3)
+    assert v_c == pytest.approx(linear_v_c(), abs=1e-3)
     top = fig8_sweep.max_stick_slip_speed("down")
     assert abs(top - v_c) <= 0.05
     for p in fig8_sweep.for_direction("down"):
@@ -238,7 +247,7 @@ def test_cli_json_and_outputs(tmp_path, capsys) -> None:
             "--table", str(tmp_path / "t.parquet"), "--out", str(tmp_path / "d.rrd")]  # fmt: skip
     assert cli.main(argv) == 0
     out = json.loads(capsys.readouterr().out)
-    assert out["linear_critical_speed"] == pytest.approx(V_C, abs=1e-3)
+    assert out["linear_critical_speed"] == pytest.approx(linear_v_c(), abs=1e-3)
     assert set(out["directions"]) == {"down", "up"}
     down = out["directions"]["down"]
     assert len(down["points"]) == 3
@@ -256,6 +265,10 @@ def test_cli_json_and_outputs(tmp_path, capsys) -> None:
 
 
 # --- the cycle's own stability ----------------------------------------------------------
+FLOQUET_SETTLE = 30.0
+FLOQUET_RESIDUAL_MAX = 1e-3
+
+
 def test_floquet_multipliers_of_the_stick_slip_cycle() -> None:
     """At v = 1 the cycle is stable: one multiplier is 1 (the phase), all others inside the circle."""
     from stickslip.model.analysis.floquet import floquet
@@ -263,10 +276,11 @@ def test_floquet_multipliers_of_the_stick_slip_cycle() -> None:
 
     p = Params({"v": 1.0})
     start = simulate(p, t_end=30.0, keep_trace=False).final_state
-    f = floquet(p, 1.0, start)
+    f = floquet(p, 1.0, start, t_settle=FLOQUET_SETTLE)
+    # declared only once the shooting has converged: the orbit closes to RESIDUAL_MAX of its scale
+    assert f.residual < FLOQUET_RESIDUAL_MAX, f"shooting did not converge: residual {f.residual:.1e}"
     assert abs(f.trivial - 1.0) < 1e-4
     assert 1.0 / f.period == pytest.approx(3.09, abs=0.03)  # the stick-slip frequency
-    assert f.residual < 5e-2  # Newton stalls at ~1e-2: see model/floquet.py
     assert f.stable and 0.9 < f.max_modulus < 1.0
 
 

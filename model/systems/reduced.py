@@ -99,7 +99,8 @@ def pack(
     literal = params.disc == "literal"
     par[D_ETA1] = g.eta1
     par[D_K0] = (2.0 / l) * (h * h / (2.0 * l)) * (2.0 * math.pi / l) ** 4 + (0.0 if literal else g.kappa)
-    par[D_V] = FRAMES[params.frame] * (2.0 / l) * 2.0 * math.pi**2 / l  # 0 in the material frame
+    axial = 1.0 if literal else FRAMES[params.frame]  # literal: Eq. (9) exactly as printed
+    par[D_V] = axial * (2.0 / l) * 2.0 * math.pi**2 / l  # 0 in the material frame
     par[D_F] = (2.0 / l) * g.eta5 * g.eta6 * math.pi / l
     par[D_A] = (2.0 / l) * g.eta5 * params.k_en
     par[LITERAL] = 1.0 if literal else 0.0
