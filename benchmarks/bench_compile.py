@@ -5,7 +5,8 @@ Run:  .venv/bin/python benchmarks/bench_compile.py [--tree DIR] [--repeats N] [-
 
 ``--tree`` points at another checkout to time it the same way (e.g. a `git worktree` of an
 older commit, whose package is the bare `model`/`app` of before issue 12: detected from its
-pyproject.toml). `live`'s first result is its kernel warm-up (`warm_up`), which the page waits
+pyproject.toml; a checkout of the `stickslip` layout is imported through a directory of
+symlinks on PYTHONPATH). `live`'s first result is its kernel warm-up (`warm_up`), which the page waits
 for before the first frame; `run` is `stickslip run --t-end 1`; `sweep` is a 4-speed sweep of
 1 + 1 time units on the in-process executor (narrow lanes: the single-run kernel; no Dask
 start-up in it); `sweep16` is the same with 16 independent speeds, a full vector block (the ensemble
@@ -46,10 +47,25 @@ def jobs(tree: Path) -> dict[str, list[str]]:
     }  # fmt: skip
 
 
+def import_root(tree: Path) -> Path:
+    """A directory to put on PYTHONPATH so that the tree's own package is imported: the tree
+    itself (old layout), or a `stickslip/{model,app}` of symlinks into it (the installed
+    editable package points at this checkout, not at ``tree``)."""
+    if layout(tree)[0] == "app.cli":
+        return tree
+    shim = Path(tempfile.gettempdir()) / f"stickslip-shim-{abs(hash(str(tree)))}"
+    (shim / "stickslip").mkdir(parents=True, exist_ok=True)
+    for sub in ("model", "app"):
+        link = shim / "stickslip" / sub
+        if not link.is_symlink():
+            link.symlink_to(tree / sub)
+    return shim
+
+
 def timed(cmd: list[str], tree: Path, cache: str) -> float:
     env = {**os.environ, "NUMBA_CACHE_DIR": cache}
-    if layout(tree)[0] == "app.cli":
-        env["PYTHONPATH"] = str(tree)
+    if tree != ROOT:
+        env["PYTHONPATH"] = str(import_root(tree))
     t0 = time.perf_counter()
     subprocess.run(cmd, cwd=tree, env=env, check=True, capture_output=True)
     return time.perf_counter() - t0
@@ -59,7 +75,8 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--tree", type=Path, default=ROOT)
     ap.add_argument("--repeats", type=int, default=1)
-    ap.add_argument("--only", nargs="*", choices=["run", "live", "sweep", "sweep16"], help="time only these jobs")
+    jobs_ = ["run", "live", "sweep", "sweep16"]
+    ap.add_argument("--only", nargs="*", choices=jobs_, help="time only these jobs")
     args = ap.parse_args()
     tree = args.tree.resolve()
     print(f"tree {tree}")

@@ -21,6 +21,7 @@ import numpy as np
 from stickslip.model.description.params import Params
 from stickslip.model.systems.layout import N_AUX
 from stickslip.model.systems.reduced import LENGTH, N_STATE, V0, pack
+from stickslip.model.systems.system import System
 
 IXD = 7  # x_u' : the section dx_u/dt = 0
 FROZEN_LENGTH = 1e300  # the kinematics' ring length: sigma / L = 0, the contact stays at sigma = 0
@@ -120,7 +121,7 @@ def _to_section(state: np.ndarray, par: np.ndarray, dt: float, t_max: float) -> 
 
 
 def floquet(
-    params: Params,
+    model: System | Params,
     v: float,
     state: np.ndarray,
     t_settle: float = 30.0,
@@ -140,8 +141,14 @@ def floquet(
     -0.07, -0.13, -0.41, -1.0 after 30, 300, 1000, 3000 time units), so the motion is
     close to a torus of two stick-slip cycles. The multipliers are still well defined
     to ~1e-5 (the trivial one's distance from 1), which is what a sweep uses.
+
+    ``model`` is a System of the reduced model (the flow runs as ensemble lanes) or its Params.
     """
-    p = params.with_(friction="tanh", v=v, decel=0.0)
+    if isinstance(model, System):
+        if model.kind != "reduced":
+            raise ValueError(f"floquet runs the reduced model's ensemble lanes: got a {model.kind} System")
+        model = model.params
+    p = model.with_(friction="tanh", v=v, decel=0.0)
     par = frozen_par(p, v)
     dt = p.dt
     s, period = _settle(np.asarray(state, dtype=float), par, dt, t_settle)

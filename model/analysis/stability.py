@@ -1,10 +1,12 @@
-"""Linear stability of the relative equilibrium (Section 2.2).
+"""Linear stability of the relative equilibrium (Section 2.2), of any `System`.
 
 The relative equilibrium is solved for (not simulated): velocities zero, the
 pads sliding at v_r = v, sign functions positive (as the paper assumes), and the
-moving contact frozen at one position sigma. The Jacobian of Eqs. (4, 9) there
-gives the complex eigenvalues; the critical speed is where the largest real
-part crosses zero, found by root finding.
+moving contact frozen at one position sigma (`System.frozen`). The Jacobian of
+the system's equations there (Eqs. 4, 9 for the reduced model; 4, 5, 7 for the FD
+disc) gives the complex eigenvalues; the critical speed is where the largest real
+part crosses zero, found by root finding. A `Params` given instead of a System is
+analysed as the paper does, in the reduced model (whatever ``params.model`` says).
 """
 
 from __future__ import annotations
@@ -16,63 +18,97 @@ import numpy as np
 from scipy import optimize
 
 from stickslip.model.description.params import Params
-from stickslip.model.systems.layout import N_AUX
-from stickslip.model.systems.reduced import IM, IX, IY, N_DOF, N_STATE, rhs
-from stickslip.model.systems.states import equilibrium_state, frozen_pack
+from stickslip.model.systems.build import reduced_system
+from stickslip.model.systems.layout import IM, IX, IY
+from stickslip.model.systems.states import equilibrium_state
+from stickslip.model.systems.system import System
+
+#: What the analysis takes: a System, or Params for the reduced model.
+Model = System | Params
+
+
+def system_of(model: Model) -> System:
+    """``model`` itself, or the reduced model (Section 2.2's Eqs. 4, 9) of a Params."""
+    return model if isinstance(model, System) else reduced_system(model.with_(model="reduced"))
 
 
 @dataclass(frozen=True)
 class Equilibrium:
     v: float
-    state: np.ndarray  # full 14-state (velocities zero)
+    state: np.ndarray  # the full state (velocities zero)
     jacobian: np.ndarray
     eigenvalues: np.ndarray  # sorted, largest real part first
+    disc: tuple[int, ...] = (6,)  # the state entries of the disc's displacement (`System.disc`)
 
 
-def jacobian(params: Params, state: np.ndarray, v: float, sigma: float = 0.0) -> np.ndarray:
-    """Central-difference Jacobian of the right-hand side at ``state``."""
-    par = frozen_pack(params, v, sigma)
-    aux = np.zeros(N_AUX)
-    jac = np.zeros((N_STATE, N_STATE))
-    f_plus, f_minus = np.zeros(N_STATE), np.zeros(N_STATE)
-    for j in range(N_STATE):
+def jacobian(model: Model, state: np.ndarray, v: float, sigma: float = 0.0) -> np.ndarray:
+    """Central-difference Jacobian of the system's right-hand side at ``state`` (steady sliding at v)."""
+    system = system_of(model)
+    par = system.frozen(v, sigma)
+    n = system.n_state
+    jac = np.zeros((n, n))
+    for j in range(n):
         step = 1e-7 * max(1.0, abs(state[j]))
         sp, sm = state.copy(), state.copy()
         sp[j] += step
         sm[j] -= step
-        rhs(0.0, sp, par, f_plus, aux)
-        rhs(0.0, sm, par, f_minus, aux)
-        jac[:, j] = (f_plus - f_minus) / (2.0 * step)
+        jac[:, j] = (system.derivative(0.0, sp, par) - system.derivative(0.0, sm, par)) / (2.0 * step)
     return jac
 
 
-def analyse(params: Params, v: float | None = None, sigma: float = 0.0) -> Equilibrium:
+def equilibrium(model: Model, v: float | None = None, sigma: float = 0.0) -> np.ndarray:
+    """The relative equilibrium at speed v: the reduced model's (`states.equilibrium_state`),
+    carried onto the system's state (`System.convert`) and, for any other system, refined by
+    solving its accelerations = 0 for the positions."""
+    system = system_of(model)
+    v = system.params.v if v is None else v
+    state = system.convert(equilibrium_state(system.params, v, sigma), None)
+    if system.kind == "reduced":
+        return state
+    par, pos, vel = system.frozen(v, sigma), list(system.positions), list(system.velocities)
+
+    def residual(q: np.ndarray) -> np.ndarray:
+        s = np.zeros(system.n_state)
+        s[pos] = q
+        return system.derivative(0.0, s, par)[vel]
+
+    sol = optimize.root(residual, state[pos], method="hybr", tol=1e-13)
+    if not sol.success and np.max(np.abs(residual(sol.x))) > 1e-6:
+        raise RuntimeError(f"no relative equilibrium of the {system.kind} model at v={v}: {sol.message}")
+    state = np.zeros(system.n_state)
+    state[pos] = sol.x
+    return state
+
+
+def analyse(model: Model, v: float | None = None, sigma: float = 0.0) -> Equilibrium:
     """Equilibrium, Jacobian and eigenvalues at speed v."""
-    v = params.v if v is None else v
-    state = equilibrium_state(params, v, sigma)
-    jac = jacobian(params, state, v, sigma)
+    system = system_of(model)
+    v = system.params.v if v is None else v
+    state = equilibrium(system, v, sigma)
+    jac = jacobian(system, state, v, sigma)
     ev = np.linalg.eigvals(jac)
     ev = ev[np.lexsort((-ev.imag, -ev.real))]
-    return Equilibrium(v=v, state=state, jacobian=jac, eigenvalues=ev)
+    return Equilibrium(v=v, state=state, jacobian=jac, eigenvalues=ev, disc=system.disc)
 
 
-def max_real_part(params: Params, v: float, sigma: float = 0.0) -> float:
-    return float(analyse(params, v, sigma).eigenvalues[0].real)
+def max_real_part(model: Model, v: float, sigma: float = 0.0) -> float:
+    return float(analyse(model, v, sigma).eigenvalues[0].real)
 
 
-def critical_speed(params: Params, v_lo: float = 0.2, v_hi: float = 2.0, sigma: float = 0.0) -> float | None:
+def critical_speed(model: Model, v_lo: float = 0.2, v_hi: float = 2.0, sigma: float = 0.0) -> float | None:
     """Speed where the largest real part crosses zero (unstable below, stable above).
 
     Scans [v_lo, v_hi] for the highest sign change and refines it with brentq;
     None when the equilibrium is stable (or unstable) over the whole interval.
     """
+    system = system_of(model)
     grid = np.linspace(v_lo, v_hi, 40)
-    re = np.array([max_real_part(params, v, sigma) for v in grid])
+    re = np.array([max_real_part(system, v, sigma) for v in grid])
     crossings = np.nonzero((re[:-1] > 0.0) & (re[1:] <= 0.0))[0]
     if crossings.size == 0:
         return None
     k = crossings[-1]
-    return float(optimize.brentq(lambda v: max_real_part(params, v, sigma), grid[k], grid[k + 1], xtol=1e-10))
+    return float(optimize.brentq(lambda v: max_real_part(system, v, sigma), grid[k], grid[k + 1], xtol=1e-10))
 
 
 def pad_frequencies_hz(params: Params) -> dict[str, float]:
@@ -101,10 +137,15 @@ def x_mode(params: Params, eigenvalues: np.ndarray) -> complex:
     return mode_near(eigenvalues, 2.0 * math.pi * pad_frequencies_hz(params)["x"])
 
 
+def _disc_weight(vec: np.ndarray, disc: tuple[int, ...]) -> np.ndarray:
+    """The share of each eigenvector's norm in the disc's displacement."""
+    return np.linalg.norm(vec[list(disc), :], axis=0) / np.linalg.norm(vec, axis=0)
+
+
 def disc_mode(eq: Equilibrium) -> complex:
-    """The disc's first mode: the eigenvalue whose eigenvector is most in M."""
+    """The disc's first mode: the eigenvalue whose eigenvector is most in the disc (M; W)."""
     ev, vec = np.linalg.eig(eq.jacobian)
-    weight = np.abs(vec[IM, :]) / np.linalg.norm(vec, axis=0)
+    weight = _disc_weight(vec, eq.disc)
     k = int(np.argmax(np.where(ev.imag >= 0.0, weight, -1.0)))
     return complex(ev[k])
 
@@ -128,42 +169,44 @@ class Campbell:
     critical_speed: float | None
 
 
-def _mode_names(params: Params, lam: np.ndarray, vec: np.ndarray) -> tuple[str, ...]:
-    """'disc M' for the mode most in M, else the pad coordinate whose natural frequency
+def _mode_names(system: System, lam: np.ndarray, vec: np.ndarray) -> tuple[str, ...]:
+    """'disc M' for the mode most in the disc, else the pad coordinate whose natural frequency
     (`pad_frequencies_hz`) is nearest."""
-    weight = np.abs(vec[IM, :]) / np.linalg.norm(vec, axis=0)
-    disc = int(np.argmax(weight))
-    pad = pad_frequencies_hz(params)
+    disc = int(np.argmax(_disc_weight(vec, system.disc)))
+    pad = pad_frequencies_hz(system.params)
     keys, hz = list(pad), np.array(list(pad.values()))
     names = [f"pads {keys[int(np.argmin(np.abs(hz - z.imag / (2.0 * math.pi))))]}" for z in lam]
     names[disc] = "disc M"
     return tuple(names)
 
 
-def campbell(params: Params, v_grid: np.ndarray, sigma: float = 0.0) -> Campbell:
-    """Eigenvalues of Eqs. (4, 9) at the relative equilibrium over ``v_grid`` (Section 2.2).
+def campbell(model: Model, v_grid: np.ndarray, sigma: float = 0.0) -> Campbell:
+    """Eigenvalues of the system at the relative equilibrium over ``v_grid`` (Section 2.2).
 
-    Costs one `analyse` per speed (about a millisecond each once the kernel is compiled).
+    Costs one `analyse` per speed (about a millisecond each for the reduced model once its
+    kernel is compiled).
     """
     from scipy.optimize import linear_sum_assignment
 
+    system = system_of(model)
+    n_dof = len(system.positions)
     v_grid = np.asarray(v_grid, dtype=float)
     n = len(v_grid)
-    freq, growth = np.full((n, N_DOF), np.nan), np.full((n, N_DOF), np.nan)
+    freq, growth = np.full((n, n_dof), np.nan), np.full((n, n_dof), np.nan)
     prev: np.ndarray | None = None
     names: tuple[str, ...] = ()
     for k, v in enumerate(v_grid):
         try:
-            eq = analyse(params, float(v), sigma)
+            eq = analyse(system, float(v), sigma)
         except (RuntimeError, ValueError):
             continue
         ev, vec = np.linalg.eig(eq.jacobian)
         upper = ev.imag > 1e-9
-        lam, vec = ev[upper][:N_DOF], vec[:, upper][:, :N_DOF]
+        lam, vec = ev[upper][:n_dof], vec[:, upper][:, :n_dof]
         if prev is None:
             order = np.argsort(lam.imag)
             lam, vec = lam[order], vec[:, order]
-            names = _mode_names(params, lam, vec)
+            names = _mode_names(system, lam, vec)
             slots = np.arange(len(lam))
         else:
             cost = np.abs(prev[:, None] - lam[None, :])
@@ -172,15 +215,15 @@ def campbell(params: Params, v_grid: np.ndarray, sigma: float = 0.0) -> Campbell
             lam = lam[cols]
         freq[k, slots] = lam.imag / (2.0 * math.pi)
         growth[k, slots] = lam.real
-        new = np.full(N_DOF, np.nan + 0j) if prev is None else prev.copy()
+        new = np.full(n_dof, np.nan + 0j) if prev is None else prev.copy()
         new[slots] = lam
         prev = new
     try:
-        v_c = critical_speed(params, sigma=sigma)
+        v_c = critical_speed(system, sigma=sigma)
     except RuntimeError:
         v_c = None
-    width = len(names) or N_DOF
-    return Campbell(v_grid, freq[:, :width], growth[:, :width], names or ("?",) * N_DOF, v_c)
+    width = len(names) or n_dof
+    return Campbell(v_grid, freq[:, :width], growth[:, :width], names or ("?",) * n_dof, v_c)
 
 
 __all__ = [
@@ -189,13 +232,16 @@ __all__ = [
     "IY",
     "Campbell",
     "Equilibrium",
+    "Model",
     "analyse",
     "campbell",
     "critical_speed",
     "disc_mode",
+    "equilibrium",
     "equilibrium_state",
     "jacobian",
     "max_real_part",
     "pad_frequencies_hz",
+    "system_of",
     "x_mode",
 ]

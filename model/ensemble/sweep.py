@@ -29,6 +29,7 @@ import numpy as np
 
 from stickslip.model.description.params import MAX_STEPS, ParamError, Params, coerce
 from stickslip.model.systems.reduced import pack
+from stickslip.model.systems.system import System
 
 DIRECTIONS = ("down", "up", "independent", "both")
 #: The paper's run length near the critical speed: 2.5 million steps at dt = 1e-4.
@@ -66,7 +67,9 @@ class SweepError(ParamError):
 
 @dataclass(frozen=True)
 class SweepSpec:
-    """What to sweep: speeds (and optionally one more parameter), protocol, run length."""
+    """What to sweep: speeds (and optionally one more parameter), protocol, run length.
+
+    ``base`` is the Params of the reduced model, or its `System` (the lanes are its equations)."""
 
     base: Params
     speeds: tuple[float, ...]
@@ -77,6 +80,10 @@ class SweepSpec:
     t_record: float = T_RECORD
 
     def __post_init__(self) -> None:
+        if isinstance(self.base, System):
+            if self.base.kind != "reduced":
+                raise ParamError("sweeps use the reduced model: model must be 'reduced'")
+            object.__setattr__(self, "base", self.base.params)
         if self.direction not in DIRECTIONS:
             raise SweepError(
                 "{direction} {value}: must be one of " + ", ".join(DIRECTIONS), value=repr(self.direction)

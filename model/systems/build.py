@@ -13,7 +13,7 @@ import numpy as np
 
 from stickslip.model.description.params import Params
 from stickslip.model.systems import fd, reduced
-from stickslip.model.systems.layout import N_STATE, STATE_NAMES, PadAxis
+from stickslip.model.systems.layout import IM, N_AUX, N_DOF, N_STATE, STATE_NAMES, PadAxis
 from stickslip.model.systems.states import initial_state
 from stickslip.model.systems.system import System
 
@@ -23,6 +23,16 @@ SPEED_INDEX = (reduced.V0, reduced.DECEL, reduced.T_REF, reduced.S_REF)  # the s
 def _read_only(par: np.ndarray) -> np.ndarray:
     par.flags.writeable = False
     return par
+
+
+def _reduced_derivative(t: float, state: np.ndarray, par: np.ndarray) -> np.ndarray:
+    ds = np.empty(N_STATE)
+    reduced.rhs(t, np.ascontiguousarray(state, dtype=float), par, ds, np.empty(N_AUX))
+    return ds
+
+
+def _fd_derivative(t: float, state: np.ndarray, par: np.ndarray) -> np.ndarray:
+    return fd.rhs_array(t, np.ascontiguousarray(state, dtype=float), par)
 
 
 def reduced_system(params: Params) -> System:
@@ -37,8 +47,9 @@ def reduced_system(params: Params) -> System:
     return System(
         kind="reduced", params=params, par=_read_only(reduced.pack(params)), state_names=STATE_NAMES,
         pads=PadAxis.of(STATE_NAMES), fields={}, n_fields=0, chunk=reduced.chunk, row_kernel=reduced.row,
-        state0=initial_state, convert=convert, repack=reduced.pack, make=reduced_system,
-        speed_index=SPEED_INDEX,
+        derivative=_reduced_derivative, positions=tuple(range(N_DOF)),
+        velocities=tuple(range(N_DOF, N_STATE)), disc=(IM,), state0=initial_state, convert=convert,
+        repack=reduced.pack, make=reduced_system, speed_index=SPEED_INDEX,
     )  # fmt: skip
 
 
@@ -74,10 +85,15 @@ def fd_system(params: Params, coupled: bool = True, load: float = 0.0) -> System
         return fd_system(prm, coupled, load)
 
     names = fd.state_names(p)
+    n_pad = fd.N_PAD_STATE // 2  # the pads' positions, then their velocities, then W, then W'
+    positions = (*range(n_pad), *range(fd.W0, fd.W0 + p))
+    velocities = (*range(n_pad, fd.N_PAD_STATE), *range(fd.W0 + p, fd.W0 + 2 * p))
     return System(
         kind="fd", params=params, par=_read_only(repack(params)), state_names=names, pads=PadAxis.of(names),
         fields=MappingProxyType({"w": slice(0, p), "wd": slice(p, 2 * p)}), n_fields=2 * p,
-        chunk=fd.chunk, row_kernel=fd.row, state0=state0, convert=convert, repack=repack, make=make,
+        chunk=fd.chunk, row_kernel=fd.row, derivative=_fd_derivative, positions=positions,
+        velocities=velocities, disc=tuple(range(fd.W0, fd.W0 + p)),
+        state0=state0, convert=convert, repack=repack, make=make,
         speed_index=SPEED_INDEX, variant=MappingProxyType({"coupled": coupled, "load": load}),
         x_nodes=x_nodes,
     )  # fmt: skip

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from stickslip.model.description.params import Params
-from stickslip.model.systems.layout import CH, CHANNELS, N_CH, PadAxis
+from stickslip.model.systems.layout import CHANNELS, N_CH, PadAxis
 
 Kernel = Callable[..., Any]
 
@@ -37,6 +37,12 @@ class System:
     n_fields: int
     chunk: Kernel  # rk4.make_chunk's kernel
     row_kernel: Kernel  # rk4.make_row's kernel
+    #: ds/dt = derivative(t, state, par) as a new array (the analysis' right-hand side).
+    derivative: Callable[[float, np.ndarray, np.ndarray], np.ndarray]
+    #: The state is (q, q') of a second-order system: q = state[positions], q' = state[velocities].
+    positions: tuple[int, ...]
+    velocities: tuple[int, ...]
+    disc: tuple[int, ...]  # the entries of the disc's displacement (M; the FD nodes' W)
     state0: Callable[[Params], np.ndarray]  # the initial state for params (init, perturb)
     convert: Callable[[np.ndarray, System | None], np.ndarray]  # a state of another system (or 14-state)
     repack: Callable[[Params], np.ndarray]  # the packed coefficients of params in this system's variant
@@ -50,10 +56,6 @@ class System:
     @property
     def n_state(self) -> int:
         return len(self.state_names)
-
-    @property
-    def ch(self) -> Mapping[str, int]:
-        return CH
 
     def initial_state(self) -> np.ndarray:
         return self.state0(self.params)
@@ -73,19 +75,29 @@ class System:
         """The same model (whatever params.model says) and variant at other parameters."""
         return self.make(params if params.model == self.kind else params.with_(model=self.kind))
 
-    def trace_row(self, t: float, state: np.ndarray, par: np.ndarray | None = None) -> np.ndarray:
-        """The trace row (`CHANNELS`) of one state at time t."""
+    def _row(self, t: float, state: np.ndarray, par: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
         out, fields = np.empty(N_CH), np.empty(self.n_fields)
         self.row_kernel(
             t, np.ascontiguousarray(state, dtype=float), self.par if par is None else par, out, fields
         )
-        return out
+        return out, fields
+
+    def trace_row(self, t: float, state: np.ndarray, par: np.ndarray | None = None) -> np.ndarray:
+        """The trace row (`CHANNELS`) of one state at time t."""
+        return self._row(t, state, par)[0]
 
     def field_values(self, state: np.ndarray, t: float = 0.0) -> dict[str, np.ndarray]:
         """The declared fields of one state (e.g. W and W' at the FD nodes)."""
-        out, fields = np.empty(N_CH), np.empty(self.n_fields)
-        self.row_kernel(t, np.ascontiguousarray(state, dtype=float), self.par, out, fields)
+        fields = self._row(t, state, None)[1]
         return {name: fields[sl].copy() for name, sl in self.fields.items()}
+
+    def frozen(self, v: float, sigma: float = 0.0) -> np.ndarray:
+        """The coefficients of steady sliding (Sec. 2.2): constant speed v, the contact frozen at
+        sigma (t = 0), the printed sign law (the pads slide)."""
+        par = self.repack(self.params.with_(friction="sgn"))
+        i_v0, i_decel, i_t, i_sigma = self.speed_index
+        par[i_v0], par[i_decel], par[i_t], par[i_sigma] = v, 0.0, 0.0, sigma
+        return par
 
 
 __all__ = ["System"]
