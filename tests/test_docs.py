@@ -1,4 +1,5 @@
-"""docs/model.md's results table is recomputed here: the doc and the code cannot drift."""
+"""docs/model.md's results tables ("calibrated" and "reproduced") are recomputed here: the doc
+and the code cannot drift."""
 
 from __future__ import annotations
 
@@ -13,7 +14,7 @@ from stickslip.model.analysis import stability
 from stickslip.model.analysis.regime import summarize
 from stickslip.model.description.params import Params
 from tests.conftest import cached_run
-from tests.test_physics import stick_slip_phase
+from tests.test_physics import amplitude_at_speed, stick_slip_phase
 
 DOC = Path(__file__).resolve().parents[1] / "docs" / "model.md"
 
@@ -43,6 +44,8 @@ COMPUTE: dict[str, Callable[[], float]] = {
     "v_crit": lambda: stability.critical_speed(Params()),
     "disc_v2": lambda: _disc_hz(2.0).imag / (2 * math.pi),
     "disc_v1": lambda: _disc_hz(1.0).imag / (2 * math.pi),
+    "disc_v03": lambda: _disc_hz(0.3).imag / (2 * math.pi),
+    "disc_paper_v1": lambda: _disc_hz(1.0, frame="paper").imag / (2 * math.pi),
     "lit_rate_v2": lambda: _disc_hz(2.0, disc="literal").real,
     "lc_hz": lambda: _limit_cycle().dominant_hz,
     "lc_amp": lambda: _limit_cycle().amplitude,
@@ -54,8 +57,11 @@ COMPUTE: dict[str, Callable[[], float]] = {
     "dur_slow": lambda: stick_slip_phase(-0.002)[1] - stick_slip_phase(-0.002)[0],
     "amp_fast": lambda: stick_slip_phase(-0.005)[2],
     "amp_slow": lambda: stick_slip_phase(-0.002)[2],
+    "amp06_fast": lambda: amplitude_at_speed(-0.005, 0.6),
+    "amp06_slow": lambda: amplitude_at_speed(-0.002, 0.6),
 }
 SLOW = {"onset_fast", "onset_slow", "dur_fast", "dur_slow", "amp_fast", "amp_slow"}
+SLOW |= {"amp06_fast", "amp06_slow"}
 
 
 def doc_rows() -> dict[str, str]:
