@@ -33,6 +33,7 @@ from stickslip.model.systems.fd import (
 )
 from stickslip.model.systems.fd_grid import load_weights, window_start, window_weight
 from stickslip.model.systems.layout import CH
+from stickslip.model.systems.states import initial_state
 from tests.conftest import cached_run
 
 
@@ -50,13 +51,24 @@ def fd_sim(
     system = build(variant(prm, frame, stencil, contact), coupled=coupled, load=load)
     return Simulator(system, state=state, sample_every=sample_every)
 
+
 P0 = 50  # the paper's grid
 K0 = Params().k
+#: The earlier study (docs/fd.md, "In the paper frame"): Eq. (5) as printed at the calibration
+#: fitted inside that frame (k = 5.7e7 at v = 2, Delta = 14.5). Kept for comparison.
+PAPER_STUDY: dict[str, float | str] = {"frame": "paper", "k": 5.7e7, "delta": 14.5}
 
 
 def refined(p: int, **kw: float | str) -> Params:
-    """Params on p nodes with the same foundation per unit length p k / L as the default grid."""
-    return Params({"p": p, "k": K0 * P0 / p, **kw})
+    """Params on p nodes with the same foundation per unit length p k / L as the default grid
+    (``k`` in kw is the p = 50 value)."""
+    k = float(kw.pop("k", K0))
+    return Params({"p": p, **kw, "k": k * P0 / p})
+
+
+def paper_study(p: int = P0, **kw: float | str) -> Params:
+    """`refined` at the earlier study's parameters (`PAPER_STUDY`)."""
+    return refined(p, **{**PAPER_STUDY, **kw})
 
 
 def state14() -> np.ndarray:
@@ -148,9 +160,9 @@ def test_fd_contact_is_a_params_key_through_the_one_entry_point() -> None:
 
 
 # --- Eq. (9) is the FD beam projected onto Eq. (8) ----------------------------------
-def projected_rhs(p: int) -> tuple[float, float, np.ndarray, np.ndarray]:
+def projected_rhs(p: int, frame: str = "material") -> tuple[float, float, np.ndarray, np.ndarray]:
     """(M'' of Eq. 9, M'' of the projected FD beam, pads' accelerations of both) for W = M phi."""
-    prm = refined(p, v=1.0)
+    prm = paper_study(p, v=1.0) if frame == "paper" else refined(p, v=1.0)
     t = 0.337  # sigma between nodes
     s14 = state14()
     ds14, aux = np.zeros(14), np.zeros(13)
@@ -163,16 +175,18 @@ def projected_rhs(p: int) -> tuple[float, float, np.ndarray, np.ndarray]:
     return ds14[13], mdd, ds14[[7, 8, 9, 10, 11, 12]], ds[6:12]
 
 
-def test_fd_beam_projected_on_the_trial_function_is_eq9() -> None:
-    """Same state, W = M phi: the Galerkin projection of the FD equation is Eq. (9), to O(dx^2)."""
+@pytest.mark.parametrize("frame", ["material", "paper"])
+def test_fd_beam_projected_on_the_trial_function_is_eq9(frame: str) -> None:
+    """Same state, W = M phi: the Galerkin projection of the FD equation is Eq. (9) in the same
+    frame, to O(dx^2) (in the material frame the error is smaller and its order 1.7-2)."""
     errs = []
     for p in (50, 100, 200):
-        m_red, m_fd, pads_red, pads_fd = projected_rhs(p)
+        m_red, m_fd, pads_red, pads_fd = projected_rhs(p, frame)
         errs.append(abs(m_fd - m_red) / abs(m_red))
         assert np.allclose(pads_fd, pads_red, rtol=0.01, atol=0.0)
     assert errs[0] < 2e-3
     for coarse, fine in itertools.pairwise(errs):
-        assert math.log2(coarse / fine) == pytest.approx(2.0, abs=0.2)
+        assert math.log2(coarse / fine) == pytest.approx(2.0, abs=0.2 if frame == "paper" else 0.4)
 
 
 # --- the beam's spectrum -------------------------------------------------------------
@@ -202,14 +216,22 @@ def test_eq9_frequency_is_the_geometric_mean_of_the_fd_pair() -> None:
     """The paper's 1.25 Hz at v = 2 (Eq. 9) vs the FD beam: its n = 1 pair is split by the
     gyroscopic 2 v W_xt term (which the single trial function drops), and
     (Omega - v k)(Omega + v k) = Omega^2 - v^2 k^2 is Eq. (9)'s stiffness."""
-    prm = refined(400)
-    f_red = modal.reduced_frequency(Params(), 2.0)
+    prm = paper_study(400)
+    f_red = modal.reduced_frequency(paper_study(), 2.0)
     assert f_red == pytest.approx(1.25, abs=0.01)
     lo, hi = modal.grid_frequencies(prm, 2.0, 1, "paper")
     assert math.sqrt(lo * hi) == pytest.approx(f_red, rel=1e-3)
     assert lo < 0.5 < 4.0 < hi  # neither is 1.25 or 2.50 Hz
     om1 = modal.grid_frequencies(prm, 2.0, 1, "material")
     assert om1[0] == pytest.approx(om1[1]) == pytest.approx(2.36, abs=0.01)
+
+
+def test_material_frame_first_mode_is_the_papers_frequency_at_every_speed() -> None:
+    """The default (material frame, fitted k): the bare ring's n = 1 is 1.244 Hz at any v (the
+    contact springs bring the reduced disc to 1.25), n = 2 is 1.30 Hz, not the paper's 2.50."""
+    for v in (0.5, 1.0, 2.0):
+        assert modal.grid_frequencies(refined(400), v, 1) == pytest.approx((1.244, 1.244), abs=0.002)
+    assert modal.grid_frequencies(refined(400), 1.0, 2)[0] == pytest.approx(1.30, abs=0.01)
 
 
 def test_compact_axial_stencil_diverges_on_the_grid_at_v2() -> None:
@@ -276,7 +298,7 @@ def run_fd(prm: Params, t_end: float, **kw: object) -> Simulator:
 
 def test_rk4_is_fourth_order_on_the_fd_system() -> None:
     t_end = 0.4
-    finals = [run_fd(smooth(dt=dt), t_end).state for dt in (4e-3, 2e-3, 1e-3, 5e-4)]
+    finals = [run_fd(smooth(dt=dt), t_end).state for dt in (2e-3, 1e-3, 5e-4, 2.5e-4)]  # 4e-3: pre-asymptotic
     err = [np.max(np.abs(a - finals[-1])) for a in finals[:-1]]
     slopes = [math.log2(err[i] / err[i + 1]) for i in range(len(err) - 1)]
     # the Richardson estimate against the finest run: 2^4 (1 - 1/16) / (1 - 1/16 ...) ~ 4
@@ -347,12 +369,14 @@ def fd_run(
     v: float,
     p: int = P0,
     t_end: float = 100.0,
-    frame: str = "paper",
+    frame: str | None = None,
     friction_term: bool = True,
     contact: str = "point",
+    study: bool = False,
 ):
-    """An FD run at speed v, sampled every 10 steps (rows) and every 100 steps (field)."""
-    prm = refined(p, v=v)
+    """An FD run at speed v, sampled every 10 steps (rows) and every 100 steps (field); frame None
+    is the default (material); ``study`` runs at the earlier study's k and Delta (`PAPER_STUDY`)."""
+    prm = paper_study(p, v=v) if study else refined(p, v=v)
     sim = fd_sim(prm, sample_every=10, frame=frame, contact=contact)
     if not friction_term:
         sim.par[B_FRIC] = 0.0
@@ -393,8 +417,9 @@ def test_halving_dx_moves_the_limit_cycle_frequency_by_under_half_a_percent() ->
 @pytest.mark.slow
 @pytest.mark.xfail(
     strict=True,
-    reason="the friction-slope follower load of Eq. (5) makes the coupled FD disc flutter (n = 4-6, "
-    "energy rate ~0.1-0.2) with a point or a distributed contact, and the disc drives the pads (docs/fd.md)",
+    reason="material frame, v = 2: the pads' vertical mode meets the disc's n = 2 backward wave (amplitude "
+    "rate ~0.8), on top of the friction-slope follower flutter (~0.11), with a point or a distributed "
+    "contact; the disc shakes the pads and the run diverges by t ~ 60-85 (docs/fd.md)",
 )
 @pytest.mark.parametrize("contact", ["point", "distributed"])
 def test_fd_pads_settle_at_v2_like_the_reduced_model(contact: str) -> None:
@@ -404,19 +429,23 @@ def test_fd_pads_settle_at_v2_like_the_reduced_model(contact: str) -> None:
 @pytest.mark.slow
 def test_at_v2_the_fd_pads_are_driven_by_the_growing_disc() -> None:
     """What happens instead: the disc's flutter grows out of round-off and shakes the pads
-    (no sticking), far above the reduced model's settled state, and growing."""
-    rows = fd_run(2.0)[0]
-    early = summary(rows[rows[:, 0] <= 75.0], 50.0)
-    late = summary(rows, 75.0)
+    (no sticking), far above the reduced model's settled state, and growing (until the disc
+    diverges at t ~ 60)."""
+    rows = fd_run(2.0, t_end=50.0)[0]
+    early = summary(rows[rows[:, 0] <= 15.0], 10.0)
+    late = summary(rows, 20.0)
     r = cached_run(2.0)
     red = summarize(r["t"], r["x_u"], r["stick_u"], t_start=50.0)
-    assert late.regime == "oscillating" and late.stick_fraction == 0.0
-    assert late.amplitude > early.amplitude > 100.0 * red.amplitude
+    assert late.stick_fraction == 0.0 and early.stick_fraction == 0.0
+    assert late.amplitude > 2.0 * early.amplitude > 1e4 * red.amplitude
+    assert late.dominant_hz == pytest.approx(2.6, abs=0.1)  # not the pads' x mode (3.12 Hz)
 
 
 # --- the paper's claim: only the first mode is excited ---------------------------------------
-def shares_of(v: float, frame: str, coupled: bool, t_end: float = 60.0) -> modal.ModalReport:
-    prm = Params({"v": v})
+def shares_of(
+    v: float, frame: str, coupled: bool, t_end: float = 60.0, study: bool = False
+) -> modal.ModalReport:
+    prm = paper_study(v=v) if study else Params({"v": v})
     f0 = prm.groups.eta5 * prm.k_en * prm.y_static
     sim = fd_sim(prm, sample_every=100, frame=frame, coupled=coupled, load=0.0 if coupled else f0)
     chunks = [sim.advance(100_000) for _ in range(round(t_end / prm.dt) // 100_000)]
@@ -428,36 +457,40 @@ def shares_of(v: float, frame: str, coupled: bool, t_end: float = 60.0) -> modal
 
 
 def test_moving_load_alone_at_v2_in_the_material_frame_is_first_mode() -> None:
+    """At the fitted k the n = 1 wave speed Omega_1/k_1 = 1.244 is below v = 2: the load is past
+    its resonance, and n = 1 holds about 0.63 of the energy (0.90 at the earlier k = 5.7e7)."""
     rep = shares_of(2.0, "material", coupled=False)
-    assert rep.dominant_mode == 1 and rep.first_mode_share > 0.8
+    assert rep.dominant_mode == 1 and rep.first_mode_share > 0.5
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize(("v", "frame"), [(1.0, "paper"), (2.0, "paper"), (1.0, "material")])
 def test_moving_load_alone_elsewhere_is_not_first_mode(v: float, frame: str) -> None:
-    """Paper frame (load fixed on a resting beam, in effect) and material frame at v = 1
-    (the load above the n = 3..5 waves' phase speed): the response spreads over n = 2..6."""
-    rep = shares_of(v, frame, coupled=False)
+    """Paper frame (load fixed on a resting beam, in effect; the earlier study's k) and material
+    frame at v = 1 (the load at the wave speed of n = 12 on the p = 50 grid): not first mode."""
+    rep = shares_of(v, frame, coupled=False, study=frame == "paper")
     assert rep.first_mode_share < 0.15 and rep.dominant_mode >= 2
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("v", [1.0, 2.0])
-def test_coupled_fd_disc_is_not_first_mode_dominated(v: float) -> None:
-    rows, w, wd, sim = fd_run(v, t_end=100.0)
+@pytest.mark.parametrize(("v", "t_end", "t_from"), [(1.0, 100.0, 50.0), (2.0, 50.0, 10.0)])
+def test_coupled_fd_disc_is_not_first_mode_dominated(v: float, t_end: float, t_from: float) -> None:
+    """Material frame: n = 4 at v = 1, n = 2-3 at v = 2 (which diverges at t ~ 60)."""
+    rows, w, wd, sim = fd_run(v, t_end=t_end)
     t = rows[::10, 0]
-    keep = t >= 50.0
+    keep = t >= t_from
     rep = modal.modal_report(t[keep], w[keep], wd[keep], sim.system.x_nodes, sim.params)
     assert rep.first_mode_share < 0.05
-    assert 3 <= rep.dominant_mode <= 8
+    assert 2 <= rep.dominant_mode <= 8
     assert rep.energy_growth_rate > 0.05  # flutter, see the next test
 
 
 @pytest.mark.parametrize("v", [1.0, 2.0])
 def test_the_friction_slope_load_makes_the_disc_flutter(v: float) -> None:
     """Eq. (5)'s eta6 sum F s W_x delta is a follower load: with it a beam mode of the coupled
-    system (contact frozen, as the paper's eigen analysis) has Re > 0.1; without it < 0.035."""
-    prm = Params({"v": v})
+    system (contact frozen, as the paper's eigen analysis, pad-fixed: the earlier study) has
+    Re > 0.1; without it < 0.035."""
+    prm = paper_study(v=v)
     with_term = modal.coupled_modes(prm, v, 0.0)
     without = modal.coupled_modes(prm, v, 0.0, friction_term=False)
     beam = with_term.beam_fraction > 0.9
@@ -465,11 +498,74 @@ def test_the_friction_slope_load_makes_the_disc_flutter(v: float) -> None:
     assert without.eigenvalues[without.beam_fraction > 0.9].real.max() < 0.035
 
 
+# --- material frame: what makes the disc grow (docs/fd.md, "Findings") ----------------------------
+def seeded_growth(
+    v: float,
+    friction_term: bool,
+    springs: bool,
+    t_end: float = 100.0,
+    t_from: float | None = None,
+    **kw: float,
+) -> modal.ModalReport:
+    """Coupled run from the preload with W seeded at 1e-6 (the pads' own W is 0 without springs);
+    the report over [t_from, t_end] (default the second half). ``springs=False`` drops the
+    contact's normal force on the disc."""
+    from stickslip.model.systems.fd import B_LOAD
+
+    prm = Params({"v": v, **kw})
+    state = from_reduced(initial_state(prm), np.arange(prm.p) * prm.l / prm.p, prm.l)
+    state[W0 : W0 + prm.p] += 1e-6 * np.random.default_rng(0).standard_normal(prm.p)
+    sim = fd_sim(prm, sample_every=100, state=state)
+    sim.par[B_FRIC] = sim.par[B_FRIC] if friction_term else 0.0
+    sim.par[B_LOAD] = sim.par[B_LOAD] if springs else 0.0
+    chunks = [sim.advance(100_000) for _ in range(round(t_end / prm.dt) // 100_000)]
+    t = np.concatenate([c["t"] for c in chunks])
+    keep = t >= (t_end / 2 if t_from is None else t_from)
+    w = np.concatenate([c.fields["w"] for c in chunks])[keep]
+    wd = np.concatenate([c.fields["wd"] for c in chunks])[keep]
+    return modal.modal_report(t[keep], w, wd, sim.system.x_nodes, prm)
+
+
+@pytest.mark.parametrize("v", [1.0, 2.0])
+def test_material_frame_follower_load_alone_flutters_where_bending_meets_the_foundation(v: float) -> None:
+    """No contact springs, only Eq. (5)'s friction-slope term: the disc grows (amplitude rate
+    0.11-0.14) in n = 3-4, next to n* = (kappa/b)^(1/4) L / 2 pi = 3.5; without the term too it
+    decays at -eta1/2 in every mode."""
+    rep = seeded_growth(v, friction_term=True, springs=False)
+    assert 0.08 < rep.energy_growth_rate / 2 < 0.2 and rep.dominant_mode in (3, 4)
+    calm = seeded_growth(v, friction_term=False, springs=False)
+    assert calm.energy_growth_rate / 2 == pytest.approx(-Params().groups.eta1 / 2, rel=0.01)
+
+
+@pytest.mark.parametrize("v", [0.3, 0.45])
+def test_material_frame_moving_springs_alone_do_not_destabilise_below_the_critical_speed(v: float) -> None:
+    """Without the friction-slope term, below the ring's lowest wave speed min Omega_n/k_n = 0.50
+    the moving contact springs leave the disc (weakly) damped."""
+    assert seeded_growth(v, friction_term=False, springs=True).energy_growth_rate < 0.0
+
+
+def test_material_frame_at_v2_the_pads_vertical_mode_meets_the_n2_backward_wave() -> None:
+    """v = 2 without the friction-slope term: seen from the pads, the n = 2 backward wave has the
+    frequency v k_2 - Omega_2 = 16.9 /t (2.69 Hz), the pads' vertical mode Omega_y = 2.70 Hz. It
+    carries negative energy (v > Omega_2 / k_2 = 0.65), so the two grow together (a moving
+    oscillator's anomalous-Doppler instability) at ~0.8 per unit time in amplitude. Detuned by
+    v = 1.8 or by a stiffer pad (K_y x 3, Omega_y = 3.8 Hz), it all but goes."""
+    res = seeded_growth(2.0, friction_term=False, springs=True, t_end=10.0, t_from=2.0)
+    assert res.dominant_mode == 2 and res.energy_growth_rate / 2 > 0.6
+    off = seeded_growth(1.8, friction_term=False, springs=True, t_end=10.0, t_from=2.0)
+    stiff = seeded_growth(2.0, friction_term=False, springs=True, t_end=10.0, t_from=2.0, k_y=9e7)
+    assert off.energy_growth_rate / 2 < 0.15 and stiff.energy_growth_rate / 2 < 0.05
+    prm = Params()
+    k2 = 4.0 * math.pi / prm.l
+    backward = 2.0 * k2 - math.sqrt(modal.stiffness_eigenvalues(prm)[2])
+    assert backward / (2 * math.pi) == pytest.approx(2.70, abs=0.03)
+
+
 # --- why the coupled disc grows, pinned down (docs/fd.md) -------------------------------------
 def test_follower_load_growth_is_first_order_mode_by_mode() -> None:
     """Beam + f W_x(sigma) delta(x - sigma) alone, no damping: each mode of the split pair grows at
     f s_n |w_n|^2 / (2 L Omega_n) (`modal.follower_rates`), for a point and a distributed contact."""
-    prm = refined(100, v=2.0, c=0.0)
+    prm = paper_study(100, v=2.0, c=0.0)  # the gyroscopic term splits the pairs
     f = 1e-3
     for contact in ("point", "distributed"):
         ev, vec = np.linalg.eig(modal.follower_matrix(prm, 2.0, f, contact=contact))
@@ -497,7 +593,7 @@ def test_point_follower_rates_converge_and_peak_where_bending_meets_the_foundati
 
 
 def frozen_top(p: int, v: float, contact: str) -> tuple[float, int]:
-    cm = modal.coupled_modes(refined(p, v=v), v, 0.0, contact=contact)
+    cm = modal.coupled_modes(paper_study(p, v=v), v, 0.0, contact=contact)  # pad-fixed, frozen
     beam = cm.beam_fraction > 0.9
     i = int(np.argmax(np.where(beam, cm.eigenvalues.real, -np.inf)))
     return float(cm.eigenvalues[i].real), int(cm.mode[i])
@@ -526,7 +622,7 @@ def test_distributed_contact_frozen_growth_converges_at_v2() -> None:
 
 
 def growth(p: int, v: float, frame: str, contact: str) -> modal.ModalReport:
-    rows, w, wd, sim = fd_run(v, p=p, t_end=150.0, frame=frame, contact=contact)
+    rows, w, wd, sim = fd_run(v, p=p, t_end=150.0, frame=frame, contact=contact, study=True)
     t = rows[::10, 0]
     keep = t >= 100.0
     return modal.modal_report(t[keep], w[keep], wd[keep], sim.system.x_nodes, sim.params)
@@ -540,9 +636,9 @@ def test_distributed_contact_material_frame_growth_is_grid_converged() -> None:
     rates = [r.energy_growth_rate for r in reps]
     assert max(rates) / min(rates) < 1.05
     assert all(r.dominant_mode == 2 and r.first_mode_share < 0.05 for r in reps)
-    f = modal.follower_coefficient(Params({"v": 1.0}), 1.0, contact="distributed")
+    f = modal.follower_coefficient(paper_study(v=1.0), 1.0, contact="distributed")
     bound = 2 * (
-        modal.follower_rates(refined(200), f, contact="distributed").max() - Params().groups.eta1 / 2
+        modal.follower_rates(paper_study(200), f, contact="distributed").max() - Params().groups.eta1 / 2
     )
     assert 0.5 * bound < rates[-1] < bound
 

@@ -265,7 +265,9 @@ def test_cli_json_and_outputs(tmp_path, capsys) -> None:
 
 
 # --- the cycle's own stability ----------------------------------------------------------
-FLOQUET_SETTLE = 30.0
+#: Newton shooting stalls where the two pads' relative phase is nearly neutral (floquet.py): 8.9e-3 of
+#: the orbit's scale after t_settle = 30, 1.4e-3 after 300, 8.5e-4 after 1000 (the material frame).
+FLOQUET_SETTLE = 1000.0
 FLOQUET_RESIDUAL_MAX = 1e-3
 
 
@@ -277,11 +279,13 @@ def test_floquet_multipliers_of_the_stick_slip_cycle() -> None:
     p = Params({"v": 1.0})
     start = simulate(p, t_end=30.0, keep_trace=False).final_state
     f = floquet(p, 1.0, start, t_settle=FLOQUET_SETTLE)
-    # declared only once the shooting has converged: the orbit closes to RESIDUAL_MAX of its scale
+    # declared only once the shooting has converged: the orbit closes to RESIDUAL_MAX of its scale,
+    # and the margin 1 - |mu| is ten times the monodromy's own error (the trivial multiplier's |mu - 1|)
     assert f.residual < FLOQUET_RESIDUAL_MAX, f"shooting did not converge: residual {f.residual:.1e}"
     assert abs(f.trivial - 1.0) < 1e-4
     assert 1.0 / f.period == pytest.approx(3.09, abs=0.03)  # the stick-slip frequency
     assert f.stable and 0.9 < f.max_modulus < 1.0
+    assert 1.0 - f.max_modulus > 10.0 * abs(f.trivial - 1.0)
 
 
 def test_an_output_is_written_whole_or_not_at_all(tmp_path) -> None:
