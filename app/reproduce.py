@@ -21,6 +21,7 @@ from stickslip.model.description.params import Params
 from stickslip.model.integration.simulate import Result, simulate
 
 BRAKING = (-0.005, -0.002)
+EQUAL_SPEED = 0.6  # braking amplitudes compared at this instantaneous speed (docs/model.md)
 
 
 def _plt():
@@ -95,14 +96,17 @@ def _braking_numbers(r: Result, decel: float, v0: float) -> dict[str, float]:
     iv = stick_intervals(r["t"], r["stick_u"])
     t_stop = v0 / -decel
     if not iv:
-        return {"t_first": math.nan, "v_first": math.nan, "duration": 0.0, "amplitude": 0.0}
+        return {"t_first": math.nan, "v_first": math.nan, "duration": 0.0, "amplitude": 0.0,
+                "amplitude_at_v": math.nan}  # fmt: skip
     t_first = iv[0][0]
     m = (r["t"] >= t_first) & (r["t"] <= t_stop)
+    at = np.abs(r["v"] - EQUAL_SPEED) < 0.01
     return {
         "t_first": t_first,
         "v_first": v0 + decel * t_first,
         "duration": t_stop - t_first,
         "amplitude": 0.5 * float(np.ptp(r["x_u"][m])),
+        "amplitude_at_v": 0.5 * float(np.ptp(r["x_u"][at])) if at.any() else math.nan,
     }
 
 
@@ -168,7 +172,9 @@ def _table_numbers(params: Params, steady: dict[float, Result], braking: dict[fl
         "lc": lc,
         "steady": st,
         "x_eq": float(steady[2.0]["x_u"][-1]),
+        "disc_v1": stability.disc_mode(stability.analyse(params, 1.0)).imag / (2 * math.pi),
         "disc_v2": stability.disc_mode(stability.analyse(params, 2.0)).imag / (2 * math.pi),
+        "params": params,
         "braking": {d: _braking_numbers(r, d, 2.0) for d, r in braking.items()},
     }
 
@@ -180,14 +186,27 @@ def _lasts(b: dict[str, float]) -> str:
 def _table(n: dict, fig8: dict | None) -> str:
     f, e, b = n["freqs"], n["eig"], n["braking"]
     fast, slow = b[BRAKING[0]], b[BRAKING[1]]
+    prm: Params = n["params"]
+    cal, cal_re = "calibrated", "real part calibrated"
     rows = [
         ("Ω_x (Hz)", "3.1", f"{f['x']:.3f}"),
         ("Ω_y (Hz)", "2.7", f"{f['y']:.3f}"),
         ("Ω_φ (Hz)", "1.3", f"{f['phi']:.3f}"),
-        ("eigenvalue at v = 1", "0.22 + 19.58i", f"{e[1.0].real:.3f} + {e[1.0].imag:.3f}i"),
-        ("eigenvalue at v = 2", "−0.27 + 19.58i", f"{e[2.0].real:.3f} + {e[2.0].imag:.3f}i"),
-        ("critical speed", "1.25", f"{n['v_c']:.3f}"),
-        ("disc first mode at v = 2 (Hz)", "1.25", f"{n['disc_v2']:.3f}"),
+        (
+            "eigenvalue at v = 1",
+            "0.22 + 19.58i",
+            f"{e[1.0].real:.3f} + {e[1.0].imag:.3f}i",
+            cal_re,
+        ),
+        (
+            "eigenvalue at v = 2",
+            "−0.27 + 19.58i",
+            f"{e[2.0].real:.3f} + {e[2.0].imag:.3f}i",
+            cal_re,
+        ),
+        ("critical speed", "1.25", f"{n['v_c']:.3f}", cal),
+        ("disc first mode at v = 1 (Hz)", "1.25", f"{n['disc_v1']:.3f}", cal),
+        ("disc first mode at v = 2 (Hz)", "1.25", f"{n['disc_v2']:.3f}", cal),
         ("regime at v = 2 (Fig. 5)", "relative equilibrium", n["steady"].regime),
         ("x1 at equilibrium, v = 2", "2.5e-5", f"{n['x_eq']:.4g} (see docs/model.md, typo #14)"),
         ("regime at v = 1 (Fig. 6)", "stick-slip limit cycle", n["lc"].regime),
@@ -198,6 +217,8 @@ def _table(n: dict, fig8: dict | None) -> str:
         ("braking −0.002: stick-slip lasts", "longer", _lasts(slow)),
         ("braking −0.005: largest amplitude", "larger", f"{fast['amplitude']:.4f}"),
         ("braking −0.002: largest amplitude", "smaller", f"{slow['amplitude']:.4f}"),
+        (f"braking −0.005: amplitude at v = {EQUAL_SPEED:g}", "larger", f"{fast['amplitude_at_v']:.4f}"),
+        (f"braking −0.002: amplitude at v = {EQUAL_SPEED:g}", "smaller", f"{slow['amplitude_at_v']:.4f}"),
     ]
     if fig8:
         for key, value in fig8.items():
@@ -207,10 +228,12 @@ def _table(n: dict, fig8: dict | None) -> str:
     lines = [
         "# The paper's numbers against stickslip's",
         "",
-        "Made by `stickslip reproduce`; every number on the right was computed by this run.",
+        "Made by `stickslip reproduce`; every number in the stickslip column was computed by this run,",
+        f"in the {prm.frame} frame with k = {prm.k:g} N/m and Δ = {prm.delta:g}. Rows marked",
+        "calibrated are the numbers k and Δ were fitted to (docs/model.md); the rest are reproduced.",
         "",
-        "| result | paper | stickslip |",
-        "|---|---|---|",
+        "| result | paper | stickslip | kind |",
+        "|---|---|---|---|",
     ]
-    lines += [f"| {a} | {b_} | {c} |" for a, b_, c in rows]
+    lines += [f"| {r[0]} | {r[1]} | {r[2]} | {r[3] if len(r) > 3 else 'reproduced'} |" for r in rows]
     return "\n".join(lines) + "\n"

@@ -9,6 +9,8 @@ from pathlib import Path
 import pytest
 
 from stickslip.app import rrd
+from stickslip.model.analysis import stability
+from stickslip.model.description.params import Params
 
 BIN = Path(sys.executable).parent
 
@@ -35,5 +37,8 @@ def test_reproduce_writes_the_figures_recordings_and_table(tmp_path: Path) -> No
     }
     assert rows["regime at v = 1 (Fig. 6)"] == "stick-slip"
     assert rows["regime at v = 2 (Fig. 5)"] == "steady"
-    assert abs(float(rows["critical speed"]) - 1.25) < 0.03
-    assert abs(float(rows["Fig. 8: critical speed, down sweep (highest stick-slip speed)"]) - 1.2445) <= 0.1
+    assert abs(float(rows["critical speed"]) - 1.25) < 0.005
+    v_c = stability.critical_speed(Params())
+    assert abs(float(rows["Fig. 8: critical speed, down sweep (highest stick-slip speed)"]) - v_c) <= 0.1
+    fast, slow = (float(rows[f"braking {a}: amplitude at v = 0.6"]) for a in ("−0.005", "−0.002"))
+    assert fast == pytest.approx(slow, rel=0.02)  # at equal speed the braking rate does not matter

@@ -20,7 +20,7 @@ from stickslip.app.sweep import parse_range
 from stickslip.model.analysis import stability
 from stickslip.model.description.params import ParamError, Params
 from stickslip.model.ensemble.sweep import SweepError, SweepSpec, make_jobs
-from stickslip.model.ensemble.sweep_result import compare
+from stickslip.model.ensemble.sweep_result import GROWTH_MIN, compare
 
 
 @functools.cache
@@ -226,7 +226,9 @@ def test_up_sweep_shows_the_hysteresis(fig8_sweep) -> None:
 
 @pytest.mark.slow
 def test_two_dimensional_map_follows_the_linear_critical_curve() -> None:
-    """v x preload: the onset of instability sits on the eigenvalue curve within the grid step."""
+    """v x preload: the onset of instability sits on the eigenvalue curve: at or below it, and at or
+    above every grid speed whose linear growth rate the sweep can see in its window (twice its
+    threshold GROWTH_MIN; at delta = 18 the grid speed 1.35 grows at only 0.0018, 0.003 below v_c)."""
     speeds = parse_range("1.6:0.8:17")
     spec = SweepSpec(
         Params(), speeds, "independent", "delta", (11.0, 14.5, 18.0), t_transient=50.0, t_record=50.0
@@ -237,7 +239,10 @@ def test_two_dimensional_map_follows_the_linear_critical_curve() -> None:
     assert np.all(np.diff(curve) > 0.05)  # more preload, more friction force: a higher critical speed
     for val, v_c in zip(spec.values, curve, strict=True):
         onset = res.onset_speed("independent", val)
-        assert v_c - step <= onset <= v_c, (val, onset, v_c)
+        prm = Params({"delta": val})
+        visible = [v for v in speeds if v < v_c and stability.max_real_part(prm, v) > 2.0 * GROWTH_MIN]
+        assert max(visible) <= onset <= v_c, (val, onset, v_c)
+        assert onset >= v_c - 2.0 * step
         assert all(p.regime == "steady" for p in res.for_direction("independent", val) if p.v > v_c + step)
 
 
