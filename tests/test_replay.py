@@ -210,3 +210,16 @@ def test_replay_page_has_the_live_readouts_and_starts_its_clock_with_the_viewer(
             wait_until(lambda: len(page.evaluate(CANVAS_BOXES)) >= 4, 30, "x, v_r, mu and the spectrum")
             assert "regime" in page.inner_text("body") and "critical speed" in page.inner_text("body")
             save_screenshot(page, "replay_panel")
+
+
+def test_an_old_recordings_fd_frame_is_read_as_frame() -> None:
+    """Recordings made before issue 13 store fd_frame (and no frame); their reduced model was
+    Eq. (9) as printed, the paper frame, which is what fd_frame = paper (its default) maps to."""
+    from types import SimpleNamespace
+
+    from stickslip.app.replay import recorded_params
+
+    old = {k: v for k, v in Params().as_dict().items() if k != "frame"}
+    old.update({"fd_frame": "paper", "k": 5.7e7, "delta": 14.5, "retired_key": 1.0})
+    p = recorded_params(SimpleNamespace(properties={"params": old}))  # type: ignore[arg-type]
+    assert (p.frame, p.k, p.delta) == ("paper", 5.7e7, 14.5)
