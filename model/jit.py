@@ -1,9 +1,11 @@
 """How every numba kernel of the package is compiled, and why its disk cache is never stale.
 
-Two kinds of compiled function:
+Three kinds of compiled function:
 
 * `inline` helpers: ``njit(inline="always")``, never cached on their own; they are compiled
   into the kernel that calls them, so the state stays in registers.
+* `leaf` helpers: small elementary functions compiled once and called (LLVM inlines them),
+  where numba's IR inlining would cost minutes of compile time (`leaf` says why).
 * `kernel` entry points: cached on disk. numba keys a cached kernel on its own file's stamp
   only, yet our kernels inline their neighbours' code (the equations of `systems.reduced`
   into the RK4 chunk of `integration.rk4` and the lanes of `ensemble.lanes`), and the
@@ -47,6 +49,18 @@ def inline(fn: F) -> F:
     if not config.DISABLE_JIT and fn.__closure__ is None and fn.__module__.startswith("stickslip.model"):
         dispatcher._cache = _stable_cache(fn, f"{fn.__module__}.{fn.__qualname__}", KERNELS.stamp)
     return dispatcher
+
+
+def leaf(fn: F) -> F:
+    """A small leaf helper compiled once on its own and called, not inlined into numba's IR.
+
+    numba's ``inline="always"`` copies the callee's IR into every call site, level by level, so
+    a deep helper inlined at many sites costs compile time at each (the ensemble's general lane
+    step spent 86 of its 105 s compiling in that pass, most in the polynomial exp/log/pow/tanh).
+    A leaf is compiled once per signature; LLVM inlines it where it is called (the lanes still
+    vectorise: same numbers, same speed, tests/test_ensemble.py and benchmarks/ab_ensemble.py).
+    """
+    return njit(**OPTIONS)(fn)  # type: ignore[no-any-return]
 
 
 class Kernels:
@@ -96,4 +110,4 @@ def _stable_cache(py_func: Callable[..., Any], key: str, stamp: str) -> Any:
 KERNELS = Kernels(Path(__file__).parent)
 kernel = KERNELS.kernel
 
-__all__ = ["FAST", "KERNELS", "OPTIONS", "Kernels", "inline", "kernel"]
+__all__ = ["FAST", "KERNELS", "OPTIONS", "Kernels", "inline", "kernel", "leaf"]

@@ -10,6 +10,7 @@ from numba import njit
 from stickslip.model.analysis.regime import STEADY_AMPLITUDE, STICK_FRACTION_MIN, summarize
 from stickslip.model.description.params import Params
 from stickslip.model.ensemble import lanes as E
+from stickslip.model.ensemble.sweep import SweepSpec
 from stickslip.model.integration.limits import MAX_ABS
 from stickslip.model.integration.simulate import simulate
 from stickslip.model.systems.reduced import pack
@@ -106,12 +107,27 @@ def test_narrow_lane_is_the_single_run_kernel_to_rounding() -> None:
 
 
 def test_a_lane_does_not_depend_on_its_block_mates() -> None:
+    """With the lane step chosen for the whole call, a lane's numbers are bitwise its own; the
+    general and the fast step agree to rounding (LLVM contracts multiply-adds differently in
+    the two), which is why a sweep picks one for all its points (`SweepSpec.general`)."""
     st, pa = _lanes(CASES)
     n = 20_000
+    assert E.needs_general(pa) and not E.needs_general(pa[1:2])
     together = E.run_lanes(st, pa, CASES[0].dt, n, n, narrow=False)
-    alone = E.run_lanes(st[1:2], pa[1:2], CASES[0].dt, n, n, narrow=False)
+    alone = E.run_lanes(st[1:2], pa[1:2], CASES[0].dt, n, n, narrow=False, general=True)
     assert np.array_equal(together.final_state[1], alone.final_state[0])
     assert together.summaries[1] == alone.summaries[0]
+    fast = E.run_lanes(st[1:2], pa[1:2], CASES[0].dt, n, n, narrow=False)
+    scale = np.maximum(np.abs(fast.final_state[0]), 1e-12)
+    assert np.max(np.abs(fast.final_state[0] - alone.final_state[0]) / scale) < 1e-9
+
+
+def test_a_sweep_picks_one_lane_step_for_all_its_points() -> None:
+    base = Params()
+    assert not SweepSpec(base=base, speeds=(1.0, 1.2)).general
+    assert SweepSpec(base=base.with_(friction="tanh"), speeds=(1.0,)).general
+    mixed = SweepSpec(base=base, speeds=(1.0,), param_key="stribeck_exp", param_values=(1.0, 1.5))
+    assert mixed.general
 
 
 def test_a_diverging_lane_stops_alone() -> None:

@@ -81,6 +81,7 @@ from stickslip.model.systems.reduced import EXPO, LAW, N_PAR, N_STATE, make_equa
 N_KIN = 4  # the clock's values: (v, dv/dt, shape, wave) of `kinematics`
 _X, _XD = IX, N_DOF + IX  # x_u and x_u' in the state
 _STICK_U = AUX_NAMES.index("stick")  # pad u's stick flag in the contact values (pad-major)
+NO_WORK = (0.0, 0.0, 0.0)  # the step's work tuple: a tuple state needs no arrays
 
 
 # --- the lane step: the reduced equations on vecmath's functions, one RK4 step -----------
@@ -107,24 +108,17 @@ sign_value_select = select_sign_law(sign_slip)
 
 def lane_step(tanh: Callable[[float], float], mu: Callable[..., float]) -> tuple[Any, Callable[..., Any]]:
     """The equations (`make_equations`) with ``tanh`` in the sign law and ``mu`` as Eq. (6), and
-    ``rk4_lane(s, dt, par, kin0, t_half, t1) -> (new state, stick flag of pad u at s, kin at t1)``."""
+    their RK4 step (`rk4.make_step`: ``step(s, dt, par, kin0, kin_half, kin1, ws) -> (new, aux)``).
+
+    The block step calls both directly: every helper level that numba inlines copies the IR
+    below it once more, and a wrapper here cost ~30 % of the lanes' compile time."""
     sign_value = select_sign_law(make_sign_law(tanh)[0])
     eq = make_equations(mu, sign_value, sincos_tilt, sincos_poly)
-    step = make_step(eq.rhs, reduced.axpy)
-    kinematics = eq.kinematics
-
-    @inline
-    def rk4_lane(s, dt: float, par, kin0, t_half: float, t1: float):  # type: ignore[no-untyped-def]
-        kin_half = kinematics(t_half, par)
-        kin1 = kinematics(t1, par)
-        new, aux = step(s, dt, par, kin0, kin_half, kin1, (0.0, 0.0, 0.0))
-        return new, aux[_STICK_U], kin1
-
-    return eq, rk4_lane
+    return eq, make_step(eq.rhs, reduced.axpy)
 
 
-EQ_VEC, rk4_lane_vec = lane_step(tanh_poly, stribeck_mu_poly)
-EQ_FAST, rk4_lane_fast = lane_step(no_tanh, stribeck_mu_tustin)
+EQ_VEC, rk4_step_vec = lane_step(tanh_poly, stribeck_mu_poly)
+EQ_FAST, rk4_step_fast = lane_step(no_tanh, stribeck_mu_tustin)
 derivs_vec, derivs_fast, kinematics_vec = EQ_VEC.derivs, EQ_FAST.derivs, EQ_VEC.kinematics
 
 
@@ -141,11 +135,11 @@ C_FLAG, C_X0, C_XD0 = range(3)
 N_CROSS = 3
 
 
-def make_step_block(rk4_lane: Callable[..., Any]) -> Callable[..., int]:
+def make_step_block(eq: Any, rk4_step: Callable[..., Any]) -> Callable[..., int]:
     """The block step of one lane-step variant: ``step_block(s, par, k0, loc, cross, dt, t_half, t1,
     max_abs, step, rec, first_half) -> crossings``, one RK4 step of BLOCK lanes in one vectorised
-    lane loop (``rk4_lane``: the kinematics and the four stages), the acceptance and, if ``rec``,
-    the statistics (rows of ``loc`` as those of ``acc``).
+    lane loop (the kinematics of ``eq`` and the four stages of ``rk4_step``), the acceptance and,
+    if ``rec``, the statistics (rows of ``loc`` as those of ``acc``).
 
     A lane takes its new state if it is finite and inside (-max_abs, max_abs); otherwise it keeps
     its last good state and stops. k0 (the kinematics at t) becomes those at t1. While recording:
@@ -153,6 +147,8 @@ def make_step_block(rk4_lane: Callable[..., Any]) -> Callable[..., int]:
     at the step's start), and in ``cross`` the lanes whose x_u' changed sign, with x_u and x_u'
     before the step (`sample_block` interpolates those). Returns how many lanes crossed.
     """
+
+    kinematics = eq.kinematics
 
     @njit(**OPTIONS)
     def step_block(s, par, k0, loc, cross, dt, t_half, t1, max_abs, step, rec, first_half):  # type: ignore[no-untyped-def]
@@ -163,7 +159,10 @@ def make_step_block(rk4_lane: Callable[..., Any]) -> Callable[..., int]:
         n_cross = 0
         for i in range(BLOCK):
             s0 = lane_state(s, i)
-            new, stuck, kin1 = rk4_lane(s0, dt, lane_par(par, i), lane_kin(k0, i), t_half, t1)
+            p_i = lane_par(par, i)
+            kin1 = kinematics(t1, p_i)
+            new, aux = rk4_step(s0, dt, p_i, lane_kin(k0, i), kinematics(t_half, p_i), kin1, NO_WORK)
+            stuck = aux[_STICK_U]
             alive = loc[A_ALIVE * BLOCK + i] == 1.0
             ok = alive & inside(new, max_abs)  # NaN fails too
             s1 = choose(ok, new, s0)
@@ -198,8 +197,8 @@ def make_step_block(rk4_lane: Callable[..., Any]) -> Callable[..., int]:
     return step_block
 
 
-step_block_vec = make_step_block(rk4_lane_vec)
-step_block_fast = make_step_block(rk4_lane_fast)
+step_block_vec = make_step_block(EQ_VEC, rk4_step_vec)
+step_block_fast = make_step_block(EQ_FAST, rk4_step_fast)
 
 
 @njit(**OPTIONS)
@@ -230,10 +229,10 @@ def advance_block(
     max_abs: float,
     acc: np.ndarray,
     ring: np.ndarray,
+    general: bool,
 ) -> None:
     """Lanes lo .. lo + BLOCK - 1 of `advance_lanes` (one parallel block), on flat local copies."""
     s, p, loc = np.empty(N_STATE * BLOCK), np.empty(N_PAR * BLOCK), np.empty(N_ACC * BLOCK)
-    general = False
     for i in range(BLOCK):
         for r in range(N_STATE):
             s[r * BLOCK + i] = state[r, lo + i]
@@ -241,7 +240,6 @@ def advance_block(
             p[r * BLOCK + i] = par[r, lo + i]
         for r in range(N_ACC):
             loc[r * BLOCK + i] = acc[r, lo + i]
-        general = general or par[LAW, lo + i] == TANH or par[EXPO, lo + i] != 1.0
     k0, cross = np.empty(N_KIN * BLOCK), np.empty(N_CROSS * BLOCK)
     kinematics_block(t_origin + step0 * dt, p, k0)
     for n in range(n_steps):
@@ -275,6 +273,7 @@ def advance_lanes(
     max_abs: float,
     acc: np.ndarray,
     ring: np.ndarray,
+    general: bool,
 ) -> None:
     """Advance every lane by n_steps RK4 steps; steps >= rec_step feed the statistics.
 
@@ -283,11 +282,21 @@ def advance_lanes(
     +1 at a maximum / -1 at a minimum) are updated in place; n is a multiple of BLOCK. A lane
     whose next state leaves (-max_abs, max_abs) keeps its last good state and stops
     (acc[A_ALIVE] = 0). Blocks of BLOCK lanes run in parallel; a lane's numbers do not depend
-    on the others.
+    on the others. ``general`` picks the lane step for every block (`needs_general`): the two
+    variants agree to rounding, not bitwise, so the caller decides once for all its lanes.
     """
     for b in prange(state.shape[1] // BLOCK):
         lo = b * BLOCK
-        advance_block(state, par, lo, t_origin, step0, dt, n_steps, rec_step, mid_step, max_abs, acc, ring)
+        advance_block(
+            state, par, lo, t_origin, step0, dt, n_steps, rec_step, mid_step, max_abs, acc, ring, general
+        )
+
+
+def needs_general(pars: np.ndarray) -> bool:
+    """Whether any of these packed parameter sets (n, N_PAR) needs the general lane step: the
+    tanh law, or a Stribeck exponent other than 1 (the fast step computes neither)."""
+    pars = np.atleast_2d(pars)
+    return bool(np.any((pars[:, LAW] == TANH) | (pars[:, EXPO] != 1.0)))
 
 
 def run_lanes(
@@ -301,6 +310,7 @@ def run_lanes(
     threads: int | None = None,
     progress: Callable[[int], object] | None = None,
     narrow: bool | None = None,
+    general: bool | None = None,
 ) -> EnsembleRun:
     """Integrate n runs side by side: states (n, 14), pars (n, N_PAR), one dt for all.
 
@@ -308,7 +318,8 @@ def run_lanes(
     how many steps per lane are done. ``threads`` sets numba's thread count for the call (1:
     serial). ``narrow`` (default: fewer than BLOCK lanes) runs each lane through the single-run
     kernel instead of padding a vector block; the two agree to rounding (~1e-13 after 40 time
-    units), so a sweep chooses one for all its lanes.
+    units), so a sweep chooses one for all its lanes. ``general`` (default: `needs_general` of
+    these lanes) picks the vector lane step likewise.
     """
     states = np.atleast_2d(np.asarray(states, dtype=float))
     pars = np.atleast_2d(np.asarray(pars, dtype=float))
@@ -318,7 +329,7 @@ def run_lanes(
             f"states must be (n, {N_STATE}) and pars (n, {N_PAR}); got {states.shape}, {pars.shape}"
         )
     narrow = n < BLOCK if narrow is None else narrow
-    advance = advance_lanes_narrow if narrow else advance_lanes
+    general = needs_general(pars) if general is None else general
     width = n if narrow else -(-n // BLOCK) * BLOCK
     pad = np.r_[np.arange(n), np.full(width - n, n - 1)]  # padding lanes repeat the last run
     state = np.ascontiguousarray(states[pad].T)
@@ -334,7 +345,11 @@ def run_lanes(
         done = 0
         while done < total:
             k = min(slice_steps, total - done)
-            advance(state, par, t_origin, done, dt, k, n_transient, mid, MAX_ABS, acc, ring)
+            args = (state, par, t_origin, done, dt, k, n_transient, mid, MAX_ABS, acc, ring)
+            if narrow:
+                advance_lanes_narrow(*args)
+            else:
+                advance_lanes(*args, general)
             done += k
             if progress is not None:
                 progress(done)
@@ -356,6 +371,7 @@ __all__ = [
     "kinematics_vec",
     "lane_step",
     "make_step_block",
+    "needs_general",
     "regime_of",
     "run_lanes",
     "select_sign_law",

@@ -157,6 +157,16 @@ class SweepSpec:
         return self.n_points * (self.n_transient + self.n_record)
 
     @property
+    def general(self) -> bool:
+        """Whether the vector lanes take the general step (`lanes.needs_general`) for every point.
+
+        Decided for the whole sweep, as `narrow`: the two steps agree to rounding, not bitwise.
+        """
+        from stickslip.model.ensemble.lanes import needs_general
+
+        return needs_general(np.array([pack(self.point(self.speeds[0], val)) for val in self.values]))
+
+    @property
     def narrow(self) -> bool:
         """Scalar lanes (one per core) when the sweep has too few lanes to fill vector blocks.
 
@@ -287,7 +297,7 @@ def _run_segments(spec, lanes, n_seg, states, sigma, steps_per_seg, threads, pro
 
         run = run_lanes(
             states[idx], pars, dt, spec.n_transient, spec.n_record,
-            threads=threads, progress=seg_progress, narrow=spec.narrow,
+            threads=threads, progress=seg_progress, narrow=spec.narrow, general=spec.general,
         )  # fmt: skip
         for m, i in enumerate(idx):
             lane, s = lanes[i], run.summaries[m]

@@ -1,9 +1,11 @@
 """Vectorisable elementary functions for the ensemble's lanes (libm calls stop LLVM's loop vectoriser).
 
-Each function is an `inline` helper (compiled into the kernel that calls it) made of
-arithmetic, selects and bit casts only, so a loop over lanes that calls it still vectorises
-(8 doubles per AVX-512 instruction). Ranges and accuracy (tests/test_vecmath.py checks each
-against numpy):
+Each function is made of arithmetic, selects and bit casts only, so a loop over lanes that
+calls it still vectorises (8 doubles per AVX-512 instruction). Those of the fast lane variant
+(`exp_neg_poly`, the sin/cos) are `inline` helpers; those only the general variant needs
+(`exp_poly`, `expm1_poly`, `log_poly`, `pow_poly`, `tanh_poly`) are `leaf` helpers, compiled
+once and inlined by LLVM: IR-inlined, they made the general step compile for ~100 s. Ranges and accuracy
+(tests/test_vecmath.py checks each against numpy):
 
 * `exp_poly` (|x| <= 708, ~1 ulp; 0 below -708), `exp_neg_poly` (x <= 0, floored at e**-40),
   `expm1_poly` (x <= 0), `log_poly` (normal x > 0), `pow_poly` (r >= 0, expo > 0);
@@ -26,7 +28,7 @@ from typing import Any
 import numpy as np
 from numba import config
 
-from stickslip.model.jit import inline
+from stickslip.model.jit import inline, leaf
 
 if config.DISABLE_JIT:
 
@@ -101,7 +103,7 @@ TANH_ONE = 20.0  # tanh_poly is +-1 beyond it (1 - tanh 20 ~ 8e-18)
 LN2 = 0.6931471805599453
 
 
-@inline
+@leaf
 def exp_poly(x: float) -> float:
     """e**x: 2**k e**r with |r| <= ln2/2, Taylor to r**13 by Estrin's scheme (~1 ulp); 0 below -708."""
     xc = min(max(x, EXP_MIN), -EXP_MIN)
@@ -132,7 +134,7 @@ def exp_neg_poly(x: float) -> float:
     return p * as_float((as_int(t) + 1023) << 52)  # k + 1023 in [965, 1023]: the exponent of 2**k
 
 
-@inline
+@leaf
 def expm1_poly(x: float) -> float:
     """e**x - 1 for x <= 0: Taylor to x**17 by Horner on (-ln 2, 0], exp_poly(x) - 1 beyond."""
     p = E[17]
@@ -156,7 +158,7 @@ def expm1_poly(x: float) -> float:
     return small if x > -LN2 else exp_poly(x) - 1.0
 
 
-@inline
+@leaf
 def log_poly(x: float) -> float:
     """ln x for normal x > 0: x = 2**e m, m in [sqrt(1/2), sqrt(2)), 2 atanh((m-1)/(m+1)) series."""
     bits = as_int(x)
@@ -182,7 +184,7 @@ def log_poly(x: float) -> float:
     return ef * LN2_HI + (ef * LN2_LO + 2.0 * f * p)
 
 
-@inline
+@leaf
 def pow_poly(r: float, expo: float) -> float:
     """r**expo for r >= 0, expo > 0."""
     return exp_poly(expo * log_poly(r)) if r > 0.0 else 0.0
@@ -228,7 +230,7 @@ def sincos_tilt(a: float) -> tuple[float, float]:
     return sn, cs
 
 
-@inline
+@leaf
 def tanh_poly(z: float) -> float:
     """tanh z = -expm1(-2|z|) / (2 + expm1(-2|z|)), signed; 1 beyond |z| = 20."""
     em = expm1_poly(-2.0 * min(abs(z), TANH_ONE))

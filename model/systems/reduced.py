@@ -149,7 +149,8 @@ def make_equations(
     sincos: Callable[[float], tuple[float, float]] = libm_sincos,
 ) -> SimpleNamespace:
     """Eqs. (4a-f), (6), (8), (9) built on the given elementary functions: a namespace of the
-    helpers ``kinematics``, ``pad_rhs``, ``derivs`` and ``rhs`` (the integrator's form)."""
+    helpers ``kinematics``, ``pad_rhs`` and ``derivs``, which is also ``rhs``: the integrator's
+    form (no wrapper: each level numba inlines copies the IR below it again)."""
 
     @inline
     def kinematics(t: float, par: np.ndarray) -> tuple[float, float, float, float]:
@@ -207,11 +208,12 @@ def make_equations(
         return xdd, ydd, phdd, alpha, gap, p_bar, f_bar, mu, v_r, sgn, stuck
 
     @inline
-    def derivs(s, par: np.ndarray, kin):
+    def derivs(s, par: np.ndarray, kin, k_out=None):
         """Eqs. (4a-f) and (9): the time derivative of the state tuple ``s``.
 
         ``kin`` = (v, dv/dt, shape, wave) from `kinematics`. Returns (ds, aux) with
         aux = (P, F, mu, v_r, s, stick) of each pad, pad-major, then W under the pads.
+        ``k_out`` (the integrator's work array) is unused: the state is a tuple.
         """
         v, vdot, shape, wave = kin
         w = s[IM] * shape
@@ -247,12 +249,7 @@ def make_equations(
         )
         return ds, aux
 
-    @inline
-    def rhs(s, par, kin, k_out):  # type: ignore[no-untyped-def]
-        """`derivs` in the integrator's form (the work array is unused: the state is a tuple)."""
-        return derivs(s, par, kin)
-
-    return SimpleNamespace(kinematics=kinematics, pad_rhs=pad_rhs, derivs=derivs, rhs=rhs)
+    return SimpleNamespace(kinematics=kinematics, pad_rhs=pad_rhs, derivs=derivs, rhs=derivs)
 
 
 #: The equations with libm's elementary functions (the single-run path).
