@@ -63,6 +63,7 @@ def cmd_eig(args: argparse.Namespace) -> int:
             "v": params.v,
             "eigenvalues": [{"re": float(z.real), "im": float(z.imag)} for z in eq.eigenvalues],
             "critical_speed": v_c,
+            "frame": params.frame,
             "frequencies_hz": freqs,
             "x_mode": _z(stability.x_mode(params, eq.eigenvalues)),
             "disc_mode": _z(stability.disc_mode(eq)),
@@ -70,7 +71,8 @@ def cmd_eig(args: argparse.Namespace) -> int:
         }
         print(json.dumps(out, indent=2))
         return 0
-    print(f"relative equilibrium at v = {params.v:g} (sign functions positive, {params.disc} disc)")
+    print(f"relative equilibrium at v = {params.v:g} (sign functions positive, {params.disc} disc, "
+          f"{params.frame} frame)")  # fmt: skip
     for name, val in zip(_state_names(), eq.state[:7], strict=True):
         print(f"  {name:6s} = {val: .6e}")
     print("eigenvalues (largest real part first):")
