@@ -26,13 +26,24 @@ if TYPE_CHECKING:  # heavy modules, imported by the functions that need them
 EXIT_EXPECT = 1
 
 
+#: The regimes `--expect` can ask for (`analysis.regime.Regime`; a blow-up always fails).
+EXPECTABLE = ("steady", "decaying", "oscillating", "stick-slip")
+#: What each regime says of the recorded window.
+DETAIL = {
+    "steady": "the pads at rest relative to the equilibrium",
+    "decaying": "an oscillation dying out towards the equilibrium",
+    "oscillating": "a sustained oscillation without sticking",
+    "stick-slip": "the pads stick and slip",
+}
+
+
 def register(sub: argparse._SubParsersAction, add_param_options: Callable) -> None:
     p = sub.add_parser("check", help="recompute the regime from a recording's scalars")
     p.add_argument("recording", type=Path)
     p.add_argument(
         "--expect",
-        choices=("stick-slip", "steady"),
-        help="exit 1 unless the regime is this and the run is complete and ok",
+        choices=EXPECTABLE,
+        help="exit 1 unless the regime (analysis.regime.classify) is this and the run is complete and ok",
     )
     p.add_argument(
         "--allow-incomplete",
@@ -82,7 +93,7 @@ def cmd_check(args: argparse.Namespace) -> int:
     elif s is None:
         regime, detail = "unknown", "too few samples to tell"
     else:
-        regime, detail = ("stick-slip" if s.regime == "stick-slip" else "steady"), s.regime
+        regime, detail = str(s.regime), DETAIL[str(s.regime)]
     dominant = s.dominant_hz if s is not None and math.isfinite(s.dominant_hz) and s.dominant_hz > 0 else None
     units = _recording_units(rec)
     out: dict[str, object] = {

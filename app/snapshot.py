@@ -20,12 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from stickslip.model.analysis import stability
-from stickslip.model.analysis.regime import (
-    STEADY_AMPLITUDE,
-    STICK_FRACTION_MIN,
-    dominant_frequency,
-    stick_fraction,
-)
+from stickslip.model.analysis.regime import Regime, classify, decay_ratio, dominant_frequency, stick_fraction
 from stickslip.model.description.params import Params
 from stickslip.model.systems.layout import CH, N_CH
 
@@ -150,31 +145,44 @@ def window_statistics(win: np.ndarray) -> tuple[float, float]:
     return stick_fraction(win[:, CH["stick_u"]]), dom
 
 
-def regime_text(snap: Snapshot) -> str:
-    """stick-slip, sliding (oscillating) or steady sliding, from the snapshot's window.
+#: How the live page words each regime of `analysis.regime.classify`.
+REGIME_WORDS = {
+    Regime.STEADY: "steady sliding",
+    Regime.DECAYING: "sliding (decaying)",
+    Regime.OSCILLATING: "sliding (oscillating)",
+    Regime.STICK_SLIP: "stick-slip",
+    Regime.BLOWUP: "blown up",
+}
 
-    The thresholds are stickslip.model.analysis.regime's: the pads stick for at least
-    STICK_FRACTION_MIN of the window (stick-slip), or x's half peak-to-peak is above
-    STEADY_AMPLITUDE (oscillating), or neither (steady)."""
+
+def regime_of_window(snap: Snapshot) -> Regime:
+    """`analysis.regime.classify` of the snapshot's window: x_u's half peak-to-peak, the stick
+    fraction and the decay from the first half of the window to the second."""
+    x = snap.history[:, CH["x_u"]]
+    if not len(x):
+        return Regime.STEADY
+    return classify(0.5 * float(np.ptp(x)), snap.stick_fraction, decay_ratio(x))
+
+
+def regime_text(snap: Snapshot) -> str:
+    """The regime of the snapshot's window (`regime_of_window`) in the page's words."""
     if snap.phase != "running":
         return snap.phase  # starting (kernels loading) or failed: no regime to tell yet
     if snap["v"] <= 0.0:
         return "disc at rest" + (", pads stuck" if snap.stick_fraction > AT_REST_STUCK_SHARE else "")
-    if snap.stick_fraction >= STICK_FRACTION_MIN:
-        return "stick-slip"
-    x = snap.history[:, CH["x_u"]]
-    oscillating = len(x) and 0.5 * np.ptp(x) > STEADY_AMPLITUDE
-    return "sliding (oscillating)" if oscillating else "steady sliding"
+    return REGIME_WORDS[regime_of_window(snap)]
 
 
 __all__ = [
     "HISTORY_TIME",
     "LONG_HISTORY_TIME",
     "RATE_RANGE",
+    "REGIME_WORDS",
     "RowRing",
     "Snapshot",
     "StabilityVerdict",
     "check_rate",
+    "regime_of_window",
     "regime_text",
     "window_statistics",
 ]

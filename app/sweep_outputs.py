@@ -16,8 +16,18 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
+from stickslip.model.analysis.regime import Regime
+
 COLORS = {"down": (20, 20, 20), "up": (214, 39, 40), "independent": (31, 119, 180)}
-REGIME_CODE = {"steady": 0, "oscillating": 1, "stick-slip": 2, "blowup": 3}
+#: The regime map's colour of each `Regime` (`analysis.regime.classify`), in this order.
+REGIME_COLORS = {
+    Regime.STEADY: "#d9ecff",
+    Regime.DECAYING: "#a6d4ff",
+    Regime.OSCILLATING: "#ffe9a8",
+    Regime.STICK_SLIP: "#e34a33",
+    Regime.BLOWUP: "#444444",
+}
+REGIME_CODE = {r: i for i, r in enumerate(REGIME_COLORS)}
 
 
 @contextmanager
@@ -169,8 +179,9 @@ def draw_png(result, path: Path) -> None:
             for p in result.points:
                 if p.direction == d:
                     grid[list(vals).index(p.value), int(np.searchsorted(speeds, p.v))] = REGIME_CODE[p.regime]
-            cmap = matplotlib.colors.ListedColormap(["#d9ecff", "#ffe9a8", "#e34a33", "#444444"])
-            ax.pcolormesh(_edges(speeds), _edges(vals), grid, cmap=cmap, vmin=-0.5, vmax=3.5, shading="flat")
+            cmap = matplotlib.colors.ListedColormap(list(REGIME_COLORS.values()))
+            vmax = len(REGIME_COLORS) - 0.5
+            ax.pcolormesh(_edges(speeds), _edges(vals), grid, cmap=cmap, vmin=-0.5, vmax=vmax, shading="flat")
             lin = [result.linear_critical.get(val) for val in spec.values]
             ok = [i for i, x in enumerate(lin) if x is not None]
             ax.plot([lin[i] for i in ok], vals[ok], "k-", lw=1.5, label="linear critical speed")
@@ -179,7 +190,10 @@ def draw_png(result, path: Path) -> None:
             ax.plot([top[i] for i in okt], vals[okt], "wo", mec="k", ms=4, label="highest stick-slip speed")
             ax.set_xlabel("v")
             ax.set_ylabel(spec.param_key)
-            ax.set_title(f"{d}: steady (blue), oscillating (yellow), stick-slip (red)", fontsize=8)
+            ax.set_title(
+                f"{d}: steady (pale blue), decaying (blue), oscillating (yellow), stick-slip (red)",
+                fontsize=8,
+            )
             ax.legend(fontsize=7, loc="lower right")
     fig.tight_layout()
     with whole(path) as tmp:

@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 from stickslip.app import rrd
+from stickslip.app.check_command import EXPECTABLE
 from stickslip.app.recorder import ENTITIES, SCENE_DISC, SCENE_PADS, RerunLogger
 from stickslip.model.description.params import Params
 from stickslip.model.integration.simulate import simulate
@@ -100,7 +101,7 @@ def test_spectra_have_a_frequency_axis(recorded) -> None:
         assert all({"BarChart:values", "BarChart:abscissa"} <= set(b.schema.names) for b in batches)
 
 
-@pytest.mark.parametrize(("v", "regime"), [(1.0, "stick-slip"), (2.0, "steady")])
+@pytest.mark.parametrize(("v", "regime"), [(1.0, "stick-slip"), (2.0, "decaying")])
 def test_cli_run_then_check(tmp_path: Path, v: float, regime: str) -> None:
     out = tmp_path / f"v{v:g}.rrd"
     r = stickslip("run", "--v", str(v), "--t-end", "40", "--out", str(out))
@@ -112,8 +113,9 @@ def test_cli_run_then_check(tmp_path: Path, v: float, regime: str) -> None:
     assert info["regime"] == regime and info["complete"] is True
     for key in ("stick_fraction", "dominant_hz", "amplitude", "x1_min", "x1_max", "t_start", "t_end"):
         assert key in info
-    other = "steady" if regime == "stick-slip" else "stick-slip"
-    assert stickslip("check", str(out), "--expect", other).returncode == 1
+    for other in EXPECTABLE:
+        if other != regime:
+            assert stickslip("check", str(out), "--expect", other).returncode == 1
 
 
 def test_check_refuses_an_unreadable_file(tmp_path: Path) -> None:

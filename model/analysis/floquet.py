@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from stickslip.model.analysis.regime import Regime
 from stickslip.model.description.params import Params
 from stickslip.model.systems.layout import N_AUX
 from stickslip.model.systems.reduced import LENGTH, N_STATE, V0, pack
@@ -76,7 +77,7 @@ def _settle(state: np.ndarray, par: np.ndarray, dt: float, t_settle: float) -> t
 
     n = round(t_settle / dt)
     run = run_lanes(state[None, :], par[None, :], dt, n // 2, n - n // 2, narrow=True)
-    if run.summaries[0].regime in ("steady", "blowup"):
+    if run.summaries[0].regime in (Regime.STEADY, Regime.DECAYING, Regime.BLOWUP):
         raise ValueError(f"no limit cycle: the run is {run.summaries[0].regime} at v = {par[V0]:g}")
     hz = run.summaries[0].dominant_hz
     return run.final_state[0], 1.0 / hz if hz else math.nan
@@ -198,7 +199,7 @@ def cycle_multipliers(spec, points, t_settle: float = 30.0) -> dict[int, Floquet
     """`floquet` for each stick-slip point of a sweep (`ensemble.sweep`), by index; None where it fails."""
     out: dict[int, Floquet | None] = {}
     for i, p in enumerate(points):
-        if p.regime == "stick-slip":
+        if p.regime == Regime.STICK_SLIP:
             try:
                 out[i] = floquet(spec.point(p.v, p.value), p.v, p.final_state, t_settle=t_settle)
             except ValueError:

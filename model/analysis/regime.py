@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass
+from enum import StrEnum
 
 import numpy as np
 
@@ -15,6 +16,46 @@ import numpy as np
 STEADY_AMPLITUDE = 1e-5
 #: A run sticks when at least this fraction of the window is spent stuck.
 STICK_FRACTION_MIN = 1e-3
+#: An oscillation decays when its second half's amplitude is below this share of its first half's.
+DECAY_RATIO = 0.9
+
+
+class Regime(StrEnum):
+    """What a window of x_u(t) shows: the one classification of single runs, the ensemble's lanes,
+    recordings (`stickslip check`) and the live page (`classify`)."""
+
+    STEADY = "steady"  # at rest: x_u's half peak-to-peak at most STEADY_AMPLITUDE
+    DECAYING = "decaying"  # slipping, oscillating, the amplitude falling (towards the equilibrium)
+    OSCILLATING = "oscillating"  # slipping, a sustained (or growing) oscillation
+    STICK_SLIP = "stick-slip"  # oscillating and stuck for at least STICK_FRACTION_MIN of the window
+    BLOWUP = "blowup"  # the run diverged: no regime
+
+
+def classify(
+    amplitude: float, stick_fraction: float, decay: float = math.nan, blown_up: bool = False
+) -> Regime:
+    """The regime from the window's measures: x_u's half peak-to-peak ``amplitude``, the share of
+    the window stuck, and ``decay`` = the second half's amplitude over the first half's
+    (`decay_ratio`; NaN when unknown: never decaying). Thresholds: STEADY_AMPLITUDE,
+    STICK_FRACTION_MIN, DECAY_RATIO."""
+    if blown_up or not math.isfinite(amplitude):
+        return Regime.BLOWUP
+    if amplitude <= STEADY_AMPLITUDE:
+        return Regime.STEADY
+    if stick_fraction >= STICK_FRACTION_MIN:
+        return Regime.STICK_SLIP
+    if decay < DECAY_RATIO:
+        return Regime.DECAYING
+    return Regime.OSCILLATING
+
+
+def decay_ratio(x: np.ndarray) -> float:
+    """The peak-to-peak of the second half of x over that of its first half (NaN if too short)."""
+    half = len(x) // 2
+    if half < 4:
+        return math.nan
+    first = float(np.ptp(x[:half]))
+    return float(np.ptp(x[half:])) / first if first > 0.0 else math.nan
 
 
 def spectrum(t: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -95,20 +136,11 @@ def fig8_samples(t: np.ndarray, x: np.ndarray, xd: np.ndarray) -> np.ndarray:
     return x[k] + w * (x[k + 1] - x[k])
 
 
-def decaying(x: np.ndarray, ratio: float = 0.8) -> bool:
-    """True when the oscillation of x in the last quarter is below ``ratio`` of the first's."""
-    q = len(x) // 4
-    if q < 4:
-        return False
-    first, last = np.ptp(x[:q]), np.ptp(x[-q:])
-    return bool(last < ratio * first)
-
-
 @dataclass(frozen=True)
 class Summary:
     """The measures of a run over the window [t_start, t_end]."""
 
-    regime: str  # "stick-slip", "steady" (at rest or decaying) or "oscillating" (sustained, no stick)
+    regime: Regime  # `classify` of the window
     stick_fraction: float
     dominant_hz: float
     amplitude: float  # half peak-to-peak of x of the upper pad
@@ -130,13 +162,10 @@ def summarize(
     t_start: float | None = None,
     transient_fraction: float = 0.5,
 ) -> Summary:
-    """Regime, stick fraction, frequency and amplitude of x(t) after the transient.
+    """Regime (`classify`), stick fraction, frequency and amplitude of x(t) after the transient.
 
     The window is [t_start, t_end]; by default it starts after the first
-    ``transient_fraction`` of the run. Stick-slip: the contact sticks for at
-    least STICK_FRACTION_MIN of the window while x oscillates; steady: x is at
-    rest (half peak-to-peak below STEADY_AMPLITUDE) or its oscillation decays
-    over the window (the relative equilibrium is being approached).
+    ``transient_fraction`` of the run.
     """
     t = np.asarray(t, dtype=float)
     if len(t) == 0:
@@ -147,12 +176,7 @@ def summarize(
     tw, xw, sw = t[keep], np.asarray(x)[keep], np.asarray(stick)[keep]
     amp = 0.5 * float(xw.max() - xw.min())
     frac = stick_fraction(sw)
-    if frac >= STICK_FRACTION_MIN and amp > STEADY_AMPLITUDE:
-        regime = "stick-slip"
-    elif amp > STEADY_AMPLITUDE and not decaying(xw):
-        regime = "oscillating"
-    else:
-        regime = "steady"
+    regime = classify(amp, frac, decay_ratio(xw))
     per = period(tw, xw) if amp > STEADY_AMPLITUDE else math.nan
     n_stick = len(stick_intervals(tw, sw))
     span = float(tw[-1] - tw[0])

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from stickslip.model.analysis.regime import STEADY_AMPLITUDE, STICK_FRACTION_MIN
+from stickslip.model.analysis.regime import STEADY_AMPLITUDE, Regime, classify
 from stickslip.model.jit import inline
 
 #: Fig. 8 samples kept per lane (the last ones of the record window).
@@ -58,7 +58,7 @@ def fig8_sample(ring: np.ndarray, lane: int, n: int, x0: float, xd0: float, x: f
 class LaneSummary:
     """What one lane reports over its record window (the measures of `analysis.regime.Summary`)."""
 
-    regime: str  # "stick-slip", "oscillating", "steady" or "blowup"
+    regime: Regime  # `analysis.regime.classify` of the window
     amplitude: float  # half peak-to-peak of x_u
     stick_fraction: float
     dominant_hz: float  # from the period between successive maxima of x_u above its mid-level
@@ -80,11 +80,13 @@ class EnsembleRun:
     steps: int  # RK4 steps per lane
 
 
-def regime_of(amplitude: float, stick_fraction: float) -> str:
-    """The classification of `analysis.regime.summarize`, from the same thresholds."""
-    if amplitude > STEADY_AMPLITUDE:
-        return "stick-slip" if stick_fraction >= STICK_FRACTION_MIN else "oscillating"
-    return "steady"
+def regime_of(
+    amplitude: float, stick_fraction: float, amp1: float = math.nan, amp2: float = math.nan
+) -> Regime:
+    """`analysis.regime.classify` of a lane: its amplitude, stick fraction, and the decay from the
+    first half of the window (amplitude amp1) to the second (amp2)."""
+    decay = amp2 / amp1 if amp1 > 0.0 and math.isfinite(amp2) else math.nan
+    return classify(amplitude, stick_fraction, decay)
 
 
 def fig8_of(ring: np.ndarray, n_samples: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -117,7 +119,8 @@ def summarize_lanes(acc: np.ndarray, ring: np.ndarray, dt: float, t_origin: floa
         n_rec = a[A_NREC]
         if a[A_ALIVE] != 1.0:
             fail = t_origin + a[A_FAIL_STEP] * dt if a[A_FAIL_STEP] >= 0 else math.nan
-            out.append(LaneSummary("blowup", math.nan, math.nan, 0.0, math.nan, math.nan, math.nan, fail))
+            nan = math.nan
+            out.append(LaneSummary(Regime.BLOWUP, nan, nan, 0.0, nan, nan, nan, fail))
             continue
         amp = 0.5 * (a[A_XMAX] - a[A_XMIN]) if n_rec > 0 else 0.0
         frac = a[A_STICK] / n_rec if n_rec > 0 else 0.0
@@ -129,7 +132,8 @@ def summarize_lanes(acc: np.ndarray, ring: np.ndarray, dt: float, t_origin: floa
         if amp > STEADY_AMPLITUDE:
             x, t, kind = fig8_of(ring[:, j], int(a[A_NSAMP]))
             hz = cycle_frequency(x, t, kind, 0.5 * (a[A_XMAX] + a[A_XMIN]))
-        out.append(LaneSummary(regime_of(amp, frac), amp, frac, hz, growth, a[A_XMIN], a[A_XMAX], math.nan))
+        regime = regime_of(amp, frac, amp1, amp2)
+        out.append(LaneSummary(regime, amp, frac, hz, growth, a[A_XMIN], a[A_XMAX], math.nan))
     return out
 
 

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from stickslip.model.analysis.regime import Regime
 from stickslip.model.ensemble.sweep import DIRECTIONS, PointResult, SweepSpec
 
 
@@ -48,7 +49,7 @@ class SweepResult:
 
     def max_stick_slip_speed(self, direction: str, value: float | None = None) -> float | None:
         """The highest speed still in stick-slip along a direction (None if there is none)."""
-        vs = [p.v for p in self.for_direction(direction, value) if p.regime == "stick-slip"]
+        vs = [p.v for p in self.for_direction(direction, value) if p.regime == Regime.STICK_SLIP]
         return max(vs) if vs else None
 
     def onset_speed(self, direction: str, value: float | None = None) -> float | None:
@@ -102,8 +103,8 @@ def unstable(p: PointResult) -> bool:
     either sign; GROWTH_MIN keeps them out.
     """
     rate = p.growth_rate
-    growing = p.regime in ("oscillating", "steady") and math.isfinite(rate) and rate > GROWTH_MIN
-    return p.regime == "stick-slip" or growing
+    growing = p.regime in (Regime.OSCILLATING, Regime.STEADY) and math.isfinite(rate) and rate > GROWTH_MIN
+    return p.regime == Regime.STICK_SLIP or growing
 
 
 def _order(p: PointResult) -> tuple:
