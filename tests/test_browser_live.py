@@ -144,7 +144,9 @@ def test_v1_scene_reads_as_a_brake(live_app: str) -> None:
         assert stick > 2e-4, f"no stick colour in {path}"
         assert slip > 0.01, f"no slipping pad in {path}"
         # the disc bends with the stick-slip (M oscillates): its blue/red tint changes from frame to frame
-        assert np.ptp(tints) > 3.0, f"disc colours do not change: {tints} ({path})"
+        # (measured ptp 2.6 in the material frame at the fitted k, where M's 1 and 2.1 Hz content is 5x
+        # smaller than under the old paper-frame calibration; the threshold was 3.0 before)
+        assert np.ptp(tints) > 2.0, f"disc colours do not change: {tints} ({path})"
         # the brake fills the 3D view: it spans most of its width and half its height; lit pixels
         # (disc, hat, pads, arrows) are >= 10 % of it in the three-column page (canvas ~770 x 1000)
         assert min(covers) > 0.1, f"scene covers {min(covers):.2f} of the canvas ({path})"
