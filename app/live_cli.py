@@ -132,7 +132,7 @@ def cmd_live(args: argparse.Namespace) -> int:
     if params.model == "fd":
         from stickslip.model.systems.fd import check_step
 
-        check_step(params, params.fd_frame, params.fd_stencil)  # ParamError: one line, exit 2
+        check_step(params, params.frame, params.fd_stencil)  # ParamError: one line, exit 2
 
     server = serve_args(args)
     stop = threading.Event()

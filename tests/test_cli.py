@@ -73,7 +73,7 @@ def test_force_runs_above_the_step_limit_with_a_warning(tmp_path: Path) -> None:
     out = tmp_path / "forced.rrd"
     r = run("run", "--t-end", "1", "--set", "dt=2e-3", "--force", "--out", str(out))
     assert r.returncode == 0, r.stderr
-    assert "warning: dt=0.002 is above the limit 0.001" in r.stderr and out.exists()
+    assert "warning: dt=0.002 is above the limit 0.0005" in r.stderr and out.exists()
 
 
 def test_a_sampling_too_coarse_for_the_pads_is_warned_about(tmp_path: Path) -> None:

@@ -265,7 +265,7 @@ def test_the_old_fd_frame_key_is_read_as_frame(tmp_path: Path) -> None:
     """Recordings and configs written before the models shared a frame say fd_frame."""
     assert Params({"fd_frame": "paper"}).frame == "paper"
     assert Params({"fd_frame": "paper", "frame": "paper"}).frame == "paper"
-    assert Params().frame == "material" and Params().fd_frame == "material"
+    assert Params().frame == "material" and not hasattr(Params(), "fd_frame")
     with pytest.raises(ParamError, match="fd_frame is the old name of frame"):
         Params({"fd_frame": "paper", "frame": "material"})
     cfg = tmp_path / "old.toml"

@@ -51,7 +51,7 @@ REFUSED = [
     (["run", "--t-end", "1e305"], "t_end must be at most 1e+12 dt"),
     (["run", "--set", "dt=1e-320"], "dt must be in [1e-07, 0.01]"),
     (["run", "--t-end", "1e-9"], "t_end must be >= dt"),
-    (["run", "--set", "dt=5e-3"], "dt=0.005 is above the limit 0.001"),
+    (["run", "--set", "dt=5e-3"], "dt=0.005 is above the limit 0.0005"),
     (["run", "--set", "dt=1e-2", "--friction", "tanh"], "tanh"),
     (["run", "--frame-rate", "inf"], "--frame-rate inf"),
     (["run", "--frame-rate", "0"], "--frame-rate 0"),
@@ -132,17 +132,7 @@ def _agrees(s, ref) -> bool:
 @pytest.mark.parametrize(
     ("law", "accepted", "refused"),
     [
-        pytest.param(
-            "stick",
-            (2.5e-4, 5e-4, 1e-3),
-            (2e-3, 5e-3, 1e-2),  # limit stick_tau / 2 = 1e-3
-            marks=pytest.mark.xfail(
-                strict=True,
-                reason="material frame, fitted k: at dt = stick_tau / 2 = 1e-3 the stick fraction is 0.076 "
-                "against 0.104 at dt = 1e-4 (27 %; amplitude and frequency agree to 1e-5); dt = 5e-4 agrees "
-                "(0.1035). The stick law's step limit in integration/limits.py should be stick_tau / 4",
-            ),
-        ),
+        ("stick", (2.5e-4, 5e-4), (1e-3, 2e-3, 5e-3, 1e-2)),  # limit stick_tau / 4 = 5e-4
         ("tanh", (2.5e-4,), (5e-4, 1e-3, 5e-3)),  # limit RK4 on the stuck mode, ~3.3e-4
     ],
 )
@@ -159,7 +149,7 @@ def test_a_dt_sweep_agrees_with_dt_1e4_or_is_refused(law: str, accepted: tuple, 
 
 def test_the_refusal_names_the_limit_and_force_runs_with_a_warning(capsys) -> None:
     args = argparse.Namespace(command="run", force=False)
-    with pytest.raises(options.CliError, match=r"above the limit 0\.001 .*stick_tau.*--force"):
+    with pytest.raises(options.CliError, match=r"above the limit 0\.0005 .*stick_tau.*--force"):
         options.check_step(args, Params({"dt": 2e-3}))
     options.check_step(argparse.Namespace(command="run", force=True), Params({"dt": 2e-3}))
     assert "warning: dt=0.002 is above the limit" in capsys.readouterr().err

@@ -270,27 +270,27 @@ def test_cli_json_and_outputs(tmp_path, capsys) -> None:
 
 
 # --- the cycle's own stability ----------------------------------------------------------
-#: Newton shooting stalls where the two pads' relative phase is nearly neutral (floquet.py): 8.9e-3 of
-#: the orbit's scale after t_settle = 30, 1.4e-3 after 300, 8.5e-4 after 1000 (the material frame).
-FLOQUET_SETTLE = 1000.0
-FLOQUET_RESIDUAL_MAX = 1e-3
-
-
 def test_floquet_multipliers_of_the_stick_slip_cycle() -> None:
-    """At v = 1 the cycle is stable: one multiplier is 1 (the phase), all others inside the circle."""
-    from stickslip.model.analysis.floquet import floquet
+    """At v = 1 the cycle is stable: one multiplier is 1 (the phase), all others inside the circle.
+
+    Newton shooting stalls where the two pads' relative phase is nearly neutral (floquet.py), so
+    the cycle settles for floquet.T_SETTLE first and is declared only once `converged`."""
+    from stickslip.model.analysis.floquet import RESIDUAL_MAX, T_SETTLE, floquet
     from stickslip.model.integration.simulate import simulate
 
     p = Params({"v": 1.0})
     start = simulate(p, t_end=30.0, keep_trace=False).final_state
-    f = floquet(p, 1.0, start, t_settle=FLOQUET_SETTLE)
+    f = floquet(p, 1.0, start, t_settle=T_SETTLE)
     # declared only once the shooting has converged: the orbit closes to RESIDUAL_MAX of its scale,
     # and the margin 1 - |mu| is ten times the monodromy's own error (the trivial multiplier's |mu - 1|)
-    assert f.residual < FLOQUET_RESIDUAL_MAX, f"shooting did not converge: residual {f.residual:.1e}"
+    assert f.residual < RESIDUAL_MAX, f"shooting did not converge: residual {f.residual:.1e}"
     assert abs(f.trivial - 1.0) < 1e-4
     assert 1.0 / f.period == pytest.approx(3.09, abs=0.03)  # the stick-slip frequency
     assert f.stable and 0.9 < f.max_modulus < 1.0
     assert 1.0 - f.max_modulus > 10.0 * abs(f.trivial - 1.0)
+    assert f.converged and f.verdict is True
+    short = floquet(p, 1.0, start, t_settle=30.0)  # not settled: the residual ~9e-3, nothing declared
+    assert short.residual > RESIDUAL_MAX and short.verdict is None
 
 
 def test_an_output_is_written_whole_or_not_at_all(tmp_path) -> None:

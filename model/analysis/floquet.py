@@ -25,6 +25,14 @@ from stickslip.model.systems.reduced import LENGTH, N_STATE, V0, pack
 from stickslip.model.systems.system import System
 
 IXD = 7  # x_u' : the section dx_u/dt = 0
+#: A cycle's multipliers are declared only when the shooting closes the orbit to this share of its
+#: scale (the residual) and the stability margin |1 - max |mu|| exceeds MARGIN_FACTOR times the
+#: monodromy's own error (the trivial multiplier's |mu - 1|).
+RESIDUAL_MAX = 1e-3
+MARGIN_FACTOR = 10.0
+#: How long `cycle_multipliers` lets a cycle settle first: the residual is 8.9e-3 of the orbit's
+#: scale after 30 time units, 1.4e-3 after 300, 8.5e-4 after 1000 (v = 1, material frame).
+T_SETTLE = 1000.0
 FROZEN_LENGTH = 1e300  # the kinematics' ring length: sigma / L = 0, the contact stays at sigma = 0
 
 
@@ -52,6 +60,17 @@ class Floquet:
     @property
     def stable(self) -> bool:
         return self.max_modulus < 1.0
+
+    @property
+    def converged(self) -> bool:
+        """The orbit closes to RESIDUAL_MAX and the margin is beyond the monodromy's error."""
+        margin = abs(1.0 - self.max_modulus)
+        return self.residual < RESIDUAL_MAX and margin > MARGIN_FACTOR * abs(self.trivial - 1.0)
+
+    @property
+    def verdict(self) -> bool | None:
+        """`stable` where the shooting has `converged`, else None (not declared)."""
+        return self.stable if self.converged else None
 
 
 def frozen_par(params: Params, v: float) -> np.ndarray:
@@ -195,7 +214,7 @@ def floquet(
     return Floquet(v, float(period), mu, trivial, residual, x.copy())
 
 
-def cycle_multipliers(spec, points, t_settle: float = 30.0) -> dict[int, Floquet | None]:
+def cycle_multipliers(spec, points, t_settle: float = T_SETTLE) -> dict[int, Floquet | None]:
     """`floquet` for each stick-slip point of a sweep (`ensemble.sweep`), by index; None where it fails."""
     out: dict[int, Floquet | None] = {}
     for i, p in enumerate(points):

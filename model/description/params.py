@@ -195,11 +195,6 @@ class Params:
         )
 
     @property
-    def fd_frame(self) -> str:
-        """The old name of `frame` (it chose the FD disc's frame only); kept for callers not yet moved."""
-        return self.frame
-
-    @property
     def y_static(self) -> float:
         """The pads' static normal deflection under the preload (dimensionless, y = Y/h).
 

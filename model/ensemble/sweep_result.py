@@ -29,18 +29,22 @@ class SweepResult:
     executor: str
     wall_s: float
     chunks: int
-    #: (direction, v, value) -> largest nontrivial |Floquet multiplier| of the cycle there (`add_floquet`)
-    cycle_mu: dict[tuple, float] = field(default_factory=dict)
+    #: (direction, v, value) -> (largest nontrivial |Floquet multiplier|, shooting residual, verdict:
+    #: stable / unstable / None where the shooting did not converge) of the cycle there (`add_floquet`)
+    cycle_mu: dict[tuple, tuple[float, float, bool | None]] = field(default_factory=dict)
     #: True when the sweep was interrupted: `points` holds only the points finished before that
     partial: bool = False
 
-    def add_floquet(self, t_settle: float = 30.0) -> None:
-        """Floquet multipliers (`floquet`) of every stick-slip point: is the cycle itself stable?"""
-        from stickslip.model.analysis.floquet import cycle_multipliers
+    def add_floquet(self, t_settle: float | None = None) -> None:
+        """Floquet multipliers (`floquet`) of every stick-slip point: is the cycle itself stable?
+        Declared only where the shooting converged (`Floquet.verdict`); t_settle defaults to
+        `floquet.T_SETTLE`."""
+        from stickslip.model.analysis.floquet import T_SETTLE, cycle_multipliers
 
-        for i, f in cycle_multipliers(self.spec, self.points, t_settle).items():
+        for i, f in cycle_multipliers(self.spec, self.points, t_settle or T_SETTLE).items():
             p = self.points[i]
-            self.cycle_mu[(p.direction, p.v, p.value)] = f.max_modulus if f is not None else math.nan
+            entry = (f.max_modulus, f.residual, f.verdict) if f is not None else (math.nan, math.nan, None)
+            self.cycle_mu[(p.direction, p.v, p.value)] = entry
 
     def for_direction(self, direction: str, value: float | None = None) -> list[PointResult]:
         return sorted(
@@ -85,9 +89,10 @@ class SweepResult:
                 n_fig8=len(p.fig8),
             )
             if self.cycle_mu:
-                mu = self.cycle_mu.get((p.direction, p.v, p.value))
+                mu, residual, verdict = self.cycle_mu.get((p.direction, p.v, p.value), (None, None, None))
                 row["floquet_max_modulus"] = mu
-                row["cycle_stable"] = None if mu is None or not math.isfinite(mu) else bool(mu < 1.0)
+                row["floquet_residual"] = residual
+                row["cycle_stable"] = verdict
             out.append(row)
         return out
 

@@ -25,10 +25,11 @@ if TYPE_CHECKING:
 MAX_ABS = 1e8
 #: |lambda| dt inside classical RK4's stability region on both axes (real: 2.785, imaginary: 2 sqrt 2).
 RK4_LIMIT = 2.78
-#: dt / stick_tau allowed for the stick law. Measured at v = 1 (tests/test_reliability.py): dt =
-#: stick_tau / 2 keeps the stick fraction within 7 % of dt = 1e-4; dt = stick_tau loses 35 % of it,
-#: though frequency and amplitude agree. (The tanh law is held to RK4_LIMIT on its stuck mode.)
-STICK_LIMIT = 0.5
+#: dt / stick_tau allowed for the stick law. Measured at v = 1 (tests/test_reliability.py), material
+#: frame: dt = stick_tau / 4 keeps the stick fraction within 1 % of dt = 1e-4 (0.1035 vs 0.104);
+#: dt = stick_tau / 2 loses 27 % of it (0.076), though frequency and amplitude agree to 1e-5.
+#: (The tanh law is held to RK4_LIMIT on its stuck mode.)
+STICK_LIMIT = 0.25
 
 
 @dataclass(frozen=True)
