@@ -10,7 +10,7 @@ glancing at the screen a few times would remember it:
 
 * live-v1-stick-slip.png  v = 1: stick-slip (Fig. 5's regime), pads turn stick/slip
 * live-v2-steady.png      v = 2: steady sliding above the critical speed
-* live-braking.png        braking from v = 1.6 with a-bar = -0.01, below the critical speed (1.24)
+* live-braking.png        braking from v = 1.6 with a-bar = -0.01, below the critical speed (1.248)
 * live-physical-units.png v = 1 with the page's units toggle set to "physical" (skipped, with a
                           message, while the page has no such toggle)
 """
