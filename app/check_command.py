@@ -26,7 +26,8 @@ if TYPE_CHECKING:  # heavy modules, imported by the functions that need them
 EXIT_EXPECT = 1
 
 
-#: The regimes `--expect` can ask for (`analysis.regime.Regime`; a blow-up always fails).
+#: The regimes `--expect` can ask for (`analysis.regime.Regime`; a blow-up always fails), written
+#: out so the CLI starts without numpy: tests/test_regime.py checks them against Regime.
 EXPECTABLE = ("steady", "decaying", "oscillating", "stick-slip")
 #: What each regime says of the recorded window.
 DETAIL = {

@@ -264,31 +264,17 @@ def _frozen_par(params: Params, v: float, sigma: float, frame: str | None, stenc
 def coupled_equilibrium(params: Params, v: float, sigma: float = 0.0, frame: str | None = None,
                         stencil: str = "consistent", friction_term: bool = True,
                         contact: str = "point") -> np.ndarray:  # fmt: skip
-    """The FD model's relative equilibrium at speed v with the contact frozen at sigma."""
-    from scipy import optimize
-
-    from stickslip.model.systems.fd import N_PAD_STATE, rhs_array
+    """The FD model's relative equilibrium at speed v with the contact frozen at sigma
+    (`stability.solve_positions` from the pads pressed by the preload, the disc flat)."""
+    from stickslip.model.analysis.stability import solve_positions
+    from stickslip.model.systems.fd import N_PAD_STATE, position_velocity_indices, rhs_array
 
     p = int(params.p)
     par = _frozen_par(params, v, sigma, frame, stencil, friction_term, contact)
-    npos = 6 + p
-
-    def full(q: np.ndarray) -> np.ndarray:
-        s = np.zeros(N_PAD_STATE + 2 * p)
-        s[:6], s[N_PAD_STATE : N_PAD_STATE + p] = q[:6], q[6:]
-        return s
-
-    def residual(q: np.ndarray) -> np.ndarray:
-        d = rhs_array(0.0, full(q), par)
-        return np.concatenate([d[6:12], d[N_PAD_STATE + p :]])
-
-    q0 = np.zeros(npos)
-    y_static = params.y_static
-    q0[2], q0[3] = -y_static, y_static
-    sol = optimize.root(residual, q0, method="hybr", tol=1e-13)
-    if not sol.success and np.max(np.abs(residual(sol.x))) > 1e-6:
-        raise RuntimeError(f"no FD relative equilibrium at v={v}: {sol.message}")
-    return full(sol.x)
+    guess = np.zeros(N_PAD_STATE + 2 * p)
+    guess[2], guess[3] = -params.y_static, params.y_static
+    positions, velocities = position_velocity_indices(p)
+    return solve_positions(rhs_array, par, positions, velocities, guess, f"the FD model at v={v}")
 
 
 def coupled_modes(params: Params, v: float, sigma: float = 0.0, frame: str | None = None,

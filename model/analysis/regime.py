@@ -49,13 +49,17 @@ def classify(
     return Regime.OSCILLATING
 
 
+def decay_of(first: float, second: float) -> float:
+    """`classify`'s decay: the second half's amplitude over the first half's (NaN if unknown)."""
+    return second / first if first > 0.0 and math.isfinite(second) else math.nan
+
+
 def decay_ratio(x: np.ndarray) -> float:
-    """The peak-to-peak of the second half of x over that of its first half (NaN if too short)."""
+    """`decay_of` the peak-to-peaks of the two halves of x (NaN if too short)."""
     half = len(x) // 2
     if half < 4:
         return math.nan
-    first = float(np.ptp(x[:half]))
-    return float(np.ptp(x[half:])) / first if first > 0.0 else math.nan
+    return decay_of(float(np.ptp(x[:half])), float(np.ptp(x[half:])))
 
 
 def spectrum(t: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

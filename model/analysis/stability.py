@@ -12,6 +12,7 @@ analysed as the paper does, in the reduced model (whatever ``params.model`` says
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -38,7 +39,7 @@ class Equilibrium:
     state: np.ndarray  # the full state (velocities zero)
     jacobian: np.ndarray
     eigenvalues: np.ndarray  # sorted, largest real part first
-    disc: tuple[int, ...] = (6,)  # the state entries of the disc's displacement (`System.disc`)
+    disc: tuple[int, ...] = (IM,)  # the state entries of the disc's displacement (`System.disc`)
 
 
 def jacobian(model: Model, state: np.ndarray, v: float, sigma: float = 0.0) -> np.ndarray:
@@ -65,19 +66,31 @@ def equilibrium(model: Model, v: float | None = None, sigma: float = 0.0) -> np.
     state = system.convert(equilibrium_state(system.params, v, sigma), None)
     if system.kind == "reduced":
         return state
-    par, pos, vel = system.frozen(v, sigma), list(system.positions), list(system.velocities)
+    return solve_positions(
+        system.derivative, system.frozen(v, sigma), system.positions, system.velocities, state,
+        f"the {system.kind} model at v={v}",
+    )  # fmt: skip
+
+
+def solve_positions(derivative: Callable[[float, np.ndarray, np.ndarray], np.ndarray], par: np.ndarray,
+                    positions: Sequence[int], velocities: Sequence[int], guess: np.ndarray,
+                    what: str) -> np.ndarray:  # fmt: skip
+    """The state with all velocities zero whose accelerations vanish (scipy's hybr from the
+    positions of ``guess``): a relative equilibrium of ``derivative(t, state, par)``."""
+    pos, vel = list(positions), list(velocities)
+
+    def full(q: np.ndarray) -> np.ndarray:
+        s = np.zeros(guess.size)
+        s[pos] = q
+        return s
 
     def residual(q: np.ndarray) -> np.ndarray:
-        s = np.zeros(system.n_state)
-        s[pos] = q
-        return system.derivative(0.0, s, par)[vel]
+        return derivative(0.0, full(q), par)[vel]
 
-    sol = optimize.root(residual, state[pos], method="hybr", tol=1e-13)
+    sol = optimize.root(residual, guess[pos], method="hybr", tol=1e-13)
     if not sol.success and np.max(np.abs(residual(sol.x))) > 1e-6:
-        raise RuntimeError(f"no relative equilibrium of the {system.kind} model at v={v}: {sol.message}")
-    state = np.zeros(system.n_state)
-    state[pos] = sol.x
-    return state
+        raise RuntimeError(f"no relative equilibrium of {what}: {sol.message}")
+    return full(sol.x)
 
 
 def analyse(model: Model, v: float | None = None, sigma: float = 0.0) -> Equilibrium:
@@ -242,6 +255,7 @@ __all__ = [
     "jacobian",
     "max_real_part",
     "pad_frequencies_hz",
+    "solve_positions",
     "system_of",
     "x_mode",
 ]

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from stickslip.model.analysis.regime import STEADY_AMPLITUDE, Regime, classify
+from stickslip.model.analysis.regime import STEADY_AMPLITUDE, Regime, classify, decay_of
 from stickslip.model.jit import inline
 
 #: Fig. 8 samples kept per lane (the last ones of the record window).
@@ -85,8 +85,7 @@ def regime_of(
 ) -> Regime:
     """`analysis.regime.classify` of a lane: its amplitude, stick fraction, and the decay from the
     first half of the window (amplitude amp1) to the second (amp2)."""
-    decay = amp2 / amp1 if amp1 > 0.0 and math.isfinite(amp2) else math.nan
-    return classify(amplitude, stick_fraction, decay)
+    return classify(amplitude, stick_fraction, decay_of(amp1, amp2))
 
 
 def fig8_of(ring: np.ndarray, n_samples: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -85,9 +85,7 @@ def fd_system(params: Params, coupled: bool = True, load: float = 0.0) -> System
         return fd_system(prm, coupled, load)
 
     names = fd.state_names(p)
-    n_pad = fd.N_PAD_STATE // 2  # the pads' positions, then their velocities, then W, then W'
-    positions = (*range(n_pad), *range(fd.W0, fd.W0 + p))
-    velocities = (*range(n_pad, fd.N_PAD_STATE), *range(fd.W0 + p, fd.W0 + 2 * p))
+    positions, velocities = fd.position_velocity_indices(p)
     return System(
         kind="fd", params=params, par=_read_only(repack(params)), state_names=names, pads=PadAxis.of(names),
         fields=MappingProxyType({"w": slice(0, p), "wd": slice(p, 2 * p)}), n_fields=2 * p,

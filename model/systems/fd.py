@@ -353,6 +353,12 @@ def trial_shape(x: np.ndarray, l: float) -> np.ndarray:
     return np.sin(2.0 * np.pi * x / l + 0.25 * np.pi)
 
 
+def position_velocity_indices(p: int) -> tuple[tuple[int, ...], tuple[int, ...]]:
+    """(positions, velocities) of the FD state: the pads' x, y, phi and the nodes' W, then their rates."""
+    n_pad = N_PAD_STATE // 2
+    return (*range(n_pad), *range(W0, W0 + p)), (*range(n_pad, N_PAD_STATE), *range(W0 + p, W0 + 2 * p))
+
+
 def state_names(p: int) -> tuple[str, ...]:
     """Names of the FD state entries (layout in the module docstring)."""
     pads = tuple(STATE_NAMES[i] for i in PAD_FROM_REDUCED)
@@ -395,7 +401,8 @@ def rhs_array(t: float, s: np.ndarray, par: np.ndarray) -> np.ndarray:
 
 __all__ = [
     "CONTACTS", "FRAMES", "N_PAD_STATE", "OPS", "STENCILS", "W0", "beam_coefficients", "check_step", "chunk",
-    "fd_pack", "fd_rhs", "fd_stage", "from_reduced", "omega_max", "resample", "rhs_array", "row",
+    "fd_pack", "fd_rhs", "fd_stage", "from_reduced", "omega_max", "position_velocity_indices", "resample",
+    "rhs_array", "row",
     "state_names",
     "trial_shape",
     "variant",
