@@ -110,6 +110,7 @@ COMMAND_MODULES = (
     "stickslip.app.check_command",
     "stickslip.app.live_cli",
     "stickslip.app.sweep",
+    "stickslip.app.continue_cli",
 )
 
 

@@ -1,0 +1,221 @@
+"""`stickslip continue`: the stick-slip cycles followed in v, stable and unstable, and their special points.
+
+This module is the command line of a continuation: it registers the options, checks them (one line
+naming the flag and its allowed range), runs one continuation per friction law and per value of
+``--param`` (`stickslip.model.analysis.continuation.cycles.continue_cycles`; in this process, or as
+Dask tasks on the sweeps' cluster, `stickslip.app.cluster.dask_client`), runs the brute-force up and
+down sweeps that the figure overlays (`stickslip.app.cluster.run_sweep`, coarse and quick unless
+asked), and hands the diagrams to `stickslip.app.continue_outputs` (JSON, PNG, text) and
+`stickslip.app.continue_rrd` (the recording). The model is imported inside the functions, so the
+command line starts fast and works before the continuation code is installed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import signal
+import sys
+from collections.abc import Callable
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from stickslip.app.continue_run import SWEEP_POINTS, SWEEP_T_RECORD, SWEEP_T_TRANSIENT, Task, compute
+from stickslip.app.options import CliError
+
+if TYPE_CHECKING:
+    from stickslip.model.analysis.continuation.diagram import CyclePoint
+    from stickslip.model.description.params import Params
+
+LAWS = ("tanh", "stick")
+STARTS = ("hopf", "simulation", "both")
+#: The speed range followed by default, and the most points a branch may take.
+V_RANGE = (0.5, 3.0)
+MAX_POINTS, MAX_POINTS_LIMIT = 200, 10_000
+OUTPUTS = (("png", ".png"), ("out", ".rrd"))
+
+
+def register(
+    sub: argparse._SubParsersAction, add_param_options: Callable[[argparse.ArgumentParser], None]
+) -> None:
+    p = sub.add_parser(
+        "continue",
+        help="continuation of the stick-slip cycles in v: stable and unstable branches, Hopf, grazing, fold",
+        description=__doc__.splitlines()[0],
+    )
+    add_param_options(p)
+    p.add_argument(
+        "--v", default=f"{V_RANGE[0]:g}:{V_RANGE[1]:g}", metavar="LO:HI",
+        help=f"the speeds followed (default {V_RANGE[0]:g}:{V_RANGE[1]:g})",
+    )  # fmt: skip
+    p.add_argument(
+        "--law", choices=(*LAWS, "both"), default="tanh",
+        help="friction law of the shooting: tanh (smooth), stick (the switch law) or both, drawn together",
+    )  # fmt: skip
+    p.add_argument(
+        "--start", choices=STARTS, default="both",
+        help="where the branches start: the Hopf point, a cycle found by simulation, or both",
+    )  # fmt: skip
+    p.add_argument(
+        "--max-points", type=int, default=MAX_POINTS, metavar="N",
+        help=f"most points per continuation (default {MAX_POINTS})",
+    )  # fmt: skip
+    p.add_argument(
+        "--param", metavar="KEY=LO:HI:N",
+        help="one continuation per value of a parameter (e.g. delta=10:20:6); the hysteresis width over it",
+    )  # fmt: skip
+    p.add_argument(
+        "--sweeps", type=int, default=SWEEP_POINTS, metavar="N",
+        help=f"speeds of the brute-force up and down sweeps overlaid on the figure (default {SWEEP_POINTS}, "
+        f"{SWEEP_T_TRANSIENT:g} + {SWEEP_T_RECORD:g} time units each; 0: none)",
+    )  # fmt: skip
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, default=None, help="local Dask cluster of N worker processes")
+    where.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask cluster, tcp://HOST:PORT")
+    p.add_argument(
+        "--executor", choices=("dask", "serial"), default=None,
+        help="dask (the default with --param: one task per continuation) or serial (this process; the "
+        "default without --param)",
+    )  # fmt: skip
+    p.add_argument(
+        "--json", action="store_true", help="print the diagram as one JSON object (docs/continuation.md)"
+    )
+    p.add_argument(
+        "--png", metavar="FILE.png", help="the bifurcation diagram (and the hysteresis width with --param)"
+    )
+    p.add_argument("--out", metavar="FILE.rrd", help="Rerun recording of the branches and of cycles on them")
+    p.add_argument(
+        "--progress", action="store_true", help="a line per point on stderr even when it is not a terminal"
+    )
+    p.set_defaults(func=cmd_continue)
+
+
+def parse_speeds(text: str) -> tuple[float, float]:
+    """--v LO:HI with 0 < LO < HI <= the largest v a parameter set takes."""
+    from stickslip.model.description.params import SPECS
+
+    hi_max = float(SPECS["v"].hi)
+    try:
+        lo, hi = (float(x) for x in text.split(":"))
+    except ValueError:
+        raise CliError(f"--v {text!r} is malformed: use LO:HI (e.g. 0.5:3)") from None
+    if not 0.0 < lo < hi <= hi_max:
+        raise CliError(f"--v {text}: must be LO:HI with 0 < LO < HI <= {hi_max:g}")
+    return lo, hi
+
+
+def tasks_from_args(args: argparse.Namespace) -> tuple[Params, str | None, tuple[Task, ...]]:
+    """The base parameters, ``--param``'s key and the continuations the options ask for."""
+    from stickslip.app.options import check_step, params_from_args
+    from stickslip.app.sweep import parse_range
+    from stickslip.model.ensemble.sweep import NOT_SWEEPABLE
+
+    base = params_from_args(args, step_check=False)
+    v_min, v_max = parse_speeds(args.v)
+    if not 1 <= args.max_points <= MAX_POINTS_LIMIT:
+        raise CliError(f"--max-points {args.max_points}: must be in [1, {MAX_POINTS_LIMIT:,}]")
+    if not 0 <= args.sweeps <= MAX_POINTS_LIMIT:
+        raise CliError(f"--sweeps {args.sweeps}: must be in [0, {MAX_POINTS_LIMIT:,}] (0: no sweeps)")
+    key: str | None = None
+    values: tuple[float | None, ...] = (None,)
+    if args.param:
+        name, sep, rng = args.param.partition("=")
+        key = name.strip()
+        if not sep or not key:
+            raise CliError(f"--param {args.param!r} is malformed: use KEY=LO:HI:N (e.g. delta=10:20:6)")
+        if key in NOT_SWEEPABLE:
+            raise CliError(f"--param {key}: cannot be varied here ({', '.join(NOT_SWEEPABLE)} cannot)")
+        values = parse_range(rng, f"--param {key}")
+    laws = LAWS if args.law == "both" else (args.law,)
+    tasks = []
+    for value in values:
+        params = base if value is None else base.with_(**{key: value})  # type: ignore[arg-type]  # ParamError names the key
+        check_step(args, params, speeds=(v_min, v_max))
+        tasks += [Task(params, law, value, v_min, v_max, args.start, args.max_points) for law in laws]
+    return base, key, tuple(tasks)
+
+
+def executor_from_args(args: argparse.Namespace) -> str:
+    executor = args.executor or ("dask" if args.param else "serial")
+    if executor == "serial" and (args.scheduler or args.workers is not None):
+        flag = "--scheduler" if args.scheduler else "--workers"
+        raise CliError(f"{flag} needs --executor dask: --executor serial runs in this process")
+    cores = os.cpu_count() or 1
+    if args.workers is not None and not 1 <= args.workers <= 4 * cores:
+        raise CliError(
+            f"--workers {args.workers}: must be in [1, {4 * cores}] (4 per core of this machine's {cores})"
+        )
+    return executor
+
+
+def check_outputs(args: argparse.Namespace) -> dict[str, Path]:
+    """--png/--out checked (suffix, writable) before any work starts."""
+    from stickslip.app.paths import check_output_path
+
+    out: dict[str, Path] = {}
+    for opt, suffix in OUTPUTS:
+        path = getattr(args, opt)
+        if path is None:
+            continue
+        if Path(path).suffix != suffix:
+            raise CliError(f"--{opt} {path}: the file must end in {suffix}")
+        out[opt] = check_output_path(path, None, f"--{opt}")
+    return out
+
+
+def cmd_continue(args: argparse.Namespace) -> int:
+    from stickslip.app.continue_outputs import draw_png, json_summary, print_summary
+    from stickslip.app.options import EXIT_SIGINT
+
+    executor = executor_from_args(args)
+    base, key, tasks = tasks_from_args(args)
+    outputs = check_outputs(args)
+    show = args.progress or sys.stderr.isatty()
+    signalled: list[int] = []
+
+    def on_term(signum: int, frame: object) -> None:
+        signalled.append(signum)
+        raise KeyboardInterrupt  # dask_client stops the cluster it started; nothing is half-written
+
+    def progress(task: Task, p: CyclePoint) -> None:
+        if show:
+            at = "" if task.value is None else f" {key}={task.value:g}"
+            state = "stable" if p.stable else "unstable"
+            print(
+                f"stickslip continue: {task.law}{at}: v = {p.v:.4f}, period {p.period:.4f}, "
+                f"x1 in [{p.x1_min:.4g}, {p.x1_max:.4g}], {state}, residual {p.residual:.1e}",
+                file=sys.stderr, flush=True,
+            )  # fmt: skip
+
+    if executor == "dask":
+        from stickslip.app.sweep import DASK_LOG_LEVEL
+
+        os.environ.setdefault("DASK_LOGGING__DISTRIBUTED", DASK_LOG_LEVEL)
+    previous = signal.signal(signal.SIGTERM, on_term)
+    try:
+        try:
+            run = compute(base, key, tasks, executor, args.sweeps, args.workers, args.scheduler, progress)
+        except OSError as exc:
+            raise CliError(f"--scheduler {args.scheduler}: cannot reach the cluster ({exc})") from None
+        if "png" in outputs:
+            draw_png(run, outputs["png"])
+        if "out" in outputs:
+            from stickslip.app.continue_rrd import write_recording
+
+            write_recording(run, outputs["out"])
+    except KeyboardInterrupt:
+        code = 128 + signalled[-1] if signalled else EXIT_SIGINT
+        what = "interrupted" if code == EXIT_SIGINT else "stopped by SIGTERM"
+        print(f"stickslip continue: {what}; outputs not yet written are absent", file=sys.stderr)
+        return code
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    if args.json:
+        print(json.dumps(json_summary(run), indent=2, allow_nan=False))
+    else:
+        print_summary(run, outputs)
+    return 0
+
+
+__all__ = ["LAWS", "cmd_continue", "parse_speeds", "register"]

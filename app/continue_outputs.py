@@ -1,0 +1,347 @@
+"""The outputs of `stickslip continue`: the JSON object, the text summary and the figure.
+
+`json_summary` is the issue's schema (`Diagram.to_json`) for one continuation, with the linear
+critical speed and the sweeps' speeds beside it; several (``--law both``, ``--param``) come as a list
+with the hysteresis width of each. `draw_png` draws the bifurcation diagram (x1's max and min over a
+cycle against v, stable branches solid, unstable dashed, the relative equilibrium, the sweeps' Fig. 8
+points, the Hopf, grazing and fold points labelled) and, with ``--param``, the hysteresis width
+against the parameter. Heavy modules (matplotlib) are imported inside the functions.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from stickslip.app.sweep_outputs import COLORS, whole
+
+if TYPE_CHECKING:
+    from stickslip.app.continue_run import Run, Task
+    from stickslip.model.analysis.continuation.diagram import Branch, Diagram
+    from stickslip.model.description.params import Params
+
+#: Colours of the laws' branches (one law), and the colour map of --param's values.
+LAW_COLORS = {"tanh": "#1f77b4", "stick": "#9467bd"}
+PARAM_CMAP = "viridis"
+EQUILIBRIUM_COLOR = "0.45"
+#: Speeds at which the relative equilibrium's x1 is drawn.
+EQUILIBRIUM_POINTS = 60
+
+
+def clean(x: Any) -> Any:
+    """``x`` with every non-finite float as None and numpy scalars as Python numbers (strict JSON)."""
+    if isinstance(x, dict):
+        return {k: clean(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [clean(v) for v in x]
+    if isinstance(x, np.generic):
+        x = x.item()
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    return x
+
+
+@functools.cache
+def linear_critical(params: Params) -> float | None:
+    from stickslip.model.analysis import stability
+
+    return stability.critical_speed(params)
+
+
+def width(d: Diagram) -> float | None:
+    """The hysteresis width: fold minus Hopf speed (None when either is missing)."""
+    if d.fold_speed is None or d.hopf_speed is None:
+        return None
+    return d.fold_speed - d.hopf_speed
+
+
+def _one(run: Run, task: Task, d: Diagram) -> dict[str, Any]:
+    out = d.to_json()
+    out["law"] = task.law
+    out["linear_critical_speed"] = linear_critical(task.params)
+    out["hysteresis_width"] = width(d)
+    if run.param_key is not None:
+        out["param"] = {"key": run.param_key, "value": task.value}
+    sweeps = run.sweeps
+    if sweeps is not None:
+        out["sweeps"] = {
+            direction: sweeps.max_stick_slip_speed(direction, task.value) for direction in ("down", "up")
+        }
+    return out
+
+
+def json_summary(run: Run) -> dict[str, Any]:
+    """One continuation: the issue's object (plus law, linear critical speed, width, sweeps); several:
+    ``{"diagrams": [...], "param": {...}}``."""
+    items = [_one(run, t, d) for t, d in zip(run.tasks, run.diagrams, strict=True)]
+    if len(items) == 1:
+        return clean(items[0])
+    out: dict[str, Any] = {"diagrams": items}
+    if run.param_key is not None:
+        values = sorted({t.value for t in run.tasks if t.value is not None})
+        out["param"] = {
+            "key": run.param_key,
+            "values": values,
+            "hysteresis_width": {
+                law: [_width_at(items, law, v) for v in values]
+                for law in dict.fromkeys(t.law for t in run.tasks)
+            },
+        }
+    return clean(out)
+
+
+def _width_at(items: list[dict[str, Any]], law: str, value: float) -> float | None:
+    hits = [i["hysteresis_width"] for i in items if i["law"] == law and i["param"]["value"] == value]
+    return hits[0] if hits else None
+
+
+def _speed(x: float | None) -> str:
+    return "not found" if x is None else f"{x:.4f}"
+
+
+def print_summary(run: Run, outputs: dict[str, Path]) -> None:
+    for task, d in zip(run.tasks, run.diagrams, strict=True):
+        at = "" if task.value is None else f", {run.param_key} = {task.value:g}"
+        v_c = linear_critical(task.params)
+        print(f"{task.law} law{at}: linear critical speed {_speed(v_c)}")
+        w = width(d)
+        print(
+            f"  Hopf {_speed(d.hopf_speed)}, grazing {_speed(d.grazing_speed)}, fold {_speed(d.fold_speed)}"
+            + (f"; hysteresis width (fold - Hopf) {w:.4f}" if w is not None else "")
+        )
+        for b in d.branches:
+            pts = b.points
+            bad = sum(not p.converged for p in pts)
+            span = f"v in [{min(p.v for p in pts):.4f}, {max(p.v for p in pts):.4f}]" if pts else "empty"
+            flag = f", {bad} NOT converged (residual >= 1e-8)" if bad else ", all converged"
+            kind = "stable" if b.stable else "unstable"
+            print(f"  {kind} branch from {b.start}: {len(pts)} points, {span}{flag}")
+    if run.sweeps is not None:
+        for task in {t.value: t for t in run.tasks}.values():
+            at = "" if task.value is None else f" at {run.param_key} = {task.value:g}"
+            down, up = (run.sweeps.max_stick_slip_speed(dr, task.value) for dr in ("down", "up"))
+            print(f"sweeps{at}: highest stick-slip speed down {_speed(down)}, up {_speed(up)}")
+    for opt, path in outputs.items():
+        print(f"--{opt}: {path}")
+
+
+# --- the figure -------------------------------------------------------------------------------
+def monotone_runs(branch: Branch) -> list[list[int]]:
+    """The branch's point indices cut where v turns back (a fold inside one branch)."""
+    v = [p.v for p in branch.points]
+    runs: list[list[int]] = []
+    for i in range(len(v)):
+        if len(runs) and len(runs[-1]) >= 2 and (v[i] - v[i - 1]) * (v[i - 1] - v[i - 2]) < 0:
+            runs.append([i - 1])
+        if not runs:
+            runs.append([])
+        runs[-1].append(i)
+    return runs
+
+
+def _equilibrium(params: Params, v_min: float, v_max: float) -> tuple[np.ndarray, np.ndarray]:
+    from stickslip.model.analysis import stability
+
+    vs = np.linspace(v_min, v_max, EQUILIBRIUM_POINTS)
+    return vs, np.array([stability.analyse(params, float(v)).state[0] for v in vs])
+
+
+def _nearest(d: Diagram, v: float) -> tuple[float, float] | None:
+    """(x1_min, x1_max) of the point nearest speed v on any branch."""
+    pts = [p for b in d.branches for p in b.points]
+    if not pts:
+        return None
+    p = min(pts, key=lambda p: abs(p.v - v))
+    return p.x1_min, p.x1_max
+
+
+#: Line styles of the first and the second law (``--law both``): (stable, unstable).
+LAW_STYLES = (("-", "--"), ("-.", ":"))
+
+
+def _color(run: Run, task: Task) -> Any:
+    import matplotlib
+
+    values = sorted({t.value for t in run.tasks if t.value is not None})
+    if task.value is None:
+        return LAW_COLORS[task.law]
+    return matplotlib.colormaps[PARAM_CMAP](values.index(task.value) / max(1, len(values) - 1))
+
+
+def _draw_diagram(ax: Any, run: Run) -> list[Any]:
+    """The branches, the relative equilibrium, v_c, the sweeps and the special points; the legend's
+    handles (colours name the law or --param's value, line styles the stability)."""
+    from matplotlib.lines import Line2D
+
+    laws = list(dict.fromkeys(t.law for t in run.tasks))
+    handles: list[Any] = []
+    by_value = {t.value: t for t in run.tasks}  # one equilibrium and v_c per parameter set
+    for task in by_value.values():
+        color = EQUILIBRIUM_COLOR if task.value is None else _color(run, task)
+        vs, x_eq = _equilibrium(task.params, task.v_min, task.v_max)
+        v_c = linear_critical(task.params)
+        cut = v_c if v_c is not None else -math.inf
+        ax.plot(vs[vs >= cut], x_eq[vs >= cut], color=color, lw=1.0, alpha=0.8)
+        ax.plot(vs[vs <= cut], x_eq[vs <= cut], color=color, lw=1.0, ls=":", alpha=0.8)
+        if v_c is not None:
+            ax.axvline(v_c, color=color, ls=(0, (6, 2, 1, 2)), lw=0.8, alpha=0.8)
+    v_c0 = linear_critical(run.tasks[0].params)
+    handles.append(Line2D([], [], color=EQUILIBRIUM_COLOR, lw=1.0, label="steady sliding (dotted: unstable)"))
+    if v_c0 is not None:
+        what = f" v_c = {v_c0:.3f}" if len(by_value) == 1 else " v_c (each value)"
+        handles.append(
+            Line2D([], [], color="0.5", ls=(0, (6, 2, 1, 2)), lw=0.8, label=f"linear critical speed{what}")
+        )
+    if run.sweeps is not None:
+        handles += _draw_sweeps(ax, run)
+    for task, d in zip(run.tasks, run.diagrams, strict=True):
+        color = _color(run, task)
+        solid, dashed = LAW_STYLES[laws.index(task.law) % len(LAW_STYLES)]
+        for b in d.branches:
+            for idx in monotone_runs(b):
+                v = [b.points[i].v for i in idx]
+                for key in ("x1_max", "x1_min"):
+                    x = [getattr(b.points[i], key) for i in idx]
+                    ax.plot(v, x, color=color, lw=1.8 if b.stable else 1.4, ls=solid if b.stable else dashed)
+        _mark(ax, d, color, labelled=task is run.tasks[0] or len(run.tasks) <= 2)
+    for i, law in enumerate(laws):
+        solid, dashed = LAW_STYLES[i % len(LAW_STYLES)]
+        color = LAW_COLORS[law] if run.param_key is None else "k"
+        handles.append(
+            Line2D(
+                [], [], color=color, lw=1.8, ls=solid, label=f"cycle, {law} law: stable (max and min of x1)"
+            )
+        )
+        handles.append(Line2D([], [], color=color, lw=1.4, ls=dashed, label=f"cycle, {law} law: unstable"))
+    if run.param_key is not None:
+        for task in by_value.values():
+            handles.append(
+                Line2D([], [], color=_color(run, task), lw=4, label=f"{run.param_key} = {task.value:g}")
+            )
+    for name, marker in (("Hopf", "o"), ("grazing (sticking begins)", "D"), ("fold of cycles", "s")):
+        handles.append(Line2D([], [], color="0.6", mec="k", marker=marker, ls="none", label=name))
+    return handles
+
+
+def _mark(ax: Any, d: Diagram, color: Any, labelled: bool) -> None:
+    """The Hopf (circle), grazing (diamond) and fold (square) points, each labelled with its speed."""
+    for name, v, marker, dy in (
+        ("Hopf", d.hopf_speed, "o", -18),
+        ("grazing", d.grazing_speed, "D", 12),
+        ("fold", d.fold_speed, "s", 12),
+    ):
+        if v is None:
+            continue
+        at = _nearest(d, v)
+        if at is None:
+            continue
+        ys = [0.5 * (at[0] + at[1])] if name == "Hopf" else list(at)
+        ax.plot([v] * len(ys), ys, marker, color=color, mec="k", ms=7, zorder=5, ls="none")
+        if labelled:
+            ax.annotate(
+                f"{name}\nv = {v:.3f}", (v, ys[-1]), textcoords="offset points", xytext=(4, dy),
+                fontsize=7, color="k", ha="left", va="center",
+                bbox={"boxstyle": "round,pad=0.2", "fc": "white", "ec": "0.7", "alpha": 0.85},
+            )  # fmt: skip
+
+
+def _draw_sweeps(ax: Any, run: Run) -> list[Any]:
+    """The sweeps' Fig. 8 samples (x1 where dx1/dt = 0): down as ▽, up as △ (all values of --param)."""
+    from stickslip.app.sweep_outputs import _samples
+
+    sweeps = run.sweeps
+    assert sweeps is not None
+    values = sweeps.spec.values
+    handles = []
+    for direction, marker in (("down", "v"), ("up", "^")):
+        v = np.concatenate([_samples(sweeps, direction, val)[0] for val in values])
+        x = np.concatenate([_samples(sweeps, direction, val)[1] for val in values])
+        c = np.array(COLORS[direction]) / 255
+        top = [sweeps.max_stick_slip_speed(direction, val) for val in values]
+        note = f", highest stick-slip v = {top[0]:.2f}" if len(values) == 1 and top[0] is not None else ""
+        label = f"sweep {direction} (x1 at dx1/dt = 0{note})"
+        handles.append(
+            ax.scatter(v, x, s=9, marker=marker, facecolors="none", edgecolors=c, linewidths=0.6, alpha=0.7,
+                       label=label, zorder=3)
+        )  # fmt: skip
+    return handles
+
+
+def _draw_width(ax: Any, run: Run) -> None:
+    """The hysteresis width fold − Hopf against --param's values (and the sweeps' up − linear)."""
+    from stickslip.model.description.params import SPECS
+
+    key = run.param_key
+    assert key is not None
+    for law in dict.fromkeys(t.law for t in run.tasks):
+        pairs = [(t, d) for t, d in zip(run.tasks, run.diagrams, strict=True) if t.law == law]
+        xs = [t.value for t, d in pairs if width(d) is not None]
+        ax.plot(xs, [width(d) for t, d in pairs if width(d) is not None], "-o", color=LAW_COLORS[law], ms=5,
+                label=f"continuation ({law} law): fold − Hopf")  # fmt: skip
+        beyond = [
+            (t.value, t.v_max - d.hopf_speed) for t, d in pairs if d.fold_speed is None and d.hopf_speed
+        ]
+        if beyond:
+            ax.plot(*zip(*beyond, strict=True), "^", color=LAW_COLORS[law], mfc="none", ms=7,
+                    label=f"no fold below v = {run.tasks[0].v_max:g}: width at least")  # fmt: skip
+    if run.sweeps is not None:
+        pts = []
+        for val in run.sweeps.spec.values:
+            up, v_c = run.sweeps.max_stick_slip_speed("up", val), run.sweeps.linear_critical.get(val)
+            if up is not None and v_c is not None:
+                pts.append((val, up - v_c))
+        if pts:
+            step = (
+                abs(run.sweeps.spec.speeds[1] - run.sweeps.spec.speeds[0])
+                if len(run.sweeps.spec.speeds) > 1
+                else 0
+            )
+            label = f"sweeps: up sweep's last stick-slip v − v_c (± grid step {step:.2f})"
+            color = np.array(COLORS["up"]) / 255
+            ax.errorbar(*zip(*pts, strict=True), yerr=step, fmt="x", color=color, capsize=3, label=label)
+    spec = SPECS.get(key)
+    unit = f", {spec.unit}" if spec is not None and spec.unit not in ("", "-", "1") else ""
+    ax.set_xlabel(f"{key} ({spec.doc.split(' (')[0]}{unit})" if spec is not None else key, fontsize=8)
+    ax.set_ylabel("hysteresis width: fold − Hopf speed (dimensionless v)")
+    ax.set_title("Margin above the Hopf speed in which stick-slip can persist", fontsize=9)
+    ax.set_ylim(bottom=0)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, loc="best")
+
+
+def draw_png(run: Run, path: Path) -> None:
+    """The bifurcation diagram; with --param a second panel: the hysteresis width against it."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    panels = 2 if run.param_key is not None else 1
+    fig, axes = plt.subplots(1, panels, figsize=(7.6 if panels == 1 else 14.0, 6.6), dpi=150, squeeze=False)
+    ax = axes[0, 0]
+    handles = _draw_diagram(ax, run)
+    ax.set_xlabel("v (dimensionless disc speed)")
+    ax.set_ylabel("x1 = X1/L (upper pad): max and min over a cycle")
+    law = ", ".join(dict.fromkeys(t.law for t in run.tasks))
+    ax.set_title(
+        f"Extended Fig. 8: cycles continued in v ({law} law; solid stable, dashed unstable)", fontsize=9
+    )
+    ax.set_xlim(run.tasks[0].v_min, run.tasks[0].v_max)
+    ax.grid(alpha=0.3)
+    ax.legend(
+        handles=handles, fontsize=6.5, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=2, frameon=False
+    )
+    if panels == 2:
+        _draw_width(axes[0, 1], run)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with whole(path) as tmp:
+        fig.savefig(tmp)
+    plt.close(fig)
+
+
+__all__ = ["clean", "draw_png", "json_summary", "monotone_runs", "print_summary", "width"]

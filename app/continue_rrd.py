@@ -1,0 +1,184 @@
+"""The Rerun recording of `stickslip continue`: the branches, the special points and cycles on them.
+
+Entity tree (docs/continuation.md; ``TAG`` is the law, with ``/KEY=VALUE`` under ``--param``, and
+``B`` a branch's number and stability, e.g. ``b0-unstable``):
+
+* ``diagram/TAG/B/max``, ``diagram/TAG/B/min``: the branch in the (v, x1) plane (static line strips);
+  ``diagram/TAG/special``: the Hopf, grazing and fold points, labelled; ``diagram/critical``: the
+  linear critical speed; ``diagram/sweeps/down``, ``diagram/sweeps/up``: the sweeps' Fig. 8 points.
+* ``continuation/TAG/B/QUANTITY`` along the timeline ``branch_point`` (the point's index on its
+  branch): ``v``, ``x1_max``, ``x1_min``, ``period``, ``max_modulus`` (largest non-trivial |mu|),
+  ``stick_fraction``, ``residual``.
+* ``cycles/TAG/B/pK/x1`` along the timeline ``cycle_t`` (time within one period) and
+  ``cycles/TAG/B/pK/phase`` (x1 against dx1/dt, static): the orbit at a few points per branch
+  (`CYCLES_PER_BRANCH`), from `continuation.cycles.cycle_trace`.
+
+Everything is sent as columns or static data; the file is written whole (`sweep_outputs.whole`).
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from stickslip.app.sweep_outputs import COLORS, whole
+
+if TYPE_CHECKING:
+    from stickslip.app.continue_run import Run, Task
+    from stickslip.model.analysis.continuation.diagram import Branch, CyclePoint
+
+APP_ID = "stickslip-continue"
+POINT_TIMELINE, CYCLE_TIMELINE = "branch_point", "cycle_t"
+QUANTITIES = ("v", "x1_max", "x1_min", "period", "max_modulus", "stick_fraction", "residual")
+#: Cycles recorded per branch (its ends and points spread between them), samples per cycle.
+CYCLES_PER_BRANCH, CYCLE_SAMPLES = 3, 400
+STABLE_RGB, UNSTABLE_RGB, SPECIAL_RGB = (31, 119, 180), (255, 127, 14), (20, 20, 20)
+#: (task index, branch index, point index) -> one period of trace rows (layout.CHANNELS).
+Traces = Mapping[tuple[int, int, int], np.ndarray]
+
+
+def tag(run: Run, task: Task) -> str:
+    return task.law if task.value is None else f"{task.law}/{run.param_key}={task.value:g}"
+
+
+def branch_name(i: int, b: Branch) -> str:
+    return f"b{i}-{'stable' if b.stable else 'unstable'}"
+
+
+def selected(b: Branch, n: int = CYCLES_PER_BRANCH) -> list[int]:
+    """Indices of up to ``n`` converged points spread along the branch, its ends included."""
+    ok = [i for i, p in enumerate(b.points) if p.converged]
+    if len(ok) <= n:
+        return ok
+    return sorted({ok[round(k)] for k in np.linspace(0, len(ok) - 1, n)})
+
+
+def cycle_traces(run: Run) -> dict[tuple[int, int, int], np.ndarray]:
+    """The selected points' orbits (`continuation.cycles.cycle_trace`), or none where it is missing."""
+    try:
+        from stickslip.model.analysis.continuation.cycles import cycle_trace  # type: ignore[import-not-found]
+    except ImportError:
+        return {}
+    out = {}
+    for ti, (task, d) in enumerate(zip(run.tasks, run.diagrams, strict=True)):
+        for bi, b in enumerate(d.branches):
+            for pi in selected(b):
+                out[(ti, bi, pi)] = cycle_trace(
+                    task.params, b.points[pi], law=task.law, samples=CYCLE_SAMPLES
+                )
+    return out
+
+
+def blueprint() -> Any:
+    import rerun.blueprint as rrb
+
+    return rrb.Blueprint(
+        rrb.Horizontal(
+            rrb.Spatial2DView(origin="/diagram", name="bifurcation diagram: x1 max and min against v"),
+            rrb.Vertical(
+                rrb.TimeSeriesView(origin="/continuation", name="along the branches (timeline branch_point)"),
+                rrb.TimeSeriesView(origin="/cycles", name="x1 over one period (timeline cycle_t)"),
+                rrb.Spatial2DView(origin="/cycles", name="phase portraits: x1 against dx1/dt"),
+            ),
+            column_shares=[3, 2],
+        ),
+        collapse_panels=True,
+    )
+
+
+def write_recording(run: Run, path: Path, traces: Traces | None = None) -> None:
+    """The recording of ``run`` at ``path``; ``traces`` (default: computed) are the cycles drawn."""
+    import rerun as rr
+
+    from stickslip.app.continue_outputs import json_summary, linear_critical
+
+    if traces is None:
+        traces = cycle_traces(run)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    rec = rr.RecordingStream(APP_ID)
+    with whole(path) as tmp:
+        rec.save(tmp, default_blueprint=blueprint())
+        rec.send_property("params", rr.AnyValues(**run.base.as_dict()))  # type: ignore[arg-type]
+        special = {k: v for k, v in json_summary(run).items() if k.endswith("_speed") or k == "param"}
+        rec.send_property("continuation", rr.AnyValues(summary=json.dumps(special)))
+        for ti, (task, d) in enumerate(zip(run.tasks, run.diagrams, strict=True)):
+            t = tag(run, task)
+            for bi, b in enumerate(d.branches):
+                _log_branch(rec, f"{t}/{branch_name(bi, b)}", b)
+                for pi in selected(b):
+                    if (ti, bi, pi) in traces:
+                        _log_cycle(rec, f"cycles/{t}/{branch_name(bi, b)}/p{pi}", traces[(ti, bi, pi)])
+            marks = [(n, v) for n, v in (("Hopf", d.hopf_speed), ("grazing", d.grazing_speed),
+                                         ("fold", d.fold_speed)) if v is not None]  # fmt: skip
+            pts = [p for b in d.branches for p in b.points]
+            if marks and pts:
+                xy = [[v, _nearest_point(pts, v).x1_max] for _, v in marks]
+                rec.log(f"diagram/{t}/special", rr.Points2D(xy, radii=0.01, colors=[SPECIAL_RGB],
+                        labels=[f"{n} v = {v:.3f}" for n, v in marks]), static=True)  # fmt: skip
+        _log_context(rec, run, linear_critical(run.tasks[0].params))
+        rec.flush()
+        rec.disconnect()
+
+
+def _nearest_point(points: Sequence[CyclePoint], v: float) -> CyclePoint:
+    return min(points, key=lambda p: abs(p.v - v))
+
+
+def _log_branch(rec: Any, name: str, b: Branch) -> None:
+    import rerun as rr
+
+    if not b.points:
+        return
+    rgb = STABLE_RGB if b.stable else UNSTABLE_RGB
+    v = np.array([p.v for p in b.points])
+    for key in ("max", "min"):
+        x = np.array([getattr(p, f"x1_{key}") for p in b.points])
+        rec.log(
+            f"diagram/{name}/{key}", rr.LineStrips2D([np.c_[v, x]], colors=[rgb], radii=0.002), static=True
+        )
+    idx = [rr.TimeColumn(POINT_TIMELINE, sequence=np.arange(len(b.points)))]
+    for q in QUANTITIES:
+        col = np.array([getattr(p, q) for p in b.points], dtype=float)
+        rec.send_columns(f"continuation/{name}/{q}", indexes=idx, columns=rr.Scalars.columns(scalars=col))
+
+
+def _log_cycle(rec: Any, name: str, rows: np.ndarray) -> None:
+    import rerun as rr
+
+    from stickslip.model.systems.layout import CH
+
+    t = rows[:, CH["t"]] - rows[0, CH["t"]]
+    x, xd = rows[:, CH["x_u"]], rows[:, CH["xd_u"]]
+    rec.send_columns(f"{name}/x1", indexes=[rr.TimeColumn(CYCLE_TIMELINE, duration=t)],
+                     columns=rr.Scalars.columns(scalars=x))  # fmt: skip
+    rec.log(f"{name}/phase", rr.LineStrips2D([np.c_[x, xd]], radii=0.001), static=True)
+
+
+def _log_context(rec: Any, run: Run, v_c: float | None) -> None:
+    import rerun as rr
+
+    xs = [x for d in run.diagrams for b in d.branches for p in b.points for x in (p.x1_min, p.x1_max)]
+    lo, hi = (min(xs), max(xs)) if xs else (-0.1, 0.1)
+    if v_c is not None:
+        rec.log("diagram/critical", rr.LineStrips2D([[[v_c, lo], [v_c, hi]]], colors=[(128, 128, 128)]),
+                static=True)  # fmt: skip
+    if run.sweeps is None:
+        return
+    from stickslip.app.sweep_outputs import _samples
+
+    for d in ("down", "up"):
+        v, x = _sweep_points(run, d, _samples)
+        rec.log(f"diagram/sweeps/{d}", rr.Points2D(np.c_[v, x], radii=0.004, colors=[COLORS[d]]), static=True)
+
+
+def _sweep_points(run: Run, direction: str, samples: Any) -> Sequence[np.ndarray]:
+    assert run.sweeps is not None
+    parts = [samples(run.sweeps, direction, val) for val in run.sweeps.spec.values]
+    return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
+
+
+__all__ = ["CYCLES_PER_BRANCH", "QUANTITIES", "blueprint", "cycle_traces", "selected", "write_recording"]

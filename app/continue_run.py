@@ -1,0 +1,114 @@
+"""The work of `stickslip continue`: one continuation per law and parameter set, and the sweeps beside them.
+
+A `Task` is one continuation (`run_task`, a pure function of it: a Dask task), `compute` runs a
+list of them in this process or on the sweeps' Dask cluster (`stickslip.app.cluster.dask_client`)
+and the brute-force up and down sweeps over the same speeds (`stickslip.app.cluster.run_sweep`,
+coarse and quick); a `Run` holds what came back, for the outputs (`continue_outputs`,
+`continue_rrd`). The continuation itself is the model's
+(`stickslip.model.analysis.continuation.cycles.continue_cycles`), imported when a task runs.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+from stickslip.app.options import CliError
+
+if TYPE_CHECKING:
+    from stickslip.model.analysis.continuation.diagram import CyclePoint, Diagram
+    from stickslip.model.description.params import Params
+    from stickslip.model.ensemble.sweep_result import SweepResult
+
+#: The overlaid brute-force sweeps: this many speeds over the range, up and down, each speed run
+#: SWEEP_T_TRANSIENT then SWEEP_T_RECORD time units (the sweep's own defaults are 150 and 100).
+SWEEP_POINTS, SWEEP_T_TRANSIENT, SWEEP_T_RECORD = 11, 100.0, 50.0
+
+
+@dataclass(frozen=True)
+class Task:
+    """One continuation: a law at one parameter set (``value`` of ``--param``'s key, or None)."""
+
+    params: Params
+    law: str
+    value: float | None
+    v_min: float
+    v_max: float
+    start: str
+    max_points: int
+
+
+@dataclass(frozen=True)
+class Run:
+    """What `stickslip continue` computed: the tasks' diagrams (in task order) and the sweeps."""
+
+    base: Params
+    tasks: tuple[Task, ...]
+    diagrams: tuple[Diagram, ...]
+    param_key: str | None = None
+    sweeps: SweepResult | None = None
+
+
+def run_task(task: Task, progress: Callable[[CyclePoint], None] | None = None) -> Diagram:
+    """One continuation (a Dask task: a pure function of ``task``)."""
+    try:
+        from stickslip.model.analysis.continuation.cycles import continue_cycles  # type: ignore[import-not-found]
+    except ImportError as exc:  # the shooting is not installed in this tree
+        raise CliError(f"the continuation is not available here ({exc})") from None
+    return continue_cycles(
+        task.params, v_min=task.v_min, v_max=task.v_max, law=task.law, start=task.start,
+        max_points=task.max_points, progress=progress,
+    )  # fmt: skip
+
+
+def compute(
+    base: Params,
+    key: str | None,
+    tasks: Sequence[Task],
+    executor: str = "serial",
+    sweep_points: int = SWEEP_POINTS,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    progress: Callable[[Task, CyclePoint], None] | None = None,
+) -> Run:
+    """Every task's diagram (serial: here, with ``progress`` per point; dask: one task each) and,
+    unless ``sweep_points`` is 0, the up and down sweeps over the same speeds."""
+    if executor == "serial":
+        diagrams = [run_task(t, _per_point(progress, t)) for t in tasks]
+        sweeps = _sweeps(base, key, tasks, sweep_points, "prange") if sweep_points else None
+    else:
+        from stickslip.app.cluster import RETRIES, dask_client
+
+        with dask_client(workers, scheduler) as client:
+            futures = client.map(run_task, list(tasks), pure=False, retries=RETRIES)
+            sweeps = _sweeps(base, key, tasks, sweep_points, "dask", client) if sweep_points else None
+            diagrams = client.gather(futures)
+    return Run(base, tuple(tasks), tuple(diagrams), key, sweeps)
+
+
+def _per_point(
+    progress: Callable[[Task, CyclePoint], None] | None, task: Task
+) -> Callable[[CyclePoint], None] | None:
+    if progress is None:
+        return None
+    return lambda point: progress(task, point)
+
+
+def _sweeps(base: Params, key: str | None, tasks: Sequence[Task], n: int, executor: str, client: Any = None):
+    """The brute-force up and down sweeps (both) over the continuation's speeds, coarse and quick."""
+    import numpy as np
+
+    from stickslip.app.cluster import run_sweep
+    from stickslip.model.ensemble.sweep import SweepSpec
+
+    v_min, v_max = tasks[0].v_min, tasks[0].v_max
+    values = tuple(sorted({t.value for t in tasks if t.value is not None}))
+    spec = SweepSpec(
+        base, tuple(float(v) for v in np.linspace(v_max, v_min, n)), "both",
+        param_key=key, param_values=values, t_transient=SWEEP_T_TRANSIENT, t_record=SWEEP_T_RECORD,
+    )  # fmt: skip
+    return run_sweep(spec, executor, client=client)
+
+
+__all__ = ["SWEEP_POINTS", "Run", "Task", "compute", "run_task"]

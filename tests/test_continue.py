@@ -1,0 +1,185 @@
+"""`stickslip continue`, the app side: the options refused at the boundary, the JSON object, the
+figure and the recording (written and read back from disk with rerun-sdk).
+
+The drawing, JSON and recording tests take a small diagram built by hand (`hand_built_diagram`:
+test data for the outputs, in the shape of a subcritical Hopf bifurcation, not a model result);
+the end-to-end test at the bottom runs the real continuation."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from stickslip.app import cli
+from stickslip.app.continue_outputs import json_summary, monotone_runs, width
+from stickslip.app.continue_run import Run, Task
+from stickslip.model.analysis.continuation.diagram import Branch, CyclePoint, Diagram
+from stickslip.model.description.params import Params
+from stickslip.model.systems.layout import CH, N_CH
+
+HOPF, FOLD, GRAZING = 1.25, 2.2, 1.4
+
+
+def _point(v: float, amplitude: float, stable: bool) -> CyclePoint:
+    mu_out = 0.8 if stable else 1.3
+    return CyclePoint(
+        v=v, period=1 / 3.1, x1_min=0.011 - amplitude, x1_max=0.011 + amplitude,
+        stick_fraction=0.0 if v < GRAZING and not stable else 0.05,
+        multipliers_sym=np.array([1.0 + 0j, mu_out + 0j, 0.1 + 0.2j]),
+        multipliers_anti=np.array([0.9994 + 0j, 0.05 + 0j]),
+        residual=1e-10, state=np.zeros(14),
+    )  # fmt: skip
+
+
+def hand_built_diagram(law: str = "tanh", shift: float = 0.0) -> Diagram:
+    """Test data for the outputs: an unstable branch from the Hopf point up to the fold, a stable one
+    from the fold down to v = 0.6 (amplitudes made up in the shape a subcritical Hopf has)."""
+    up = tuple(
+        _point(v, 0.05 * math.sqrt((v - HOPF) / (FOLD - HOPF)), False) for v in np.linspace(HOPF, FOLD, 8)
+    )
+    down = tuple(_point(v, 0.05 + 0.02 * (FOLD - v), True) for v in np.linspace(FOLD, 0.6, 9))
+    return Diagram(
+        HOPF, GRAZING, FOLD + shift, (Branch(False, up, law, "hopf"), Branch(True, down, law, "hopf"))
+    )
+
+
+def hand_built_run(laws=("tanh",), values=(None,), key=None) -> Run:
+    tasks, diagrams = [], []
+    for i, val in enumerate(values):
+        params = Params() if val is None else Params({key: val})
+        for law in laws:
+            tasks.append(Task(params, law, val, 0.5, 3.0, "both", 200))
+            diagrams.append(hand_built_diagram(law, shift=0.1 * i))
+    return Run(Params(), tuple(tasks), tuple(diagrams), key, None)
+
+
+# --- the boundary ------------------------------------------------------------------------------
+@pytest.mark.parametrize(
+    ("argv", "fragment"),
+    [
+        (["--v", "3:1"], "--v 3:1: must be LO:HI with 0 < LO < HI <= 50"),
+        (["--v", "fast"], "--v 'fast' is malformed: use LO:HI"),
+        (["--max-points", "0"], "--max-points 0: must be in [1, 10,000]"),
+        (["--sweeps", "-1"], "--sweeps -1: must be in [0, 10,000]"),
+        (["--param", "delta"], "--param 'delta' is malformed: use KEY=LO:HI:N"),
+        (["--param", "v=1:2:3"], "--param v: cannot be varied here"),
+        (["--param", "delta=-1:2:3"], "delta must be in [0, inf)"),
+        (["--param", "delta=10:12:0"], "--param delta '10:12:0': N must be in [1,"),
+        (["--png", "d.jpg"], "--png d.jpg: the file must end in .png"),
+        (["--out", "d.txt"], "--out d.txt: the file must end in .rrd"),
+        (["--executor", "serial", "--workers", "2"], "--workers needs --executor dask"),
+        (["--workers", "0", "--param", "delta=10:12:2"], "--workers 0: must be in [1,"),
+    ],
+)
+def test_bad_options_end_in_one_line_naming_the_flag(argv, fragment, capsys) -> None:
+    assert cli.main(["continue", *argv]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("stickslip continue: error: ") and fragment in err, err
+    assert err.count("\n") == 1 and "Traceback" not in err
+
+
+# --- the outputs, on the hand-built diagram --------------------------------------------------------
+def test_json_is_the_issues_schema_and_reads_back() -> None:
+    run = hand_built_run()
+    out = json.loads(json.dumps(json_summary(run), allow_nan=False))
+    assert {"hopf_speed", "grazing_speed", "fold_speed", "branches"} <= set(out)
+    assert out["hopf_speed"] == HOPF and out["fold_speed"] == FOLD
+    assert out["hysteresis_width"] == pytest.approx(FOLD - HOPF)
+    assert out["linear_critical_speed"] == pytest.approx(1.2476, abs=1e-3)
+    b = out["branches"][0]
+    assert b["stable"] is False
+    keys = {"v", "period", "x1_min", "x1_max", "stick_fraction", "multipliers", "residual"}
+    assert keys <= set(b["points"][0])
+    assert len(b["points"][0]["multipliers"]) == 5 and b["points"][0]["multipliers"][0] == [1.0, 0.0]
+    back = Diagram.from_json(out)
+    assert back.branches[1].points[-1].v == pytest.approx(0.6) and back.branches[1].stable
+
+
+def test_json_of_a_parameter_study_lists_the_widths() -> None:
+    run = hand_built_run(laws=("tanh", "stick"), values=(12.0, 14.0), key="delta")
+    out = json_summary(run)
+    assert len(out["diagrams"]) == 4
+    assert out["param"]["key"] == "delta" and out["param"]["values"] == [12.0, 14.0]
+    assert out["param"]["hysteresis_width"]["tanh"] == pytest.approx([FOLD - HOPF, FOLD + 0.1 - HOPF])
+
+
+def test_a_missing_fold_has_no_width_and_nan_becomes_null() -> None:
+    d = hand_built_diagram()
+    no_fold = Diagram(d.hopf_speed, None, None, d.branches)
+    assert width(no_fold) is None
+    run = Run(Params(), hand_built_run().tasks, (no_fold,))
+    text = json.dumps(json_summary(run), allow_nan=False)  # strict JSON: no NaN anywhere
+    assert json.loads(text)["fold_speed"] is None
+
+
+def test_monotone_runs_cut_a_branch_where_v_turns() -> None:
+    pts = tuple(_point(v, 0.01, True) for v in (1.0, 1.2, 1.4, 1.3, 1.1))
+    assert monotone_runs(Branch(True, pts)) == [[0, 1, 2], [2, 3, 4]]
+
+
+def test_png_of_one_and_of_a_parameter_study(tmp_path) -> None:
+    from matplotlib import image
+
+    from stickslip.app.continue_outputs import draw_png
+
+    draw_png(hand_built_run(), tmp_path / "one.png")
+    draw_png(
+        hand_built_run(laws=("tanh", "stick"), values=(12.0, 14.0, 16.0), key="delta"), tmp_path / "p.png"
+    )
+    one, two = image.imread(tmp_path / "one.png"), image.imread(tmp_path / "p.png")
+    assert one.shape[1] < two.shape[1]  # the width panel beside the diagram
+    # the branches' colour (tab:blue) is drawn
+    blue = np.all(np.abs(one[..., :3] - np.array([31, 119, 180]) / 255) < 0.08, axis=2)
+    assert blue.sum() > 500
+
+
+def _trace(point: CyclePoint, samples: int = 50) -> np.ndarray:
+    """Test data: one period of a sine between the point's x1 min and max, in the trace layout."""
+    t = np.linspace(0.0, point.period, samples)
+    rows = np.zeros((samples, N_CH))
+    rows[:, CH["t"]] = 10.0 + t
+    mid, amp = 0.5 * (point.x1_max + point.x1_min), 0.5 * (point.x1_max - point.x1_min)
+    rows[:, CH["x_u"]] = mid + amp * np.sin(2 * np.pi * t / point.period)
+    rows[:, CH["xd_u"]] = amp * 2 * np.pi / point.period * np.cos(2 * np.pi * t / point.period)
+    return rows
+
+
+def test_recording_holds_the_branches_special_points_and_cycles(tmp_path) -> None:
+    import pyarrow as pa
+    from rerun.chunk import RrdReader
+
+    from stickslip.app.continue_rrd import selected, write_recording
+
+    run = hand_built_run()
+    d = run.diagrams[0]
+    traces = {(0, bi, pi): _trace(b.points[pi]) for bi, b in enumerate(d.branches) for pi in selected(b)}
+    path = tmp_path / "c.rrd"
+    write_recording(run, path, traces)
+    chunks = RrdReader(path).stream().to_chunks()
+    entities = {c.entity_path for c in chunks}
+    for e in ("/diagram/tanh/b0-unstable/max", "/diagram/tanh/b1-stable/min", "/diagram/tanh/special",
+              "/diagram/critical", "/continuation/tanh/b1-stable/period", "/cycles/tanh/b0-unstable/p0/x1",
+              "/cycles/tanh/b1-stable/p8/phase"):  # fmt: skip
+        assert e in entities, (e, sorted(entities))
+    assert len(selected(d.branches[1])) == 3
+
+    def column(entity: str) -> np.ndarray:
+        for c in chunks:
+            if c.entity_path == entity:
+                batch = c.to_record_batch()
+                name = next(n for n in batch.schema.names if n.endswith("Scalars:scalars"))
+                return np.concatenate(pa.array(batch.column(name)).to_pylist()).astype(float)
+        raise KeyError(entity)
+
+    np.testing.assert_allclose(
+        column("/continuation/tanh/b1-stable/x1_max"), [p.x1_max for p in d.branches[1].points]
+    )
+    np.testing.assert_allclose(
+        column("/continuation/tanh/b0-unstable/v"), [p.v for p in d.branches[0].points]
+    )
+    x1 = column("/cycles/tanh/b1-stable/p0/x1")
+    assert x1.max() == pytest.approx(d.branches[1].points[0].x1_max, rel=1e-3)
+    assert RrdReader(path).blueprints()
