@@ -169,7 +169,8 @@ def _color(run: Run, task: Task) -> Any:
     values = sorted({t.value for t in run.tasks if t.value is not None})
     if task.value is None:
         return LAW_COLORS[task.law]
-    return matplotlib.colormaps[PARAM_CMAP](values.index(task.value) / max(1, len(values) - 1))
+    # viridis up to 0.85: its last, pale yellow is hard to see on white
+    return matplotlib.colormaps[PARAM_CMAP](0.85 * values.index(task.value) / max(1, len(values) - 1))
 
 
 def _draw_diagram(ax: Any, run: Run) -> list[Any]:
@@ -207,7 +208,7 @@ def _draw_diagram(ax: Any, run: Run) -> list[Any]:
                 for key in ("x1_max", "x1_min"):
                     x = [getattr(b.points[i], key) for i in idx]
                     ax.plot(v, x, color=color, lw=1.8 if b.stable else 1.4, ls=solid if b.stable else dashed)
-        _mark(ax, d, color, labelled=task is run.tasks[0] or len(run.tasks) <= 2)
+        _mark(ax, d, color, labelled=task is run.tasks[0])
     for i, law in enumerate(laws):
         solid, dashed = LAW_STYLES[i % len(LAW_STYLES)]
         color = LAW_COLORS[law] if run.param_key is None else "k"
@@ -250,23 +251,30 @@ def _mark(ax: Any, d: Diagram, color: Any, labelled: bool) -> None:
 
 
 def _draw_sweeps(ax: Any, run: Run) -> list[Any]:
-    """The sweeps' Fig. 8 samples (x1 where dx1/dt = 0): down as ▽, up as △ (all values of --param)."""
+    """The sweeps' Fig. 8 samples (x1 where dx1/dt = 0): down as large ▽, up as small △ (so that both
+    show where they agree); coloured by direction, or by --param's value."""
+    from matplotlib.lines import Line2D
+
     from stickslip.app.sweep_outputs import _samples
 
     sweeps = run.sweeps
     assert sweeps is not None
-    values = sweeps.spec.values
+    by_value = {t.value: t for t in run.tasks}
     handles = []
-    for direction, marker in (("down", "v"), ("up", "^")):
-        v = np.concatenate([_samples(sweeps, direction, val)[0] for val in values])
-        x = np.concatenate([_samples(sweeps, direction, val)[1] for val in values])
-        c = np.array(COLORS[direction]) / 255
-        top = [sweeps.max_stick_slip_speed(direction, val) for val in values]
-        note = f", highest stick-slip v = {top[0]:.2f}" if len(values) == 1 and top[0] is not None else ""
-        label = f"sweep {direction} (x1 at dx1/dt = 0{note})"
+    for direction, marker, size in (("down", "v", 30), ("up", "^", 12)):
+        tops = []
+        for val in sweeps.spec.values:
+            v, x = _samples(sweeps, direction, val)
+            rgb = np.array(COLORS[direction]) / 255 if val is None else _color(run, by_value[val])
+            ax.scatter(
+                v, x, s=size, marker=marker, facecolors="none", edgecolors=[rgb], linewidths=0.8, zorder=3
+            )
+            tops.append(sweeps.max_stick_slip_speed(direction, val))
+        note = f", highest stick-slip v = {tops[0]:.2f}" if len(tops) == 1 and tops[0] is not None else ""
+        rgb = np.array(COLORS[direction]) / 255 if run.param_key is None else "k"
         handles.append(
-            ax.scatter(v, x, s=9, marker=marker, facecolors="none", edgecolors=c, linewidths=0.6, alpha=0.7,
-                       label=label, zorder=3)
+            Line2D([], [], marker=marker, ls="none", mfc="none", mec=rgb, ms=6 if direction == "down" else 4,
+                   label=f"sweep {direction} (x1 at dx1/dt = 0{note})")
         )  # fmt: skip
     return handles
 
@@ -300,9 +308,13 @@ def _draw_width(ax: Any, run: Run) -> None:
                 if len(run.sweeps.spec.speeds) > 1
                 else 0
             )
-            label = f"sweeps: up sweep's last stick-slip v − v_c (± grid step {step:.2f})"
+            label = (
+                f"up sweep's last stick-slip v − v_c (the fold lies within the grid step {step:.2f} above)"
+            )
             color = np.array(COLORS["up"]) / 255
-            ax.errorbar(*zip(*pts, strict=True), yerr=step, fmt="x", color=color, capsize=3, label=label)
+            at, up_width = zip(*pts, strict=True)
+            yerr = [[0.0] * len(pts), [step] * len(pts)]
+            ax.errorbar(at, up_width, yerr=yerr, fmt="x", color=color, capsize=3, label=label)
     spec = SPECS.get(key)
     unit = f", {spec.unit}" if spec is not None and spec.unit not in ("", "-", "1") else ""
     ax.set_xlabel(f"{key} ({spec.doc.split(' (')[0]}{unit})" if spec is not None else key, fontsize=8)

@@ -23,7 +23,7 @@ if TYPE_CHECKING:
 
 #: The overlaid brute-force sweeps: this many speeds over the range, up and down, each speed run
 #: SWEEP_T_TRANSIENT then SWEEP_T_RECORD time units (the sweep's own defaults are 150 and 100).
-SWEEP_POINTS, SWEEP_T_TRANSIENT, SWEEP_T_RECORD = 11, 100.0, 50.0
+SWEEP_POINTS, SWEEP_T_TRANSIENT, SWEEP_T_RECORD = 21, 100.0, 50.0
 
 
 @dataclass(frozen=True)

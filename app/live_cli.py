@@ -50,6 +50,20 @@ def register(sub: argparse._SubParsersAction, add_param_options: Callable) -> No
         "(default 1; the GUI changes it)",
     )
     p.add_argument("--paused", action="store_true", help="start paused")
+    p.add_argument(
+        "--diagram",
+        type=Path,
+        metavar="FILE.json",
+        help="the Bifurcation tab's diagram (stickslip continue --json > FILE.json); default: the cache, "
+        "else computed in the background",
+    )
+    p.add_argument(
+        "--diagram-cache",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="where computed diagrams are kept (default recordings/continuation)",
+    )
     p.add_argument("--duration", type=float, default=None, help=argparse.SUPPRESS)  # tests/benchmarks
     p.set_defaults(func=cmd_live)
 
@@ -124,6 +138,7 @@ def cmd_live(args: argparse.Namespace) -> int:
     params = params_from_args(args, model=args.model)
     rate = _rate_arg(args.rate, "--rate")
     _check_duration(args.duration)
+    _check_diagram(args.diagram)
     record = None
     if args.record is not None:
         from stickslip.app.paths import check_output_path
@@ -151,6 +166,30 @@ def cmd_live(args: argparse.Namespace) -> int:
             print(f"stickslip live: error: {sim.error}", file=sys.stderr, flush=True)  # on closing
 
 
+def _check_diagram(path: Path | None) -> None:
+    """--diagram: a readable diagram JSON (`stickslip continue --json`), or one line and exit 2."""
+    if path is None:
+        return
+    import json
+
+    from stickslip.app.options import CliError
+    from stickslip.model.analysis.continuation.diagram import Diagram
+
+    try:
+        Diagram.from_json(json.loads(path.read_text()))
+    except OSError as exc:
+        raise CliError(f"--diagram {path}: cannot read ({exc.strerror})") from None
+    except (ValueError, KeyError, TypeError) as exc:
+        raise CliError(f"--diagram {path}: not a diagram of stickslip continue --json ({exc!r})") from None
+
+
+def _diagram_source(args: argparse.Namespace):
+    """The Bifurcation tab's source: --diagram (checked here: readable JSON), else the cache."""
+    from stickslip.app.bifurcation_panel import CACHE_DIR, DiagramSource
+
+    return DiagramSource(args.diagram, args.diagram_cache or CACHE_DIR)
+
+
 def _serve_live(args, params: Params, rate: float, record, server, stop, holder: dict) -> int:
     """The live session on a started server; ``holder`` gets the threads for the cleanup."""
     from stickslip.app.server import server_url, wait_for_stop
@@ -169,7 +208,9 @@ def _serve_live(args, params: Params, rate: float, record, server, stop, holder:
         print(f"stickslip live: {sim.snapshot().message}", flush=True)
     configure_layout(server)
     view = SceneView(server, params)
-    readouts = Readouts(server, params, listen=lambda seconds: _clip(sim, seconds), order=1.0)
+    readouts = Readouts(
+        server, params, listen=lambda seconds: _clip(sim, seconds), order=1.0, diagram=_diagram_source(args)
+    )
     follow = live_controls(server, sim, view)
     stats: dict[str, float] = {}
 

@@ -3,11 +3,13 @@
 Layout (`configure_layout`): the controls and readouts dock to the right, a second panel
 with the plots docks to the left, the 3D scene sits between them; at 1600x1000 every plot
 is on screen without scrolling. `Readouts` draws one `Snapshot` (stickslip.app.snapshot) at
-a time: the fast numbers (t, v) with every frame, the status banner, the table, the plots
-and the Campbell tab a few times a second; `Listen` plays the run's sound. Values show in
-the paper's dimensionless units or in SI (the units toggle, stickslip.app.display). The
-charts themselves are app/plots.py's (time plots, spectrum) and app/campbell_panel.py's
-(eigenvalues over v, computed off the render thread). Nothing here touches the simulation.
+a time: the fast numbers (t, v) with every frame, the status banner, the table, the plots,
+the Campbell and the Bifurcation tabs a few times a second; `Listen` plays the run's sound.
+Values show in the paper's dimensionless units or in SI (the units toggle,
+stickslip.app.display). The charts themselves are app/plots.py's (time plots, spectrum),
+app/campbell_panel.py's (eigenvalues over v, computed off the render thread) and
+app/bifurcation_panel.py's (the continued cycles over v, loaded or computed in a niced child
+process). Nothing here touches the simulation.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ import numpy as np
 import viser
 from viser import uplot
 
+from stickslip.app.bifurcation_panel import BifurcationTab, DiagramSource
 from stickslip.app.campbell_panel import CampbellTab, critical_range_text
 from stickslip.app.display import Display
 from stickslip.app.plots import (
@@ -56,7 +59,8 @@ class Readouts:
     """Numbers, status, time plots, spectrum, Campbell panel and the Listen control.
 
     ``listen`` (optional) is called on the render thread with the number of physical seconds
-    wanted and returns WAV bytes (or raises with a message for the page).
+    wanted and returns WAV bytes (or raises with a message for the page). ``diagram`` is where the
+    Bifurcation tab gets its diagram (default: the cache, or computed in the background).
     """
 
     def __init__(
@@ -65,6 +69,7 @@ class Readouts:
         params: Params,
         listen: Callable[[float], bytes] | None = None,
         order: float = 1.0,
+        diagram: DiagramSource | None = None,
     ) -> None:
         gui = server.gui
         self.server = server
@@ -106,6 +111,8 @@ class Readouts:
             )
         with self.plots.add_tab("Campbell", viser.Icon.CHART_DOTS):
             self.campbell_tab = CampbellTab(server)
+        with self.plots.add_tab("Bifurcation", viser.Icon.CHART_DOTS_2):
+            self.bifurcation_tab = BifurcationTab(server, diagram)
         self.campbell = self.campbell_tab.source  # the grid (the replay's verdict reads it)
         self.plots.dock_left()
         self.plots.set_width(PLOTS_WIDTH)
@@ -135,6 +142,7 @@ class Readouts:
         self.units_note.content = f"<small>{html.escape(d.note())}</small>"
         self._plots(snap, rows_for, d)
         self.campbell_tab.draw(snap, d)
+        self.bifurcation_tab.draw(snap, d)
         if self._listen_wanted:
             self._listen_wanted = False
             self._listen()

@@ -1,0 +1,301 @@
+"""The Bifurcation tab: the continued stick-slip cycles over v (`stickslip continue`), with v now marked.
+
+`DiagramSource` gets the diagram for the page's parameters without touching the simulation or the
+render loop: from a saved diagram JSON (``live --diagram FILE.json``), from the cache
+(`CACHE_DIR`/KEY.json, KEY a hash of the parameters, the law, the speed range and the model's
+sources), or else by running ``stickslip continue --json`` in a child process at the lowest CPU
+priority (``nice 19``), started from a worker thread once the simulation runs, and cached for the
+next start. Until then the tab says it is computing. `BifurcationTab` draws x1's max and min over a
+cycle against v (stable branches solid, unstable dashed) with lines at v now, at the Hopf speed and
+at the fold, and says in words where v now lies: below the Hopf speed, in the hysteresis band, or
+above the fold. Nothing here touches the simulation.
+"""
+
+from __future__ import annotations
+
+import atexit
+import hashlib
+import html
+import json
+import os
+import shutil
+import subprocess
+import sys
+import threading
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+import viser
+from viser import uplot
+
+from stickslip.app.campbell_panel import with_markers
+from stickslip.app.display import Display
+from stickslip.model.analysis.continuation.diagram import Branch, Diagram
+from stickslip.model.description.params import Params
+
+if TYPE_CHECKING:
+    from stickslip.app.snapshot import Snapshot
+
+#: Where computed diagrams are kept, the law and the speeds the page continues.
+CACHE_DIR = Path("recordings/continuation")
+LAW, V_RANGE = "tanh", (0.5, 3.0)
+#: Parameters that do not change the diagram (the speed law, the run's length and start).
+NOT_IN_KEY = ("v", "decel", "t_end", "init")
+STABLE_COLOUR, UNSTABLE_COLOUR = "#1f77b4", "#ff7f0e"
+NOW_COLOUR, HOPF_COLOUR, FOLD_COLOUR = "#111111", "#d62728", "#9467bd"
+
+
+def diagram_key(params: Params, law: str = LAW, v_range: tuple[float, float] = V_RANGE) -> str:
+    """A name for the diagram of ``params``: the values that change it, the law, the speeds, the model."""
+    from stickslip.model.jit import KERNELS
+
+    values = {k: v for k, v in sorted(params.as_dict().items()) if k not in NOT_IN_KEY}
+    text = json.dumps([values, law, list(v_range), KERNELS.stamp], sort_keys=True)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def continue_command(params: Params, law: str = LAW, v_range: tuple[float, float] = V_RANGE) -> list[str]:
+    """``stickslip continue --json`` for ``params`` (no sweeps), at the lowest CPU priority."""
+    defaults = Params().as_dict()
+    sets = [f"{k}={v}" for k, v in params.as_dict().items() if k not in NOT_IN_KEY and defaults[k] != v]
+    argv = [sys.executable, "-m", "stickslip.app.cli", "continue", "--json", "--sweeps", "0", "--law", law]
+    argv += ["--v", f"{v_range[0]:g}:{v_range[1]:g}", *(a for s in sets for a in ("--set", s))]
+    nice = shutil.which("nice")
+    return [nice, "-n", "19", *argv] if nice else argv
+
+
+class DiagramSource:
+    """The diagram for the requested parameters: loaded, or computed by a niced child process."""
+
+    def __init__(self, saved: Path | None = None, cache_dir: Path | None = CACHE_DIR) -> None:
+        self.saved, self.cache_dir = saved, cache_dir
+        self._lock = threading.Lock()
+        self.error: str | None = None
+        self.computing = False
+        self._wanted: str | None = None
+        self._params: Params | None = None
+        self._result: tuple[str, Diagram] | None = None
+        self._child: subprocess.Popen[str] | None = None
+        self._wake = threading.Event()
+        self._thread = threading.Thread(target=self._run, name="bifurcation", daemon=True)
+        self._thread.start()
+        atexit.register(self.stop)
+
+    def request(self, params: Params) -> None:
+        key = "saved" if self.saved is not None else diagram_key(params)
+        with self._lock:
+            if key != self._wanted:
+                self._wanted, self._params = key, params
+                self._wake.set()
+                if self._child is not None:  # parameters changed: that diagram is no longer wanted
+                    self._child.kill()
+
+    def latest(self) -> Diagram | None:
+        with self._lock:
+            if self._result is not None and self._result[0] == self._wanted:
+                return self._result[1]
+            return None
+
+    def stop(self) -> None:
+        with self._lock:
+            if self._child is not None and self._child.poll() is None:
+                self._child.kill()
+
+    def _run(self) -> None:
+        while True:
+            self._wake.wait()
+            self._wake.clear()
+            with self._lock:
+                key, params = self._wanted, self._params
+            if key is None or params is None:
+                continue
+            try:
+                diagram = self._load_or_compute(key, params)
+            except (OSError, ValueError, KeyError, RuntimeError) as exc:
+                with self._lock:
+                    self.error, self.computing = str(exc), False
+                continue
+            with self._lock:
+                self.computing = False
+                if diagram is not None:
+                    self.error, self._result = None, (key, diagram)
+
+    def _load_or_compute(self, key: str, params: Params) -> Diagram | None:
+        if self.saved is not None:
+            return Diagram.from_json(json.loads(self.saved.read_text()))
+        cached = self.cache_dir / f"{key}.json" if self.cache_dir is not None else None
+        if cached is not None and cached.exists():
+            return Diagram.from_json(json.loads(cached.read_text()))
+        with self._lock:
+            self.computing, self.error = True, None
+            if key != self._wanted:
+                return None
+            self._child = subprocess.Popen(
+                continue_command(params), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                env={**os.environ, "RERUN_ANALYTICS": "0"},
+            )  # fmt: skip
+            child = self._child
+        out, err = child.communicate()
+        with self._lock:
+            self._child = None
+        if child.returncode != 0:
+            if child.returncode < 0:  # killed: the parameters changed, or the page is closing
+                return None
+            lines = [line for line in err.strip().splitlines() if line.strip()]
+            raise RuntimeError(lines[-1] if lines else f"stickslip continue exited with {child.returncode}")
+        data = json.loads(out)
+        if cached is not None:
+            cached.parent.mkdir(parents=True, exist_ok=True)
+            tmp = cached.with_name(f".{cached.name}.writing")
+            tmp.write_text(out)
+            os.replace(tmp, cached)
+        return Diagram.from_json(data)
+
+
+def runs_of(b: Branch) -> list[list[int]]:
+    """The branch's point indices cut where v turns back (uPlot needs x increasing)."""
+    from stickslip.app.continue_outputs import monotone_runs
+
+    return monotone_runs(b)
+
+
+def branch_series(d: Diagram) -> tuple[np.ndarray, np.ndarray, list[bool]]:
+    """(v, curves, stable): every branch's x1 max and min as columns on the union of their speeds,
+    interpolated within each monotone run of a branch and NaN outside it."""
+    pieces = []
+    for b in d.branches:
+        for idx in runs_of(b):
+            if len(idx) < 2:
+                continue
+            v = np.array([b.points[i].v for i in idx])
+            order = np.argsort(v)
+            for key in ("x1_max", "x1_min"):
+                x = np.array([getattr(b.points[i], key) for i in idx])
+                pieces.append((v[order], x[order], b.stable))
+    if not pieces:
+        return np.zeros(0), np.zeros((0, 0)), []
+    grid = np.unique(np.concatenate([p[0] for p in pieces]))
+    curves = np.full((len(grid), len(pieces)), np.nan)
+    for j, (v, x, _) in enumerate(pieces):
+        inside = (grid >= v[0]) & (grid <= v[-1])
+        curves[inside, j] = np.interp(grid[inside], v, x)
+    return grid, curves, [p[2] for p in pieces]
+
+
+def where_text(d: Diagram, v: float, speed: str) -> str:
+    """Where v lies against the Hopf speed and the fold, in an engineer's words."""
+    hopf, fold = d.hopf_speed, d.fold_speed
+    if hopf is None:
+        return "no Hopf speed found in this range"
+    if v < hopf:
+        return f"below the Hopf speed {speed}: steady sliding is unstable, stick-slip grows"
+    if fold is None or v <= fold:
+        top = "the top of the range" if fold is None else "the fold"
+        return (
+            f"in the hysteresis band (Hopf to {top}): steady sliding and stick-slip are both stable; "
+            "which one runs depends on the history"
+        )
+    return "above the fold: no stick-slip cycle exists, the pads settle to steady sliding"
+
+
+class BifurcationTab:
+    """The tab's text and its chart (made inside the tab by app/panel.py)."""
+
+    def __init__(self, server: viser.ViserServer, source: DiagramSource | None = None) -> None:
+        self.server = server
+        self.source = source or DiagramSource()
+        self._drawn: tuple | None = None
+        self.md = server.gui.add_markdown("*Bifurcation diagram: waiting for the simulation to start ...*")
+        self.chart = server.gui.add_uplot(
+            (np.zeros(2), np.zeros(2)), (uplot.Series(label="v"), uplot.Series(label="…")), height=330
+        )
+
+    def draw(self, snap: Snapshot, d: Display) -> None:
+        if getattr(snap, "phase", "running") != "running":  # nothing is started before the simulation
+            return
+        self.source.request(snap.params)
+        diagram = self.source.latest()
+        if diagram is None:
+            why = self.source.error
+            self.md.content = (
+                f"**Bifurcation diagram failed:** {html.escape(why)}"
+                if why
+                else "*Bifurcation diagram: computing the continuation of the cycles in the background "
+                "(`stickslip continue`, lowest CPU priority; cached for the next start) ...*"
+            )
+            return
+        v_now = snap["v"]
+        key = (id(diagram), round(v_now, 3), d.system)
+        if key == self._drawn:
+            return
+        self._drawn = key
+        self._draw(diagram, v_now, d)
+
+    def _draw(self, diagram: Diagram, v_now: float, d: Display) -> None:
+        def sp(v: float | None) -> str:
+            return "—" if v is None else f"{d.speed(v):.4g}"
+
+        hopf, graze, fold = diagram.hopf_speed, diagram.grazing_speed, diagram.fold_speed
+        self.md.content = (
+            f"**now v = {d.speed(v_now):.4g} {d.v_unit}**: {where_text(diagram, v_now, sp(hopf))}. "
+            f"Hopf {sp(hopf)}, grazing {sp(graze)}, fold {sp(fold)} ({d.v_unit}). "
+            "x1's max and min over a cycle: solid blue stable, dashed orange unstable; "
+            "black line: now, red: Hopf, purple: fold."
+        )
+        v, curves, stable = branch_series(diagram)
+        if not len(v):
+            self.md.content += " (no branch points)"
+            return
+        vs, ys = d.speed(v), d.x(curves)
+        fin = ys[np.isfinite(ys)]
+        span = (float(fin.min()), float(fin.max())) if fin.size else (-1.0, 1.0)
+        now = float(d.speed(v_now))
+        marks = [now, sp_or_none(d, hopf), sp_or_none(d, fold)]
+        grid, curves_now = _extend(vs, ys, now)
+        xs, cols = with_markers(grid, curves_now, marks, span)
+        series = [
+            uplot.Series(
+                label=("stable" if s else "unstable") + (" max" if j % 2 == 0 else " min"),
+                stroke=STABLE_COLOUR if s else UNSTABLE_COLOUR, width=2.0 if s else 1.5,
+                dash=() if s else (6.0, 4.0),
+            )
+            for j, s in enumerate(stable)
+        ]  # fmt: skip
+        series += [
+            uplot.Series(label="now", stroke=NOW_COLOUR, width=2.0),
+            uplot.Series(label="Hopf", stroke=HOPF_COLOUR, width=1.5, dash=(3.0, 3.0)),
+            uplot.Series(label="fold", stroke=FOLD_COLOUR, width=1.5, dash=(3.0, 3.0)),
+        ]
+        pad = 0.05 * (span[1] - span[0] or 1.0)
+        with self.server.atomic():
+            self.chart.series = (uplot.Series(label="v"), *series)
+            self.chart.title = "cycles continued in v: x1 max and min"
+            self.chart.axes = (
+                uplot.Axis(label=f"v ({d.v_unit})", labelSize=18, size=30),
+                uplot.Axis(label=f"x1 max / min ({d.x_label})", labelSize=18, size=60),
+            )
+            self.chart.legend = uplot.Legend(show=False)
+            self.chart.cursor = uplot.Cursor(show=False)
+            self.chart.scales = {
+                "x": uplot.Scale(time=False, range=(float(xs[0]), float(xs[-1]))),
+                "y": uplot.Scale(range=(span[0] - pad, span[1] + pad)),
+            }
+            self.chart.data = (xs, *cols)
+
+
+def sp_or_none(d: Display, v: float | None) -> float | None:
+    return None if v is None else float(d.speed(v))
+
+
+def _extend(vs: np.ndarray, ys: np.ndarray, now: float) -> tuple[np.ndarray, np.ndarray]:
+    """The grid and curves widened to v now where it lies outside the branches (NaN rows there)."""
+    gap = np.full((1, ys.shape[1]), np.nan)
+    if now < vs[0]:
+        return np.r_[now, vs], np.vstack([gap, ys])
+    if now > vs[-1]:
+        return np.r_[vs, now], np.vstack([ys, gap])
+    return vs, ys
+
+
+__all__ = ["CACHE_DIR", "BifurcationTab", "DiagramSource", "branch_series", "diagram_key", "where_text"]

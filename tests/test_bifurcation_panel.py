@@ -1,0 +1,88 @@
+"""The live page's Bifurcation tab off the browser: the diagram's key, the child command, loading a
+saved or cached diagram on the worker thread, the series drawn and the words about v now.
+
+The diagram is the hand-built test data of tests/test_continue.py (a subcritical Hopf shape)."""
+
+from __future__ import annotations
+
+import json
+import time
+
+import numpy as np
+import pytest
+
+from stickslip.app.bifurcation_panel import (
+    DiagramSource,
+    branch_series,
+    continue_command,
+    diagram_key,
+    where_text,
+)
+from stickslip.model.description.params import Params
+from tests.test_continue import FOLD, HOPF, hand_built_diagram
+
+
+def wait_for(source: DiagramSource, timeout: float = 10.0):
+    deadline = time.time() + timeout
+    while time.time() < deadline:
+        if (d := source.latest()) is not None or source.error:
+            return d
+        time.sleep(0.05)
+    raise AssertionError("no diagram")
+
+
+def test_the_key_follows_what_changes_the_diagram() -> None:
+    base = Params()
+    assert diagram_key(base) == diagram_key(base.with_(v=1.7, decel=-0.01, t_end=5.0))  # speed law, run
+    assert diagram_key(base) != diagram_key(base.with_(delta=12.0))
+    assert diagram_key(base) != diagram_key(base, law="stick")
+
+
+def test_the_child_is_stickslip_continue_with_the_changed_values_niced() -> None:
+    argv = continue_command(Params({"delta": 12.0, "v": 1.7}))
+    assert argv[:3] == [argv[0], "-n", "19"] and argv[0].endswith("nice")
+    assert argv[argv.index("-m") + 1 :][:3] == ["stickslip.app.cli", "continue", "--json"]
+    assert "delta=12.0" in argv and not any(a.startswith("v=") for a in argv)
+
+
+def test_a_saved_diagram_is_loaded_and_a_cached_one_found_by_its_key(tmp_path) -> None:
+    saved = tmp_path / "d.json"
+    saved.write_text(json.dumps(hand_built_diagram().to_json()))
+    source = DiagramSource(saved)
+    source.request(Params())
+    d = wait_for(source)
+    assert d is not None and d.fold_speed == FOLD
+    cache = tmp_path / "cache"
+    cache.mkdir()
+    (cache / f"{diagram_key(Params())}.json").write_text(saved.read_text())
+    cached = DiagramSource(None, cache)
+    cached.request(Params({"v": 1.9}))  # another speed, the same diagram
+    d = wait_for(cached)
+    assert d is not None and d.hopf_speed == HOPF and cached.error is None
+
+
+def test_an_unreadable_saved_diagram_is_an_error_on_the_page(tmp_path) -> None:
+    bad = tmp_path / "bad.json"
+    bad.write_text("{")
+    source = DiagramSource(bad)
+    source.request(Params())
+    assert wait_for(source) is None and source.error
+
+
+def test_series_cover_each_branch_only_where_it_exists() -> None:
+    d = hand_built_diagram()
+    v, curves, stable = branch_series(d)
+    assert stable == [False, False, True, True]  # max and min of each branch
+    assert np.all(np.diff(v) > 0)
+    unstable_max = curves[:, 0]
+    assert (
+        np.isnan(unstable_max[v < HOPF]).all() and np.isfinite(unstable_max[(v >= HOPF) & (v <= FOLD)]).all()
+    )
+    assert np.nanmax(curves[:, 2]) == pytest.approx(max(p.x1_max for p in d.branches[1].points))
+
+
+def test_where_v_lies_in_words() -> None:
+    d = hand_built_diagram()
+    assert where_text(d, 1.0, "1.25").startswith("below the Hopf speed 1.25")
+    assert where_text(d, 1.8, "1.25").startswith("in the hysteresis band")
+    assert where_text(d, 2.5, "1.25").startswith("above the fold")

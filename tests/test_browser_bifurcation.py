@@ -1,0 +1,62 @@
+"""The live page's Bifurcation tab in a real headless Chromium at 1600x1000: a saved diagram drawn
+with v now marked and described, and the start-up untouched while a diagram is computed.
+
+The saved diagram is the hand-built test data of tests/test_continue.py (a subcritical Hopf shape:
+Hopf 1.25, fold 2.2), written as `stickslip continue --json` writes one."""
+
+from __future__ import annotations
+
+import json
+import time
+
+import pytest
+
+from tests.browser import browser_page, colour_fraction, require_browser, save_screenshot, served
+from tests.test_browser_panel import AXIS_LABELS, H, W, open_page, wait_until
+from tests.test_continue import hand_built_diagram
+
+STABLE, UNSTABLE = (31, 119, 180), (255, 127, 14)  # bifurcation_panel's colours
+
+
+@pytest.mark.slow
+def test_a_saved_diagram_with_v_now_marked(tmp_path) -> None:
+    require_browser()
+    saved = tmp_path / "diagram.json"
+    saved.write_text(json.dumps(hand_built_diagram().to_json()))
+    with served("live", "--rate", "5", "--diagram", str(saved)) as url, browser_page(W, H) as page:
+        open_page(page, url)
+        page.get_by_role("tab", name="Bifurcation").click()
+        wait_until(lambda: "Hopf 1.25" in page.inner_text("body"), 60, "the diagram is drawn")
+        time.sleep(1)
+        shot, rgb = save_screenshot(page, "panel_bifurcation")
+        body = page.inner_text("body")
+        assert "now v = 1 dimensionless: below the Hopf speed 1.25" in body, shot
+        assert "grazing 1.4, fold 2.2" in body, shot
+        assert "x1 max / min (x = X/L)" in page.evaluate(AXIS_LABELS), shot
+        panel = rgb[:, :360]  # the plots panel on the left
+        assert colour_fraction(panel, STABLE, 30) > 1e-3 and colour_fraction(panel, UNSTABLE, 30) > 5e-4, shot
+
+        page.locator("input[value='dimensionless']").first.click()  # the units toggle redraws it
+        page.get_by_role("option", name="physical").click()
+        wait_until(
+            lambda: "x1 max / min (X (mm))" in page.evaluate(AXIS_LABELS), 30, "the diagram in mm, m/s"
+        )
+        shot, _ = save_screenshot(page, "panel_bifurcation_physical")
+        assert "now v = 1444 m/s: below the Hopf speed 1805" in page.inner_text("body"), shot
+
+
+@pytest.mark.slow
+def test_an_unreadable_diagram_is_refused_in_one_line(tmp_path) -> None:
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    bad = tmp_path / "d.json"
+    bad.write_text("[1, 2")
+    exe = Path(sys.executable).parent / "stickslip"
+    out = subprocess.run([str(exe), "live", "--diagram", str(bad), "--port", "0"], capture_output=True,
+                         text=True, timeout=60)  # fmt: skip
+    assert out.returncode == 2 and out.stderr.startswith(
+        f"stickslip live: error: --diagram {bad}: not a diagram"
+    )
+    assert out.stderr.count("\n") == 1
