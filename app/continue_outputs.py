@@ -228,12 +228,21 @@ def _draw_diagram(ax: Any, run: Run) -> list[Any]:
     return handles
 
 
+#: Where each special point's label sits: (which end of the cycle it points at, offset in points,
+#: alignment). Grazing and fold lie close together near the fold: one label left below, one right above.
+LABELS = {
+    "Hopf": ("mid", (10, -22), "left"),
+    "grazing": ("min", (-14, -6), "right"),
+    "fold": ("max", (14, 6), "left"),
+}
+
+
 def _mark(ax: Any, d: Diagram, color: Any, labelled: bool) -> None:
     """The Hopf (circle), grazing (diamond) and fold (square) points, each labelled with its speed."""
-    for name, v, marker, dy in (
-        ("Hopf", d.hopf_speed, "o", -18),
-        ("grazing", d.grazing_speed, "D", 12),
-        ("fold", d.fold_speed, "s", 12),
+    for name, v, marker in (
+        ("Hopf", d.hopf_speed, "o"),
+        ("grazing", d.grazing_speed, "D"),
+        ("fold", d.fold_speed, "s"),
     ):
         if v is None:
             continue
@@ -243,10 +252,12 @@ def _mark(ax: Any, d: Diagram, color: Any, labelled: bool) -> None:
         ys = [0.5 * (at[0] + at[1])] if name == "Hopf" else list(at)
         ax.plot([v] * len(ys), ys, marker, color=color, mec="k", ms=7, zorder=5, ls="none")
         if labelled:
+            end, offset, ha = LABELS[name]
+            y = {"mid": ys[0], "min": at[0], "max": at[1]}[end]
             ax.annotate(
-                f"{name}\nv = {v:.3f}", (v, ys[-1]), textcoords="offset points", xytext=(4, dy),
-                fontsize=7, color="k", ha="left", va="center",
-                bbox={"boxstyle": "round,pad=0.2", "fc": "white", "ec": "0.7", "alpha": 0.85},
+                f"{name} v = {v:.3f}", (v, y), textcoords="offset points", xytext=offset, fontsize=7.5,
+                color="k", ha=ha, va="center", arrowprops={"arrowstyle": "-", "color": "0.4", "lw": 0.6},
+                bbox={"boxstyle": "round,pad=0.25", "fc": "white", "ec": "0.6", "alpha": 0.9}, zorder=6,
             )  # fmt: skip
 
 

@@ -3,14 +3,18 @@
 Fig. 5 (v = 2), Fig. 6 (v = 1), Fig. 9 (phase portraits), Fig. 10 (braking at
 a-bar = -0.005 and -0.002), and `paper-vs-stickslip.md`. Fig. 8 (the
 bifurcation diagram) comes from the sweep module when it is installed
-(`stickslip.app.sweep.fig8`); the table says so when it is not.
+(`stickslip.app.sweep.fig8`); the table says so when it is not. The extended
+Fig. 8 (`extended_fig8`) adds the continued cycles, stable and unstable, with the
+Hopf, grazing and fold speeds (`stickslip continue`'s modules).
 """
 
 from __future__ import annotations
 
 import importlib
+import importlib.util
 import math
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -19,6 +23,9 @@ from stickslip.model.analysis import stability
 from stickslip.model.analysis.regime import spectrum, stick_intervals, summarize
 from stickslip.model.description.params import Params
 from stickslip.model.integration.simulate import Result, simulate
+
+if TYPE_CHECKING:
+    from stickslip.model.ensemble.sweep_result import SweepResult
 
 BRAKING = (-0.005, -0.002)
 EQUAL_SPEED = 0.6  # braking amplitudes compared at this instantaneous speed (docs/model.md)
@@ -139,25 +146,70 @@ def reproduce(params: Params, out: Path, quick: bool = False) -> dict[str, objec
     print(f"  fig10: {out / 'fig10.png'}")
 
     numbers = _table_numbers(params, steady, braking)
-    fig8 = _fig8(out, quick)
+    fig8 = _fig8(out, quick, params)
     (out / "paper-vs-stickslip.md").write_text(_table(numbers, fig8))
     print(f"  table: {out / 'paper-vs-stickslip.md'}")
     return numbers
 
 
-def _fig8(out: Path, quick: bool) -> dict | None:
-    """The hook for Fig. 8: the sweep module draws it when it is there."""
+def _fig8(out: Path, quick: bool, params: Params) -> dict | None:
+    """Fig. 8 (the sweeps, `stickslip.app.sweep.fig8`) and the extended Fig. 8 (the continuation
+    with the same sweeps overlaid, `extended_fig8`), when those modules are installed."""
     try:
         sweep = importlib.import_module("stickslip.app.sweep")
     except ModuleNotFoundError:
         return None
-    fig8 = getattr(sweep, "fig8", None)
-    if fig8 is None:
-        return None
-    try:
-        return fig8(out, quick=quick)
-    except TypeError:
-        return fig8(out)
+    result = sweep.fig8_sweep(quick, params)
+    numbers = sweep.fig8(out, quick=quick, result=result)
+    if importlib.util.find_spec("stickslip.model.analysis.continuation.cycles") is None:
+        numbers["extended Fig. 8"] = "not made: the continuation is not installed"
+    else:
+        numbers.update(extended_fig8(out, quick, params, result))
+    return numbers
+
+
+#: The extended Fig. 8: the speeds continued, where the branches start and the most points per
+#: continuation (``--quick``: from the Hopf point only, fewer points).
+EXTENDED_V = (0.5, 3.0)
+EXTENDED_START = {False: "both", True: "hopf"}
+EXTENDED_POINTS = {False: 200, True: 80}
+#: The table's rows of the extended Fig. 8 that the paper has nothing to compare with.
+EXTENDED_ROWS = (
+    "grazing speed (the unstable cycle first sticks)",
+    "fold of cycles (stick-slip cannot persist above)",
+    "hysteresis width, fold − Hopf",
+    "extended Fig. 8",
+)
+
+
+def extended_fig8(out: Path, quick: bool, params: Params, sweeps: SweepResult | None) -> dict[str, str]:
+    """fig8_extended.png, .rrd and continuation.json: the cycles continued in v (tanh law) with Fig. 8's
+    sweeps overlaid; the Hopf, grazing and fold speeds for the table."""
+    import json
+
+    from stickslip.app.continue_outputs import draw_png, json_summary, width
+    from stickslip.app.continue_rrd import write_recording
+    from stickslip.app.continue_run import Run, Task, run_task
+
+    task = Task(params, "tanh", None, *EXTENDED_V, EXTENDED_START[quick], EXTENDED_POINTS[quick])
+    run = Run(params, (task,), (run_task(task),), None, sweeps)
+    d = run.diagrams[0]
+    draw_png(run, out / "fig8_extended.png")
+    write_recording(run, out / "fig8_extended.rrd")
+    (out / "continuation.json").write_text(json.dumps(json_summary(run), indent=2, allow_nan=False))
+    names = ("fig8_extended.png", "fig8_extended.rrd", "continuation.json")
+    print("  extended fig8: " + ", ".join(str(out / n) for n in names))
+
+    def speed(v: float | None) -> str:
+        return f"{v:.3f}" if v is not None else f"none in [{EXTENDED_V[0]:g}, {EXTENDED_V[1]:g}]"
+
+    w = width(d)
+    return {
+        "Hopf speed (continuation, tanh law)": speed(d.hopf_speed),
+        "grazing speed (the unstable cycle first sticks)": speed(d.grazing_speed),
+        "fold of cycles (stick-slip cannot persist above)": speed(d.fold_speed),
+        "hysteresis width, fold − Hopf": f"{w:.3f}" if w is not None else "—",
+    }
 
 
 def _table_numbers(params: Params, steady: dict[float, Result], braking: dict[float, Result]) -> dict:
@@ -222,7 +274,9 @@ def _table(n: dict, fig8: dict | None) -> str:
     ]
     if fig8:
         for key, value in fig8.items():
-            rows.append((f"Fig. 8: {key}", "1.25" if "critical" in key else "—", f"{value}"))
+            paper = "1.25" if "critical" in key or key.startswith("Hopf") else "—"
+            kind = "beyond the paper" if key in EXTENDED_ROWS else "reproduced"
+            rows.append((f"Fig. 8: {key}", paper, f"{value}", kind))
     else:
         rows.append(("Fig. 8 (bifurcation diagram)", "v_c = 1.25", "comes with `stickslip sweep`"))
     lines = [

@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING
 from stickslip.app.options import CliError
 
 if TYPE_CHECKING:
+    from stickslip.model.description.params import Params
     from stickslip.model.ensemble.sweep import SweepSpec
     from stickslip.model.ensemble.sweep_result import SweepResult
 
@@ -337,22 +338,31 @@ def _write_partial(args: argparse.Namespace, result: SweepResult, outputs: dict[
 
 
 # --- the hook for `stickslip reproduce` ----------------------------------------------
-def fig8(out_dir: Path, quick: bool = False) -> dict:
-    """Fig. 8 into ``out_dir`` (fig8.png, fig8.csv, fig8.rrd): a down and an up sweep; the key numbers."""
+def fig8_sweep(quick: bool = False, params: Params | None = None) -> SweepResult:
+    """Fig. 8's down and up sweeps (31 speeds from 2 to 0.5; 16 and shorter runs with ``quick``)."""
     from stickslip.app.cluster import run_sweep
-    from stickslip.app.sweep_outputs import draw_png, write_recording, write_table
     from stickslip.model.description.params import Params
     from stickslip.model.ensemble.sweep import SweepSpec
 
-    out_dir = Path(out_dir)
     spec = SweepSpec(
-        Params(),
+        params if params is not None else Params(),
         parse_range("2:0.5:16" if quick else "2:0.5:31"),
         "both",
         t_transient=100.0 if quick else 150.0,
         t_record=50.0 if quick else 100.0,
     )
-    result = run_sweep(spec, "prange")
+    return run_sweep(spec, "prange")
+
+
+def fig8(out_dir: Path, quick: bool = False, result: SweepResult | None = None) -> dict:
+    """Fig. 8 into ``out_dir`` (fig8.png, fig8.csv, fig8.rrd): a down and an up sweep (``result``, or
+    `fig8_sweep` at the defaults); the key numbers."""
+    from stickslip.app.sweep_outputs import draw_png, write_recording, write_table
+
+    out_dir = Path(out_dir)
+    if result is None:
+        result = fig8_sweep(quick)
+    spec = result.spec
     draw_png(result, out_dir / "fig8.png")
     write_table(result, out_dir / "fig8.csv")
     write_recording(result, out_dir / "fig8.rrd")
