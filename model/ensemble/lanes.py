@@ -81,7 +81,7 @@ from stickslip.model.systems.reduced import EXPO, LAW, N_PAR, N_STATE, make_equa
 N_KIN = 4  # the clock's values: (v, dv/dt, shape, wave) of `kinematics`
 _X, _XD = IX, N_DOF + IX  # x_u and x_u' in the state
 _STICK_U = AUX_NAMES.index("stick")  # pad u's stick flag in the contact values (pad-major)
-NO_WORK = (0.0, 0.0, 0.0)  # the step's work tuple: a tuple state needs no arrays
+NO_WORK = (0.0, 0.0, 0.0)  # the step's work tuple (and 0.0 its spare): a tuple state needs no arrays
 
 
 # --- the lane step: the reduced equations on vecmath's functions, one RK4 step -----------
@@ -108,7 +108,7 @@ sign_value_select = select_sign_law(sign_slip)
 
 def lane_step(tanh: Callable[[float], float], mu: Callable[..., float]) -> tuple[Any, Callable[..., Any]]:
     """The equations (`make_equations`) with ``tanh`` in the sign law and ``mu`` as Eq. (6), and
-    their RK4 step (`rk4.make_step`: ``step(s, dt, par, kin0, kin_half, kin1, ws) -> (new, aux)``).
+    their RK4 step (`rk4.make_step`: ``step(s, dt, par, kin0, kin_half, kin1, ws, spare) -> (new, aux)``).
 
     The block step calls both directly: every helper level that numba inlines copies the IR
     below it once more, and a wrapper here cost ~30 % of the lanes' compile time."""
@@ -161,7 +161,7 @@ def make_step_block(eq: Any, rk4_step: Callable[..., Any]) -> Callable[..., int]
             s0 = lane_state(s, i)
             p_i = lane_par(par, i)
             kin1 = kinematics(t1, p_i)
-            new, aux = rk4_step(s0, dt, p_i, lane_kin(k0, i), kinematics(t_half, p_i), kin1, NO_WORK)
+            new, aux = rk4_step(s0, dt, p_i, lane_kin(k0, i), kinematics(t_half, p_i), kin1, NO_WORK, 0.0)
             stuck = aux[_STICK_U]
             alive = loc[A_ALIVE * BLOCK + i] == 1.0
             ok = alive & inside(new, max_abs)  # NaN fails too

@@ -13,10 +13,16 @@ compiled function:
 A system's operations (`Ops`) come in one of two flavours, and the same step serves both:
 
 * value states (the reduced model's 14 states, a tuple that stays in registers): ``rhs``
-  returns a new tuple, ``axpy`` returns ``y + h k`` as a tuple and the work arrays are unused;
-* array states (the FD disc's 12 + 2p): ``rhs`` and ``axpy`` write into the work arrays
-  they are handed (``ws``: k, accumulator, stage state) and return them, and ``accept``
-  swaps the new state with the old one's storage (no copy).
+  returns ``(k, aux)``, ``axpy`` returns ``y + h k`` as a tuple and the work arrays are unused;
+* array states (the FD disc's 12 + 2p): ``rhs`` writes k into the array it is handed and
+  returns only ``aux``; ``stage`` and ``finish`` write the accumulator (``spare``, the array
+  the new state is built in) and the stage state into their arrays and return nothing, and
+  ``accept`` swaps the new state with the old one's storage (no copy). The fixed work arrays
+  (``ws``: k, stage state, and what the blow-up test needs) stay one tuple that is never
+  rebuilt, and the two swapped arrays stay two variables: an array that the kernel's helpers
+  return, or a tuple of arrays rebuilt every step, costs reference counts (atomic operations)
+  in the hot loop. That made the FD step 5 % slower than the hand-written loop it replaced;
+  this layout is within 1-2 % of it (benchmarks/ab_fd.py, docs/architecture.md).
 
 The stage times come from the tableau's nodes c = (0, 1/2, 1/2, 1): the system's ``clock``
 (the disc's speed law and contact position) is evaluated at t + dt/2 once for both middle
@@ -58,12 +64,14 @@ def make_step(
 ) -> Callable[..., Any]:
     """One step of ``tableau`` for ``rhs(y, par, kin, k_out) -> (k, aux)``.
 
-    The returned helper ``step(y, dt, par, kin0, kin_half, kin1, ws) -> (y_new, aux)`` takes the
-    system's clock at t, t + dt/2 and t + dt; ``aux`` is the first stage's (the contact values at
-    y). ``ws`` is the work tuple (k, accumulator, stage state). An array system may pass
-    ``stage(y, acc, k, b_dt, a_dt, ws) -> (acc + b_dt k, y + a_dt k)`` to make both in one pass
-    over the state (the same arithmetic as two axpys), and ``finish(acc, h, k, ws) -> acc + h k``
-    for the last one, which may keep what the blow-up test needs (e.g. sum |y|) in ``ws``.
+    The returned helper ``step(y, dt, par, kin0, kin_half, kin1, ws, spare) -> (y_new, aux)``
+    takes the system's clock at t, t + dt/2 and t + dt; ``aux`` is the first stage's (the contact
+    values at y). ``ws`` is the work tuple (k, stage state, ...) and ``spare`` the array the new
+    state is accumulated in (unused by value states). An array system passes
+    ``stage(y, acc, k, b_dt, a_dt, out, yi)``, which writes ``acc + b_dt k`` into ``out`` and
+    ``y + a_dt k`` into ``yi`` in one pass over the state (the same arithmetic as two axpys), and
+    ``finish(acc, h, k, ws)``, the last accumulation ``acc += h k`` in place, which may keep what
+    the blow-up test needs (e.g. sum |y|) in ``ws``; its ``rhs(y, par, kin, k) -> aux`` writes k.
     """
     if tableau.c != (0.0, 0.5, 0.5, 1.0) or len(tableau.b) != 4:
         raise ValueError(f"{tableau.name}: the step is built for four stages at c = (0, 1/2, 1/2, 1)")
@@ -71,31 +79,34 @@ def make_step(
     b1, b2, b3, b4 = tableau.b
 
     if stage is not None:
-        last = axpy if finish is None else finish
+        if finish is None:
+            raise ValueError("an array system's fused step needs both stage and finish")
 
         @inline
-        def fused_step(y, dt, par, kin0, kin_half, kin1, ws):  # type: ignore[no-untyped-def]
-            k, aux = rhs(y, par, kin0, ws[0])
-            acc, yi = stage(y, y, k, b1 * dt, a21 * dt, ws)
-            k = rhs(yi, par, kin_half, ws[0])[0]
-            acc, yi = stage(y, acc, k, b2 * dt, a32 * dt, ws)
-            k = rhs(yi, par, kin_half, ws[0])[0]
-            acc, yi = stage(y, acc, k, b3 * dt, a43 * dt, ws)
-            k = rhs(yi, par, kin1, ws[0])[0]
-            return last(acc, b4 * dt, k, ws), aux
+        def fused_step(y, dt, par, kin0, kin_half, kin1, ws, acc):  # type: ignore[no-untyped-def]
+            k, yi = ws[0], ws[1]
+            aux = rhs(y, par, kin0, k)
+            stage(y, y, k, b1 * dt, a21 * dt, acc, yi)
+            rhs(yi, par, kin_half, k)
+            stage(y, acc, k, b2 * dt, a32 * dt, acc, yi)
+            rhs(yi, par, kin_half, k)
+            stage(y, acc, k, b3 * dt, a43 * dt, acc, yi)
+            rhs(yi, par, kin1, k)
+            finish(acc, b4 * dt, k, ws)
+            return acc, aux
 
         return fused_step
 
     @inline
-    def step(y, dt, par, kin0, kin_half, kin1, ws):  # type: ignore[no-untyped-def]
+    def step(y, dt, par, kin0, kin_half, kin1, ws, spare):  # type: ignore[no-untyped-def]
         k, aux = rhs(y, par, kin0, ws[0])
-        acc = axpy(y, b1 * dt, k, ws[1])
-        k = rhs(axpy(y, a21 * dt, k, ws[2]), par, kin_half, ws[0])[0]
-        acc = axpy(acc, b2 * dt, k, ws[1])
-        k = rhs(axpy(y, a32 * dt, k, ws[2]), par, kin_half, ws[0])[0]
-        acc = axpy(acc, b3 * dt, k, ws[1])
-        k = rhs(axpy(y, a43 * dt, k, ws[2]), par, kin1, ws[0])[0]
-        return axpy(acc, b4 * dt, k, ws[1]), aux
+        acc = axpy(y, b1 * dt, k, spare)
+        k = rhs(axpy(y, a21 * dt, k, ws[1]), par, kin_half, ws[0])[0]
+        acc = axpy(acc, b2 * dt, k, spare)
+        k = rhs(axpy(y, a32 * dt, k, ws[1]), par, kin_half, ws[0])[0]
+        acc = axpy(acc, b3 * dt, k, spare)
+        k = rhs(axpy(y, a43 * dt, k, ws[1]), par, kin1, ws[0])[0]
+        return axpy(acc, b4 * dt, k, spare), aux
 
     return step
 
@@ -104,8 +115,9 @@ def make_step(
 class Ops:
     """What the integrator needs of a system (all numba helpers; see the module docstring).
 
-    clock(t, par) -> kin; rhs(y, par, kin, k_out) -> (k, aux); axpy(y, h, k, out) -> y + h k;
-    workspace(state) -> ws; load(state, ws) -> y; store(y, state); accept(y, y_new, ws) -> (y, ws);
+    clock(t, par) -> kin; rhs(y, par, kin, k_out) -> (k, aux) (an array system's: -> aux);
+    axpy(y, h, k, out) -> y + h k; workspace(state) -> (ws, spare); load(state, ws) -> y;
+    store(y, state); accept(y, y_new, spare) -> (y, spare);
     first_bad(y, max_abs, ws) -> index of an entry that is non-finite or beyond max_abs, or -1;
     write_row(t, y, par, kin, row, fields_row, ws) -> None (one trace row and its field values).
     """
@@ -119,8 +131,8 @@ class Ops:
     accept: Callable[..., Any]
     first_bad: Callable[..., Any]
     write_row: Callable[..., Any]
-    stage: Callable[..., Any] | None = None  # optional fused accumulate-and-stage (`make_step`)
-    finish: Callable[..., Any] | None = None  # optional last accumulation (`make_step`), with stage
+    stage: Callable[..., Any] | None = None  # an array system's accumulate-and-stage (`make_step`)
+    finish: Callable[..., Any] | None = None  # an array system's last accumulation, with stage
 
 
 def make_chunk(ops: Ops, key: str, tableau: Tableau = RK4) -> Callable[..., tuple[int, int, int]]:
@@ -138,7 +150,7 @@ def make_chunk(ops: Ops, key: str, tableau: Tableau = RK4) -> Callable[..., tupl
 
     @kernel(key, nogil=True)
     def chunk(state, t_origin, step0, dt, n_steps, every, par, out, fields, max_abs):  # type: ignore[no-untyped-def]
-        ws = workspace(state)
+        ws, spare = workspace(state)
         y = load(state, ws)
         rows = 0
         countdown = every - step0 % every  # steps until the next row (no division in the loop)
@@ -148,12 +160,12 @@ def make_chunk(ops: Ops, key: str, tableau: Tableau = RK4) -> Callable[..., tupl
             t1 = t_origin + (step0 + n + 1) * dt
             kin_half = clock(t + 0.5 * dt, par)
             kin1 = clock(t1, par)
-            new = step(y, dt, par, kin0, kin_half, kin1, ws)[0]
+            new = step(y, dt, par, kin0, kin_half, kin1, ws, spare)[0]
             bad = first_bad(new, max_abs, ws)
             if bad >= 0:
                 store(y, state)
                 return n, rows, bad + 1
-            y, ws = accept(y, new, ws)
+            y, spare = accept(y, new, spare)
             kin0 = kin1
             countdown -= 1
             if countdown == 0:
@@ -172,7 +184,7 @@ def make_row(ops: Ops, key: str) -> Callable[..., None]:
 
     @kernel(key)
     def row(t, state, par, out_row, fields_row):  # type: ignore[no-untyped-def]
-        ws = workspace(state)
+        ws = workspace(state)[0]
         write_row(t, load(state, ws), par, clock(t, par), out_row, fields_row, ws)
 
     return row

@@ -271,4 +271,3 @@ def simulate(
 
 
 __all__ = ["BlowUp", "Chunk", "Observer", "Result", "Simulator", "Status", "TraceRecorder", "simulate"]
-

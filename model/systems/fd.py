@@ -188,7 +188,8 @@ def fd_rhs(s: np.ndarray, par: np.ndarray, kin: tuple[float, float, float], ds: 
 
     Writes ds; returns aux, the contact values (P, F, mu, v_r, s, stick) of each pad, pad-major,
     then W under the pads (`layout.N_AUX` floats, as the reduced model's `derivs`). It returns
-    no array: an array returned across a call costs a reference-count pair every stage.
+    no array (an array system's ``rhs`` in `integration.rk4`): an array returned across a call
+    costs a reference-count pair every stage.
     """
     p = int(par[B_P])
     dx = par[B_DX]
@@ -245,13 +246,6 @@ def fd_rhs(s: np.ndarray, par: np.ndarray, kin: tuple[float, float, float], ds: 
     return aux
 
 
-@inline
-def fd_stage(s: np.ndarray, par: np.ndarray, kin: tuple[float, float, float], ds: np.ndarray):  # type: ignore[no-untyped-def]
-    """`fd_rhs` in the integrator's form: (ds, aux)."""
-    aux = fd_rhs(s, par, kin, ds)
-    return ds, aux
-
-
 # --- what the integrator needs of this system: an array state, work arrays ----------
 @inline
 def axpy(y: np.ndarray, h: float, k: np.ndarray, out: np.ndarray) -> np.ndarray:
@@ -262,33 +256,31 @@ def axpy(y: np.ndarray, h: float, k: np.ndarray, out: np.ndarray) -> np.ndarray:
 
 
 @inline
-def stage(y: np.ndarray, acc: np.ndarray, k: np.ndarray, b_dt: float, a_dt: float, ws):  # type: ignore[no-untyped-def]
-    """(acc + b_dt k, y + a_dt k) into (ws[1], ws[2]) in one pass (acc may be y or ws[1])."""
-    out, yi = ws[1], ws[2]
+def stage(y: np.ndarray, acc: np.ndarray, k: np.ndarray, b_dt: float, a_dt: float, out: np.ndarray,
+          yi: np.ndarray) -> None:  # fmt: skip
+    """acc + b_dt k into out and y + a_dt k into yi, in one pass (acc may be y or out)."""
     for i in range(y.size):
         out[i] = acc[i] + b_dt * k[i]
         yi[i] = y[i] + a_dt * k[i]
-    return out, yi
 
 
 @inline
-def finish(acc: np.ndarray, h: float, k: np.ndarray, ws):  # type: ignore[no-untyped-def]
-    """The step's last accumulation acc + h k into ws[1], with sum |y| of the result kept in
-    ws[3][0] for `first_bad` (one pass over the state instead of two)."""
-    out = ws[1]
+def finish(acc: np.ndarray, h: float, k: np.ndarray, ws) -> None:  # type: ignore[no-untyped-def]
+    """The step's last accumulation acc += h k, with sum |y| of the result kept in ws[2][0] for
+    `first_bad` (one pass over the state instead of two)."""
     total = 0.0
     for i in range(acc.size):
-        out[i] = acc[i] + h * k[i]
-        total += abs(out[i])
-    ws[3][0] = total
-    return out
+        acc[i] += h * k[i]
+        total += abs(acc[i])
+    ws[2][0] = total
 
 
 @inline
 def workspace(state: np.ndarray):  # type: ignore[no-untyped-def]
-    """The step's work arrays: k, the accumulator, the stage state, and sum |y| of the new state."""
+    """(ws, spare): the fixed work arrays (k, the stage state, sum |y| of the new state) and the
+    array the next state is accumulated in."""
     n = state.size
-    return (np.empty(n), np.empty(n), np.empty(n), np.zeros(1))
+    return (np.empty(n), np.empty(n), np.zeros(1)), np.empty(n)
 
 
 @inline
@@ -302,16 +294,16 @@ def store(y: np.ndarray, state: np.ndarray) -> None:
 
 
 @inline
-def accept(y: np.ndarray, new: np.ndarray, ws):  # type: ignore[no-untyped-def]
-    """The new state (it lives in the accumulator ws[1]); the old state's storage becomes the accumulator."""
-    return new, (ws[0], y, ws[2], ws[3])
+def accept(y: np.ndarray, new: np.ndarray, spare: np.ndarray):  # type: ignore[no-untyped-def]
+    """The new state (built in ``spare``); the old state's storage becomes the next spare."""
+    return new, y
 
 
 @inline
 def first_bad(y: np.ndarray, max_abs: float, ws) -> int:  # type: ignore[no-untyped-def]
     """-1 while sum |y| (kept by `finish`) < max_abs; else the index of the largest (or a
     non-finite) entry."""
-    if ws[3][0] < max_abs:  # catches NaN too
+    if ws[2][0] < max_abs:  # catches NaN too
         return -1
     bad = 0
     for i in range(y.size):
@@ -340,7 +332,7 @@ def write_row(t, y, par, kin, row, fields_row, ws) -> None:  # type: ignore[no-u
 
 
 OPS = Ops(
-    clock=disc_motion, rhs=fd_stage, axpy=axpy, workspace=workspace, load=load, store=store,
+    clock=disc_motion, rhs=fd_rhs, axpy=axpy, workspace=workspace, load=load, store=store,
     accept=accept, first_bad=first_bad, write_row=write_row, stage=stage, finish=finish,
 )  # fmt: skip
 #: The compiled RK4 chunk and row writer of the FD disc (`integration.rk4`).
@@ -401,7 +393,7 @@ def rhs_array(t: float, s: np.ndarray, par: np.ndarray) -> np.ndarray:
 
 __all__ = [
     "CONTACTS", "FRAMES", "N_PAD_STATE", "OPS", "STENCILS", "W0", "beam_coefficients", "check_step", "chunk",
-    "fd_pack", "fd_rhs", "fd_stage", "from_reduced", "omega_max", "position_velocity_indices", "resample",
+    "fd_pack", "fd_rhs", "from_reduced", "omega_max", "position_velocity_indices", "resample",
     "rhs_array", "row",
     "state_names",
     "trial_shape",

@@ -276,9 +276,9 @@ def as_tuple(a: np.ndarray, ws=None):  # type: ignore[no-untyped-def]
 
 @inline
 def no_workspace(state: np.ndarray):  # type: ignore[no-untyped-def]
-    """The tuple state needs no work arrays: three empty ones keep the step's signature."""
+    """The tuple state needs no work arrays: empty ones keep the step's signature (ws, spare)."""
     e = np.empty(0)
-    return (e, e, e)
+    return (e, e, e), e
 
 
 @inline
@@ -288,8 +288,8 @@ def store(s, state: np.ndarray) -> None:  # type: ignore[no-untyped-def]
 
 
 @inline
-def accept(s, new, ws):  # type: ignore[no-untyped-def]
-    return new, ws
+def accept(s, new, spare):  # type: ignore[no-untyped-def]
+    return new, spare
 
 
 @inline
