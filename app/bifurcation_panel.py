@@ -39,7 +39,7 @@ if TYPE_CHECKING:
 
 #: Where computed diagrams are kept, the law and the speeds the page continues.
 CACHE_DIR = Path("recordings/continuation")
-LAW, V_RANGE = "tanh", (0.5, 3.0)
+LAW, START, V_RANGE = "tanh", "hopf", (0.5, 3.0)
 #: Parameters that do not change the diagram (the speed law, the run's length and start).
 NOT_IN_KEY = ("v", "decel", "t_end", "init")
 STABLE_COLOUR, UNSTABLE_COLOUR = "#1f77b4", "#ff7f0e"
@@ -51,15 +51,17 @@ def diagram_key(params: Params, law: str = LAW, v_range: tuple[float, float] = V
     from stickslip.model.jit import KERNELS
 
     values = {k: v for k, v in sorted(params.as_dict().items()) if k not in NOT_IN_KEY}
-    text = json.dumps([values, law, list(v_range), KERNELS.stamp], sort_keys=True)
+    text = json.dumps([values, law, START, list(v_range), KERNELS.stamp], sort_keys=True)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
 def continue_command(params: Params, law: str = LAW, v_range: tuple[float, float] = V_RANGE) -> list[str]:
-    """``stickslip continue --json`` for ``params`` (no sweeps), at the lowest CPU priority."""
+    """``stickslip continue --json`` for ``params`` (from the Hopf point, no sweeps), at the lowest CPU
+    priority."""
     defaults = Params().as_dict()
     sets = [f"{k}={v}" for k, v in params.as_dict().items() if k not in NOT_IN_KEY and defaults[k] != v]
-    argv = [sys.executable, "-m", "stickslip.app.cli", "continue", "--json", "--sweeps", "0", "--law", law]
+    argv = [sys.executable, "-m", "stickslip.app.cli", "continue", "--json", "--sweeps", "0", "--law", law,
+            "--start", START]  # fmt: skip
     argv += ["--v", f"{v_range[0]:g}:{v_range[1]:g}", *(a for s in sets for a in ("--set", s))]
     nice = shutil.which("nice")
     return [nice, "-n", "19", *argv] if nice else argv
@@ -210,6 +212,7 @@ class BifurcationTab:
         self.chart = server.gui.add_uplot(
             (np.zeros(2), np.zeros(2)), (uplot.Series(label="v"), uplot.Series(label="…")), height=330
         )
+        self.chart.visible = False  # no empty axes while there is nothing to draw
 
     def draw(self, snap: Snapshot, d: Display) -> None:
         if getattr(snap, "phase", "running") != "running":  # nothing is started before the simulation
@@ -268,7 +271,9 @@ class BifurcationTab:
             uplot.Series(label="fold", stroke=FOLD_COLOUR, width=1.5, dash=(3.0, 3.0)),
         ]
         pad = 0.05 * (span[1] - span[0] or 1.0)
+        x_pad = 0.03 * (float(xs[-1] - xs[0]) or 1.0)  # the fold's line sits at the branches' end
         with self.server.atomic():
+            self.chart.visible = True
             self.chart.series = (uplot.Series(label="v"), *series)
             self.chart.title = "cycles continued in v: x1 max and min"
             self.chart.axes = (
@@ -278,7 +283,7 @@ class BifurcationTab:
             self.chart.legend = uplot.Legend(show=False)
             self.chart.cursor = uplot.Cursor(show=False)
             self.chart.scales = {
-                "x": uplot.Scale(time=False, range=(float(xs[0]), float(xs[-1]))),
+                "x": uplot.Scale(time=False, range=(float(xs[0]) - x_pad, float(xs[-1]) + x_pad)),
                 "y": uplot.Scale(range=(span[0] - pad, span[1] + pad)),
             }
             self.chart.data = (xs, *cols)

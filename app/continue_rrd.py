@@ -1,7 +1,7 @@
 """The Rerun recording of `stickslip continue`: the branches, the special points and cycles on them.
 
 Entity tree (docs/continuation.md; ``TAG`` is the law, with ``/KEY=VALUE`` under ``--param``, and
-``B`` a branch's number and stability, e.g. ``b0-unstable``):
+``B`` a branch's number, start and stability, e.g. ``b0-hopf-unstable``):
 
 * ``diagram/TAG/B/max``, ``diagram/TAG/B/min``: the branch in the (v, x1) plane (static line strips);
   ``diagram/TAG/special``: the Hopf, grazing and fold points, labelled; ``diagram/critical``: the
@@ -46,7 +46,8 @@ def tag(run: Run, task: Task) -> str:
 
 
 def branch_name(i: int, b: Branch) -> str:
-    return f"b{i}-{'stable' if b.stable else 'unstable'}"
+    """``b3-simulation-unstable``: the branch's number, where it started and its stability."""
+    return f"b{i}-{b.start}-{'stable' if b.stable else 'unstable'}"
 
 
 def selected(b: Branch, n: int = CYCLES_PER_BRANCH) -> list[int]:
