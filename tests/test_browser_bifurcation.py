@@ -11,7 +11,7 @@ import time
 
 import pytest
 
-from tests.browser import browser_page, colour_fraction, require_browser, save_screenshot, served
+from tests.browser import READ_FIELD, browser_page, colour_fraction, require_browser, save_screenshot, served
 from tests.test_browser_panel import AXIS_LABELS, H, W, open_page, wait_until
 from tests.test_continue import hand_built_diagram
 
@@ -34,7 +34,8 @@ def test_a_saved_diagram_with_v_now_marked(tmp_path) -> None:
         assert "grazing 1.4, fold 2.2" in body, shot
         assert "x1 max / min (x = X/L)" in page.evaluate(AXIS_LABELS), shot
         panel = rgb[:, :360]  # the plots panel on the left
-        assert colour_fraction(panel, STABLE, 30) > 1e-3 and colour_fraction(panel, UNSTABLE, 30) > 5e-4, shot
+        # the solid stable lines and the thinner dashed unstable ones (~600 and ~130 px in a good run)
+        assert colour_fraction(panel, STABLE, 30) > 1e-3 and colour_fraction(panel, UNSTABLE, 30) > 2e-4, shot
 
         page.locator("input[value='dimensionless']").first.click()  # the units toggle redraws it
         page.get_by_role("option", name="physical").click()
@@ -60,3 +61,29 @@ def test_an_unreadable_diagram_is_refused_in_one_line(tmp_path) -> None:
         f"stickslip live: error: --diagram {bad}: not a diagram"
     )
     assert out.stderr.count("\n") == 1
+
+
+@pytest.mark.slow
+def test_the_diagram_is_computed_in_the_background_and_cached(tmp_path) -> None:
+    """An empty cache: the tab says it is computing while the simulation runs on, then draws the
+    real continuation (its Hopf speed is eig's critical speed) and leaves it in the cache."""
+    from stickslip.model.analysis import stability
+    from stickslip.model.description.params import Params
+
+    require_browser()
+    cache = tmp_path / "cache"
+    with served("live", "--rate", "5", "--diagram-cache", str(cache)) as url, browser_page(W, H) as page:
+        open_page(page, url)
+        page.get_by_role("tab", name="Bifurcation").click()
+        wait_until(
+            lambda: "computing the continuation" in page.inner_text("body"), 30, "the computing notice"
+        )
+        shot, _ = save_screenshot(page, "panel_bifurcation_computing")
+        t0 = float(page.evaluate(READ_FIELD, "sim time t"))
+        time.sleep(3)
+        assert float(page.evaluate(READ_FIELD, "sim time t")) > t0 + 5, shot  # the simulation runs on
+        wait_until(lambda: "Hopf 1.2" in page.inner_text("body"), 600, "the computed diagram")
+        shot, _ = save_screenshot(page, "panel_bifurcation_computed")
+        v_c = stability.critical_speed(Params())
+        assert f"Hopf {v_c:.4g}" in page.inner_text("body"), shot
+    assert len(list(cache.glob("*.json"))) == 1

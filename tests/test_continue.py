@@ -148,7 +148,6 @@ def _trace(point: CyclePoint, samples: int = 50) -> np.ndarray:
 
 
 def test_recording_holds_the_branches_special_points_and_cycles(tmp_path) -> None:
-    import pyarrow as pa
     from rerun.chunk import RrdReader
 
     from stickslip.app.continue_rrd import selected, write_recording
@@ -160,26 +159,103 @@ def test_recording_holds_the_branches_special_points_and_cycles(tmp_path) -> Non
     write_recording(run, path, traces)
     chunks = RrdReader(path).stream().to_chunks()
     entities = {c.entity_path for c in chunks}
-    for e in ("/diagram/tanh/b0-unstable/max", "/diagram/tanh/b1-stable/min", "/diagram/tanh/special",
-              "/diagram/critical", "/continuation/tanh/b1-stable/period", "/cycles/tanh/b0-unstable/p0/x1",
-              "/cycles/tanh/b1-stable/p8/phase"):  # fmt: skip
+    expected = (
+        "/diagram/tanh/b0-hopf-unstable/max",
+        "/diagram/tanh/b1-hopf-stable/min",
+        "/diagram/tanh/special",
+        "/diagram/critical",
+        "/continuation/tanh/b1-hopf-stable/period",
+        "/cycles/tanh/b0-hopf-unstable/p0/x1",
+        "/cycles/tanh/b1-hopf-stable/p8/phase",
+    )
+    for e in expected:
         assert e in entities, (e, sorted(entities))
     assert len(selected(d.branches[1])) == 3
 
     def column(entity: str) -> np.ndarray:
-        for c in chunks:
-            if c.entity_path == entity:
-                batch = c.to_record_batch()
-                name = next(n for n in batch.schema.names if n.endswith("Scalars:scalars"))
-                return np.concatenate(pa.array(batch.column(name)).to_pylist()).astype(float)
-        raise KeyError(entity)
+        return _scalars(chunks, entity)
 
     np.testing.assert_allclose(
-        column("/continuation/tanh/b1-stable/x1_max"), [p.x1_max for p in d.branches[1].points]
+        column("/continuation/tanh/b1-hopf-stable/x1_max"), [p.x1_max for p in d.branches[1].points]
     )
     np.testing.assert_allclose(
-        column("/continuation/tanh/b0-unstable/v"), [p.v for p in d.branches[0].points]
+        column("/continuation/tanh/b0-hopf-unstable/v"), [p.v for p in d.branches[0].points]
     )
-    x1 = column("/cycles/tanh/b1-stable/p0/x1")
+    x1 = column("/cycles/tanh/b1-hopf-stable/p0/x1")
     assert x1.max() == pytest.approx(d.branches[1].points[0].x1_max, rel=1e-3)
     assert RrdReader(path).blueprints()
+
+
+# --- end to end, the real continuation ---------------------------------------------------------------
+def _scalars(chunks, entity: str) -> np.ndarray:
+    import pyarrow as pa
+
+    for c in chunks:
+        if c.entity_path == entity:
+            batch = c.to_record_batch()
+            name = next(n for n in batch.schema.names if n.endswith("Scalars:scalars"))
+            return np.concatenate(pa.array(batch.column(name)).to_pylist()).astype(float)
+    raise KeyError(entity)
+
+
+@pytest.mark.slow
+def test_continue_end_to_end_json_png_and_recording(tmp_path, capsys) -> None:
+    """The command on the real model: the issue's JSON with converged points, the Hopf speed of
+    `stickslip eig`, the overlaid up sweep ending below the fold, and a recording whose cycles are
+    the points' own orbits (their x1 max and min), read back from disk."""
+    from matplotlib import image
+    from rerun.chunk import RrdReader
+
+    from stickslip.app.continue_rrd import selected
+    from stickslip.model.analysis import stability
+
+    png, rrd = tmp_path / "d.png", tmp_path / "d.rrd"
+    argv = ["continue", "--start", "hopf", "--max-points", "60", "--sweeps", "11", "--json",
+            "--png", str(png), "--out", str(rrd)]  # fmt: skip
+    assert cli.main(argv) == 0
+    out = json.loads(capsys.readouterr().out)
+    v_c = stability.critical_speed(Params())
+    assert out["hopf_speed"] == pytest.approx(v_c, abs=1e-3)
+    assert out["linear_critical_speed"] == pytest.approx(v_c)
+    assert out["fold_speed"] > out["hopf_speed"] and out["hysteresis_width"] > 0.3
+    points = [p for b in out["branches"] for p in b["points"]]
+    assert points and all(p["residual"] < 1e-8 for p in points if p["converged"])
+    assert {b["stable"] for b in out["branches"]} == {True, False}
+    up = out["sweeps"]["up"]  # 11 speeds over 0.5..3: a grid step of 0.25
+    assert out["hopf_speed"] < up <= out["fold_speed"] + 0.25
+    assert image.imread(png).shape[0] > 500
+
+    chunks = RrdReader(rrd).stream().to_chunks()
+    d = Diagram.from_json(out)
+    from stickslip.app.continue_rrd import branch_name
+
+    for bi, b in enumerate(d.branches):
+        for pi in selected(b):
+            x1 = _scalars(chunks, f"/cycles/tanh/{branch_name(bi, b)}/p{pi}/x1")
+            span = b.points[pi].x1_max - b.points[pi].x1_min
+            assert x1.max() == pytest.approx(b.points[pi].x1_max, abs=0.02 * span)
+            assert x1.min() == pytest.approx(b.points[pi].x1_min, abs=0.02 * span)
+        v = _scalars(chunks, f"/continuation/tanh/{branch_name(bi, b)}/v")
+        np.testing.assert_allclose(v, [p.v for p in b.points])
+
+
+@pytest.mark.slow
+def test_param_study_on_dask_equals_serial(tmp_path, capsys) -> None:
+    """--param: one continuation per value as Dask tasks on a real local cluster, the same numbers as
+    in this process, and a width for every value."""
+    common = ["continue", "--param", "delta=13:16:2", "--start", "hopf", "--max-points", "40",
+              "--sweeps", "0", "--json"]  # fmt: skip
+    assert cli.main([*common, "--workers", "2", "--png", str(tmp_path / "p.png")]) == 0
+    on_dask = json.loads(capsys.readouterr().out)
+    assert cli.main([*common, "--executor", "serial"]) == 0
+    serial = json.loads(capsys.readouterr().out)
+    assert on_dask["param"]["values"] == [13.0, 16.0]
+    widths = on_dask["param"]["hysteresis_width"]["tanh"]
+    assert widths == serial["param"]["hysteresis_width"]["tanh"] and all(
+        w is not None and w > 0 for w in widths
+    )
+    for a, b in zip(on_dask["diagrams"], serial["diagrams"], strict=True):
+        assert a["hopf_speed"] == b["hopf_speed"] and a["fold_speed"] == b["fold_speed"]
+    v_c = [d["linear_critical_speed"] for d in on_dask["diagrams"]]
+    assert v_c[0] < v_c[1]  # more preload, higher critical speed (docs/sweeps.md's 2-D map)
+    assert (tmp_path / "p.png").stat().st_size > 10_000
