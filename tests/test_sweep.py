@@ -271,10 +271,11 @@ def test_cli_json_and_outputs(tmp_path, capsys) -> None:
 
 # --- the cycle's own stability ----------------------------------------------------------
 def test_floquet_multipliers_of_the_stick_slip_cycle() -> None:
-    """At v = 1 the cycle is stable: one multiplier is 1 (the phase), all others inside the circle.
+    """At v = 1 the cycle is stable: one multiplier is 1 (the phase), one more is 1 (the pads'
+    relative phase, neutral), all others inside the circle.
 
-    Newton shooting stalls where the two pads' relative phase is nearly neutral (floquet.py), so
-    the cycle settles for floquet.T_SETTLE first and is declared only once `converged`."""
+    The shooting runs in the pads' symmetric subspace (floquet.py, docs/continuation.md), where the
+    cycle is isolated: it converges after floquet.T_SETTLE, and from a shorter settling the same."""
     from stickslip.model.analysis.floquet import RESIDUAL_MAX, T_SETTLE, floquet
     from stickslip.model.integration.simulate import simulate
 
@@ -283,14 +284,15 @@ def test_floquet_multipliers_of_the_stick_slip_cycle() -> None:
     f = floquet(p, 1.0, start, t_settle=T_SETTLE)
     # declared only once the shooting has converged: the orbit closes to RESIDUAL_MAX of its scale,
     # and the margin 1 - |mu| is ten times the monodromy's own error (the trivial multiplier's |mu - 1|)
-    assert f.residual < RESIDUAL_MAX, f"shooting did not converge: residual {f.residual:.1e}"
-    assert abs(f.trivial - 1.0) < 1e-4
+    assert f.residual < RESIDUAL_MAX <= 1e-8, f"shooting did not converge: residual {f.residual:.1e}"
+    assert abs(f.trivial - 1.0) < 1e-4 and abs(f.phase - 1.0) < 1e-4
     assert 1.0 / f.period == pytest.approx(3.09, abs=0.03)  # the stick-slip frequency
     assert f.stable and 0.9 < f.max_modulus < 1.0
     assert 1.0 - f.max_modulus > 10.0 * abs(f.trivial - 1.0)
     assert f.converged and f.verdict is True
-    short = floquet(p, 1.0, start, t_settle=30.0)  # not settled: the residual ~9e-3, nothing declared
-    assert short.residual > RESIDUAL_MAX and short.verdict is None
+    short = floquet(p, 1.0, start, t_settle=10.0)  # less settled: the same cycle, the same verdict
+    assert short.residual < RESIDUAL_MAX and short.verdict is True
+    assert short.max_modulus == pytest.approx(f.max_modulus, abs=1e-4)  # the anti block: FD to ~1e-5
 
 
 def test_an_output_is_written_whole_or_not_at_all(tmp_path) -> None:

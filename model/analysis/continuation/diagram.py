@@ -16,6 +16,10 @@ import numpy as np
 RESIDUAL_MAX = 1e-8
 
 
+def _drop_nearest_one(mu: np.ndarray) -> np.ndarray:
+    return np.delete(mu, int(np.argmin(np.abs(mu - 1.0)))) if mu.size else mu
+
+
 @dataclass(frozen=True)
 class CyclePoint:
     """One periodic orbit on a branch, at disc speed v (dimensionless units, as everywhere)."""
@@ -29,6 +33,9 @@ class CyclePoint:
     multipliers_anti: np.ndarray  # complex multipliers of the antisymmetric directions (full monodromy)
     residual: float  # relative shooting residual |phi_T(x) - x| / scale
     state: np.ndarray = field(repr=False)  # the orbit's point on the section (full 14-state)
+    min_slip: float = math.nan  # min over the cycle of the upper pad's v_r = v - x_u' (0 at grazing)
+    symmetry_leak: float = math.nan  # |antisymmetric part of phi_T(x)| / scale: what Fix(S) drops
+    coupling: float = math.nan  # how far the full monodromy's multipliers lie from the two blocks'
 
     @property
     def multipliers(self) -> np.ndarray:
@@ -41,14 +48,20 @@ class CyclePoint:
 
     @property
     def max_modulus(self) -> float:
-        """Largest |mu| other than the trivial multiplier (the one nearest 1 in the symmetric set)."""
-        mu = self.multipliers_sym
-        k = int(np.argmin(np.abs(mu - 1.0))) if mu.size else -1
-        rest = np.concatenate([np.delete(mu, k) if k >= 0 else mu, self.multipliers_anti])
-        return float(np.max(np.abs(rest))) if rest.size else math.nan
+        """Largest |mu| but the trivial multiplier (the symmetric one nearest 1) and the pads'
+        relative phase (the antisymmetric one nearest 1: neutral, docs/continuation.md)."""
+        return float(np.max(np.abs(np.concatenate([_drop_nearest_one(self.multipliers_sym),
+                                                   _drop_nearest_one(self.multipliers_anti)]))))  # fmt: skip
+
+    @property
+    def phase_multiplier(self) -> complex:
+        """The antisymmetric multiplier nearest 1: the pads' relative phase."""
+        mu = self.multipliers_anti
+        return complex(mu[int(np.argmin(np.abs(mu - 1.0)))]) if mu.size else complex(math.nan)
 
     @property
     def stable(self) -> bool:
+        """All multipliers but the trivial one and the relative phase inside the unit circle."""
         return self.max_modulus < 1.0
 
 
@@ -87,6 +100,7 @@ class Diagram:
                 "multipliers_antisymmetric": [pair(z) for z in p.multipliers_anti],
                 "residual": p.residual, "converged": p.converged, "stable": p.stable,
                 "state": [float(x) for x in p.state],
+                "min_slip": p.min_slip, "symmetry_leak": p.symmetry_leak, "coupling": p.coupling,
             }  # fmt: skip
 
         return {
@@ -121,6 +135,9 @@ class Diagram:
                         multipliers_anti=cplx(p.get("multipliers_antisymmetric", [])),
                         residual=p["residual"],
                         state=np.asarray(p.get("state", []), dtype=float),
+                        min_slip=p.get("min_slip", math.nan),
+                        symmetry_leak=p.get("symmetry_leak", math.nan),
+                        coupling=p.get("coupling", math.nan),
                     )
                     for p in b["points"]
                 ),

@@ -1,0 +1,95 @@
+"""The period map of the stick-slip problem: the reduced model's RK4 as ensemble lanes, frozen contact.
+
+`frozen_par` packs the parameters at constant speed v with the contact frozen at sigma = 0, so the
+system is autonomous (as in `stability`); `PeriodMap` runs phi_T of many states side by side
+(`ensemble.lanes.run_lanes`), in the full 14-state or restricted to the pads' symmetric subspace
+Fix(S) (`continuation.symmetry`), traces one period (`systems.reduced.chunk`), and simulates in Fix(S)
+(`run_symmetric`). `continuation.cycles` shoots on it; `floquet` too.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from stickslip.model.analysis.continuation.symmetry import bases
+from stickslip.model.description.params import Params
+from stickslip.model.ensemble.lanes import run_lanes
+from stickslip.model.integration.limits import MAX_ABS
+from stickslip.model.systems import reduced
+from stickslip.model.systems.layout import N_AUX, N_CH, N_STATE
+from stickslip.model.systems.reduced import LENGTH, pack
+
+FROZEN_LENGTH = 1e300  # the kinematics' ring length: sigma / L = 0, the contact stays at sigma = 0
+SYMMETRIC_CHUNK = 1.0  # `run_symmetric` projects onto Fix(S) after every this many time units
+
+
+def frozen_par(params: Params, v: float) -> np.ndarray:
+    """Packed parameters at constant speed v with the contact frozen at sigma = 0."""
+    par = pack(params, v0=v, decel=0.0, t_ref=0.0, sigma_ref=0.0)
+    par[LENGTH] = FROZEN_LENGTH
+    return par
+
+
+class PeriodMap:
+    """phi_T of the frozen-contact reduced model at speed v (one per lane), RK4 with dt = T / n <= dt_max
+    as ensemble lanes; called on coordinates u of Fix(S) it is u -> E^T phi_T(E u)."""
+
+    def __init__(self, params: Params) -> None:
+        self.params = params
+        self.dt_max = params.dt
+        self.e_sym, self.e_anti = bases()
+
+    def steps(self, period: float) -> int:
+        """n = ceil(T / dt_max): the map is smooth in T between multiples of dt_max (a Newton solve
+        moves T by ~1e-9, and the map of a point is the same whoever runs it)."""
+        return math.ceil(period / self.dt_max)
+
+    def par(self, v: float) -> np.ndarray:
+        return frozen_par(self.params, v)
+
+    def full(self, states: np.ndarray, period: float, vs: np.ndarray) -> np.ndarray:
+        """phi_T of full 14-states (n, 14), lane i at speed vs[i]."""
+        n = self.steps(period)
+        pars = np.stack([self.par(float(v)) for v in vs])
+        return run_lanes(states, pars, period / n, 0, n, narrow=False, threads=1).final_state
+
+    def __call__(self, u: np.ndarray, period: float, vs: np.ndarray) -> np.ndarray:
+        return self.full(u @ self.e_sym.T, period, vs) @ self.e_sym
+
+    def field_full(self, x: np.ndarray, v: float) -> np.ndarray:
+        ds, aux = np.zeros(N_STATE), np.zeros(N_AUX)
+        reduced.rhs(0.0, x, self.par(v), ds, aux)
+        return ds
+
+    def field(self, u: np.ndarray, v: float) -> np.ndarray:
+        return self.field_full(self.e_sym @ u, v) @ self.e_sym
+
+    def run_symmetric(self, x: np.ndarray, v: float, t_run: float, t_record: float) -> tuple[np.ndarray, Any]:
+        """Simulation in Fix(S): the same RK4 lanes, the state projected onto Fix(S) after every
+        SYMMETRIC_CHUNK time units for t_run, then t_record more recorded (`run_lanes`' summary of
+        the window). Returns (final state, summary): brute force on the map the shooting closes."""
+        project = self.e_sym @ self.e_sym.T
+        n = math.ceil(SYMMETRIC_CHUNK / self.dt_max)
+        par = self.par(v)[None]
+        state = project @ np.asarray(x, dtype=float)
+        for _ in range(math.ceil(t_run / SYMMETRIC_CHUNK)):
+            state = project @ run_lanes(state[None], par, self.dt_max, 0, n, threads=1).final_state[0]
+        run = run_lanes(state[None], par, self.dt_max, 0, math.ceil(t_record / self.dt_max), threads=1)
+        return run.final_state[0], run.summaries[0]
+
+    def trace(self, x: np.ndarray, period: float, v: float, samples: int) -> np.ndarray:
+        """Trace rows (`layout.CHANNELS`) of one period from x: samples + 1 rows, t from 0 to T."""
+        k = max(1, math.ceil(period / (samples * self.dt_max)))
+        n = samples * k
+        out = np.empty((samples, N_CH))
+        state = np.array(x, dtype=float)
+        first = np.empty((1, N_CH))
+        reduced.row(0.0, state, self.par(v), first[0], np.empty(0))
+        reduced.chunk(state, 0.0, 0, period / n, n, k, self.par(v), out, np.empty((samples, 0)), MAX_ABS)
+        return np.vstack([first, out])
+
+
+__all__ = ["FROZEN_LENGTH", "SYMMETRIC_CHUNK", "PeriodMap", "frozen_par"]

@@ -1,0 +1,286 @@
+"""Newton shooting for periodic orbits of a smooth flow, and their pseudo-arclength continuation.
+
+Generic: nothing here knows the stick-slip model. A `Problem` is a `Flow` (the time-T map of an
+autonomous vector field at parameter lam, run for many initial states side by side: ensemble
+lanes for stickslip, a vectorised RK4 in the tests), its `Field` f(x, lam) and the state's
+scales. The unknowns are y = (x, T, lam); the equations are (Seydel, Sec. 7.3; Doedel's notes)
+
+    G(y) = ( phi_T(x; lam) - x ,  <f_ref, x - x_ref> ) = 0          (d + 1 equations)
+
+the orbit closes, and a Poincare phase condition through the previous point, orthogonal to its
+flow. `shoot` solves G = 0 at fixed lam by Newton; `continue_branch` follows the branch with the
+pseudo-arclength condition <w (y - y_pred), t> = 0 (t the unit tangent in the scaled unknowns
+w y, w = (1/scale, 1, 1)). dG/dy comes from central differences of the flow: 2 d perturbed
+states and lam +- dlam, all in one call of the flow, so the monodromy d phi_T/dx is a by-product.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+#: flow(states (n, d), T, lams (n,)) -> the states (n, d) after time T, each at its own lam.
+Flow = Callable[[np.ndarray, float, np.ndarray], np.ndarray]
+#: field(x (d,), lam) -> dx/dt.
+Field = Callable[[np.ndarray, float], np.ndarray]
+
+
+class ShootingError(RuntimeError):
+    """Newton did not close the orbit (the message says how far it got)."""
+
+
+@dataclass(frozen=True)
+class Settings:
+    """Tolerances and step control of the shooting and the continuation (scaled units)."""
+
+    tol: float = 1e-10  # Newton stops below this scaled residual
+    max_newton: int = 10  # Newton steps per point
+    fd_rel: float = 1e-6  # central-difference step of each state entry, times its scale
+    fd_lam: float = 1e-6  # ... of lam (absolute)
+    ds: float = 0.05  # first arclength step
+    ds_min: float = 1e-4
+    ds_max: float = 0.5
+    grow: float = 1.5  # step growth after a point that took <= fast_newton Newton steps
+    fast_newton: int = 3
+
+
+@dataclass(frozen=True)
+class Orbit:
+    """A periodic orbit through x (on the section), period T at parameter lam, linearised there."""
+
+    x: np.ndarray
+    period: float
+    lam: float
+    closure: np.ndarray  # phi_T(x) - x
+    monodromy: np.ndarray  # d phi_T / dx (central differences)
+    dphi_dlam: np.ndarray  # d phi_T / d lam
+    f_end: np.ndarray  # f(phi_T(x)) = d phi_T / dT
+    residual: float  # max_j |phi_T(x) - x|_j / scale_j
+    newton_steps: int = 0
+
+    @property
+    def multipliers(self) -> np.ndarray:
+        """Floquet multipliers (eigenvalues of the monodromy), largest modulus first."""
+        mu = np.linalg.eigvals(self.monodromy)
+        return mu[np.argsort(-np.abs(mu))]
+
+
+@dataclass(frozen=True)
+class Problem:
+    """A flow, its field and the state's scales (the residual and the FD steps are relative to them)."""
+
+    flow: Flow
+    field: Field
+    scale: np.ndarray
+
+    @property
+    def weights(self) -> np.ndarray:
+        """w of the scaled unknowns w y = (x / scale, T, lam)."""
+        return np.concatenate([1.0 / self.scale, [1.0, 1.0]])
+
+    def linearise(self, x: np.ndarray, period: float, lam: float, st: Settings) -> Orbit:
+        """phi_T(x) and its derivatives by x, T and lam (central differences, one flow call)."""
+        d = x.size
+        eps = st.fd_rel * self.scale
+        states = np.vstack([x, x + np.diag(eps), x - np.diag(eps), x, x])
+        lams = np.full(len(states), lam)
+        lams[-2], lams[-1] = lam + st.fd_lam, lam - st.fd_lam
+        ends = self.flow(states, period, lams)
+        mono = (ends[1 : 1 + d] - ends[1 + d : 1 + 2 * d]).T / (2.0 * eps)
+        dlam = (ends[-2] - ends[-1]) / (2.0 * st.fd_lam)
+        closure = ends[0] - x
+        res = float(np.max(np.abs(closure) / self.scale))
+        return Orbit(x, period, lam, closure, mono, dlam, self.field(ends[0], lam), res)
+
+    def jacobian(self, orb: Orbit, f_ref: np.ndarray) -> np.ndarray:
+        """dG/d(x, T, lam): (d + 1) x (d + 2), the last row the phase condition <f_ref, dx>."""
+        d = orb.x.size
+        jac = np.zeros((d + 1, d + 2))
+        jac[:d, :d] = orb.monodromy - np.eye(d)
+        jac[:d, d] = orb.f_end
+        jac[:d, d + 1] = orb.dphi_dlam
+        jac[d, :d] = f_ref
+        return jac
+
+
+def _pack(orb: Orbit) -> np.ndarray:
+    return np.concatenate([orb.x, [orb.period, orb.lam]])
+
+
+def shoot(problem: Problem, x: np.ndarray, period: float, lam: float, st: Settings = Settings(),
+          x_ref: np.ndarray | None = None, f_ref: np.ndarray | None = None) -> Orbit:  # fmt: skip
+    """Newton on G(x, T) = 0 at fixed lam; the phase condition through x_ref (default x) with
+    normal f_ref (default f(x)). Raises ShootingError if it does not reach ``st.tol``."""
+    x_ref = x.copy() if x_ref is None else x_ref
+    f_ref = problem.field(x, lam) if f_ref is None else f_ref
+    return _newton(problem, x, period, lam, st, x_ref, f_ref, None)
+
+
+def _newton(problem: Problem, x: np.ndarray, period: float, lam: float, st: Settings, x_ref: np.ndarray,
+            f_ref: np.ndarray, arc: tuple[np.ndarray, np.ndarray] | None) -> Orbit:  # fmt: skip
+    """Newton on G = 0, with lam fixed (arc None) or the arclength row <w (y - y_pred), t> = 0."""
+    d = x.size
+    w = problem.weights
+    orb = problem.linearise(x, period, lam, st)
+    for k in range(st.max_newton):
+        phase = float(f_ref @ (orb.x - x_ref))
+        if orb.residual < st.tol and abs(phase) <= st.tol * float(np.linalg.norm(f_ref * problem.scale)):
+            return replace(orb, newton_steps=k)
+        jac = problem.jacobian(orb, f_ref)
+        g = np.concatenate([orb.closure, [phase]])
+        if arc is None:
+            delta = np.linalg.solve(jac[:, : d + 1], -g)
+            step = np.concatenate([delta, [0.0]])
+        else:
+            y_pred, t = arc
+            row = t * w
+            a = np.vstack([jac, row])
+            b = -np.concatenate([g, [row @ (_pack(orb) - y_pred)]])
+            step = np.linalg.solve(a, b)
+        if not np.all(np.isfinite(step)):
+            break
+        y = _pack(orb) + step
+        if y[d] <= 0.0:
+            break
+        orb = problem.linearise(y[:d], float(y[d]), float(y[d + 1]), st)
+        if not np.isfinite(orb.residual):
+            break
+    phase = float(f_ref @ (orb.x - x_ref))
+    if orb.residual < st.tol:
+        return replace(orb, newton_steps=st.max_newton)
+    raise ShootingError(
+        f"shooting did not converge at lam = {orb.lam:.6g}: residual {orb.residual:.2e} after "
+        f"{st.max_newton} Newton steps (tolerance {st.tol:.0e})"
+    )
+
+
+def tangent(problem: Problem, orb: Orbit, f_ref: np.ndarray, t_prev: np.ndarray) -> np.ndarray:
+    """The unit tangent of the branch at orb in the scaled unknowns, oriented along t_prev:
+    the null vector of dG/dy (solved with the bordering row t_prev)."""
+    w = problem.weights
+    jac = problem.jacobian(orb, f_ref) / w[None, :]  # d G / d(w y)
+    a = np.vstack([jac, t_prev])
+    t = np.linalg.solve(a, np.concatenate([np.zeros(jac.shape[0]), [1.0]]))
+    t /= np.linalg.norm(t)
+    return t if t @ t_prev >= 0.0 else -t
+
+
+@dataclass(frozen=True)
+class Step:
+    """One point of a branch with the tangent there (scaled unknowns) and the arclength step taken."""
+
+    orbit: Orbit
+    tangent: np.ndarray
+    ds: float
+
+
+def continue_branch(problem: Problem, orb: Orbit, t0: np.ndarray, lam_min: float, lam_max: float,
+                    max_points: int, st: Settings = Settings(),
+                    f_ref0: np.ndarray | None = None,
+                    stop: Callable[[Step], bool] | None = None) -> Iterator[Step]:  # fmt: skip
+    """Pseudo-arclength continuation from the orbit ``orb`` along the unit tangent t0 (scaled
+    unknowns, Keller's method): predictor y + ds t, Newton corrector on G = 0 and
+    <w (y - y_pred), t> = 0 with the phase condition through the previous point, ds halved on a
+    failure and grown by ``st.grow`` after an easy point. Yields each point (the first is ``orb``)
+    until lam leaves [lam_min, lam_max], max_points, ``stop(step)`` or ds falls below ds_min."""
+    w = problem.weights
+    t = t0 / np.linalg.norm(t0)
+    f_ref = problem.field(orb.x, orb.lam) if f_ref0 is None else f_ref0
+    ds = st.ds
+    yield Step(orb, t, ds)
+    for _ in range(max_points - 1):
+        while True:
+            y_pred = _pack(orb) + ds * t / w
+            try:
+                new = _newton(problem, y_pred[:-2], float(y_pred[-2]), float(y_pred[-1]), st, orb.x, f_ref,
+                              (y_pred, t))  # fmt: skip
+                dist = np.linalg.norm(w * (_pack(new) - _pack(orb)))
+                if dist < 2.0 * ds:  # not jumped onto another branch
+                    break
+            except (ShootingError, np.linalg.LinAlgError):
+                pass
+            ds *= 0.5
+            if ds < st.ds_min:
+                return
+        f_new = problem.field(new.x, new.lam)
+        t = tangent(problem, new, f_new, t)
+        orb, f_ref = new, f_new
+        step = Step(orb, t, ds)
+        yield step
+        if not lam_min <= orb.lam <= lam_max or (stop is not None and stop(step)):
+            return
+        if new.newton_steps <= st.fast_newton:
+            ds = min(ds * st.grow, st.ds_max)
+
+
+def corrector(problem: Problem, step: Step, ds: float, st: Settings = Settings()) -> Step:
+    """One pseudo-arclength step of length ds from ``step`` (predictor and Newton corrector)."""
+    w = problem.weights
+    orb, t = step.orbit, step.tangent
+    y_pred = _pack(orb) + ds * t / w
+    f_ref = problem.field(orb.x, orb.lam)
+    new = _newton(problem, y_pred[:-2], float(y_pred[-2]), float(y_pred[-1]), st, orb.x, f_ref, (y_pred, t))
+    return Step(new, tangent(problem, new, problem.field(new.x, new.lam), t), ds)
+
+
+def refine(problem: Problem, a: Step, b: Step, value: Callable[[Step], float], st: Settings = Settings(),
+           tol: float = 1e-9, max_iter: int = 10) -> Step:  # fmt: skip
+    """The point between two branch points where ``value`` changes sign (Illinois-modified regula
+    falsi in the arclength from ``a``; each try is one `corrector` step from ``a``)."""
+    s_b = float(np.linalg.norm(problem.weights * (_pack(b.orbit) - _pack(a.orbit))))
+    s_a, fa, fb = 0.0, value(a), value(b)
+    base, best = a, (a if abs(fa) < abs(fb) else b)
+    best_f = min(abs(fa), abs(fb))
+    side = 0
+    for _ in range(max_iter):
+        s = s_a - fa * (s_b - s_a) / (fb - fa)
+        c = corrector(problem, base, s, st)
+        fc = value(c)
+        if abs(fc) < best_f:
+            best, best_f = c, abs(fc)
+        if abs(fc) < tol:
+            break
+        if (fc > 0.0) == (fa > 0.0):
+            s_a, fa = s, fc
+            if side == -1:
+                fb *= 0.5
+            side = -1
+        else:
+            s_b, fb = s, fc
+            if side == 1:
+                fa *= 0.5
+            side = 1
+    return best
+
+
+def fold_value(step: Step) -> float:
+    """d lam / ds of the unit tangent: zero at a fold."""
+    return float(step.tangent[-1])
+
+
+def hopf_start(x_eq: np.ndarray, q: np.ndarray, omega: float, lam: float, scale: np.ndarray,
+               ) -> tuple[Orbit, np.ndarray, np.ndarray]:  # fmt: skip
+    """The zero-amplitude cycle at a Hopf point (eigenvalue i omega, eigenvector q): the orbit
+    (x_eq, 2 pi / omega, lam), the branch tangent (Re q in the scaled state, T and lam not
+    moving: the first-order Hopf cycle) and the phase normal (the cycle's velocity at phase 0,
+    -omega Im q)."""
+    d = x_eq.size
+    q = q / scale
+    theta = 0.5 * np.angle(np.sum(q * q))  # the phase of q that makes Re q and Im q orthogonal
+    q = q * np.exp(-1j * theta)
+    if np.linalg.norm(q.real) < np.linalg.norm(q.imag):
+        q = q * 1j
+    re = np.real(q)
+    nrm = float(np.linalg.norm(re))
+    t0 = np.concatenate([re / nrm, [0.0, 0.0]])
+    zero = np.zeros((d, d))
+    orb = Orbit(x_eq.copy(), 2.0 * np.pi / omega, lam, np.zeros(d), zero, np.zeros(d), np.zeros(d), 0.0)
+    return orb, t0, -omega * np.imag(q) * scale
+
+
+__all__ = [
+    "Field", "Flow", "Orbit", "Problem", "Settings", "ShootingError", "Step",
+    "continue_branch", "corrector", "fold_value", "hopf_start", "refine", "shoot", "tangent",
+]  # fmt: skip

@@ -1,0 +1,273 @@
+"""Continuation of the stick-slip cycles (issue 14, docs/continuation.md).
+
+The shooting and pseudo-arclength code is checked on Stuart-Landau oscillators whose cycles are
+known in closed form; the mirror symmetry S on the model's right-hand side; then the stick-slip
+branch against the linear analysis (Hopf), brute-force simulation (stable branch) and an up sweep
+of the same flow (fold).
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+import pytest
+
+from stickslip.model.analysis import stability
+from stickslip.model.analysis.continuation import cycles, symmetry
+from stickslip.model.analysis.continuation import shooting as sh
+from stickslip.model.analysis.continuation.diagram import RESIDUAL_MAX, Diagram
+from stickslip.model.analysis.floquet import floquet, frozen_par
+from stickslip.model.analysis.regime import Regime
+from stickslip.model.description.params import ParamError, Params
+from stickslip.model.ensemble.lanes import run_lanes
+from stickslip.model.ensemble.sweep import SweepSpec, make_jobs, run_jobs
+from stickslip.model.systems.layout import IPHI, N_AUX, N_DOF, N_STATE
+from stickslip.model.systems.reduced import rhs
+from stickslip.model.systems.states import equilibrium_state
+
+OMEGA = 2.0  # the Stuart-Landau frequency
+RK4_STEPS = 800  # per period of the test oscillators (RK4 error ~1e-12)
+
+
+def stuart_landau(cubic: float, quintic: float) -> sh.Problem:
+    """dz/dt = (mu + i omega) z + cubic |z|^2 z + quintic |z|^4 z in (Re z, Im z), lam = mu, as a
+    flow of many lanes (numpy RK4, dt = T / RK4_STEPS). Cycles: |z|^2 = r2 with mu + cubic r2 +
+    quintic r2^2 = 0, period 2 pi / omega; radial multiplier exp(T r2 (2 cubic + 4 quintic r2))."""
+
+    def field(x: np.ndarray, lam: np.ndarray | float) -> np.ndarray:
+        a, b = x[..., 0], x[..., 1]
+        r2 = a * a + b * b
+        g = lam + cubic * r2 + quintic * r2 * r2
+        return np.stack([g * a - OMEGA * b, OMEGA * a + g * b], axis=-1)
+
+    def flow(states: np.ndarray, period: float, lams: np.ndarray) -> np.ndarray:
+        x, h = states.copy(), period / RK4_STEPS
+        for _ in range(RK4_STEPS):
+            k1 = field(x, lams)
+            k2 = field(x + 0.5 * h * k1, lams)
+            k3 = field(x + 0.5 * h * k2, lams)
+            k4 = field(x + h * k3, lams)
+            x = x + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+        return x
+
+    return sh.Problem(flow, lambda x, lam: field(x, lam), np.ones(2))
+
+
+def _branch(problem: sh.Problem, lam_min: float, lam_max: float, n: int) -> list[sh.Step]:
+    start, t0, f_ref = sh.hopf_start(np.zeros(2), np.array([1.0, -1j]), OMEGA, 0.0, problem.scale)
+    settings = sh.Settings(ds=0.05, ds_max=0.2)
+    return list(sh.continue_branch(problem, start, t0, lam_min, lam_max, n, settings, f_ref0=f_ref))[1:]
+
+
+def test_supercritical_stuart_landau_branch_from_its_hopf_point() -> None:
+    """mu + i omega, cubic -1: the cycle |z| = sqrt(mu) for mu > 0, period 2 pi / omega, multiplier
+    exp(-2 mu T), out of the Hopf point at mu = 0."""
+    steps = _branch(stuart_landau(-1.0, 0.0), -0.5, 0.6, 30)
+    assert len(steps) >= 5 and steps[-1].orbit.lam > 0.6
+    for s in steps:
+        o = s.orbit
+        r2 = float(o.x @ o.x)
+        assert o.residual < 1e-9
+        assert o.period == pytest.approx(2.0 * math.pi / OMEGA, rel=1e-9)
+        assert r2 == pytest.approx(o.lam, rel=1e-6)  # radius sqrt(mu): the Hopf point is mu = 0
+        mu = o.multipliers
+        assert abs(mu[0] - 1.0) < 1e-7  # the trivial multiplier
+        assert abs(mu[1]) == pytest.approx(math.exp(-2.0 * o.lam * o.period), rel=1e-6)
+
+
+def test_subcritical_stuart_landau_round_its_fold() -> None:
+    """cubic +1, quintic -1: the unstable branch leaves mu = 0 towards mu < 0, folds at mu = -1/4
+    (|z|^2 = 1/2) and comes back stable; `refine` finds the fold from the tangent's sign change."""
+    problem = stuart_landau(1.0, -1.0)
+    steps = _branch(problem, -1.0, 0.3, 40)
+    folds = [(a, b) for a, b in itertools.pairwise(steps) if sh.fold_value(a) * sh.fold_value(b) < 0]
+    assert len(folds) == 1
+    fold = sh.refine(problem, *folds[0], sh.fold_value)
+    assert fold.orbit.lam == pytest.approx(-0.25, abs=1e-8)
+    assert float(fold.orbit.x @ fold.orbit.x) == pytest.approx(0.5, abs=1e-6)
+    for s in steps:
+        r2 = float(s.orbit.x @ s.orbit.x)
+        radial = abs(s.orbit.multipliers[np.argmax(np.abs(s.orbit.multipliers - 1.0))])
+        expected = math.exp(s.orbit.period * r2 * (2.0 - 4.0 * r2))
+        assert radial == pytest.approx(expected, rel=1e-5, abs=1e-9)
+        assert (radial > 1.0) == (r2 < 0.5)  # unstable below the fold's radius, stable above
+
+
+def _field(params: Params, v: float):  # type: ignore[no-untyped-def]
+    par = frozen_par(params, v)
+
+    def f(x: np.ndarray) -> np.ndarray:
+        ds, aux = np.zeros(N_STATE), np.zeros(N_AUX)
+        rhs(0.0, x, par, ds, aux)
+        return ds
+
+    return f
+
+
+def test_the_mirror_commutes_with_the_equations_but_for_the_tilt_terms() -> None:
+    """S is an involutive signed permutation; f(S x) = S f(x) to rounding wherever the pads do not
+    tilt (phi = 0); with tilt the defect sits only in x'' and y'' (Eqs. 4a, b, d, e: P sin phi and
+    (x / eta6 - F) sin phi change sign with P, not with phi) and grows linearly with the tilt."""
+    s = symmetry.mirror()
+    assert np.array_equal(s @ s, np.eye(N_STATE)) and np.array_equal(np.abs(s).sum(axis=0), np.ones(N_STATE))
+    e_sym, e_anti = symmetry.bases()
+    assert e_sym.shape == (N_STATE, 6) and e_anti.shape == (N_STATE, 8)
+    assert np.allclose(s @ e_sym, e_sym) and np.allclose(s @ e_anti, -e_anti)
+    p = Params().with_(friction="tanh")
+    f = _field(p, 1.0)
+    eq = equilibrium_state(p, 1.0)
+    rng = np.random.default_rng(1)
+    size = np.r_[0.05, 0.05, 1e-3, 1e-3, 0.0, 0.0, 1e-5, 0.5, 0.5, 1e-2, 1e-2, 0.0, 0.0, 1e-4]
+    flat = eq + rng.normal(size=(20, N_STATE)) * size
+    flat[:, IPHI : IPHI + 2] = 0.0
+    flat[:, N_DOF + IPHI : N_DOF + IPHI + 2] = 0.0
+    assert np.max(symmetry.equivariance_defect(f, flat)) < 1e-12
+    defects = []
+    for tilt in (1e-5, 1e-4):
+        tilted = flat.copy()
+        tilted[:, IPHI : IPHI + 2] = tilt
+        d = symmetry.equivariance_defect(f, tilted)
+        rows = np.nonzero(d > 1e-12)[0]
+        assert set(rows) <= {N_DOF, N_DOF + 1, N_DOF + 2, N_DOF + 3}  # x_u'', x_l'', y_u'', y_l''
+        defects.append(np.max(d))
+    assert defects[1] / defects[0] == pytest.approx(10.0, rel=0.05)
+
+
+def test_the_symmetric_hopf_point_is_the_linear_critical_speed() -> None:
+    """The Hopf point of the symmetric subspace agrees with `stickslip eig` to 1e-3, period 2 pi / omega."""
+    p = Params()
+    pmap = cycles.PeriodMap(p.with_(friction="tanh"))
+    h = cycles.hopf_point(pmap, 0.5, 3.0)
+    v_c = stability.critical_speed(p)
+    assert v_c is not None and h.v == pytest.approx(v_c, abs=1e-3)
+    omega = stability.analyse(p, v_c).eigenvalues[0].imag
+    assert h.omega == pytest.approx(omega, rel=1e-3)
+
+
+def test_bad_inputs_fail_with_one_line() -> None:
+    with pytest.raises(ParamError, match="law='sgn'"):
+        cycles.continue_cycles(Params(), law="sgn")
+    with pytest.raises(ParamError, match="start='middle'"):
+        cycles.continue_cycles(Params(), start="middle")
+    with pytest.raises(ParamError, match="v_min=2, v_max=1"):
+        cycles.continue_cycles(Params(), v_min=2.0, v_max=1.0)
+
+
+def test_floquet_converges_at_v1() -> None:
+    """`floquet` shoots in Fix(S): at v = 1 the residual is far below RESIDUAL_MAX after 30 time
+    units, the trivial and the relative-phase multipliers are 1 and the rest inside the circle."""
+    from stickslip.model.analysis.floquet import RESIDUAL_MAX as FLOQUET_MAX
+
+    p = Params({"v": 1.0})
+    f = floquet(p, 1.0, equilibrium_state(p, 1.0) + np.r_[0.01, 0.01, np.zeros(N_STATE - 2)])
+    assert FLOQUET_MAX <= 1e-8 and f.residual < FLOQUET_MAX
+    assert abs(f.trivial - 1.0) < 1e-4 and abs(f.phase - 1.0) < 1e-4
+    assert 1.0 / f.period == pytest.approx(3.09, abs=0.03)
+    assert 0.9 < f.max_modulus < 1.0 and f.converged and f.verdict is True
+    assert len(f.multipliers) == N_STATE
+
+
+@pytest.fixture(scope="module")
+def diagram() -> Diagram:
+    return cycles.continue_cycles(Params(), v_min=0.8, v_max=3.0, law="tanh", start="both", max_points=80)
+
+
+def _points(d: Diagram, start: str):  # type: ignore[no-untyped-def]
+    return [p for b in d.branches if b.start == start for p in b.points]
+
+
+@pytest.mark.slow
+def test_the_branch_from_the_hopf_point_round_the_fold(diagram: Diagram) -> None:
+    """Subcritical: unstable cycles leave the Hopf point upwards, fold, and come back stable."""
+    v_c = stability.critical_speed(Params())
+    assert v_c is not None and diagram.hopf_speed == pytest.approx(v_c, abs=1e-3)
+    assert diagram.fold_speed is not None and diagram.fold_speed > v_c + 0.5
+    assert diagram.grazing_speed is not None
+    hopf = _points(diagram, "hopf")
+    assert min(p.v for p in hopf) < 0.9  # down the stable branch
+    stable = [b for b in diagram.branches if b.start == "hopf" and b.stable]
+    unstable = [b for b in diagram.branches if b.start == "hopf" and not b.stable]
+    assert stable and unstable
+    assert all(p.stick_fraction == 0.0 for b in unstable for p in b.points)  # the unstable cycles slip
+    # the two halves agree: the fold, and the stable cycle at the simulated start's speed
+    sim = diagram.meta["halves"]["simulation"]["fold_speeds"]
+    # two folds 5e-5 apart at the tip (where the cycle starts to creep): each half may resolve either
+    assert sim and max(sim) == pytest.approx(diagram.fold_speed, abs=1e-4)
+    assert Diagram.from_json(diagram.to_json()).fold_speed == diagram.fold_speed
+
+
+@pytest.mark.slow
+def test_every_converged_point_closes_its_orbit(diagram: Diagram) -> None:
+    """Re-run each reported orbit once through the period map: it closes to < 1e-8 of its scale."""
+    cp = cycles.cycle_problem(Params(), "tanh", 0.8, 3.0)
+    points = [p for b in diagram.branches for p in b.points]
+    assert sum(p.converged for p in points) >= 0.9 * len(points)
+    for p in points[:: max(1, len(points) // 12)]:
+        if not p.converged:
+            continue
+        u = cp.pmap.e_sym.T @ p.state
+        end = cp.pmap(u[None, :], p.period, np.array([p.v]))[0]
+        assert np.max(np.abs(end - u) / cp.problem.scale) < RESIDUAL_MAX
+
+
+@pytest.mark.slow
+def test_the_stable_branch_is_what_simulation_finds(diagram: Diagram) -> None:
+    """Brute force (the full 14-state model, the same frozen contact and tanh law, from the perturbed
+    equilibrium, below the Hopf point): frequency and amplitude of x_u agree with the stable branch
+    to 0.5 %."""
+    stable = [p for b in diagram.branches if b.stable for p in b.points if p.stick_fraction > 0.0]
+    p = Params().with_(friction="tanh")
+    for target in (0.9, 1.05):
+        point = min(stable, key=lambda q: abs(q.v - target))
+        x0 = equilibrium_state(p, point.v)
+        x0[:2] += p.perturb
+        n = round(150.0 / p.dt)
+        run = run_lanes(x0[None], frozen_par(p, point.v)[None], p.dt, n - n // 3, n // 3, threads=1)
+        s = run.summaries[0]
+        assert s.regime == Regime.STICK_SLIP
+        assert s.dominant_hz == pytest.approx(1.0 / point.period, rel=5e-3)
+        assert s.amplitude == pytest.approx(0.5 * (point.x1_max - point.x1_min), rel=5e-3)
+
+
+@pytest.mark.slow
+def test_the_fold_is_where_an_up_sweep_loses_the_cycle(diagram: Diagram) -> None:
+    """Brute force on the same map (tanh, frozen contact, in Fix(S): `PeriodMap.run_symmetric`):
+    started on the branch's stable cycle just below the fold, a run keeps it (the branch's amplitude
+    to 0.5 %); started on the fold's cycle just above, it decays; and a slow up sweep (v raised by
+    RAMP every time unit, the state carried) loses the cycle only past the fold, within the delay of
+    a slow passage through a fold (< 0.02)."""
+    cp = cycles.cycle_problem(Params(), "tanh", 0.8, 3.0)
+    fold = diagram.fold_speed
+    assert fold is not None
+    stable = sorted((q for b in diagram.branches if b.start == "hopf" and b.stable for q in b.points),
+                    key=lambda q: q.v)  # fmt: skip
+    near = min(stable, key=lambda q: abs(q.v - (fold - 0.01)))
+    _, below = cp.pmap.run_symmetric(near.state, near.v, 60.0, 10.0)
+    assert below.amplitude == pytest.approx(0.5 * (near.x1_max - near.x1_min), rel=5e-3)
+    top = max(stable, key=lambda q: q.v)
+    _, above = cp.pmap.run_symmetric(top.state, fold + 0.01, 60.0, 10.0)
+    assert above.regime in (Regime.STEADY, Regime.DECAYING)
+    ramp, v = 1e-3, fold - 0.03
+    state = min(stable, key=lambda q: abs(q.v - v)).state
+    while v < fold + 0.05:
+        state, s = cp.pmap.run_symmetric(state, v, 0.0, 1.0)
+        if s.amplitude < 0.5 * 0.5 * (top.x1_max - top.x1_min):
+            break
+        v += ramp
+    assert fold <= v < fold + 0.02
+
+
+@pytest.mark.slow
+def test_the_up_sweep_loses_stick_slip_below_the_fold(diagram: Diagram) -> None:
+    """The project's up sweep (stick law, moving contact, spacing 0.05, `run_jobs`): stick-slip up to
+    2.0 and lost at 2.05, below the fold of the symmetric cycles (docs/continuation.md: each jump of
+    v by 0.05 kicks the state out of the stable cycle's basin, which shrinks towards the fold)."""
+    fold = diagram.fold_speed
+    assert fold is not None
+    speeds = tuple(round(1.0 + 0.05 * k, 2) for k in range(24))  # 1.0 (below v_c) to 2.15
+    spec = SweepSpec(base=Params(), speeds=speeds, direction="up")
+    points, _ = run_jobs(make_jobs(spec))
+    last = max(p.v for p in points if p.regime == Regime.STICK_SLIP)
+    assert last < fold < last + 3 * 0.05
