@@ -208,7 +208,22 @@ def _draw_diagram(ax: Any, run: Run) -> list[Any]:
                 for key in ("x1_max", "x1_min"):
                     x = [getattr(b.points[i], key) for i in idx]
                     ax.plot(v, x, color=color, lw=1.8 if b.stable else 1.4, ls=solid if b.stable else dashed)
-        _mark(ax, d, color, labelled=task is run.tasks[0])
+        k = laws.index(task.law)  # each law's labels (one law, or the first value of --param)
+        first = task.value == run.tasks[0].value
+        _mark(ax, d, color, labelled=first, tag=f" ({task.law})" if len(laws) > 1 else "", row=k)
+    notes = []
+    for task, d in zip(run.tasks, run.diagrams, strict=True):
+        who = task.law + ("" if task.value is None else f", {run.param_key} = {task.value:g}")
+        special = (("Hopf", d.hopf_speed), ("grazing", d.grazing_speed), ("fold", d.fold_speed))
+        missing = [n for n, v in special if v is None]
+        if missing:
+            notes.append(f"{who}: no {', no '.join(missing)} found in [{task.v_min:g}, {task.v_max:g}]")
+        bad = sum(not p.converged for b in d.branches for p in b.points)
+        if bad:
+            notes.append(f"{who}: {bad} points not converged (residual >= 1e-8), drawn anyway")
+    if notes:
+        ax.text(0.99, 0.02, "\n".join(notes), transform=ax.transAxes, ha="right", va="bottom", fontsize=7,
+                bbox={"fc": "white", "ec": "0.7", "alpha": 0.9})  # fmt: skip
     for i, law in enumerate(laws):
         solid, dashed = LAW_STYLES[i % len(LAW_STYLES)]
         color = LAW_COLORS[law] if run.param_key is None else "k"
@@ -237,8 +252,9 @@ LABELS = {
 }
 
 
-def _mark(ax: Any, d: Diagram, color: Any, labelled: bool) -> None:
-    """The Hopf (circle), grazing (diamond) and fold (square) points, each labelled with its speed."""
+def _mark(ax: Any, d: Diagram, color: Any, labelled: bool, tag: str = "", row: int = 0) -> None:
+    """The Hopf (circle), grazing (diamond) and fold (square) points, each labelled with its speed
+    (``tag`` names the law; ``row`` moves a second law's labels clear of the first's)."""
     for name, v, marker in (
         ("Hopf", d.hopf_speed, "o"),
         ("grazing", d.grazing_speed, "D"),
@@ -252,10 +268,12 @@ def _mark(ax: Any, d: Diagram, color: Any, labelled: bool) -> None:
         ys = [0.5 * (at[0] + at[1])] if name == "Hopf" else list(at)
         ax.plot([v] * len(ys), ys, marker, color=color, mec="k", ms=7, zorder=5, ls="none")
         if labelled:
-            end, offset, ha = LABELS[name]
+            end, (dx, dy), ha = LABELS[name]
             y = {"mid": ys[0], "min": at[0], "max": at[1]}[end]
+            step = 16 if end == "min" else -16  # a second row of labels stays inside the axes
             ax.annotate(
-                f"{name} v = {v:.3f}", (v, y), textcoords="offset points", xytext=offset, fontsize=7.5,
+                f"{name}{tag} v = {v:.3f}", (v, y), textcoords="offset points", xytext=(dx, dy + step * row),
+                fontsize=7.5,
                 color="k", ha=ha, va="center", arrowprops={"arrowstyle": "-", "color": "0.4", "lw": 0.6},
                 bbox={"boxstyle": "round,pad=0.25", "fc": "white", "ec": "0.6", "alpha": 0.9}, zorder=6,
             )  # fmt: skip
