@@ -332,18 +332,14 @@ def _draw_width(ax: Any, run: Run) -> None:
             if up is not None and v_c is not None:
                 pts.append((val, up - v_c))
         if pts:
-            step = (
-                abs(run.sweeps.spec.speeds[1] - run.sweeps.spec.speeds[0])
-                if len(run.sweeps.spec.speeds) > 1
-                else 0
-            )
+            speeds = run.sweeps.spec.speeds
+            step = abs(speeds[1] - speeds[0]) if len(speeds) > 1 else 0.0
             label = (
-                f"up sweep's last stick-slip v − v_c (the fold lies within the grid step {step:.2f} above)"
+                f"up sweep's last stick-slip v − v_c (grid step {step:.2f}):\n"
+                "a lower bound (a coarse sweep can lose the cycle before the fold)"
             )
-            color = np.array(COLORS["up"]) / 255
             at, up_width = zip(*pts, strict=True)
-            yerr = [[0.0] * len(pts), [step] * len(pts)]
-            ax.errorbar(at, up_width, yerr=yerr, fmt="x", color=color, capsize=3, label=label)
+            ax.plot(at, up_width, "^", color=np.array(COLORS["up"]) / 255, mfc="none", ms=7, label=label)
     spec = SPECS.get(key)
     unit = f", {spec.unit}" if spec is not None and spec.unit not in ("", "-", "1") else ""
     ax.set_xlabel(f"{key} ({spec.doc.split(' (')[0]}{unit})" if spec is not None else key, fontsize=8)
