@@ -259,3 +259,33 @@ def test_param_study_on_dask_equals_serial(tmp_path, capsys) -> None:
     v_c = [d["linear_critical_speed"] for d in on_dask["diagrams"]]
     assert v_c[0] < v_c[1]  # more preload, higher critical speed (docs/sweeps.md's 2-D map)
     assert (tmp_path / "p.png").stat().st_size > 10_000
+
+
+@pytest.mark.slow
+def test_sigterm_mid_continuation_writes_nothing_and_exits_143(tmp_path) -> None:
+    """SIGTERM once the first point is reported: one line, exit 143, no figure and no recording
+    (half a diagram would look complete)."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    exe = Path(sys.executable).parent / "stickslip"
+    png, rrd = tmp_path / "d.png", tmp_path / "d.rrd"
+    proc = subprocess.Popen(
+        [str(exe), "continue", "--progress", "--png", str(png), "--out", str(rrd)],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env={**os.environ, "RERUN_ANALYTICS": "0"},
+    )  # fmt: skip
+    assert proc.stderr is not None
+    first = proc.stderr.readline()  # the first point: the command has taken SIGTERM over
+    assert first.startswith("stickslip continue: tanh: v = "), first
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 143, err
+    assert (
+        err.strip().splitlines()[-1]
+        == "stickslip continue: stopped by SIGTERM; outputs not yet written are absent"
+    )
+    assert "Traceback" not in err
+    assert not png.exists() and not rrd.exists() and not list(tmp_path.glob(".*writing*"))
