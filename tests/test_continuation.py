@@ -115,6 +115,9 @@ def test_the_mirror_commutes_with_the_equations_but_for_the_tilt_terms() -> None
     e_sym, e_anti = symmetry.bases()
     assert e_sym.shape == (N_STATE, 6) and e_anti.shape == (N_STATE, 8)
     assert np.allclose(s @ e_sym, e_sym) and np.allclose(s @ e_anti, -e_anti)
+    x = np.random.default_rng(0).normal(size=N_STATE)
+    up = symmetry.from_upper(x)  # the upper pad kept, the lower its mirror image, the disc at rest
+    assert np.array_equal(s @ up, up) and np.array_equal(up[::2][:3], x[::2][:3])
     p = Params().with_(friction="tanh")
     f = _field(p, 1.0)
     eq = equilibrium_state(p, 1.0)

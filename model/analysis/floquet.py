@@ -24,6 +24,7 @@ import numpy as np
 from stickslip.model.analysis.continuation import cycles
 from stickslip.model.analysis.continuation import shooting as sh
 from stickslip.model.analysis.continuation.period_map import FROZEN_LENGTH, PeriodMap, frozen_par
+from stickslip.model.analysis.continuation.symmetry import from_upper
 from stickslip.model.analysis.regime import Regime
 from stickslip.model.description.params import Params
 from stickslip.model.ensemble.lanes import run_lanes
@@ -95,9 +96,12 @@ def floquet(
     """The Floquet multipliers of the limit cycle through (or near) ``state`` at speed v.
 
     ``state`` is any point attracted to the cycle (e.g. a sweep's final state); params are
-    switched to the ``tanh`` sign law. The run settles for t_settle, one period is traced, its
-    maximum of x_u is projected on Fix(S) and closed there by Newton shooting (`continuation`);
-    the residual (relative to the cycle's own range per entry) is ~1e-10. The 14 multipliers are
+    switched to the ``tanh`` sign law, and a run that is not in stick-slip after t_settle under it
+    (a stick-law state can lie outside the tanh cycle's basin) raises ValueError. The run settles
+    for t_settle, one period is traced, its maximum of x_u is carried onto Fix(S) (the upper pad and
+    its mirror image, `symmetry.from_upper`: the pads may have drifted apart in phase) and closed
+    there by Newton shooting (`continuation`); the residual (relative to the cycle's own range per
+    entry) is ~1e-10. The 14 multipliers are
     those of the full monodromy's symmetric (6) and antisymmetric (8) blocks.
 
     ``model`` is a System of the reduced model (the flow runs as ensemble lanes) or its Params.
@@ -112,11 +116,11 @@ def floquet(
     run = run_lanes(np.asarray(state, dtype=float)[None], pmap.par(v)[None], pmap.dt_max, n // 2, n - n // 2,
                     threads=1)  # fmt: skip
     summary = run.summaries[0]
-    if summary.regime in (Regime.STEADY, Regime.DECAYING, Regime.BLOWUP) or not summary.dominant_hz:
-        raise ValueError(f"no limit cycle: the run is {summary.regime} at v = {v:g}")
+    if summary.regime != Regime.STICK_SLIP or not summary.dominant_hz:  # e.g. the tanh law lost the cycle
+        raise ValueError(f"no stick-slip cycle: the run is {summary.regime} at v = {v:g} (tanh law)")
     period = 1.0 / summary.dominant_hz
     tr = pmap.trace(run.final_state[0], 1.2 * period, v, pmap.steps(1.2 * period))
-    states = tr[:, 1 : 1 + pmap.e_sym.shape[0]] @ pmap.e_sym
+    states = from_upper(tr[:, 1 : 1 + pmap.e_sym.shape[0]]) @ pmap.e_sym  # the pads may drift apart
     x0 = states[int(np.argmax(tr[:, cycles.CH["x_u"]]))]
     cp = cycles.problem_with(pmap, None, cycles.range_scales(pmap, states))
     settings = replace(cycles.SETTINGS, tol=tol, max_newton=newton_steps, fd_rel=rel_eps)

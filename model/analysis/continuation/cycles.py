@@ -25,7 +25,7 @@ from scipy import optimize
 from stickslip.model.analysis.continuation import shooting as sh
 from stickslip.model.analysis.continuation.diagram import Branch, CyclePoint, Diagram
 from stickslip.model.analysis.continuation.period_map import PeriodMap
-from stickslip.model.analysis.continuation.symmetry import split
+from stickslip.model.analysis.continuation.symmetry import from_upper, split
 from stickslip.model.analysis.stability import critical_speed
 from stickslip.model.description.params import ParamError, Params
 from stickslip.model.ensemble.lanes import run_lanes
@@ -224,7 +224,7 @@ def cycle_point(cp: CycleProblem, orb: sh.Orbit) -> CyclePoint:
 def settle_cycle(cp: CycleProblem, v: float, t_settle: float = T_SETTLE) -> sh.Orbit:
     """A stick-slip cycle found by simulation at v: the full frozen-contact model run from the
     perturbed equilibrium for t_settle, then one period traced, its maximum of x_u taken as the
-    section point, projected on Fix(S) and closed by Newton shooting there."""
+    section point, carried onto Fix(S) (`symmetry.from_upper`) and closed by Newton shooting there."""
     pmap = cp.pmap
     x0 = equilibrium_state(cp.params, v)
     x0[IX : IX + 2] += cp.params.perturb
@@ -234,7 +234,7 @@ def settle_cycle(cp: CycleProblem, v: float, t_settle: float = T_SETTLE) -> sh.O
     if not hz or run.summaries[0].stick_fraction <= 0.0:
         raise ParamError(f"v={v:g}: the simulation finds no stick-slip cycle to start from (try a lower v)")
     tr = pmap.trace(run.final_state[0], 1.0 / hz, v, pmap.steps(1.0 / hz))
-    x = tr[int(np.argmax(tr[:, _X_U])), 1 : 1 + N_STATE]
+    x = from_upper(tr[int(np.argmax(tr[:, _X_U])), 1 : 1 + N_STATE])  # the pads may drift apart in phase
     return sh.shoot(cp.problem, pmap.e_sym.T @ x, 1.0 / hz, v, SETTINGS)
 
 

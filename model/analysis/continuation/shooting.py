@@ -27,6 +27,11 @@ Flow = Callable[[np.ndarray, float, np.ndarray], np.ndarray]
 Field = Callable[[np.ndarray, float], np.ndarray]
 
 
+#: At fixed lam a Newton step is halved up to this many times until it lowers the residual, so that a
+#: cold start (e.g. a settled stick-slip run) is not thrown onto a neighbouring cycle.
+BACKTRACK = 6
+
+
 class ShootingError(RuntimeError):
     """Newton did not close the orbit (the message says how far it got)."""
 
@@ -111,8 +116,9 @@ def _pack(orb: Orbit) -> np.ndarray:
 
 def shoot(problem: Problem, x: np.ndarray, period: float, lam: float, st: Settings = Settings(),
           x_ref: np.ndarray | None = None, f_ref: np.ndarray | None = None) -> Orbit:  # fmt: skip
-    """Newton on G(x, T) = 0 at fixed lam; the phase condition through x_ref (default x) with
-    normal f_ref (default f(x)). Raises ShootingError if it does not reach ``st.tol``."""
+    """Newton on G(x, T) = 0 at fixed lam, damped (each step halved until the residual falls, at
+    most BACKTRACK times); the phase condition through x_ref (default x) with normal f_ref
+    (default f(x)). Raises ShootingError if it does not reach ``st.tol``."""
     x_ref = x.copy() if x_ref is None else x_ref
     f_ref = problem.field(x, lam) if f_ref is None else f_ref
     return _newton(problem, x, period, lam, st, x_ref, f_ref, None)
@@ -141,12 +147,17 @@ def _newton(problem: Problem, x: np.ndarray, period: float, lam: float, st: Sett
             step = np.linalg.solve(a, b)
         if not np.all(np.isfinite(step)):
             break
-        y = _pack(orb) + step
-        if y[d] <= 0.0:
+        new = None
+        for _ in range(BACKTRACK if arc is None else 1):  # at fixed lam: damped (Armijo-free halving)
+            y = _pack(orb) + step
+            if y[d] > 0.0:
+                new = problem.linearise(y[:d], float(y[d]), float(y[d + 1]), st)
+                if arc is not None or new.residual < orb.residual:
+                    break
+            step = 0.5 * step
+        if new is None or not np.isfinite(new.residual):
             break
-        orb = problem.linearise(y[:d], float(y[d]), float(y[d + 1]), st)
-        if not np.isfinite(orb.residual):
-            break
+        orb = new
     phase = float(f_ref @ (orb.x - x_ref))
     if orb.residual < st.tol:
         return replace(orb, newton_steps=st.max_newton)

@@ -55,6 +55,18 @@ def bases() -> tuple[np.ndarray, np.ndarray]:
     return np.array(sym).T, np.array(anti).T
 
 
+def from_upper(states: np.ndarray) -> np.ndarray:
+    """The synchronous states that follow the upper pad: the lower pad set to the mirror image of the
+    upper, M = 0 (rows of ``states``, or one state). Unlike the projection E E^T, which averages
+    the pads, this keeps the upper pad's cycle when the two have drifted apart in phase."""
+    out = np.array(states, dtype=float, copy=True)
+    for velocity in (0, N_DOF):
+        for off, sign in PAD_SIGNS.items():
+            out[..., velocity + off + 1] = sign * out[..., velocity + off]
+        out[..., velocity + IM] = 0.0
+    return out
+
+
 def equivariance_defect(field, states: np.ndarray, s: np.ndarray | None = None) -> np.ndarray:  # type: ignore[no-untyped-def]
     """max over ``states`` of |f(S x) - S f(x)|, per state entry, over max |f(x)| there."""
     s = mirror() if s is None else s
@@ -79,4 +91,4 @@ def split(monodromy: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
     return m[:k, :k], m[k:, k:], float(off / np.linalg.norm(m))
 
 
-__all__ = ["DISC_SIGN", "PAD_SIGNS", "bases", "equivariance_defect", "mirror", "split"]
+__all__ = ["DISC_SIGN", "PAD_SIGNS", "bases", "equivariance_defect", "from_upper", "mirror", "split"]
