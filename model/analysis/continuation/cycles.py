@@ -38,6 +38,7 @@ STARTS = ("hopf", "simulation", "both")
 #: back down to the Hopf point stops, and a turning point counts as the Hopf point's, not a fold.
 HOPF_END = 0.3
 T_SETTLE = 100.0
+SIM_BELOW_HOPF = 0.95  # the default simulated start: params.v if below this share of the Hopf speed
 SCALE_FLOOR = 1e-3  # the smallest scale of an entry, as a share of the pads' x (or x')
 _XD_U, _VR_U, _STICK_U, _X_U = CH["xd_u"], CH["vr_u"], CH["stick_u"], CH["x_u"]
 SETTINGS = sh.Settings(tol=1e-9, max_newton=8, fd_rel=1e-6, fd_lam=1e-6, ds=0.1, ds_min=1e-5, ds_max=0.6)
@@ -334,7 +335,8 @@ def continue_cycles(params: Params, v_min: float = 0.5, v_max: float = 3.0, law:
 
     ``start``: "hopf" (from the Hopf point's eigenvector up the unstable branch, round the fold, down
     the stable branch to v_min), "simulation" (from a cycle simulated at ``v_sim``, default
-    params.v, up round the fold and back down the unstable branch to the Hopf point) or "both".
+    params.v if that lies below 0.95 v_Hopf, else midway between v_min and v_Hopf; up round the
+    fold and back down the unstable branch to the Hopf point) or "both".
     ``max_points`` bounds each half. ``progress`` hears every point as it is found.
     """
     if start not in STARTS:
@@ -344,7 +346,8 @@ def continue_cycles(params: Params, v_min: float = 0.5, v_max: float = 3.0, law:
     t_start = time.perf_counter()
     cp = cycle_problem(params, law, v_min, v_max)
     hopf = hopf_of(cp)
-    v_sim = params.v if v_sim is None else v_sim
+    if v_sim is None:  # params.v where it lies below the Hopf point, else between v_min and it
+        v_sim = params.v if v_min <= params.v < SIM_BELOW_HOPF * hopf.v else 0.5 * (v_min + hopf.v)
     if start != "hopf" and not v_min <= v_sim < hopf.v:
         raise ParamError(f"v_sim={v_sim:g}: the simulated start must lie in [v_min, v_Hopf) = "
                          f"[{v_min:g}, {hopf.v:.4g})")  # fmt: skip
