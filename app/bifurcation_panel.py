@@ -2,13 +2,14 @@
 
 `DiagramSource` gets the diagram for the page's parameters without touching the simulation or the
 render loop: from a saved diagram JSON (``live --diagram FILE.json``), from the cache
-(`CACHE_DIR`/KEY.json, KEY a hash of the parameters, the law, the speed range and the model's
-sources), or else by running ``stickslip continue --json`` in a child process at the lowest CPU
-priority (``nice 19``), started from a worker thread once the simulation runs, and cached for the
-next start. Until then the tab says it is computing. `BifurcationTab` draws x1's max and min over a
-cycle against v (stable branches solid, unstable dashed) with lines at v now, at the Hopf speed and
-at the fold, and says in words where v now lies: below the Hopf speed, in the hysteresis band, or
-above the fold. Nothing here touches the simulation.
+(`CACHE_DIR`/KEY.json, KEY a hash of the parameters, the law, the start, the speed range and the
+model's sources), or else by running ``stickslip continue --json`` in a child process at the lowest
+CPU priority (``nice 19``), started from a worker thread once the simulation runs and a browser is
+connected (a headless session or a benchmark computes nothing), and cached for the next start.
+Until then the tab says it is computing. `BifurcationTab` draws x1's max and min over a cycle
+against v (stable branches solid, unstable dashed) with lines at v now, at the Hopf speed and at the
+fold, and says in words where v now lies: below the Hopf speed, in the hysteresis band, or above
+the fold. Nothing here touches the simulation.
 """
 
 from __future__ import annotations
@@ -215,8 +216,8 @@ class BifurcationTab:
         self.chart.visible = False  # no empty axes while there is nothing to draw
 
     def draw(self, snap: Snapshot, d: Display) -> None:
-        if getattr(snap, "phase", "running") != "running":  # nothing is started before the simulation
-            return
+        if getattr(snap, "phase", "running") != "running" or not self.server.get_clients():
+            return  # nothing starts before the simulation runs and someone looks at the page
         self.source.request(snap.params)
         diagram = self.source.latest()
         if diagram is None:
