@@ -65,7 +65,7 @@ def test_supercritical_stuart_landau_branch_from_its_hopf_point() -> None:
     """mu + i omega, cubic -1: the cycle |z| = sqrt(mu) for mu > 0, period 2 pi / omega, multiplier
     exp(-2 mu T), out of the Hopf point at mu = 0."""
     steps = _branch(stuart_landau(-1.0, 0.0), -0.5, 0.6, 30)
-    assert len(steps) >= 5 and steps[-1].orbit.lam > 0.6
+    assert len(steps) >= 5 and 0.55 < steps[-1].orbit.lam <= 0.6  # the last step ends just inside
     for s in steps:
         o = s.orbit
         r2 = float(o.x @ o.x)

@@ -30,6 +30,9 @@ Field = Callable[[np.ndarray, float], np.ndarray]
 #: At fixed lam a Newton step is halved up to this many times until it lowers the residual, so that a
 #: cold start (e.g. a settled stick-slip run) is not thrown onto a neighbouring cycle.
 BACKTRACK = 6
+#: The last step of a branch is shortened to end this share of the way to the range's edge.
+EDGE_MARGIN = 0.98
+EDGE_TRIES = 3
 
 
 class ShootingError(RuntimeError):
@@ -195,7 +198,8 @@ def continue_branch(problem: Problem, orb: Orbit, t0: np.ndarray, lam_min: float
     unknowns, Keller's method): predictor y + ds t, Newton corrector on G = 0 and
     <w (y - y_pred), t> = 0 with the phase condition through the previous point, ds halved on a
     failure and grown by ``st.grow`` after an easy point. Yields each point (the first is ``orb``)
-    until lam leaves [lam_min, lam_max], max_points, ``stop(step)`` or ds falls below ds_min."""
+    until lam leaves [lam_min, lam_max] (the last step shortened to end just inside), max_points,
+    ``stop(step)`` or ds falls below ds_min."""
     w = problem.weights
     t = t0 / np.linalg.norm(t0)
     f_ref = problem.field(orb.x, orb.lam) if f_ref0 is None else f_ref0
@@ -215,12 +219,25 @@ def continue_branch(problem: Problem, orb: Orbit, t0: np.ndarray, lam_min: float
             ds *= 0.5
             if ds < st.ds_min:
                 return
+        edge = not lam_min <= new.lam <= lam_max
+        step_ds = ds
+        for _ in range(EDGE_TRIES):  # shorten the last step so that it ends just inside the range
+            if lam_min <= new.lam <= lam_max:
+                break
+            end = lam_min if new.lam < lam_min else lam_max
+            step_ds *= min(max(EDGE_MARGIN * (end - orb.lam) / (new.lam - orb.lam), 0.05), 1.0)
+            y_pred = _pack(orb) + step_ds * t / w
+            try:
+                new = _newton(problem, y_pred[:-2], float(y_pred[-2]), float(y_pred[-1]), st, orb.x, f_ref,
+                              (y_pred, t))  # fmt: skip
+            except (ShootingError, np.linalg.LinAlgError):
+                break  # keep the point outside: the caller drops it
         f_new = problem.field(new.x, new.lam)
         t = tangent(problem, new, f_new, t)
         orb, f_ref = new, f_new
         step = Step(orb, t, ds)
         yield step
-        if not lam_min <= orb.lam <= lam_max or (stop is not None and stop(step)):
+        if edge or (stop is not None and stop(step)):
             return
         if new.newton_steps <= st.fast_newton:
             ds = min(ds * st.grow, st.ds_max)
@@ -239,7 +256,8 @@ def corrector(problem: Problem, step: Step, ds: float, st: Settings = Settings()
 def refine(problem: Problem, a: Step, b: Step, value: Callable[[Step], float], st: Settings = Settings(),
            tol: float = 1e-9, max_iter: int = 10) -> Step:  # fmt: skip
     """The point between two branch points where ``value`` changes sign (Illinois-modified regula
-    falsi in the arclength from ``a``; each try is one `corrector` step from ``a``)."""
+    falsi in the arclength from ``a``; each try is one `corrector` step from ``a``, a bisection
+    step where that corrector fails)."""
     s_b = float(np.linalg.norm(problem.weights * (_pack(b.orbit) - _pack(a.orbit))))
     s_a, fa, fb = 0.0, value(a), value(b)
     base, best = a, (a if abs(fa) < abs(fb) else b)
@@ -247,7 +265,11 @@ def refine(problem: Problem, a: Step, b: Step, value: Callable[[Step], float], s
     side = 0
     for _ in range(max_iter):
         s = s_a - fa * (s_b - s_a) / (fb - fa)
-        c = corrector(problem, base, s, st)
+        try:
+            c = corrector(problem, base, s, st)
+        except (ShootingError, np.linalg.LinAlgError):  # fall back on bisection for this try
+            s = 0.5 * (s_a + s_b)
+            c = corrector(problem, base, s, st)
         fc = value(c)
         if abs(fc) < best_f:
             best, best_f = c, abs(fc)
