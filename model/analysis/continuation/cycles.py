@@ -273,16 +273,22 @@ def _follow(cp: CycleProblem, first: sh.Orbit, t0: np.ndarray, f_ref0: np.ndarra
     return steps, points
 
 
-def _locate(cp: CycleProblem, steps: list[sh.Step], value: Callable[[sh.Step], float]) -> list[sh.Step]:
-    """Every sign change of ``value`` between successive steps, refined (`shooting.refine`)."""
+def _locate(cp: CycleProblem, steps: list[sh.Step], value: Callable[[sh.Step], float],
+            within: bool = False) -> list[sh.Step]:  # fmt: skip
+    """Every sign change of ``value`` between successive steps, refined (`shooting.refine`). With
+    ``within`` the refined point must lie between the two steps in v (not so at a fold), else (as
+    where the refinement fails) the step with the smaller |value| stands for it."""
     found = []
     vals = [value(s) for s in steps]
     for a, b, fa, fb in zip(steps, steps[1:], vals, vals[1:], strict=False):
         if fa * fb < 0.0:
+            nearer = a if abs(fa) < abs(fb) else b
             try:
-                found.append(sh.refine(cp.problem, a, b, value, SETTINGS, tol=1e-10))
+                r = sh.refine(cp.problem, a, b, value, SETTINGS, tol=1e-10)
             except (sh.ShootingError, np.linalg.LinAlgError):
-                found.append(a if abs(fa) < abs(fb) else b)
+                r = nearer
+            lo, hi = sorted((a.orbit.lam, b.orbit.lam))
+            found.append(nearer if within and not lo <= r.orbit.lam <= hi else r)
     return found
 
 
@@ -323,7 +329,7 @@ def _half(cp: CycleProblem, start: str, v_min: float, v_max: float, v_sim: float
 
     steps, points = _follow(cp, first, t0, f_ref, v_min, v_max, max_points, progress, stop, skip)
     folds = [f for f in _locate(cp, steps, sh.fold_value) if _amplitude(cp, f, h.u_eq) > HOPF_END]
-    grazings = _locate(cp, steps, lambda s: graze_value(cp, s))
+    grazings = _locate(cp, steps, lambda s: graze_value(cp, s), within=True)
     return Half(start, steps, points, folds, grazings)
 
 
