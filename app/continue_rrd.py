@@ -3,15 +3,17 @@
 Entity tree (docs/continuation.md; ``TAG`` is the law, with ``/KEY=VALUE`` under ``--param``, and
 ``B`` a branch's number, start and stability, e.g. ``b0-hopf-unstable``):
 
-* ``diagram/TAG/B/max``, ``diagram/TAG/B/min``: the branch in the (v, x1) plane (static line strips);
-  ``diagram/TAG/special``: the Hopf, grazing and fold points, labelled; ``diagram/critical``: the
-  linear critical speed; ``diagram/sweeps/down``, ``diagram/sweeps/up``: the sweeps' Fig. 8 points.
+* ``diagram/TAG/B/max``, ``diagram/TAG/B/min``: the branch in the (v, 10 x1) plane (static line
+  strips; x1 is scaled by `X1_SCALE` for the 2-D view's equal axes); ``diagram/TAG/special``: the
+  Hopf, grazing and fold points, labelled; ``diagram/critical``: the linear critical speed;
+  ``diagram/sweeps/down``, ``diagram/sweeps/up``: the sweeps' Fig. 8 points (also ×10).
 * ``continuation/TAG/B/QUANTITY`` along the timeline ``branch_point`` (the point's index on its
   branch): ``v``, ``x1_max``, ``x1_min``, ``period``, ``max_modulus`` (largest non-trivial |mu|),
   ``stick_fraction``, ``residual``.
-* ``cycles/TAG/B/pK/x1`` along the timeline ``cycle_t`` (time within one period) and
-  ``cycles/TAG/B/pK/phase`` (x1 against dx1/dt, static): the orbit at a few points per branch
-  (`CYCLES_PER_BRANCH`), from `continuation.cycles.cycle_trace`.
+* ``cycles/x1/TAG/B/pK`` (x1 against t over one period) and ``cycles/phase/TAG/B/pK`` (x1 against
+  (dx1/dt) / omega_x, as a run's phase portrait), static line strips: the orbit at a few points per
+  branch (`CYCLES_PER_BRANCH`), from `continuation.cycles.cycle_trace`. Static, so the one timeline
+  is ``branch_point`` and every view shows something when the file opens.
 
 Everything is sent as columns or static data; the file is written whole (`sweep_outputs.whole`).
 """
@@ -32,7 +34,9 @@ if TYPE_CHECKING:
     from stickslip.model.analysis.continuation.diagram import Branch, CyclePoint
 
 APP_ID = "stickslip-continue"
-POINT_TIMELINE, CYCLE_TIMELINE = "branch_point", "cycle_t"
+POINT_TIMELINE = "branch_point"
+#: The diagram's x1 is drawn ×X1_SCALE: a 2-D view has equal axes, and v spans ~2.5 where x1 spans ~0.2.
+X1_SCALE = 10.0
 QUANTITIES = ("v", "x1_max", "x1_min", "period", "max_modulus", "stick_fraction", "residual")
 #: Cycles recorded per branch (its ends and points spread between them), samples per cycle.
 CYCLES_PER_BRANCH, CYCLE_SAMPLES = 3, 400
@@ -79,11 +83,14 @@ def blueprint() -> Any:
 
     return rrb.Blueprint(
         rrb.Horizontal(
-            rrb.Spatial2DView(origin="/diagram", name="bifurcation diagram: x1 max and min against v"),
+            rrb.Spatial2DView(
+                origin="/diagram",
+                name=f"bifurcation diagram: {X1_SCALE:g} x1 (max and min over a cycle) against v",
+            ),
             rrb.Vertical(
                 rrb.TimeSeriesView(origin="/continuation", name="along the branches (timeline branch_point)"),
-                rrb.TimeSeriesView(origin="/cycles", name="x1 over one period (timeline cycle_t)"),
-                rrb.Spatial2DView(origin="/cycles", name="phase portraits: x1 against dx1/dt"),
+                rrb.Spatial2DView(origin="/cycles/x1", name="x1 against t over one period"),
+                rrb.Spatial2DView(origin="/cycles/phase", name="phase portraits: x1 vs (dx1/dt) / omega_x"),
             ),
             column_shares=[3, 2],
         ),
@@ -106,23 +113,33 @@ def write_recording(run: Run, path: Path, traces: Traces | None = None) -> None:
         rec.send_property("params", rr.AnyValues(**run.base.as_dict()))  # type: ignore[arg-type]
         special = {k: v for k, v in json_summary(run).items() if k.endswith("_speed") or k == "param"}
         rec.send_property("continuation", rr.AnyValues(summary=json.dumps(special)))
+        from stickslip.model.analysis.stability import pad_frequencies_hz
+
+        omega_x = 2 * np.pi * pad_frequencies_hz(run.base)["x"]  # the phase portrait's scale, as a run's
         for ti, (task, d) in enumerate(zip(run.tasks, run.diagrams, strict=True)):
             t = tag(run, task)
             for bi, b in enumerate(d.branches):
                 _log_branch(rec, f"{t}/{branch_name(bi, b)}", b)
                 for pi in selected(b):
                     if (ti, bi, pi) in traces:
-                        _log_cycle(rec, f"cycles/{t}/{branch_name(bi, b)}/p{pi}", traces[(ti, bi, pi)])
+                        _log_cycle(
+                            rec, f"cycles/{t}/{branch_name(bi, b)}/p{pi}", traces[(ti, bi, pi)], omega_x
+                        )
             marks = [(n, v) for n, v in (("Hopf", d.hopf_speed), ("grazing", d.grazing_speed),
                                          ("fold", d.fold_speed)) if v is not None]  # fmt: skip
             pts = [p for b in d.branches for p in b.points]
             if marks and pts:
-                xy = [[v, _nearest_point(pts, v).x1_max] for _, v in marks]
+                xy = [[v, X1_SCALE * _end(_nearest_point(pts, v), n)] for n, v in marks]
                 rec.log(f"diagram/{t}/special", rr.Points2D(xy, radii=0.01, colors=[SPECIAL_RGB],
                         labels=[f"{n} v = {v:.3f}" for n, v in marks]), static=True)  # fmt: skip
         _log_context(rec, run, linear_critical(run.tasks[0].params))
         rec.flush()
         rec.disconnect()
+
+
+def _end(p: CyclePoint, name: str) -> float:
+    """Where a special point's label sits: grazing at x1's min, the others at its max (as the PNG)."""
+    return p.x1_min if name == "grazing" else p.x1_max
 
 
 def _nearest_point(points: Sequence[CyclePoint], v: float) -> CyclePoint:
@@ -139,7 +156,9 @@ def _log_branch(rec: Any, name: str, b: Branch) -> None:
     for key in ("max", "min"):
         x = np.array([getattr(p, f"x1_{key}") for p in b.points])
         rec.log(
-            f"diagram/{name}/{key}", rr.LineStrips2D([np.c_[v, x]], colors=[rgb], radii=0.002), static=True
+            f"diagram/{name}/{key}",
+            rr.LineStrips2D([np.c_[v, X1_SCALE * x]], colors=[rgb], radii=0.004),
+            static=True,
         )
     idx = [rr.TimeColumn(POINT_TIMELINE, sequence=np.arange(len(b.points)))]
     for q in QUANTITIES:
@@ -147,16 +166,16 @@ def _log_branch(rec: Any, name: str, b: Branch) -> None:
         rec.send_columns(f"continuation/{name}/{q}", indexes=idx, columns=rr.Scalars.columns(scalars=col))
 
 
-def _log_cycle(rec: Any, name: str, rows: np.ndarray) -> None:
+def _log_cycle(rec: Any, name: str, rows: np.ndarray, omega_x: float) -> None:
     import rerun as rr
 
     from stickslip.model.systems.layout import CH
 
     t = rows[:, CH["t"]] - rows[0, CH["t"]]
     x, xd = rows[:, CH["x_u"]], rows[:, CH["xd_u"]]
-    rec.send_columns(f"{name}/x1", indexes=[rr.TimeColumn(CYCLE_TIMELINE, duration=t)],
-                     columns=rr.Scalars.columns(scalars=x))  # fmt: skip
-    rec.log(f"{name}/phase", rr.LineStrips2D([np.c_[x, xd]], radii=0.001), static=True)
+    rest = name.removeprefix("cycles/")  # TAG/B/pK: one subtree per view (entity filters end in /**)
+    rec.log(f"cycles/x1/{rest}", rr.LineStrips2D([np.c_[t, x]], radii=0.001), static=True)
+    rec.log(f"cycles/phase/{rest}", rr.LineStrips2D([np.c_[x, xd / omega_x]], radii=0.001), static=True)
 
 
 def _log_context(rec: Any, run: Run, v_c: float | None) -> None:
@@ -165,7 +184,8 @@ def _log_context(rec: Any, run: Run, v_c: float | None) -> None:
     xs = [x for d in run.diagrams for b in d.branches for p in b.points for x in (p.x1_min, p.x1_max)]
     lo, hi = (min(xs), max(xs)) if xs else (-0.1, 0.1)
     if v_c is not None:
-        rec.log("diagram/critical", rr.LineStrips2D([[[v_c, lo], [v_c, hi]]], colors=[(128, 128, 128)]),
+        rec.log("diagram/critical", rr.LineStrips2D([[[v_c, X1_SCALE * lo], [v_c, X1_SCALE * hi]]],
+                                                    colors=[(128, 128, 128)]),
                 static=True)  # fmt: skip
     if run.sweeps is None:
         return
@@ -173,7 +193,8 @@ def _log_context(rec: Any, run: Run, v_c: float | None) -> None:
 
     for d in ("down", "up"):
         v, x = _sweep_points(run, d, _samples)
-        rec.log(f"diagram/sweeps/{d}", rr.Points2D(np.c_[v, x], radii=0.004, colors=[COLORS[d]]), static=True)
+        rec.log(f"diagram/sweeps/{d}", rr.Points2D(np.c_[v, X1_SCALE * x], radii=0.008, colors=[COLORS[d]]),
+                static=True)  # fmt: skip
 
 
 def _sweep_points(run: Run, direction: str, samples: Any) -> Sequence[np.ndarray]:

@@ -165,8 +165,8 @@ def test_recording_holds_the_branches_special_points_and_cycles(tmp_path) -> Non
         "/diagram/tanh/special",
         "/diagram/critical",
         "/continuation/tanh/b1-hopf-stable/period",
-        "/cycles/tanh/b0-hopf-unstable/p0/x1",
-        "/cycles/tanh/b1-hopf-stable/p8/phase",
+        "/cycles/x1/tanh/b0-hopf-unstable/p0",
+        "/cycles/phase/tanh/b1-hopf-stable/p8",
     )
     for e in expected:
         assert e in entities, (e, sorted(entities))
@@ -181,12 +181,26 @@ def test_recording_holds_the_branches_special_points_and_cycles(tmp_path) -> Non
     np.testing.assert_allclose(
         column("/continuation/tanh/b0-hopf-unstable/v"), [p.v for p in d.branches[0].points]
     )
-    x1 = column("/cycles/tanh/b1-hopf-stable/p0/x1")
+    x1 = _strip(chunks, "/cycles/x1/tanh/b1-hopf-stable/p0")[:, 1]
     assert x1.max() == pytest.approx(d.branches[1].points[0].x1_max, rel=1e-3)
+    special = _strip(chunks, "/diagram/tanh/b1-hopf-stable/max")
+    np.testing.assert_allclose(special[:, 1], [10 * p.x1_max for p in d.branches[1].points])
     assert RrdReader(path).blueprints()
 
 
 # --- end to end, the real continuation ---------------------------------------------------------------
+def _strip(chunks, entity: str) -> np.ndarray:
+    """The (n, 2) points of a static LineStrips2D entity."""
+    import pyarrow as pa
+
+    for c in chunks:
+        if c.entity_path == entity:
+            batch = c.to_record_batch()
+            name = next(n for n in batch.schema.names if n.endswith("LineStrips2D:strips"))
+            return np.array(pa.array(batch.column(name)).to_pylist()[0][0], dtype=float)
+    raise KeyError(entity)
+
+
 def _scalars(chunks, entity: str) -> np.ndarray:
     import pyarrow as pa
 
@@ -231,7 +245,7 @@ def test_continue_end_to_end_json_png_and_recording(tmp_path, capsys) -> None:
 
     for bi, b in enumerate(d.branches):
         for pi in selected(b):
-            x1 = _scalars(chunks, f"/cycles/tanh/{branch_name(bi, b)}/p{pi}/x1")
+            x1 = _strip(chunks, f"/cycles/x1/tanh/{branch_name(bi, b)}/p{pi}")[:, 1]
             span = b.points[pi].x1_max - b.points[pi].x1_min
             assert x1.max() == pytest.approx(b.points[pi].x1_max, abs=0.02 * span)
             assert x1.min() == pytest.approx(b.points[pi].x1_min, abs=0.02 * span)
