@@ -7,6 +7,8 @@ Hopf 1.25, fold 2.2), written as `stickslip continue --json` writes one."""
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
 import time
 
 import pytest
@@ -67,10 +69,19 @@ def test_an_unreadable_diagram_is_refused_in_one_line(tmp_path) -> None:
 def test_the_diagram_is_computed_in_the_background_and_cached(tmp_path) -> None:
     """An empty cache: the tab says it is computing while the simulation runs on, then draws the
     real continuation (its Hopf speed is eig's critical speed) and leaves it in the cache."""
+    from stickslip.app.bifurcation_panel import continue_command
     from stickslip.model.analysis import stability
     from stickslip.model.description.params import Params
 
     require_browser()
+    # The child's numba kernels are compiled first, at normal priority, by the same command (it
+    # writes no diagram cache): from a cold cache the nice-19 child would compile every lanes
+    # kernel behind Chromium's software renderer on 2 cores, and this test is about the diagram's
+    # computation and the start-up, not numba's compile time.
+    argv = continue_command(Params())
+    argv = argv[argv.index(sys.executable) :]
+    warm = subprocess.run(argv, capture_output=True, text=True, timeout=1200)
+    assert warm.returncode == 0, warm.stderr[-2000:]
     cache = tmp_path / "cache"
     with served("live", "--rate", "5", "--diagram-cache", str(cache)) as url, browser_page(W, H) as page:
         open_page(page, url)
