@@ -18,11 +18,11 @@ import os
 import signal
 import sys
 from collections.abc import Callable
-from pathlib import Path
 from typing import TYPE_CHECKING
 
 from stickslip.app.continue_run import SWEEP_POINTS, SWEEP_T_RECORD, SWEEP_T_TRANSIENT, Task, compute
 from stickslip.app.options import CliError
+from stickslip.app.sweep import check_outputs, check_workers
 
 if TYPE_CHECKING:
     from stickslip.model.analysis.continuation.diagram import CyclePoint
@@ -33,7 +33,7 @@ STARTS = ("hopf", "simulation", "both")
 #: The speed range followed by default, and the most points a branch may take.
 V_RANGE = (0.5, 3.0)
 MAX_POINTS, MAX_POINTS_LIMIT = 200, 10_000
-OUTPUTS = (("png", ".png"), ("out", ".rrd"))
+OUTPUTS = (("png", (".png",)), ("out", (".rrd",)))
 
 
 def register(
@@ -141,27 +141,8 @@ def executor_from_args(args: argparse.Namespace) -> str:
     if executor == "serial" and (args.scheduler or args.workers is not None):
         flag = "--scheduler" if args.scheduler else "--workers"
         raise CliError(f"{flag} needs --executor dask: --executor serial runs in this process")
-    cores = os.cpu_count() or 1
-    if args.workers is not None and not 1 <= args.workers <= 4 * cores:
-        raise CliError(
-            f"--workers {args.workers}: must be in [1, {4 * cores}] (4 per core of this machine's {cores})"
-        )
+    check_workers(args.workers)
     return executor
-
-
-def check_outputs(args: argparse.Namespace) -> dict[str, Path]:
-    """--png/--out checked (suffix, writable) before any work starts."""
-    from stickslip.app.paths import check_output_path
-
-    out: dict[str, Path] = {}
-    for opt, suffix in OUTPUTS:
-        path = getattr(args, opt)
-        if path is None:
-            continue
-        if Path(path).suffix != suffix:
-            raise CliError(f"--{opt} {path}: the file must end in {suffix}")
-        out[opt] = check_output_path(path, None, f"--{opt}")
-    return out
 
 
 def cmd_continue(args: argparse.Namespace) -> int:
@@ -170,7 +151,7 @@ def cmd_continue(args: argparse.Namespace) -> int:
 
     executor = executor_from_args(args)
     base, key, tasks = tasks_from_args(args)
-    outputs = check_outputs(args)
+    outputs = check_outputs(args, OUTPUTS)
     show = args.progress or sys.stderr.isatty()
     signalled: list[int] = []
 

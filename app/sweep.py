@@ -203,13 +203,18 @@ def executor_from_args(args: argparse.Namespace) -> str:
                 f"--workers {args.workers} sizes a local Dask cluster: --executor {executor} runs in this "
                 "process (prange on every core, serial on one; NUMBA_NUM_THREADS limits prange)"
             )
+    check_workers(args.workers)
+    return executor
+
+
+def check_workers(workers: int | None) -> None:
+    """--workers within [1, WORKERS_PER_CORE per core] (None: not given), else a CliError."""
     cores = os.cpu_count() or 1
-    if args.workers is not None and not 1 <= args.workers <= WORKERS_PER_CORE * cores:
+    if workers is not None and not 1 <= workers <= WORKERS_PER_CORE * cores:
         raise CliError(
-            f"--workers {args.workers}: must be in [1, {WORKERS_PER_CORE * cores}] "
+            f"--workers {workers}: must be in [1, {WORKERS_PER_CORE * cores}] "
             f"({WORKERS_PER_CORE} per core of this machine's {cores})"
         )
-    return executor
 
 
 def estimate_s(spec: SweepSpec, executor: str, workers: int | None) -> float:
@@ -222,12 +227,14 @@ def estimate_s(spec: SweepSpec, executor: str, workers: int | None) -> float:
     return spec.run_steps / rate
 
 
-def check_outputs(args: argparse.Namespace) -> dict[str, Path]:
-    """--table/--png/--out checked (suffix, writable) before any work starts."""
+def check_outputs(
+    args: argparse.Namespace, outputs: tuple[tuple[str, tuple[str, ...]], ...] = OUTPUTS
+) -> dict[str, Path]:
+    """The output options (default --table/--png/--out) checked (suffix, writable) before any work starts."""
     from stickslip.app.paths import check_output_path
 
     out: dict[str, Path] = {}
-    for opt, suffixes in OUTPUTS:
+    for opt, suffixes in outputs:
         path = getattr(args, opt)
         if path is None:
             continue
