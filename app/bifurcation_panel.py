@@ -22,7 +22,6 @@ import os
 import shutil
 import subprocess
 import sys
-import threading
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -32,6 +31,7 @@ from viser import uplot
 
 from stickslip.app.campbell_panel import with_markers
 from stickslip.app.display import Display
+from stickslip.app.keyed_worker import KeyedWorker
 from stickslip.model.analysis.continuation.diagram import Branch, Diagram
 from stickslip.model.description.params import Params
 
@@ -68,63 +68,39 @@ def continue_command(params: Params, law: str = LAW, v_range: tuple[float, float
     return [nice, "-n", "19", *argv] if nice else argv
 
 
-class DiagramSource:
+class DiagramSource(KeyedWorker[Params, str, Diagram]):
     """The diagram for the requested parameters: loaded, or computed by a niced child process."""
+
+    #: Reported on the page: an unreadable file, a bad diagram, a failed child.
+    ERRORS = (OSError, ValueError, KeyError, RuntimeError)
 
     def __init__(self, saved: Path | None = None, cache_dir: Path | None = CACHE_DIR) -> None:
         self.saved, self.cache_dir = saved, cache_dir
-        self._lock = threading.Lock()
-        self.error: str | None = None
         self.computing = False
-        self._wanted: str | None = None
-        self._params: Params | None = None
-        self._result: tuple[str, Diagram] | None = None
         self._child: subprocess.Popen[str] | None = None
-        self._wake = threading.Event()
-        self._thread = threading.Thread(target=self._run, name="bifurcation", daemon=True)
-        self._thread.start()
+        super().__init__("bifurcation")
         atexit.register(self.stop)
 
-    def request(self, params: Params) -> None:
-        key = "saved" if self.saved is not None else diagram_key(params)
-        with self._lock:
-            if key != self._wanted:
-                self._wanted, self._params = key, params
-                self._wake.set()
-                if self._child is not None:  # parameters changed: that diagram is no longer wanted
-                    self._child.kill()
+    def key(self, params: Params) -> str:
+        return "saved" if self.saved is not None else diagram_key(params)
 
-    def latest(self) -> Diagram | None:
-        with self._lock:
-            if self._result is not None and self._result[0] == self._wanted:
-                return self._result[1]
-            return None
+    def changed(self) -> None:
+        if self._child is not None:  # parameters changed: that diagram is no longer wanted
+            self._child.kill()
 
     def stop(self) -> None:
         with self._lock:
             if self._child is not None and self._child.poll() is None:
                 self._child.kill()
 
-    def _run(self) -> None:
-        while True:
-            self._wake.wait()
-            self._wake.clear()
-            with self._lock:
-                key, params = self._wanted, self._params
-            if key is None or params is None:
-                continue
-            try:
-                diagram = self._load_or_compute(key, params)
-            except (OSError, ValueError, KeyError, RuntimeError) as exc:
-                with self._lock:
-                    self.error, self.computing = str(exc), False
-                continue
-            with self._lock:
-                self.computing = False
-                if diagram is not None:
-                    self.error, self._result = None, (key, diagram)
+    def failed(self, exc: Exception) -> None:
+        self.error, self.computing = str(exc), False  # the last diagram stays (for its own key)
 
-    def _load_or_compute(self, key: str, params: Params) -> Diagram | None:
+    def finished(self, key: str, result: Diagram | None) -> None:
+        self.computing = False
+        super().finished(key, result)
+
+    def compute(self, key: str, params: Params) -> Diagram | None:
         if self.saved is not None:
             return Diagram.from_json(json.loads(self.saved.read_text()))
         cached = self.cache_dir / f"{key}.json" if self.cache_dir is not None else None

@@ -1,6 +1,6 @@
 """The Campbell tab: the reduced model's eigenvalues over the disc speed, next to the run.
 
-`CampbellSource` computes stability.campbell (Section 2.2) on a worker thread, once per
+`CampbellSource` computes stability.campbell (Section 2.2) on a worker thread (`KeyedWorker`), once per
 parameter set (the grid covers every v, so the speed law and the run length are not part
 of its key); `verdict_from` reads the growth rate at the running speed off that grid (the
 replay's stability verdict); `CampbellTab` draws the frequency and growth-rate charts with
@@ -14,7 +14,6 @@ from __future__ import annotations
 import html
 import inspect
 import math
-import threading
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -22,6 +21,7 @@ import viser
 from viser import uplot
 
 from stickslip.app.display import Display
+from stickslip.app.keyed_worker import KeyedWorker
 from stickslip.model.analysis import stability
 from stickslip.model.description.params import Params
 
@@ -46,18 +46,11 @@ def critical_range_text() -> str:
     return f"[{lo:g}, {hi:g}]"
 
 
-class CampbellSource:
+class CampbellSource(KeyedWorker[Params, tuple, stability.Campbell]):
     """Computes `stability.campbell` on a worker thread whenever the parameters change."""
 
     def __init__(self) -> None:
-        self._lock = threading.Lock()
-        self.error: str | None = None  # why the last grid could not be computed
-        self._wanted: tuple | None = None
-        self._params: Params | None = None
-        self._result: tuple[tuple, stability.Campbell] | None = None
-        self._wake = threading.Event()
-        self._thread = threading.Thread(target=self._run, name="campbell", daemon=True)
-        self._thread.start()
+        super().__init__("campbell")
 
     @staticmethod
     def key(params: Params) -> tuple:
@@ -65,38 +58,10 @@ class CampbellSource:
         rest = sorted((k, val) for k, val in params.values.items() if k not in ("v", "decel", "t_end"))
         return (*rest, grid_top(params.v))
 
-    def request(self, params: Params) -> None:
-        key = self.key(params)
-        with self._lock:
-            if key != self._wanted:
-                self._wanted, self._params = key, params
-                self._wake.set()
-
-    def latest(self) -> stability.Campbell | None:
-        """The grid for the last requested parameters, or None while it is being computed."""
-        with self._lock:
-            if self._result is not None and self._result[0] == self._wanted:
-                return self._result[1]
-            return None
-
-    def _run(self) -> None:
-        while True:
-            self._wake.wait()
-            self._wake.clear()
-            with self._lock:
-                key, params = self._wanted, self._params
-            if params is None or key is None:
-                continue
-            p = params.with_(model="reduced")  # the linear analysis is the reduced model's
-            grid = np.linspace(CAMPBELL_V_LO, grid_top(params.v), CAMPBELL_POINTS)
-            try:
-                result = stability.campbell(p, grid)
-            except Exception as exc:  # shown on the page (`error`), the worker goes on
-                with self._lock:
-                    self.error, self._result = f"{type(exc).__name__}: {exc}", None
-                continue
-            with self._lock:
-                self.error, self._result = None, (key, result)
+    def compute(self, key: tuple, params: Params) -> stability.Campbell:
+        p = params.with_(model="reduced")  # the linear analysis is the reduced model's
+        grid = np.linspace(CAMPBELL_V_LO, grid_top(params.v), CAMPBELL_POINTS)
+        return stability.campbell(p, grid)
 
 
 def grid_top(v: float) -> float:
