@@ -21,7 +21,7 @@ from stickslip.app.sweep_outputs import COLORS, whole
 
 if TYPE_CHECKING:
     from stickslip.app.continue_run import Run, Task
-    from stickslip.model.analysis.continuation.diagram import Branch, Diagram
+    from stickslip.model.analysis.continuation.diagram import Branch, CyclePoint, Diagram
     from stickslip.model.description.params import Params
 
 #: Colours of the laws' branches (one law), and the colour map of --param's values.
@@ -150,13 +150,10 @@ def _equilibrium(params: Params, v_min: float, v_max: float) -> tuple[np.ndarray
     return vs, np.array([stability.analyse(params, float(v)).state[0] for v in vs])
 
 
-def _nearest(d: Diagram, v: float) -> tuple[float, float] | None:
-    """(x1_min, x1_max) of the point nearest speed v on any branch."""
-    pts = [p for b in d.branches for p in b.points]
-    if not pts:
-        return None
-    p = min(pts, key=lambda p: abs(p.v - v))
-    return p.x1_min, p.x1_max
+def nearest_point(d: Diagram, v: float) -> CyclePoint | None:
+    """The point nearest speed v on any branch (None: the diagram has no points); where the figure
+    and the recording put the Hopf, grazing and fold marks."""
+    return min((p for b in d.branches for p in b.points), key=lambda p: abs(p.v - v), default=None)
 
 
 #: Line styles of the first and the second law (``--law both``): (stable, unstable).
@@ -262,9 +259,10 @@ def _mark(ax: Any, d: Diagram, color: Any, labelled: bool, tag: str = "", row: i
     ):
         if v is None:
             continue
-        at = _nearest(d, v)
-        if at is None:
+        p = nearest_point(d, v)
+        if p is None:
             continue
+        at = (p.x1_min, p.x1_max)
         ys = [0.5 * (at[0] + at[1])] if name == "Hopf" else list(at)
         ax.plot([v] * len(ys), ys, marker, color=color, mec="k", ms=7, zorder=5, ls="none")
         if labelled:

@@ -102,7 +102,7 @@ def write_recording(run: Run, path: Path, traces: Traces | None = None) -> None:
     """The recording of ``run`` at ``path``; ``traces`` (default: computed) are the cycles drawn."""
     import rerun as rr
 
-    from stickslip.app.continue_outputs import json_summary, linear_critical
+    from stickslip.app.continue_outputs import json_summary, linear_critical, nearest_point
 
     if traces is None:
         traces = cycle_traces(run)
@@ -127,11 +127,11 @@ def write_recording(run: Run, path: Path, traces: Traces | None = None) -> None:
                         )
             marks = [(n, v) for n, v in (("Hopf", d.hopf_speed), ("grazing", d.grazing_speed),
                                          ("fold", d.fold_speed)) if v is not None]  # fmt: skip
-            pts = [p for b in d.branches for p in b.points]
-            if marks and pts:
-                xy = [[v, X1_SCALE * _end(_nearest_point(pts, v), n)] for n, v in marks]
+            at = [(n, v, p) for n, v in marks if (p := nearest_point(d, v)) is not None]
+            if at:
+                xy = [[v, X1_SCALE * _end(p, n)] for n, v, p in at]
                 rec.log(f"diagram/{t}/special", rr.Points2D(xy, radii=0.01, colors=[SPECIAL_RGB],
-                        labels=[f"{n} v = {v:.3f}" for n, v in marks]), static=True)  # fmt: skip
+                        labels=[f"{n} v = {v:.3f}" for n, v, _ in at]), static=True)  # fmt: skip
         _log_context(rec, run, linear_critical(run.tasks[0].params))
         rec.flush()
         rec.disconnect()
@@ -140,10 +140,6 @@ def write_recording(run: Run, path: Path, traces: Traces | None = None) -> None:
 def _end(p: CyclePoint, name: str) -> float:
     """Where a special point's label sits: grazing at x1's min, the others at its max (as the PNG)."""
     return p.x1_min if name == "grazing" else p.x1_max
-
-
-def _nearest_point(points: Sequence[CyclePoint], v: float) -> CyclePoint:
-    return min(points, key=lambda p: abs(p.v - v))
 
 
 def _log_branch(rec: Any, name: str, b: Branch) -> None:
