@@ -12,7 +12,6 @@ from __future__ import annotations
 from functools import cache
 
 import numpy as np
-import pytest
 
 from stickslip.model.analysis.continuation import cycles, saltation
 from stickslip.model.analysis.continuation.symmetry import split
@@ -35,7 +34,6 @@ def _nearest_one(cp: cycles.CycleProblem, mono: np.ndarray) -> tuple[complex, co
     return complex(ms[np.argmin(np.abs(ms - 1.0))]), complex(ma[np.argmin(np.abs(ma - 1.0))])
 
 
-@pytest.mark.slow
 def test_saltation_puts_the_trivial_multiplier_at_one() -> None:
     cp, x, period = _cycle("stick")
     stepped = cp.full.linearise(x, period, 1.0, cycles.SETTINGS).monodromy
@@ -58,7 +56,6 @@ def test_saltation_puts_the_trivial_multiplier_at_one() -> None:
     assert np.max(np.abs(bare.monodromy @ f0 - f1)) > 1e-2 * np.max(np.abs(f1))
 
 
-@pytest.mark.slow
 def test_saltated_monodromy_is_the_derivative_of_the_located_flow() -> None:
     """Against central differences of the event-located flow (each state its own event times): the
     multipliers nearest 1 agree to 1e-6, all of both blocks' to 1e-3 (the located map's differences
