@@ -52,6 +52,7 @@ class Settings:
     ds_max: float = 0.5
     grow: float = 1.5  # step growth after a point that took <= fast_newton Newton steps
     fast_newton: int = 3
+    jump_ds: float = 1e-2  # above this step, `fold_parity` changing without a fold is a branch jump
 
 
 @dataclass(frozen=True)
@@ -212,8 +213,8 @@ def continue_branch(problem: Problem, orb: Orbit, t0: np.ndarray, lam_min: float
                 new = _newton(problem, y_pred[:-2], float(y_pred[-2]), float(y_pred[-1]), st, orb.x, f_ref,
                               (y_pred, t))  # fmt: skip
                 dist = np.linalg.norm(w * (_pack(new) - _pack(orb)))
-                if dist < 2.0 * ds:  # not jumped onto another branch
-                    break
+                if dist < 2.0 * ds and not (ds > st.jump_ds and _jumped(problem, orb, t, new)):
+                    break  # not jumped onto another branch
             except (ShootingError, np.linalg.LinAlgError):
                 pass
             ds *= 0.5
@@ -243,6 +244,28 @@ def continue_branch(problem: Problem, orb: Orbit, t0: np.ndarray, lam_min: float
             ds = min(ds * st.grow, st.ds_max)
 
 
+def fold_parity(orb: Orbit) -> float:
+    """The sign of the product of (mu - 1) over the multipliers but the trivial one (the one nearest
+    1): it changes only where a real multiplier crosses +1, at a fold or a branch point (Seydel,
+    Sec. 7.4's test functions). 0 for an orbit without a monodromy (a Hopf start's)."""
+    if not np.any(orb.monodromy):
+        return 0.0
+    mu = np.linalg.eigvals(orb.monodromy)
+    rest = np.delete(mu, int(np.argmin(np.abs(mu - 1.0))))
+    return float(np.sign(np.prod(rest - 1.0).real))
+
+
+def _jumped(problem: Problem, orb: Orbit, t: np.ndarray, new: Orbit) -> bool:
+    """Whether a step from ``orb`` (tangent t) to ``new`` changed `fold_parity` without passing a
+    fold (the tangent's lam component keeping its sign): near a fold of cycles the stable and the
+    unstable branch lie close, and a long step can land on the other one."""
+    p_old, p_new = fold_parity(orb), fold_parity(new)
+    if p_old == 0.0 or p_new == 0.0 or p_old == p_new:
+        return False
+    t_new = tangent(problem, new, problem.field(new.x, new.lam), t)
+    return bool(np.sign(t_new[-1]) == np.sign(t[-1]))
+
+
 def corrector(problem: Problem, step: Step, ds: float, st: Settings = Settings()) -> Step:
     """One pseudo-arclength step of length ds from ``step`` (predictor and Newton corrector)."""
     w = problem.weights
@@ -254,13 +277,16 @@ def corrector(problem: Problem, step: Step, ds: float, st: Settings = Settings()
 
 
 def refine(problem: Problem, a: Step, b: Step, value: Callable[[Step], float], st: Settings = Settings(),
-           tol: float = 1e-9, max_iter: int = 10) -> Step:  # fmt: skip
-    """The point between two branch points where ``value`` changes sign (Illinois-modified regula
-    falsi in the arclength from ``a``; each try is one `corrector` step from ``a``, a bisection
-    step where that corrector fails)."""
-    s_b = float(np.linalg.norm(problem.weights * (_pack(b.orbit) - _pack(a.orbit))))
+           tol: float = 1e-9, max_iter: int = 12) -> Step:  # fmt: skip
+    """The point between two branch points where ``value`` changes sign: Illinois-modified regula
+    falsi in the arclength along the chord from ``a`` to ``b`` (each try one `corrector` step from
+    ``a`` on the hyperplane normal to the chord, which holds ``b`` at the chord's length: the
+    bracket is exact however far the branch curves between the two; a bisection step where that
+    corrector fails)."""
+    chord = problem.weights * (_pack(b.orbit) - _pack(a.orbit))
+    s_b = float(np.linalg.norm(chord))
     s_a, fa, fb = 0.0, value(a), value(b)
-    base, best = a, (a if abs(fa) < abs(fb) else b)
+    base, best = Step(a.orbit, chord / s_b, 0.0), (a if abs(fa) < abs(fb) else b)
     best_f = min(abs(fa), abs(fb))
     side = 0
     for _ in range(max_iter):
@@ -315,5 +341,5 @@ def hopf_start(x_eq: np.ndarray, q: np.ndarray, omega: float, lam: float, scale:
 
 __all__ = [
     "Field", "Flow", "Orbit", "Problem", "Settings", "ShootingError", "Step",
-    "continue_branch", "corrector", "fold_value", "hopf_start", "refine", "shoot", "tangent",
+    "continue_branch", "corrector", "fold_parity", "fold_value", "hopf_start", "refine", "shoot", "tangent",
 ]  # fmt: skip
