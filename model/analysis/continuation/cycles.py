@@ -22,6 +22,7 @@ from dataclasses import asdict, dataclass
 import numpy as np
 from scipy import optimize
 
+from stickslip.model.analysis.continuation import saltation
 from stickslip.model.analysis.continuation import shooting as sh
 from stickslip.model.analysis.continuation.diagram import Branch, CyclePoint, Diagram
 from stickslip.model.analysis.continuation.period_map import PeriodMap
@@ -194,14 +195,18 @@ def _ordered(m: np.ndarray) -> np.ndarray:
 def split_multipliers(
     cp: CycleProblem, x: np.ndarray, orb: sh.Orbit
 ) -> tuple[sh.Orbit, np.ndarray, np.ndarray, float]:
-    """The full monodromy at the symmetric orbit through x (central differences, 14-state) and its
-    multipliers split by symmetry: the Fix(S) block's and the Fix(-S) block's, and how far the full
-    monodromy's own multipliers lie from those of the two blocks (what the coupling moves)."""
-    lin = cp.full.linearise(x, orb.period, orb.lam, SETTINGS)
+    """The full monodromy at the symmetric orbit through x (central differences, 14-state; for the
+    stick law the saltated one of `saltation.monodromy`: the stepped map's derivative misses the
+    band's events) and its multipliers split by symmetry: the Fix(S) block's and the Fix(-S)
+    block's, and how far the full monodromy's own multipliers lie from those of the two blocks."""
+    lin = cp.full.linearise(x, orb.period, orb.lam, SETTINGS)  # its closure gives the symmetry leak
+    mono = lin.monodromy
+    if cp.params.friction == "stick":
+        mono = saltation.monodromy(cp.pmap, x, orb.period, orb.lam, cp.full.scale).monodromy
     d = np.diag(cp.full.scale)
-    sym_block, anti_block, _ = split(np.linalg.solve(d, lin.monodromy @ d))
+    sym_block, anti_block, _ = split(np.linalg.solve(d, mono @ d))
     blocks = np.concatenate([np.linalg.eigvals(sym_block), np.linalg.eigvals(anti_block)])
-    full = np.linalg.eigvals(lin.monodromy)
+    full = np.linalg.eigvals(mono)
     shift = float(np.max(np.min(np.abs(full[:, None] - blocks[None, :]), axis=1)))
     return lin, _ordered(sym_block), _ordered(anti_block), shift
 
@@ -211,12 +216,14 @@ def cycle_point(cp: CycleProblem, orb: sh.Orbit) -> CyclePoint:
     (`split_multipliers`; the symmetric ones from the Fix(S) shooting's own monodromy), the residual and
     the symmetry leak (the antisymmetric part of phi_T(x) over the pads' x or x' scale)."""
     x, tr = _measure(cp, orb)
-    lin, _, anti_mu, shift = split_multipliers(cp, x, orb)
+    lin, sym_mu, anti_mu, shift = split_multipliers(cp, x, orb)
+    if cp.params.friction != "stick":  # the Fix(S) shooting's own monodromy (no events to salt)
+        sym_mu = _ordered(orb.monodromy)
     kind = np.where(np.arange(N_STATE) < N_DOF, cp.full.scale[IX], cp.full.scale[N_DOF + IX])
     leak = float(np.max(np.abs(cp.pmap.e_anti.T @ lin.closure) / (np.abs(cp.pmap.e_anti.T) @ kind)))
     return CyclePoint(
         v=orb.lam, period=orb.period, x1_min=float(tr[:, _X_U].min()), x1_max=float(tr[:, _X_U].max()),
-        stick_fraction=float(np.mean(tr[1:, _STICK_U])), multipliers_sym=_ordered(orb.monodromy),
+        stick_fraction=float(np.mean(tr[1:, _STICK_U])), multipliers_sym=sym_mu,
         multipliers_anti=anti_mu, residual=orb.residual, state=x,
         min_slip=float(tr[:, _VR_U].min()), symmetry_leak=leak, coupling=shift,
     )  # fmt: skip
@@ -384,7 +391,8 @@ def continue_cycles(params: Params, v_min: float = 0.5, v_max: float = 3.0, law:
         "continued": "symmetric cycles (x_u = x_l, y_u = -y_l, phi_u = phi_l, M = 0) of the reduced model "
         "with the contact frozen at sigma = 0, shot on E^T phi_T E in Fix(S)",
         "approximated": "the contact frozen (autonomous); the symmetry-breaking tilt terms' leak out of "
-        "Fix(S) projected away (symmetry_leak per point); monodromy by central differences",
+        "Fix(S) projected away (symmetry_leak per point); monodromy by central differences (stick law: "
+        "of segments between located band events, with saltation matrices)",
         "wall_s": time.perf_counter() - t_start,
     }
     return Diagram(hopf.v, graze, fold, tuple(branches), meta)
