@@ -4,7 +4,7 @@ A `Task` is one continuation (`run_task`, a pure function of it: a Dask task), `
 list of them in this process or on the sweeps' Dask cluster (`stickslip.app.cluster.dask_client`)
 and the brute-force up and down sweeps over the same speeds (`stickslip.app.cluster.run_sweep`,
 coarse and quick); a `Run` holds what came back, for the outputs (`continue_outputs`,
-`continue_rrd`). The continuation itself is the model's
+`continue_rrd`); `warm_up` compiles a task's kernels ahead of it. The continuation itself is the model's
 (`stickslip.model.analysis.continuation.cycles.continue_cycles`), imported when a task runs.
 """
 
@@ -22,8 +22,10 @@ if TYPE_CHECKING:
     from stickslip.model.ensemble.sweep_result import SweepResult
 
 #: The overlaid brute-force sweeps: this many speeds over the range, up and down, each speed run
-#: SWEEP_T_TRANSIENT then SWEEP_T_RECORD time units (the sweep's own defaults are 150 and 100).
-SWEEP_POINTS, SWEEP_T_TRANSIENT, SWEEP_T_RECORD = 21, 100.0, 50.0
+#: SWEEP_T_TRANSIENT then SWEEP_T_RECORD time units (the sweep's own defaults are 150 and 100), v
+#: ramped from the previous speed over the first SWEEP_T_RAMP (quasi-static: a jump of v loses the
+#: cycle below the fold, docs/continuation.md).
+SWEEP_POINTS, SWEEP_T_TRANSIENT, SWEEP_T_RECORD, SWEEP_T_RAMP = 21, 100.0, 50.0, 50.0
 
 
 @dataclass(frozen=True)
@@ -48,6 +50,26 @@ class Run:
     diagrams: tuple[Diagram, ...]
     param_key: str | None = None
     sweeps: SweepResult | None = None
+
+
+def warm_up(task: Task) -> None:
+    """Compile (or load from numba's cache) the kernels a continuation of ``task`` runs, with a few
+    steps each: the ensemble lanes the period map and the symmetric runs take (vector and narrow;
+    the law is a run-time argument, so one task warms every law) and the reduced model's chunk, row
+    and right-hand side (`model.integration.warmup`). ``continue --nice`` lowers the priority after
+    this, so a cold cache is compiled at the priority the command was started with."""
+    import numpy as np
+
+    from stickslip.model.analysis.continuation.period_map import frozen_par
+    from stickslip.model.ensemble.lanes import run_lanes
+    from stickslip.model.integration.warmup import warm_up as warm_up_model
+    from stickslip.model.systems.layout import N_STATE
+
+    params = task.params.with_(friction=task.law, decel=0.0, model="reduced")
+    warm_up_model(params)
+    for narrow in (False, True):
+        run_lanes(np.zeros((1, N_STATE)), frozen_par(params, task.v_min)[None], params.dt, 0, 2,
+                  narrow=narrow, threads=1)  # fmt: skip
 
 
 def run_task(task: Task, progress: Callable[[CyclePoint], None] | None = None) -> Diagram:
@@ -96,7 +118,8 @@ def _per_point(
 
 
 def _sweeps(base: Params, key: str | None, tasks: Sequence[Task], n: int, executor: str, client: Any = None):
-    """The brute-force up and down sweeps (both) over the continuation's speeds, coarse and quick."""
+    """The brute-force up and down sweeps (both) over the continuation's speeds, coarse and quick,
+    v ramped between speeds."""
     import numpy as np
 
     from stickslip.app.cluster import run_sweep
@@ -107,6 +130,7 @@ def _sweeps(base: Params, key: str | None, tasks: Sequence[Task], n: int, execut
     spec = SweepSpec(
         base, tuple(float(v) for v in np.linspace(v_max, v_min, n)), "both",
         param_key=key, param_values=values, t_transient=SWEEP_T_TRANSIENT, t_record=SWEEP_T_RECORD,
+        t_ramp=SWEEP_T_RAMP,
     )  # fmt: skip
     return run_sweep(spec, executor, client=client)
 

@@ -35,6 +35,7 @@ FLAGS = {
     "param_values": "--param",
     "t_transient": "--t-transient",
     "t_record": "--t-record",
+    "t_ramp": "--ramp",
 }
 
 
@@ -62,6 +63,11 @@ def register(
         "--t-transient", type=float, default=None, help="time discarded at each speed (default 150)"
     )
     p.add_argument("--t-record", type=float, default=None, help="time measured at each speed (default 100)")
+    p.add_argument(
+        "--ramp", type=float, default=0.0, metavar="T",
+        help="down/up: ramp v from the previous speed over the first T of the transient instead of "
+        "jumping (quasi-static; default 0, a jump)",
+    )  # fmt: skip
     where = p.add_mutually_exclusive_group()
     where.add_argument(
         "--workers", type=int, default=None, help="local Dask cluster of N worker processes (dask only)"
@@ -131,6 +137,7 @@ def spec_from_args(args: argparse.Namespace) -> SweepSpec:
             param_values=values,
             t_transient=T_TRANSIENT if args.t_transient is None else args.t_transient,
             t_record=T_RECORD if args.t_record is None else args.t_record,
+            t_ramp=args.ramp,
         )
     except SweepError as exc:
         raise CliError(exc.render(FLAGS)) from None

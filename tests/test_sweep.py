@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import functools
 import json
+import math
 import os
 import signal
 import time
@@ -50,6 +51,8 @@ def test_parse_range() -> None:
         {"param_key": "delta", "param_values": (-1.0,)},
         {"param_key": "dt", "param_values": (1e-4,)},
         {"base": Params({"decel": -0.01})},
+        {"t_ramp": -1.0},
+        {"t_ramp": 200.0},  # longer than the transient (150)
     ],
 )
 def test_bad_sweeps_fail_at_the_boundary(kw: dict) -> None:
@@ -149,6 +152,35 @@ def test_continuation_chunking_does_not_change_numbers() -> None:
     split = run_sweep(spec, "serial", chunk_lanes=1)
     assert one.chunks == 1 and split.chunks == 4
     assert compare(one.points, split.points)
+
+
+def test_a_ramped_chain_moves_v_continuously_and_lands_on_each_speed() -> None:
+    """t_ramp: the chain's state at the end of a ramp is the jump's only where the ramp is zero
+    time; a ramp ends at the new speed (the hold after it runs at v itself: the record's dominant
+    frequency and the contact position follow), and chunking still changes no number."""
+    from stickslip.model.systems.reduced import pack
+
+    kw = {"t_transient": 6.0, "t_record": 4.0}
+    ramp = SweepSpec(Params(), (1.0, 1.1, 1.2), "up", t_ramp=3.0, **kw)
+    jump = SweepSpec(Params(), (1.0, 1.1, 1.2), "up", **kw)
+    assert ramp.n_ramp == 30_000 and jump.n_ramp == 0
+    assert SweepSpec(Params(), (1.0, 1.2), "independent", t_ramp=3.0, **kw).n_ramp == 0
+    r, j = run_sweep(ramp, "serial").points, run_sweep(jump, "serial").points
+    assert np.array_equal(r[0].final_state, j[0].final_state)  # the first speed has no ramp
+    assert not np.allclose(r[1].final_state, j[1].final_state, rtol=1e-6, atol=1e-9)
+    # the ramp by hand: v from 1.0 to 1.1 over 3 units (dv/dt = 1/30), then 3 + 4 units at 1.1
+    from stickslip.model.ensemble.lanes import run_lanes
+
+    p, dt = Params(), Params().dt
+    state = r[0].final_state[None]
+    sigma = math.fmod(1.0 * 10.0, p.l)
+    state = run_lanes(state, pack(p.with_(v=1.1), v0=1.0, decel=0.1 / 3.0, sigma_ref=sigma)[None],
+                      dt, 29_998, 2, threads=1).final_state  # fmt: skip
+    sigma = math.fmod(sigma + 1.05 * 3.0, p.l)
+    end = run_lanes(state, pack(p.with_(v=1.1), v0=1.1, decel=0.0, sigma_ref=sigma)[None],
+                    dt, 30_000, 40_000, threads=1).final_state[0]  # fmt: skip
+    assert np.allclose(end, r[1].final_state, rtol=0.0, atol=1e-12)
+    assert compare(run_sweep(ramp, "prange").points, run_sweep(ramp, "serial", chunk_lanes=1).points)
 
 
 @pytest.fixture(scope="module")

@@ -10,7 +10,11 @@ ensemble kernel (`stickslip.model.ensemble.lanes.run_lanes`):
 * ``down`` / ``up``: continuation; each speed starts from the previous speed's
   final state (and contact position), like a slow brake and its reverse. A chain
   is one lane; a job runs a group of chains (the down chain, the up chain, one
-  per value of the second parameter) side by side through all speeds.
+  per value of the second parameter) side by side through all speeds. With
+  ``t_ramp`` > 0 the speed is ramped linearly from the previous speed to the next over
+  the first t_ramp of the transient (quasi-static, as on a dyno) instead of jumping:
+  a jump of v by the spacing is a kick that can throw the state out of a cycle's basin
+  (docs/continuation.md, *The fold against up sweeps*).
 * ``both``: the down and the up chains together.
 
 Jobs are pure functions of their description (`run_job`), and a lane's numbers do not depend on
@@ -78,6 +82,7 @@ class SweepSpec:
     param_values: tuple[float, ...] = ()
     t_transient: float = T_TRANSIENT
     t_record: float = T_RECORD
+    t_ramp: float = 0.0  # continuation chains: v ramped from the previous speed over this much time
 
     def __post_init__(self) -> None:
         if isinstance(self.base, System):
@@ -110,6 +115,11 @@ class SweepSpec:
             raise SweepError(
                 "{t_transient} {value}: must be a finite time >= 0", value=f"{self.t_transient:g}"
             )
+        if not 0.0 <= self.t_ramp <= self.t_transient:
+            raise SweepError(
+                "{t_ramp} {value}: must be a time in [0, {t_transient}] ({t_transient} = {most})",
+                value=f"{self.t_ramp:g}", most=f"{self.t_transient:g}",
+            )  # fmt: skip
         if not 0.0 < self.t_record < math.inf:
             raise SweepError("{t_record} {value}: must be a finite time > 0", value=f"{self.t_record:g}")
         per_point = (self.t_transient + self.t_record) / self.base.dt
@@ -142,6 +152,14 @@ class SweepSpec:
     @property
     def n_transient(self) -> int:
         return round(self.t_transient / self.base.dt)
+
+    @property
+    def n_ramp(self) -> int:
+        """Steps of the ramp between speeds of a chain: 0 (a jump), else at least 2 (`run_lanes`
+        records at least one step) and at most the transient."""
+        if self.t_ramp == 0.0 or self.direction == "independent":
+            return 0
+        return min(self.n_transient, max(2, round(self.t_ramp / self.base.dt)))
 
     @property
     def n_record(self) -> int:
@@ -273,31 +291,40 @@ def run_job(
 
 
 def _run_segments(spec, lanes, n_seg, states, sigma, steps_per_seg, threads, progress, out) -> None:
-    """The speed steps of `run_job`, appending each finished point to ``out``."""
+    """The speed steps of `run_job`, appending each finished point to ``out``: at each speed after
+    a chain's first, the ramp from the previous speed (`SweepSpec.n_ramp` steps, v0 the previous
+    speed, dv/dt constant), then the rest of the transient and the record at the speed itself."""
     from stickslip.model.ensemble.lanes import run_lanes
 
     dt, length = spec.base.dt, spec.base.l
     for k in range(n_seg):
         idx = [i for i, lane in enumerate(lanes) if k < len(lane.speeds)]
-        pars = np.array(
-            [
-                pack(
-                    spec.point(lanes[i].speeds[k], lanes[i].value),
-                    v0=lanes[i].speeds[k],
-                    decel=0.0,
-                    sigma_ref=sigma[i],
-                )
-                for i in idx
-            ]
-        )
+        n_ramp = spec.n_ramp if k > 0 else 0
+        speeds = [lanes[i].speeds[k] for i in idx]
+        starts = [lanes[i].speeds[k - 1] if n_ramp else lanes[i].speeds[k] for i in idx]
 
-        def seg_progress(done: int, k: int = k, n: int = len(idx)) -> None:
+        def packed(i: int, v0: float, accel: float, sig: float, k: int = k) -> np.ndarray:
+            return pack(spec.point(lanes[i].speeds[k], lanes[i].value), v0=v0, decel=accel, sigma_ref=sig)
+
+        def seg_progress(done: int, n: int = len(idx), base: int = 0) -> None:
             if progress is not None:
-                progress(n * done)
+                progress(n * (base + done))
 
+        if n_ramp:
+            pars = np.array([packed(i, v0, (v - v0) / (n_ramp * dt), sigma[i])
+                             for i, v0, v in zip(idx, starts, speeds, strict=True)])  # fmt: skip
+            ramp = run_lanes(
+                states[idx], pars, dt, n_ramp - 2, 2,
+                threads=threads, progress=seg_progress, narrow=spec.narrow, general=spec.general,
+            )  # fmt: skip
+            for m, i in enumerate(idx):
+                states[i] = ramp.final_state[m]
+                sigma[i] = math.fmod(sigma[i] + 0.5 * (starts[m] + speeds[m]) * n_ramp * dt, length)
+        pars = np.array([packed(i, v, 0.0, sigma[i]) for i, v in zip(idx, speeds, strict=True)])
         run = run_lanes(
-            states[idx], pars, dt, spec.n_transient, spec.n_record,
-            threads=threads, progress=seg_progress, narrow=spec.narrow, general=spec.general,
+            states[idx], pars, dt, spec.n_transient - n_ramp, spec.n_record, threads=threads,
+            progress=lambda done, b=n_ramp: seg_progress(done, base=b), narrow=spec.narrow,
+            general=spec.general,
         )  # fmt: skip
         for m, i in enumerate(idx):
             lane, s = lanes[i], run.summaries[m]
@@ -309,7 +336,7 @@ def _run_segments(spec, lanes, n_seg, states, sigma, steps_per_seg, threads, pro
                 )
             )  # fmt: skip
             states[i] = run.final_state[m]
-            sigma[i] = math.fmod(sigma[i] + v * steps_per_seg * dt, length)
+            sigma[i] = math.fmod(sigma[i] + v * (steps_per_seg - n_ramp) * dt, length)
 
 
 def default_chunk_lanes(spec: SweepSpec, n_workers: int) -> int:
