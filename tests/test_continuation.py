@@ -29,6 +29,10 @@ from stickslip.model.systems.states import equilibrium_state
 
 OMEGA = 2.0  # the Stuart-Landau frequency
 RK4_STEPS = 800  # per period of the test oscillators (RK4 error ~1e-12)
+#: How far apart runs may place the grazing and the fold: one fixed section (x' = 0 at x's maximum), so
+#: only the Newton and refinement tolerances (measured 3e-9); a section through the last point moved
+#: the grazing by 1.2e-3 and the fold by 4.6e-5 from run to run (docs/continuation.md).
+SPREAD = 1e-6
 
 
 def stuart_landau(cubic: float, quintic: float) -> sh.Problem:
@@ -172,6 +176,18 @@ def test_floquet_converges_at_v1() -> None:
     assert len(f.multipliers) == N_STATE
 
 
+def test_the_stick_laws_multipliers_are_saltated() -> None:
+    """A stick-law stick-slip cycle (v = 1) as the continuation reports it: with the saltation
+    matrices of `continuation.saltation` the trivial and relative-phase multipliers are 1 (the
+    stepped map's derivative put both at 1.0255), and the cycle is stable."""
+    cp = cycles.cycle_problem(Params(), "stick", 0.5, 3.0)
+    point = cycles.cycle_point(cp, cycles.settle_cycle(cp, 1.0))
+    assert point.converged and point.stick_fraction > 0.05
+    for mu in (point.multipliers_sym, point.multipliers_anti):
+        assert np.min(np.abs(np.asarray(mu) - 1.0)) < 1e-4
+    assert point.stable
+
+
 @pytest.fixture(scope="module")
 def diagram() -> Diagram:
     return cycles.continue_cycles(Params(), v_min=0.8, v_max=3.0, law="tanh", start="both", max_points=80)
@@ -196,8 +212,7 @@ def test_the_branch_from_the_hopf_point_round_the_fold(diagram: Diagram) -> None
     assert all(p.stick_fraction == 0.0 for b in unstable for p in b.points)  # the unstable cycles slip
     # the two halves agree: the fold, and the stable cycle at the simulated start's speed
     sim = diagram.meta["halves"]["simulation"]["fold_speeds"]
-    # two folds 5e-5 apart at the tip (where the cycle starts to creep): each half may resolve either
-    assert sim and max(sim) == pytest.approx(diagram.fold_speed, abs=1e-4)
+    assert sim and max(sim) == pytest.approx(diagram.fold_speed, abs=SPREAD)
     assert Diagram.from_json(diagram.to_json()).fold_speed == diagram.fold_speed
 
 
@@ -263,14 +278,37 @@ def test_the_fold_is_where_an_up_sweep_loses_the_cycle(diagram: Diagram) -> None
 
 
 @pytest.mark.slow
-def test_the_up_sweep_loses_stick_slip_below_the_fold(diagram: Diagram) -> None:
-    """The project's up sweep (stick law, moving contact, spacing 0.05, `run_jobs`): stick-slip up to
-    2.0 and lost at 2.05, below the fold of the symmetric cycles (docs/continuation.md: each jump of
-    v by 0.05 kicks the state out of the stable cycle's basin, which shrinks towards the fold)."""
+def test_the_fold_is_the_ramped_up_sweeps_last_stick_slip_within_its_spacing(diagram: Diagram) -> None:
+    """The project's up sweep (stick law, moving contact, full model, spacing 0.05, `run_jobs`) with
+    v ramped between speeds (`SweepSpec.t_ramp`, quasi-static as on a dyno): stick-slip up to the
+    last speed below the fold and lost at the first above it, last <= fold < last + spacing.
+    (A jump of v by the spacing loses the cycle at 2.05, below the fold: docs/continuation.md.)"""
     fold = diagram.fold_speed
     assert fold is not None
-    speeds = tuple(round(1.0 + 0.05 * k, 2) for k in range(24))  # 1.0 (below v_c) to 2.15
-    spec = SweepSpec(base=Params(), speeds=speeds, direction="up")
+    spacing = 0.05
+    speeds = tuple(round(1.0 + spacing * k, 2) for k in range(26))  # 1.0 (below v_c) to 2.25
+    spec = SweepSpec(base=Params(), speeds=speeds, direction="up", t_transient=100.0, t_record=50.0,
+                     t_ramp=50.0)  # fmt: skip
     points, _ = run_jobs(make_jobs(spec))
-    last = max(p.v for p in points if p.regime == Regime.STICK_SLIP)
-    assert last < fold < last + 3 * 0.05
+    stick_slip = sorted(p.v for p in points if p.regime == Regime.STICK_SLIP)
+    last = stick_slip[-1]
+    assert stick_slip == [v for v in speeds if v <= last]  # one band, from below v_c to the last
+    assert last <= fold < last + spacing
+
+
+@pytest.mark.slow
+def test_the_grazing_speed_does_not_depend_on_the_run(diagram: Diagram) -> None:
+    """Grazing (min v_r = v_stick) and fold from another run (v_min = 0.5, other steps, the Hopf
+    half only) and from both halves of the fixture's: one speed each, as the projected period map
+    is cut at one fixed section (docs/continuation.md)."""
+    other = cycles.continue_cycles(Params(), v_min=0.5, v_max=3.0, law="tanh", start="hopf", max_points=200)
+    speeds = [other.grazing_speed, diagram.grazing_speed,
+              *(g for h in diagram.meta["halves"].values() for g in h["grazing_speeds"])]  # fmt: skip
+    assert None not in speeds and len(speeds) == 4  # one grazing per half, none spurious
+    assert max(speeds) - min(speeds) < SPREAD
+    fold = diagram.fold_speed
+    assert fold is not None and all(fold - 0.03 < g < fold for g in speeds)  # on the stable branch
+    # one fold per half, the same in both runs (a run that jumped branches had three turning points)
+    halves = [*diagram.meta["halves"].values(), *other.meta["halves"].values()]
+    assert all(len(h["fold_speeds"]) == 1 for h in halves)
+    assert max(h["fold_speeds"][0] for h in halves) - min(h["fold_speeds"][0] for h in halves) < SPREAD

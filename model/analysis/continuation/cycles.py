@@ -152,7 +152,7 @@ def problem_with(pmap: PeriodMap, hopf: Hopf | None, scale: np.ndarray) -> Cycle
     full_scale = np.abs(pmap.e_sym) @ scale / math.sqrt(2.0)
     disc = full_scale == 0.0
     full_scale[disc] = 1e-3 * np.max(full_scale[IX : IX + 2])  # the disc: not in Fix(S); a small scale
-    problem = sh.Problem(pmap, pmap.field, scale)
+    problem = sh.Problem(pmap, pmap.field, scale, section=pmap.e_sym.shape[1] // 2 + IX)  # x' = 0
     full = sh.Problem(pmap.full, pmap.field_full, full_scale)
     return CycleProblem(pmap.params, pmap, hopf, problem, full)
 
@@ -321,14 +321,13 @@ def _half(cp: CycleProblem, start: str, v_min: float, v_max: float, v_sim: float
     the simulation half (from a simulated cycle at v_sim up round the fold, back towards the Hopf)."""
     h = hopf_of(cp)
     if start == "hopf":
-        first, t0, f_ref = sh.hopf_start(h.u_eq, h.q, h.omega, h.v, cp.problem.scale)
+        first, t0, f_ref = sh.hopf_start(h.u_eq, h.q, h.omega, h.v, cp.problem.scale, cp.problem.section)
         stop = None
         skip = True
     else:
         first = settle_cycle(cp, v_sim)
-        t0 = sh.tangent(
-            cp.problem, first, cp.pmap.field(first.x, first.lam), np.r_[np.zeros(first.x.size + 1), 1.0]
-        )
+        up = np.r_[np.zeros(first.x.size + 1), 1.0]
+        t0 = sh.tangent(cp.problem, first, cp.problem.phase_normal(first.x, first.lam), up)
         f_ref, skip = None, False
 
         def stop(step: sh.Step) -> bool:  # back at the Hopf point: the cycle has shrunk away

@@ -83,6 +83,18 @@ class Problem:
     flow: Flow
     field: Field
     scale: np.ndarray
+    section: int | None = None  # the fixed Poincare section x[section] = 0 (None: through the last point)
+
+    def phase_normal(self, x: np.ndarray, lam: float) -> np.ndarray:
+        """The phase condition's normal at x: the flow f(x) (a section through the previous point,
+        orthogonal to its flow: Seydel's, Sec. 7.3), or with ``section`` the unit vector of the
+        fixed section x[section] = 0 (one hyperplane for every point: where the orbit is cut does
+        not depend on the steps taken)."""
+        if self.section is None:
+            return self.field(x, lam)
+        e = np.zeros(x.size)
+        e[self.section] = 1.0
+        return e
 
     @property
     def weights(self) -> np.ndarray:
@@ -123,8 +135,11 @@ def shoot(problem: Problem, x: np.ndarray, period: float, lam: float, st: Settin
     """Newton on G(x, T) = 0 at fixed lam, damped (each step halved until the residual falls, at
     most BACKTRACK times); the phase condition through x_ref (default x) with normal f_ref
     (default f(x)). Raises ShootingError if it does not reach ``st.tol``."""
-    x_ref = x.copy() if x_ref is None else x_ref
-    f_ref = problem.field(x, lam) if f_ref is None else f_ref
+    if x_ref is None:
+        x_ref = x.copy()
+        if problem.section is not None:
+            x_ref[problem.section] = 0.0
+    f_ref = problem.phase_normal(x, lam) if f_ref is None else f_ref
     return _newton(problem, x, period, lam, st, x_ref, f_ref, None)
 
 
@@ -203,7 +218,7 @@ def continue_branch(problem: Problem, orb: Orbit, t0: np.ndarray, lam_min: float
     ``stop(step)`` or ds falls below ds_min."""
     w = problem.weights
     t = t0 / np.linalg.norm(t0)
-    f_ref = problem.field(orb.x, orb.lam) if f_ref0 is None else f_ref0
+    f_ref = problem.phase_normal(orb.x, orb.lam) if f_ref0 is None else f_ref0
     ds = st.ds
     yield Step(orb, t, ds)
     for _ in range(max_points - 1):
@@ -233,7 +248,7 @@ def continue_branch(problem: Problem, orb: Orbit, t0: np.ndarray, lam_min: float
                               (y_pred, t))  # fmt: skip
             except (ShootingError, np.linalg.LinAlgError):
                 break  # keep the point outside: the caller drops it
-        f_new = problem.field(new.x, new.lam)
+        f_new = problem.phase_normal(new.x, new.lam)
         t = tangent(problem, new, f_new, t)
         orb, f_ref = new, f_new
         step = Step(orb, t, ds)
@@ -262,7 +277,7 @@ def _jumped(problem: Problem, orb: Orbit, t: np.ndarray, new: Orbit) -> bool:
     p_old, p_new = fold_parity(orb), fold_parity(new)
     if p_old == 0.0 or p_new == 0.0 or p_old == p_new:
         return False
-    t_new = tangent(problem, new, problem.field(new.x, new.lam), t)
+    t_new = tangent(problem, new, problem.phase_normal(new.x, new.lam), t)
     return bool(np.sign(t_new[-1]) == np.sign(t[-1]))
 
 
@@ -271,9 +286,9 @@ def corrector(problem: Problem, step: Step, ds: float, st: Settings = Settings()
     w = problem.weights
     orb, t = step.orbit, step.tangent
     y_pred = _pack(orb) + ds * t / w
-    f_ref = problem.field(orb.x, orb.lam)
+    f_ref = problem.phase_normal(orb.x, orb.lam)
     new = _newton(problem, y_pred[:-2], float(y_pred[-2]), float(y_pred[-1]), st, orb.x, f_ref, (y_pred, t))
-    return Step(new, tangent(problem, new, problem.field(new.x, new.lam), t), ds)
+    return Step(new, tangent(problem, new, problem.phase_normal(new.x, new.lam), t), ds)
 
 
 def refine(problem: Problem, a: Step, b: Step, value: Callable[[Step], float], st: Settings = Settings(),
@@ -320,23 +335,30 @@ def fold_value(step: Step) -> float:
 
 
 def hopf_start(x_eq: np.ndarray, q: np.ndarray, omega: float, lam: float, scale: np.ndarray,
-               ) -> tuple[Orbit, np.ndarray, np.ndarray]:  # fmt: skip
+               section: int | None = None) -> tuple[Orbit, np.ndarray, np.ndarray]:  # fmt: skip
     """The zero-amplitude cycle at a Hopf point (eigenvalue i omega, eigenvector q): the orbit
     (x_eq, 2 pi / omega, lam), the branch tangent (Re q in the scaled state, T and lam not
     moving: the first-order Hopf cycle) and the phase normal (the cycle's velocity at phase 0,
-    -omega Im q)."""
+    -omega Im q). With a fixed ``section`` the phase of q puts phase 0 on it (Re q[section] = 0),
+    crossing it downwards (x[section] decreasing, as at the maximum of the coordinate whose rate
+    it is), and the normal is the section's."""
     d = x_eq.size
     q = q / scale
-    theta = 0.5 * np.angle(np.sum(q * q))  # the phase of q that makes Re q and Im q orthogonal
-    q = q * np.exp(-1j * theta)
-    if np.linalg.norm(q.real) < np.linalg.norm(q.imag):
-        q = q * 1j
+    if section is None:
+        theta = 0.5 * np.angle(np.sum(q * q))  # the phase of q that makes Re q and Im q orthogonal
+        q = q * np.exp(-1j * theta)
+        if np.linalg.norm(q.real) < np.linalg.norm(q.imag):
+            q = q * 1j
+    else:
+        q = q * np.exp(-1j * (np.angle(q[section]) - 0.5 * np.pi))  # q[section] = i |q[section]|
     re = np.real(q)
     nrm = float(np.linalg.norm(re))
     t0 = np.concatenate([re / nrm, [0.0, 0.0]])
     zero = np.zeros((d, d))
     orb = Orbit(x_eq.copy(), 2.0 * np.pi / omega, lam, np.zeros(d), zero, np.zeros(d), np.zeros(d), 0.0)
-    return orb, t0, -omega * np.imag(q) * scale
+    if section is None:
+        return orb, t0, -omega * np.imag(q) * scale
+    return orb, t0, np.eye(d)[section]
 
 
 __all__ = [
