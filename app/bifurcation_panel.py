@@ -3,9 +3,11 @@
 `DiagramSource` gets the diagram for the page's parameters without touching the simulation or the
 render loop: from a saved diagram JSON (``live --diagram FILE.json``), from the cache
 (`CACHE_DIR`/KEY.json, KEY a hash of the parameters, the law, the start, the speed range and the
-model's sources), or else by running ``stickslip continue --json`` in a child process at the lowest
-CPU priority (``nice 19``), started from a worker thread once the simulation runs and a browser is
-connected (a headless session or a benchmark computes nothing), and cached for the next start.
+model's sources), or else by running ``stickslip continue --json`` in a child process, started from a
+worker thread (`keyed_worker.KeyedWorker`) once the simulation runs and a browser is connected (a
+headless session or a benchmark computes nothing), and cached for the next start. The child compiles
+its kernels at the page's priority (a cold numba cache: a fresh install) and then runs the
+continuation at the lowest (``--nice 19``).
 Until then the tab says it is computing. `BifurcationTab` draws x1's max and min over a cycle
 against v (stable branches solid, unstable dashed) with lines at v now, at the Hopf speed and at the
 fold, and says in words where v now lies: below the Hopf speed, in the hysteresis band, or above
@@ -19,7 +21,6 @@ import hashlib
 import html
 import json
 import os
-import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -45,6 +46,8 @@ LAW, START, V_RANGE = "tanh", "hopf", (0.5, 3.0)
 NOT_IN_KEY = ("v", "decel", "t_end", "init")
 STABLE_COLOUR, UNSTABLE_COLOUR = "#1f77b4", "#ff7f0e"
 NOW_COLOUR, HOPF_COLOUR, FOLD_COLOUR = "#111111", "#d62728", "#9467bd"
+#: The child's CPU priority once its kernels are compiled (`continue --nice`): the lowest.
+NICE = 19
 
 
 def diagram_key(params: Params, law: str = LAW, v_range: tuple[float, float] = V_RANGE) -> str:
@@ -57,15 +60,14 @@ def diagram_key(params: Params, law: str = LAW, v_range: tuple[float, float] = V
 
 
 def continue_command(params: Params, law: str = LAW, v_range: tuple[float, float] = V_RANGE) -> list[str]:
-    """``stickslip continue --json`` for ``params`` (from the Hopf point, no sweeps), at the lowest CPU
-    priority."""
+    """``stickslip continue --json`` for ``params`` (from the Hopf point, no sweeps), ``--nice 19``: its
+    kernels compiled at this process's priority (minutes at nice 19 from a cold numba cache), the
+    continuation itself at the lowest."""
     defaults = Params().as_dict()
     sets = [f"{k}={v}" for k, v in params.as_dict().items() if k not in NOT_IN_KEY and defaults[k] != v]
     argv = [sys.executable, "-m", "stickslip.app.cli", "continue", "--json", "--sweeps", "0", "--law", law,
-            "--start", START]  # fmt: skip
-    argv += ["--v", f"{v_range[0]:g}:{v_range[1]:g}", *(a for s in sets for a in ("--set", s))]
-    nice = shutil.which("nice")
-    return [nice, "-n", "19", *argv] if nice else argv
+            "--start", START, "--nice", str(NICE)]  # fmt: skip
+    return [*argv, "--v", f"{v_range[0]:g}:{v_range[1]:g}", *(a for s in sets for a in ("--set", s))]
 
 
 class DiagramSource(KeyedWorker[Params, str, Diagram]):

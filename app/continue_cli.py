@@ -20,7 +20,7 @@ import sys
 from collections.abc import Callable
 from typing import TYPE_CHECKING
 
-from stickslip.app.continue_run import SWEEP_POINTS, SWEEP_T_RECORD, SWEEP_T_TRANSIENT, Task, compute
+from stickslip.app.continue_run import SWEEP_POINTS, SWEEP_T_RECORD, SWEEP_T_TRANSIENT, Task, compute, warm_up
 from stickslip.app.options import CliError
 from stickslip.app.sweep import check_outputs, check_workers
 
@@ -33,6 +33,8 @@ STARTS = ("hopf", "simulation", "both")
 #: The speed range followed by default, and the most points a branch may take.
 V_RANGE = (0.5, 3.0)
 MAX_POINTS, MAX_POINTS_LIMIT = 200, 10_000
+#: The largest --nice (the lowest CPU priority).
+MAX_NICE = 19
 OUTPUTS = (("png", (".png",)), ("out", (".rrd",)))
 
 
@@ -86,6 +88,11 @@ def register(
     )
     p.add_argument("--out", metavar="FILE.rrd", help="Rerun recording of the branches and of cycles on them")
     p.add_argument(
+        "--nice", type=int, default=0, metavar="N",
+        help="compile the kernels first, then lower this process's CPU priority by N (0 to 19; the live "
+        "page's background diagram: 19) for the continuation itself",
+    )  # fmt: skip
+    p.add_argument(
         "--progress", action="store_true", help="a line per point on stderr even when it is not a terminal"
     )
     p.set_defaults(func=cmd_continue)
@@ -115,6 +122,8 @@ def tasks_from_args(args: argparse.Namespace) -> tuple[Params, str | None, tuple
     v_min, v_max = parse_speeds(args.v)
     if not 1 <= args.max_points <= MAX_POINTS_LIMIT:
         raise CliError(f"--max-points {args.max_points}: must be in [1, {MAX_POINTS_LIMIT:,}]")
+    if not 0 <= args.nice <= MAX_NICE:
+        raise CliError(f"--nice {args.nice}: must be in [0, {MAX_NICE}]")
     if not 0 <= args.sweeps <= MAX_POINTS_LIMIT:
         raise CliError(f"--sweeps {args.sweeps}: must be in [0, {MAX_POINTS_LIMIT:,}] (0: no sweeps)")
     key: str | None = None
@@ -175,6 +184,9 @@ def cmd_continue(args: argparse.Namespace) -> int:
         os.environ.setdefault("DASK_LOGGING__DISTRIBUTED", DASK_LOG_LEVEL)
     previous = signal.signal(signal.SIGTERM, on_term)
     try:
+        if args.nice:  # a cold numba cache compiles at the priority started with, not at the lowered one
+            warm_up(tasks[0])
+            os.nice(args.nice)
         try:
             run = compute(base, key, tasks, executor, args.sweeps, args.workers, args.scheduler, progress)
         except OSError as exc:

@@ -6,6 +6,7 @@ The diagram is the hand-built test data of tests/test_continue.py (a subcritical
 from __future__ import annotations
 
 import json
+import sys
 import time
 
 import numpy as np
@@ -38,10 +39,10 @@ def test_the_key_follows_what_changes_the_diagram() -> None:
     assert diagram_key(base) != diagram_key(base, law="stick")
 
 
-def test_the_child_is_stickslip_continue_with_the_changed_values_niced() -> None:
+def test_the_child_is_stickslip_continue_with_the_changed_values_niced_after_compiling() -> None:
     argv = continue_command(Params({"delta": 12.0, "v": 1.7}))
-    assert argv[:3] == [argv[0], "-n", "19"] and argv[0].endswith("nice")
-    assert argv[argv.index("-m") + 1 :][:3] == ["stickslip.app.cli", "continue", "--json"]
+    assert argv[:3] == [sys.executable, "-m", "stickslip.app.cli"]  # started at the page's priority
+    assert argv[3:5] == ["continue", "--json"] and argv[argv.index("--nice") + 1] == "19"
     assert "delta=12.0" in argv and not any(a.startswith("v=") for a in argv)
 
 

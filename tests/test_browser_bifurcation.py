@@ -74,10 +74,10 @@ def test_the_diagram_is_computed_in_the_background_and_cached(tmp_path) -> None:
     from stickslip.model.description.params import Params
 
     require_browser()
-    # The child's numba kernels are compiled first, at normal priority, by the same command (it
-    # writes no diagram cache): from a cold cache the nice-19 child would compile every lanes
-    # kernel behind Chromium's software renderer on 2 cores, and this test is about the diagram's
-    # computation and the start-up, not numba's compile time.
+    # The child's numba kernels are compiled first by the same command (it writes no diagram
+    # cache): the child compiles at the page's priority before it lowers its own (`continue
+    # --nice`), but on 2 cores beside Chromium's software renderer that compile still takes minutes,
+    # and this test is about the diagram's computation and the start-up, not numba's compile time.
     argv = continue_command(Params())
     argv = argv[argv.index(sys.executable) :]
     warm = subprocess.run(argv, capture_output=True, text=True, timeout=1200)

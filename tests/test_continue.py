@@ -64,6 +64,7 @@ def hand_built_run(laws=("tanh",), values=(None,), key=None) -> Run:
         (["--v", "fast"], "--v 'fast' is malformed: use LO:HI"),
         (["--max-points", "0"], "--max-points 0: must be in [1, 10,000]"),
         (["--sweeps", "-1"], "--sweeps -1: must be in [0, 10,000]"),
+        (["--nice", "20"], "--nice 20: must be in [0, 19]"),
         (["--param", "delta"], "--param 'delta' is malformed: use KEY=LO:HI:N"),
         (["--param", "v=1:2:3"], "--param v: cannot be varied here"),
         (["--param", "delta=-1:2:3"], "delta must be in [0, inf)"),
