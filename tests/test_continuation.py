@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from stickslip.model.analysis import stability
-from stickslip.model.analysis.continuation import cycles, symmetry
+from stickslip.model.analysis.continuation import cycles, hopf, symmetry
 from stickslip.model.analysis.continuation import shooting as sh
 from stickslip.model.analysis.continuation.diagram import RESIDUAL_MAX, Diagram
 from stickslip.model.analysis.floquet import floquet, frozen_par
@@ -146,7 +146,7 @@ def test_the_symmetric_hopf_point_is_the_linear_critical_speed() -> None:
     """The Hopf point of the symmetric subspace agrees with `stickslip eig` to 1e-3, period 2 pi / omega."""
     p = Params()
     pmap = cycles.PeriodMap(p.with_(friction="tanh"))
-    h = cycles.hopf_point(pmap, 0.5, 3.0)
+    h = hopf.hopf_point(pmap, 0.5, 3.0)
     v_c = stability.critical_speed(p)
     assert v_c is not None and h.v == pytest.approx(v_c, abs=1e-3)
     omega = stability.analyse(p, v_c).eigenvalues[0].imag
@@ -312,3 +312,19 @@ def test_the_grazing_speed_does_not_depend_on_the_run(diagram: Diagram) -> None:
     halves = [*diagram.meta["halves"].values(), *other.meta["halves"].values()]
     assert all(len(h["fold_speeds"]) == 1 for h in halves)
     assert max(h["fold_speeds"][0] for h in halves) - min(h["fold_speeds"][0] for h in halves) < SPREAD
+
+
+@pytest.mark.slow
+def test_the_stick_laws_unstable_branch_ends_in_a_grazing_fold(diagram: Diagram) -> None:
+    """With the stick law the unstable slipping cycles grow until they graze the band and turn
+    stable there at once (their largest multiplier ~1.37 drops through 1): a non-smooth fold at the
+    grazing speed, just above the tanh law's smooth fold (which tends to it as eps -> 0)."""
+    d = cycles.continue_cycles(Params(), v_min=0.8, v_max=3.0, law="stick", start="hopf", max_points=60)
+    assert d.meta["fold_kind"] == "non-smooth (grazing)" and d.fold_speed == d.grazing_speed
+    assert d.fold_speed is not None and diagram.fold_speed is not None
+    assert 0.0 < d.fold_speed - diagram.fold_speed < 0.01
+    points = [p for b in d.branches for p in b.points]
+    unstable = [p for p in points if not p.stable]
+    assert all(p.stick_fraction == 0.0 for p in unstable) and max(p.max_modulus for p in unstable) > 1.3
+    assert points[-1].stable and abs(points[-1].v - d.fold_speed) < cycles.NONSMOOTH_FOLD_TOL
+    assert sum(p.monodromy == "saltated" for p in points) >= 0.8 * len(points)

@@ -129,7 +129,7 @@ def floquet(
     except sh.ShootingError:  # report what Newton reached: the residual says it did not converge
         orb = cp.problem.linearise(x0, period, v, settings)
     x = pmap.e_sym @ orb.x
-    _, sym_mu, anti_mu, _ = cycles.split_multipliers(cp, x, orb)
+    _, sym_mu, anti_mu, _, _ = cycles.split_multipliers(cp, x, orb)
     mu = np.concatenate([sym_mu, anti_mu])
     mu = mu[np.argsort(-np.abs(mu))]
     trivial = complex(sym_mu[np.argmin(np.abs(sym_mu - 1.0))])

@@ -25,6 +25,7 @@ app's executors on a Dask cluster) the table is the same. The results and their 
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -323,8 +324,7 @@ def _run_segments(spec, lanes, n_seg, states, sigma, steps_per_seg, threads, pro
         pars = np.array([packed(i, v, 0.0, sigma[i]) for i, v in zip(idx, speeds, strict=True)])
         run = run_lanes(
             states[idx], pars, dt, spec.n_transient - n_ramp, spec.n_record, threads=threads,
-            progress=lambda done, b=n_ramp: seg_progress(done, base=b), narrow=spec.narrow,
-            general=spec.general,
+            progress=functools.partial(seg_progress, base=n_ramp), narrow=spec.narrow, general=spec.general,
         )  # fmt: skip
         for m, i in enumerate(idx):
             lane, s = lanes[i], run.summaries[m]

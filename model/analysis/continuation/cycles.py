@@ -20,14 +20,13 @@ from collections.abc import Callable
 from dataclasses import asdict, dataclass
 
 import numpy as np
-from scipy import optimize
 
 from stickslip.model.analysis.continuation import saltation
 from stickslip.model.analysis.continuation import shooting as sh
 from stickslip.model.analysis.continuation.diagram import Branch, CyclePoint, Diagram
+from stickslip.model.analysis.continuation.hopf import Hopf, hopf_point
 from stickslip.model.analysis.continuation.period_map import PeriodMap
 from stickslip.model.analysis.continuation.symmetry import from_upper, split
-from stickslip.model.analysis.stability import critical_speed
 from stickslip.model.description.params import ParamError, Params
 from stickslip.model.ensemble.lanes import run_lanes
 from stickslip.model.systems.layout import CH, IX, N_DOF, N_STATE
@@ -41,66 +40,9 @@ HOPF_END = 0.3
 T_SETTLE = 100.0
 SIM_BELOW_HOPF = 0.95  # the default simulated start: params.v if below this share of the Hopf speed
 SCALE_FLOOR = 1e-3  # the smallest scale of an entry, as a share of the pads' x (or x')
+NONSMOOTH_FOLD_TOL = 1e-3  # how near the grazing speed the stick law's branch must turn stable
 _XD_U, _VR_U, _STICK_U, _X_U = CH["xd_u"], CH["vr_u"], CH["stick_u"], CH["x_u"]
 SETTINGS = sh.Settings(tol=1e-9, max_newton=8, fd_rel=1e-6, fd_lam=1e-6, ds=0.1, ds_min=1e-5, ds_max=0.6)
-
-
-def symmetric_equilibrium(pmap: PeriodMap, v: float) -> np.ndarray:
-    """The relative equilibrium in Fix(S) coordinates: the symmetric part of Eqs. (4, 9) with the
-    velocities zero, solved for the 3 symmetric positions (from the projected full equilibrium)."""
-    n_pos = pmap.e_sym.shape[1] // 2
-    guess = pmap.e_sym.T @ equilibrium_state(pmap.params, v)
-
-    def accel(q: np.ndarray) -> np.ndarray:
-        return pmap.field(np.concatenate([q, np.zeros(n_pos)]), v)[n_pos:]
-
-    sol = optimize.root(accel, guess[:n_pos], method="hybr", tol=1e-14)
-    return np.concatenate([sol.x, np.zeros(n_pos)])
-
-
-def symmetric_jacobian(pmap: PeriodMap, u: np.ndarray, v: float) -> np.ndarray:
-    """Central-difference Jacobian of the field in Fix(S) coordinates."""
-    d = u.size
-    jac = np.zeros((d, d))
-    for j in range(d):
-        h = 1e-7 * max(1.0, abs(u[j]))
-        e = np.zeros(d)
-        e[j] = h
-        jac[:, j] = (pmap.field(u + e, v) - pmap.field(u - e, v)) / (2.0 * h)
-    return jac
-
-
-@dataclass(frozen=True)
-class Hopf:
-    """The Hopf point of the symmetric subspace: speed, frequency, eigenvector, equilibrium there."""
-
-    v: float
-    omega: float
-    q: np.ndarray  # eigenvector of i omega (Fix(S) coordinates)
-    u_eq: np.ndarray
-    v_eig: float | None  # `stability.critical_speed` of the full model (stickslip eig)
-
-
-def hopf_point(pmap: PeriodMap, v_lo: float, v_hi: float) -> Hopf:
-    """Where the largest real part of the symmetric Jacobian's eigenvalues crosses zero (brentq)."""
-    v_eig = critical_speed(pmap.params, v_lo, v_hi)
-
-    def growth(v: float) -> float:
-        return float(
-            np.max(np.linalg.eigvals(symmetric_jacobian(pmap, symmetric_equilibrium(pmap, v), v)).real)
-        )
-
-    centre = v_eig if v_eig is not None else 0.5 * (v_lo + v_hi)
-    lo, hi = centre - 0.05, centre + 0.05
-    if not growth(lo) > 0.0 > growth(hi):
-        raise ParamError(
-            f"no Hopf point of the symmetric cycles near v = {centre:.4g}: v_min..v_max must hold one"
-        )
-    v_h = float(optimize.brentq(growth, lo, hi, xtol=1e-12))
-    u_eq = symmetric_equilibrium(pmap, v_h)
-    lam, vec = np.linalg.eig(symmetric_jacobian(pmap, u_eq, v_h))
-    k = int(np.argmax(np.where(lam.imag > 0.0, -np.abs(lam.real), -np.inf)))
-    return Hopf(v_h, float(lam[k].imag), vec[:, k], u_eq, v_eig)
 
 
 def scales(pmap: PeriodMap, hopf: Hopf) -> np.ndarray:
@@ -194,29 +136,35 @@ def _ordered(m: np.ndarray) -> np.ndarray:
 
 def split_multipliers(
     cp: CycleProblem, x: np.ndarray, orb: sh.Orbit
-) -> tuple[sh.Orbit, np.ndarray, np.ndarray, float]:
+) -> tuple[sh.Orbit, np.ndarray, np.ndarray, float, str]:
     """The full monodromy at the symmetric orbit through x (central differences, 14-state; for the
     stick law the saltated one of `saltation.monodromy`: the stepped map's derivative misses the
     band's events) and its multipliers split by symmetry: the Fix(S) block's and the Fix(-S)
-    block's, and how far the full monodromy's own multipliers lie from those of the two blocks."""
+    block's, how far the full monodromy's own multipliers lie from those of the two blocks, and
+    how the monodromy was found (`CyclePoint.monodromy`)."""
     lin = cp.full.linearise(x, orb.period, orb.lam, SETTINGS)  # its closure gives the symmetry leak
-    mono = lin.monodromy
+    mono, how = lin.monodromy, "fd"
     if cp.params.friction == "stick":
-        mono = saltation.monodromy(cp.pmap, x, orb.period, orb.lam, cp.full.scale).monodromy
+        try:
+            mono = saltation.monodromy(cp.pmap, x, orb.period, orb.lam, cp.full.scale).monodromy
+            how = "saltated"
+        except RuntimeError:  # an event the stepped trace shows but the located flow does not bracket
+            how = "fd-unsaltated"
     d = np.diag(cp.full.scale)
     sym_block, anti_block, _ = split(np.linalg.solve(d, mono @ d))
     blocks = np.concatenate([np.linalg.eigvals(sym_block), np.linalg.eigvals(anti_block)])
     full = np.linalg.eigvals(mono)
     shift = float(np.max(np.min(np.abs(full[:, None] - blocks[None, :]), axis=1)))
-    return lin, _ordered(sym_block), _ordered(anti_block), shift
+    return lin, _ordered(sym_block), _ordered(anti_block), shift, how
 
 
 def cycle_point(cp: CycleProblem, orb: sh.Orbit) -> CyclePoint:
     """The reported numbers of one orbit: amplitude, stick fraction, multipliers split by symmetry
-    (`split_multipliers`; the symmetric ones from the Fix(S) shooting's own monodromy), the residual and
-    the symmetry leak (the antisymmetric part of phi_T(x) over the pads' x or x' scale)."""
+    (`split_multipliers`; for the tanh law the symmetric ones from the Fix(S) shooting's own
+    monodromy), the residual and the symmetry leak (the antisymmetric part of phi_T(x) over the
+    pads' x or x' scale)."""
     x, tr = _measure(cp, orb)
-    lin, sym_mu, anti_mu, shift = split_multipliers(cp, x, orb)
+    lin, sym_mu, anti_mu, shift, how = split_multipliers(cp, x, orb)
     if cp.params.friction != "stick":  # the Fix(S) shooting's own monodromy (no events to salt)
         sym_mu = _ordered(orb.monodromy)
     kind = np.where(np.arange(N_STATE) < N_DOF, cp.full.scale[IX], cp.full.scale[N_DOF + IX])
@@ -225,7 +173,7 @@ def cycle_point(cp: CycleProblem, orb: sh.Orbit) -> CyclePoint:
         v=orb.lam, period=orb.period, x1_min=float(tr[:, _X_U].min()), x1_max=float(tr[:, _X_U].max()),
         stick_fraction=float(np.mean(tr[1:, _STICK_U])), multipliers_sym=sym_mu,
         multipliers_anti=anti_mu, residual=orb.residual, state=x,
-        min_slip=float(tr[:, _VR_U].min()), symmetry_leak=leak, coupling=shift,
+        min_slip=float(tr[:, _VR_U].min()), symmetry_leak=leak, coupling=shift, monodromy=how,
     )  # fmt: skip
 
 
@@ -339,6 +287,20 @@ def _half(cp: CycleProblem, start: str, v_min: float, v_max: float, v_sim: float
     return Half(start, steps, points, folds, grazings)
 
 
+def nonsmooth_fold(half: Half) -> float | None:
+    """The stick law's fold: where the unstable slipping branch grazes the band and turns stable at
+    once (its largest multiplier drops from ~1.37 through 1 within NONSMOOTH_FOLD_TOL of the
+    grazing speed): a grazing-sliding (non-smooth) fold, the corner where it meets the stable
+    stick-slip branch (docs/continuation.md). None where the half shows no such change."""
+    if not half.grazings:
+        return None
+    v_g = half.grazings[0].orbit.lam
+    for a, b in zip(half.points, half.points[1:], strict=False):
+        if not a.stable and b.stable and abs(b.v - v_g) < NONSMOOTH_FOLD_TOL:
+            return v_g
+    return None
+
+
 def continue_cycles(params: Params, v_min: float = 0.5, v_max: float = 3.0, law: str = "tanh",
                     start: str = "both", max_points: int = 200,
                     progress: Callable[[CyclePoint], None] | None = None,
@@ -369,6 +331,10 @@ def continue_cycles(params: Params, v_min: float = 0.5, v_max: float = 3.0, law:
     main = halves[0]
     fold = max((f.orbit.lam for f in main.folds), default=None)
     graze = main.grazings[0].orbit.lam if main.grazings else None  # the first along the branch
+    fold_kind = "smooth" if fold is not None else None
+    if fold is None and law == "stick":
+        fold = nonsmooth_fold(main)
+        fold_kind = "non-smooth (grazing)" if fold is not None else None
     meta = {
         "law": law,
         "eps": cp.params.eps if law == "tanh" else None,
@@ -377,6 +343,7 @@ def continue_cycles(params: Params, v_min: float = 0.5, v_max: float = 3.0, law:
         "dt_max": cp.pmap.dt_max,
         "hopf_speed_eig": hopf.v_eig,
         "hopf_omega": hopf.omega,
+        "fold_kind": fold_kind,
         "settings": asdict(SETTINGS),
         "halves": {
             h.start: {

@@ -36,6 +36,10 @@ class CyclePoint:
     min_slip: float = math.nan  # min over the cycle of the upper pad's v_r = v - x_u' (0 at grazing)
     symmetry_leak: float = math.nan  # |antisymmetric part of phi_T(x)| / scale: what Fix(S) drops
     coupling: float = math.nan  # how far the full monodromy's multipliers lie from the two blocks'
+    #: how the multipliers were found: "fd" (central differences of the RK4 map), "saltated" (stick
+    #: law: segments between located events, `continuation.saltation`), "fd-unsaltated" (stick law
+    #: where the events could not be located: the stepped map's, its trivial multiplier ~1.03)
+    monodromy: str = "fd"
 
     @property
     def multipliers(self) -> np.ndarray:
@@ -101,6 +105,7 @@ class Diagram:
                 "residual": p.residual, "converged": p.converged, "stable": p.stable,
                 "state": [float(x) for x in p.state],
                 "min_slip": p.min_slip, "symmetry_leak": p.symmetry_leak, "coupling": p.coupling,
+                "monodromy": p.monodromy,
             }  # fmt: skip
 
         return {
@@ -138,6 +143,7 @@ class Diagram:
                         min_slip=p.get("min_slip", math.nan),
                         symmetry_leak=p.get("symmetry_leak", math.nan),
                         coupling=p.get("coupling", math.nan),
+                        monodromy=p.get("monodromy", "fd"),
                     )
                     for p in b["points"]
                 ),
