@@ -200,11 +200,13 @@ def _draw_diagram(ax: Any, run: Run) -> list[Any]:
         color = _color(run, task)
         solid, dashed = LAW_STYLES[laws.index(task.law) % len(LAW_STYLES)]
         for b in d.branches:
+            style: dict[str, Any] = {"lw": 1.8 if b.stable else 1.4, "ls": solid if b.stable else dashed}
+            if _checks(d, b):  # a simulated start's branch the Hopf half covers: its points on that curve
+                style = {"ls": "none", "marker": "o", "mfc": "none", "ms": 3.5, "mew": 0.8, "zorder": 4}
             for idx in monotone_runs(b):
                 v = [b.points[i].v for i in idx]
                 for key in ("x1_max", "x1_min"):
-                    x = [getattr(b.points[i], key) for i in idx]
-                    ax.plot(v, x, color=color, lw=1.8 if b.stable else 1.4, ls=solid if b.stable else dashed)
+                    ax.plot(v, [getattr(b.points[i], key) for i in idx], color=color, **style)
         k = laws.index(task.law)  # each law's labels (one law, or the first value of --param)
         first = task.value == run.tasks[0].value
         _mark(ax, d, color, labelled=first, tag=f" ({task.law})" if len(laws) > 1 else "", row=k)
@@ -230,6 +232,9 @@ def _draw_diagram(ax: Any, run: Run) -> list[Any]:
             )
         )
         handles.append(Line2D([], [], color=color, lw=1.4, ls=dashed, label=f"cycle, {law} law: unstable"))
+    if any(_checks(d, b) for d in run.diagrams for b in d.branches):
+        handles.append(Line2D([], [], color="0.3", marker="o", mfc="none", ms=3.5, ls="none",
+                              label="cycle continued from a simulated start (the check)"))  # fmt: skip
     if run.param_key is not None:
         for task in by_value.values():
             handles.append(
@@ -346,6 +351,16 @@ def _draw_width(ax: Any, run: Run) -> None:
     ax.set_ylim(bottom=0)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7, loc="best")
+
+
+def _checks(d: Diagram, b: Branch) -> bool:
+    """Whether ``b`` (from a simulated start) only checks a branch of the Hopf half: one of the same
+    stability spans its speeds."""
+    lo, hi = min(p.v for p in b.points), max(p.v for p in b.points)
+    return b.start == "simulation" and any(
+        h.start == "hopf" and h.stable == b.stable and min(p.v for p in h.points) <= lo + 1e-3
+        and max(p.v for p in h.points) >= hi - 1e-3 for h in d.branches
+    )  # fmt: skip
 
 
 def draw_png(run: Run, path: Path) -> None:
