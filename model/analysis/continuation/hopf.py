@@ -13,22 +13,20 @@ import numpy as np
 from scipy import optimize
 
 from stickslip.model.analysis.continuation.period_map import PeriodMap
-from stickslip.model.analysis.stability import critical_speed
+from stickslip.model.analysis.stability import critical_speed, solve_positions
 from stickslip.model.description.params import ParamError
 from stickslip.model.systems.states import equilibrium_state
 
 
 def symmetric_equilibrium(pmap: PeriodMap, v: float) -> np.ndarray:
     """The relative equilibrium in Fix(S) coordinates: the symmetric part of Eqs. (4, 9) with the
-    velocities zero, solved for the 3 symmetric positions (from the projected full equilibrium)."""
+    velocities zero, solved for the 3 symmetric positions (`stability.solve_positions`, from the
+    projected full equilibrium)."""
     n_pos = pmap.e_sym.shape[1] // 2
     guess = pmap.e_sym.T @ equilibrium_state(pmap.params, v)
-
-    def accel(q: np.ndarray) -> np.ndarray:
-        return pmap.field(np.concatenate([q, np.zeros(n_pos)]), v)[n_pos:]
-
-    sol = optimize.root(accel, guess[:n_pos], method="hybr", tol=1e-14)
-    return np.concatenate([sol.x, np.zeros(n_pos)])
+    what = f"the symmetric subspace at v = {v:g}"
+    return solve_positions(lambda _t, u, _par: pmap.field(u, v), np.array([v]), range(n_pos),
+                           range(n_pos, 2 * n_pos), guess, what)  # fmt: skip
 
 
 def symmetric_jacobian(pmap: PeriodMap, u: np.ndarray, v: float) -> np.ndarray:
