@@ -136,26 +136,30 @@ def _ordered(m: np.ndarray) -> np.ndarray:
 
 def split_multipliers(
     cp: CycleProblem, x: np.ndarray, orb: sh.Orbit
-) -> tuple[sh.Orbit, np.ndarray, np.ndarray, float, str]:
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, str]:
     """The full monodromy at the symmetric orbit through x (central differences, 14-state; for the
     stick law the saltated one of `saltation.monodromy`: the stepped map's derivative misses the
-    band's events) and its multipliers split by symmetry: the Fix(S) block's and the Fix(-S)
-    block's, how far the full monodromy's own multipliers lie from those of the two blocks, and
-    how the monodromy was found (`CyclePoint.monodromy`)."""
-    lin = cp.full.linearise(x, orb.period, orb.lam, SETTINGS)  # its closure gives the symmetry leak
-    mono, how = lin.monodromy, "fd"
+    band's events) and its multipliers split by symmetry: (phi_T(x) - x of the stepped map, the
+    Fix(S) block's multipliers, the Fix(-S) block's, how far the full monodromy's own multipliers
+    lie from those of the two blocks, how the monodromy was found: `CyclePoint.monodromy`)."""
+    mono, how = None, "fd"
     if cp.params.friction == "stick":
         try:
             mono = saltation.monodromy(cp.pmap, x, orb.period, orb.lam, cp.full.scale).monodromy
             how = "saltated"
         except RuntimeError:  # an event the stepped trace shows but the located flow does not bracket
             how = "fd-unsaltated"
+    if mono is None:
+        lin = cp.full.linearise(x, orb.period, orb.lam, SETTINGS)
+        mono, closure = lin.monodromy, lin.closure
+    else:  # the stepped map's closure alone (the central differences would be thrown away)
+        closure = cp.full.flow(x[None], orb.period, np.array([orb.lam]))[0] - x
     d = np.diag(cp.full.scale)
     sym_block, anti_block, _ = split(np.linalg.solve(d, mono @ d))
     blocks = np.concatenate([np.linalg.eigvals(sym_block), np.linalg.eigvals(anti_block)])
     full = np.linalg.eigvals(mono)
     shift = float(np.max(np.min(np.abs(full[:, None] - blocks[None, :]), axis=1)))
-    return lin, _ordered(sym_block), _ordered(anti_block), shift, how
+    return closure, _ordered(sym_block), _ordered(anti_block), shift, how
 
 
 def cycle_point(cp: CycleProblem, orb: sh.Orbit) -> CyclePoint:
@@ -164,11 +168,11 @@ def cycle_point(cp: CycleProblem, orb: sh.Orbit) -> CyclePoint:
     monodromy), the residual and the symmetry leak (the antisymmetric part of phi_T(x) over the
     pads' x or x' scale)."""
     x, tr = _measure(cp, orb)
-    lin, sym_mu, anti_mu, shift, how = split_multipliers(cp, x, orb)
-    if cp.params.friction != "stick":  # the Fix(S) shooting's own monodromy (no events to salt)
+    closure, sym_mu, anti_mu, shift, how = split_multipliers(cp, x, orb)
+    if how == "fd":  # the Fix(S) shooting's own monodromy (no events to salt)
         sym_mu = _ordered(orb.monodromy)
     kind = np.where(np.arange(N_STATE) < N_DOF, cp.full.scale[IX], cp.full.scale[N_DOF + IX])
-    leak = float(np.max(np.abs(cp.pmap.e_anti.T @ lin.closure) / (np.abs(cp.pmap.e_anti.T) @ kind)))
+    leak = float(np.max(np.abs(cp.pmap.e_anti.T @ closure) / (np.abs(cp.pmap.e_anti.T) @ kind)))
     return CyclePoint(
         v=orb.lam, period=orb.period, x1_min=float(tr[:, _X_U].min()), x1_max=float(tr[:, _X_U].max()),
         stick_fraction=float(np.mean(tr[1:, _STICK_U])), multipliers_sym=sym_mu,
