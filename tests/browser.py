@@ -173,6 +173,13 @@ def scene_drawn(rgb: np.ndarray, min_pad_pixels: int = 300) -> tuple[float, int]
     return float(grey.mean()), int(np.sum(sizes > min_pad_pixels))
 
 
+def click(locator: object) -> None:
+    """Click without waiting for 'scheduled navigations': none of viser's controls navigates, and
+    under two software-WebGL windows on a loaded machine that check can stall past 30 s after the
+    click has landed (CI, session 7: Pause clicked, then the timeout). The tests check the effect."""
+    locator.click(no_wait_after=True, timeout=120_000)  # type: ignore[attr-defined]
+
+
 def canvas_box(page: object) -> tuple[int, int, int, int]:
     """(x0, y0, x1, y1) of the largest canvas on the page (the 3D view), in screenshot pixels."""
     boxes = [page.locator("canvas").nth(i).bounding_box() for i in range(page.locator("canvas").count())]  # type: ignore[attr-defined]

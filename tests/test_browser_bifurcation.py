@@ -13,7 +13,15 @@ import time
 
 import pytest
 
-from tests.browser import READ_FIELD, browser_page, colour_fraction, require_browser, save_screenshot, served
+from tests.browser import (
+    READ_FIELD,
+    browser_page,
+    click,
+    colour_fraction,
+    require_browser,
+    save_screenshot,
+    served,
+)
 from tests.test_browser_panel import AXIS_LABELS, H, W, open_page, wait_until
 from tests.test_continue import hand_built_diagram
 
@@ -27,7 +35,7 @@ def test_a_saved_diagram_with_v_now_marked(tmp_path) -> None:
     saved.write_text(json.dumps(hand_built_diagram().to_json()))
     with served("live", "--rate", "5", "--diagram", str(saved)) as url, browser_page(W, H) as page:
         open_page(page, url)
-        page.get_by_role("tab", name="Bifurcation").click()
+        click(page.get_by_role("tab", name="Bifurcation"))
         wait_until(lambda: "Hopf 1.25" in page.inner_text("body"), 60, "the diagram is drawn")
         time.sleep(1)
         shot, rgb = save_screenshot(page, "panel_bifurcation")
@@ -39,8 +47,8 @@ def test_a_saved_diagram_with_v_now_marked(tmp_path) -> None:
         # the solid stable lines and the thinner dashed unstable ones (~600 and ~130 px in a good run)
         assert colour_fraction(panel, STABLE, 30) > 1e-3 and colour_fraction(panel, UNSTABLE, 30) > 2e-4, shot
 
-        page.locator("input[value='dimensionless']").first.click()  # the units toggle redraws it
-        page.get_by_role("option", name="physical").click()
+        click(page.locator("input[value='dimensionless']").first)  # the units toggle redraws it
+        click(page.get_by_role("option", name="physical"))
         wait_until(
             lambda: "x1 max / min (X (mm))" in page.evaluate(AXIS_LABELS), 30, "the diagram in mm, m/s"
         )
@@ -85,7 +93,7 @@ def test_the_diagram_is_computed_in_the_background_and_cached(tmp_path) -> None:
     cache = tmp_path / "cache"
     with served("live", "--rate", "5", "--diagram-cache", str(cache)) as url, browser_page(W, H) as page:
         open_page(page, url)
-        page.get_by_role("tab", name="Bifurcation").click()
+        click(page.get_by_role("tab", name="Bifurcation"))
         wait_until(
             lambda: "computing the continuation" in page.inner_text("body"), 30, "the computing notice"
         )

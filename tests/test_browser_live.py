@@ -15,6 +15,7 @@ from tests.browser import (
     browser_page,
     browser_pages,
     canvas_box,
+    click,
     colour_masks,
     dismiss_toasts,
     require_browser,
@@ -53,7 +54,7 @@ def test_live_scene_pause_and_speed_slider(live_app: str) -> None:
         while time.time() < deadline and field(page, "sim time t") <= t1:
             time.sleep(1)
         assert field(page, "sim time t") > t1
-        page.get_by_role("button", name="Pause").click()
+        click(page.get_by_role("button", name="Pause"))
         time.sleep(1.5)
         t3 = field(page, "sim time t")
         time.sleep(2)
@@ -61,12 +62,12 @@ def test_live_scene_pause_and_speed_slider(live_app: str) -> None:
 
         # the speed slider: press End on the v slider (max 2.3) and read the simulation's v
         assert field(page, "disc speed v") == pytest.approx(1.0)
-        page.get_by_role("button", name="Play").click()
+        click(page.get_by_role("button", name="Play"))
         thumb = page.locator('[role="slider"][aria-valuemax="2.3"]')
         deadline = time.time() + 60  # a loaded machine's software-WebGL client lags by seconds
         while time.time() < deadline and field(page, "disc speed v") < 2.29:
             thumb.focus()
-            thumb.press("End")  # again if a press was lost under load (the slider is then at 2.3)
+            thumb.press("End", no_wait_after=True)  # again if a press was lost under load (then at 2.3)
             time.sleep(5)
         assert field(page, "disc speed v") == pytest.approx(2.3)
         save_screenshot(page, "live_scene_after")
@@ -95,10 +96,10 @@ def test_two_tabs_see_the_same_run(live_app: str) -> None:
         b.wait_for_selector("canvas", timeout=60_000)
         time.sleep(2)
         assert field(b, "sim time t") > 3.0
-        a.get_by_role("button", name="Pause").click()  # a's Pause pauses the run that b watches
+        click(a.get_by_role("button", name="Pause"))  # a's Pause pauses the run that b watches
         ta, tb = settled(a, "sim time t"), settled(b, "sim time t")
         assert ta == tb > 3.0
-        b.get_by_role("button", name="Play").click()
+        click(b.get_by_role("button", name="Play"))
         a.close()  # closing one window changes nothing for the other
         time.sleep(3)
         t_before = field(b, "sim time t")

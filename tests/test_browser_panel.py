@@ -11,7 +11,7 @@ import wave
 
 import pytest
 
-from tests.browser import READ_FIELD, browser_page, require_browser, save_screenshot, served
+from tests.browser import READ_FIELD, browser_page, click, require_browser, save_screenshot, served
 
 W, H = 1600, 1000
 
@@ -69,8 +69,8 @@ def test_plots_readouts_units_listen_and_campbell_at_1600x1000() -> None:
         from stickslip.model.description.params import Params
         from stickslip.model.description.units import Units
 
-        page.locator("input[value='dimensionless']").first.click()
-        page.get_by_role("option", name="physical").click()
+        click(page.locator("input[value='dimensionless']").first)
+        click(page.get_by_role("option", name="physical"))
         wait_until(lambda: field(page, "disc speed v (m/s)") is not None, 10, "physical labels")
         v_phys = float(field(page, "disc speed v (m/s)"))
         assert v_phys == pytest.approx(Units.of(Params()).speed_m_s(1.0), rel=1e-3)
@@ -78,7 +78,7 @@ def test_plots_readouts_units_listen_and_campbell_at_1600x1000() -> None:
         wait_until(lambda: "t − now (ms)" in page.evaluate(AXIS_LABELS), 10, "plots in ms")
 
         # Listen: an <audio> element with a WAV of about 2 s that the browser loads
-        page.get_by_role("button", name="Listen (last 2 s)").click()
+        click(page.get_by_role("button", name="Listen (last 2 s)"))
         page.wait_for_selector("audio", timeout=30_000)
         src = page.eval_on_selector("audio", "a => a.src")
         assert src.startswith("data:audio/wav;base64,")
@@ -88,7 +88,7 @@ def test_plots_readouts_units_listen_and_campbell_at_1600x1000() -> None:
         assert page.eval_on_selector("audio", "a => a.duration") == pytest.approx(2.0, abs=0.05)
 
         # Campbell: the modes against v, the current speed and v_c marked
-        page.get_by_role("tab", name="Campbell").click()
+        click(page.get_by_role("tab", name="Campbell"))
         wait_until(lambda: "critical speed v_c" in page.inner_text("body"), 60, "the Campbell grid")
         time.sleep(1)
         shot, _ = save_screenshot(page, "panel_campbell")
@@ -104,8 +104,8 @@ def test_v_slider_follows_the_brake() -> None:
         open_page(page, url)
         box = page.locator("input[value='-0.005']").first.element_handle()  # brake a-bar (its default)
         box.fill("-0.05")
-        box.press("Enter")
-        page.get_by_role("button", name="Brake").click()
+        box.press("Enter", no_wait_after=True)
+        click(page.get_by_role("button", name="Brake"))
         thumb = page.locator('[role="slider"][aria-valuemax="2.3"]')
         value = lambda: float(thumb.get_attribute("aria-valuenow"))  # noqa: E731
         wait_until(lambda: value() < 0.9, 30, "the slider follows the falling speed")
