@@ -73,8 +73,9 @@ def test_live_scene_pause_and_speed_slider(live_app: str) -> None:
         save_screenshot(page, "live_scene_after")
 
 
-def settled(page, label: str, timeout: float = 30.0) -> float:
-    """The field's value once it has stopped changing (the client may lag behind the server)."""
+def settled(page, label: str, timeout: float = 90.0) -> float:
+    """The field's value once it has stopped changing (the client may lag behind the server; a
+    software-WebGL renderer under load can answer an evaluate only after tens of seconds)."""
     deadline, last = time.time() + timeout, None
     while time.time() < deadline:
         now = field(page, label)
