@@ -13,7 +13,7 @@ import numpy as np
 
 from stickslip.model.description.params import Params
 from stickslip.model.systems import fd, reduced
-from stickslip.model.systems.layout import IM, N_AUX, N_DOF, N_STATE, STATE_NAMES, PadAxis
+from stickslip.model.systems.layout import IM, N_DOF, N_STATE, STATE_NAMES, PadAxis
 from stickslip.model.systems.states import initial_state
 from stickslip.model.systems.system import System
 
@@ -26,9 +26,7 @@ def _read_only(par: np.ndarray) -> np.ndarray:
 
 
 def _reduced_derivative(t: float, state: np.ndarray, par: np.ndarray) -> np.ndarray:
-    ds = np.empty(N_STATE)
-    reduced.rhs(t, np.ascontiguousarray(state, dtype=float), par, ds, np.empty(N_AUX))
-    return ds
+    return reduced.field(t, state, par)[0]
 
 
 def _fd_derivative(t: float, state: np.ndarray, par: np.ndarray) -> np.ndarray:

@@ -328,6 +328,13 @@ def rhs(t: float, s: np.ndarray, par: np.ndarray, ds: np.ndarray, aux: np.ndarra
         aux[j] = a[j]
 
 
+def field(t: float, state: np.ndarray, par: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """`rhs` with its outputs returned: (ds/dt, the contact values aux) at time t (Eqs. 4, 9)."""
+    ds, aux = np.empty(N_STATE), np.empty(N_AUX)
+    rhs(t, np.ascontiguousarray(state, dtype=float), par, ds, aux)
+    return ds, aux
+
+
 __all__ = [
     "EQUATIONS",
     "IM",
@@ -345,6 +352,7 @@ __all__ = [
     "chunk",
     "derivs",
     "disc_motion",
+    "field",
     "kinematics",
     "make_equations",
     "pack",

@@ -19,7 +19,7 @@ from stickslip.model.description.params import Params
 from stickslip.model.ensemble.lanes import run_lanes
 from stickslip.model.integration.limits import MAX_ABS
 from stickslip.model.systems import reduced
-from stickslip.model.systems.layout import N_AUX, N_CH, N_STATE
+from stickslip.model.systems.layout import N_CH
 from stickslip.model.systems.reduced import LENGTH, pack
 
 FROZEN_LENGTH = 1e300  # the kinematics' ring length: sigma / L = 0, the contact stays at sigma = 0
@@ -60,9 +60,7 @@ class PeriodMap:
         return self.full(u @ self.e_sym.T, period, vs) @ self.e_sym
 
     def field_full(self, x: np.ndarray, v: float) -> np.ndarray:
-        ds, aux = np.zeros(N_STATE), np.zeros(N_AUX)
-        reduced.rhs(0.0, x, self.par(v), ds, aux)
-        return ds
+        return reduced.field(0.0, x, self.par(v))[0]
 
     def field(self, u: np.ndarray, v: float) -> np.ndarray:
         return self.field_full(self.e_sym @ u, v) @ self.e_sym

@@ -42,7 +42,7 @@ from stickslip.model.analysis.continuation.period_map import PeriodMap
 from stickslip.model.description.friction import SGN, STICK, TANH
 from stickslip.model.ensemble.lanes import run_lanes
 from stickslip.model.systems import reduced
-from stickslip.model.systems.layout import AUX_NAMES, CH, IM, IX, IY, N_AUX, N_DOF, N_STATE
+from stickslip.model.systems.layout import AUX_NAMES, CH, IM, IX, IY, N_DOF, N_STATE
 from stickslip.model.systems.reduced import D_F, DECEL, EPS, INV_TAU, LAW, V_STICK, X_T, X_TF, Y_T, Y_TF
 
 HUGE = 1e300  # v_stick of the band mode (the band always active), eps of the s = 0 field (a_x alone)
@@ -111,19 +111,14 @@ class Modes:
             return None
         return self.slip if mode[0] == SLIP else self.stuck
 
-    def _rhs(self, x: np.ndarray, par: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        ds, aux = np.zeros(N_STATE), np.zeros(N_AUX)
-        reduced.rhs(0.0, x, par, ds, aux)
-        return ds, aux
-
     def field(self, x: np.ndarray, mode: Mode) -> np.ndarray:
         """The field with each pad in its mode, affine in each pad's s (Eqs. 4a, b, 9): the field with
         s = 0 plus, per pad, s times its b_x-part (the sgn law's field less that) in x'' and y'', and
         Eq. (9)'s friction term D_F M wave F s (wave = 1: sigma = 0)."""
         if not self.stick:
-            return self._rhs(x, self.real)[0]
-        f, aux = self._rhs(x, self.free)
-        f_slip = self._rhs(x, self.slip)[0]
+            return reduced.field(0.0, x, self.real)[0]
+        f, aux = reduced.field(0.0, x, self.free)
+        f_slip = reduced.field(0.0, x, self.slip)[0]
         for i, code in enumerate(mode):
             sgn = math.copysign(1.0, self.v - x[_XD + i])
             s = (
@@ -146,7 +141,7 @@ class Modes:
     def s_req(self, x: np.ndarray, pad: int) -> float:
         """The stick law's s_req = (v_r / tau - a_x) / b_x of one pad (dv/dt = 0), from the fields
         with s = 0 (a_x) and s = sgn(v_r) (a_x + b_x sgn v_r)."""
-        return self._s_req(x, pad, self._rhs(x, self.free)[0], self._rhs(x, self.slip)[0])
+        return self._s_req(x, pad, reduced.field(0.0, x, self.free)[0], reduced.field(0.0, x, self.slip)[0])
 
     def advance(self, states: np.ndarray, mode: Mode, tau: float, n: int) -> np.ndarray:
         """The states (m, 14) after tau in the frozen mode: n RK4 steps of tau / n, ensemble lanes for

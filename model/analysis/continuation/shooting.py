@@ -76,6 +76,13 @@ class Orbit:
         return mu[np.argsort(-np.abs(mu))]
 
 
+def section_normal(d: int, section: int) -> np.ndarray:
+    """The unit normal of the fixed Poincare section x[section] = 0 in a d-state."""
+    e = np.zeros(d)
+    e[section] = 1.0
+    return e
+
+
 @dataclass(frozen=True)
 class Problem:
     """A flow, its field and the state's scales (the residual and the FD steps are relative to them)."""
@@ -92,9 +99,7 @@ class Problem:
         not depend on the steps taken)."""
         if self.section is None:
             return self.field(x, lam)
-        e = np.zeros(x.size)
-        e[self.section] = 1.0
-        return e
+        return section_normal(x.size, self.section)
 
     @property
     def weights(self) -> np.ndarray:
@@ -358,10 +363,11 @@ def hopf_start(x_eq: np.ndarray, q: np.ndarray, omega: float, lam: float, scale:
     orb = Orbit(x_eq.copy(), 2.0 * np.pi / omega, lam, np.zeros(d), zero, np.zeros(d), np.zeros(d), 0.0)
     if section is None:
         return orb, t0, -omega * np.imag(q) * scale
-    return orb, t0, np.eye(d)[section]
+    return orb, t0, section_normal(d, section)
 
 
 __all__ = [
     "Field", "Flow", "Orbit", "Problem", "Settings", "ShootingError", "Step",
-    "continue_branch", "corrector", "fold_parity", "fold_value", "hopf_start", "refine", "shoot", "tangent",
+    "continue_branch", "corrector", "fold_parity", "fold_value", "hopf_start", "refine", "section_normal",
+    "shoot", "tangent",
 ]  # fmt: skip
