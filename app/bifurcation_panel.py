@@ -9,9 +9,9 @@ headless session or a benchmark computes nothing), and cached for the next start
 its kernels at the page's priority (a cold numba cache: a fresh install) and then runs the
 continuation at the lowest (``--nice 19``).
 Until then the tab says it is computing. `BifurcationTab` draws x1's max and min over a cycle
-against v (stable branches solid, unstable dashed) with lines at v now, at the Hopf speed and at the
-fold, and says in words where v now lies: below the Hopf speed, in the hysteresis band, or above
-the fold. Nothing here touches the simulation.
+against v (stable branches solid, unstable dashed) with lines at v now, at the Hopf speed, at the
+grazing and at the fold, and says in words where v now lies: below the Hopf speed, in the
+hysteresis band, or above the fold. Nothing here touches the simulation.
 """
 
 from __future__ import annotations
@@ -45,7 +45,7 @@ LAW, START, V_RANGE = "tanh", "hopf", (0.5, 3.0)
 #: Parameters that do not change the diagram (the speed law, the run's length and start).
 NOT_IN_KEY = ("v", "decel", "t_end", "init")
 STABLE_COLOUR, UNSTABLE_COLOUR = "#1f77b4", "#ff7f0e"
-NOW_COLOUR, HOPF_COLOUR, FOLD_COLOUR = "#111111", "#d62728", "#9467bd"
+NOW_COLOUR, HOPF_COLOUR, GRAZING_COLOUR, FOLD_COLOUR = "#111111", "#d62728", "#2ca02c", "#9467bd"
 #: The child's CPU priority once its kernels are compiled (`continue --nice`): the lowest.
 NICE = 19
 
@@ -223,7 +223,7 @@ class BifurcationTab:
             f"**now v = {d.speed(v_now):.4g} {d.v_unit}**: {where_text(diagram, v_now, sp(hopf))}. "
             f"Hopf {sp(hopf)}, grazing {sp(graze)}, fold {sp(fold)} ({d.v_unit}). "
             "x1's max and min over a cycle: solid blue stable, dashed orange unstable; "
-            "black line: now, red: Hopf, purple: fold."
+            "black line: now, red: Hopf, green: grazing, purple: fold."
         )
         v, curves, stable = branch_series(diagram)
         if not len(v):
@@ -232,10 +232,8 @@ class BifurcationTab:
         vs, ys = d.speed(v), d.x(curves)
         fin = ys[np.isfinite(ys)]
         span = (float(fin.min()), float(fin.max())) if fin.size else (-1.0, 1.0)
-        now = float(d.speed(v_now))
-        marks = [now, sp_or_none(d, hopf), sp_or_none(d, fold)]
-        grid, curves_now = _extend(vs, ys, now)
-        xs, cols = with_markers(grid, curves_now, marks, span)
+        marks = [float(d.speed(v_now)), sp_or_none(d, hopf), sp_or_none(d, graze), sp_or_none(d, fold)]
+        xs, cols = marked_columns(vs, ys, marks, span)
         series = [
             uplot.Series(
                 label=("stable" if s else "unstable") + (" max" if j % 2 == 0 else " min"),
@@ -247,7 +245,8 @@ class BifurcationTab:
         series += [
             uplot.Series(label="now", stroke=NOW_COLOUR, width=2.0),
             uplot.Series(label="Hopf", stroke=HOPF_COLOUR, width=1.5, dash=(3.0, 3.0)),
-            uplot.Series(label="fold", stroke=FOLD_COLOUR, width=1.5, dash=(3.0, 3.0)),
+            uplot.Series(label="grazing", stroke=GRAZING_COLOUR, width=2.0, dash=(2.0, 3.0)),
+            uplot.Series(label="fold", stroke=FOLD_COLOUR, width=2.0, dash=(3.0, 3.0)),
         ]
         pad = 0.05 * (span[1] - span[0] or 1.0)
         x_pad = 0.03 * (float(xs[-1] - xs[0]) or 1.0)  # the fold's line sits at the branches' end
@@ -272,14 +271,23 @@ def sp_or_none(d: Display, v: float | None) -> float | None:
     return None if v is None else float(d.speed(v))
 
 
-def _extend(vs: np.ndarray, ys: np.ndarray, now: float) -> tuple[np.ndarray, np.ndarray]:
-    """The grid and curves widened to v now where it lies outside the branches (NaN rows there)."""
-    gap = np.full((1, ys.shape[1]), np.nan)
-    if now < vs[0]:
-        return np.r_[now, vs], np.vstack([gap, ys])
-    if now > vs[-1]:
-        return np.r_[vs, now], np.vstack([ys, gap])
-    return vs, ys
+def marked_columns(
+    vs: np.ndarray, ys: np.ndarray, marks: list[float | None], span: tuple[float, float]
+) -> tuple[np.ndarray, list[np.ndarray]]:
+    """The chart's x and columns: the curves, then one vertical line per mark. The grid is first
+    widened (NaN rows) to every mark outside the branches: v now anywhere, and the fold, which
+    `refine` puts between the last two points of a branch, up to ~1e-5 beyond the last point
+    (a line that `with_markers` would leave out)."""
+    outside = sorted({m for m in marks if m is not None and not vs[0] <= m <= vs[-1]})
+    if outside:
+        vs = np.concatenate([vs, outside])
+        ys = np.vstack([ys, np.full((len(outside), ys.shape[1]), np.nan)])
+        order = np.argsort(vs, kind="stable")
+        vs, ys = vs[order], ys[order]
+    return with_markers(vs, ys, marks, span)
 
 
-__all__ = ["CACHE_DIR", "BifurcationTab", "DiagramSource", "branch_series", "diagram_key", "where_text"]
+__all__ = [
+    "CACHE_DIR", "BifurcationTab", "DiagramSource", "branch_series", "diagram_key", "marked_columns",
+    "where_text",
+]  # fmt: skip

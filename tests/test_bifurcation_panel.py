@@ -17,6 +17,7 @@ from stickslip.app.bifurcation_panel import (
     branch_series,
     continue_command,
     diagram_key,
+    marked_columns,
     where_text,
 )
 from stickslip.model.description.params import Params
@@ -87,3 +88,20 @@ def test_where_v_lies_in_words() -> None:
     assert where_text(d, 1.0, "1.25").startswith("below the Hopf speed 1.25")
     assert where_text(d, 1.8, "1.25").startswith("in the hysteresis band")
     assert where_text(d, 2.5, "1.25").startswith("above the fold")
+
+
+def test_every_mark_is_drawn_even_the_fold_just_beyond_the_last_point() -> None:
+    """`refine` puts the fold between a branch's last two points, up to ~1e-5 beyond the last point
+    (the real default run: fold 2.1131237, last point 2.1131022); its line was left out."""
+    d = hand_built_diagram(shift=2e-5)
+    v, curves, _ = branch_series(d)
+    assert d.fold_speed > v[-1]
+    marks = [0.4, d.hopf_speed, d.grazing_speed, d.fold_speed]  # v now below every branch too
+    xs, cols = marked_columns(v, curves, marks, (-0.1, 0.1))
+    assert np.all(np.diff(xs) >= 0)
+    lines = cols[curves.shape[1] :]
+    for at, line in zip(marks, lines, strict=True):  # a vertical line from span[0] to span[1] at it
+        drawn = np.isfinite(line)
+        assert drawn.sum() == 2 and np.all(xs[drawn] == at) and set(line[drawn]) == {-0.1, 0.1}
+    for j in range(curves.shape[1]):  # the curves keep their values where they were
+        assert np.nanmax(cols[j]) == pytest.approx(np.nanmax(curves[:, j]))

@@ -26,13 +26,16 @@ from tests.test_browser_panel import AXIS_LABELS, H, W, open_page, wait_until
 from tests.test_continue import hand_built_diagram
 
 STABLE, UNSTABLE = (31, 119, 180), (255, 127, 14)  # bifurcation_panel's colours
+GRAZING, FOLD = (44, 160, 44), (148, 103, 189)
 
 
 @pytest.mark.slow
 def test_a_saved_diagram_with_v_now_marked(tmp_path) -> None:
     require_browser()
     saved = tmp_path / "diagram.json"
-    saved.write_text(json.dumps(hand_built_diagram().to_json()))
+    # the fold 2e-5 beyond the branches' last point, as `refine` puts it in a real run (2.1131237
+    # against 2.1131022 in the default one): its line must still be drawn
+    saved.write_text(json.dumps(hand_built_diagram(shift=2e-5).to_json()))
     with served("live", "--rate", "5", "--diagram", str(saved)) as url, browser_page(W, H) as page:
         open_page(page, url)
         click(page.get_by_role("tab", name="Bifurcation"))
@@ -46,6 +49,8 @@ def test_a_saved_diagram_with_v_now_marked(tmp_path) -> None:
         panel = rgb[:, :360]  # the plots panel on the left
         # the solid stable lines and the thinner dashed unstable ones (~600 and ~130 px in a good run)
         assert colour_fraction(panel, STABLE, 30) > 1e-3 and colour_fraction(panel, UNSTABLE, 30) > 2e-4, shot
+        for name, colour in (("grazing", GRAZING), ("fold", FOLD)):  # their dashed vertical lines
+            assert colour_fraction(panel, colour, 30) > 1e-4, f"no {name} line in {shot}"
 
         click(page.locator("input[value='dimensionless']").first)  # the units toggle redraws it
         click(page.get_by_role("option", name="physical"))
