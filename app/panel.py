@@ -239,6 +239,13 @@ def recording_text(path: str | None) -> str:
     return f"recording to {path} ({size / 1e6:.1f} MB)"
 
 
+def frequency_text(hz: float, d: Display) -> str:
+    """The dominant frequency in the page's units; 0 (`window_statistics`: no oscillation) as a dash."""
+    if hz <= 0.0:
+        return "— (no oscillation)"
+    return f"{d.freq(hz):.4g} {'kHz' if d.physical else 'cycles/unit'}"
+
+
 def table_html(snap: Snapshot, d: Display) -> str:
     """Regime, statistics, rate, stability verdict and recording, as a compact table."""
     re, v_c = snap.verdict.get("max_real"), snap.verdict.get("critical_speed")
@@ -248,7 +255,7 @@ def table_html(snap: Snapshot, d: Display) -> str:
         state = "UNSTABLE (stick-slip expected)" if re > 0 else "stable (oscillations decay)"
         stab = f"{state}; largest Re(λ) {d.growth(re):+.3g} {d.growth_unit}"
     crit = f"{d.speed(v_c):.4g} {d.v_unit}" if v_c is not None else f"none in {critical_range_text()}"
-    f_dom = f"{d.freq(snap.dominant_hz):.4g} {'kHz' if d.physical else 'cycles/unit'}"
+    f_dom = frequency_text(snap.dominant_hz, d)
     sps = snap.steps_per_s
     if getattr(snap, "phase", "running") == "starting":
         rate = "starting"
@@ -283,6 +290,7 @@ __all__ = [
     "banner_html",
     "configure_layout",
     "exaggeration_sliders",
+    "frequency_text",
     "recording_text",
     "table_html",
 ]

@@ -34,6 +34,10 @@ LONG_ROWS = 50_000
 RATE_RANGE = (1e-4, 1e5)
 #: A window's dominant frequency is computed from more rows than this (0 below: too short).
 MIN_WINDOW_ROWS = 64
+#: ... and only where the upper pad's x moves by more than this peak to peak (x = X/L: 1 nm): a
+#: pad stuck on a disc at rest holds x exactly, and the largest bin of its round-off's spectrum
+#: (the window's lowest) read as "0.2 cycles/unit". (A decaying v = 2 transient at t = 100: 5e-8.)
+MIN_OSCILLATION = 1e-9
 #: A disc at rest whose pads stick for at least this share of the window is shown as "pads stuck".
 AT_REST_STUCK_SHARE = 0.99
 
@@ -140,8 +144,11 @@ class StabilityVerdict:
 
 def window_statistics(win: np.ndarray) -> tuple[float, float]:
     """(stick fraction, dominant frequency) of the upper pad over a window of trace rows: the
-    snapshot's statistics, the same for the live run and a replay."""
-    dom = dominant_frequency(win[:, CH["t"]], win[:, CH["x_u"]]) if len(win) > MIN_WINDOW_ROWS else 0.0
+    snapshot's statistics, the same for the live run and a replay. The frequency is 0 (none) for a
+    window too short or a pad that does not oscillate (`MIN_OSCILLATION`)."""
+    x = win[:, CH["x_u"]]
+    moves = len(win) > MIN_WINDOW_ROWS and float(np.ptp(x)) > MIN_OSCILLATION
+    dom = dominant_frequency(win[:, CH["t"]], x) if moves else 0.0
     return stick_fraction(win[:, CH["stick_u"]]), dom
 
 

@@ -105,3 +105,25 @@ def test_spectrum_db_peaks_at_the_stick_slip_frequency() -> None:
     assert db.max() == pytest.approx(0.0, abs=0.5) and db.min() >= SPECTRUM_FLOOR_DB
     assert f[np.argmax(db)] == pytest.approx(3.09, abs=0.1)  # the paper's stick-slip at v = 1
     assert np.all(spectrum_db(rows[:10])[1] == SPECTRUM_FLOOR_DB)  # too short: no spectrum
+
+
+def test_a_pad_at_rest_has_no_dominant_frequency() -> None:
+    """Braked to rest (v = 1 at a-bar = -0.05: v = 0 at t = 20) the stuck pads hold x exactly, and the
+    largest bin of the round-off's spectrum (the window's lowest) read '0.2 cycles/unit'; stick-slip
+    keeps its frequency."""
+    from stickslip.app.display import Display
+    from stickslip.app.panel import frequency_text
+    from stickslip.app.snapshot import HISTORY_TIME, window_statistics
+    from stickslip.model.systems.layout import CH
+    from tests.conftest import cached_run
+
+    def window(run) -> np.ndarray:
+        t = run.trace[:, CH["t"]]
+        return run.trace[t > t[-1] - HISTORY_TIME]
+
+    stuck, dom = window_statistics(window(cached_run(1.0, t_end=40.0, sample_every=10, decel=-0.05)))
+    assert stuck > 0.99 and dom == 0.0
+    stick, dom = window_statistics(window(cached_run(1.0, t_end=60.0, sample_every=10)))
+    assert 0.05 < stick < 0.2 and dom == pytest.approx(3.09, abs=0.05)  # the paper's stick-slip at v = 1
+    assert frequency_text(0.0, Display(Params())) == "— (no oscillation)"
+    assert frequency_text(3.09, Display(Params())) == "3.09 cycles/unit"
