@@ -212,9 +212,9 @@ class BifurcationTab:
         if key == self._drawn:
             return
         self._drawn = key
-        self._draw(diagram, v_now, d)
+        self._draw(diagram, v_now, d, snap.params)
 
-    def _draw(self, diagram: Diagram, v_now: float, d: Display) -> None:
+    def _draw(self, diagram: Diagram, v_now: float, d: Display, params: Params) -> None:
         def sp(v: float | None) -> str:
             return "—" if v is None else f"{d.speed(v):.4g}"
 
@@ -223,7 +223,8 @@ class BifurcationTab:
             f"**now v = {d.speed(v_now):.4g} {d.v_unit}**: {where_text(diagram, v_now, sp(hopf))}. "
             f"Hopf {sp(hopf)}, grazing {sp(graze)}, fold {sp(fold)} ({d.v_unit}). "
             "x1's max and min over a cycle: solid blue stable, dashed orange unstable; "
-            "black line: now, red: Hopf, green: grazing, purple: fold."
+            "black line: now, red: Hopf, green: grazing, purple: fold. "
+            f"{law_text(diagram, params)}"
         )
         v, curves, stable = branch_series(diagram)
         if not len(v):
@@ -267,6 +268,19 @@ class BifurcationTab:
             self.chart.data = (xs, *cols)
 
 
+def law_text(diagram: Diagram, params: Params) -> str:
+    """Which friction law the cycles were continued with, and whether the page runs another."""
+    laws = sorted({b.law for b in diagram.branches})
+    if not laws:
+        return ""
+    width = f" (ε = {params.eps:g})"
+    names = " and ".join(f"the {law} law" + (width if law == "tanh" else "") for law in laws)
+    other = params.friction not in laws
+    return f"Cycles of {names}" + (
+        f"; this page runs the {params.friction} law (docs/continuation.md compares them)." if other else "."
+    )
+
+
 def sp_or_none(d: Display, v: float | None) -> float | None:
     return None if v is None else float(d.speed(v))
 
@@ -288,6 +302,6 @@ def marked_columns(
 
 
 __all__ = [
-    "CACHE_DIR", "BifurcationTab", "DiagramSource", "branch_series", "diagram_key", "marked_columns",
-    "where_text",
+    "CACHE_DIR", "BifurcationTab", "DiagramSource", "branch_series", "diagram_key", "law_text",
+    "marked_columns", "where_text",
 ]  # fmt: skip

@@ -17,6 +17,7 @@ from stickslip.app.bifurcation_panel import (
     branch_series,
     continue_command,
     diagram_key,
+    law_text,
     marked_columns,
     where_text,
 )
@@ -105,3 +106,13 @@ def test_every_mark_is_drawn_even_the_fold_just_beyond_the_last_point() -> None:
         assert drawn.sum() == 2 and np.all(xs[drawn] == at) and set(line[drawn]) == {-0.1, 0.1}
     for j in range(curves.shape[1]):  # the curves keep their values where they were
         assert np.nanmax(cols[j]) == pytest.approx(np.nanmax(curves[:, j]))
+
+
+def test_the_tab_says_which_law_its_cycles_are_of() -> None:
+    tanh = hand_built_diagram("tanh")
+    assert law_text(tanh, Params()) == (  # the page's default law is the stick law
+        "Cycles of the tanh law (ε = 0.001); this page runs the stick law"
+        " (docs/continuation.md compares them)."
+    )
+    assert law_text(tanh, Params({"friction": "tanh", "eps": 3e-3})) == "Cycles of the tanh law (ε = 0.003)."
+    assert law_text(hand_built_diagram("stick"), Params()) == "Cycles of the stick law."
