@@ -276,7 +276,7 @@ class BatchWriter:
                 pass
         except OSError as exc:
             return os_reason(exc)
-        return "the file writer stopped (see Rerun's message above)"
+        return "the file writer stopped (Rerun logged why on the terminal's stderr)"
 
     def close(self, result: dict[str, object]) -> None:
         """Write what is pending, then ``result`` as the end-of-run record, and close the file.
