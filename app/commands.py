@@ -231,7 +231,12 @@ def _run_text(s: dict) -> str:
             f"  stick time    {100 * s['stick_fraction']:.1f} % of the window",
             f"  duration      {s['duration']:g} units = {_seconds_text(s['duration_s_physical'])} "
             f"(1 unit = 1/sqrt(eta0) = {_seconds_text(s['second_per_unit'])})",
-            f"  dominant      {s['dominant_hz']:.3f} cycles per unit = {_hz_text(s['dominant_hz_physical'])}",
+            "  dominant      "
+            + (
+                f"{s['dominant_hz']:.3f} cycles per unit = {_hz_text(s['dominant_hz_physical'])}"
+                if s["dominant_hz"] > 0.0
+                else "none (no oscillation in the window)"
+            ),
             f"  amplitude     {s['amplitude']:.4g} = {s['amplitude_mm']:.4g} mm "
             f"(half peak-to-peak of x1 = X1/L; x1 in [{s['x1_min']:.4g}, {s['x1_max']:.4g}])",
             f"  wall time     {s['wall_s']:.2f} s, {s['steps']:,} RK4 steps, "

@@ -50,6 +50,13 @@ def test_run_can_log_every_step(tmp_path: Path) -> None:
     assert len(t) == 5001 and np.allclose(np.diff(t), 1e-4, atol=2e-9)
 
 
+def test_a_run_braked_to_rest_has_no_dominant_frequency(tmp_path: Path) -> None:
+    """v = 0 from t = 20: the stuck pads hold x (it read '0.000 cycles per unit = 0 Hz')."""
+    rest = run("run", "--v", "1", "--set", "decel=-0.05", "--t-end", "40", "--out", str(tmp_path / "r.rrd"))
+    assert rest.returncode == 0, rest.stderr
+    assert "  dominant      none (no oscillation in the window)\n" in rest.stdout, rest.stdout
+
+
 @pytest.mark.parametrize(
     "arg",
     [
