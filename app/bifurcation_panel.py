@@ -33,7 +33,6 @@ from viser import uplot
 from stickslip.app.campbell_panel import with_markers
 from stickslip.app.display import Display
 from stickslip.app.keyed_worker import KeyedWorker
-from stickslip.app.plots import CHART_PADDING
 from stickslip.model.analysis.continuation.diagram import Branch, Diagram
 from stickslip.model.description.params import Params
 
@@ -190,10 +189,7 @@ class BifurcationTab:
         self._drawn: tuple | None = None
         self.md = server.gui.add_markdown("*Bifurcation diagram: waiting for the simulation to start ...*")
         self.chart = server.gui.add_uplot(
-            (np.zeros(2), np.zeros(2)),
-            (uplot.Series(label="v"), uplot.Series(label="…")),
-            height=330,
-            padding=CHART_PADDING,
+            (np.zeros(2), np.zeros(2)), (uplot.Series(label="v"), uplot.Series(label="…")), height=330
         )
         self.chart.visible = False  # no empty axes while there is nothing to draw
 

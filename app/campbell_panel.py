@@ -22,7 +22,6 @@ from viser import uplot
 
 from stickslip.app.display import Display
 from stickslip.app.keyed_worker import KeyedWorker
-from stickslip.app.plots import CHART_PADDING
 from stickslip.model.analysis import stability
 from stickslip.model.description.params import Params
 
@@ -110,16 +109,10 @@ class CampbellTab:
         self._frame: dict[int, tuple] = {}
         self.md = gui.add_markdown("*Campbell diagram: computing the eigenvalues ...*")
         self.freq = gui.add_uplot(
-            (np.zeros(2), np.zeros(2)),
-            (uplot.Series(label="v"), uplot.Series(label="…")),
-            height=230,
-            padding=CHART_PADDING,
+            (np.zeros(2), np.zeros(2)), (uplot.Series(label="v"), uplot.Series(label="…")), height=230
         )
         self.growth = gui.add_uplot(
-            (np.zeros(2), np.zeros(2)),
-            (uplot.Series(label="v"), uplot.Series(label="…")),
-            height=230,
-            padding=CHART_PADDING,
+            (np.zeros(2), np.zeros(2)), (uplot.Series(label="v"), uplot.Series(label="…")), height=230
         )
 
     def draw(self, snap: Snapshot, d: Display) -> None:

@@ -20,9 +20,6 @@ from stickslip.model.analysis.regime import spectrum
 from stickslip.model.systems.layout import CH
 
 PLOT_HEIGHT = 150
-#: uPlot's padding (top, right, bottom, left; px) for every chart: room for the top y tick's label
-#: and the last x tick's, which uPlot's automatic padding left half cut off (seen in screenshots).
-CHART_PADDING = (12, 14, 0, 0)
 Y_TICK_SPACE_PX = 18
 #: Spectrum: window (time units) and upper frequency (cycles per time unit; the pads' modes
 #: lie at 1.3-3.1, stick-slip harmonics above).
@@ -121,7 +118,6 @@ class Plot:
             axes=self._axes(y_label),
             legend=uplot.Legend(show=True, live=False),
             cursor=uplot.Cursor(show=False),
-            padding=CHART_PADDING,
         )
 
     def _scales(self, y_range: tuple[float, float]) -> dict[str, uplot.Scale]:
