@@ -195,8 +195,9 @@ def dismiss_toasts(page: object) -> None:
     )
 
 
-def wait_for_scene(page: object, name: str, timeout: float = 60.0) -> tuple[Path, float, int]:
-    """Screenshots every 3 s until the disc and two pads are drawn (software WebGL is slow)."""
+def wait_for_scene(page: object, name: str, timeout: float = 180.0) -> tuple[Path, float, int]:
+    """Screenshots every 3 s until the disc and two pads are drawn (software WebGL is slow; on a
+    loaded machine it can take minutes: it returns as soon as they are there)."""
     deadline = time.time() + timeout
     while True:
         time.sleep(3)

@@ -108,10 +108,20 @@ def test_two_tabs_see_the_same_run(live_app: str) -> None:
         assert field(b, "sim time t") > t_before > tb
 
 
-def _disc_tint(rgb: np.ndarray, disc: np.ndarray) -> float:
-    """Mean red-minus-blue of the disc's pixels: > 0 where it bends up, < 0 where it bends down."""
+def _tint(rgb: np.ndarray) -> np.ndarray:
+    """Red minus blue per pixel: > 0 where the disc bends up, < 0 where it bends down."""
     c = rgb.astype(float)
-    return float((c[..., 0] - c[..., 2])[disc].mean()) if disc.any() else 0.0
+    return c[..., 0] - c[..., 2]
+
+
+def _tint_change(frames: list[tuple[np.ndarray, np.ndarray]]) -> float:
+    """The largest mean |change of tint| over the disc pixels two frames share, over all pairs of
+    (tint, disc mask) frames: the disc's W colours change where this is well above 0."""
+    return max(
+        float(np.abs(ta - tb)[ma & mb].mean()) if (ma & mb).any() else 0.0
+        for k, (ta, ma) in enumerate(frames)
+        for tb, mb in frames[k + 1 :]
+    )
 
 
 @pytest.mark.slow
@@ -128,13 +138,14 @@ def test_v1_scene_reads_as_a_brake(live_app: str) -> None:
         dismiss_toasts(page)
         x0, y0, x1, y1 = canvas_box(page)
         stick = slip = 0.0
-        tints, covers, spans = [], [], []
+        tints: list[tuple[np.ndarray, np.ndarray]] = []
+        covers, spans = [], []
         for k in range(8):
             path, rgb = save_screenshot(page, f"live_brake_{k}")
             view = rgb[y0:y1, x0:x1]
             solid, thin = colour_masks(view), colour_masks(view, solid=False)
             stick, slip = max(stick, thin["stick"].mean()), max(slip, solid["slip"].mean())
-            tints.append(_disc_tint(view, solid["disc"]))
+            tints.append((_tint(view), solid["disc"]))
             content = solid["content"] | solid["slip"] | solid["stick"]
             covers.append(content.mean())
             rows, cols = np.nonzero(content)
@@ -145,10 +156,13 @@ def test_v1_scene_reads_as_a_brake(live_app: str) -> None:
         # stick colour: the pads while stuck, and the stuck parts of their trails; slip: the pads
         assert stick > 2e-4, f"no stick colour in {path}"
         assert slip > 0.01, f"no slipping pad in {path}"
-        # the disc bends with the stick-slip (M oscillates): its blue/red tint changes from frame to frame
-        # (measured ptp 2.6 in the material frame at the fitted k, where M's 1 and 2.1 Hz content is 5x
-        # smaller than under the old paper-frame calibration; the threshold was 3.0 before)
-        assert np.ptp(tints) > 2.0, f"disc colours do not change: {tints} ({path})"
+        # the disc bends with the stick-slip (M oscillates): its blue/red tint changes from frame to
+        # frame. Per pixel, not the disc's mean tint: the mode's up and down halves cancel in the mean,
+        # whose ptp over 8 frames was 4.0 here but 1.8 in a loaded clean-clone CI run (it failed the
+        # old threshold 2.0); the largest pairwise mean |change| in those runs: 10.6 and 5.0, its
+        # smallest pair 2.0 and 0.65 (frames at nearly the same phase, so a still disc gives < 0.65)
+        change = _tint_change(tints)
+        assert change > 2.0, f"disc colours do not change: {change:.2f} ({path})"
         # the brake fills the 3D view: it spans most of its width and half its height; lit pixels
         # (disc, hat, pads, arrows) are >= 10 % of it in the three-column page (canvas ~770 x 1000)
         assert min(covers) > 0.1, f"scene covers {min(covers):.2f} of the canvas ({path})"

@@ -61,9 +61,11 @@ def test_recording_in_the_rerun_web_viewer(tmp_path: Path) -> None:
         url = f"http://127.0.0.1:{web}?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A{grpc}%2Fproxy"
         with browser_page() as page:
             page.goto(url)
-            deadline = time.time() + 60
+            deadline = time.time() + 180
             disc = pad = 0.0
-            while time.time() < deadline:  # software WebGL: the viewer takes 12-25 s
+            # software WebGL: the viewer takes 12-25 s, and more than 60 s on a loaded machine (a
+            # clean-clone CI beside other browser tests: "90 s latency", only t = 0 drawn at 60 s)
+            while time.time() < deadline:
                 time.sleep(5)
                 path, rgb = save_screenshot(page, "rerun_web_viewer")
                 disc = colour_fraction(rgb, geo.DISC_RGB, tol=25)
