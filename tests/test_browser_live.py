@@ -55,8 +55,7 @@ def test_live_scene_pause_and_speed_slider(live_app: str) -> None:
             time.sleep(1)
         assert field(page, "sim time t") > t1
         click(page.get_by_role("button", name="Pause"))
-        time.sleep(1.5)
-        t3 = field(page, "sim time t")
+        t3 = settled(page, "sim time t")  # a loaded client can lag the server by seconds
         time.sleep(2)
         assert field(page, "sim time t") == t3
 
