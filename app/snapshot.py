@@ -20,7 +20,14 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from stickslip.model.analysis import stability
-from stickslip.model.analysis.regime import Regime, classify, decay_ratio, dominant_frequency, stick_fraction
+from stickslip.model.analysis.regime import (
+    STEADY_AMPLITUDE,
+    Regime,
+    classify,
+    decay_ratio,
+    dominant_frequency,
+    stick_fraction,
+)
 from stickslip.model.description.params import Params
 from stickslip.model.systems.layout import CH, N_CH
 
@@ -34,10 +41,6 @@ LONG_ROWS = 50_000
 RATE_RANGE = (1e-4, 1e5)
 #: A window's dominant frequency is computed from more rows than this (0 below: too short).
 MIN_WINDOW_ROWS = 64
-#: ... and only where the upper pad's x moves by more than this peak to peak (x = X/L: 1 nm): a
-#: pad stuck on a disc at rest holds x exactly, and the largest bin of its round-off's spectrum
-#: (the window's lowest) read as "0.2 cycles/unit". (A decaying v = 2 transient at t = 100: 5e-8.)
-MIN_OSCILLATION = 1e-9
 #: A disc at rest whose pads stick for at least this share of the window is shown as "pads stuck".
 AT_REST_STUCK_SHARE = 0.99
 
@@ -145,9 +148,11 @@ class StabilityVerdict:
 def window_statistics(win: np.ndarray) -> tuple[float, float]:
     """(stick fraction, dominant frequency) of the upper pad over a window of trace rows: the
     snapshot's statistics, the same for the live run and a replay. The frequency is 0 (none) for a
-    window too short or a pad that does not oscillate (`MIN_OSCILLATION`)."""
+    window too short or a pad at rest (half peak-to-peak at most `regime.STEADY_AMPLITUDE`, as in
+    `regime.summarize` and the ensemble: a pad stuck on a disc at rest holds x exactly, and the
+    largest bin of its round-off's spectrum read "0.2 cycles/unit")."""
     x = win[:, CH["x_u"]]
-    moves = len(win) > MIN_WINDOW_ROWS and float(np.ptp(x)) > MIN_OSCILLATION
+    moves = len(win) > MIN_WINDOW_ROWS and 0.5 * float(np.ptp(x)) > STEADY_AMPLITUDE
     dom = dominant_frequency(win[:, CH["t"]], x) if moves else 0.0
     return stick_fraction(win[:, CH["stick_u"]]), dom
 
