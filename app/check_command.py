@@ -1,6 +1,6 @@
 """`stickslip check`: recompute the regime from a recording's own scalars, and say how the run ended.
 
-The recording is read back with Rerun's reader (`stickslip.app.rrd.read`), as far as it is
+The recording is read back with Rerun's reader (`stickslip.app.recording.rrd.read`), as far as it is
 consistent: a cut-off file (a kill, a full disk) is judged on the part written and reported as
 ``cut-off``. The regime is recomputed from the recorded x1 and stick flag (`summarize`), never taken
 from the file; `--expect` turns the verdict into an exit code for scripts and CI (1 when not met).
@@ -20,7 +20,7 @@ from typing import TYPE_CHECKING
 if TYPE_CHECKING:  # heavy modules, imported by the functions that need them
     import numpy as np
 
-    from stickslip.app.rrd import Recording
+    from stickslip.app.recording.rrd import Recording
     from stickslip.model.description.units import Units
 
 EXIT_EXPECT = 1
@@ -73,7 +73,7 @@ CHECK_STATUSES = ("ok", "blowup", "interrupted", "cut-off")
 def cmd_check(args: argparse.Namespace) -> int:
     """Recompute the regime of a recording, read as far as it is consistent; say how the run ended."""
     from stickslip.app.options import CliError
-    from stickslip.app.rrd import RecordingError, read
+    from stickslip.app.recording.rrd import RecordingError, read
     from stickslip.model.analysis.regime import summarize
 
     if not 0.0 <= args.transient < 1.0:

@@ -108,9 +108,9 @@ Handler = Callable[[argparse.Namespace], int]
 COMMAND_MODULES = (
     "stickslip.app.commands",
     "stickslip.app.check_command",
-    "stickslip.app.live_cli",
-    "stickslip.app.sweep",
-    "stickslip.app.continue_cli",
+    "stickslip.app.live.cli",
+    "stickslip.app.sweep.cli",
+    "stickslip.app.continuation.cli",
 )
 
 

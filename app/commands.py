@@ -1,6 +1,6 @@
 """Subcommands that run the model headless and record it: run and reproduce.
 
-`run` records one run into a `.rrd` file (`stickslip.app.recorder.RerunLogger`), optionally its
+`run` records one run into a `.rrd` file (`stickslip.app.recording.recorder.RerunLogger`), optionally its
 sound as a WAV, and prints a one-screen summary in the paper's and in physical units; SIGTERM ends it
 like Ctrl-C, with the file complete. `reproduce` makes the paper's cases (the work is in
 `stickslip.app.reproduce`). Reading a recording back is `stickslip check`
@@ -119,7 +119,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         params_from_args,
     )
     from stickslip.app.paths import check_output_path
-    from stickslip.app.recorder import FRAME_RATE, RecordingWriteError, RerunLogger
+    from stickslip.app.recording.recorder import FRAME_RATE, RecordingWriteError, RerunLogger
     from stickslip.app.sound import write_wav
     from stickslip.model.analysis.regime import summarize
     from stickslip.model.description.units import Units
@@ -271,8 +271,8 @@ def _wav_text(w: dict) -> str:
 def cmd_reproduce(args: argparse.Namespace) -> int:
     from stickslip.app.options import CliError, params_from_args
     from stickslip.app.paths import check_output_dir
+    from stickslip.app.recording.writer import RecordingWriteError
     from stickslip.app.reproduce import reproduce
-    from stickslip.app.rrd_writer import RecordingWriteError
 
     params = params_from_args(args)
     out = check_output_dir(args.out, flag="--out")

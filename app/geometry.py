@@ -16,8 +16,8 @@ trimesh (topology fixed); each frame only poses, vertex positions and colours ch
 This module owns those kinematics (`disc_angle`, `disc_vertices`, `pad_pose`, W on the
 ring), the exaggerations, the stick/slip hues, the default camera and `Scene` (a plain ring
 and box pads: what the Rerun recorder draws). The live viser scene's detailed brake (a
-vented disc with its hat, pads with backing plates, a caliper) is app/brake.py; what it
-draws over the brake (force arrows, trails, the colour map of W) is app/overlays.py. Both
+vented disc with its hat, pads with backing plates, a caliper) is app/live/scene/brake.py; what it
+draws over the brake (force arrows, trails, the colour map of W) is app/live/scene/overlays.py. Both
 build on this module and nothing here imports them.
 
 World axes: z up (out of the disc's plane), pads at +x, the disc turns about z.

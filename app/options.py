@@ -2,8 +2,9 @@
 
 `CliError` is a user error (one line, exit code 2); `add_param_options` and `params_from_args` are the
 `--config`/`--set`/`--force` options every subcommand takes. The command line (`app.cli`) and the
-subcommand modules (`app.commands`, `app.check_command`, `app.live_cli`, `app.sweep`) all import this
-module, never each other.
+subcommand modules (`app.commands`, `app.check_command`, `app.live.cli`, `app.sweep.cli`, ...) all
+import this module. `parse_range` and `parse_param` are the one parser of ``START:STOP:N`` and
+``--param KEY=START:STOP:N``.
 """
 
 from __future__ import annotations
@@ -155,3 +156,33 @@ def finite(flag: str, value: float | None, lo: float = 0.0, lo_open: bool = True
     if not math.isfinite(value) or below:
         bracket = "(" if lo_open else "["
         raise CliError(f"{flag} {value:g}: must be a finite number in {bracket}{lo:g}, inf)")
+
+
+def parse_range(text: str, flag: str = "--v") -> tuple[float, ...]:
+    """START:STOP:N (N points, both ends included), or a single number; a CliError names ``flag``."""
+    import numpy as np
+
+    from stickslip.model.ensemble.sweep import MAX_POINTS
+
+    parts = text.split(":")
+    try:
+        if len(parts) == 1:
+            return (float(parts[0]),)
+        if len(parts) != 3:
+            raise ValueError
+        start, stop, n = float(parts[0]), float(parts[1]), int(parts[2])
+    except ValueError:
+        raise CliError(f"{flag} {text!r} is malformed: use START:STOP:N (e.g. 2:0.5:31)") from None
+    if not 1 <= n <= MAX_POINTS or not (math.isfinite(start) and math.isfinite(stop)):
+        raise CliError(f"{flag} {text!r}: N must be in [1, {MAX_POINTS:,}] and START, STOP finite")
+    return tuple(float(x) for x in np.linspace(start, stop, n))
+
+
+def parse_param(text: str) -> tuple[str, tuple[float, ...]]:
+    """``--param KEY=START:STOP:N``: the key and its values (a CliError names the flag); whether the
+    key may be varied is the command's to check."""
+    name, sep, rng = text.partition("=")
+    key = name.strip()
+    if not sep or not key:
+        raise CliError(f"--param {text!r} is malformed: use KEY=START:STOP:N (e.g. delta=10:20:6)")
+    return key, parse_range(rng, f"--param {key}")

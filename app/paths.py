@@ -2,15 +2,20 @@
 
 Every command that writes a file (``run --out``, ``live --record``, ``sweep
 --table/--png/--out``, ``reproduce --out``, ``run --wav``) calls
-`check_output_path` first, so a bad path costs a second, not the whole
-computation, and ends in one line naming the path and the reason (exit 2).
-An existing file at the path is overwritten: that is the documented behaviour.
+`check_output_path` (or `check_outputs` for a command's output options) first,
+so a bad path costs a second, not the whole computation, and ends in one line naming the
+path and the reason (exit 2).
+An existing file at the path is overwritten: that is the documented behaviour. `whole` is the
+atomic writer: a temporary name renamed onto the path once the file is complete.
 """
 
 from __future__ import annotations
 
+import argparse
 import errno
 import os
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 from stickslip.app.options import CliError
@@ -93,3 +98,32 @@ def check_output_dir(path: str | os.PathLike[str], flag: str) -> Path:
 
 
 __all__ = ["check_output_dir", "check_output_path", "os_reason"]
+
+
+@contextmanager
+def whole(path: Path) -> Iterator[Path]:
+    """A temporary name beside ``path``, renamed onto it only once the writer is done.
+
+    An interrupted or failed write leaves no file at ``path`` that looks complete.
+    """
+    tmp = path.with_name(f".{path.stem}.writing{path.suffix}")
+    try:
+        yield tmp
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+def check_outputs(
+    args: argparse.Namespace, outputs: tuple[tuple[str, tuple[str, ...]], ...]
+) -> dict[str, Path]:
+    """The output options ``outputs`` ((option, suffixes), ...) checked (suffix, writable) before any work."""
+    out: dict[str, Path] = {}
+    for opt, suffixes in outputs:
+        path = getattr(args, opt)
+        if path is None:
+            continue
+        if Path(path).suffix not in suffixes:
+            raise CliError(f"--{opt} {path}: the file must end in {' or '.join(suffixes)}")
+        out[opt] = check_output_path(path, None, f"--{opt}")
+    return out

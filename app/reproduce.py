@@ -3,7 +3,7 @@
 Fig. 5 (v = 2), Fig. 6 (v = 1), Fig. 9 (phase portraits), Fig. 10 (braking at
 a-bar = -0.005 and -0.002), and `paper-vs-stickslip.md`. Fig. 8 (the
 bifurcation diagram) comes from the sweep module when it is installed
-(`stickslip.app.sweep.fig8`); the table says so when it is not. The extended
+(`stickslip.app.sweep.cli.fig8`); the table says so when it is not. The extended
 Fig. 8 (`extended_fig8`) adds the continued cycles, stable and unstable, with the
 Hopf, grazing and fold speeds (`stickslip continue`'s modules).
 """
@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from stickslip.app.recorder import RerunLogger
+from stickslip.app.recording.recorder import RerunLogger
 from stickslip.model.analysis import stability
 from stickslip.model.analysis.regime import spectrum, stick_intervals, summarize
 from stickslip.model.description.params import Params
@@ -153,10 +153,10 @@ def reproduce(params: Params, out: Path, quick: bool = False) -> dict[str, objec
 
 
 def _fig8(out: Path, quick: bool, params: Params) -> dict | None:
-    """Fig. 8 (the sweeps, `stickslip.app.sweep.fig8`) and the extended Fig. 8 (the continuation
+    """Fig. 8 (the sweeps, `stickslip.app.sweep.cli.fig8`) and the extended Fig. 8 (the continuation
     with the same sweeps overlaid, `extended_fig8`), when those modules are installed."""
     try:
-        sweep = importlib.import_module("stickslip.app.sweep")
+        sweep = importlib.import_module("stickslip.app.sweep.cli")
     except ModuleNotFoundError:
         return None
     result = sweep.fig8_sweep(quick, params)
@@ -187,9 +187,9 @@ def extended_fig8(out: Path, quick: bool, params: Params, sweeps: SweepResult | 
     sweeps overlaid; the Hopf, grazing and fold speeds for the table."""
     import json
 
-    from stickslip.app.continue_outputs import draw_png, json_summary, width
-    from stickslip.app.continue_rrd import write_recording
-    from stickslip.app.continue_run import Run, Task, run_task
+    from stickslip.app.continuation.outputs import draw_png, json_summary
+    from stickslip.app.continuation.rrd import write_recording
+    from stickslip.app.continuation.run import Run, Task, run_task
 
     task = Task(params, "tanh", None, *EXTENDED_V, EXTENDED_START[quick], EXTENDED_POINTS[quick])
     run = Run(params, (task,), (run_task(task),), None, sweeps)
@@ -203,7 +203,7 @@ def extended_fig8(out: Path, quick: bool, params: Params, sweeps: SweepResult | 
     def speed(v: float | None) -> str:
         return f"{v:.3f}" if v is not None else f"none in [{EXTENDED_V[0]:g}, {EXTENDED_V[1]:g}]"
 
-    w = width(d)
+    w = d.hysteresis_width
     return {
         "Hopf speed (continuation, tanh law)": speed(d.hopf_speed),
         "grazing speed (the unstable cycle first sticks)": speed(d.grazing_speed),

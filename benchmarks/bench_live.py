@@ -27,7 +27,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from stickslip.app.rrd import scan  # noqa: E402
+from stickslip.app.recording.rrd import scan  # noqa: E402
 from tests.browser import browser_page, free_port, wait_port  # noqa: E402
 
 WARM_S = 10.0  # RSS is first read this long after start (kernels loaded, first batch written)

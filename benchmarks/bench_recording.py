@@ -20,7 +20,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from stickslip.app.recorder import FRAME_RATE, RerunLogger  # noqa: E402
+from stickslip.app.recording.recorder import FRAME_RATE, RerunLogger  # noqa: E402
 from stickslip.model.description.params import Params  # noqa: E402
 from stickslip.model.integration.simulate import simulate  # noqa: E402
 

@@ -23,8 +23,8 @@ import time
 
 import numpy as np
 
-from stickslip.app.cluster import run_sweep
-from stickslip.app.sweep import parse_range
+from stickslip.app.options import parse_range
+from stickslip.app.sweep.cluster import run_sweep
 from stickslip.model.description.params import Params
 from stickslip.model.ensemble.lanes import run_lanes
 from stickslip.model.ensemble.sweep import SweepSpec

@@ -24,6 +24,33 @@ MAY_IMPORT = {
 }
 
 
+#: app/'s rooms from the bottom up: a module may import its own room and the rooms below it, never
+#: one above (docs/architecture.md). The root's modules are named one by one: the shared pieces
+#: at the bottom, the commands that tie the rooms together at the top.
+APP_ROOMS = (
+    ("base", ("options", "paths", "version", "geometry", "sound")),
+    ("recording", ("recording",)),
+    ("sweep", ("sweep",)),
+    ("continuation", ("continuation",)),
+    ("live.scene", ("live.scene",)),
+    ("live.panels", ("live.panels",)),
+    ("live", ("live",)),
+    ("commands", ("cli", "commands", "check_command", "reproduce")),
+)
+
+
+def app_room(module: str) -> int:
+    """The rank of ``module``'s room in APP_ROOMS (the most specific prefix wins)."""
+    rel = module.removeprefix("stickslip.app.")
+    best = (-1, -1)
+    for rank, (_, prefixes) in enumerate(APP_ROOMS):
+        for pre in prefixes:
+            if rel == pre or rel.startswith(pre + "."):
+                best = max(best, (len(pre), rank))
+    assert best[1] >= 0, f"{module} is in no room of APP_ROOMS"
+    return best[1]
+
+
 def _modules() -> dict[str, Path]:
     out = {}
     for top in ("model", "app"):
@@ -79,6 +106,37 @@ def test_model_subpackages_import_only_what_they_may() -> None:
         for dep in deps:
             sub = dep.split(".")[2] if dep.count(".") >= 3 else None
             assert sub is None or sub in allowed, f"{name} imports {dep}"
+
+
+def test_app_rooms_import_nothing_above_them() -> None:
+    upward = []
+    for name, deps in GRAPH.items():
+        if not name.startswith("stickslip.app."):
+            continue
+        here = app_room(name)
+        upward += [
+            f"{name} -> {d}" for d in sorted(deps) if d.startswith("stickslip.app.") and app_room(d) > here
+        ]
+    assert not upward, upward
+
+
+def test_nothing_imports_the_command_line() -> None:
+    """Subcommand modules are called by cli, never the other way round (cli is the top)."""
+    assert not [m for m, deps in GRAPH.items() if "stickslip.app.cli" in deps]
+
+
+def test_every_package_folder_is_in_the_wheel() -> None:
+    """pyproject's `packages` lists every folder with an __init__.py: a missing one is a module
+    that a wheel (or a plain `pip install .`) silently lacks."""
+    import tomllib
+
+    listed = set(tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"])
+    folders = {
+        "stickslip." + ".".join(init.parent.relative_to(ROOT).parts)
+        for top in ("model", "app")
+        for init in (ROOT / top).rglob("__init__.py")
+    }
+    assert listed == folders, (sorted(folders - listed), sorted(listed - folders))
 
 
 def test_no_module_is_too_long() -> None:

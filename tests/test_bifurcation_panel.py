@@ -12,7 +12,7 @@ import time
 import numpy as np
 import pytest
 
-from stickslip.app.bifurcation_panel import (
+from stickslip.app.live.panels.bifurcation import (
     DiagramSource,
     branch_series,
     continue_command,

@@ -82,7 +82,7 @@ def test_an_unreadable_diagram_is_refused_in_one_line(tmp_path) -> None:
 def test_the_diagram_is_computed_in_the_background_and_cached(tmp_path) -> None:
     """An empty cache: the tab says it is computing while the simulation runs on, then draws the
     real continuation (its Hopf speed is eig's critical speed) and leaves it in the cache."""
-    from stickslip.app.bifurcation_panel import continue_command
+    from stickslip.app.live.panels.bifurcation import continue_command
     from stickslip.model.analysis import stability
     from stickslip.model.description.params import Params
 

@@ -13,8 +13,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from stickslip.app import cli, rrd
-from stickslip.app.recorder import RerunLogger
+from stickslip.app import cli
+from stickslip.app.recording import rrd
+from stickslip.app.recording.recorder import RerunLogger
 from stickslip.model.description.params import Params
 from stickslip.model.description.units import Units
 from stickslip.model.integration.simulate import simulate

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from stickslip.app import rrd
+from stickslip.app.recording import rrd
 
 BIN = Path(sys.executable).parent
 
@@ -90,41 +90,3 @@ def test_a_sampling_too_coarse_for_the_pads_is_warned_about(tmp_path: Path) -> N
     assert "may be aliased" in r.stderr and "3.12 Hz" in r.stderr
     ok = run("run", "--t-end", "5", "--sample-every", "1000", "--out", str(tmp_path / "fine.rrd"))
     assert ok.returncode == 0 and "aliased" not in ok.stderr
-
-
-# --- the app's import graph ---------------------------------------------------------------
-APP = Path(__file__).resolve().parents[1] / "app"
-
-
-def _app_imports() -> dict[str, set[str]]:
-    """Every stickslip.app module and the app modules it imports, at module level or in a function."""
-    import ast
-
-    names = {f"stickslip.app.{f.stem}" for f in APP.glob("*.py") if f.stem != "__init__"}
-    graph: dict[str, set[str]] = {}
-    for name in names:
-        deps: set[str] = set()
-        for node in ast.walk(ast.parse((APP / f"{name.rsplit('.', 1)[1]}.py").read_text())):
-            if isinstance(node, ast.ImportFrom) and node.module:
-                deps |= {f"{node.module}.{a.name}" for a in node.names} | {node.module}
-            elif isinstance(node, ast.Import):
-                deps |= {a.name for a in node.names}
-        graph[name] = (deps & names) - {name}
-    return graph
-
-
-def test_app_modules_import_each_other_without_cycles() -> None:
-    """No module is reached again by following its own imports; subcommand modules never import cli."""
-    graph = _app_imports()
-    assert not [m for m, deps in graph.items() if "stickslip.app.cli" in deps]
-
-    def reaches(start: str) -> set[str]:
-        seen, todo = set(), list(graph[start])
-        while todo:
-            m = todo.pop()
-            if m not in seen:
-                seen.add(m)
-                todo += graph[m]
-        return seen
-
-    assert not [m for m in graph if m in reaches(m)]

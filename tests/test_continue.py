@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 
 from stickslip.app import cli
-from stickslip.app.continue_outputs import json_summary, monotone_runs, width
-from stickslip.app.continue_run import Run, Task
+from stickslip.app.continuation.outputs import json_summary
+from stickslip.app.continuation.run import Run, Task
 from stickslip.model.analysis.continuation.diagram import Branch, CyclePoint, Diagram
 from stickslip.model.description.params import Params
 from stickslip.model.systems.layout import CH, N_CH
@@ -65,7 +65,7 @@ def hand_built_run(laws=("tanh",), values=(None,), key=None) -> Run:
         (["--max-points", "0"], "--max-points 0: must be in [1, 10,000]"),
         (["--sweeps", "-1"], "--sweeps -1: must be in [0, 10,000]"),
         (["--nice", "20"], "--nice 20: must be in [0, 19]"),
-        (["--param", "delta"], "--param 'delta' is malformed: use KEY=LO:HI:N"),
+        (["--param", "delta"], "--param 'delta' is malformed: use KEY=START:STOP:N"),
         (["--param", "v=1:2:3"], "--param v: cannot be varied here"),
         (["--param", "delta=-1:2:3"], "delta must be in [0, inf)"),
         (["--param", "delta=10:12:0"], "--param delta '10:12:0': N must be in [1,"),
@@ -110,7 +110,7 @@ def test_json_of_a_parameter_study_lists_the_widths() -> None:
 def test_a_missing_fold_has_no_width_and_nan_becomes_null() -> None:
     d = hand_built_diagram()
     no_fold = Diagram(d.hopf_speed, None, None, d.branches)
-    assert width(no_fold) is None
+    assert no_fold.hysteresis_width is None
     run = Run(Params(), hand_built_run().tasks, (no_fold,))
     text = json.dumps(json_summary(run), allow_nan=False)  # strict JSON: no NaN anywhere
     assert json.loads(text)["fold_speed"] is None
@@ -118,13 +118,13 @@ def test_a_missing_fold_has_no_width_and_nan_becomes_null() -> None:
 
 def test_monotone_runs_cut_a_branch_where_v_turns() -> None:
     pts = tuple(_point(v, 0.01, True) for v in (1.0, 1.2, 1.4, 1.3, 1.1))
-    assert monotone_runs(Branch(True, pts)) == [[0, 1, 2], [2, 3, 4]]
+    assert Branch(True, pts).monotone_runs() == [[0, 1, 2], [2, 3, 4]]
 
 
 def test_png_of_one_and_of_a_parameter_study(tmp_path) -> None:
     from matplotlib import image
 
-    from stickslip.app.continue_outputs import draw_png
+    from stickslip.app.continuation.outputs import draw_png
 
     draw_png(hand_built_run(), tmp_path / "one.png")
     draw_png(
@@ -151,7 +151,7 @@ def _trace(point: CyclePoint, samples: int = 50) -> np.ndarray:
 def test_recording_holds_the_branches_special_points_and_cycles(tmp_path) -> None:
     from rerun.chunk import RrdReader
 
-    from stickslip.app.continue_rrd import selected, write_recording
+    from stickslip.app.continuation.rrd import selected, write_recording
 
     run = hand_built_run()
     d = run.diagrams[0]
@@ -221,7 +221,7 @@ def test_continue_end_to_end_json_png_and_recording(tmp_path, capsys) -> None:
     from matplotlib import image
     from rerun.chunk import RrdReader
 
-    from stickslip.app.continue_rrd import selected
+    from stickslip.app.continuation.rrd import selected
     from stickslip.model.analysis import stability
 
     png, rrd = tmp_path / "d.png", tmp_path / "d.rrd"
@@ -242,7 +242,7 @@ def test_continue_end_to_end_json_png_and_recording(tmp_path, capsys) -> None:
 
     chunks = RrdReader(rrd).stream().to_chunks()
     d = Diagram.from_json(out)
-    from stickslip.app.continue_rrd import branch_name
+    from stickslip.app.continuation.rrd import branch_name
 
     for bi, b in enumerate(d.branches):
         for pi in selected(b):

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from stickslip.app.rrd_layout import DISC_FIELD, ENTITIES, PHASE, SCENE_DISC, SCENE_PADS, SPECTRA
+from stickslip.app.recording.layout import DISC_FIELD, ENTITIES, PHASE, SCENE_DISC, SCENE_PADS, SPECTRA
 
 DOC = (Path(__file__).resolve().parents[1] / "docs" / "recordings.md").read_text()
 

@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 import trimesh
 
-from stickslip.app import brake as brk
 from stickslip.app import geometry as geo
-from stickslip.app import overlays as ov
+from stickslip.app.live.scene import brake as brk
+from stickslip.app.live.scene import overlays as ov
 from stickslip.model.description.params import Params
 
 
@@ -238,8 +238,8 @@ def test_a_large_deflection_lowers_the_drawn_disc_exaggeration() -> None:
     """A real viser scene: the FD disc's flutter (W ~ 0.3 h) must not tear the sectors apart;
     the effective exaggeration keeps the lift within MAX_LIFT_SHARE of the radius, while the
     reduced model's v = 1 deflection (2.3e-4 h) is drawn at the chosen exaggeration."""
-    from stickslip.app.scene import MAX_LIFT_SHARE, SceneView
-    from stickslip.app.server import serve
+    from stickslip.app.live.scene.view import MAX_LIFT_SHARE, SceneView
+    from stickslip.app.live.server import serve
     from stickslip.model.systems.layout import CH, N_CH
 
     server = serve("127.0.0.1", 0)

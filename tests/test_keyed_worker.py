@@ -1,4 +1,4 @@
-"""The live page's background worker (app/keyed_worker.py): the key asked for last wins, keys asked
+"""The live page's background worker (app/live/panels/worker.py): the key asked for last wins, keys asked
 for meanwhile are skipped, a reported error names the exception and the worker goes on, and an
 exception it does not report ends the thread loudly (threading.excepthook), never silently."""
 
@@ -9,7 +9,7 @@ import time
 
 import pytest
 
-from stickslip.app.keyed_worker import KeyedWorker
+from stickslip.app.live.panels.worker import KeyedWorker
 
 
 class Doubler(KeyedWorker[int, int, int]):

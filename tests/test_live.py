@@ -10,7 +10,7 @@ import time
 import numpy as np
 import pytest
 
-from stickslip.app.live import STEP_TIME, LiveSim
+from stickslip.app.live.session import STEP_TIME, LiveSim
 from stickslip.model.description.params import Params
 from stickslip.model.systems.layout import CH
 
@@ -106,14 +106,14 @@ def test_brake_decelerates_from_the_current_speed(live: LiveSim) -> None:
     live.post("brake", -0.5)
     wait_for(lambda: live.snapshot()["v"] < 0.9)
     wait_for(lambda: live.snapshot()["v"] == 0.0)
-    from stickslip.app.snapshot import regime_text
+    from stickslip.app.live.panels.snapshot import regime_text
 
     wait_for(lambda: live.snapshot().verdict.get("max_real", 0.0) is None)  # no sliding equilibrium
     assert regime_text(live.snapshot()).startswith("disc at rest")
 
 
 def test_record_start_stop_writes_a_valid_file(live: LiveSim, tmp_path) -> None:
-    from stickslip.app import rrd
+    from stickslip.app.recording import rrd
 
     out = tmp_path / "live.rrd"
     live.post("record_start", str(out))
@@ -130,7 +130,7 @@ def test_record_start_stop_writes_a_valid_file(live: LiveSim, tmp_path) -> None:
 def test_reset_while_recording_goes_on_in_a_new_file(live: LiveSim, tmp_path) -> None:
     """One file holds one run: a reset closes the recording (complete) and records the new run,
     from t = 0, into NAME-2.rrd; neither file's time steps back."""
-    from stickslip.app import rrd
+    from stickslip.app.recording import rrd
 
     out = tmp_path / "live.rrd"
     live.post("record_start", str(out))
@@ -161,14 +161,14 @@ def test_reset_while_recording_goes_on_in_a_new_file(live: LiveSim, tmp_path) ->
 def test_next_recording_path(given: str, next_: str) -> None:
     from pathlib import Path
 
-    from stickslip.app.live_recording import next_recording_path
+    from stickslip.app.live.recording import next_recording_path
 
     assert next_recording_path(Path("recordings") / given) == Path("recordings") / next_
 
 
 # --- the live simulation: history, start-up, failures ----------------------------------------
 def test_row_ring_keeps_the_last_rows_in_order() -> None:
-    from stickslip.app.snapshot import RowRing
+    from stickslip.app.live.panels.snapshot import RowRing
     from stickslip.model.systems.layout import N_CH
 
     ring = RowRing(10)
@@ -200,7 +200,8 @@ def test_a_fresh_cache_says_compiling_with_the_expected_time(tmp_path) -> None:
     import sys
 
     code = (
-        "from stickslip.app.live import LiveSim; from stickslip.model.description.params import Params; "
+        "from stickslip.app.live.session import LiveSim; "
+        "from stickslip.model.description.params import Params; "
         "from stickslip.model.integration.warmup import EXPECTED_COMPILE_S as E; s = LiveSim(Params()); "
         "print(s.cached, s.snapshot().phase, round(E['reduced']), s.snapshot().message, sep='|')"
     )
@@ -260,7 +261,7 @@ def test_the_live_history_feeds_the_listen_clip(live: LiveSim) -> None:
     import io
     import wave
 
-    from stickslip.app.live_cli import _clip
+    from stickslip.app.live.cli import _clip
 
     wait_for(lambda: live.snapshot().t > 3.0)
     rows = live.recent(2.0)

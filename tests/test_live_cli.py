@@ -8,7 +8,7 @@ import subprocess
 
 import pytest
 
-from stickslip.app.server import PortBusy, serve
+from stickslip.app.live.server import PortBusy, serve
 from tests.test_live import wait_for
 
 
@@ -59,7 +59,7 @@ def test_cli_live_records_until_a_signal(tmp_path, sig: str, code: int, size: in
     import sys
     from pathlib import Path
 
-    from stickslip.app import rrd
+    from stickslip.app.recording import rrd
     from tests.browser import free_port, wait_port
 
     out = tmp_path / "live.rrd"
@@ -84,7 +84,7 @@ def test_cli_live_records_until_a_signal(tmp_path, sig: str, code: int, size: in
 
 # --- the command line: what starts, what is refused ---------------------------------------
 def test_slider_ranges_hold_every_allowed_start_value() -> None:
-    from stickslip.app.live_controls import SLIDERS, slider_range
+    from stickslip.app.live.controls import SLIDERS, slider_range
 
     span = {s.key: s for s in SLIDERS}
     assert slider_range(span["v"], 1.0) == (0.0, 2.3)
@@ -108,7 +108,7 @@ def test_every_control_range_lies_within_its_specs_range() -> None:
     with: its ends (and so every step between them) are in SPECS[key]'s range."""
     import math
 
-    from stickslip.app.live_controls import BRAKE, SLIDERS, UiSpan, slider_range
+    from stickslip.app.live.controls import BRAKE, SLIDERS, UiSpan, slider_range
     from stickslip.model.description.params import SPECS
 
     for span in (*SLIDERS, BRAKE):
@@ -195,4 +195,4 @@ def test_cli_live_recording_failure_is_one_line_and_exit_1(tmp_path) -> None:
     assert (
         lines[0].startswith("stickslip live: error: simulation stopped: recording") and str(full) in lines[0]
     )
-    assert "Traceback" not in err  # the reason is the recorder's (app/recorder.py) wording
+    assert "Traceback" not in err  # the reason is the recorder's (app/recording/recorder.py) wording

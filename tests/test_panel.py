@@ -1,5 +1,6 @@
 """The panels without a browser: y axes whose ticks stay distinct, the Campbell grid and its
-verdict, the units toggle, the spectrum (app/plots.py, app/campbell_panel.py, app/display.py)."""
+verdict, the units toggle, the spectrum (app/live/panels/: plots.py,
+campbell.py, display.py)."""
 
 from __future__ import annotations
 
@@ -27,7 +28,7 @@ def uplot_ticks(lo: float, hi: float, n: int = 6) -> list[str]:
     ],
 )
 def test_y_frame_keeps_tick_labels_distinct(lo: float, hi: float) -> None:
-    from stickslip.app.plots import y_frame
+    from stickslip.app.live.panels.plots import y_frame
 
     frame = y_frame(lo, hi)
     shown = frame.apply(np.array([lo, hi]))
@@ -41,7 +42,7 @@ def test_y_frame_keeps_tick_labels_distinct(lo: float, hi: float) -> None:
 
 
 def test_y_frame_is_kept_while_the_data_stays_inside() -> None:
-    from stickslip.app.plots import y_frame
+    from stickslip.app.live.panels.plots import y_frame
 
     frame = y_frame(0.0110, 0.0110 + 2e-6)
     assert frame.holds(0.0110 + 1e-7, 0.0110 + 1.9e-6)  # a little movement: the axis stays
@@ -70,7 +71,7 @@ def test_campbell_growth_changes_sign_at_the_critical_speed(params: Params) -> N
 
 
 def test_verdict_from_the_grid_matches_the_eigenvalues(params: Params) -> None:
-    from stickslip.app.campbell_panel import CAMPBELL_POINTS, CAMPBELL_V_HI, CAMPBELL_V_LO, verdict_from
+    from stickslip.app.live.panels.campbell import CAMPBELL_POINTS, CAMPBELL_V_HI, CAMPBELL_V_LO, verdict_from
     from stickslip.model.analysis import stability
 
     camp = stability.campbell(params, np.linspace(CAMPBELL_V_LO, CAMPBELL_V_HI, CAMPBELL_POINTS))
@@ -81,7 +82,7 @@ def test_verdict_from_the_grid_matches_the_eigenvalues(params: Params) -> None:
 
 
 def test_display_converts_through_model_units(params: Params) -> None:
-    from stickslip.app.display import Display
+    from stickslip.app.live.panels.display import Display
     from stickslip.model.description.units import Units
 
     u = Units.of(params)
@@ -95,7 +96,7 @@ def test_display_converts_through_model_units(params: Params) -> None:
 
 
 def test_spectrum_db_peaks_at_the_stick_slip_frequency() -> None:
-    from stickslip.app.plots import SPECTRUM_FLOOR_DB, SPECTRUM_MAX, spectrum_db
+    from stickslip.app.live.panels.plots import SPECTRUM_FLOOR_DB, SPECTRUM_MAX, spectrum_db
     from tests.conftest import cached_run
 
     run = cached_run(1.0, t_end=60.0, sample_every=50)
@@ -111,9 +112,9 @@ def test_a_pad_at_rest_has_no_dominant_frequency() -> None:
     """Braked to rest (v = 1 at a-bar = -0.05: v = 0 at t = 20) the stuck pads hold x exactly, and the
     largest bin of the round-off's spectrum (the window's lowest) read '0.2 cycles/unit'; stick-slip
     keeps its frequency."""
-    from stickslip.app.display import Display
-    from stickslip.app.panel import frequency_text
-    from stickslip.app.snapshot import HISTORY_TIME, window_statistics
+    from stickslip.app.live.panels.display import Display
+    from stickslip.app.live.panels.layout import frequency_text
+    from stickslip.app.live.panels.snapshot import HISTORY_TIME, window_statistics
     from stickslip.model.systems.layout import CH
     from tests.conftest import cached_run
 

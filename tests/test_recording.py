@@ -15,9 +15,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from stickslip.app import rrd
 from stickslip.app.check_command import EXPECTABLE
-from stickslip.app.recorder import ENTITIES, SCENE_DISC, SCENE_PADS, RerunLogger
+from stickslip.app.recording import rrd
+from stickslip.app.recording.recorder import ENTITIES, SCENE_DISC, SCENE_PADS, RerunLogger
 from stickslip.model.description.params import Params
 from stickslip.model.integration.simulate import simulate
 
@@ -301,7 +301,7 @@ def test_a_full_disk_stops_the_run_and_leaves_a_readable_file(tmp_path: Path) ->
 
 def test_live_session_records_like_a_run(tmp_path: Path) -> None:
     """Issue 10: the real live loop (tiny chunks every ~10 ms) writes ~0.2 MB per time unit, not ~5-7."""
-    from stickslip.app.live import LiveSim
+    from stickslip.app.live.session import LiveSim
 
     out = tmp_path / "live.rrd"
     sim = LiveSim(Params({"v": 1.0}), rate=40.0, record=out)
@@ -324,8 +324,8 @@ def test_live_session_records_like_a_run(tmp_path: Path) -> None:
 
 FILL_UP = """
 import sys
-import stickslip.app.rrd_writer as writer
-from stickslip.app.recorder import RecordingWriteError, RerunLogger
+import stickslip.app.recording.writer as writer
+from stickslip.app.recording.recorder import RecordingWriteError, RerunLogger
 from stickslip.model.description.params import Params
 from stickslip.model.integration.simulate import simulate
 

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from stickslip.app.check_command import DETAIL, EXPECTABLE
-from stickslip.app.snapshot import REGIME_WORDS
-from stickslip.app.sweep_outputs import REGIME_CODE
+from stickslip.app.live.panels.snapshot import REGIME_WORDS
+from stickslip.app.sweep.outputs import REGIME_CODE
 from stickslip.model.analysis.regime import (
     DECAY_RATIO,
     STEADY_AMPLITUDE,

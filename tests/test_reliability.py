@@ -19,7 +19,7 @@ from pathlib import Path
 import pytest
 
 from stickslip.app import cli, options
-from stickslip.app.server import BindError, PortBusy, check_bind, exposure_warning, serve, server_url
+from stickslip.app.live.server import BindError, PortBusy, check_bind, exposure_warning, serve, server_url
 from stickslip.model.analysis.regime import summarize
 from stickslip.model.description.params import Params
 from stickslip.model.integration.limits import step_limit
@@ -104,7 +104,8 @@ def test_long_runs_and_sweeps_announce_their_time(capsys) -> None:
     assert "1e+10 RK4 steps" in line and " h;" in line
     options.announce_run(args, Params())  # the default run: a few seconds, not announced
     assert capsys.readouterr().err == ""
-    from stickslip.app.sweep import RATE_PER_CORE, estimate_s, parse_range
+    from stickslip.app.options import parse_range
+    from stickslip.app.sweep.cli import RATE_PER_CORE, estimate_s
     from stickslip.model.ensemble.sweep import SweepSpec
 
     chain = SweepSpec(Params(), parse_range("1:2:100000"), "down")  # one chain of 1e5 speeds: one core

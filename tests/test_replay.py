@@ -11,9 +11,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from stickslip.app import rrd
-from stickslip.app.recorder import RerunLogger
-from stickslip.app.replay import Player, recorded_params, recorded_rows
+from stickslip.app.live.replay import Player, recorded_params, recorded_rows
+from stickslip.app.recording import rrd
+from stickslip.app.recording.recorder import RerunLogger
 from stickslip.model.description.params import Params
 from stickslip.model.integration.simulate import simulate
 from stickslip.model.systems.layout import CH
@@ -120,8 +120,8 @@ def test_loop_starts_again_and_stop_holds_the_end(recording) -> None:
 def test_replay_snapshot_is_the_live_pages_snapshot(recording) -> None:
     """The replay page draws the same Snapshot as the live one: the last 5 units of rows up
     to the clock, the regime statistics, and the verdict from the Campbell grid."""
-    from stickslip.app.campbell_panel import CampbellSource
-    from stickslip.app.snapshot import HISTORY_TIME
+    from stickslip.app.live.panels.campbell import CampbellSource
+    from stickslip.app.live.panels.snapshot import HISTORY_TIME
 
     path, _ = recording
     player = Player.load(path)
@@ -180,7 +180,7 @@ def test_replay_listen_plays_the_rows_up_to_the_clock(recording) -> None:
     import io
     import wave
 
-    from stickslip.app.live_cli import _clip
+    from stickslip.app.live.cli import _clip
 
     path, _ = recording
     player = Player.load(path)
@@ -217,7 +217,7 @@ def test_an_old_recordings_fd_frame_is_read_as_frame() -> None:
     Eq. (9) as printed, the paper frame, which is what fd_frame = paper (its default) maps to."""
     from types import SimpleNamespace
 
-    from stickslip.app.replay import recorded_params
+    from stickslip.app.live.replay import recorded_params
 
     old = {k: v for k, v in Params().as_dict().items() if k != "frame"}
     old.update({"fd_frame": "paper", "k": 5.7e7, "delta": 14.5, "retired_key": 1.0})

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from stickslip.app import rrd
+from stickslip.app.recording import rrd
 from stickslip.model.analysis import stability
 from stickslip.model.description.params import Params
 

@@ -15,9 +15,8 @@ import numpy as np
 import pytest
 
 from stickslip.app import cli
-from stickslip.app.cluster import run_sweep
-from stickslip.app.options import CliError
-from stickslip.app.sweep import parse_range
+from stickslip.app.options import CliError, parse_range
+from stickslip.app.sweep.cluster import run_sweep
 from stickslip.model.analysis import stability
 from stickslip.model.description.params import ParamError, Params
 from stickslip.model.ensemble.sweep import SweepError, SweepSpec, make_jobs
@@ -110,7 +109,7 @@ def test_an_interrupted_sweep_keeps_its_finished_points_marked_partial(tmp_path)
     """Ctrl-C (or SIGTERM raised as KeyboardInterrupt) in the second job: the first job's points survive."""
     import pyarrow.csv as pcsv
 
-    from stickslip.app.sweep_outputs import write_table
+    from stickslip.app.sweep.outputs import write_table
 
     spec = SweepSpec(Params(), parse_range("2:0.5:6"), "independent", t_transient=2.0, t_record=2.0)
     full = run_sweep(spec, "serial", chunk_lanes=2)
@@ -328,7 +327,7 @@ def test_floquet_multipliers_of_the_stick_slip_cycle() -> None:
 
 
 def test_an_output_is_written_whole_or_not_at_all(tmp_path) -> None:
-    from stickslip.app.sweep_outputs import whole
+    from stickslip.app.paths import whole
 
     target = tmp_path / "t.csv"
     with pytest.raises(KeyboardInterrupt), whole(target) as tmp:  # SIGTERM halfway through the write

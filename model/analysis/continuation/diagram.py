@@ -78,6 +78,18 @@ class Branch:
     law: str = "tanh"  # the friction law the shooting used
     start: str = "hopf"  # where the continuation started: "hopf" | "simulation"
 
+    def monotone_runs(self) -> list[list[int]]:
+        """The point indices cut where v turns back (a fold inside one branch)."""
+        v = [p.v for p in self.points]
+        runs: list[list[int]] = []
+        for i in range(len(v)):
+            if len(runs) and len(runs[-1]) >= 2 and (v[i] - v[i - 1]) * (v[i - 1] - v[i - 2]) < 0:
+                runs.append([i - 1])
+            if not runs:
+                runs.append([])
+            runs[-1].append(i)
+        return runs
+
 
 @dataclass(frozen=True)
 class Diagram:
@@ -88,6 +100,19 @@ class Diagram:
     fold_speed: float | None
     branches: tuple[Branch, ...]
     meta: dict[str, Any] = field(default_factory=dict)  # params, law, settings, timings
+
+    @property
+    def hysteresis_width(self) -> float | None:
+        """Fold minus Hopf speed: the range of v where stick-slip and steady sliding coexist
+        (None when either is missing)."""
+        if self.fold_speed is None or self.hopf_speed is None:
+            return None
+        return self.fold_speed - self.hopf_speed
+
+    def nearest_point(self, v: float) -> CyclePoint | None:
+        """The point nearest speed v on any branch (None: no points); where the figures and the
+        recording put the Hopf, grazing and fold marks."""
+        return min((p for b in self.branches for p in b.points), key=lambda p: abs(p.v - v), default=None)
 
     def to_json(self) -> dict[str, Any]:
         """The issue's schema, plus per point the split multipliers, its stability and convergence."""

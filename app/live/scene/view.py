@@ -1,12 +1,12 @@
 """The viser scene: one adapter that owns every 3D scene handle.
 
-`SceneView` builds the brake once from stickslip.app.brake (a vented disc of rigid
+`SceneView` builds the brake once from stickslip.app.live.scene.brake (a vented disc of rigid
 sectors coloured by its deflection W, the hat with its wheel studs, two pads with
 backing plates coloured stick or slip, the caliper bracket) plus the overlays of
-stickslip.app.overlays (force arrows, the pads' trails) and a legend, poses them with
+stickslip.app.live.scene.overlays (force arrows, the pads' trails) and a legend, poses them with
 stickslip.app.geometry's kinematics, and `update`s them from a snapshot inside one
-atomic block. The readouts and plots live in app/panel.py, the server's start-up
-in app/server.py; the controls live in app/live_controls.py and only post commands.
+atomic block. The readouts and plots live in app/live/panels/layout.py, the server's start-up
+in app/live/server.py; the controls live in app/live/controls.py and only post commands.
 `render_loop` paces updates at about 30 per second.
 """
 
@@ -20,15 +20,15 @@ from collections.abc import Callable
 import numpy as np
 import viser
 
-from stickslip.app import brake as brk
 from stickslip.app import geometry as geo
-from stickslip.app import overlays as ov
+from stickslip.app.live.scene import brake as brk
+from stickslip.app.live.scene import overlays as ov
 from stickslip.model.description.params import Params
 from stickslip.model.systems.layout import CH
 
 FRAME_HZ = 30.0
 PLOT_HZ = 5.0
-#: The GUI layout the scene is framed for: docked side panels (app/panel.py `configure_layout`:
+#: The GUI layout the scene is framed for: docked side panels (app/live/panels/layout.py `configure_layout`:
 #: controls right, plots left) never cover the canvas, so zooming cannot push the pads behind them.
 #: viser 1.1.1 deprecates configure_theme(control_layout=...) for main_panel.dock_right().
 CONTROL_LAYOUT = "fixed"

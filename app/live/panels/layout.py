@@ -2,13 +2,13 @@
 
 Layout (`configure_layout`): the controls and readouts dock to the right, a second panel
 with the plots docks to the left, the 3D scene sits between them; at 1600x1000 every plot
-is on screen without scrolling. `Readouts` draws one `Snapshot` (stickslip.app.snapshot) at
+is on screen without scrolling. `Readouts` draws one `Snapshot` (stickslip.app.live.panels.snapshot) at
 a time: the fast numbers (t, v) with every frame, the status banner, the table, the plots,
 the Campbell and the Bifurcation tabs a few times a second; `Listen` plays the run's sound.
 Values show in the paper's dimensionless units or in SI (the units toggle,
-stickslip.app.display). The charts themselves are app/plots.py's (time plots, spectrum),
-app/campbell_panel.py's (eigenvalues over v, computed off the render thread) and
-app/bifurcation_panel.py's (the continued cycles over v, loaded or computed in a niced child
+stickslip.app.live.panels.display). The charts themselves are plots.py's (time plots,
+spectrum), campbell.py's (eigenvalues over v, computed off the render thread) and
+bifurcation.py's (the continued cycles over v, loaded or computed in a niced child
 process). Nothing here touches the simulation.
 """
 
@@ -24,10 +24,10 @@ import numpy as np
 import viser
 from viser import uplot
 
-from stickslip.app.bifurcation_panel import BifurcationTab, DiagramSource
-from stickslip.app.campbell_panel import CampbellTab, critical_range_text
-from stickslip.app.display import Display
-from stickslip.app.plots import (
+from stickslip.app.live.panels.bifurcation import BifurcationTab, DiagramSource
+from stickslip.app.live.panels.campbell import CampbellTab, critical_range_text
+from stickslip.app.live.panels.display import Display
+from stickslip.app.live.panels.plots import (
     SPECTRUM_FLOOR_DB,
     SPECTRUM_MAX,
     SPECTRUM_WINDOW,
@@ -35,7 +35,7 @@ from stickslip.app.plots import (
     pad_series,
     spectrum_db,
 )
-from stickslip.app.snapshot import HISTORY_TIME, Snapshot, regime_text
+from stickslip.app.live.panels.snapshot import HISTORY_TIME, Snapshot, regime_text
 from stickslip.model.description.params import Params
 from stickslip.model.description.units import SYSTEMS, Units
 from stickslip.model.systems.layout import CH

@@ -15,7 +15,7 @@ Entity tree (docs/continuation.md; ``TAG`` is the law, with ``/KEY=VALUE`` under
   branch (`CYCLES_PER_BRANCH`), from `continuation.cycles.cycle_trace`. Static, so the one timeline
   is ``branch_point`` and every view shows something when the file opens.
 
-Everything is sent as columns or static data; the file is written whole (`sweep_outputs.whole`).
+Everything is sent as columns or static data; the file is written whole (`stickslip.app.paths.whole`).
 """
 
 from __future__ import annotations
@@ -27,10 +27,11 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from stickslip.app.sweep_outputs import COLORS, whole
+from stickslip.app.paths import whole
+from stickslip.app.sweep.outputs import COLORS
 
 if TYPE_CHECKING:
-    from stickslip.app.continue_run import Run, Task
+    from stickslip.app.continuation.run import Run, Task
     from stickslip.model.analysis.continuation.diagram import Branch, CyclePoint
 
 APP_ID = "stickslip-continue"
@@ -102,7 +103,7 @@ def write_recording(run: Run, path: Path, traces: Traces | None = None) -> None:
     """The recording of ``run`` at ``path``; ``traces`` (default: computed) are the cycles drawn."""
     import rerun as rr
 
-    from stickslip.app.continue_outputs import json_summary, linear_critical, nearest_point
+    from stickslip.app.continuation.outputs import json_summary, linear_critical
 
     if traces is None:
         traces = cycle_traces(run)
@@ -127,7 +128,7 @@ def write_recording(run: Run, path: Path, traces: Traces | None = None) -> None:
                         )
             marks = [(n, v) for n, v in (("Hopf", d.hopf_speed), ("grazing", d.grazing_speed),
                                          ("fold", d.fold_speed)) if v is not None]  # fmt: skip
-            at = [(n, v, p) for n, v in marks if (p := nearest_point(d, v)) is not None]
+            at = [(n, v, p) for n, v in marks if (p := d.nearest_point(v)) is not None]
             if at:
                 xy = [[v, X1_SCALE * _end(p, n)] for n, v, p in at]
                 rec.log(f"diagram/{t}/special", rr.Points2D(xy, radii=0.01, colors=[SPECIAL_RGB],
@@ -185,7 +186,7 @@ def _log_context(rec: Any, run: Run, v_c: float | None) -> None:
                 static=True)  # fmt: skip
     if run.sweeps is None:
         return
-    from stickslip.app.sweep_outputs import _samples
+    from stickslip.app.sweep.outputs import _samples
 
     for d in ("down", "up"):
         v, x = _sweep_points(run, d, _samples)

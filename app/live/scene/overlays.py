@@ -3,7 +3,8 @@
 `force_arrows` turns the contact forces P and F into arrows on each pad, `trail_segments`
 the pads' recent x into a stick/slip coloured strip chart beside the rim, `diverging_rgb`
 and `nice_scale` the deflection W into a steady colour scale (Paul Tol's BuRd). Pure numpy on
-the meshes of app/brake.py and the kinematics of app/geometry.py; app/scene.py shows them.
+the meshes of brake.py (beside this file) and the kinematics of app/geometry.py; view.py
+shows them.
 """
 
 from __future__ import annotations
@@ -12,8 +13,8 @@ import math
 
 import numpy as np
 
-from stickslip.app.brake import BACKING_SHARE, Brake
 from stickslip.app.geometry import SLIP_RGB, STICK_RGB, SURFACE_Y, rotate_x
+from stickslip.app.live.scene.brake import BACKING_SHARE, Brake
 
 FRICTION_RGB = (170, 40, 150)  # friction-force arrows: magenta, apart from the disc's and pads' hues
 NORMAL_RGB = (25, 25, 30)  # normal-force arrows

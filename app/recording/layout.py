@@ -3,8 +3,8 @@
 `ENTITIES` is the single list of the scalar entities (entity path, trace channel, meaning), as
 documented in docs/recordings.md; `SPECTRA`, `PHASE`, `DISC_FIELD` and the `SCENE_*` meshes are the
 other entities; `blueprint` is the layout a person sees on opening the file (the 3-D scene, a
-spectrum, the phase portrait and the time series). The logger (`stickslip.app.recorder`) writes
-these entities, the reader (`stickslip.app.rrd`) and `stickslip replay` read them back.
+spectrum, the phase portrait and the time series). The logger (`stickslip.app.recording.recorder`) writes
+these entities, the reader (`stickslip.app.recording.rrd`) and `stickslip replay` read them back.
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ from __future__ import annotations
 import rerun.blueprint as rrb
 
 from stickslip.app import geometry as geo
-from stickslip.app.rrd import TIMELINE
+from stickslip.app.recording.rrd import TIMELINE
 
 APP_ID = "stickslip"
 PADS = (("upper", "u"), ("lower", "l"))

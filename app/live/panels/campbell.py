@@ -20,13 +20,13 @@ import numpy as np
 import viser
 from viser import uplot
 
-from stickslip.app.display import Display
-from stickslip.app.keyed_worker import KeyedWorker
+from stickslip.app.live.panels.display import Display
+from stickslip.app.live.panels.worker import KeyedWorker
 from stickslip.model.analysis import stability
 from stickslip.model.description.params import Params
 
 if TYPE_CHECKING:
-    from stickslip.app.snapshot import Snapshot
+    from stickslip.app.live.panels.snapshot import Snapshot
 
 #: Campbell grid: speeds from CAMPBELL_V_LO to max(CAMPBELL_V_HI, 1.25 v), this many points.
 CAMPBELL_V_LO, CAMPBELL_V_HI, CAMPBELL_POINTS = 0.2, 2.5, 60
@@ -99,7 +99,7 @@ def with_markers(
 
 
 class CampbellTab:
-    """The Campbell tab's text and its two charts (made inside the tab by app/panel.py)."""
+    """The Campbell tab's text and its two charts (made inside the tab by app/live/panels/layout.py)."""
 
     def __init__(self, server: viser.ViserServer) -> None:
         gui = server.gui

@@ -3,10 +3,10 @@
 This module is the command line of a continuation: it registers the options, checks them (one line
 naming the flag and its allowed range), runs one continuation per friction law and per value of
 ``--param`` (`stickslip.model.analysis.continuation.cycles.continue_cycles`; in this process, or as
-Dask tasks on the sweeps' cluster, `stickslip.app.cluster.dask_client`), runs the brute-force up and
-down sweeps that the figure overlays (`stickslip.app.cluster.run_sweep`, coarse and quick unless
-asked), and hands the diagrams to `stickslip.app.continue_outputs` (JSON, PNG, text) and
-`stickslip.app.continue_rrd` (the recording). The model is imported inside the functions, so the
+Dask tasks on the sweeps' cluster, `stickslip.app.sweep.cluster.dask_client`), runs the brute-force up and
+down sweeps that the figure overlays (`stickslip.app.sweep.cluster.run_sweep`, coarse and quick unless
+asked), and hands the diagrams to `stickslip.app.continuation.outputs` (JSON, PNG, text) and
+`stickslip.app.continuation.rrd` (the recording). The model is imported inside the functions, so the
 command line starts fast and works before the continuation code is installed.
 """
 
@@ -20,9 +20,16 @@ import sys
 from collections.abc import Callable
 from typing import TYPE_CHECKING
 
-from stickslip.app.continue_run import SWEEP_POINTS, SWEEP_T_RECORD, SWEEP_T_TRANSIENT, Task, compute, warm_up
+from stickslip.app.continuation.run import (
+    SWEEP_POINTS,
+    SWEEP_T_RECORD,
+    SWEEP_T_TRANSIENT,
+    Task,
+    compute,
+    warm_up,
+)
 from stickslip.app.options import CliError
-from stickslip.app.sweep import check_outputs, check_workers
+from stickslip.app.paths import check_outputs
 
 if TYPE_CHECKING:
     from stickslip.model.analysis.continuation.diagram import CyclePoint
@@ -114,8 +121,7 @@ def parse_speeds(text: str) -> tuple[float, float]:
 
 def tasks_from_args(args: argparse.Namespace) -> tuple[Params, str | None, tuple[Task, ...]]:
     """The base parameters, ``--param``'s key and the continuations the options ask for."""
-    from stickslip.app.options import check_step, params_from_args
-    from stickslip.app.sweep import parse_range
+    from stickslip.app.options import check_step, params_from_args, parse_param
     from stickslip.model.ensemble.sweep import NOT_SWEEPABLE
 
     base = params_from_args(args, step_check=False)
@@ -129,13 +135,9 @@ def tasks_from_args(args: argparse.Namespace) -> tuple[Params, str | None, tuple
     key: str | None = None
     values: tuple[float | None, ...] = (None,)
     if args.param:
-        name, sep, rng = args.param.partition("=")
-        key = name.strip()
-        if not sep or not key:
-            raise CliError(f"--param {args.param!r} is malformed: use KEY=LO:HI:N (e.g. delta=10:20:6)")
+        key, values = parse_param(args.param)
         if key in NOT_SWEEPABLE:
             raise CliError(f"--param {key}: cannot be varied here ({', '.join(NOT_SWEEPABLE)} cannot)")
-        values = parse_range(rng, f"--param {key}")
     laws = LAWS if args.law == "both" else (args.law,)
     tasks = []
     for value in values:
@@ -145,20 +147,12 @@ def tasks_from_args(args: argparse.Namespace) -> tuple[Params, str | None, tuple
     return base, key, tuple(tasks)
 
 
-def executor_from_args(args: argparse.Namespace) -> str:
-    executor = args.executor or ("dask" if args.param else "serial")
-    if executor == "serial" and (args.scheduler or args.workers is not None):
-        flag = "--scheduler" if args.scheduler else "--workers"
-        raise CliError(f"{flag} needs --executor dask: --executor serial runs in this process")
-    check_workers(args.workers)
-    return executor
-
-
 def cmd_continue(args: argparse.Namespace) -> int:
-    from stickslip.app.continue_outputs import draw_png, json_summary, print_summary
+    from stickslip.app.continuation.outputs import draw_png, json_summary, print_summary
     from stickslip.app.options import EXIT_SIGINT
+    from stickslip.app.sweep.cluster import executor_from_args
 
-    executor = executor_from_args(args)
+    executor = executor_from_args(args, default="dask" if args.param else "serial")
     base, key, tasks = tasks_from_args(args)
     outputs = check_outputs(args, OUTPUTS)
     show = args.progress or sys.stderr.isatty()
@@ -179,7 +173,7 @@ def cmd_continue(args: argparse.Namespace) -> int:
             )  # fmt: skip
 
     if executor == "dask":
-        from stickslip.app.sweep import DASK_LOG_LEVEL
+        from stickslip.app.sweep.cluster import DASK_LOG_LEVEL
 
         os.environ.setdefault("DASK_LOGGING__DISTRIBUTED", DASK_LOG_LEVEL)
     previous = signal.signal(signal.SIGTERM, on_term)
@@ -194,7 +188,7 @@ def cmd_continue(args: argparse.Namespace) -> int:
         if "png" in outputs:
             draw_png(run, outputs["png"])
         if "out" in outputs:
-            from stickslip.app.continue_rrd import write_recording
+            from stickslip.app.continuation.rrd import write_recording
 
             write_recording(run, outputs["out"])
     except KeyboardInterrupt:

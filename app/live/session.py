@@ -5,8 +5,8 @@ the queue between chunks, advances the model at the requested rate (simulated
 time units per wall second), and publishes a `Snapshot` under a lock. Readers
 (the scene's render loop, the plots) take the latest snapshot and never touch
 the simulation. Nothing here imports viser. What a snapshot holds (and the rows kept for
-the plots and the Listen clip) is stickslip.app.snapshot's; the recording that a session
-writes, stickslip.app.live_recording's; this module owns the thread, its commands and its
+the plots and the Listen clip) is stickslip.app.live.panels.snapshot's; the recording that a session
+writes, stickslip.app.live.recording's; this module owns the thread, its commands and its
 clock.
 
 Start-up: the thread first compiles (or loads) the numba kernels
@@ -30,8 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from stickslip.app.live_recording import LiveRecording, RecordingFailed, next_recording_path
-from stickslip.app.snapshot import (
+from stickslip.app.live.panels.snapshot import (
     HISTORY_TIME,
     LONG_HISTORY_TIME,
     LONG_ROWS,
@@ -41,6 +40,7 @@ from stickslip.app.snapshot import (
     check_rate,
     window_statistics,
 )
+from stickslip.app.live.recording import LiveRecording, RecordingFailed, next_recording_path
 from stickslip.model.description.params import ParamError, Params
 from stickslip.model.integration import warmup
 from stickslip.model.integration.simulate import BlowUp, Chunk, Result, Simulator, Status

@@ -2,9 +2,9 @@
 
 This module is the command line of a sweep: it registers the options, parses the ranges
 (``START:STOP:N``) into a `SweepSpec` (`stickslip.model.ensemble.sweep`, whose errors name its fields:
-here they name the flags), picks the executor (`stickslip.app.cluster` runs the jobs in this process
+here they name the flags), picks the executor (`stickslip.app.sweep.cluster` runs the jobs in this process
 or on Dask), draws the progress bar, handles Ctrl-C and SIGTERM (the finished points are kept), and
-hands the result to `stickslip.app.sweep_outputs` (table, PNG, recording, JSON). `fig8` is the hook
+hands the result to `stickslip.app.sweep.outputs` (table, PNG, recording, JSON). `fig8` is the hook
 that `stickslip reproduce` calls. Heavy modules are imported inside the functions.
 """
 
@@ -20,7 +20,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from stickslip.app.options import CliError
+from stickslip.app.options import CliError, parse_param, parse_range
 
 if TYPE_CHECKING:
     from stickslip.model.description.params import Params
@@ -94,26 +94,6 @@ def register(
     p.set_defaults(func=cmd_sweep)
 
 
-def parse_range(text: str, flag: str = "--v") -> tuple[float, ...]:
-    """START:STOP:N (N points, both ends included), or a single number; a CliError names ``flag``."""
-    import numpy as np
-
-    from stickslip.model.ensemble.sweep import MAX_POINTS
-
-    parts = text.split(":")
-    try:
-        if len(parts) == 1:
-            return (float(parts[0]),)
-        if len(parts) != 3:
-            raise ValueError
-        start, stop, n = float(parts[0]), float(parts[1]), int(parts[2])
-    except ValueError:
-        raise CliError(f"{flag} {text!r} is malformed: use START:STOP:N (e.g. 2:0.5:31)") from None
-    if not 1 <= n <= MAX_POINTS or not (math.isfinite(start) and math.isfinite(stop)):
-        raise CliError(f"{flag} {text!r}: N must be in [1, {MAX_POINTS:,}] and START, STOP finite")
-    return tuple(float(x) for x in np.linspace(start, stop, n))
-
-
 def spec_from_args(args: argparse.Namespace) -> SweepSpec:
     """The `SweepSpec` the options describe (CliError naming the flag, or ParamError, on bad input)."""
     from stickslip.app.options import params_from_args
@@ -123,11 +103,7 @@ def spec_from_args(args: argparse.Namespace) -> SweepSpec:
     key: str | None = None
     values: tuple[float, ...] = ()
     if args.param:
-        key, sep, rng = args.param.partition("=")
-        if not sep or not key.strip():
-            raise CliError(f"--param {args.param!r} is malformed: use KEY=START:STOP:N")
-        key = key.strip()
-        values = parse_range(rng, f"--param {key}")
+        key, values = parse_param(args.param)
     try:
         return SweepSpec(
             base=base,
@@ -188,40 +164,7 @@ class ProgressBar:
 #: Run-steps per second per core for the estimate before a long sweep (docs/sweeps.md, 2-core
 #: machine): ~20 M with lanes in vector blocks (45 M on 2 cores), ~5 M for narrow sweeps (scalar lanes).
 RATE_PER_CORE = {"wide": 20e6, "narrow": 5e6}
-#: A local Dask cluster of more than this many workers per core only competes for the cores.
-WORKERS_PER_CORE = 4
-#: Dask's log level for the sweep's processes unless DASK_LOGGING__DISTRIBUTED says otherwise: its
-#: warnings and a stopping worker's tracebacks are noise to the one-line messages of the sweep.
-DASK_LOG_LEVEL = "critical"
 OUTPUTS = (("table", (".csv", ".parquet")), ("png", (".png",)), ("out", (".rrd",)))
-
-
-def executor_from_args(args: argparse.Namespace) -> str:
-    """The executor the options ask for; contradictory options are a CliError."""
-    executor = args.executor or "dask"
-    if executor != "dask":
-        if args.scheduler:
-            raise CliError(
-                f"--scheduler {args.scheduler} needs --executor dask: --executor {executor} runs in this "
-                "process"
-            )
-        if args.workers is not None:
-            raise CliError(
-                f"--workers {args.workers} sizes a local Dask cluster: --executor {executor} runs in this "
-                "process (prange on every core, serial on one; NUMBA_NUM_THREADS limits prange)"
-            )
-    check_workers(args.workers)
-    return executor
-
-
-def check_workers(workers: int | None) -> None:
-    """--workers within [1, WORKERS_PER_CORE per core] (None: not given), else a CliError."""
-    cores = os.cpu_count() or 1
-    if workers is not None and not 1 <= workers <= WORKERS_PER_CORE * cores:
-        raise CliError(
-            f"--workers {workers}: must be in [1, {WORKERS_PER_CORE * cores}] "
-            f"({WORKERS_PER_CORE} per core of this machine's {cores})"
-        )
 
 
 def estimate_s(spec: SweepSpec, executor: str, workers: int | None) -> float:
@@ -234,35 +177,19 @@ def estimate_s(spec: SweepSpec, executor: str, workers: int | None) -> float:
     return spec.run_steps / rate
 
 
-def check_outputs(
-    args: argparse.Namespace, outputs: tuple[tuple[str, tuple[str, ...]], ...] = OUTPUTS
-) -> dict[str, Path]:
-    """The output options (default --table/--png/--out) checked (suffix, writable) before any work starts."""
-    from stickslip.app.paths import check_output_path
-
-    out: dict[str, Path] = {}
-    for opt, suffixes in outputs:
-        path = getattr(args, opt)
-        if path is None:
-            continue
-        if Path(path).suffix not in suffixes:
-            raise CliError(f"--{opt} {path}: the file must end in {' or '.join(suffixes)}")
-        out[opt] = check_output_path(path, None, f"--{opt}")
-    return out
-
-
 def cmd_sweep(args: argparse.Namespace) -> int:
     import signal
 
-    from stickslip.app.cluster import run_sweep
     from stickslip.app.options import EXIT_SIGINT, announce, check_step
+    from stickslip.app.paths import check_outputs
+    from stickslip.app.sweep.cluster import DASK_LOG_LEVEL, executor_from_args, run_sweep
     from stickslip.model.ensemble.sweep_result import SweepResult
 
-    executor = executor_from_args(args)
+    executor = executor_from_args(args, default="dask")
     spec = spec_from_args(args)
     for value in spec.values:
         check_step(args, spec.point(max(spec.speeds), value), speeds=(min(spec.speeds), max(spec.speeds)))
-    outputs = check_outputs(args)
+    outputs = check_outputs(args, OUTPUTS)
     steps = spec.n_transient + spec.n_record
     signalled: list[int] = []
 
@@ -305,7 +232,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 def _write_outputs(args: argparse.Namespace, result: SweepResult, outputs: dict[str, Path]) -> int:
     """The complete sweep's outputs and summary."""
-    from stickslip.app.sweep_outputs import (
+    from stickslip.app.sweep.outputs import (
         draw_png,
         json_default,
         json_summary,
@@ -332,7 +259,7 @@ def _write_outputs(args: argparse.Namespace, result: SweepResult, outputs: dict[
 
 def _write_partial(args: argparse.Namespace, result: SweepResult, outputs: dict[str, Path], code: int) -> int:
     """After Ctrl-C/SIGTERM: the finished points into the table (marked partial), no figure, no recording."""
-    from stickslip.app.sweep_outputs import json_default, json_summary, write_table
+    from stickslip.app.sweep.outputs import json_default, json_summary, write_table
 
     n, total = len(result.points), result.spec.n_points
     what = "interrupted" if code == 130 else "stopped by SIGTERM"
@@ -354,7 +281,7 @@ def _write_partial(args: argparse.Namespace, result: SweepResult, outputs: dict[
 # --- the hook for `stickslip reproduce` ----------------------------------------------
 def fig8_sweep(quick: bool = False, params: Params | None = None) -> SweepResult:
     """Fig. 8's down and up sweeps (31 speeds from 2 to 0.5; 16 and shorter runs with ``quick``)."""
-    from stickslip.app.cluster import run_sweep
+    from stickslip.app.sweep.cluster import run_sweep
     from stickslip.model.description.params import Params
     from stickslip.model.ensemble.sweep import SweepSpec
 
@@ -371,7 +298,7 @@ def fig8_sweep(quick: bool = False, params: Params | None = None) -> SweepResult
 def fig8(out_dir: Path, quick: bool = False, result: SweepResult | None = None) -> dict:
     """Fig. 8 into ``out_dir`` (fig8.png, fig8.csv, fig8.rrd): a down and an up sweep (``result``, or
     `fig8_sweep` at the defaults); the key numbers."""
-    from stickslip.app.sweep_outputs import draw_png, write_recording, write_table
+    from stickslip.app.sweep.outputs import draw_png, write_recording, write_table
 
     out_dir = Path(out_dir)
     if result is None:

@@ -6,7 +6,7 @@ value is checked before the server starts (one line, exit 2); a failure later
 (simulation or recording) shows on the page, prints one line and exits 1;
 SIGTERM exits 143 and Ctrl-C 130, the recording closed cleanly either way.
 This module owns the commands' options, start-up, the render frames and the
-exit codes; the live page's controls are app/live_controls.py's.
+exit codes; the live page's controls are app/live/controls.py's.
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ FAIL_LINGER_S, FAIL_WAIT_S = 3.0, 10.0
 
 
 def register(sub: argparse._SubParsersAction, add_param_options: Callable) -> None:
-    from stickslip.app.snapshot import RATE_RANGE
+    from stickslip.app.live.panels.snapshot import RATE_RANGE
 
     p = sub.add_parser("live", help="the live 3D scene in a browser tab (viser)")
     add_param_options(p)
@@ -94,8 +94,8 @@ def _check_duration(duration: float | None) -> None:
 
 
 def _rate_arg(value: float, flag: str) -> float:
+    from stickslip.app.live.panels.snapshot import check_rate
     from stickslip.app.options import CliError
-    from stickslip.app.snapshot import check_rate
 
     try:
         return check_rate(value, flag)
@@ -104,7 +104,7 @@ def _rate_arg(value: float, flag: str) -> float:
 
 
 class Terminated(Exception):
-    """SIGTERM arrived before the waiting loop (stickslip.app.server.wait_for_stop) took it over."""
+    """SIGTERM arrived before the waiting loop (stickslip.app.live.server.wait_for_stop) took it over."""
 
 
 def _on_early_sigterm(*_: object) -> None:
@@ -116,7 +116,7 @@ def _sigterm_exits(cmd: Callable[[argparse.Namespace], int]) -> Callable[[argpar
     its ``finally`` blocks); once it waits, `wait_for_stop` handles the signal."""
 
     def run(args: argparse.Namespace) -> int:
-        from stickslip.app.server import EXIT_SIGTERM
+        from stickslip.app.live.server import EXIT_SIGTERM
 
         signal.signal(signal.SIGTERM, _on_early_sigterm)
         try:
@@ -132,8 +132,8 @@ def _sigterm_exits(cmd: Callable[[argparse.Namespace], int]) -> Callable[[argpar
 @_sigterm_exits
 def cmd_live(args: argparse.Namespace) -> int:
     """`stickslip live`: checks every value, serves the page, runs until stopped or failed."""
+    from stickslip.app.live.server import serve_args
     from stickslip.app.options import params_from_args
-    from stickslip.app.server import serve_args
 
     params = params_from_args(args, model=args.model)
     rate = _rate_arg(args.rate, "--rate")
@@ -185,23 +185,23 @@ def _check_diagram(path: Path | None) -> None:
 
 def _diagram_source(args: argparse.Namespace):
     """The Bifurcation tab's source: --diagram (checked here: readable JSON), else the cache."""
-    from stickslip.app.bifurcation_panel import CACHE_DIR, DiagramSource
+    from stickslip.app.live.panels.bifurcation import CACHE_DIR, DiagramSource
 
     return DiagramSource(args.diagram, args.diagram_cache or CACHE_DIR)
 
 
 def _serve_live(args, params: Params, rate: float, record, server, stop, holder: dict) -> int:
     """The live session on a started server; ``holder`` gets the threads for the cleanup."""
-    from stickslip.app.server import server_url, wait_for_stop
+    from stickslip.app.live.server import server_url, wait_for_stop
 
     url = server_url(args.host, server.get_port())
     print(f"stickslip live: open {url}  (Ctrl-C to stop)", flush=True)
 
-    from stickslip.app.live import LiveSim
-    from stickslip.app.live_controls import live_controls
-    from stickslip.app.panel import Readouts, configure_layout
-    from stickslip.app.scene import SceneView, render_loop
-    from stickslip.app.snapshot import regime_text
+    from stickslip.app.live.controls import live_controls
+    from stickslip.app.live.panels.layout import Readouts, configure_layout
+    from stickslip.app.live.panels.snapshot import regime_text
+    from stickslip.app.live.scene.view import SceneView, render_loop
+    from stickslip.app.live.session import LiveSim
 
     sim = holder["sim"] = LiveSim(params, rate=rate, record=record, playing=not args.paused)
     if not sim.cached:
@@ -264,7 +264,7 @@ def _linger(server) -> None:
 def _clip(source, seconds: float, params: Params | None = None) -> bytes:
     """The Listen clip: stickslip.app.sound.clip_wav over the longest history ``source`` keeps (the live
     simulation, or a replay's rows up to its clock), at most ``seconds`` of physical time."""
-    from stickslip.app.snapshot import LONG_HISTORY_TIME
+    from stickslip.app.live.panels.snapshot import LONG_HISTORY_TIME
     from stickslip.app.sound import clip_wav
     from stickslip.model.description.units import Units
 
@@ -279,10 +279,10 @@ def _clip(source, seconds: float, params: Params | None = None) -> bytes:
 @_sigterm_exits
 def cmd_replay(args: argparse.Namespace) -> int:
     """`stickslip replay`: the recording on the live page, its clock started by the first viewer."""
+    from stickslip.app.live.replay import Player
+    from stickslip.app.live.server import serve_args
     from stickslip.app.options import CliError
-    from stickslip.app.replay import Player
-    from stickslip.app.rrd import RecordingError
-    from stickslip.app.server import serve_args
+    from stickslip.app.recording.rrd import RecordingError
 
     speed = _rate_arg(args.speed, "--speed")
     _check_duration(args.duration)
@@ -298,12 +298,12 @@ def cmd_replay(args: argparse.Namespace) -> int:
 
 
 def _serve_replay(args, player, server) -> int:
-    from stickslip.app.server import server_url, wait_for_stop
+    from stickslip.app.live.server import server_url, wait_for_stop
 
     print(f"stickslip replay: {args.recording} at {server_url(args.host, server.get_port())}", flush=True)
-    from stickslip.app.panel import Readouts, configure_layout
-    from stickslip.app.scene import SceneView, render_loop
-    from stickslip.app.snapshot import regime_text
+    from stickslip.app.live.panels.layout import Readouts, configure_layout
+    from stickslip.app.live.panels.snapshot import regime_text
+    from stickslip.app.live.scene.view import SceneView, render_loop
 
     configure_layout(server)
     view = SceneView(server, player.params)

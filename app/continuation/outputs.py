@@ -17,11 +17,12 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from stickslip.app.sweep_outputs import COLORS, whole
+from stickslip.app.paths import whole
+from stickslip.app.sweep.outputs import COLORS
 
 if TYPE_CHECKING:
-    from stickslip.app.continue_run import Run, Task
-    from stickslip.model.analysis.continuation.diagram import Branch, CyclePoint, Diagram
+    from stickslip.app.continuation.run import Run, Task
+    from stickslip.model.analysis.continuation.diagram import Branch, Diagram
     from stickslip.model.description.params import Params
 
 #: Colours of the laws' branches (one law), and the colour map of --param's values.
@@ -52,18 +53,11 @@ def linear_critical(params: Params) -> float | None:
     return stability.critical_speed(params)
 
 
-def width(d: Diagram) -> float | None:
-    """The hysteresis width: fold minus Hopf speed (None when either is missing)."""
-    if d.fold_speed is None or d.hopf_speed is None:
-        return None
-    return d.fold_speed - d.hopf_speed
-
-
 def _one(run: Run, task: Task, d: Diagram) -> dict[str, Any]:
     out = d.to_json()
     out["law"] = task.law
     out["linear_critical_speed"] = linear_critical(task.params)
-    out["hysteresis_width"] = width(d)
+    out["hysteresis_width"] = d.hysteresis_width
     if run.param_key is not None:
         out["param"] = {"key": run.param_key, "value": task.value}
     sweeps = run.sweeps
@@ -108,7 +102,7 @@ def print_summary(run: Run, outputs: dict[str, Path]) -> None:
         at = "" if task.value is None else f", {run.param_key} = {task.value:g}"
         v_c = linear_critical(task.params)
         print(f"{task.law} law{at}: linear critical speed {_speed(v_c)}")
-        w = width(d)
+        w = d.hysteresis_width
         print(
             f"  Hopf {_speed(d.hopf_speed)}, grazing {_speed(d.grazing_speed)}, fold {_speed(d.fold_speed)}"
             + (f"; hysteresis width (fold - Hopf) {w:.4f}" if w is not None else "")
@@ -130,30 +124,11 @@ def print_summary(run: Run, outputs: dict[str, Path]) -> None:
 
 
 # --- the figure -------------------------------------------------------------------------------
-def monotone_runs(branch: Branch) -> list[list[int]]:
-    """The branch's point indices cut where v turns back (a fold inside one branch)."""
-    v = [p.v for p in branch.points]
-    runs: list[list[int]] = []
-    for i in range(len(v)):
-        if len(runs) and len(runs[-1]) >= 2 and (v[i] - v[i - 1]) * (v[i - 1] - v[i - 2]) < 0:
-            runs.append([i - 1])
-        if not runs:
-            runs.append([])
-        runs[-1].append(i)
-    return runs
-
-
 def _equilibrium(params: Params, v_min: float, v_max: float) -> tuple[np.ndarray, np.ndarray]:
     from stickslip.model.analysis import stability
 
     vs = np.linspace(v_min, v_max, EQUILIBRIUM_POINTS)
     return vs, np.array([stability.analyse(params, float(v)).state[0] for v in vs])
-
-
-def nearest_point(d: Diagram, v: float) -> CyclePoint | None:
-    """The point nearest speed v on any branch (None: the diagram has no points); where the figure
-    and the recording put the Hopf, grazing and fold marks."""
-    return min((p for b in d.branches for p in b.points), key=lambda p: abs(p.v - v), default=None)
 
 
 #: Line styles of the first and the second law (``--law both``): (stable, unstable).
@@ -203,7 +178,7 @@ def _draw_diagram(ax: Any, run: Run) -> list[Any]:
             style: dict[str, Any] = {"lw": 1.8 if b.stable else 1.4, "ls": solid if b.stable else dashed}
             if _checks(d, b):  # a simulated start's branch the Hopf half covers: its points on that curve
                 style = {"ls": "none", "marker": "o", "mfc": "none", "ms": 3.5, "mew": 0.8, "zorder": 4}
-            for idx in monotone_runs(b):
+            for idx in b.monotone_runs():
                 v = [b.points[i].v for i in idx]
                 for key in ("x1_max", "x1_min"):
                     ax.plot(v, [getattr(b.points[i], key) for i in idx], color=color, **style)
@@ -264,7 +239,7 @@ def _mark(ax: Any, d: Diagram, color: Any, labelled: bool, tag: str = "", row: i
     ):
         if v is None:
             continue
-        p = nearest_point(d, v)
+        p = d.nearest_point(v)
         if p is None:
             continue
         at = (p.x1_min, p.x1_max)
@@ -287,7 +262,7 @@ def _draw_sweeps(ax: Any, run: Run) -> list[Any]:
     show where they agree); coloured by direction, or by --param's value."""
     from matplotlib.lines import Line2D
 
-    from stickslip.app.sweep_outputs import _samples
+    from stickslip.app.sweep.outputs import _samples
 
     sweeps = run.sweeps
     assert sweeps is not None
@@ -319,8 +294,9 @@ def _draw_width(ax: Any, run: Run) -> None:
     assert key is not None
     for law in dict.fromkeys(t.law for t in run.tasks):
         pairs = [(t, d) for t, d in zip(run.tasks, run.diagrams, strict=True) if t.law == law]
-        xs = [t.value for t, d in pairs if width(d) is not None]
-        ax.plot(xs, [width(d) for t, d in pairs if width(d) is not None], "-o", color=LAW_COLORS[law], ms=5,
+        done = [(t.value, d.hysteresis_width) for t, d in pairs if d.hysteresis_width is not None]
+        xs, ws = [x for x, _ in done], [w for _, w in done]
+        ax.plot(xs, ws, "-o", color=LAW_COLORS[law], ms=5,
                 label=f"continuation ({law} law): fold − Hopf")  # fmt: skip
         beyond = [
             (t.value, t.v_max - d.hopf_speed) for t, d in pairs if d.fold_speed is None and d.hopf_speed
@@ -394,4 +370,4 @@ def draw_png(run: Run, path: Path) -> None:
     plt.close(fig)
 
 
-__all__ = ["clean", "draw_png", "json_summary", "monotone_runs", "print_summary", "width"]
+__all__ = ["clean", "draw_png", "json_summary", "print_summary"]

@@ -2,7 +2,7 @@
 
 A `Snapshot` is the latest state of a run (its trace row, the last `HISTORY_TIME` of rows,
 the window's statistics, the stability verdict, the session's phase and message): the live
-simulation thread (stickslip.app.live) and a replay's clock (stickslip.app.replay) both make
+simulation thread (stickslip.app.live.session) and a replay's clock (stickslip.app.live.replay) both make
 them; the scene, the readouts and the plots only read them. This module also owns the rows
 kept for the spectrum and the Listen clip (`RowRing`, `LONG_HISTORY_TIME`), the playback
 rates both accept (`RATE_RANGE`, `check_rate`), a window's statistics (`window_statistics`),

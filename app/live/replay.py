@@ -1,6 +1,6 @@
 """Playing a recording back in the live scene: the recorded scalars drive the same SceneView.
 
-The recording is read with Rerun's reader (stickslip.app.rrd); its parameters come from
+The recording is read with Rerun's reader (stickslip.app.recording.rrd); its parameters come from
 the recording's properties. A playback clock (play/pause, speed, a time
 slider, loop or stop at the end) picks the row to draw; GUI callbacks only
 change that clock. The clock starts when the first browser connects, not when
@@ -17,9 +17,9 @@ from pathlib import Path
 
 import numpy as np
 
-from stickslip.app import rrd
-from stickslip.app.recorder import ENTITIES
-from stickslip.app.snapshot import HISTORY_TIME, Snapshot, window_statistics
+from stickslip.app.live.panels.snapshot import HISTORY_TIME, Snapshot, window_statistics
+from stickslip.app.recording import rrd
+from stickslip.app.recording.recorder import ENTITIES
 from stickslip.model.description.params import RENAMED, SPECS, Params
 from stickslip.model.systems.layout import CH, N_CH
 
@@ -113,13 +113,13 @@ class Player:
         """The row now and the last HISTORY_TIME of rows, as the live page's `Snapshot`.
 
         The stability verdict comes from ``panel``'s Campbell grid (its `campbell`:
-        stickslip.app.campbell_panel.CampbellSource) once that is computed."""
+        stickslip.app.live.panels.campbell.CampbellSource) once that is computed."""
         row = self.row_now()
         win = self.recent(HISTORY_TIME)
         verdict: dict[str, float | None] = {}
         camp = panel.campbell.latest() if panel is not None else None
         if camp is not None:
-            from stickslip.app.campbell_panel import verdict_from
+            from stickslip.app.live.panels.campbell import verdict_from
 
             verdict = verdict_from(camp, float(row[CH["v"]]))
         self._seq += 1
@@ -163,7 +163,7 @@ class Player:
     def controls(self, server, view) -> None:
         gui = server.gui
         t0, t1 = self.t_range
-        from stickslip.app.snapshot import RATE_RANGE
+        from stickslip.app.live.panels.snapshot import RATE_RANGE
 
         with gui.add_folder("Replay", order=0):
             gui.add_markdown(
@@ -194,7 +194,7 @@ class Player:
 
             slider.on_update(seek)
         with gui.add_folder("View", order=3):
-            from stickslip.app.panel import exaggeration_sliders
+            from stickslip.app.live.panels.layout import exaggeration_sliders
 
             exaggeration_sliders(gui, view)
 

@@ -4,7 +4,7 @@
 three-decimal tick labels stay distinct however flat a signal is (`YFrame`); `Plot` is one
 chart framed that way, re-framed only when the data leaves its frame; `pad_series` styles
 the two pads apart (colour and dash); `spectrum_db` is x1's amplitude spectrum in dB for
-the spectrum chart. The panel that lays these out is app/panel.py.
+the spectrum chart. The panel that lays these out is app/live/panels/layout.py.
 """
 
 from __future__ import annotations

@@ -6,17 +6,20 @@ decides where they run. `run_sweep` is the one entry: ``serial`` and ``prange`` 
 `dask_client` owns the cluster's lifecycle: it connects to a running scheduler, or starts a local
 cluster of worker processes, and shuts down whatever it started, also on Ctrl-C or SIGTERM. Jobs are
 pure, so a worker that dies loses nothing (the scheduler runs its jobs again elsewhere) and every
-executor returns the same numbers. Dask is imported only when a sweep uses it.
+executor returns the same numbers. Dask is imported only when a sweep uses it. `executor_from_args`
+is the one executor factory of the command line (sweep and continue).
 """
 
 from __future__ import annotations
 
+import argparse
 import os
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from typing import TYPE_CHECKING, Any
 
+from stickslip.app.options import CliError
 from stickslip.model.ensemble.sweep import (
     Job,
     PointResult,
@@ -135,4 +138,51 @@ def run_on_dask(
     return jobs, points, partial
 
 
-__all__ = ["EXECUTORS", "dask_client", "run_on_dask", "run_sweep"]
+__all__ = [
+    "EXECUTORS",
+    "WORKERS_PER_CORE",
+    "check_workers",
+    "dask_client",
+    "executor_from_args",
+    "run_on_dask",
+    "run_sweep",
+]
+
+
+#: Dask's log level for the sweep's processes unless DASK_LOGGING__DISTRIBUTED says otherwise: its
+#: warnings and a stopping worker's tracebacks are noise to the one-line messages of a sweep or a
+#: continuation.
+DASK_LOG_LEVEL = "critical"
+#: A local Dask cluster of more than this many workers per core only competes for the cores.
+WORKERS_PER_CORE = 4
+
+
+def executor_from_args(args: argparse.Namespace, default: str) -> str:
+    """The executor the options ask for (``default`` where --executor is not given); --scheduler
+    or --workers without Dask is a CliError, as is --workers beyond WORKERS_PER_CORE per core."""
+    executor = args.executor or default
+    if executor != "dask":
+        here = "runs in this process"
+        if executor == "prange":
+            here += " (prange on every core; NUMBA_NUM_THREADS limits it)"
+        if args.scheduler:
+            raise CliError(
+                f"--scheduler {args.scheduler} needs --executor dask: --executor {executor} {here}"
+            )
+        if args.workers is not None:
+            raise CliError(
+                f"--workers needs --executor dask: --workers {args.workers} sizes a local Dask cluster, "
+                f"and --executor {executor} {here}"
+            )
+    check_workers(args.workers)
+    return executor
+
+
+def check_workers(workers: int | None) -> None:
+    """--workers within [1, WORKERS_PER_CORE per core] (None: not given), else a CliError."""
+    cores = os.cpu_count() or 1
+    if workers is not None and not 1 <= workers <= WORKERS_PER_CORE * cores:
+        raise CliError(
+            f"--workers {workers}: must be in [1, {WORKERS_PER_CORE * cores}] "
+            f"({WORKERS_PER_CORE} per core of this machine's {cores})"
+        )

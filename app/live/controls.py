@@ -1,6 +1,6 @@
 """The live page's controls: Run, Physics, View and Record, each callback posting one command.
 
-`live_controls` lays them out on a viser server for a `LiveSim` (stickslip.app.live); every
+`live_controls` lays them out on a viser server for a `LiveSim` (stickslip.app.live.session); every
 callback only posts a command to the simulation thread (or sets a drawing-only view
 setting), and the returned ``follow`` moves the v slider with the running speed while the
 disc brakes. What a physics control may offer is the parameter's own range,
@@ -19,9 +19,9 @@ from dataclasses import dataclass
 
 import viser
 
-from stickslip.app.live import STEP_TIME, LiveSim
-from stickslip.app.panel import exaggeration_sliders
-from stickslip.app.snapshot import Snapshot
+from stickslip.app.live.panels.layout import exaggeration_sliders
+from stickslip.app.live.panels.snapshot import Snapshot
+from stickslip.app.live.session import STEP_TIME, LiveSim
 from stickslip.model.description.params import SPECS, Params
 
 

@@ -2,8 +2,8 @@
 
 `Display` (the page's units toggle) converts times, speeds, frequencies, growth rates and
 pad displacements through stickslip.model.description.units and names their units; its
-`note` says what one unit is. The panels (app/panel.py, app/plots.py, app/campbell_panel.py)
-format every number through it; nothing here touches viser.
+`note` says what one unit is. The panels (layout.py, plots.py, campbell.py beside this
+file) format every number through it; nothing here touches viser.
 """
 
 from __future__ import annotations

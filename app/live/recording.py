@@ -1,12 +1,12 @@
 """The live session's recording: at most one open Rerun logger, one run per file.
 
-`LiveRecording` owns the logger of `stickslip live` (stickslip.app.recorder.RerunLogger,
+`LiveRecording` owns the logger of `stickslip live` (stickslip.app.recording.recorder.RerunLogger,
 or a factory the tests pass): it opens one on a path, feeds it every chunk the simulation
 thread takes, and closes it with the run's `Result`. Any failure to write (at open, on a
 chunk, or one the recorder's writer thread has kept) is raised as `RecordingFailed` with
 one line naming the file, so the session stops at once and says why. After a reset the
 recording goes on in the next file (`next_recording_path`: ``run.rrd`` -> ``run-2.rrd``).
-Only the simulation thread calls it (stickslip.app.live.LiveSim).
+Only the simulation thread calls it (stickslip.app.live.session.LiveSim).
 """
 
 from __future__ import annotations
@@ -40,7 +40,7 @@ class RecordingFailed(RuntimeError):
 
 
 def _rerun_logger(path: Path) -> Any:
-    from stickslip.app.recorder import RerunLogger
+    from stickslip.app.recording.recorder import RerunLogger
 
     # a live session has no end: batches are flushed every LIVE_FLUSH_S (not every 2 s),
     # which keeps the footer's in-memory index (~3 KB per chunk) growing at ~35 MB/hour

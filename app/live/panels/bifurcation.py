@@ -4,7 +4,7 @@
 render loop: from a saved diagram JSON (``live --diagram FILE.json``), from the cache
 (`CACHE_DIR`/KEY.json, KEY a hash of the parameters, the law, the start, the speed range and the
 model's sources), or else by running ``stickslip continue --json`` in a child process, started from a
-worker thread (`keyed_worker.KeyedWorker`) once the simulation runs and a browser is connected (a
+worker thread (`worker.KeyedWorker`) once the simulation runs and a browser is connected (a
 headless session or a benchmark computes nothing), and cached for the next start. The child compiles
 its kernels at the page's priority (a cold numba cache: a fresh install) and then runs the
 continuation at the lowest (``--nice 19``).
@@ -30,14 +30,14 @@ import numpy as np
 import viser
 from viser import uplot
 
-from stickslip.app.campbell_panel import with_markers
-from stickslip.app.display import Display
-from stickslip.app.keyed_worker import KeyedWorker
+from stickslip.app.live.panels.campbell import with_markers
+from stickslip.app.live.panels.display import Display
+from stickslip.app.live.panels.worker import KeyedWorker
 from stickslip.model.analysis.continuation.diagram import Branch, Diagram
 from stickslip.model.description.params import Params
 
 if TYPE_CHECKING:
-    from stickslip.app.snapshot import Snapshot
+    from stickslip.app.live.panels.snapshot import Snapshot
 
 #: Where computed diagrams are kept, the law and the speeds the page continues.
 CACHE_DIR = Path("recordings/continuation")
@@ -136,9 +136,7 @@ class DiagramSource(KeyedWorker[Params, str, Diagram]):
 
 def runs_of(b: Branch) -> list[list[int]]:
     """The branch's point indices cut where v turns back (uPlot needs x increasing)."""
-    from stickslip.app.continue_outputs import monotone_runs
-
-    return monotone_runs(b)
+    return b.monotone_runs()
 
 
 def branch_series(d: Diagram) -> tuple[np.ndarray, np.ndarray, list[bool]]:
@@ -181,7 +179,7 @@ def where_text(d: Diagram, v: float, speed: str) -> str:
 
 
 class BifurcationTab:
-    """The tab's text and its chart (made inside the tab by app/panel.py)."""
+    """The tab's text and its chart (made inside the tab by app/live/panels/layout.py)."""
 
     def __init__(self, server: viser.ViserServer, source: DiagramSource | None = None) -> None:
         self.server = server

@@ -1,9 +1,9 @@
 """The work of `stickslip continue`: one continuation per law and parameter set, and the sweeps beside them.
 
 A `Task` is one continuation (`run_task`, a pure function of it: a Dask task), `compute` runs a
-list of them in this process or on the sweeps' Dask cluster (`stickslip.app.cluster.dask_client`)
-and the brute-force up and down sweeps over the same speeds (`stickslip.app.cluster.run_sweep`,
-coarse and quick); a `Run` holds what came back, for the outputs (`continue_outputs`,
+list of them in this process or on the sweeps' Dask cluster (`stickslip.app.sweep.cluster.dask_client`)
+and the brute-force up and down sweeps over the same speeds (`stickslip.app.sweep.cluster.run_sweep`,
+coarse and quick); a `Run` holds what came back, for the outputs (`continuation.outputs`,
 `continue_rrd`); `warm_up` compiles a task's kernels ahead of it. The continuation itself is the model's
 (`stickslip.model.analysis.continuation.cycles.continue_cycles`), imported when a task runs.
 """
@@ -100,7 +100,7 @@ def compute(
         diagrams = [run_task(t, _per_point(progress, t)) for t in tasks]
         sweeps = _sweeps(base, key, tasks, sweep_points, "prange") if sweep_points else None
     else:
-        from stickslip.app.cluster import RETRIES, dask_client
+        from stickslip.app.sweep.cluster import RETRIES, dask_client
 
         with dask_client(workers, scheduler) as client:
             futures = client.map(run_task, list(tasks), pure=False, retries=RETRIES)
@@ -122,7 +122,7 @@ def _sweeps(base: Params, key: str | None, tasks: Sequence[Task], n: int, execut
     v ramped between speeds."""
     import numpy as np
 
-    from stickslip.app.cluster import run_sweep
+    from stickslip.app.sweep.cluster import run_sweep
     from stickslip.model.ensemble.sweep import SweepSpec
 
     v_min, v_max = tasks[0].v_min, tasks[0].v_max

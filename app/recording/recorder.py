@@ -5,9 +5,9 @@ column per batch (`send_columns`). `RerunLogger` owns what is drawn: the static 
 topology, colours, the blueprint, the parameters as recording properties), then per batch the
 scalars of `ENTITIES`, the phase portrait, the mesh frames (only vertex positions and the pads'
 stick/slip colour change) and the spectra. The entity tree and the blueprint live in
-`stickslip.app.rrd_layout`; when batches are written, on which thread, and what a write failure
+`stickslip.app.recording.layout`; when batches are written, on which thread, and what a write failure
 becomes (`RecordingWriteError`, one line; the part written stays readable) is the writer's
-(`stickslip.app.rrd_writer`). Entity paths are documented in docs/recordings.md.
+(`stickslip.app.recording.writer`). Entity paths are documented in docs/recordings.md.
 """
 
 from __future__ import annotations
@@ -17,15 +17,14 @@ from collections.abc import Mapping
 from pathlib import Path
 
 # first: the writer sets RUST_LOG (Rerun's own log of a write failure off), read when rerun is first imported
-from stickslip.app.rrd_writer import FLUSH_ROWS, FLUSH_S, Batch, BatchWriter, RecordingWriteError
+from stickslip.app.recording.writer import FLUSH_ROWS, FLUSH_S, Batch, BatchWriter, RecordingWriteError
 
 # isort: split
 import numpy as np
 import rerun as rr
 
 from stickslip.app import geometry as geo
-from stickslip.app.rrd import TIMELINE
-from stickslip.app.rrd_layout import (
+from stickslip.app.recording.layout import (
     APP_ID,
     DISC_FIELD,
     ENTITIES,
@@ -36,6 +35,7 @@ from stickslip.app.rrd_layout import (
     SPECTRA,
     blueprint,
 )
+from stickslip.app.recording.rrd import TIMELINE
 from stickslip.app.version import code_version
 from stickslip.model.analysis.regime import spectrum
 from stickslip.model.analysis.stability import pad_frequencies_hz

@@ -4,18 +4,16 @@ Each takes a finished (or, for the table, a partial) `SweepResult`: `write_table
 rows marked ``partial`` after an interrupt), `draw_png` (Fig. 8's style: x1 where dx1/dt = 0 against
 v; or the regime map of two parameters), `write_recording` (the diagram as Rerun entities),
 `json_summary` and `print_summary` (what stdout shows). Every file is written under a temporary name
-and renamed whole (`whole`), so an interrupted write leaves nothing that looks complete. Heavy
-modules (pyarrow, matplotlib, rerun) are imported inside the functions.
+and renamed whole (`stickslip.app.paths.whole`), so an interrupted write leaves nothing that looks
+complete. Heavy modules (pyarrow, matplotlib, rerun) are imported inside the functions.
 """
 
 from __future__ import annotations
 
 import math
-import os
-from collections.abc import Iterator
-from contextlib import contextmanager
 from pathlib import Path
 
+from stickslip.app.paths import whole
 from stickslip.model.analysis.regime import Regime
 
 COLORS = {"down": (20, 20, 20), "up": (214, 39, 40), "independent": (31, 119, 180)}
@@ -28,20 +26,6 @@ REGIME_COLORS = {
     Regime.BLOWUP: "#444444",
 }
 REGIME_CODE = {r: i for i, r in enumerate(REGIME_COLORS)}
-
-
-@contextmanager
-def whole(path: Path) -> Iterator[Path]:
-    """A temporary name beside ``path``, renamed onto it only once the writer is done.
-
-    An interrupted or failed write leaves no file at ``path`` that looks complete.
-    """
-    tmp = path.with_name(f".{path.stem}.writing{path.suffix}")
-    try:
-        yield tmp
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
 
 
 def json_default(x: object) -> object:

@@ -4,7 +4,7 @@
 ring and pads), the parts the paper leaves out in proportion to them; `sector_poses` moves
 the disc's sectors with the deflection W each frame. The meshes and their colours live here;
 the kinematics they follow (disc angle, pad poses) are app/geometry.py's, and the viser
-handles that show them are app/scene.py's.
+handles that show them are app/live/scene/view.py's.
 """
 
 from __future__ import annotations

@@ -1,0 +1,1 @@
+"""Continuation: `stickslip continue`, its tasks, outputs and recording."""

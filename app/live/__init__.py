@@ -1,0 +1,1 @@
+"""The live page and replay: the simulation session, the viser server, controls, scene and panels."""

@@ -1,0 +1,2 @@
+"""The live and replay pages' panels: readouts, plots, the
+Campbell and Bifurcation tabs, and what they read."""

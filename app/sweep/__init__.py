@@ -1,0 +1,1 @@
+"""Sweeps: the `stickslip sweep` command line, its outputs and where its jobs run (serial or Dask)."""
