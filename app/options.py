@@ -56,7 +56,7 @@ def params_from_args(args: argparse.Namespace, *, step_check: bool = True, **dir
 
 def check_step(args: argparse.Namespace, params: Params, speeds: Sequence[float] | None = None) -> None:
     """Refuse a dt above the run's limit (`simulate.step_limit`), unless --force: then warn."""
-    from stickslip.model.integration.limits import step_limit
+    from stickslip.model.analysis.limits import step_limit
 
     limit = step_limit(params, tuple(speeds) if speeds else None)
     why = limit.refusal(params.dt)

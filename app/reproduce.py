@@ -161,7 +161,7 @@ def _fig8(out: Path, quick: bool, params: Params) -> dict | None:
         return None
     result = sweep.fig8_sweep(quick, params)
     numbers = sweep.fig8(out, quick=quick, result=result)
-    if importlib.util.find_spec("stickslip.model.analysis.continuation.cycles") is None:
+    if importlib.util.find_spec("stickslip.model.cycles.continuation.cycles") is None:
         numbers["extended Fig. 8"] = "not made: the continuation is not installed"
     else:
         numbers.update(extended_fig8(out, quick, params, result))

@@ -8,8 +8,8 @@ Three kinds of compiled function:
   where numba's IR inlining would cost minutes of compile time (`leaf` says why).
 * `kernel` entry points: cached on disk. numba keys a cached kernel on its own file's stamp
   only, yet our kernels inline their neighbours' code (the equations of `systems.reduced`
-  into the RK4 chunk of `integration.rk4` and the lanes of `ensemble.lanes`), and the
-  builders of `integration.rk4` make closures, whose cache key numba takes from the pickled
+  into the RK4 chunk of `schemes.rk4` and the lanes of `ensemble.lanes`), and the
+  builders of `schemes.rk4` make closures, whose cache key numba takes from the pickled
   closure cells (a random id per process: such a kernel never hits its cache). `Kernels`
   therefore gives each kernel an explicit ``key`` and, as its source stamp, the hash of every
   ``*.py`` of the package: an edit anywhere in the package invalidates every kernel's cache

@@ -14,14 +14,10 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 #: Longest module (lines); the issue asks for "about 400".
 MAX_LINES = 420
-#: What each model subpackage may import from the others (docs/architecture.md).
-MAY_IMPORT = {
-    "description": set(),
-    "systems": {"description", "integration"},
-    "integration": {"description", "systems", "analysis"},
-    "analysis": {"description", "systems", "integration", "ensemble"},
-    "ensemble": {"description", "systems", "integration", "analysis"},
-}
+#: model/'s subpackages from the bottom up (docs/architecture.md): each imports only those below it.
+MODEL_LAYERS = ("description", "schemes", "systems", "analysis", "integration", "ensemble", "cycles")
+#: What the model may never import: the viewers (and app/, which is above it).
+VIEWERS = ("stickslip.app", "rerun", "viser", "trimesh")
 
 
 #: app/'s rooms from the bottom up: a module may import its own room and the rooms below it, never
@@ -95,17 +91,52 @@ def test_no_import_cycle_anywhere() -> None:
 
 
 def test_model_subpackages_import_only_what_they_may() -> None:
+    """Every model subpackage is a layer: it imports its own layer and those below, never above."""
     for name, deps in GRAPH.items():
         parts = name.split(".")
-        if parts[1] != "model":
+        if parts[1] != "model" or len(parts) < 4:  # model/__init__.py, model/jit.py
             continue
-        assert not any(d.startswith("stickslip.app") for d in deps), f"{name} imports a viewer module"
-        if len(parts) < 4:  # model/__init__.py, model/jit.py
-            continue
-        allowed = MAY_IMPORT[parts[2]] | {parts[2]}
+        assert parts[2] in MODEL_LAYERS, f"{name}: its subpackage is in no layer of MODEL_LAYERS"
+        here = MODEL_LAYERS.index(parts[2])
         for dep in deps:
             sub = dep.split(".")[2] if dep.count(".") >= 3 else None
-            assert sub is None or sub in allowed, f"{name} imports {dep}"
+            assert sub is None or MODEL_LAYERS.index(sub) <= here, f"{name} imports {dep} (a layer above)"
+
+
+def viewer_imports(root: Path) -> list[str]:
+    """Every import of a viewer (VIEWERS) in any module under ``root``, at any depth and in any
+    function: 'path: module'."""
+    hits = []
+    for path in sorted(root.rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom) and node.level == 0:
+                names = [node.module or ""]
+            else:
+                continue
+            hits += [f"{path.relative_to(root)}: {n}" for n in names if n.split(".")[0] in VIEWERS
+                     or any(n == v or n.startswith(v + ".") for v in VIEWERS)]  # fmt: skip
+    return hits
+
+
+def test_model_imports_no_viewer() -> None:
+    """model/ is the physics: no module in it, however deep, imports a viewer or app/."""
+    assert not viewer_imports(ROOT / "model")
+
+
+def test_the_viewer_scan_finds_a_planted_import(tmp_path: Path) -> None:
+    """The scan above can fail: a viewer import planted three folders down, inside a function, is found."""
+    deep = tmp_path / "model" / "a" / "b"
+    deep.mkdir(parents=True)
+    (tmp_path / "model" / "ok.py").write_text("import numpy\n")
+    (deep / "planted.py").write_text(
+        "def f():\n    import rerun as rr\n    from stickslip.app.cli import main\n"
+    )
+    assert viewer_imports(tmp_path / "model") == [
+        "a/b/planted.py: rerun",
+        "a/b/planted.py: stickslip.app.cli",
+    ]
 
 
 def test_app_rooms_import_nothing_above_them() -> None:

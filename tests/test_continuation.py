@@ -15,11 +15,11 @@ import numpy as np
 import pytest
 
 from stickslip.model.analysis import stability
-from stickslip.model.analysis.continuation import cycles, hopf, symmetry
-from stickslip.model.analysis.continuation import shooting as sh
-from stickslip.model.analysis.continuation.diagram import RESIDUAL_MAX, Diagram
-from stickslip.model.analysis.floquet import floquet, frozen_par
 from stickslip.model.analysis.regime import Regime
+from stickslip.model.cycles.continuation import cycles, hopf, symmetry
+from stickslip.model.cycles.continuation import shooting as sh
+from stickslip.model.cycles.continuation.diagram import RESIDUAL_MAX, Diagram
+from stickslip.model.cycles.floquet import floquet, frozen_par
 from stickslip.model.description.params import ParamError, Params
 from stickslip.model.ensemble.lanes import run_lanes
 from stickslip.model.ensemble.sweep import SweepSpec, make_jobs, run_jobs
@@ -165,7 +165,7 @@ def test_bad_inputs_fail_with_one_line() -> None:
 def test_floquet_converges_at_v1() -> None:
     """`floquet` shoots in Fix(S): at v = 1 the residual is far below RESIDUAL_MAX after 30 time
     units, the trivial and the relative-phase multipliers are 1 and the rest inside the circle."""
-    from stickslip.model.analysis.floquet import RESIDUAL_MAX as FLOQUET_MAX
+    from stickslip.model.cycles.floquet import RESIDUAL_MAX as FLOQUET_MAX
 
     p = Params({"v": 1.0})
     f = floquet(p, 1.0, equilibrium_state(p, 1.0) + np.r_[0.01, 0.01, np.zeros(N_STATE - 2)])

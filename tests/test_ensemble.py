@@ -7,11 +7,11 @@ import numpy as np
 import pytest
 from numba import njit
 
+from stickslip.model.analysis.limits import MAX_ABS
 from stickslip.model.analysis.regime import STEADY_AMPLITUDE, STICK_FRACTION_MIN, summarize
 from stickslip.model.description.params import Params
 from stickslip.model.ensemble import lanes as E
 from stickslip.model.ensemble.sweep import SweepSpec
-from stickslip.model.integration.limits import MAX_ABS
 from stickslip.model.integration.simulate import simulate
 from stickslip.model.systems.reduced import pack
 from stickslip.model.systems.states import initial_state

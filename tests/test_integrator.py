@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import ast
 from pathlib import Path
 
 import numpy as np
@@ -96,18 +95,3 @@ def test_braking_holds_speed_at_zero() -> None:
     assert v.min() == 0.0 and np.all(np.diff(v) <= 0.0)
     v_now, vdot, sigma = sim.speed()
     assert (v_now, vdot) == (0.0, 0.0) and sigma == pytest.approx(0.1 * 2 / 2)
-
-
-def test_model_imports_no_viewer() -> None:
-    banned = {"app", "rerun", "viser", "trimesh"}
-    for path in (ROOT / "model").glob("*.py"):
-        tree = ast.parse(path.read_text())
-        for node in ast.walk(tree):
-            if isinstance(node, ast.Import):
-                names = [a.name for a in node.names]
-            elif isinstance(node, ast.ImportFrom):
-                names = [node.module or ""]
-            else:
-                continue
-            for name in names:
-                assert name.split(".")[0] not in banned, f"{path.name} imports {name}"

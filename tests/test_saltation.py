@@ -13,8 +13,8 @@ from functools import cache
 
 import numpy as np
 
-from stickslip.model.analysis.continuation import cycles, saltation
-from stickslip.model.analysis.continuation.symmetry import split
+from stickslip.model.cycles.continuation import cycles, saltation
+from stickslip.model.cycles.continuation.symmetry import split
 from stickslip.model.description.params import Params
 
 

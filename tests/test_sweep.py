@@ -307,7 +307,7 @@ def test_floquet_multipliers_of_the_stick_slip_cycle() -> None:
 
     The shooting runs in the pads' symmetric subspace (floquet.py, docs/continuation.md), where the
     cycle is isolated: it converges after floquet.T_SETTLE, and from a shorter settling the same."""
-    from stickslip.model.analysis.floquet import RESIDUAL_MAX, T_SETTLE, floquet
+    from stickslip.model.cycles.floquet import RESIDUAL_MAX, T_SETTLE, floquet
     from stickslip.model.integration.simulate import simulate
 
     p = Params({"v": 1.0})

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from stickslip.model.analysis import stability
-from stickslip.model.analysis.floquet import floquet
+from stickslip.model.cycles.floquet import floquet
 from stickslip.model.description.params import ParamError, Params
 from stickslip.model.ensemble.sweep import SweepSpec
 from stickslip.model.systems.build import build

@@ -22,7 +22,7 @@ from stickslip.app.sweep.outputs import COLORS
 
 if TYPE_CHECKING:
     from stickslip.app.continuation.run import Run, Task
-    from stickslip.model.analysis.continuation.diagram import Branch, Diagram
+    from stickslip.model.cycles.continuation.diagram import Branch, Diagram
     from stickslip.model.description.params import Params
 
 #: Colours of the laws' branches (one law), and the colour map of --param's values.

@@ -32,7 +32,7 @@ from stickslip.app.sweep.outputs import COLORS
 
 if TYPE_CHECKING:
     from stickslip.app.continuation.run import Run, Task
-    from stickslip.model.analysis.continuation.diagram import Branch, CyclePoint
+    from stickslip.model.cycles.continuation.diagram import Branch, CyclePoint
 
 APP_ID = "stickslip-continue"
 POINT_TIMELINE = "branch_point"
@@ -66,7 +66,7 @@ def selected(b: Branch, n: int = CYCLES_PER_BRANCH) -> list[int]:
 def cycle_traces(run: Run) -> dict[tuple[int, int, int], np.ndarray]:
     """The selected points' orbits (`continuation.cycles.cycle_trace`), or none where it is missing."""
     try:
-        from stickslip.model.analysis.continuation.cycles import cycle_trace  # type: ignore[import-not-found]
+        from stickslip.model.cycles.continuation.cycles import cycle_trace  # type: ignore[import-not-found]
     except ImportError:
         return {}
     out = {}

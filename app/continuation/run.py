@@ -5,7 +5,7 @@ list of them in this process or on the sweeps' Dask cluster (`stickslip.app.swee
 and the brute-force up and down sweeps over the same speeds (`stickslip.app.sweep.cluster.run_sweep`,
 coarse and quick); a `Run` holds what came back, for the outputs (`continuation.outputs`,
 `continue_rrd`); `warm_up` compiles a task's kernels ahead of it. The continuation itself is the model's
-(`stickslip.model.analysis.continuation.cycles.continue_cycles`), imported when a task runs.
+(`stickslip.model.cycles.continuation.cycles.continue_cycles`), imported when a task runs.
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, Any
 from stickslip.app.options import CliError
 
 if TYPE_CHECKING:
-    from stickslip.model.analysis.continuation.diagram import CyclePoint, Diagram
+    from stickslip.model.cycles.continuation.diagram import CyclePoint, Diagram
     from stickslip.model.description.params import Params
     from stickslip.model.ensemble.sweep_result import SweepResult
 
@@ -60,7 +60,7 @@ def warm_up(task: Task) -> None:
     this, so a cold cache is compiled at the priority the command was started with."""
     import numpy as np
 
-    from stickslip.model.analysis.continuation.period_map import frozen_par
+    from stickslip.model.cycles.continuation.period_map import frozen_par
     from stickslip.model.ensemble.lanes import run_lanes
     from stickslip.model.integration.warmup import warm_up as warm_up_model
     from stickslip.model.systems.layout import N_STATE
@@ -75,7 +75,7 @@ def warm_up(task: Task) -> None:
 def run_task(task: Task, progress: Callable[[CyclePoint], None] | None = None) -> Diagram:
     """One continuation (a Dask task: a pure function of ``task``)."""
     try:
-        from stickslip.model.analysis.continuation.cycles import continue_cycles  # type: ignore[import-not-found]
+        from stickslip.model.cycles.continuation.cycles import continue_cycles  # type: ignore[import-not-found]
     except ImportError as exc:  # the shooting is not installed in this tree
         raise CliError(f"the continuation is not available here ({exc})") from None
     return continue_cycles(

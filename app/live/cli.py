@@ -173,7 +173,7 @@ def _check_diagram(path: Path | None) -> None:
     import json
 
     from stickslip.app.options import CliError
-    from stickslip.model.analysis.continuation.diagram import Diagram
+    from stickslip.model.cycles.continuation.diagram import Diagram
 
     try:
         Diagram.from_json(json.loads(path.read_text()))

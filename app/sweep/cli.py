@@ -242,7 +242,9 @@ def _write_outputs(args: argparse.Namespace, result: SweepResult, outputs: dict[
     )
 
     if args.floquet:
-        result.add_floquet()
+        from stickslip.model.cycles.floquet import add_floquet
+
+        add_floquet(result)
     if "table" in outputs:
         write_table(result, outputs["table"])
     if "png" in outputs:

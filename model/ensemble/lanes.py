@@ -3,7 +3,7 @@
 Lane j of every array is one run: ``state[:, j]`` its 14 states, ``par[:, j]`` its packed
 parameters (`systems.reduced.pack`). The equations are the reduced model's own
 (`systems.reduced.make_equations`) on the vectorisable elementary functions of
-`ensemble.vecmath`, stepped by the one RK4 step (`integration.rk4.make_step`). In vector code
+`ensemble.vecmath`, stepped by the one RK4 step (`schemes.rk4.make_step`). In vector code
 both sides of every branch are computed, so the lane step comes in two variants: the general
 one, and a fast one for the sgn and stick laws with the Tustin exponent (`lane_step`).
 
@@ -26,6 +26,7 @@ from typing import Any
 import numpy as np
 from numba import get_num_threads, njit, prange, set_num_threads
 
+from stickslip.model.analysis.limits import MAX_ABS
 from stickslip.model.description.friction import STICK, TANH, make_sign_law, sign_slip
 from stickslip.model.ensemble.block import (
     BLOCK,
@@ -71,9 +72,8 @@ from stickslip.model.ensemble.vecmath import (
     tanh_poly,
     wide_vectors,
 )
-from stickslip.model.integration.limits import MAX_ABS
-from stickslip.model.integration.rk4 import make_step
 from stickslip.model.jit import OPTIONS, inline, kernel
+from stickslip.model.schemes.rk4 import make_step
 from stickslip.model.systems import reduced
 from stickslip.model.systems.layout import AUX_NAMES, IX, N_DOF
 from stickslip.model.systems.reduced import EXPO, LAW, N_PAR, N_STATE, make_equations

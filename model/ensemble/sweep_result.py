@@ -30,21 +30,11 @@ class SweepResult:
     wall_s: float
     chunks: int
     #: (direction, v, value) -> (largest nontrivial |Floquet multiplier|, shooting residual, verdict:
-    #: stable / unstable / None where the shooting did not converge) of the cycle there (`add_floquet`)
+    #: stable / unstable / None where the shooting did not converge) of the cycle there
+    #: (`stickslip.model.cycles.floquet.add_floquet` fills it)
     cycle_mu: dict[tuple, tuple[float, float, bool | None]] = field(default_factory=dict)
     #: True when the sweep was interrupted: `points` holds only the points finished before that
     partial: bool = False
-
-    def add_floquet(self, t_settle: float | None = None) -> None:
-        """Floquet multipliers (`floquet`) of every stick-slip point: is the cycle itself stable?
-        Declared only where the shooting converged (`Floquet.verdict`); t_settle defaults to
-        `floquet.T_SETTLE`."""
-        from stickslip.model.analysis.floquet import T_SETTLE, cycle_multipliers
-
-        for i, f in cycle_multipliers(self.spec, self.points, t_settle or T_SETTLE).items():
-            p = self.points[i]
-            entry = (f.max_modulus, f.residual, f.verdict) if f is not None else (math.nan, math.nan, None)
-            self.cycle_mu[(p.direction, p.v, p.value)] = entry
 
     def for_direction(self, direction: str, value: float | None = None) -> list[PointResult]:
         return sorted(

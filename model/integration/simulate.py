@@ -1,7 +1,7 @@
 """The one simulator: it owns time, chunks, the blow-up check and the observers, for any System.
 
 `Simulator(system)` holds the mutable run (state, time, the speed law) of a frozen
-`systems.system.System`; `advance` runs one compiled chunk of RK4 steps (`integration.rk4`)
+`systems.system.System`; `advance` runs one compiled chunk of RK4 steps (`schemes.rk4`)
 and returns a `Chunk` (trace rows and the system's declared fields); `run` is the loop that
 hands chunks to observers and ends with a `Result` whose `status` says how it ended.
 `simulate(params)` builds the system and runs it: the CLI, the recorder and the tests use it; the
@@ -18,8 +18,8 @@ from typing import Protocol
 
 import numpy as np
 
+from stickslip.model.analysis.limits import MAX_ABS, diagnose_blowup
 from stickslip.model.description.params import MAX_STEPS, ParamError, Params
-from stickslip.model.integration.limits import MAX_ABS, diagnose_blowup
 from stickslip.model.systems.build import build
 from stickslip.model.systems.layout import CH, CHANNELS, N_CH
 from stickslip.model.systems.reduced import DECEL, S_REF, T_REF, V0, disc_motion

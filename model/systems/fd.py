@@ -43,8 +43,8 @@ import math
 import numpy as np
 
 from stickslip.model.description.params import ParamError, Params
-from stickslip.model.integration.rk4 import Ops, make_chunk, make_row
 from stickslip.model.jit import inline, kernel
+from stickslip.model.schemes.rk4 import Ops, make_chunk, make_row
 from stickslip.model.systems.fd_grid import load_weights, node_accel, window_start, window_weight, wrap
 from stickslip.model.systems.layout import STATE_NAMES, write_channels
 from stickslip.model.systems.reduced import FRAMES, N_PAR, disc_motion, pack, pad_rhs
@@ -188,7 +188,7 @@ def fd_rhs(s: np.ndarray, par: np.ndarray, kin: tuple[float, float, float], ds: 
 
     Writes ds; returns aux, the contact values (P, F, mu, v_r, s, stick) of each pad, pad-major,
     then W under the pads (`layout.N_AUX` floats, as the reduced model's `derivs`). It returns
-    no array (an array system's ``rhs`` in `integration.rk4`): an array returned across a call
+    no array (an array system's ``rhs`` in `schemes.rk4`): an array returned across a call
     costs a reference-count pair every stage.
     """
     p = int(par[B_P])
@@ -335,7 +335,7 @@ OPS = Ops(
     clock=disc_motion, rhs=fd_rhs, axpy=axpy, workspace=workspace, load=load, store=store,
     accept=accept, first_bad=first_bad, write_row=write_row, stage=stage, finish=finish,
 )  # fmt: skip
-#: The compiled RK4 chunk and row writer of the FD disc (`integration.rk4`).
+#: The compiled RK4 chunk and row writer of the FD disc (`schemes.rk4`).
 chunk = make_chunk(OPS, "fd.chunk")
 row = make_row(OPS, "fd.row")
 

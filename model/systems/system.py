@@ -3,7 +3,7 @@
 A System carries everything the integrator, the analysis, the recorder and the live scene need,
 and nothing they must look up elsewhere: the packed coefficients, the state layout (names, the
 pads as an axis), the trace channels, the declared extra fields (the FD disc's W and W' at its
-nodes), and the compiled kernels (the RK4 chunk and the row writer of `integration.rk4`). The
+nodes), and the compiled kernels (the RK4 chunk and the row writer of `schemes.rk4`). The
 reduced model (Eq. 9, one Galerkin mode) and the finite-difference disc (Sec. 2.1) are two
 Systems (`systems.build`); code that takes a System never asks which.
 """

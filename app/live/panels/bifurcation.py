@@ -33,7 +33,7 @@ from viser import uplot
 from stickslip.app.live.panels.campbell import with_markers
 from stickslip.app.live.panels.display import Display
 from stickslip.app.live.panels.worker import KeyedWorker
-from stickslip.model.analysis.continuation.diagram import Branch, Diagram
+from stickslip.model.cycles.continuation.diagram import Branch, Diagram
 from stickslip.model.description.params import Params
 
 if TYPE_CHECKING:

@@ -88,7 +88,7 @@ class Snapshot:
     """The latest published state: what the scene and the readouts draw."""
 
     t: float
-    row: np.ndarray  # the latest trace row (channels of stickslip.model.integration.rk4.CHANNELS)
+    row: np.ndarray  # the latest trace row (channels of stickslip.model.schemes.rk4.CHANNELS)
     w_field: np.ndarray | None  # W at the nodes (FD model) or None
     playing: bool
     rate: float

@@ -14,10 +14,10 @@ from typing import Any
 
 import numpy as np
 
-from stickslip.model.analysis.continuation.symmetry import bases
+from stickslip.model.analysis.limits import MAX_ABS
+from stickslip.model.cycles.continuation.symmetry import bases
 from stickslip.model.description.params import Params
 from stickslip.model.ensemble.lanes import run_lanes
-from stickslip.model.integration.limits import MAX_ABS
 from stickslip.model.systems import reduced
 from stickslip.model.systems.layout import N_CH
 from stickslip.model.systems.reduced import LENGTH, pack

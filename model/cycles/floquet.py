@@ -4,7 +4,7 @@ The linear analysis (`stickslip.model.analysis.stability`) says where the relati
 loses stability; this says where the periodic orbit does. As there, the contact is frozen
 (sigma = 0) so the system is autonomous, and the sign function is the regularised one (``tanh``,
 smooth, so the monodromy matrix exists). The cycle is found as the continuation finds it
-(`analysis.continuation`, docs/continuation.md): Newton shooting in the pads' symmetric subspace
+(`cycles.continuation`, docs/continuation.md): Newton shooting in the pads' symmetric subspace
 Fix(S), where the synchronous cycle is isolated, from the maximum of x_u (the Poincare section of
 Fig. 8) of a settled run; the monodromy matrix comes from central differences, the perturbed runs
 side by side as ensemble lanes (`stickslip.model.ensemble.lanes.run_lanes`). Its symmetric block
@@ -21,13 +21,14 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from stickslip.model.analysis.continuation import cycles
-from stickslip.model.analysis.continuation import shooting as sh
-from stickslip.model.analysis.continuation.period_map import FROZEN_LENGTH, PeriodMap, frozen_par
-from stickslip.model.analysis.continuation.symmetry import from_upper
 from stickslip.model.analysis.regime import Regime
+from stickslip.model.cycles.continuation import cycles
+from stickslip.model.cycles.continuation import shooting as sh
+from stickslip.model.cycles.continuation.period_map import FROZEN_LENGTH, PeriodMap, frozen_par
+from stickslip.model.cycles.continuation.symmetry import from_upper
 from stickslip.model.description.params import Params
 from stickslip.model.ensemble.lanes import run_lanes
+from stickslip.model.ensemble.sweep_result import SweepResult
 from stickslip.model.systems.system import System
 
 #: A cycle's multipliers are declared only when the shooting closes the orbit to this share of its
@@ -149,4 +150,14 @@ def cycle_multipliers(spec, points, t_settle: float = T_SETTLE) -> dict[int, Flo
     return out
 
 
-__all__ = ["FROZEN_LENGTH", "Floquet", "cycle_multipliers", "floquet", "frozen_par"]
+__all__ = ["FROZEN_LENGTH", "Floquet", "add_floquet", "cycle_multipliers", "floquet", "frozen_par"]
+
+
+def add_floquet(result: SweepResult, t_settle: float | None = None) -> None:
+    """Floquet multipliers of every stick-slip point of a sweep: is the cycle itself stable?
+    Declared only where the shooting converged (`Floquet.verdict`), into ``result.cycle_mu``;
+    t_settle defaults to T_SETTLE."""
+    for i, f in cycle_multipliers(result.spec, result.points, t_settle or T_SETTLE).items():
+        p = result.points[i]
+        entry = (f.max_modulus, f.residual, f.verdict) if f is not None else (math.nan, math.nan, None)
+        result.cycle_mu[(p.direction, p.v, p.value)] = entry

@@ -12,8 +12,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import optimize
 
-from stickslip.model.analysis.continuation.period_map import PeriodMap
 from stickslip.model.analysis.stability import critical_speed, solve_positions
+from stickslip.model.cycles.continuation.period_map import PeriodMap
 from stickslip.model.description.params import ParamError
 from stickslip.model.systems.states import equilibrium_state
 

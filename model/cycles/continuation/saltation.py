@@ -38,7 +38,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import optimize
 
-from stickslip.model.analysis.continuation.period_map import PeriodMap
+from stickslip.model.cycles.continuation.period_map import PeriodMap
 from stickslip.model.description.friction import SGN, STICK, TANH
 from stickslip.model.ensemble.lanes import run_lanes
 from stickslip.model.systems import reduced

@@ -21,12 +21,12 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from stickslip.model.analysis.continuation import saltation
-from stickslip.model.analysis.continuation import shooting as sh
-from stickslip.model.analysis.continuation.diagram import Branch, CyclePoint, Diagram
-from stickslip.model.analysis.continuation.hopf import Hopf, hopf_point
-from stickslip.model.analysis.continuation.period_map import PeriodMap
-from stickslip.model.analysis.continuation.symmetry import from_upper, split
+from stickslip.model.cycles.continuation import saltation
+from stickslip.model.cycles.continuation import shooting as sh
+from stickslip.model.cycles.continuation.diagram import Branch, CyclePoint, Diagram
+from stickslip.model.cycles.continuation.hopf import Hopf, hopf_point
+from stickslip.model.cycles.continuation.period_map import PeriodMap
+from stickslip.model.cycles.continuation.symmetry import from_upper, split
 from stickslip.model.description.params import ParamError, Params
 from stickslip.model.ensemble.lanes import run_lanes
 from stickslip.model.systems.layout import CH, IX, N_DOF, N_STATE
