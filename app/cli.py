@@ -163,6 +163,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return int(args.func(args) or 0)
     except (ParamError, CliError) as exc:
         print(f"{who}: error: {exc}", file=sys.stderr)
+        from stickslip.app.paths import remove_created_dirs
+
+        remove_created_dirs()  # the output folders made by a check before the refusal
         return EXIT_USAGE
     except KeyboardInterrupt:
         print(f"{who}: interrupted", file=sys.stderr)

@@ -135,6 +135,12 @@ def cmd_run(args: argparse.Namespace) -> int:
     announce_run(args, params)
     frame_rate = FRAME_RATE if args.frame_rate is None else args.frame_rate
     finite("--frame-rate", frame_rate)
+    sample_rate = 1.0 / (args.sample_every * params.dt)  # a mesh frame is drawn from a logged sample
+    if frame_rate > sample_rate:
+        raise CliError(
+            f"--frame-rate {frame_rate:g}: must be at most the sampling rate 1 / (sample_every * dt) = "
+            f"{sample_rate:g} per time unit (a frame is drawn from a sample); lower it or --sample-every"
+        )
     exaggeration = EXAGGERATION if args.exaggeration is None else args.exaggeration
     finite("--exaggeration", exaggeration, lo_open=False)
     args.out = check_output_path(args.out, suffix=".rrd", flag="--out")

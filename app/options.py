@@ -14,7 +14,7 @@ import math
 import sys
 from collections.abc import Sequence
 
-from stickslip.model.description.params import Params, build_params
+from stickslip.model.description.params import DT_MIN, Params, build_params
 
 EXIT_USAGE = 2
 EXIT_SIGINT, EXIT_SIGTERM = 130, 143  # 128 + the signal's number, as shells report them
@@ -63,9 +63,13 @@ def check_step(args: argparse.Namespace, params: Params, speeds: Sequence[float]
     if why is None:
         return
     if not getattr(args, "force", False):
-        raise CliError(
-            f"{why}; use --set dt={_floor_2sig(limit.dt_max):g} or smaller, or --force to run anyway"
-        )
+        suggested = _floor_2sig(limit.dt_max)
+        if suggested < DT_MIN:  # never suggest a dt that the parameter check refuses
+            raise CliError(
+                f"{why}; even the smallest dt, {DT_MIN:g}, is too coarse for it: bring the stiffness or "
+                "mass that makes it this fast nearer Table 1's ('stickslip params'), or --force to run anyway"
+            )
+        raise CliError(f"{why}; use --set dt={suggested:g} or smaller, or --force to run anyway")
     warn(args, f"{why}; running anyway (--force): expect wrong stick phases or a blow-up")
 
 

@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import errno
 import os
+import stat
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -31,11 +32,65 @@ _REASONS = {
 }
 
 
+#: What a path that is not a regular file or a folder is, for the messages.
+_KINDS = (
+    (stat.S_ISFIFO, "a FIFO (named pipe)"),
+    (stat.S_ISCHR, "a character device"),
+    (stat.S_ISBLK, "a block device"),
+    (stat.S_ISSOCK, "a socket"),
+)
+#: Folders that `check_output_path` created in this process, removed again by `remove_created_dirs`
+#: (a refused command leaves nothing behind).
+_CREATED: list[Path] = []
+
+
 def os_reason(exc: OSError) -> str:
     """A short reason for an OSError (no path, no errno number)."""
     if exc.errno in _REASONS:
         return _REASONS[exc.errno]
     return (exc.strerror or str(exc)).lower()
+
+
+def path_kind(path: str | os.PathLike[str]) -> str | None:
+    """What is at ``path``: None (nothing), "file", "folder" or a special file ("a FIFO (named pipe)", ...).
+
+    Raises `OSError` only where `os.stat` cannot even look the name up (a name too long, a loop of
+    links): the callers turn it into their one line with `os_reason`.
+    """
+    try:
+        mode = os.stat(path).st_mode
+    except (FileNotFoundError, NotADirectoryError):
+        return None
+    if stat.S_ISREG(mode):
+        return "file"
+    if stat.S_ISDIR(mode):
+        return "folder"
+    return next((name for test, name in _KINDS if test(mode)), "not a regular file")
+
+
+def input_problem(path: str | os.PathLike[str]) -> str | None:
+    """Why ``path`` cannot be read as an input file (None if it is a regular file): "no such file",
+    "is a directory", "is a character device, not a regular file", "file name too long", ...; a
+    FIFO or a device is never opened (it could block or never end)."""
+    try:
+        kind = path_kind(path)
+    except OSError as exc:
+        return os_reason(exc)
+    if kind is None:
+        return "no such file"
+    if kind == "folder":
+        return "is a directory"
+    return None if kind == "file" else f"is {kind}, not a regular file"
+
+
+def remove_created_dirs() -> None:
+    """Remove the (still empty) folders `check_output_path` created, deepest first: a command refused
+    after its output paths were checked leaves no trace."""
+    while _CREATED:
+        try:
+            _CREATED.pop().rmdir()
+        except OSError:
+            pass
 
 
 def check_output_path(path: str | os.PathLike[str], suffix: str | None, flag: str) -> Path:
@@ -49,13 +104,21 @@ def check_output_path(path: str | os.PathLike[str], suffix: str | None, flag: st
     """
     p = Path(path).expanduser()
     where = f"{flag} {p}"
-    if p.is_dir():
+    try:
+        kind = path_kind(p)
+    except OSError as exc:  # a name over 255 bytes, a path over 4096, a loop of links
+        raise CliError(f"{where}: {os_reason(exc)}") from None
+    if kind == "folder":
         raise CliError(f"{where}: is a directory")
+    if kind not in (None, "file"):  # opening a FIFO blocks until a reader comes; a device never fills
+        raise CliError(f"{where}: is {kind}, not a regular file")
     if suffix is not None and p.suffix != suffix:
         raise CliError(f"{where}: must end in {suffix}")
     parent = p.parent
+    missing = [d for d in (parent, *parent.parents) if not d.exists()]
     try:
         parent.mkdir(parents=True, exist_ok=True)
+        _CREATED.extend(reversed(missing))
     except FileExistsError:
         raise CliError(f"{where}: parent {parent} is not a directory") from None
     except OSError as exc:
@@ -81,10 +144,16 @@ def check_output_dir(path: str | os.PathLike[str], flag: str) -> Path:
     """Check that files can be written in the folder ``path`` (created if missing); return it."""
     p = Path(path).expanduser()
     where = f"{flag} {p}"
-    if p.exists() and not p.is_dir():
-        raise CliError(f"{where}: is a file, not a folder")
+    try:
+        kind = path_kind(p)
+    except OSError as exc:
+        raise CliError(f"{where}: {os_reason(exc)}") from None
+    if kind not in (None, "folder"):
+        raise CliError(f"{where}: is {'a file' if kind == 'file' else kind}, not a folder")
+    missing = [d for d in (p, *p.parents) if not d.exists()]
     try:
         p.mkdir(parents=True, exist_ok=True)
+        _CREATED.extend(reversed(missing))
     except OSError as exc:
         raise CliError(f"{where}: missing and cannot be created ({os_reason(exc)})") from None
     probe = p / f".stickslip-write-check-{os.getpid()}"
@@ -97,7 +166,14 @@ def check_output_dir(path: str | os.PathLike[str], flag: str) -> Path:
     return p
 
 
-__all__ = ["check_output_dir", "check_output_path", "os_reason"]
+__all__ = [
+    "check_output_dir",
+    "check_output_path",
+    "input_problem",
+    "os_reason",
+    "path_kind",
+    "remove_created_dirs",
+]
 
 
 @contextmanager
@@ -112,6 +188,18 @@ def whole(path: Path) -> Iterator[Path]:
         os.replace(tmp, path)
     finally:
         tmp.unlink(missing_ok=True)
+
+
+@contextmanager
+def writing(flag: str, path: Path) -> Iterator[None]:
+    """Write an output checked before the work (``--table`` ...): an OSError while writing it (a disk
+    that filled during the work, a file system gone read-only) becomes one line naming the flag, the
+    path and the reason (`CliError`, exit 2); `whole` has left nothing at the path."""
+    try:
+        yield
+    except OSError as exc:
+        why = os_reason(exc)
+        raise CliError(f"{flag} {path}: cannot be written ({why}); nothing was left there") from None
 
 
 def check_outputs(

@@ -16,7 +16,7 @@ import pytest
 from stickslip.app import cli
 from stickslip.app.continuation.outputs import json_summary
 from stickslip.app.continuation.run import Run, Task
-from stickslip.model.analysis.continuation.diagram import Branch, CyclePoint, Diagram
+from stickslip.model.cycles.continuation.diagram import Branch, CyclePoint, Diagram
 from stickslip.model.description.params import Params
 from stickslip.model.systems.layout import CH, N_CH
 
@@ -60,9 +60,22 @@ def hand_built_run(laws=("tanh",), values=(None,), key=None) -> Run:
 @pytest.mark.parametrize(
     ("argv", "fragment"),
     [
-        (["--v", "3:1"], "--v 3:1: must be LO:HI with 0 < LO < HI <= 50"),
+        (["--v", "3:1"], "--v 3:1: must be LO:HI with 0.05 <= LO < HI <= 50"),
+        (["--v", "0.0001:0.0002"], "--v 0.0001:0.0002: must be LO:HI with 0.05 <= LO"),  # was a traceback
+        (["--v", "0.049:3"], "--v 0.049:3: must be LO:HI with 0.05 <= LO"),
         (["--v", "fast"], "--v 'fast' is malformed: use LO:HI"),
-        (["--max-points", "0"], "--max-points 0: must be in [1, 10,000]"),
+        (["--max-points", "0"], "--max-points 0: must be in [2, 10,000]"),
+        (["--max-points", "1"], "--max-points 1: must be in [2, 10,000]"),  # was refused only later
+        (
+            ["--executor", "dask", "--scheduler", "not a url"],
+            "--scheduler 'not a url': must be",
+        ),  # was a traceback
+        (["--executor", "dask", "--scheduler", "127.0.0.1:8786"], "--scheduler '127.0.0.1:8786': must be"),
+        (["--executor", "dask", "--scheduler", "tcp://127.0.0.1"], "--scheduler 'tcp://127.0.0.1': must be"),
+        (
+            ["--executor", "dask", "--scheduler", "tcp://127.0.0.1:99999"],
+            "--scheduler 'tcp://127.0.0.1:99999': must be",
+        ),
         (["--sweeps", "-1"], "--sweeps -1: must be in [0, 10,000]"),
         (["--nice", "20"], "--nice 20: must be in [0, 19]"),
         (["--param", "delta"], "--param 'delta' is malformed: use KEY=START:STOP:N"),

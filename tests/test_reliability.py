@@ -20,9 +20,9 @@ import pytest
 
 from stickslip.app import cli, options
 from stickslip.app.live.server import BindError, PortBusy, check_bind, exposure_warning, serve, server_url
+from stickslip.model.analysis.limits import step_limit
 from stickslip.model.analysis.regime import summarize
 from stickslip.model.description.params import Params
-from stickslip.model.integration.limits import step_limit
 from stickslip.model.integration.simulate import simulate
 
 BIN = Path(sys.executable).parent
@@ -39,10 +39,24 @@ def configs(tmp_path_factory) -> dict[str, Path]:
         "nested_bad.toml": b"[a.b]\nv = 99.0\n",
         "dup.toml": b"v = 1.0\n[operating]\nv = 2.0\n",
         "dup_tables.toml": b"[one]\nf_s = 0.6\n[two]\nf_s = 0.7\n",
+        # nesting: a header 3000 tables deep (parsed flat), inline tables and arrays 2000 deep (recursive)
+        "deep_header.toml": ("[" + ".".join(["a"] * 3000) + "]\nv = 1.0\n").encode(),
+        "deep_inline.toml": ("v = " + "{a = " * 2000 + "1" + "}" * 2000 + "\n").encode(),
+        "deep_array.toml": ("v = " + "[" * 2000 + "1" + "]" * 2000 + "\n").encode(),
+        "huge_int.toml": ("v = " + "9" * 400 + "\n").encode(),  # beyond float64
+        "huger_int.toml": ("v = " + "9" * 5000 + "\n").encode(),  # beyond Python's int parsing limit
+        "huge_int_p.toml": ("p = " + "9" * 400 + "\n").encode(),  # an integer key
+        "nul_key.toml": b'"a\\u0000b" = 1\n',
+        "nul_key_dup.toml": b'["x\\u001b[31m"]\nv = 1.0\n[y]\nv = 2.0\n',
     }
     for name, data in files.items():
         (d / name).write_bytes(data)
-    return {name: d / name for name in files}
+    out: dict = {name: d / name for name in files}
+    fifos = {"fifo": "fifo.rrd", "fifo_csv": "fifo.csv", "fifo_png": "fifo.png"}
+    for name in fifos.values():
+        os.mkfifo(d / name)  # opened for writing, a FIFO blocks until a reader comes
+    out["fifos"] = {key: (d / name).as_posix() for key, name in fifos.items()}
+    return out
 
 
 # --- bad input: one line, exit 2 ---------------------------------------------------------------
@@ -82,7 +96,60 @@ REFUSED = [
     (["live", "--port", "99999999999999999999"], "--port 99999999999999999999"),
     (["live", "--host", "10.255.255.1", "--port", "0"], "10.255.255.1 is not an address of this machine"),
     (["live", "--host", LONG_LABEL, "--port", "0"], "cannot resolve this name"),
+    (["live", "--host", "::ffff:0.0.0.0", "--port", "0", "--duration", "1"], "IPv4-mapped"),
     (["check", "."], "is a directory"),
+    # config files that nest too deep or hold numbers beyond float64 (were RecursionError, OverflowError)
+    (["params", "--config", "{cfg:deep_header.toml}"], "nests deeper than 32 levels"),
+    (["params", "--config", "{cfg:deep_inline.toml}"], "nested deeper than Python's parser recurses"),
+    (["params", "--config", "{cfg:deep_array.toml}"], "nested deeper than Python's parser recurses"),
+    (["params", "--config", "{cfg:huge_int.toml}"], "key v: v=999999... (400 digits) is out of range"),
+    (["params", "--config", "{cfg:huger_int.toml}"], "Exceeds the limit (4300 digits)"),
+    (["params", "--config", "{cfg:huge_int_p.toml}"], "key p: p=999999... (400 digits) is out of range"),
+    (["params", "--config", "{cfg:nul_key.toml}"], r"unknown parameter 'a\x00b'"),
+    (["params", "--config", "{cfg:nul_key_dup.toml}"], r"as 'x\x1b[31m.v' and as y.v"),
+    # values inside each key's range whose products leave float64 (were ZeroDivisionError, LinAlgError)
+    (["run", "--set", "l=1e-200"], "l=1e-200 is out of range: l must be in [0.001, 1000]"),
+    (["run", "--set", "h=1e300"], "h=1e300 is out of range: h must be in [1e-06, 1]"),
+    (["run", "--set", "e=1e308", "--set", "i_beam=1e308"], "give eta0 = EI / (rho A L^2 h^2) = inf"),
+    (["eig", "--set", "rho=1e-300"], "give eta0 = EI / (rho A L^2 h^2) = inf"),
+    (["params", "--set", "e=1e-300"], "give kappa = eta5 p k / L = inf"),
+    (["sweep", "--v", "1:2:3", "--set", "area=1e-300", "--set", "rho=1e-10"], "give eta0"),
+    # a stiffness no dt in range resolves: no suggestion of a dt the parameter check refuses
+    (["run", "--set", "k_x=1e300"], "even the smallest dt, 1e-07, is too coarse"),
+    (["run", "--set", "m=1e-300"], "even the smallest dt, 1e-07, is too coarse"),
+    # the scheduler's address is checked before any work (was a ValueError traceback)
+    (["sweep", "--v", "1:2:3", "--scheduler", "not a url"], "--scheduler 'not a url': must be SCHEME://"),
+    (["sweep", "--v", "1:2:3", "--scheduler", "localhost:8786"], "--scheduler 'localhost:8786': must be"),
+    (["sweep", "--v", "1:2:3", "--scheduler", "tcp://:8786"], "--scheduler 'tcp://:8786': must be"),
+    (["sweep", "--v", "1:2:3", "--scheduler", "tcp://h:0"], "--scheduler 'tcp://h:0': must be"),
+    # an input that is not a regular file is named as what it is (check /dev/null said "no such file")
+    (["check", "/dev/null"], "/dev/null: is a character device, not a regular file"),
+    (["check", "/dev/zero"], "/dev/zero: is a character device, not a regular file"),
+    (["check", "{fifo}"], "is a FIFO (named pipe), not a regular file"),
+    (["replay", "{fifo}", "--port", "0"], "is a FIFO (named pipe), not a regular file"),
+    # an output that is a FIFO would block before any work; a device never fills
+    (["run", "--out", "{fifo}"], "is a FIFO (named pipe), not a regular file"),
+    (["sweep", "--v", "1:2:3", "--table", "{fifo_csv}"], "is a FIFO (named pipe), not a regular file"),
+    (["sweep", "--v", "1:2:3", "--png", "{fifo_png}"], "is a FIFO (named pipe), not a regular file"),
+    (["continue", "--png", "{fifo_png}", "--sweeps", "0"], "is a FIFO (named pipe), not a regular file"),
+    (["reproduce", "--out", "/dev/null"], "is a character device, not a folder"),
+    # misleading messages: a frame rate no sampling feeds (was "no space left, 11233152 MB needed"), a
+    # refusal after the outputs were checked leaves none of the folders it made (the folder must stay empty)
+    (["run", "--frame-rate", "1e9"], "--frame-rate 1e+09: must be at most the sampling rate"),
+    (["run", "--frame-rate", "201", "--out", "new/x.rrd"], "(sample_every * dt) = 200 per time unit"),
+    (
+        ["continue", "--v", "0.3:0.4", "--png", "new/sub/d.png", "--out", "new/o.rrd", "--sweeps", "0"],
+        "no Hopf point of the symmetric cycles near v = 0.35",
+    ),
+    # a name over 255 bytes (was an OSError traceback), in every command that takes a path
+    (["run", "--out", "{long}.rrd"], "file name too long"),
+    (["run", "--out", "{long}/x.rrd"], "file name too long"),
+    (["check", "{long}.rrd"], "file name too long"),
+    (["replay", "{long}.rrd", "--port", "0"], "file name too long"),
+    (["sweep", "--v", "1:2:3", "--table", "{long}.csv"], "file name too long"),
+    (["reproduce", "--out", "{long}"], "file name too long"),
+    (["params", "--config", "{long}.toml"], "cannot read (File name too long)"),
+    (["live", "--record", "{long}.rrd", "--port", "0"], "file name too long"),
 ]
 
 
@@ -90,6 +157,7 @@ REFUSED = [
 def test_bad_input_is_one_line_and_exit_2(argv, fragment, configs, capsys, tmp_path, monkeypatch) -> None:
     monkeypatch.chdir(tmp_path)  # nothing may be written here
     argv = [configs[a[5:-1]].as_posix() if a.startswith("{cfg:") else a for a in argv]
+    argv = [a.format(long="n" * 300, **configs["fifos"]) if "{" in a else a for a in argv]
     assert cli.main(argv) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1, err
@@ -197,7 +265,7 @@ def test_a_blowup_at_rest_is_held_to_the_pads_own_modes() -> None:
 
 def test_the_half_step_rerun_reports_what_it_saw() -> None:
     """The last resort of `diagnose_blowup`: re-run the stretch with dt/2 and say whether it stayed finite."""
-    from stickslip.model.integration.limits import diagnose_blowup
+    from stickslip.model.analysis.limits import diagnose_blowup
     from stickslip.model.systems.build import build
     from stickslip.model.systems.reduced import IX
     from stickslip.model.systems.states import initial_state
@@ -233,6 +301,11 @@ def test_each_bind_failure_says_what_failed() -> None:
         check_bind(LONG_LABEL, 0)
     with pytest.raises(BindError, match=r"must be an integer in \[0, 65535\]"):
         check_bind("127.0.0.1", 65536)
+    # IPv4-mapped IPv6: a plain bind() takes it, the server's IPv6-only socket does not (viser then
+    # tried 1000 ports and waited forever); the check binds as the server does
+    for mapped in ("::ffff:0.0.0.0", "::ffff:127.0.0.1", "0:0:0:0:0:ffff:7f00:1"):
+        with pytest.raises(BindError, match=r"IPv4-mapped IPv6 address.*give the IPv4 address"):
+            check_bind(mapped, 0)
 
 
 @pytest.mark.skipif(not socket.has_ipv6, reason="no IPv6 on this machine")
@@ -245,12 +318,30 @@ def test_ipv6_loopback_serves() -> None:
         server.stop()
 
 
+#: Spellings of the unspecified address: the resolver, not the string, says it listens everywhere.
+WILDCARD_SPELLINGS = (
+    "0.0.0.0",
+    "",
+    "0",
+    "0.0",
+    "0x0",
+    "000.000.000.000",
+    "::",
+    "::0",
+    "0:0::0",
+    "::ffff:0.0.0.0",
+)
+
+
 def test_a_wildcard_host_is_warned_about_with_a_usable_url() -> None:
-    note = exposure_warning("0.0.0.0", 8080)
-    assert "every network interface" in note and "no authentication" in note
-    assert "http://127.0.0.1:8080" in note and f"http://{socket.gethostname()}:8080" in note
-    assert exposure_warning("127.0.0.1", 8080) is None
-    assert server_url("0.0.0.0", 8080) == "http://127.0.0.1:8080"
+    for host in WILDCARD_SPELLINGS:
+        note = exposure_warning(host, 8080)
+        assert note is not None, host
+        assert "every network interface" in note and "no authentication" in note
+        assert "http://127.0.0.1:8080" in note and f"http://{socket.gethostname()}:8080" in note
+        assert server_url(host, 8080) == "http://127.0.0.1:8080", host
+    for host in ("127.0.0.1", "localhost", "::1", "127.0.0.2"):
+        assert exposure_warning(host, 8080) is None, host
 
 
 # --- signals ----------------------------------------------------------------------------------

@@ -2,7 +2,7 @@
 
 This module is the command line of a continuation: it registers the options, checks them (one line
 naming the flag and its allowed range), runs one continuation per friction law and per value of
-``--param`` (`stickslip.model.analysis.continuation.cycles.continue_cycles`; in this process, or as
+``--param`` (`stickslip.model.cycles.continuation.cycles.continue_cycles`; in this process, or as
 Dask tasks on the sweeps' cluster, `stickslip.app.sweep.cluster.dask_client`), runs the brute-force up and
 down sweeps that the figure overlays (`stickslip.app.sweep.cluster.run_sweep`, coarse and quick unless
 asked), and hands the diagrams to `stickslip.app.continuation.outputs` (JSON, PNG, text) and
@@ -29,10 +29,10 @@ from stickslip.app.continuation.run import (
     warm_up,
 )
 from stickslip.app.options import CliError
-from stickslip.app.paths import check_outputs
+from stickslip.app.paths import check_outputs, writing
 
 if TYPE_CHECKING:
-    from stickslip.model.analysis.continuation.diagram import CyclePoint
+    from stickslip.model.cycles.continuation.diagram import CyclePoint
     from stickslip.model.description.params import Params
 
 LAWS = ("tanh", "stick")
@@ -40,6 +40,11 @@ STARTS = ("hopf", "simulation", "both")
 #: The speed range followed by default, and the most points a branch may take.
 V_RANGE = (0.5, 3.0)
 MAX_POINTS, MAX_POINTS_LIMIT = 200, 10_000
+#: The fewest points a continuation takes (`continue_cycles` refuses fewer).
+MAX_POINTS_MIN = 2
+#: The lowest --v LO: `hopf_point` brackets the critical speed (or the range's middle) by ±0.05, and
+#: the relative equilibrium it linearises about exists only for v > 0.
+V_LO_MIN = 0.05
 #: The largest --nice (the lowest CPU priority).
 MAX_NICE = 19
 OUTPUTS = (("png", (".png",)), ("out", (".rrd",)))
@@ -114,8 +119,11 @@ def parse_speeds(text: str) -> tuple[float, float]:
         lo, hi = (float(x) for x in text.split(":"))
     except ValueError:
         raise CliError(f"--v {text!r} is malformed: use LO:HI (e.g. 0.5:3)") from None
-    if not 0.0 < lo < hi <= hi_max:
-        raise CliError(f"--v {text}: must be LO:HI with 0 < LO < HI <= {hi_max:g}")
+    if not V_LO_MIN <= lo < hi <= hi_max:
+        raise CliError(
+            f"--v {text}: must be LO:HI with {V_LO_MIN:g} <= LO < HI <= {hi_max:g} (the Hopf search looks "
+            f"{V_LO_MIN:g} either side of the range's critical speed, and needs a sliding disc, v > 0, there)"
+        )
     return lo, hi
 
 
@@ -126,8 +134,11 @@ def tasks_from_args(args: argparse.Namespace) -> tuple[Params, str | None, tuple
 
     base = params_from_args(args, step_check=False)
     v_min, v_max = parse_speeds(args.v)
-    if not 1 <= args.max_points <= MAX_POINTS_LIMIT:
-        raise CliError(f"--max-points {args.max_points}: must be in [1, {MAX_POINTS_LIMIT:,}]")
+    if not MAX_POINTS_MIN <= args.max_points <= MAX_POINTS_LIMIT:
+        raise CliError(
+            f"--max-points {args.max_points}: must be in [{MAX_POINTS_MIN}, {MAX_POINTS_LIMIT:,}] "
+            "(a branch is its start and at least one step)"
+        )
     if not 0 <= args.nice <= MAX_NICE:
         raise CliError(f"--nice {args.nice}: must be in [0, {MAX_NICE}]")
     if not 0 <= args.sweeps <= MAX_POINTS_LIMIT:
@@ -186,11 +197,13 @@ def cmd_continue(args: argparse.Namespace) -> int:
         except OSError as exc:
             raise CliError(f"--scheduler {args.scheduler}: cannot reach the cluster ({exc})") from None
         if "png" in outputs:
-            draw_png(run, outputs["png"])
+            with writing("--png", outputs["png"]):  # a disk that filled meanwhile: one line
+                draw_png(run, outputs["png"])
         if "out" in outputs:
             from stickslip.app.continuation.rrd import write_recording
 
-            write_recording(run, outputs["out"])
+            with writing("--out", outputs["out"]):
+                write_recording(run, outputs["out"])
     except KeyboardInterrupt:
         code = 128 + signalled[-1] if signalled else EXIT_SIGINT
         what = "interrupted" if code == EXIT_SIGINT else "stopped by SIGTERM"

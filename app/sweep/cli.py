@@ -232,6 +232,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
 def _write_outputs(args: argparse.Namespace, result: SweepResult, outputs: dict[str, Path]) -> int:
     """The complete sweep's outputs and summary."""
+    from stickslip.app.paths import writing
     from stickslip.app.sweep.outputs import (
         draw_png,
         json_default,
@@ -245,12 +246,10 @@ def _write_outputs(args: argparse.Namespace, result: SweepResult, outputs: dict[
         from stickslip.model.cycles.floquet import add_floquet
 
         add_floquet(result)
-    if "table" in outputs:
-        write_table(result, outputs["table"])
-    if "png" in outputs:
-        draw_png(result, outputs["png"])
-    if "out" in outputs:
-        write_recording(result, outputs["out"])
+    for opt, write in (("table", write_table), ("png", draw_png), ("out", write_recording)):
+        if opt in outputs:
+            with writing(f"--{opt}", outputs[opt]):  # a disk that filled during the sweep: one line
+                write(result, outputs[opt])
     summary = json_summary(result)
     if args.json:
         print(json.dumps(summary, indent=2, default=json_default))
@@ -261,13 +260,15 @@ def _write_outputs(args: argparse.Namespace, result: SweepResult, outputs: dict[
 
 def _write_partial(args: argparse.Namespace, result: SweepResult, outputs: dict[str, Path], code: int) -> int:
     """After Ctrl-C/SIGTERM: the finished points into the table (marked partial), no figure, no recording."""
+    from stickslip.app.paths import writing
     from stickslip.app.sweep.outputs import json_default, json_summary, write_table
 
     n, total = len(result.points), result.spec.n_points
     what = "interrupted" if code == 130 else "stopped by SIGTERM"
     written = ""
     if "table" in outputs:
-        write_table(result, outputs["table"])
+        with writing("--table", outputs["table"]):
+            write_table(result, outputs["table"])
         written = f"; the {n} finished points are in {outputs['table']} (column partial = true)"
     skipped = [f"--{k}" for k in ("png", "out") if k in outputs]
     if skipped:

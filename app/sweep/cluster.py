@@ -175,7 +175,39 @@ def executor_from_args(args: argparse.Namespace, default: str) -> str:
                 f"and --executor {executor} {here}"
             )
     check_workers(args.workers)
+    check_scheduler(args.scheduler)
     return executor
+
+
+#: The transports a Dask scheduler address may name (distributed's comm backends with a host and port).
+SCHEDULER_SCHEMES = ("tcp", "tls", "ws", "wss")
+
+
+def check_scheduler(address: str | None) -> None:
+    """--scheduler is SCHEME://HOST:PORT (SCHEDULER_SCHEMES, port in [1, 65535]), else a CliError:
+    distributed's own parser raises a ValueError traceback, and only once the work has started."""
+    if address is None:
+        return
+    from urllib.parse import urlsplit
+
+    try:
+        url = urlsplit(address)
+        port = url.port
+    except ValueError:
+        port, url = None, None
+    if (
+        url is None
+        or url.scheme not in SCHEDULER_SCHEMES
+        or not url.hostname
+        or any(c.isspace() for c in address)
+        or port is None
+        or not 1 <= port <= 65535
+        or url.path not in ("", "/")
+    ):
+        raise CliError(
+            f"--scheduler {address!r}: must be SCHEME://HOST:PORT with SCHEME one of "
+            f"{', '.join(SCHEDULER_SCHEMES)} and PORT in [1, 65535] (e.g. tcp://127.0.0.1:8786)"
+        )
 
 
 def check_workers(workers: int | None) -> None:

@@ -3,7 +3,8 @@
 `Params` is an immutable, hashable, validated description of a run: every key of the table
 `SPECS` (model/description/specs.py; Table 1 of the paper gives the defaults, SI units) is a
 typed attribute (`params.k_y` is a float, `params.p` an int, `params.friction` a str). The
-dimensionless groups of Eq. (3) are derived here, once, in `Groups`; so is the pads' static
+dimensionless groups of Eq. (3) are derived once, when a Params is built, in `Groups`
+(model/description/groups.py, which also checks that they are finite); so is the pads' static
 deflection under the preload, `Params.y_static`. Everything else in the project reads values
 from here.
 """
@@ -14,37 +15,28 @@ import math
 import tomllib
 from collections.abc import Mapping
 from dataclasses import FrozenInstanceError, dataclass, field
-from functools import cached_property
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any, Generic, Never, TypeVar, cast, overload
 
-from stickslip.model.description.specs import DT_MIN, MAX_STEPS, NONNEG, POS, RENAMED, SPECS, Spec
+from stickslip.model.description.groups import Groups, derive_groups
+from stickslip.model.description.specs import (
+    DT_MIN,
+    MAX_STEPS,
+    NONNEG,
+    POS,
+    RENAMED,
+    SPECS,
+    ParamError,
+    Spec,
+)
 
+#: The most levels of [tables] a --config file may nest (they only group keys).
+MAX_TABLE_DEPTH = 32
 #: A --config file larger than this is refused unread (a parameter file is a few kB).
 MAX_CONFIG_BYTES = 1 << 20
 
 _T = TypeVar("_T", float, int, str)
-
-
-class ParamError(ValueError):
-    """A parameter that is unknown, malformed or out of its allowed range."""
-
-
-@dataclass(frozen=True)
-class Groups:
-    """The dimensionless groups of Eq. (3), derived once from `Params`.
-
-    eta2 = 2 v, eta3 = v**2 and eta4 = a-bar depend on the current speed and are
-    formed where v(t) is known; the constant ones live here.
-    """
-
-    eta0: float  # EI / (rho A L^2 h^2)
-    sqrt_eta0: float
-    eta1: float  # c L h / sqrt(rho A E I)
-    eta5: float  # L^2 h^2 / (E I)
-    eta6: float  # h / L
-    kappa: float  # flexible boundary p k / L, scaled by eta5 (modal stiffness)
 
 
 class _Key(Generic[_T]):
@@ -92,6 +84,7 @@ class Params:
 
     values: Mapping[str, float | str]
     _hash: int = field(init=False, repr=False, compare=False)
+    _groups: Groups = field(init=False, repr=False, compare=False)
 
     # --- pads (Table 1, Section 2.1) ---
     m = _Key(float)
@@ -142,16 +135,20 @@ class Params:
     init = _Key(str)
     perturb = _Key(float)
 
-    def __init__(self, values: Mapping[str, object] | None = None) -> None:
-        """Defaults, overridden by ``values``: raw values (a TOML number, a --set string) are coerced.
+    def __init__(self, values: Mapping[str, object] | None = None, /, **keys: object) -> None:
+        """Defaults, overridden by ``values`` and then by keyword: ``Params(v=1, friction="tanh")``
+        or ``Params({"v": 1})``. Raw values (a TOML number, a --set string) are coerced; an unknown
+        key or a value out of range is a ParamError naming the key and its range.
 
         A key of `RENAMED` (``fd_frame`` of older recordings and configs) is read as its new key.
         """
         merged = dict(_DEFAULTS)
-        for key, raw in renamed(values or {}).items():
+        for key, raw in renamed({**(values or {}), **keys}).items():
             merged[key] = coerce(key, raw)
         check_relations(merged)
+        groups = derive_groups(merged)  # the keys' ranges do not bound their products: checked here
         object.__setattr__(self, "values", MappingProxyType(merged))
+        object.__setattr__(self, "_groups", groups)
         object.__setattr__(self, "_hash", hash(tuple(sorted(merged.items()))))
 
     def __eq__(self, other: object) -> bool:
@@ -178,21 +175,10 @@ class Params:
     def from_mapping(cls, mapping: Mapping[str, Any]) -> Params:
         return cls(dict(mapping))
 
-    @cached_property
+    @property
     def groups(self) -> Groups:
-        """The constant dimensionless groups of Eq. (3), computed on first access and kept."""
-        ei = self.e * self.i_beam
-        rho_a = self.rho * self.area
-        eta0 = ei / (rho_a * self.l**2 * self.h**2)
-        eta5 = self.l**2 * self.h**2 / ei
-        return Groups(
-            eta0=eta0,
-            sqrt_eta0=math.sqrt(eta0),
-            eta1=self.c * self.l * self.h / math.sqrt(rho_a * ei),
-            eta5=eta5,
-            eta6=self.h / self.l,
-            kappa=eta5 * self.p * self.k / self.l,
-        )
+        """The constant dimensionless groups of Eq. (3), derived (and checked) when this was built."""
+        return self._groups
 
     @property
     def y_static(self) -> float:
@@ -236,7 +222,7 @@ def coerce(key: str, raw: Any) -> float | str:
     """Turn a raw value (str from --set, number from TOML) into a checked value."""
     spec = SPECS.get(RENAMED.get(key, key))
     if spec is None:
-        raise ParamError(f"unknown parameter '{key}' (see 'stickslip params' for the keys)")
+        raise ParamError(f"unknown parameter {key!r} (see 'stickslip params' for the keys)")
     if spec.choices:
         choice = str(raw).strip()
         if choice not in spec.choices:
@@ -248,6 +234,9 @@ def coerce(key: str, raw: Any) -> float | str:
         val = float(raw)
     except (TypeError, ValueError):
         raise ParamError(f"{key}={raw!r} is not a number: {key} must be {spec.range_text()}") from None
+    except OverflowError:  # a TOML integer beyond float64 (1e309 and up)
+        digits = f"{str(raw)[:6]}... ({len(str(raw))} digits)"
+        raise ParamError(f"{key}={digits} is out of range: {key} must be {spec.range_text()}") from None
     if not math.isfinite(val):
         raise ParamError(f"{key}={raw!r} is not finite: {key} must be {spec.range_text()}")
     below = val <= spec.lo if spec.lo_open else val < spec.lo
@@ -314,6 +303,13 @@ def load_toml(path: str | Path) -> dict[str, Any]:
         ) from None
     except tomllib.TOMLDecodeError as exc:
         raise ParamError(f"--config {path}: not valid TOML ({exc})") from None
+    except RecursionError:  # tomllib parses nested inline tables and arrays recursively
+        raise ParamError(
+            f"--config {path}: nested deeper than Python's parser recurses; a parameter file nests "
+            f"at most {MAX_TABLE_DEPTH} tables"
+        ) from None
+    except ValueError as exc:  # an integer of more than 4300 digits (Python's conversion limit)
+        raise ParamError(f"--config {path}: not a parameter file ({exc})") from None
     flat: dict[str, Any] = {}
     where: dict[str, str] = {}
     _flatten(data, "", flat, where, path)
@@ -321,19 +317,32 @@ def load_toml(path: str | Path) -> dict[str, Any]:
         try:
             coerce(key, value)
         except ParamError as exc:
-            raise ParamError(f"--config {path}, key {where[key]}: {exc}") from None
+            raise ParamError(f"--config {path}, key {shown(where[key])}: {exc}") from None
     return flat
 
 
-def _flatten(table: Mapping[str, Any], prefix: str, flat: dict, where: dict, path: str | Path) -> None:
+def shown(text: str) -> str:
+    """A key as a message prints it: itself if printable, else escaped (a NUL, an escape sequence)."""
+    return text if text.isprintable() else ascii(text)
+
+
+def _flatten(
+    table: Mapping[str, Any], prefix: str, flat: dict, where: dict, path: str | Path, depth: int = 0
+) -> None:
+    if depth > MAX_TABLE_DEPTH:  # a 3000-level [a.a.a...] header parses flat, then recursed here
+        raise ParamError(
+            f"--config {path}: table {shown(prefix[:60])}... nests deeper than {MAX_TABLE_DEPTH} levels; "
+            "tables only group keys"
+        )
     for key, value in table.items():
         dotted = prefix + key
         if isinstance(value, dict):
-            _flatten(value, dotted + ".", flat, where, path)
+            _flatten(value, dotted + ".", flat, where, path, depth + 1)
             continue
         if key in where:
             raise ParamError(
-                f"--config {path}: {key} is given twice, as {where[key]} and as {dotted}: keep one"
+                f"--config {path}: {shown(key)} is given twice, as {shown(where[key])} and as "
+                f"{shown(dotted)}: keep one"
             )
         flat[key], where[key] = value, dotted
 

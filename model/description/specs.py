@@ -13,6 +13,10 @@ from types import MappingProxyType
 from typing import Any
 
 
+class ParamError(ValueError):
+    """A parameter that is unknown, malformed or out of its allowed range."""
+
+
 @dataclass(frozen=True)
 class Spec:
     """How one parameter is described, bounded and documented."""
@@ -49,6 +53,8 @@ NONNEG: dict[str, Any] = {"lo": 0.0}
 #: The smallest time step: 1e-7 resolves the fastest mode (period ~0.3) and the stick relaxation
 #: (stick_tau = 2e-3) a thousand times over; below it a run is only round-off and wall time.
 DT_MIN = 1e-7
+#: The beam's length L and thickness h, m: from a 1 mm ring to a 1 km one, from 1 um to 1 m thick.
+L_RANGE, H_RANGE = (1e-3, 1e3), (1e-6, 1.0)
 #: The most RK4 steps one run may ask for (t_end / dt): about a day at ~10 M steps/s.
 MAX_STEPS = 1e12
 
@@ -98,8 +104,10 @@ _TABLE: dict[str, Spec] = {
     "area": Spec(8e-4, "m^2", "beam cross-section area A", **POS),
     "i_beam": Spec(1.7e-8, "m^4", "beam second moment of area I", **POS),
     "c": Spec(200.0, "N s/m^2", "disc damping c", **NONNEG),
-    "l": Spec(1.0, "m", "beam (ring) length L", **POS),
-    "h": Spec(0.016, "m", "beam thickness h", **POS),
+    # L and h enter Eq. (9) as powers up to L^-5 (the bending stiffness (2 pi / L)^4): bounded to sizes
+    # a disc has, so that float64 holds them (l = 1e-200 divided by zero)
+    "l": Spec(1.0, "m", "beam (ring) length L", lo=L_RANGE[0], hi=L_RANGE[1]),
+    "h": Spec(0.016, "m", "beam thickness h", lo=H_RANGE[0], hi=H_RANGE[1]),
     "k": Spec(
         1.58e7,
         "N/m",
@@ -159,4 +167,15 @@ SPECS: Mapping[str, Spec] = MappingProxyType(_TABLE)
 RENAMED: Mapping[str, str] = MappingProxyType({"fd_frame": "frame"})
 
 
-__all__ = ["DT_MIN", "MAX_STEPS", "NONNEG", "POS", "RENAMED", "SPECS", "Spec"]
+__all__ = [
+    "DT_MIN",
+    "H_RANGE",
+    "L_RANGE",
+    "MAX_STEPS",
+    "NONNEG",
+    "POS",
+    "RENAMED",
+    "SPECS",
+    "ParamError",
+    "Spec",
+]
