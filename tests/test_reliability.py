@@ -165,6 +165,48 @@ def test_bad_input_is_one_line_and_exit_2(argv, fragment, configs, capsys, tmp_p
     assert list(tmp_path.iterdir()) == []
 
 
+def test_a_diagram_file_is_read_bounded_and_typed(tmp_path: Path, capsys) -> None:
+    """live --diagram: /dev/zero, a FIFO, a huge or deep file and a diagram with a string where a number
+    belongs are each one line and exit 2 before the server starts (a string used to pass the start-up
+    check and kill the render thread on connect); the real diagram's JSON reads back equal."""
+    import json
+
+    from stickslip.app.live.panels.bifurcation import MAX_DIAGRAM_BYTES, POINT_NUMBERS, parse_diagram
+    from tests.test_continue import hand_built_diagram
+
+    good = hand_built_diagram().to_json()
+    back = parse_diagram(json.dumps(good), "d.json")
+    assert json.dumps(back.to_json()) == json.dumps(good)
+    spoilt = []
+    for key in POINT_NUMBERS:
+        bad = json.loads(json.dumps(good))
+        bad["branches"][1]["points"][3][key] = str(bad["branches"][1]["points"][3][key])
+        spoilt.append((bad, f"branches[1].points[3].{key} must be a number"))
+    for key in ("hopf_speed", "fold_speed"):
+        spoilt.append(({**good, key: "1.25"}, f"{key} must be a number or null"))
+    bad = json.loads(json.dumps(good))
+    bad["branches"][0]["points"][0]["multipliers"] = [["1", 0]]
+    spoilt += [(bad, "multipliers must be a list of [re, im] number pairs"), ([1, 2], "no list 'branches'")]
+    files: list[tuple[str, str]] = [("/dev/zero", "is a character device"), ("/dev/null", "character device")]
+    for i, (data, fragment) in enumerate(spoilt):
+        f = tmp_path / f"bad{i}.json"
+        f.write_text(json.dumps(data))
+        files.append((str(f), fragment))
+    deep = tmp_path / "deep.json"
+    deep.write_text("[" * 100_000 + "]" * 100_000)
+    big = tmp_path / "big.json"
+    with open(big, "wb") as fh:
+        fh.truncate(MAX_DIAGRAM_BYTES + 1)  # sparse: no disk used
+    fifo = tmp_path / "fifo.json"
+    os.mkfifo(fifo)
+    files += [(str(deep), "not JSON"), (str(big), "larger than 64 MiB"), (str(fifo), "FIFO")]
+    for path, fragment in files:
+        assert cli.main(["live", "--diagram", path, "--port", "0", "--duration", "1"]) == 2, path
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith(f"stickslip live: error: --diagram {path}: "), err
+        assert fragment in err[0], (fragment, err[0])
+
+
 def test_long_runs_and_sweeps_announce_their_time(capsys) -> None:
     args = argparse.Namespace(command="run")
     options.announce_run(args, Params({"t_end": 1e6}))  # 1e10 steps

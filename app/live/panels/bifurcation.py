@@ -48,6 +48,75 @@ STABLE_COLOUR, UNSTABLE_COLOUR = "#1f77b4", "#ff7f0e"
 NOW_COLOUR, HOPF_COLOUR, GRAZING_COLOUR, FOLD_COLOUR = "#111111", "#d62728", "#2ca02c", "#9467bd"
 #: The child's CPU priority once its kernels are compiled (`continue --nice`): the lowest.
 NICE = 19
+#: A diagram JSON larger than this is refused unread (200 points of 7 DOF are ~1 MB; /dev/zero never ends).
+MAX_DIAGRAM_BYTES = 64 << 20
+#: The numbers every point of a diagram JSON must hold (finite or not, but numbers: a string here
+#: passed `Diagram.from_json` and then killed the render thread when the page drew it).
+POINT_NUMBERS = ("v", "period", "x1_min", "x1_max", "stick_fraction", "residual")
+
+
+class DiagramError(ValueError):
+    """A diagram file that cannot be read or is not a diagram of `stickslip continue --json`."""
+
+
+def _number(x: object) -> bool:
+    return isinstance(x, int | float) and not isinstance(x, bool)
+
+
+def parse_diagram(text: str | bytes, where: str) -> Diagram:
+    """A diagram of `stickslip continue --json`, its types checked before `Diagram.from_json`: the
+    special speeds numbers or null, every point's `POINT_NUMBERS` numbers and its multipliers pairs of
+    numbers. DiagramError (one line naming ``where`` and the first field that is wrong) otherwise."""
+    try:
+        data = json.loads(text)
+    except (ValueError, RecursionError) as exc:
+        raise DiagramError(
+            f"{where}: not a diagram of stickslip continue --json (not JSON: {str(exc)[:80]})"
+        ) from None
+    if not isinstance(data, dict) or not isinstance(data.get("branches"), list):
+        raise DiagramError(f"{where}: not a diagram of stickslip continue --json (no list 'branches')")
+    for name in ("hopf_speed", "grazing_speed", "fold_speed"):
+        if name not in data or not (data[name] is None or _number(data[name])):
+            raise DiagramError(f"{where}: {name} must be a number or null, not {data.get(name)!r:.40}")
+    for i, b in enumerate(data["branches"]):
+        points = b.get("points") if isinstance(b, dict) else None
+        if not isinstance(points, list):
+            raise DiagramError(f"{where}: branches[{i}] has no list 'points'")
+        for j, pt in enumerate(points):
+            at = f"branches[{i}].points[{j}]"
+            if not isinstance(pt, dict):
+                raise DiagramError(f"{where}: {at} is not an object")
+            bad = next((k for k in POINT_NUMBERS if not _number(pt.get(k))), None)
+            if bad is not None:
+                raise DiagramError(f"{where}: {at}.{bad} must be a number, not {pt.get(bad)!r:.40}")
+            for key in ("multipliers", "multipliers_symmetric", "multipliers_antisymmetric"):
+                pairs = pt.get(key, [])
+                if not isinstance(pairs, list) or not all(
+                    isinstance(z, list) and len(z) == 2 and all(map(_number, z)) for z in pairs
+                ):
+                    raise DiagramError(f"{where}: {at}.{key} must be a list of [re, im] number pairs")
+    try:
+        return Diagram.from_json(data)
+    except (ValueError, KeyError, TypeError) as exc:
+        raise DiagramError(f"{where}: not a diagram of stickslip continue --json ({exc!r:.80})") from None
+
+
+def load_diagram(path: Path) -> Diagram:
+    """`parse_diagram` of a file: a regular file (a FIFO or a device is never opened) of at most
+    `MAX_DIAGRAM_BYTES`, read bounded (``/dev/zero`` is refused, not read forever)."""
+    from stickslip.app.paths import input_problem, os_reason
+
+    problem = input_problem(path)
+    if problem is not None:
+        raise DiagramError(f"{path}: {problem}")
+    try:
+        with open(path, "rb") as fh:
+            raw = fh.read(MAX_DIAGRAM_BYTES + 1)
+    except OSError as exc:
+        raise DiagramError(f"{path}: cannot read ({os_reason(exc)})") from None
+    if len(raw) > MAX_DIAGRAM_BYTES:
+        raise DiagramError(f"{path}: larger than {MAX_DIAGRAM_BYTES >> 20} MiB, not a diagram")
+    return parse_diagram(raw, str(path))
 
 
 def diagram_key(params: Params, law: str = LAW, v_range: tuple[float, float] = V_RANGE) -> str:
@@ -104,10 +173,10 @@ class DiagramSource(KeyedWorker[Params, str, Diagram]):
 
     def compute(self, key: str, params: Params) -> Diagram | None:
         if self.saved is not None:
-            return Diagram.from_json(json.loads(self.saved.read_text()))
+            return load_diagram(self.saved)
         cached = self.cache_dir / f"{key}.json" if self.cache_dir is not None else None
         if cached is not None and cached.exists():
-            return Diagram.from_json(json.loads(cached.read_text()))
+            return load_diagram(cached)
         with self._lock:
             self.computing, self.error = True, None
             if key != self._wanted:
@@ -125,13 +194,13 @@ class DiagramSource(KeyedWorker[Params, str, Diagram]):
                 return None
             lines = [line for line in err.strip().splitlines() if line.strip()]
             raise RuntimeError(lines[-1] if lines else f"stickslip continue exited with {child.returncode}")
-        data = json.loads(out)
+        diagram = parse_diagram(out, "stickslip continue --json")
         if cached is not None:
             cached.parent.mkdir(parents=True, exist_ok=True)
             tmp = cached.with_name(f".{cached.name}.writing")
             tmp.write_text(out)
             os.replace(tmp, cached)
-        return Diagram.from_json(data)
+        return diagram
 
 
 def runs_of(b: Branch) -> list[list[int]]:
