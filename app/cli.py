@@ -126,12 +126,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--v", type=float, default=None, help="disc speed (dimensionless)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_eig)
-    for mod in COMMAND_MODULES:
-        try:
-            importlib.import_module(mod).register(sub, add_param_options)
-        except ModuleNotFoundError as exc:
-            if exc.name != mod:
-                raise
+    for mod in COMMAND_MODULES:  # a module missing from the install fails here, loudly
+        importlib.import_module(mod).register(sub, add_param_options)
     return parser
 
 

@@ -10,8 +10,6 @@ Hopf, grazing and fold speeds (`stickslip continue`'s modules).
 
 from __future__ import annotations
 
-import importlib
-import importlib.util
 import math
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -152,19 +150,14 @@ def reproduce(params: Params, out: Path, quick: bool = False) -> dict[str, objec
     return numbers
 
 
-def _fig8(out: Path, quick: bool, params: Params) -> dict | None:
+def _fig8(out: Path, quick: bool, params: Params) -> dict:
     """Fig. 8 (the sweeps, `stickslip.app.sweep.cli.fig8`) and the extended Fig. 8 (the continuation
-    with the same sweeps overlaid, `extended_fig8`), when those modules are installed."""
-    try:
-        sweep = importlib.import_module("stickslip.app.sweep.cli")
-    except ModuleNotFoundError:
-        return None
+    with the same sweeps overlaid, `extended_fig8`)."""
+    from stickslip.app.sweep import cli as sweep
+
     result = sweep.fig8_sweep(quick, params)
     numbers = sweep.fig8(out, quick=quick, result=result)
-    if importlib.util.find_spec("stickslip.model.cycles.continuation.cycles") is None:
-        numbers["extended Fig. 8"] = "not made: the continuation is not installed"
-    else:
-        numbers.update(extended_fig8(out, quick, params, result))
+    numbers.update(extended_fig8(out, quick, params, result))
     return numbers
 
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -317,3 +318,48 @@ def test_sigterm_mid_continuation_writes_nothing_and_exits_143(tmp_path) -> None
     )
     assert "Traceback" not in err
     assert not png.exists() and not rrd.exists() and not list(tmp_path.glob(".*writing*"))
+
+
+def _descendants(pid: int) -> set[int]:
+    """Every process below ``pid`` (from /proc's children lists)."""
+    out, todo = set(), [pid]
+    while todo:
+        p = todo.pop()
+        for task in Path(f"/proc/{p}/task").glob("*"):
+            try:
+                kids = {int(c) for c in (task / "children").read_text().split()}
+            except OSError:
+                continue
+            todo += list(kids - out)
+            out |= kids
+    return out
+
+
+@pytest.mark.slow
+def test_sigterm_mid_dask_continuation_is_one_line(tmp_path) -> None:
+    """SIGTERM while a local cluster runs the --param continuations: the one line and 143, and none of
+    Dask's "Task exception was never retrieved" tracebacks (Client.gather interrupted printed one per
+    task: 4 with delta=13:16:4)."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    exe = Path(sys.executable).parent / "stickslip"
+    argv = [str(exe), "continue", "--param", "delta=13:16:4", "--workers", "2", "--sweeps", "0",
+            "--start", "hopf", "--max-points", "200", "--png", str(tmp_path / "d.png")]  # fmt: skip
+    proc = subprocess.Popen(
+        argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        env={**os.environ, "RERUN_ANALYTICS": "0"},
+    )  # fmt: skip
+    deadline = time.monotonic() + 300
+    while len(_descendants(proc.pid)) < 2 and time.monotonic() < deadline and proc.poll() is None:
+        time.sleep(0.2)  # the two workers are up: the tasks are handed out next
+    time.sleep(5.0)
+    assert proc.poll() is None, "finished before the signal: make the work longer"
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 143, err
+    assert err.strip() == "stickslip continue: stopped by SIGTERM; outputs not yet written are absent", err
+    assert not (tmp_path / "d.png").exists()

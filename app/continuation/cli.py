@@ -7,7 +7,7 @@ Dask tasks on the sweeps' cluster, `stickslip.app.sweep.cluster.dask_client`), r
 down sweeps that the figure overlays (`stickslip.app.sweep.cluster.run_sweep`, coarse and quick unless
 asked), and hands the diagrams to `stickslip.app.continuation.outputs` (JSON, PNG, text) and
 `stickslip.app.continuation.rrd` (the recording). The model is imported inside the functions, so the
-command line starts fast and works before the continuation code is installed.
+command line starts fast (a module missing from the install fails loudly when the command runs).
 """
 
 from __future__ import annotations

@@ -64,11 +64,9 @@ def selected(b: Branch, n: int = CYCLES_PER_BRANCH) -> list[int]:
 
 
 def cycle_traces(run: Run) -> dict[tuple[int, int, int], np.ndarray]:
-    """The selected points' orbits (`continuation.cycles.cycle_trace`), or none where it is missing."""
-    try:
-        from stickslip.model.cycles.continuation.cycles import cycle_trace  # type: ignore[import-not-found]
-    except ImportError:
-        return {}
+    """The selected points' orbits (`continuation.cycles.cycle_trace`)."""
+    from stickslip.model.cycles.continuation.cycles import cycle_trace
+
     out = {}
     for ti, (task, d) in enumerate(zip(run.tasks, run.diagrams, strict=True)):
         for bi, b in enumerate(d.branches):

@@ -14,8 +14,6 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
-from stickslip.app.options import CliError
-
 if TYPE_CHECKING:
     from stickslip.model.cycles.continuation.diagram import CyclePoint, Diagram
     from stickslip.model.description.params import Params
@@ -74,10 +72,8 @@ def warm_up(task: Task) -> None:
 
 def run_task(task: Task, progress: Callable[[CyclePoint], None] | None = None) -> Diagram:
     """One continuation (a Dask task: a pure function of ``task``)."""
-    try:
-        from stickslip.model.cycles.continuation.cycles import continue_cycles  # type: ignore[import-not-found]
-    except ImportError as exc:  # the shooting is not installed in this tree
-        raise CliError(f"the continuation is not available here ({exc})") from None
+    from stickslip.model.cycles.continuation.cycles import continue_cycles
+
     return continue_cycles(
         task.params, v_min=task.v_min, v_max=task.v_max, law=task.law, start=task.start,
         max_points=task.max_points, progress=progress,
@@ -104,9 +100,23 @@ def compute(
 
         with dask_client(workers, scheduler) as client:
             futures = client.map(run_task, list(tasks), pure=False, retries=RETRIES)
-            sweeps = _sweeps(base, key, tasks, sweep_points, "dask", client) if sweep_points else None
-            diagrams = client.gather(futures)
+            try:
+                sweeps = _sweeps(base, key, tasks, sweep_points, "dask", client) if sweep_points else None
+                diagrams = _gather(futures)
+            except KeyboardInterrupt:  # SIGTERM, Ctrl-C: nothing is half-written, the cluster stops
+                client.cancel(futures)
+                raise
     return Run(base, tuple(tasks), tuple(diagrams), key, sweeps)
+
+
+def _gather(futures: list[Any]) -> list[Diagram]:
+    """The futures' results in their order, waited for one by one (`as_completed`, as the sweeps do):
+    `Client.gather` interrupted leaves its inner waits failing with AllExit, which asyncio prints as
+    "Task exception was never retrieved" tracebacks, one per task."""
+    from dask.distributed import as_completed
+
+    done = {f.key: res for f, res in as_completed(futures, with_results=True)}
+    return [done[f.key] for f in futures]
 
 
 def _per_point(
