@@ -8,7 +8,7 @@ already divided by its mass, so the kernels do no divisions.
 The equations are built by `make_equations` from the elementary functions they use
 (Eq. 6's Stribeck law, the sign law, the sine and cosine of the tilt and of the contact
 angle): libm's here (`EQUATIONS`), vectorisable polynomials in the ensemble's lanes.
-`OPS` is what the one integrator (`integration.rk4`) needs of this system: the state is
+`OPS` is what the one integrator (`schemes.rk4`) needs of this system: the state is
 a 14-tuple that stays in registers.
 """
 
@@ -22,8 +22,8 @@ import numpy as np
 
 from stickslip.model.description.friction import LAW_CODES, STICK, sign_value, stribeck_mu
 from stickslip.model.description.params import Params
-from stickslip.model.integration.rk4 import Ops, make_chunk, make_row
 from stickslip.model.jit import inline, kernel
+from stickslip.model.schemes.rk4 import Ops, make_chunk, make_row
 from stickslip.model.systems.layout import (
     IM,
     IPHI,
@@ -142,15 +142,25 @@ def libm_sincos(a: float) -> tuple[float, float]:
     return math.sin(a), math.cos(a)
 
 
+@inline
+def law_code(par: np.ndarray, side: float) -> float:
+    """The sign law's code (`friction.LAW_CODES`) of the pad on ``side``: par[LAW], both pads."""
+    return par[LAW]
+
+
 def make_equations(
     mu_law: Callable[..., float] = stribeck_mu,
     sign_law: Callable[..., tuple[float, bool]] = sign_value,
     sincos_tilt: Callable[[float], tuple[float, float]] = sincos_small,
     sincos: Callable[[float], tuple[float, float]] = libm_sincos,
+    pad_law: Callable[[np.ndarray, float], float] | None = None,
 ) -> SimpleNamespace:
     """Eqs. (4a-f), (6), (8), (9) built on the given elementary functions: a namespace of the
     helpers ``kinematics``, ``pad_rhs`` and ``derivs``, which is also ``rhs``: the integrator's
-    form (no wrapper: each level numba inlines copies the IR below it again)."""
+    form (no wrapper: each level numba inlines copies the IR below it again). ``pad_law(par, side)``
+    gives the sign law's code for one pad (default `law_code`, par[LAW] for both; the event-driven
+    integrator freezes each pad's mode of the stick law this way, `integration.modes`)."""
+    pad_law = law_code if pad_law is None else pad_law
 
     @inline
     def kinematics(t: float, par: np.ndarray) -> tuple[float, float, float, float]:
@@ -194,9 +204,10 @@ def make_equations(
         a_x = -par[X_K] * x - par[X_C] * xd - par[X_P] * p_bar * sph
         b_x = (-par[X_T] * x + par[X_TF] * f_bar) * cph  # the term carrying sgn(v - x')
         s_req = 0.0
-        if par[LAW] == STICK and b_x != 0.0:
+        law = pad_law(par, side)
+        if law == STICK and b_x != 0.0:
             s_req = (vdot + v_r * par[INV_TAU] - a_x) / b_x
-        sgn, stuck = sign_law(v_r, int(par[LAW]), par[EPS], par[V_STICK], s_req)
+        sgn, stuck = sign_law(v_r, int(law), par[EPS], par[V_STICK], s_req)
         xdd = a_x + b_x * sgn
         ydd = (
             -par[Y_K] * (y + side * par[Y_DELTA])
@@ -313,7 +324,7 @@ OPS = Ops(
     clock=kinematics, rhs=EQUATIONS.rhs, axpy=axpy, workspace=no_workspace, load=as_tuple, store=store,
     accept=accept, first_bad=first_bad, write_row=write_row,
 )  # fmt: skip
-#: The compiled RK4 chunk and row writer of the reduced model (`integration.rk4`).
+#: The compiled RK4 chunk and row writer of the reduced model (`schemes.rk4`).
 chunk = make_chunk(OPS, "reduced.chunk")
 row = make_row(OPS, "reduced.row")
 

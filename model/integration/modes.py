@@ -1,0 +1,124 @@
+"""The stick law as modes: each pad's smooth field per mode, and the region a state lies in.
+
+The stick law (`friction.sign_value`) gives each pad one of three formulas for its sign variable s:
+inside the band |v_r| < v_stick with |s_req| <= 1 the pad is STUCK (s = s_req, the constraint
+x'' = dv/dt + v_r / tau of the switch model); otherwise it slips with s = +1 (SLIP_UP) or -1
+(SLIP_DOWN): sgn(v_r) outside the band, sgn(s_req) inside it (Leine & Nijmeijer's switch model).
+The field is discontinuous where a pad enters the band and has a kink where |s_req| reaches 1, so
+an integrator that steps across either loses its order. Here each pad's mode is frozen for a step:
+
+* `FROZEN` are Eqs. (4a-f), (9) with each pad's formula read from two entries appended to the
+  packed coefficients (`frozen_pack`): STUCK uses s_req unclipped, whatever the band says, so the
+  field is smooth inside a mode and a step may look past a switch (the root finder needs it);
+* `region(t, y, par, v_stick)` is where the law puts a state: per pad its mode and whether it
+  touches the disc (contact loss is a kink of P), as one code, mode * 2 + contact. A step whose
+  end lies in another region than its start holds an event.
+
+The tanh law has no modes (TANH for both pads); its events are contact changes only.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from stickslip.model.description.friction import SGN, STICK, TANH, stribeck_mu
+from stickslip.model.jit import inline, leaf
+from stickslip.model.systems.layout import IM, IX, IY, N_DOF
+from stickslip.model.systems.reduced import N_PAR, make_equations
+
+STUCK = STICK  # s = s_req (unclipped)
+SLIP_UP, SLIP_DOWN = 3, 4  # s = +1, s = -1
+#: Entries after the packed coefficients: the frozen mode of the upper pad, then the lower's.
+MODE_U, MODE_L = N_PAR, N_PAR + 1
+N_FROZEN = N_PAR + 2
+_XD = N_DOF + IX  # x_u' (x_l' at _XD + 1)
+
+
+@inline
+def frozen_law(par: np.ndarray, side: float) -> float:
+    """The frozen mode of the pad on ``side`` (`make_equations`' pad_law)."""
+    return par[MODE_U] if side > 0.0 else par[MODE_L]
+
+
+@inline
+def frozen_sign(v_r: float, law: int, eps: float, v_stick: float, s_req: float) -> tuple[float, bool]:
+    """The sign variable of one frozen mode (the sign law of `FROZEN`)."""
+    if law == STUCK:
+        return s_req, True
+    if law == SLIP_UP:
+        return 1.0, False
+    if law == SLIP_DOWN:
+        return -1.0, False
+    if law == TANH:
+        return math.tanh(v_r / eps), False
+    return (1.0 if v_r > 0.0 else (-1.0 if v_r < 0.0 else 0.0)), False
+
+
+#: Eqs. (4a-f), (9) with each pad's mode frozen (libm's elementary functions, as `reduced.EQUATIONS`).
+FROZEN = make_equations(stribeck_mu, frozen_sign, pad_law=frozen_law)
+frozen_kinematics, frozen_derivs = FROZEN.kinematics, FROZEN.derivs
+
+
+def frozen_pack(par: np.ndarray, law: int) -> np.ndarray:
+    """The packed coefficients with the two mode entries appended (both pads' modes unset: -1)."""
+    if law not in (TANH, STICK):
+        raise ValueError(f"law code {law}: the event-driven integrator runs the tanh and stick laws")
+    out = np.full(N_FROZEN, -1.0)
+    out[:N_PAR] = par
+    if law == TANH:
+        out[MODE_U] = out[MODE_L] = TANH
+    return out
+
+
+@inline
+def mode_of(v_r: float, s_req: float, v_stick: float) -> int:
+    """The stick law's mode of one pad (`friction.sign_value`'s cases)."""
+    if abs(v_r) < v_stick:
+        if abs(s_req) <= 1.0:
+            return STUCK
+        return SLIP_UP if s_req > 0.0 else SLIP_DOWN
+    return SLIP_UP if v_r > 0.0 else SLIP_DOWN
+
+
+@leaf
+def region(t: float, y: np.ndarray, par: np.ndarray, law: int, v_stick: float) -> tuple[int, int, int]:
+    """(code of the upper pad, of the lower, whether the field was evaluated): code = mode * 2 + contact.
+
+    ``par`` is a frozen pack; s_req is evaluated (one field evaluation, both pads STUCK) only when a
+    pad is inside the band.
+    """
+    v, vdot, shape, wave = frozen_kinematics(t, par)
+    w = y[IM] * shape
+    contact_u = 1 if y[IY] - w < 0.0 else 0  # alpha = min(0, y - W) for the upper pad
+    contact_l = 1 if y[IY + 1] - w > 0.0 else 0  # max(0, y - W) for the lower
+    if law != STICK:
+        return TANH * 2 + contact_u, TANH * 2 + contact_l, 0
+    vr_u, vr_l = v - y[_XD], v - y[_XD + 1]
+    s_u, s_l, evaluated = 0.0, 0.0, 0
+    if abs(vr_u) < v_stick or abs(vr_l) < v_stick:
+        m_u, m_l = par[MODE_U], par[MODE_L]
+        par[MODE_U] = par[MODE_L] = STUCK
+        s = (y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7], y[8], y[9], y[10], y[11], y[12], y[13])
+        aux = frozen_derivs(s, par, (v, vdot, shape, wave))[1]
+        par[MODE_U], par[MODE_L] = m_u, m_l
+        s_u, s_l, evaluated = aux[4], aux[10], 1
+    return mode_of(vr_u, s_u, v_stick) * 2 + contact_u, mode_of(vr_l, s_l, v_stick) * 2 + contact_l, evaluated
+
+
+__all__ = [
+    "FROZEN",
+    "MODE_L",
+    "MODE_U",
+    "N_FROZEN",
+    "SGN",
+    "SLIP_DOWN",
+    "SLIP_UP",
+    "STUCK",
+    "frozen_derivs",
+    "frozen_kinematics",
+    "frozen_pack",
+    "mode_of",
+    "region",
+]
