@@ -38,6 +38,10 @@ DETAIL = {
 }
 
 
+#: The fraction of a run skipped as transient before the regime is judged.
+TRANSIENT = 0.5
+
+
 def register(sub: argparse._SubParsersAction, add_param_options: Callable) -> None:
     p = sub.add_parser("check", help="recompute the regime from a recording's scalars")
     p.add_argument("recording", type=Path)
@@ -54,9 +58,9 @@ def register(sub: argparse._SubParsersAction, add_param_options: Callable) -> No
     p.add_argument(
         "--transient",
         type=float,
-        default=0.5,
+        default=TRANSIENT,
         metavar="FRACTION",
-        help="fraction of the run skipped as transient (default 0.5)",
+        help=f"fraction of the run skipped as transient (default {TRANSIENT})",
     )
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_check)
@@ -73,22 +77,36 @@ CHECK_STATUSES = ("ok", "blowup", "interrupted", "cut-off")
 def cmd_check(args: argparse.Namespace) -> int:
     """Recompute the regime of a recording, read as far as it is consistent; say how the run ended."""
     from stickslip.app.options import CliError
-    from stickslip.app.recording.rrd import RecordingError, read
-    from stickslip.model.analysis.regime import summarize
+    from stickslip.app.recording.rrd import RecordingError
 
     if not 0.0 <= args.transient < 1.0:
         raise CliError(f"--transient={args.transient}: must be in [0, 1)")
     try:
-        rec = read(args.recording, entities=("pads/upper/x", "pads/upper/stick"))
+        out = check_summary(args.recording, args.transient)
     except RecordingError as exc:
         raise CliError(str(exc)) from None
+    if args.json:
+        print(json.dumps(out, indent=2, default=_json_default))
+    else:
+        print(_check_text(args.recording, out))
+    return _check_expect(args, out)
+
+
+def check_summary(path: str | Path, transient: float = TRANSIENT) -> dict[str, object]:
+    """What `stickslip check` reports of a recording (its keys are the `--json` object's): how the
+    run ended and the regime recomputed from its own scalars after the first ``transient``
+    fraction. A file that cannot be read raises `RecordingError` (one line)."""
+    from stickslip.app.recording.rrd import read
+    from stickslip.model.analysis.regime import summarize
+
+    rec = read(path, entities=("pads/upper/x", "pads/upper/stick"))
     t, x, stick = _check_series(rec)
     status = rec.status
     t_end = rec.result.get("t_end", math.nan)
     t_stop = float(t_end) if rec.complete and isinstance(t_end, int | float | str) else math.nan
     if not math.isfinite(t_stop):
         t_stop = float(t[-1]) if len(t) else 0.0
-    s = summarize(t, x, stick, transient_fraction=args.transient) if len(t) >= 2 else None
+    s = summarize(t, x, stick, transient_fraction=transient) if len(t) >= 2 else None
     if status == "blowup":
         regime, detail = "blowup", "no regime: the run blew up"
     elif s is None:
@@ -116,7 +134,7 @@ def cmd_check(args: argparse.Namespace) -> int:
         "t_start": s.t_start if s else None,
         "t_end": s.t_end if s else None,
         "window": (
-            f"t in [{s.t_start:.6g}, {s.t_end:.6g}] (the run after its first {100 * args.transient:.0f} %)"
+            f"t in [{s.t_start:.6g}, {s.t_end:.6g}] (the run after its first {100 * transient:.0f} %)"
             if s
             else None
         ),
@@ -126,6 +144,7 @@ def cmd_check(args: argparse.Namespace) -> int:
         "friction": rec.properties.get("params", {}).get("friction"),
         "model": rec.properties.get("params", {}).get("model"),
         "code_version": rec.properties.get("run", {}).get("code_version"),
+        "thinning": _thinning(rec),
     }
     if status == "cut-off":
         why = rec.result.get("message") or "no end-of-run record"
@@ -134,12 +153,7 @@ def cmd_check(args: argparse.Namespace) -> int:
             + (" (a torn last message skipped)" if rec.torn else "")
             + (f" ({rec.trimmed} samples past the common end trimmed)" if rec.trimmed else "")
         )
-    out = {k: None if isinstance(v, float) and not math.isfinite(v) else v for k, v in out.items()}
-    if args.json:
-        print(json.dumps(out, indent=2, default=_json_default))
-    else:
-        print(_check_text(args.recording, out))
-    return _check_expect(args, out)
+    return {k: None if isinstance(v, float) and not math.isfinite(v) else v for k, v in out.items()}
 
 
 def _check_series(rec: Recording) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -187,9 +201,32 @@ def _check_text(path: Path, out: dict) -> str:
             f"  stick time {100 * out['stick_fraction']:.1f} %, dominant {dom_text}, "
             f"amplitude {out['amplitude']:.4g}, x1 in [{out['x1_min']:.4g}, {out['x1_max']:.4g}]"
         )
+    thin = out.get("thinning")
+    if thin and thin["thinned"]:
+        budget, nyq = thin["budget_rows_per_wall_s"], thin["nyquist_min"]
+        lines.append(
+            f"  thinned while recorded (live budget {budget:g} rows per wall second): up to every "
+            f"{thin['stride_max']}th sample, {thin['rows_kept']:,} of {thin['rows_in']:,} kept; spacing "
+            f"up to {thin['spacing_max']:.3g} time units"
+            + (f" (frequencies above {nyq:.3g} cycles/unit alias)" if nyq else "")
+        )
     if out.get("note"):
         lines.append(f"  note: {out['note']}")
     return "\n".join(lines)
+
+
+def _thinning(rec: Recording) -> dict[str, object] | None:
+    """How a live recording's rows were thinned (its `thinning` property; None if it has none)."""
+    thin = rec.properties.get("thinning")
+    if not thin:
+        return None
+    sample_dt = float(rec.properties.get("run", {}).get("sample_dt", 0.0) or 0.0)  # type: ignore[arg-type]
+    stride = int(thin.get("stride_max", 1) or 1)  # type: ignore[call-overload]
+    out = dict(thin)
+    out["sample_dt"] = sample_dt
+    out["spacing_max"] = stride * sample_dt
+    out["nyquist_min"] = 1.0 / (2.0 * stride * sample_dt) if sample_dt > 0 else None
+    return out
 
 
 def _check_expect(args: argparse.Namespace, out: dict) -> int:

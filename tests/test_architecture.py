@@ -24,7 +24,7 @@ VIEWERS = ("stickslip.app", "rerun", "viser", "trimesh")
 #: one above (docs/architecture.md). The root's modules are named one by one: the shared pieces
 #: at the bottom, the commands that tie the rooms together at the top.
 APP_ROOMS = (
-    ("base", ("options", "paths", "version", "geometry", "sound")),
+    ("base", ("options", "paths", "version", "geometry", "brake", "sound")),
     ("recording", ("recording",)),
     ("sweep", ("sweep",)),
     ("continuation", ("continuation",)),
@@ -48,11 +48,15 @@ def app_room(module: str) -> int:
 
 
 def _modules() -> dict[str, Path]:
+    """Every module by its installed name: model/ and app/ as stickslip.model and stickslip.app,
+    api/ as the top-level package stickslip itself."""
     out = {}
-    for top in ("model", "app"):
+    for top in ("model", "app", "api"):
         for path in (ROOT / top).rglob("*.py"):
             parts = list(path.relative_to(ROOT).with_suffix("").parts)
-            if parts[-1] == "__init__":
+            if parts[0] == "api":
+                parts = parts[1:]
+            if parts and parts[-1] == "__init__":
                 parts = parts[:-1]
             out[".".join(["stickslip", *parts])] = path
     return out
@@ -94,7 +98,7 @@ def test_model_subpackages_import_only_what_they_may() -> None:
     """Every model subpackage is a layer: it imports its own layer and those below, never above."""
     for name, deps in GRAPH.items():
         parts = name.split(".")
-        if parts[1] != "model" or len(parts) < 4:  # model/__init__.py, model/jit.py
+        if len(parts) < 4 or parts[1] != "model":  # model/__init__.py, model/jit.py
             continue
         assert parts[2] in MODEL_LAYERS, f"{name}: its subpackage is in no layer of MODEL_LAYERS"
         here = MODEL_LAYERS.index(parts[2])
@@ -151,6 +155,20 @@ def test_app_rooms_import_nothing_above_them() -> None:
     assert not upward, upward
 
 
+def test_the_api_is_the_top() -> None:
+    """`import stickslip` (api/) may use everything; nothing in model/ or app/ imports it."""
+    api = {"stickslip", *(m for m in MODULES if m.startswith("stickslip.") and MODULES[m].parts[-2] == "api")}
+    users = [f"{m} -> {d}" for m, deps in GRAPH.items() if m not in api for d in deps if d in api]
+    assert not users, users
+
+
+def test_mypy_sees_every_api_module() -> None:
+    """typecheck/stickslip/ links each api/ module, so mypy checks it under its installed name."""
+    for path in (ROOT / "api").glob("*.py"):
+        link = ROOT / "typecheck" / "stickslip" / path.name
+        assert link.is_symlink() and link.resolve() == path.resolve(), f"no typecheck link: api/{path.name}"
+
+
 def test_nothing_imports_the_command_line() -> None:
     """Subcommand modules are called by cli, never the other way round (cli is the top)."""
     assert not [m for m, deps in GRAPH.items() if "stickslip.app.cli" in deps]
@@ -166,7 +184,8 @@ def test_every_package_folder_is_in_the_wheel() -> None:
         "stickslip." + ".".join(init.parent.relative_to(ROOT).parts)
         for top in ("model", "app")
         for init in (ROOT / top).rglob("__init__.py")
-    }
+    } | {"stickslip"}  # api/ is the top-level package
+    assert (ROOT / "api" / "__init__.py").is_file()
     assert listed == folders, (sorted(folders - listed), sorted(listed - folders))
 
 
@@ -182,14 +201,16 @@ def test_no_module_is_too_long() -> None:
 def test_one_top_level_package_and_no_bare_model_import(tmp_path: Path) -> None:
     """The distribution installs `stickslip` only; outside the repository `import model` fails."""
     code = (
-        "import importlib.util as u, stickslip.model.systems.build as b, stickslip.app.cli as c; "
-        "print(u.find_spec('model') is None, u.find_spec('app') is None, b.__file__, c.__file__)"
+        "import importlib.util as u, stickslip, stickslip.model.systems.build as b, stickslip.app.cli as c; "
+        "print(all(u.find_spec(m) is None for m in ('model', 'app', 'api')), b.__file__, c.__file__, "
+        "stickslip.__file__)"
     )
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
     out = subprocess.run([sys.executable, "-c", code], cwd=tmp_path, env=env, capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
-    no_model, no_app, build_file, cli_file = out.stdout.split()
-    assert no_model == no_app == "True"
+    no_bare, build_file, cli_file, api_file = out.stdout.split()
+    assert no_bare == "True"
+    assert Path(api_file) == ROOT / "api" / "__init__.py"
     assert Path(build_file) == ROOT / "model" / "systems" / "build.py"  # the repository's folders
     assert Path(cli_file) == ROOT / "app" / "cli.py"
 

@@ -15,6 +15,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
+
 from stickslip.model.jit import inline
 
 N_PAD = 2
@@ -44,6 +46,69 @@ CHANNELS: tuple[str, ...] = (
     "w",
 )
 CH = {name: i for i, name in enumerate(CHANNELS)}
+
+
+def _symbol(name: str) -> str:
+    """A channel's name in the paper's symbols: pad 1 is the upper pad, 2 the lower (x_u -> x1,
+    xd_l -> x2_dot, P_u -> P1), the disc's M and M_dot, W under the pads, t, v, sigma."""
+    base, _, pad = name.partition("_")
+    if pad not in PAD_SUFFIX:
+        return {"Md": "M_dot", "w": "W"}.get(name, name)
+    number = str(PAD_SUFFIX.index(pad) + 1)
+    if base.endswith("d") and base[:-1] in ("x", "y", "phi"):
+        return f"{base[:-1]}{number}_dot"
+    return f"{base}{number}"
+
+
+#: Every trace channel under its paper symbol (`Result["x1"]` is `Result["x_u"]`): the public,
+#: stable names of docs/api.md. Pad 1 is the upper pad (side +1), pad 2 the lower (side -1).
+SYMBOLS: dict[str, str] = {_symbol(name): name for name in CHANNELS}
+
+
+def channel(name: str) -> int:
+    """The trace column of a channel named either way (``x1`` or ``x_u``); a KeyError lists both."""
+    if name in CH:
+        return CH[name]
+    if name in SYMBOLS:
+        return CH[SYMBOLS[name]]
+    raise KeyError(f"no channel {name!r}: the channels are {', '.join(SYMBOLS)} (or {', '.join(CHANNELS)})")
+
+
+@dataclass(frozen=True)
+class PadTrace:
+    """One pad's columns of a trace (views, no copies), named as the paper names them without the
+    pad's number: ``result.pads.upper.x`` is x1."""
+
+    x: np.ndarray
+    y: np.ndarray
+    phi: np.ndarray
+    x_dot: np.ndarray
+    y_dot: np.ndarray
+    phi_dot: np.ndarray
+    P: np.ndarray
+    F: np.ndarray
+    mu: np.ndarray
+    vr: np.ndarray
+    s: np.ndarray
+    stick: np.ndarray
+
+    @classmethod
+    def of(cls, trace: np.ndarray, pad: int) -> PadTrace:
+        n = str(pad + 1)
+        cols = {f: f"{f[:-4]}{n}_dot" if f.endswith("_dot") else f"{f}{n}" for f in cls.__dataclass_fields__}
+        return cls(**{f: trace[:, CH[SYMBOLS[sym]]] for f, sym in cols.items()})
+
+
+@dataclass(frozen=True)
+class Pads:
+    """Both pads of a trace: ``upper`` (pad 1, side +1) and ``lower`` (pad 2, side -1)."""
+
+    upper: PadTrace
+    lower: PadTrace
+
+    @classmethod
+    def of(cls, trace: np.ndarray) -> Pads:
+        return cls(*(PadTrace.of(trace, i) for i in range(N_PAD)))
 N_CH = len(CHANNELS)
 _T, _S0, _AUX0, _V, _SIGMA, _W = CH["t"], CH["x_u"], CH["P_u"], CH["v"], CH["sigma"], CH["w"]
 _N_Q = len(AUX_NAMES)
