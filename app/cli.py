@@ -51,6 +51,7 @@ def _fmt(v: float | str) -> str:
 # --- eig ----------------------------------------------------------------------
 def cmd_eig(args: argparse.Namespace) -> int:
     from stickslip.model.analysis import stability
+    from stickslip.model.description.units import Units, scale_note
 
     params = params_from_args(args, step_check=False, v=args.v)
     if params.v <= 0.0:
@@ -58,13 +59,15 @@ def cmd_eig(args: argparse.Namespace) -> int:
     eq = stability.analyse(params)
     v_c = stability.critical_speed(params)
     freqs = stability.pad_frequencies_hz(params)
+    units = Units.of(params)
     if args.json:
         out = {
             "v": params.v,
             "eigenvalues": [{"re": float(z.real), "im": float(z.imag)} for z in eq.eigenvalues],
             "critical_speed": v_c,
             "frame": params.frame,
-            "frequencies_hz": freqs,
+            "frequencies_hz": freqs,  # cycles per unit of dimensionless time (the paper's "Hz")
+            "frequencies_khz_physical": {k: units.hz(f) / 1e3 for k, f in freqs.items()},
             "x_mode": _z(stability.x_mode(params, eq.eigenvalues)),
             "disc_mode": _z(stability.disc_mode(eq)),
             "equilibrium": dict(zip(_state_names(), map(float, eq.state[:7]), strict=True)),
@@ -75,11 +78,14 @@ def cmd_eig(args: argparse.Namespace) -> int:
           f"{params.frame} frame)")  # fmt: skip
     for name, val in zip(_state_names(), eq.state[:7], strict=True):
         print(f"  {name:6s} = {val: .6e}")
-    print("eigenvalues (largest real part first):")
+    print("eigenvalues (largest real part first; frequencies in cycles per unit of dimensionless time):")
     for z in eq.eigenvalues:
         if z.imag >= 0:
-            hz = abs(z.imag) / (2 * math.pi)
-            print(f"  {z.real: .4f} {'+' if z.imag >= 0 else '-'} {abs(z.imag):.4f}i   ({hz:.3f} Hz)")
+            f = abs(z.imag) / (2 * math.pi)
+            print(
+                f"  {z.real: .4f} {'+' if z.imag >= 0 else '-'} {abs(z.imag):.4f}i   "
+                f"({f:.3f} cycles/unit = {units.hz(f) / 1e3:.3f} kHz)"
+            )
     top = eq.eigenvalues[0]
     verdict = "UNSTABLE" if top.real > 0 else "stable"
     if top.real > 0:
@@ -87,7 +93,9 @@ def cmd_eig(args: argparse.Namespace) -> int:
         verdict += " (a real eigenvalue: static divergence)" if real else " (a complex pair: flutter)"
     print(f"largest real part {eq.eigenvalues[0].real:+.4f}: equilibrium {verdict}")
     print("critical speed: " + (f"{v_c:.4f}" if v_c is not None else "none in [0.2, 2]"))
-    print("pad natural frequencies: " + ", ".join(f"Omega_{k} = {f:.3f} Hz" for k, f in freqs.items()))
+    pads = (f"Omega_{k} = {f:.3f} cycles/unit = {units.hz(f) / 1e3:.3f} kHz" for k, f in freqs.items())
+    print("pad natural frequencies: " + ", ".join(pads))
+    print(f"units: {scale_note(units, params.v)}")
     return 0
 
 

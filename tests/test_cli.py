@@ -30,6 +30,25 @@ def test_eig_json() -> None:
     assert out["eigenvalues"][0]["im"] == pytest.approx(19.58, abs=0.005)
     assert out["critical_speed"] == pytest.approx(1.25, abs=0.005)
     assert set(out["frequencies_hz"]) == {"x", "y", "phi"}
+    from stickslip.model.description.params import Params
+    from stickslip.model.description.units import Units
+
+    hz = Units.of(Params()).hz
+    for k, f in out["frequencies_hz"].items():  # cycles per unit; beside them the physical kHz
+        assert out["frequencies_khz_physical"][k] == pytest.approx(hz(f) / 1e3, rel=1e-12)
+
+
+def test_eig_labels_frequencies_as_cycles_per_unit_with_khz_beside() -> None:
+    """The paper's 'Hz' are cycles per unit of dimensionless time: eig said "3.117 Hz" (issue 24)."""
+    from stickslip.model.analysis import stability
+    from stickslip.model.description.params import Params
+    from stickslip.model.description.units import Units
+
+    text = run("eig", "--v", "1").stdout
+    assert " Hz" not in text
+    u, f_x = Units.of(Params()), stability.pad_frequencies_hz(Params())["x"]
+    assert f"Omega_x = {f_x:.3f} cycles/unit = {u.hz(f_x) / 1e3:.3f} kHz" in text
+    assert f"put v = 1 at {u.speed_m_s(1.0):.0f} m/s, where a car's brake disc slides at 5-40 m/s" in text
 
 
 def test_eig_table_and_a_bad_speed() -> None:
@@ -55,6 +74,15 @@ def test_a_run_braked_to_rest_has_no_dominant_frequency(tmp_path: Path) -> None:
     rest = run("run", "--v", "1", "--set", "decel=-0.05", "--t-end", "40", "--out", str(tmp_path / "r.rrd"))
     assert rest.returncode == 0, rest.stderr
     assert "  dominant      none (no oscillation in the window)\n" in rest.stdout, rest.stdout
+    # where the paper's scales put the run, in one line (v0 = 1: 1444 m/s against a car disc's 5-40)
+    from stickslip.model.description.params import Params
+    from stickslip.model.description.units import Units
+
+    speed = Units.of(Params()).speed_m_s(1.0)
+    assert (
+        f"  units         the paper's scales (L = 1 m, 1 time unit = 0.692 ms) put v = 1 at {speed:.0f} m/s"
+        in rest.stdout
+    )
 
 
 @pytest.mark.parametrize(

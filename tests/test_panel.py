@@ -93,6 +93,9 @@ def test_display_converts_through_model_units(params: Params) -> None:
     assert phys.speed(1.0) == pytest.approx(u.speed_m_s(1.0))
     assert phys.growth(0.2) == pytest.approx(u.rate_per_s(0.2))
     assert "dimensionless" in dim.note() and "SI" in phys.note()
+    for note in (dim.note(), phys.note()):  # the paper's scales told against a car's disc (issue 24)
+        speed = f"put v = 1 at {u.speed_m_s(1.0):.0f} m/s, where a car's brake disc slides at 5-40 m/s"
+        assert speed in note and "not a car brake" in note, note
 
 
 def test_spectrum_db_peaks_at_the_stick_slip_frequency() -> None:

@@ -19,6 +19,9 @@ import numpy as np
 from stickslip.model.description.params import Params
 
 SYSTEMS = ("dimensionless", "physical")
+#: A car brake disc's sliding speed under the pads, m/s (a rotor's ~0.12 m effective radius from town
+#: to motorway speeds): what this model's physical speed is to be read against.
+CAR_DISC_SPEED_M_S = (5.0, 40.0)
 
 #: A value to convert: a float gives a float, an array an array (the type checker keeps which).
 _X = TypeVar("_X", float, np.ndarray)
@@ -66,4 +69,16 @@ class Units:
         return v * self.length * self.sqrt_eta0
 
 
-__all__ = ["SYSTEMS", "Units"]
+def scale_note(units: Units, v: float = 1.0) -> str:
+    """The one sentence on where the paper's scales put this model (the live page's units note, `run`'s
+    summary and the Rerun view say it alike): the paper's L = 1 m and 1/sqrt(eta0) make v = 1 a
+    sliding speed of ~1444 m/s, far above a car brake disc's, so the SI values are this model's."""
+    lo, hi = CAR_DISC_SPEED_M_S
+    return (
+        f"the paper's scales (L = {units.length:g} m, 1 time unit = {1e3 * units.second_per_unit:.3g} ms) "
+        f"put v = {v:g} at {units.speed_m_s(v):.0f} m/s, where a car's brake disc slides at {lo:g}-{hi:g} "
+        "m/s: the SI values describe this dimensionless model, not a car brake"
+    )
+
+
+__all__ = ["CAR_DISC_SPEED_M_S", "SYSTEMS", "Units", "scale_note"]

@@ -13,7 +13,7 @@ from typing import TypeVar
 
 import numpy as np
 
-from stickslip.model.description.units import Units
+from stickslip.model.description.units import Units, scale_note
 
 Num = float | np.ndarray
 #: A value or an array of them: each conversion returns what it was given.
@@ -67,7 +67,7 @@ class Display:
         return "X (mm)" if self.physical else "x = X/L"
 
     def note(self) -> str:
-        """One line on what the units are."""
+        """One line on what the units are, and where the paper's scales put the model (`scale_note`)."""
         u = self.units
         ms = 1e3 * u.second_per_unit
         base = (
@@ -75,8 +75,8 @@ class Display:
             f"speed 1 = {u.speed_m_s(1.0):.4g} m/s, x = 1: {u.x_mm(1.0):.4g} mm"
         )
         if self.physical:
-            return f"SI units (via Eq. 3's scales: {base})"
-        return f"t, v, f and rates in the paper's dimensionless units (Eq. 3): {base}"
+            return f"SI units (via Eq. 3's scales: {base}); {scale_note(u)}"
+        return f"t, v, f and rates in the paper's dimensionless units (Eq. 3): {base}; {scale_note(u)}"
 
 
 __all__ = ["Display", "Num"]
