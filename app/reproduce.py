@@ -11,6 +11,7 @@ Hopf, grazing and fold speeds (`stickslip continue`'s modules).
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -228,59 +229,139 @@ def _lasts(b: dict[str, float]) -> str:
     return f"{b['duration']:.0f} time units (from v = {b['v_first']:.2f} to standstill)"
 
 
-def _table(n: dict, fig8: dict | None) -> str:
+#: The table's kinds: what the paper's row is to stickslip, each decided by the row's criterion.
+REPRODUCED, NOT_REPRODUCED = "reproduced", "not reproduced"
+CALIBRATED, BEYOND = "calibrated", "beyond the paper"
+#: A printed two-digit number (3.1, 2.7, 1.3) is met within half its last digit.
+PRINTED_DIGIT = 0.05
+#: A printed frequency or speed is met within this relative difference (3.05 against 3.09: 1.3 %).
+REL_TOL = 0.02
+FITTED = "k and Δ were fitted to it (docs/model.md)"
+
+
+@dataclass(frozen=True)
+class Row:
+    """One row of `paper-vs-stickslip.md`: its kind follows from ``met`` under ``criterion`` (None: the
+    row is calibrated or beyond the paper, ``kind`` says which); ``claim``: the README's words for it."""
+
+    result: str
+    paper: str
+    ours: str
+    criterion: str
+    met: bool | None = None
+    kind: str = BEYOND
+    claim: str = ""
+
+    @property
+    def verdict(self) -> str:
+        return self.kind if self.met is None else (REPRODUCED if self.met else NOT_REPRODUCED)
+
+
+def _near(ours: float, paper: float, tol: float) -> bool:
+    return bool(math.isfinite(ours) and abs(ours - paper) <= tol)
+
+
+def table_rows(n: dict, fig8: dict) -> list[Row]:
+    """The rows of the table, each with its criterion and whether stickslip meets it."""
     f, e, b = n["freqs"], n["eig"], n["braking"]
     fast, slow = b[BRAKING[0]], b[BRAKING[1]]
-    prm: Params = n["params"]
-    cal, cal_re = "calibrated", "real part calibrated"
+    half, rel, none = (
+        f"within {PRINTED_DIGIT:g} (half the printed digit)",
+        f"within {REL_TOL:.0%}",
+        "no number",
+    )
+    imag = f"real part: {FITTED}; imaginary part within 0.005"
+    pads, lc, st = "the pads' frequencies", n["lc"], n["steady"]
     rows = [
-        ("Ω_x (Hz)", "3.1", f"{f['x']:.3f}"),
-        ("Ω_y (Hz)", "2.7", f"{f['y']:.3f}"),
-        ("Ω_φ (Hz)", "1.3", f"{f['phi']:.3f}"),
-        (
-            "eigenvalue at v = 1",
-            "0.22 + 19.58i",
-            f"{e[1.0].real:.3f} + {e[1.0].imag:.3f}i",
-            cal_re,
-        ),
-        (
-            "eigenvalue at v = 2",
-            "−0.27 + 19.58i",
-            f"{e[2.0].real:.3f} + {e[2.0].imag:.3f}i",
-            cal_re,
-        ),
-        ("critical speed", "1.25", f"{n['v_c']:.3f}", cal),
-        ("disc first mode at v = 1 (Hz)", "1.25", f"{n['disc_v1']:.3f}", cal),
-        ("disc first mode at v = 2 (Hz)", "1.25", f"{n['disc_v2']:.3f}", cal),
-        ("regime at v = 2 (Fig. 5)", "relative equilibrium", n["steady"].regime),
-        ("x1 at equilibrium, v = 2", "2.5e-5", f"{n['x_eq']:.4g} (see docs/model.md, typo #14)"),
-        ("regime at v = 1 (Fig. 6)", "stick-slip limit cycle", n["lc"].regime),
-        ("common frequency at v = 1 (Hz)", "3.05", f"{n['lc'].dominant_hz:.3f}"),
-        ("stick-slip amplitude of x1 at v = 1", "(Fig. 6)", f"{n['lc'].amplitude:.4f}"),
-        ("stick-time fraction at v = 1", "—", f"{n['lc'].stick_fraction:.3f}"),
-        ("braking −0.005: stick-slip lasts", "shorter", _lasts(fast)),
-        ("braking −0.002: stick-slip lasts", "longer", _lasts(slow)),
-        ("braking −0.005: largest amplitude", "larger", f"{fast['amplitude']:.4f}"),
-        ("braking −0.002: largest amplitude", "smaller", f"{slow['amplitude']:.4f}"),
-        (f"braking −0.005: amplitude at v = {EQUAL_SPEED:g}", "larger", f"{fast['amplitude_at_v']:.4f}"),
-        (f"braking −0.002: amplitude at v = {EQUAL_SPEED:g}", "smaller", f"{slow['amplitude_at_v']:.4f}"),
-    ]
-    if fig8:
-        for key, value in fig8.items():
-            paper = "1.25" if "critical" in key or key.startswith("Hopf") else "—"
-            kind = "beyond the paper" if key in EXTENDED_ROWS else "reproduced"
-            rows.append((f"Fig. 8: {key}", paper, f"{value}", kind))
-    else:
-        rows.append(("Fig. 8 (bifurcation diagram)", "v_c = 1.25", "comes with `stickslip sweep`"))
+        Row("Ω_x (Hz)", "3.1", f"{f['x']:.3f}", half, _near(f["x"], 3.1, PRINTED_DIGIT), claim=pads),
+        Row("Ω_y (Hz)", "2.7", f"{f['y']:.3f}", half, _near(f["y"], 2.7, PRINTED_DIGIT), claim=pads),
+        Row("Ω_φ (Hz)", "1.3", f"{f['phi']:.3f}", half, _near(f["phi"], 1.3, PRINTED_DIGIT), claim=pads),
+        Row("eigenvalue at v = 1", "0.22 + 19.58i", f"{e[1.0].real:.3f} + {e[1.0].imag:.3f}i", imag,
+            _near(e[1.0].imag, 19.58, 0.005), claim="the eigenvalues' 19.58"),
+        Row("eigenvalue at v = 2", "−0.27 + 19.58i", f"{e[2.0].real:.3f} + {e[2.0].imag:.3f}i", imag,
+            _near(e[2.0].imag, 19.58, 0.005), claim="the eigenvalues' 19.58"),
+        Row("critical speed", "1.25", f"{n['v_c']:.3f}", FITTED, kind=CALIBRATED),
+        Row("disc first mode at v = 1 (Hz)", "1.25", f"{n['disc_v1']:.3f}", FITTED, kind=CALIBRATED),
+        Row("disc first mode at v = 2 (Hz)", "1.25", f"{n['disc_v2']:.3f}", FITTED, kind=CALIBRATED),
+        Row("regime at v = 2 (Fig. 5)", "relative equilibrium", st.regime, "steady or decaying to it",
+            st.regime in ("steady", "decaying"), claim="a steady pad at v = 2"),
+        Row("x1 at equilibrium, v = 2", "2.5e-5", f"{n['x_eq']:.4g} (see docs/model.md, typo #14)",
+            rel, _near(n["x_eq"], 2.5e-5, REL_TOL * 2.5e-5), claim="the x equilibrium 2.5e-5"),
+        Row("regime at v = 1 (Fig. 6)", "stick-slip limit cycle", lc.regime, "stick-slip",
+            lc.regime == "stick-slip", claim="stick-slip at v = 1"),
+        Row("common frequency at v = 1 (Hz)", "3.05", f"{lc.dominant_hz:.3f}", rel,
+            _near(lc.dominant_hz, 3.05, REL_TOL * 3.05), claim="stick-slip at v = 1 at 3.09 Hz"),
+        Row("stick-slip amplitude of x1 at v = 1", "(Fig. 6)", f"{lc.amplitude:.4f}", none),
+        Row("stick-time fraction at v = 1", "—", f"{lc.stick_fraction:.3f}", none),
+    ]  # fmt: skip
+    a, z = (f"braking {d:g}".replace("-", "−") for d in BRAKING)
+    shorter, claim = fast["duration"] < slow["duration"], "faster braking shortening the stick-slip phase"
+    rows += [
+        Row(f"{a}: stick-slip lasts", "shorter", _lasts(fast), f"shorter than {z}'s", shorter, claim=claim),
+        Row(f"{z}: stick-slip lasts", "longer", _lasts(slow), f"longer than {a}'s", shorter, claim=claim),
+    ]  # fmt: skip
+    for key, what in (
+        ("amplitude", "largest amplitude"),
+        ("amplitude_at_v", f"amplitude at v = {EQUAL_SPEED:g}"),
+    ):
+        larger, claim = fast[key] > (1 + REL_TOL) * slow[key], "faster braking enlarges the amplitude"
+        crit = f"{a}'s larger than {z}'s by more than {REL_TOL:.0%}"
+        rows += [
+            Row(f"{a}: {what}", "larger", f"{fast[key]:.4f}", crit, larger, claim=claim),
+            Row(f"{z}: {what}", "smaller", f"{slow[key]:.4f}", crit, larger, claim=claim),
+        ]  # fmt: skip
+    return rows + _fig8_rows(fig8)
+
+
+def _fig8_rows(fig8: dict) -> list[Row]:
+    """Fig. 8's rows: the down sweep's highest stick-slip speed and the Hopf speed against 1.25, the
+    hysteresis (the up sweep keeps stick-slip above it); the extended Fig. 8's speeds are beyond it."""
+
+    def num(key: str) -> float:
+        try:
+            return float(fig8.get(key, "nan"))
+        except ValueError:  # "none"
+            return math.nan
+
+    step, hyst = num("grid step in v"), "the hysteresis of Fig. 8"
+    down = num("critical speed, down sweep (highest stick-slip speed)")
+    up = num("stick-slip persists up to (up sweep)")
+    rows = []
+    for key, value in fig8.items():
+        label, ours = f"Fig. 8: {key}", f"{value}"
+        if key == "critical speed, linear theory":
+            rows.append(Row(label, "1.25", ours, FITTED, kind=CALIBRATED))
+        elif key.startswith("critical speed, down sweep"):
+            crit = f"within one grid step ({step:g})"
+            rows.append(Row(label, "1.25", ours, crit, _near(down, 1.25, step), claim=hyst))
+        elif key.startswith("stick-slip persists up to"):
+            crit = "above the down sweep's speed by more than a grid step"
+            rows.append(Row(label, "above v_c", ours, crit, bool(up > down + step), claim=hyst))
+        elif key.startswith("Hopf speed"):
+            rows.append(
+                Row(label, "1.25", ours, f"within {REL_TOL:.0%}", _near(num(key), 1.25, REL_TOL * 1.25))
+            )
+        else:  # the extended Fig. 8's speeds, the sweeps' settings (grid step, run lengths)
+            why = "the paper has none to compare with" if key in EXTENDED_ROWS else "a setting of the sweep"
+            rows.append(Row(label, "—", ours, why))
+    return rows
+
+
+def _table(n: dict, fig8: dict) -> str:
+    prm: Params = n["params"]
     lines = [
         "# The paper's numbers against stickslip's",
         "",
         "Made by `stickslip reproduce`; every number in the stickslip column was computed by this run,",
-        f"in the {prm.frame} frame with k = {prm.k:g} N/m and Δ = {prm.delta:g}. Rows marked",
-        "calibrated are the numbers k and Δ were fitted to (docs/model.md); the rest are reproduced.",
+        f"in the {prm.frame} frame with k = {prm.k:g} N/m and Δ = {prm.delta:g}. Each row's kind follows",
+        "from its criterion: reproduced where stickslip meets it, not reproduced where it does not,",
+        "calibrated where k and Δ were fitted to the paper's number (docs/model.md), beyond the paper",
+        "where the paper prints nothing to compare with.",
         "",
-        "| result | paper | stickslip | kind |",
-        "|---|---|---|---|",
+        "| result | paper | stickslip | kind | criterion |",
+        "|---|---|---|---|---|",
     ]
-    lines += [f"| {r[0]} | {r[1]} | {r[2]} | {r[3] if len(r) > 3 else 'reproduced'} |" for r in rows]
+    lines += [
+        f"| {r.result} | {r.paper} | {r.ours} | {r.verdict} | {r.criterion} |" for r in table_rows(n, fig8)
+    ]
     return "\n".join(lines) + "\n"
