@@ -100,7 +100,14 @@ def test_v1_from_a_small_perturbation_reaches_stick_slip() -> None:
     assert s.regime == "stick-slip"
     assert s.stick_fraction > 0.02
     assert s.amplitude > 1e3 * 1e-6
-    assert s.dominant_hz == pytest.approx(3.05, abs=0.1)
+    # the paper's 3.05 within 2 % (the table's criterion), the spectrum's peak where the time domain
+    # puts it (1 / the mean time between stick onsets: 3.0897 against 3.0895), and below the bare
+    # pad x mode (3.117) by more than 0.5 %: the stick phases lengthen the cycle (a pad ringing at
+    # its own mode passed the old 3.05 +- 0.1)
+    onsets = np.array([a for a, _ in stick_intervals(r["t"], r["stick_u"]) if a >= s.t_start])
+    assert s.dominant_hz == pytest.approx(3.05, rel=0.02)
+    assert s.dominant_hz == pytest.approx(1.0 / np.diff(onsets).mean(), rel=2e-3)
+    assert s.dominant_hz < 0.995 * stability.pad_frequencies_hz(Params())["x"]
 
 
 def test_v2_from_the_preload_settles_at_the_eigenvalue_rate() -> None:
@@ -146,13 +153,16 @@ def braking_run(decel: float):
     return cached_run(2.0, t_end=2.0 / -decel + 50.0, sample_every=20, decel=decel)
 
 
-def stick_slip_phase(decel: float) -> tuple[float, float, float]:
-    """(first stick time, disc stop time, largest half peak-to-peak of x_u in between)."""
+def stick_slip_phase(decel: float) -> tuple[float, float, float, float]:
+    """(first stick time, the start of the stick that holds the pad for good, largest half
+    peak-to-peak of x_u in between, the longest time between two stick onsets in between): all
+    measured on the upper pad, none assumed from the kinematics."""
     r = braking_run(decel)
-    t_first = stick_intervals(r["t"], r["stick_u"])[0][0]
-    t_stop = 2.0 / -decel
-    m = (r["t"] >= t_first) & (r["t"] <= t_stop)
-    return t_first, t_stop, 0.5 * float(np.ptp(r["x_u"][m]))
+    iv = stick_intervals(r["t"], r["stick_u"])
+    t_first, t_held = iv[0][0], iv[-1][0]
+    m = (r["t"] >= t_first) & (r["t"] <= t_held)
+    gap = float(np.diff([a for a, _ in iv]).max())
+    return t_first, t_held, 0.5 * float(np.ptp(r["x_u"][m])), gap
 
 
 @pytest.mark.slow
@@ -165,7 +175,7 @@ def test_braking_stays_bounded_to_standstill_and_beyond(decel: float) -> None:
     assert np.abs(r["M"]).max() < 1e-2
     assert np.abs(r["x_u"]).max() < 0.5
     # stick-slip appears below the critical speed and lasts until standstill
-    t_first, _, amp = stick_slip_phase(decel)
+    t_first, _, amp, _ = stick_slip_phase(decel)
     v_first = 2.0 + decel * t_first
     assert 0.5 < v_first < stability.critical_speed(Params())
     assert amp > 0.02
@@ -179,14 +189,20 @@ def amplitude_at_speed(decel: float, v: float, width: float = 0.01) -> float:
 
 @pytest.mark.slow
 def test_faster_braking_shortens_the_stick_slip_phase() -> None:
-    """The paper's first braking claim holds, mostly by kinematics: the phase lasts from the first
-    stick to standstill, v_first / |a|. What is not automatic is the onset: the slow passage through
-    the Hopf point delays it below v_c, and more for faster braking (v_first 0.85 against 0.92)."""
+    """The paper's first braking claim, measured: the phase runs from the first stick to the stick
+    that holds the pad for good, and every cycle in between sticks (no stick onsets further apart
+    than two periods of the pads' x mode: measured 0.47 at most, 1.45 periods, as the cycle slows
+    near standstill); the pad is held within half a time unit of the disc's stop (measured 0.15 and
+    0.20 before it). The onset is delayed below v_c by the slow passage through the Hopf point, more
+    for faster braking (v_first 0.85 against 0.92), so the phase is shorter by more than kinematics'
+    0.4."""
     fast, slow = stick_slip_phase(-0.005), stick_slip_phase(-0.002)
+    period_x = 1.0 / stability.pad_frequencies_hz(Params())["x"]
+    for (_, t_held, _, gap), decel in ((fast, -0.005), (slow, -0.002)):
+        assert abs(t_held - 2.0 / -decel) < 0.5 and gap < 2.0 * period_x, (decel, t_held, gap)
     v_fast, v_slow = 2.0 - 0.005 * fast[0], 2.0 - 0.002 * slow[0]
-    assert fast[1] - fast[0] == pytest.approx(v_fast / 0.005, rel=1e-9)
     assert v_fast < v_slow - 0.05 and v_slow < stability.critical_speed(Params()) - 0.2
-    assert fast[1] - fast[0] < 0.5 * (slow[1] - slow[0])
+    assert fast[1] - fast[0] < 0.4 * (slow[1] - slow[0])
 
 
 @pytest.mark.slow
