@@ -53,19 +53,6 @@ def register(sub: argparse._SubParsersAction, add_param_options: Callable) -> No
     p.add_argument("--exaggeration", type=float, default=None, help="scale of the drawn deflections")
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     p.add_argument(
-        "--integrator",
-        choices=("rk4", "dopri5", "dop853"),
-        default="rk4",
-        help="rk4: fixed step dt (the paper's, default); dopri5 / dop853: adaptive, the stick law's "
-        "switches located (reduced model; docs/integration.md)",
-    )
-    p.add_argument(
-        "--rtol", type=float, default=None, help="relative tolerance of dopri5 / dop853 (default 1e-8)"
-    )
-    p.add_argument(
-        "--atol", type=float, default=None, help="absolute tolerance of dopri5 / dop853 (default 1e-10)"
-    )
-    p.add_argument(
         "--wav",
         type=Path,
         default=None,
@@ -135,12 +122,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     from stickslip.app.recording.recorder import FRAME_RATE, RecordingWriteError, RerunLogger
     from stickslip.app.sound import write_wav
     from stickslip.model.analysis.regime import summarize
-    from stickslip.model.description.params import ParamError
-    from stickslip.model.description.units import Units, scale_note
-    from stickslip.model.integration.adaptive import ATOL, RTOL, AdaptiveStepper
+    from stickslip.model.description.units import Units
     from stickslip.model.integration.simulate import simulate
     from stickslip.model.integration.warmup import compile_notice, warm_up
-    from stickslip.model.systems.build import build
 
     params = params_from_args(
         args, v=args.v, decel=args.decel, t_end=args.t_end, model=args.model, friction=args.friction
@@ -148,15 +132,6 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.sample_every < 1:
         raise CliError(f"--sample-every={args.sample_every}: must be an integer >= 1")
     check_sampling(args, params, args.sample_every)
-    rtol = RTOL if args.rtol is None else args.rtol
-    atol = ATOL if args.atol is None else args.atol
-    if args.integrator == "rk4" and (args.rtol is not None or args.atol is not None):
-        raise CliError("--rtol/--atol: only with --integrator dopri5 or dop853 (rk4 steps at a fixed dt)")
-    if args.integrator != "rk4":
-        try:  # the integrator's range, checked before anything is compiled or written
-            AdaptiveStepper(build(params), args.integrator, rtol, atol)
-        except ParamError as exc:
-            raise CliError(f"--integrator {args.integrator}: {exc}") from None
     announce_run(args, params)
     frame_rate = FRAME_RATE if args.frame_rate is None else args.frame_rate
     finite("--frame-rate", frame_rate)
@@ -179,10 +154,6 @@ def cmd_run(args: argparse.Namespace) -> int:
     if notice is not None:  # a fresh clone or an edited model: say why the first run waits
         print(f"stickslip run: {notice}", file=sys.stderr, flush=True)
     compile_s = warm_up(params)  # compile (or load) here, so that wall_s and steps/s time the run alone
-    if args.integrator != "rk4":  # the adaptive kernel too (a few steps)
-        t0 = time.perf_counter()
-        simulate(params.with_(t_end=10 * params.dt), integrator=args.integrator, keep_trace=False)
-        compile_s += time.perf_counter() - t0
     logger = RerunLogger(
         args.out, frame_rate=frame_rate, exaggeration=exaggeration, properties={"command": " ".join(sys.argv)}
     )
@@ -190,14 +161,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     previous = signal.signal(signal.SIGTERM, _terminate)
     wall0 = time.perf_counter()
     try:
-        result = simulate(
-            params,
-            observers=(logger, Progress(params.t_end)),
-            sample_every=args.sample_every,
-            integrator=args.integrator,
-            rtol=rtol,
-            atol=atol,
-        )
+        result = simulate(params, observers=(logger, Progress(params.t_end)), sample_every=args.sample_every)
     except RecordingWriteError as exc:  # disk full, file system gone read-only: stop, keep what is written
         logger.close_quietly()
         raise CliError(f"{exc} (the part written is readable: stickslip check {args.out})") from None
@@ -216,9 +180,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         "decel": params.decel,
         "wall_s": wall,
         "compile_s": compile_s,
-        "grid_steps": result.steps,
+        "steps": result.steps,
         "steps_per_s": result.steps / wall,
-        **result.stats,
         "recording": str(args.out),
         "recording_mb": size / 1e6,
     }
@@ -231,7 +194,6 @@ def cmd_run(args: argparse.Namespace) -> int:
         dominant_hz_physical=units.hz(s.dominant_hz),
         amplitude_mm=units.x_mm(s.amplitude),
         second_per_unit=units.second_per_unit,
-        physical_scale=scale_note(units, params.v if params.v > 0.0 else 1.0),
     )
     if wav is not None and len(result.trace) >= 4:  # fewer only when the run blew up at once
         try:
@@ -283,23 +245,12 @@ def _run_text(s: dict) -> str:
             ),
             f"  amplitude     {s['amplitude']:.4g} = {s['amplitude_mm']:.4g} mm "
             f"(half peak-to-peak of x1 = X1/L; x1 in [{s['x1_min']:.4g}, {s['x1_max']:.4g}])",
-            f"  wall time     {s['wall_s']:.2f} s, {_steps_text(s)} (logging included; kernels "
-            f"compiled or loaded in {s['compile_s']:.1f} s before, not counted)",
+            f"  wall time     {s['wall_s']:.2f} s, {s['steps']:,} RK4 steps, "
+            f"{s['steps_per_s'] / 1e6:.2f} M steps/s (logging included; kernels compiled or "
+            f"loaded in {s['compile_s']:.1f} s before, not counted)",
             f"  recording     {s['recording']} ({s['recording_mb']:.1f} MB)",
-            f"  units         {s['physical_scale']}",
             *([_wav_text(s["wav"])] if s.get("wav") else []),
         ]
-    )
-
-
-def _steps_text(s: dict) -> str:
-    """The integrator's work: RK4's steps and rate, or an adaptive pair's steps, evaluations and events."""
-    if s["integrator"] == "rk4":
-        return f"{s['grid_steps']:,} RK4 steps, {s['steps_per_s'] / 1e6:.2f} M steps/s"
-    steps = s["steps"]
-    return (
-        f"{steps['accepted']:,} {s['integrator']} steps ({steps['rejected']:,} rejected, rtol {s['rtol']:g}, "
-        f"atol {s['atol']:g}), {s['rhs_evals']:,} field evaluations, {s['events']:,} switches located"
     )
 
 

@@ -315,7 +315,29 @@ def camera(scene: Scene) -> tuple[tuple[float, float, float], tuple[float, float
     )
 
 
+#: The Rerun view opens on the contact: from beside the pads' leading ends, low over the disc's
+#: face (azimuth and elevation in degrees seen from the contact, distance in mean radii R), so that
+#: the disc shows between the two pads and the caliper's arms hide neither.
+CONTACT_AZIMUTH = -70.0
+CONTACT_ELEVATION = 24.0
+CONTACT_DISTANCE = 1.2
+
+
+def contact_camera(scene: Scene) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+    """(eye position, look-at target) aimed at the contact (R, 0, 0)."""
+    r = scene.disc.radius
+    az, el = math.radians(CONTACT_AZIMUTH), math.radians(CONTACT_ELEVATION)
+    target = np.array([r, 0.0, 0.0])
+    eye = target + CONTACT_DISTANCE * r * np.array(
+        [math.cos(el) * math.cos(az), math.cos(el) * math.sin(az), math.sin(el)]
+    )
+    return (float(eye[0]), float(eye[1]), float(eye[2])), (r, 0.0, 0.0)
+
+
 __all__ = [
+    "CONTACT_AZIMUTH",
+    "CONTACT_DISTANCE",
+    "CONTACT_ELEVATION",
     "DISC_EXAGGERATION",
     "DISC_RGB",
     "EXAGGERATION",
@@ -330,6 +352,7 @@ __all__ = [
     "build_pad",
     "build_scene",
     "camera",
+    "contact_camera",
     "disc_angle",
     "disc_vertices",
     "field_deflection",

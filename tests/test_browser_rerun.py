@@ -1,4 +1,5 @@
-"""A recording opened in the Rerun web viewer (headless Chromium) shows the disc and a pad."""
+"""A recording opened in the real Rerun web viewer (headless Chromium): the brake at the contact,
+both unit tabs, and the viewer on the physical-time timeline."""
 
 from __future__ import annotations
 
@@ -7,14 +8,16 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Iterator
 from pathlib import Path
 
+import numpy as np
 import pytest
 
-from stickslip.app import geometry as geo
 from tests.browser import (
+    ARTIFACTS,
     browser_page,
-    colour_fraction,
+    colour_masks,
     free_port,
     require_browser,
     save_screenshot,
@@ -23,6 +26,63 @@ from tests.browser import (
 
 BIN = Path(sys.executable).parent
 ROOT = Path(__file__).resolve().parents[1]
+VIEWPORT = (1600, 1000)
+#: The blueprint's layout on that viewport (app/recording/layout.py: 3:2 columns, 3:2 rows under the
+#: tab bar, the time panel below): the 3-D view's drawing area, whose centre is the camera's target,
+#: the contact. Measured on the screenshots; a window of a fifth of the view around it is "at the contact".
+VIEW_3D = (0, 85, 960, 530)
+#: The physical tab's button in the tab bar.
+PHYSICAL_TAB = (345, 50)
+
+
+def _strings(buf: bytes) -> Iterator[str]:
+    """Every UTF-8 string field of a protobuf message (its wire format, no schema), depth first."""
+    i = 0
+
+    def varint() -> int:
+        nonlocal i
+        shift = value = 0
+        while True:
+            byte = buf[i]
+            i += 1
+            value |= (byte & 0x7F) << shift
+            shift += 7
+            if not byte & 0x80:
+                return value
+
+    out: list[str] = []
+    try:
+        while i < len(buf):
+            key = varint()
+            wire = key & 7
+            if wire == 0:
+                varint()
+            elif wire in (1, 5):
+                i += 8 if wire == 1 else 4
+            elif wire == 2:
+                n = varint()
+                sub, i = buf[i : i + n], i + n
+                inner = list(_strings(sub)) if sub else []
+                if inner:
+                    out += inner
+                else:
+                    try:
+                        out.append(sub.decode())
+                    except UnicodeDecodeError:
+                        pass
+            else:
+                return iter(())
+    except IndexError:
+        return iter(())
+    return iter(out)
+
+
+def _pads_at_contact(rgb: np.ndarray) -> float:
+    """The share of the window around the 3-D view's centre (the contact) in the pads' colours."""
+    x0, y0, x1, y1 = VIEW_3D
+    cx, cy, hw, hh = (x0 + x1) // 2, (y0 + y1) // 2, (x1 - x0) // 5, (y1 - y0) // 5
+    m = colour_masks(rgb[cy - hh : cy + hh, cx - hw : cx + hw])
+    return float((m["stick"] | m["slip"]).mean())
 
 
 @pytest.mark.slow
@@ -59,21 +119,41 @@ def test_recording_in_the_rerun_web_viewer(tmp_path: Path) -> None:
     try:
         wait_port(web)
         url = f"http://127.0.0.1:{web}?url=rerun%2Bhttp%3A%2F%2F127.0.0.1%3A{grpc}%2Fproxy"
-        with browser_page() as page:
+        with browser_page(*VIEWPORT) as page:
             page.goto(url)
-            deadline = time.time() + 180
-            disc = pad = 0.0
             # software WebGL: the viewer takes 12-25 s, and more than 60 s on a loaded machine (a
             # clean-clone CI beside other browser tests: "90 s latency", only t = 0 drawn at 60 s)
+            deadline, pads = time.time() + 240, 0.0
             while time.time() < deadline:
                 time.sleep(5)
                 path, rgb = save_screenshot(page, "rerun_web_viewer")
-                disc = colour_fraction(rgb, geo.DISC_RGB, tol=25)
-                pad = max(colour_fraction(rgb, c, tol=25) for c in (geo.SLIP_RGB, geo.STICK_RGB))
-                if disc > 0.005 and pad > 0.0005:
+                pads = _pads_at_contact(rgb)
+                if pads > 0.05:
                     break
-        assert disc > 0.005, f"no disc in {path}"
-        assert pad > 0.0005, f"no pad in {path}"
+            assert pads > 0.05, f"the pads' colours are not at the contact (3-D view's centre): {path}"
+            time.sleep(20)  # let the last data arrive before the picture for the docs
+            _, paper = save_screenshot(page, "rerun-paper-units")
+            # what the viewer itself says it shows (the Viewer Control API's state): the timeline
+            # in physical seconds is the active one, and there is no dimensionless-as-seconds one
+            state = bytes(page.evaluate("Array.from(window._handle.viewer_state())"))
+            strings = set(_strings(state))
+            assert "time" in strings, sorted(strings)[:40]
+            assert "t" not in strings
+            page.mouse.click(*PHYSICAL_TAB)
+            deadline, bars = time.time() + 120, 0.0
+            while time.time() < deadline:
+                time.sleep(5)
+                path, rgb = save_screenshot(page, "rerun-physical-units")
+                x0, _, x1, y1 = VIEW_3D  # the physical tab's spectrum (kHz) sits under the 3-D view
+                bars = float(colour_masks(rgb[y1 + 40 : y1 + 300, x0:x1])["slip"].mean())
+                # the right column: other panels (X in mm, W in µm, mu) than the paper tab's
+                changed = float(np.abs(rgb[:, x1:].astype(int) - paper[:, x1:].astype(int)).mean())
+                if bars > 0.002 and changed > 2.0 and _pads_at_contact(rgb) > 0.05:
+                    break
+            assert changed > 2.0, f"the physical tab did not open: {path}"
+            assert bars > 0.002, f"no spectrum of X1 in kHz on the physical tab: {path}"
+            assert _pads_at_contact(rgb) > 0.05, f"no pads at the contact on the physical tab: {path}"
     finally:
         os.killpg(server.pid, signal.SIGTERM)  # the rerun shim may leave the binary running
         server.wait(timeout=30)
+    assert (ARTIFACTS / "rerun-physical-units.png").exists()

@@ -114,7 +114,7 @@ def test_cut_files_are_read_as_far_as_they_are_consistent(good: Path, tmp_path: 
     seen_data = False
     for cut in cuts:
         info = _cut_and_check(good, cut, tmp_path, capsys)
-        if cut < framing.consistent - 200_000:  # well before the end-of-run record
+        if cut < _end_of_stream(good) - 200_000:  # well before the end-of-run record (the footer follows)
             assert info["status"] == "cut-off" and info["complete"] is False, cut
             assert "cut off" in info["note"]
         seen_data |= info["samples"] > 1000
@@ -123,6 +123,17 @@ def test_cut_files_are_read_as_far_as_they_are_consistent(good: Path, tmp_path: 
     part.write_bytes(good.read_bytes()[: size // 2])
     assert cli.main(["check", str(part), "--expect", "stick-slip"]) == 1
     capsys.readouterr()
+
+
+def _end_of_stream(path: Path) -> int:
+    """The offset of the end-of-stream marker: the footer (the chunk manifest) lies past it."""
+    data, off = path.read_bytes(), rrd.STREAM_HEADER
+    while off + rrd.MESSAGE_HEADER.size <= len(data):
+        kind, length = rrd.MESSAGE_HEADER.unpack_from(data, off)
+        if kind == rrd.KIND_END:
+            return off
+        off += rrd.MESSAGE_HEADER.size + length
+    return off
 
 
 @pytest.mark.slow

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 import trimesh
 
+from stickslip.app import brake as brk
 from stickslip.app import geometry as geo
-from stickslip.app.live.scene import brake as brk
 from stickslip.app.live.scene import overlays as ov
 from stickslip.model.description.params import Params
 

@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import contextlib
-import itertools
 import json
+import math
 import os
 import signal
 import subprocess
@@ -13,12 +13,17 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pyarrow as pa
 import pytest
+import rerun as rr
 
+from stickslip.app import geometry as geo
 from stickslip.app.check_command import EXPECTABLE
 from stickslip.app.recording import rrd
-from stickslip.app.recording.recorder import ENTITIES, SCENE_DISC, SCENE_PADS, RerunLogger
+from stickslip.app.recording.recorder import ENTITIES, SCENE_PADS, RerunLogger
+from stickslip.app.recording.rrd import OLD_TIMELINE, TIMELINE
 from stickslip.model.description.params import Params
+from stickslip.model.description.units import Units
 from stickslip.model.integration.simulate import simulate
 
 BIN = Path(sys.executable).parent
@@ -43,7 +48,7 @@ def recorded(tmp_path_factory: pytest.TempPathFactory):
     """A 20-time-unit run at v = 1 recorded to disk, and its in-memory trace."""
     path = tmp_path_factory.mktemp("rec") / "v1.rrd"
     result = simulate(Params({"v": 1.0}), t_end=20.0, sample_every=50, observers=(RerunLogger(path),))
-    return path, result, rrd.read(path, meshes=True)
+    return path, result, rrd.read(path)
 
 
 def test_rrd_verify_accepts_the_file(recorded) -> None:
@@ -68,16 +73,109 @@ def test_scalars_read_back_equal_the_trace(recorded) -> None:
         assert np.allclose(t, result["t"], atol=1e-9, rtol=0)
 
 
-def test_meshes_keep_topology_and_move(recorded) -> None:
-    _, _, rec = recorded
-    for entity in (SCENE_DISC, *SCENE_PADS):
-        frames = rec.meshes[entity]
-        assert len(frames) >= 20 * 10  # 10 frames per time unit
-        assert len({f.shape for _, f in frames}) == 1, entity  # constant vertex count
-        moved = [np.max(np.abs(a[1] - b[1])) for a, b in itertools.pairwise(frames)]
-        assert np.all(np.array(moved) > 0), entity
-        topo = rec.static[entity]
-        assert "Mesh3D:triangle_indices" in topo.schema.names
+def _chunks(path: Path, content: str = "/**") -> list:
+    from rerun.chunk import RrdReader
+
+    return RrdReader(path).stream().filter(content=content).to_chunks()
+
+
+def _ns(col) -> np.ndarray:
+    return col.cast(pa.int64()).to_numpy(zero_copy_only=False)
+
+
+def test_no_entity_logs_a_component_both_statically_and_per_frame(recorded) -> None:
+    """Rerun shows a static component on every frame: one also logged per frame is never seen."""
+    path, _, _ = recorded
+    static: dict[str, set[str]] = {}
+    temporal: dict[str, set[str]] = {}
+    for ch in _chunks(path):
+        names = {n for n in ch.to_record_batch().schema.names if ":" in n}
+        (static if ch.is_static else temporal).setdefault(ch.entity_path, set()).update(names)
+    both = {e: static[e] & temporal[e] for e in static.keys() & temporal.keys() if static[e] & temporal[e]}
+    assert not both, both
+    assert "Transform3D:translation" in temporal[f"/{SCENE_PADS[0]}"]  # what moves is logged per frame
+    assert "Mesh3D:vertex_positions" in static[f"/{SCENE_PADS[0]}/lining"]  # what does not, once
+
+
+def _transforms(path: Path, entity: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(time ns, translations (n, 3), xyzw quaternions (n, 4)) of an entity's per-frame Transform3D."""
+    t, pos, quat = [], [], []
+    for ch in _chunks(path, f"/{entity}"):
+        if ch.is_static or ch.entity_path != f"/{entity}":
+            continue
+        b = ch.to_record_batch()
+        t.append(_ns(b.column(TIMELINE)))
+        pos += [v[0] for v in b.column("Transform3D:translation").to_pylist()]
+        quat += [v[0] for v in b.column("Transform3D:quaternion").to_pylist()]
+    return np.concatenate(t), np.array(pos), np.array(quat)
+
+
+def _rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Rotate points v (m, 3) by the unit quaternion q = (x, y, z, w)."""
+    u, w = q[:3], q[3]
+    return v + 2.0 * np.cross(u, np.cross(u, v) + w * v)
+
+
+def test_pads_as_drawn_lie_at_the_contact_radius_at_mid_run(recorded) -> None:
+    """The drawn linings' centres at mid-run sit at the ring's mean radius, on the disc's two faces."""
+    path, result, _ = recorded
+    scene = geo.build_scene(Params({"v": 1.0}))
+    mid = Units.of(Params({"v": 1.0})).seconds(10.0) * 1e9
+    for i, pad in enumerate(SCENE_PADS):
+        t, pos, quat = _transforms(path, pad)
+        k = int(np.argmin(np.abs(t - mid)))
+        lining = next(c for c in _chunks(path, f"/{pad}/lining") if c.is_static).to_record_batch()
+        verts = np.array(lining.column("Mesh3D:vertex_positions").to_pylist()[0])
+        world = pos[k] + _rotate(quat[k], verts)
+        centre = world.mean(axis=0)
+        r = math.hypot(centre[0], centre[1])
+        # radially at the ring's mean radius (x is along the tangent), on the ring's width
+        assert centre[0] == pytest.approx(scene.disc.radius, abs=1e-3), (pad, centre)
+        assert abs(r - scene.disc.radius) < scene.disc.width / 2, (pad, r)
+        side = 1 - 2 * i  # the upper lining lies above the disc's mid-plane, the lower below
+        assert np.all(side * world[:, 2] > 0), pad
+        x = result["x_u" if i == 0 else "x_l"][np.argmin(np.abs(result["t"] - 10.0))]
+        assert centre[1] == pytest.approx(geo.SURFACE_Y * x * scene.length, abs=2e-3)  # x at true scale
+
+
+def test_the_timeline_is_physical_seconds(recorded) -> None:
+    """`time` is a duration in physical seconds (t / sqrt(eta0)); no timeline holds t as seconds."""
+    path, result, rec = recorded
+    per_unit = Units.of(Params({"v": 1.0})).second_per_unit
+    assert rec.properties["run"]["second_per_unit"] == pytest.approx(per_unit)
+    batches = [c.to_record_batch() for c in _chunks(path, "/pads/upper/x") if not c.is_static]
+    for b in batches:
+        assert OLD_TIMELINE not in b.schema.names
+        assert pa.types.is_duration(b.schema.field(TIMELINE).type)
+    ns = np.concatenate([_ns(b.column(TIMELINE)) for b in batches])
+    assert ns.max() == round(result["t"][-1] * per_unit * 1e9)  # 20 units = 13.85 ms, not 20 s
+    t, x = rec.series("clock/t")
+    assert np.array_equal(t, x)  # the dimensionless clock reads back as the series' time
+
+
+def test_the_stick_series_keep_their_max_at_every_zoom(recorded) -> None:
+    """Zoomed out, a 0/1 series aggregated by its mean reads 0..0.5: the stick series keep the max."""
+    path, _, _ = recorded
+    for pad in ("upper", "lower"):
+        b = next(c for c in _chunks(path, f"/pads/{pad}/stick") if c.is_static).to_record_batch()
+        policy = b.column("SeriesLines:aggregation_policy").to_pylist()[0][0]
+        assert policy == rr.components.AggregationPolicy.Max.value, policy
+
+
+def test_an_older_recording_is_refused_in_one_line(tmp_path: Path) -> None:
+    """A file with the old timeline 't' (dimensionless time as seconds) is refused, with the reason."""
+    old = tmp_path / "old.rrd"
+    stream = rr.RecordingStream("stickslip")
+    stream.save(old)
+    stream.send_columns(
+        "pads/upper/x",
+        indexes=[rr.TimeColumn("t", duration=[0.0, 1.0])],
+        columns=rr.Scalars.columns(scalars=[0.0, 1.0]),
+    )
+    stream.flush()
+    del stream
+    with pytest.raises(rrd.RecordingError, match="older stickslip"):
+        rrd.read(old)
 
 
 def test_blueprint_and_properties_are_in_the_file(recorded) -> None:

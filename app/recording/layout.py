@@ -1,18 +1,21 @@
 """What a recording holds and how it is laid out: the entity tree and the blueprint.
 
 `ENTITIES` is the single list of the scalar entities (entity path, trace channel, meaning), as
-documented in docs/recordings.md; `SPECTRA`, `PHASE`, `DISC_FIELD` and the `SCENE_*` meshes are the
-other entities; `blueprint` is the layout a person sees on opening the file (the 3-D scene, a
-spectrum, the phase portrait and the time series). The logger (`stickslip.app.recording.recorder`) writes
-these entities, the reader (`stickslip.app.recording.rrd`) and `stickslip replay` read them back.
+documented in docs/recordings.md; `PHYSICAL` their copies in physical units, `SPECTRA`, `PHASE`,
+`DISC_FIELD` and the `SCENE_*` brake the other entities; `series_styles` the series' names, colours
+and aggregation; `blueprint` the layout a person sees on opening the file (two tabs, the paper's
+units and physical ones: the brake in 3-D, a spectrum, the phase portrait and the time series).
+The logger (`stickslip.app.recording.recorder`) writes these entities, the reader
+(`stickslip.app.recording.rrd`) and `stickslip replay` read them back.
 """
 
 from __future__ import annotations
 
+import rerun as rr
 import rerun.blueprint as rrb
 
 from stickslip.app import geometry as geo
-from stickslip.app.recording.rrd import TIMELINE
+from stickslip.app.recording.rrd import CLOCK, TIMELINE
 
 APP_ID = "stickslip"
 PADS = (("upper", "u"), ("lower", "l"))
@@ -40,8 +43,9 @@ def _entities() -> tuple[tuple[str, str, str], ...]:
         ("disc/v", "v", "disc speed v(t)"),
         ("disc/sigma", "sigma", "contact position sigma = int v dt"),
     )
+    clock = ((CLOCK, "t", "dimensionless time t = sqrt(eta0) t_phys (Eq. 3); the timeline is t_phys"),)
     pads = [(e.format(pad), c.format(s), m) for pad, s in PADS for e, c, m in per_pad]
-    return (*pads, *disc)
+    return (*clock, *pads, *disc)
 
 
 #: (entity path, trace channel, meaning) for every scalar that is logged.
@@ -49,45 +53,147 @@ ENTITIES = _entities()
 SPECTRA = tuple((f"spectra/{pad}/{q}", f"{q}_{s}") for pad, s in PADS for q in ("x", "y"))
 PHASE = "phase/upper"
 DISC_FIELD = "disc/W"  # FD model only: W(x) at the nodes, one strip of (x, W) per frame
+#: The brake's 3-D scene (app/recording/scene.py): the disc frame (turning), its sectors, hat and
+#: studs under it, the fixed caliper, and each pad's frame with its lining and backing plate.
 SCENE_DISC, SCENE_PADS = "scene/disc", tuple(f"scene/pads/{pad}" for pad, _ in PADS)
+SCENE_CALIPER = "scene/caliper"
+#: Physical copies of the quantities the physical tab plots: (entity, trace channel, unit).
+PHYSICAL_X = tuple((f"physical/pads/{pad}/x", f"x_{s}", "mm") for pad, s in PADS)
+PHYSICAL_VR = tuple((f"physical/friction/{pad}/vr", f"vr_{s}", "m/s") for pad, s in PADS)
+PHYSICAL_V = ("physical/disc/v", "v", "m/s")
+PHYSICAL_W = ("physical/disc/w", "w", "µm")
+PHYSICAL_SPECTRUM = "physical/spectra/upper/x"  # X1's amplitude (mm) against frequency (kHz)
+PHYSICAL = (*PHYSICAL_X, *PHYSICAL_VR, PHYSICAL_V, PHYSICAL_W)
+#: The pads' series colours, as the live page's charts (app/live/panels/plots.py): upper blue, lower orange.
+PAD_RGB = ((31, 119, 180), (232, 113, 10))
+DISC_SERIES_RGB = (90, 90, 90)
+#: The force panels open on ±this many times |P| at the preload (the lines off the plot's edges).
+FORCE_SPAN = 1.3
 
 
-def blueprint(scene: geo.Scene) -> rrb.Blueprint:
-    """The layout a person sees on opening the file."""
-    eye, target = geo.camera(scene)
+def w_class_path(k: int) -> str:
+    """The entity of the disc's sectors in W's colour class k (0: most negative, `brake.DIVERGING`)."""
+    return f"{SCENE_DISC}/w/{k}"
+
+
+def series_styles() -> dict[str, object]:
+    """The static style of every time series: name and colour; the stick states keep their max."""
+    out: dict[str, object] = {}
+    for path, _, _ in ENTITIES:
+        pad = next((i for i, (name, _) in enumerate(PADS) if f"/{name}/" in f"/{path}/"), None)
+        colour = PAD_RGB[pad] if pad is not None else DISC_SERIES_RGB
+        policy = rr.components.AggregationPolicy.Max if path.endswith("/stick") else None
+        name = "t (dimensionless time)" if path == CLOCK else path.split("/", 1)[1]
+        out[path] = rr.SeriesLines(names=name, colors=[colour], aggregation_policy=policy)
+    for i, (path, _, unit) in enumerate((*PHYSICAL_X, *PHYSICAL_VR)):
+        name = path.removeprefix("physical/")
+        out[path] = rr.SeriesLines(names=f"{name} ({unit})", colors=[PAD_RGB[i % 2]])
+    for path, _, unit in (PHYSICAL_V, PHYSICAL_W):
+        out[path] = rr.SeriesLines(
+            names=f"{path.removeprefix('physical/')} ({unit})", colors=[DISC_SERIES_RGB]
+        )
+    return out
+
+
+def _series(
+    name: str, contents: list[str], y: tuple[float, float] | None = None, lock: bool = True
+) -> rrb.TimeSeriesView:
+    """A time series panel whose legend is off the data (the name says which colour is which)."""
+    return rrb.TimeSeriesView(
+        name=name,
+        contents=contents,
+        plot_legend=rrb.PlotLegend(visible=False),
+        axis_y=None if y is None else rrb.ScalarAxis(range=y, zoom_lock=lock),
+    )
+
+
+def blueprint(scene: geo.Scene, second_per_unit: float) -> rrb.Blueprint:
+    """The layout a person sees on opening the file: two tabs, the paper's units and physical ones.
+
+    Both have the brake in 3-D (opening on the contact) and the time on the timeline ``time``
+    in physical seconds; the first plots the paper's dimensionless quantities, the second mm,
+    m/s, µm and kHz. Playback runs at one time unit per wall second, the live page's default rate.
+    """
+    eye, target = geo.contact_camera(scene)
     trail = rrb.VisibleTimeRange(
         TIMELINE,
-        start=rrb.TimeRangeBoundary.cursor_relative(seconds=-1.0),
+        start=rrb.TimeRangeBoundary.cursor_relative(seconds=-second_per_unit),
         end=rrb.TimeRangeBoundary.cursor_relative(),
     )
-    return rrb.Blueprint(
-        rrb.Horizontal(
-            rrb.Vertical(
-                rrb.Spatial3DView(
-                    origin="/scene",
-                    name="disc and pads (deflections exaggerated)",
-                    eye_controls=rrb.EyeControls3D(position=eye, look_target=target, eye_up=(0, 0, 1)),
+    key = "upper pad blue, lower orange"
+
+    def view3d() -> rrb.Spatial3DView:
+        return rrb.Spatial3DView(
+            origin="/scene",
+            name="brake at the contact (W colour: blue down, red up; pads orange stick, green slip)",
+            eye_controls=rrb.EyeControls3D(position=eye, look_target=target, eye_up=(0, 0, 1)),
+        )
+
+    paper = rrb.Horizontal(
+        rrb.Vertical(
+            view3d(),
+            rrb.Horizontal(
+                rrb.BarChartView(
+                    origin="/spectra/upper/x",
+                    name="spectrum of x1: amplitude vs cycles per time unit",
+                    plot_legend=rrb.PlotLegend(visible=False),
                 ),
-                rrb.Horizontal(
-                    rrb.BarChartView(origin="/spectra/upper/x", name="spectrum of x1 (Hz)"),
-                    rrb.Spatial2DView(
-                        origin="/phase", name="phase portrait: x1 vs (dx1/dt) / omega_x", time_ranges=trail
-                    ),
+                rrb.Spatial2DView(
+                    origin="/phase", name="phase portrait: x1 vs (dx1/dt) / omega_x", time_ranges=trail
                 ),
-                row_shares=[3, 2],
             ),
-            rrb.Vertical(
-                rrb.TimeSeriesView(name="pad x", contents=_both("/pads/{}/x")),
-                rrb.TimeSeriesView(
-                    name="relative velocity v_r and disc speed v",
-                    contents=[*_both("/friction/{}/vr"), "/disc/v"],
-                ),
-                rrb.TimeSeriesView(name="friction force and contact pressure", contents=["/contact/**"]),
-                rrb.TimeSeriesView(name="stick (1) / slip (0)", contents=_both("/pads/{}/stick")),
-                rrb.TimeSeriesView(name="disc mode M", contents=["/disc/M"]),
-            ),
-            column_shares=[3, 2],
+            row_shares=[3, 2],
         ),
+        rrb.Vertical(
+            _series(f"pad x = X/L (dimensionless; {key})", _both("/pads/{}/x")),
+            _series(
+                f"relative velocity v_r ({key}) and disc speed v (grey), dimensionless",
+                [*_both("/friction/{}/vr"), "/disc/v"],
+            ),
+            _series(
+                f"contact pressure P = K_en alpha (dimensionless; {key})",
+                _both("/contact/{}/pressure"),
+                (-FORCE_SPAN * scene.p_ref, FORCE_SPAN * scene.p_ref),  # both pads' ±P at the preload
+                lock=False,
+            ),
+            _series(
+                f"friction force F = mu |P| (dimensionless; {key})",
+                _both("/contact/{}/friction"),
+                (0.0, FORCE_SPAN * scene.p_ref),
+                lock=False,
+            ),
+            _series(f"stick (1) / slip (0) ({key})", _both("/pads/{}/stick"), (-0.1, 1.1)),
+            _series("disc mode M (dimensionless)", ["/disc/M"]),
+        ),
+        column_shares=[3, 2],
+        name="paper's units (dimensionless)",
+    )
+    physical = rrb.Horizontal(
+        rrb.Vertical(
+            view3d(),
+            rrb.BarChartView(
+                origin=f"/{PHYSICAL_SPECTRUM}",
+                name="spectrum of X1: amplitude (mm) vs frequency (kHz)",
+                plot_legend=rrb.PlotLegend(visible=False),
+            ),
+            row_shares=[3, 2],
+        ),
+        rrb.Vertical(
+            _series(f"pad displacement X (mm; {key})", [f"/{p}" for p, _, _ in PHYSICAL_X]),
+            _series(
+                f"relative velocity v_r (m/s; {key}) and disc surface speed (grey)",
+                [*(f"/{p}" for p, _, _ in PHYSICAL_VR), f"/{PHYSICAL_V[0]}"],
+            ),
+            _series("disc deflection W under the pads (µm)", [f"/{PHYSICAL_W[0]}"]),
+            _series(f"friction coefficient mu ({key})", _both("/friction/{}/mu")),
+            _series(f"stick (1) / slip (0) ({key})", _both("/pads/{}/stick"), (-0.1, 1.1)),
+        ),
+        column_shares=[3, 2],
+        name="physical units (mm, m/s, kHz; time in ms)",
+    )
+    return rrb.Blueprint(
+        rrb.Tabs(paper, physical, active_tab=0),
+        rrb.TimePanel(timeline=TIMELINE, playback_speed=second_per_unit),
         collapse_panels=True,
     )
 

@@ -1,13 +1,14 @@
 """The Rerun logger: an observer that writes a run into a `.rrd` recording.
 
 It never runs per RK4 step: the core hands it decimated chunks, and it sends each quantity as one
-column per batch (`send_columns`). `RerunLogger` owns what is drawn: the static data sent once (mesh
-topology, colours, the blueprint, the parameters as recording properties), then per batch the
-scalars of `ENTITIES`, the phase portrait, the mesh frames (only vertex positions and the pads'
-stick/slip colour change) and the spectra. The entity tree and the blueprint live in
-`stickslip.app.recording.layout`; when batches are written, on which thread, and what a write failure
-becomes (`RecordingWriteError`, one line; the part written stays readable) is the writer's
-(`stickslip.app.recording.writer`). Entity paths are documented in docs/recordings.md.
+column per batch (`send_columns`). `RerunLogger` owns what is drawn: the static data sent once (the
+brake's meshes, the series' styles, the blueprint, the parameters as recording properties), then
+per batch the scalars of `ENTITIES` and their physical copies (`PHYSICAL`), the phase portrait, the
+brake's poses and colours at `frame_rate` (app/recording/scene.py) and the spectra. Time is the
+timeline `time`, physical seconds (t / √η0, `model.description.units`). The entity tree and the
+blueprint live in `stickslip.app.recording.layout`; when batches are written, on which thread, and
+what a write failure becomes (`RecordingWriteError`, one line; the part written stays readable) is
+the writer's (`stickslip.app.recording.writer`). Entity paths are documented in docs/recordings.md.
 """
 
 from __future__ import annotations
@@ -23,35 +24,46 @@ from stickslip.app.recording.writer import FLUSH_ROWS, FLUSH_S, Batch, BatchWrit
 import numpy as np
 import rerun as rr
 
+from stickslip.app import brake as brk
 from stickslip.app import geometry as geo
 from stickslip.app.recording.layout import (
     APP_ID,
     DISC_FIELD,
     ENTITIES,
-    PADS,
     PHASE,
-    SCENE_DISC,
+    PHYSICAL_SPECTRUM,
+    PHYSICAL_V,
+    PHYSICAL_VR,
+    PHYSICAL_W,
+    PHYSICAL_X,
     SCENE_PADS,
     SPECTRA,
     blueprint,
+    series_styles,
 )
 from stickslip.app.recording.rrd import TIMELINE
+from stickslip.app.recording.scene import BrakeScene
 from stickslip.app.version import code_version
 from stickslip.model.analysis.regime import spectrum
 from stickslip.model.analysis.stability import pad_frequencies_hz
+from stickslip.model.description.units import Units
 from stickslip.model.integration.simulate import Chunk, Result, Simulator
 from stickslip.model.systems.layout import CH
 
-#: Defaults: scalars every 50 RK4 steps (set on the Simulator), 10 mesh frames per
-#: unit of simulated time, a spectrum (over the last 10 time units) every 10.
-FRAME_RATE = 10.0
+#: Defaults: scalars every 50 RK4 steps (set on the Simulator), 30 frames of the brake per unit
+#: of simulated time (the live page's 30 frames per second at its default rate of one time unit
+#: per second, which the blueprint's playback speed matches: ~10 frames per v = 1 stick-slip
+#: cycle), a spectrum (over the last 10 time units) every 10.
+FRAME_RATE = 30.0
 SPECTRUM_INTERVAL = 10.0
 SPECTRUM_WINDOW = 10.0
 SPECTRUM_MAX_HZ = 10.0  # the pads' frequencies are 1.3-3.1 Hz
 
 
-def _time(t: np.ndarray) -> list[rr.TimeColumn]:
-    return [rr.TimeColumn(TIMELINE, duration=np.asarray(t, dtype=np.float64))]
+def _time(t: np.ndarray, second_per_unit: float) -> list[rr.TimeColumn]:
+    """The timeline `time`: physical seconds, rounded to Rerun's ns (it would truncate)."""
+    ns = np.rint(np.asarray(t, dtype=np.float64) * (second_per_unit * 1e9)).astype("timedelta64[ns]")
+    return [rr.TimeColumn(TIMELINE, duration=ns)]
 
 
 class RerunLogger:
@@ -102,6 +114,7 @@ class RerunLogger:
         self.recording_id = recording_id
         self.footer = footer
         self._last_frame = -1
+        self._frame_rate_next: float | None = None  # set_frame_rate's, applied by the writer thread
         self._next_spectrum = spectrum_interval
         self._window: np.ndarray | None = None
         self.frames = 0
@@ -136,8 +149,10 @@ class RerunLogger:
             raise RecordingWriteError(str(exc)) from None
         rec = rr.RecordingStream(APP_ID, recording_id=self.recording_id)
         p = sim.params
-        self.scene = geo.build_scene(p)
-        self._writer.open(rec, blueprint(self.scene), self.footer)
+        self.units = Units.of(p)
+        self.brake = brk.build_brake(p)
+        self.scene = self.brake.scene
+        self._writer.open(rec, blueprint(self.scene, self.units.second_per_unit), self.footer)
         # the phase portrait is drawn as (x1, x1'/omega_x): a cycle looks round, not a line
         self.omega_x = 2.0 * math.pi * pad_frequencies_hz(p)["x"]
         rec.send_property("params", rr.AnyValues(**p.as_dict()))  # type: ignore[arg-type]  # stubs: bool
@@ -153,28 +168,15 @@ class RerunLogger:
                 frame_rate=self.frame_rate,
                 exaggeration=self.exaggeration,
                 phase_scale=self.omega_x,
+                second_per_unit=self.units.second_per_unit,
                 **{k: str(v) for k, v in self.extra.items()},  # type: ignore[arg-type]  # stubs: bool
             ),
         )
         self.x_nodes = sim.system.x_nodes
-        for path, _, _ in ENTITIES:
-            rec.log(path, rr.SeriesLines(names=path.split("/", 1)[1]), static=True)
-        disc = self.scene.disc
-        rec.log(
-            SCENE_DISC,
-            rr.Mesh3D(
-                vertex_positions=disc.vertices,
-                triangle_indices=disc.faces,
-                albedo_factor=[*geo.DISC_RGB, 255],
-            ),
-            static=True,
-        )
-        for path in SCENE_PADS:
-            rec.log(
-                path,
-                rr.Mesh3D(vertex_positions=self.scene.pad.vertices, triangle_indices=self.scene.pad.faces),
-                static=True,
-            )
+        for path, style in series_styles().items():
+            rec.log(path, style, static=True)  # type: ignore[arg-type]
+        self.drawn = BrakeScene(self.brake, self.exaggeration)
+        self.drawn.log_static(rec)
         rec.log(PHASE, rr.Points2D.from_fields(radii=0.0015, colors=[[40, 120, 220]]), static=True)
         self._writer.write_now(Batch(sim.row()[None, :]))  # t = 0 (the FD field comes with the first chunk)
         self._writer.start_thread()
@@ -213,8 +215,8 @@ class RerunLogger:
         n = len(batch.rows)
         span = float(batch.rows[-1, CH["t"]] - batch.rows[0, CH["t"]])
         frames = span * self.frame_rate + 1
-        verts = len(self.scene.disc.vertices) + len(SCENE_PADS) * len(self.scene.pad.vertices)
-        return n * (len(ENTITIES) + 2) * 16 + frames * verts * 12
+        poses = len(self.brake.sector_theta) + len(brk.DIVERGING) + 3 * len(SCENE_PADS) + 1
+        return n * (len(ENTITIES) + 8) * 16 + frames * poses * 40  # scalars; poses and colours
 
     def _write(self, chunk: Batch) -> None:
         """Send one batch: the scalars, the phase portrait, the mesh frames and the spectra."""
@@ -222,9 +224,15 @@ class RerunLogger:
         if self.rec is None or len(rows) == 0:
             return
         rec = self.rec
-        time = _time(rows[:, CH["t"]])
+        time = _time(rows[:, CH["t"]], self.units.second_per_unit)
         for path, channel, _ in ENTITIES:
             rec.send_columns(path, indexes=time, columns=rr.Scalars.columns(scalars=rows[:, CH[channel]]))
+        u = self.units
+        physical = [(p, u.x_mm(rows[:, CH[c]])) for p, c, _ in PHYSICAL_X]
+        physical += [(p, u.speed_m_s(rows[:, CH[c]])) for p, c, _ in (*PHYSICAL_VR, PHYSICAL_V)]
+        physical.append((PHYSICAL_W[0], u.y_mm(rows[:, CH[PHYSICAL_W[1]]]) * 1e3))  # mm -> µm
+        for path, values in physical:
+            rec.send_columns(path, indexes=time, columns=rr.Scalars.columns(scalars=values))
         rec.send_columns(
             PHASE,
             indexes=time,
@@ -235,6 +243,13 @@ class RerunLogger:
         self._frames(chunk)
         self._spectra(rows)
 
+    def set_frame_rate(self, frame_rate: float) -> None:
+        """Mesh frames per time unit from the next batch drawn on (the live recording's budget,
+        app/live/recording.py, lowers it at high rates); the frames go on from the last one drawn."""
+        if not frame_rate > 0:
+            raise ValueError("frame_rate must be > 0")
+        self._frame_rate_next = float(frame_rate)
+
     def _frames(self, chunk: Batch) -> None:
         """The mesh frames due in this batch (``frame_rate`` per unit of time): disc, pads, FD field."""
         rec = self.rec
@@ -242,53 +257,23 @@ class RerunLogger:
             return
         rows = chunk.rows
         t = rows[:, CH["t"]]
+        if self._frame_rate_next is not None:  # set_frame_rate: the same last frame on the new grid
+            rate, self._frame_rate_next = self._frame_rate_next, None
+            self._last_frame = math.floor((self._last_frame + 1e-9) * rate / self.frame_rate)
+            self.frame_rate = rate
         k = np.floor(t * self.frame_rate + 1e-9).astype(np.int64)
         new = np.nonzero(k > np.maximum.accumulate(np.concatenate([[self._last_frame], k[:-1]])))[0]
         if len(new) == 0:
             return
         self._last_frame = int(k[new[-1]])
         sel = rows[new]
-        tf = sel[:, CH["t"]]
-        field = chunk.w_field
-        theta = self.scene.disc.theta
+        index = _time(sel[:, CH["t"]], self.units.second_per_unit)
+        field = chunk.w_field[new] if chunk.w_field is not None and self.x_nodes is not None else None
         if field is not None and self.x_nodes is not None:
-            w_theta = geo.field_deflection(theta, self.x_nodes, field[new], self.scene.length)
-            strips = [np.column_stack([self.x_nodes, w]) for w in field[new]]
-            rec.send_columns(DISC_FIELD, indexes=_time(tf), columns=rr.LineStrips2D.columns(strips=strips))
-        else:
-            w_theta = geo.mode_deflection(theta, sel[:, CH["M"]])
-        disc = geo.disc_vertices(
-            self.scene, w_theta, geo.disc_angle(sel[:, CH["sigma"]], self.scene.length), self.exaggeration
-        )
-        n_f = len(sel)
-        rec.send_columns(
-            SCENE_DISC,
-            indexes=_time(tf),
-            columns=rr.Mesh3D.columns(vertex_positions=disc.reshape(-1, 3)).partition([disc.shape[1]] * n_f),
-        )
-        for i, ((_, s), path) in enumerate(zip(PADS, SCENE_PADS, strict=True)):
-            verts = geo.pad_vertices(
-                self.scene,
-                i,
-                sel[:, CH[f"x_{s}"]],
-                sel[:, CH[f"y_{s}"]],
-                sel[:, CH[f"phi_{s}"]],
-                sel[:, CH["w"]],
-                self.exaggeration,
-            )
-            stuck = sel[:, CH[f"stick_{s}"]] > 0.5
-            colors = np.where(stuck[:, None], [*geo.STICK_RGB, 255], [*geo.SLIP_RGB, 255]).astype(np.uint8)
-            rec.send_columns(
-                path,
-                indexes=_time(tf),
-                columns=[
-                    *rr.Mesh3D.columns(vertex_positions=verts.reshape(-1, 3)).partition(
-                        [verts.shape[1]] * n_f
-                    ),
-                    *rr.Mesh3D.columns(albedo_factor=colors),
-                ],
-            )
-        self.frames += n_f
+            strips = [np.column_stack([self.x_nodes, w]) for w in field]
+            rec.send_columns(DISC_FIELD, indexes=index, columns=rr.LineStrips2D.columns(strips=strips))
+        self.drawn.log_frames(rec, index, sel, field, self.x_nodes)
+        self.frames += len(sel)
 
     def _spectra(self, rows: np.ndarray) -> None:
         """A spectrum of each pad's x and y every interval, over the last window."""
@@ -303,7 +288,8 @@ class RerunLogger:
             t_s = self._next_spectrum
             w = buf[(buf[:, 0] > t_s - self.spectrum_window - 1e-12) & (buf[:, 0] <= t_s + 1e-12)]
             if len(w) >= 16:
-                rec.set_time(TIMELINE, duration=t_s)
+                ns = round(t_s * self.units.second_per_unit * 1e9)
+                rec.set_time(TIMELINE, duration=np.timedelta64(ns, "ns"))
                 for j, (path, _) in enumerate(SPECTRA):
                     f, amp = spectrum(w[:, 0], w[:, 1 + j])
                     keep = f <= SPECTRUM_MAX_HZ
@@ -311,6 +297,16 @@ class RerunLogger:
                         path,
                         rr.BarChart(amp[keep], abscissa=f[keep], widths=np.full(keep.sum(), f[1] - f[0])),
                     )
+                    if j == 0:  # x1 in physical units: mm against kHz
+                        f_k = self.units.hz(f[keep]) / 1e3
+                        rec.log(
+                            PHYSICAL_SPECTRUM,
+                            rr.BarChart(
+                                self.units.x_mm(amp[keep]),
+                                abscissa=f_k,
+                                widths=np.full(keep.sum(), f_k[1] - f_k[0]),
+                            ),
+                        )
             self._next_spectrum += self.spectrum_interval
         self._window = buf[buf[:, 0] > t_now - self.spectrum_window - 1e-12]
 

@@ -28,8 +28,12 @@ import numpy as np
 import pyarrow as pa
 from rerun.chunk import RrdReader
 
-#: The recording's one timeline: the paper's dimensionless time, stored as a duration.
-TIMELINE = "t"
+#: The recording's timeline: physical time as a duration (seconds), t / √η0 (its factor, seconds per
+#: unit of the paper's dimensionless t, is the `run` property `second_per_unit`). The dimensionless t
+#: itself is the scalar `CLOCK`, logged on every row: the reader gives every series in it, exactly.
+TIMELINE = "time"
+CLOCK = "clock/t"
+OLD_TIMELINE = "t"  # before issue 21: the dimensionless t stored as if it were seconds
 
 STREAM_HEADER = 12  # b"RRF2", 4 bytes of version, 4 bytes of options
 MESSAGE_HEADER = struct.Struct("<QQ")  # kind, payload length
@@ -199,7 +203,7 @@ def read(
         return rec  # an empty file (or a torn header): cut off before anything was recorded
     wanted: list[str] | None = None if content == "/**" else [content]  # "/**" misses /__properties
     if entities is not None:
-        wanted = [f"/{e.lstrip('/')}" for e in entities]
+        wanted = [f"/{e.lstrip('/')}" for e in (*entities, CLOCK)]
     if wanted is not None:
         wanted.append("/__properties/**")
     parts: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {}
@@ -226,9 +230,15 @@ def read(
         v = np.concatenate([b for _, b in items])
         order = np.argsort(t, kind="stable")
         rec.scalars[entity] = (t[order], v[order])
+    clock = rec.scalars.get(CLOCK)
+    per_unit = _second_per_unit(rec, clock) if parts or rec.meshes else 1.0
+    for entity, (t, v) in rec.scalars.items():
+        rec.scalars[entity] = (_dimensionless(t, clock, per_unit), v)
     _trim_to_common_end(rec)
     for entity in rec.meshes:
-        rec.meshes[entity].sort(key=lambda item: item[0])
+        rec.meshes[entity] = sorted(
+            ((ti / per_unit, v) for ti, v in rec.meshes[entity]), key=lambda item: item[0]
+        )
     if not rec.scalars and (framing.ended or rec.result):
         raise RecordingError(f"{path}: holds no scalars (is it a stickslip recording?)")
     return rec  # a cut-off file may hold no scalars yet: `complete` is False, `status` cut-off
@@ -250,11 +260,16 @@ def _take(rec: Recording, parts: dict, ch: object, meshes: bool) -> None:
         rec.static[entity] = batch
         return
     if TIMELINE not in names:
+        if OLD_TIMELINE in names:
+            raise RecordingError(
+                f"{rec.path}: an older stickslip's recording (dimensionless time on the timeline "
+                f"'{OLD_TIMELINE}'): record it again with this version"
+            )
         return
     t = _seconds(batch.column(TIMELINE))
     if "Scalars:scalars" in names:
         vals = batch.column("Scalars:scalars").flatten().to_numpy(zero_copy_only=False)
-        parts.setdefault(entity, []).append((t, np.asarray(vals, dtype=np.float64)))
+        parts.setdefault(entity, []).append((t, np.array(vals, dtype=np.float64)))  # a copy: frees the chunk
     elif meshes and "Mesh3D:vertex_positions" in names:
         col = batch.column("Mesh3D:vertex_positions").to_pylist()
         rec.meshes.setdefault(entity, []).extend(
@@ -262,6 +277,39 @@ def _take(rec: Recording, parts: dict, ch: object, meshes: bool) -> None:
             for ti, v in zip(t, col, strict=True)
             if v is not None
         )
+
+
+def _dimensionless(
+    t_s: np.ndarray, clock: tuple[np.ndarray, np.ndarray] | None, per_unit: float
+) -> np.ndarray:
+    """The dimensionless t of timeline values ``t_s`` (s): the clock's own value where it has that
+    row (every row it wrote), else t_s / per_unit (to 1 ns of physical time)."""
+    t = t_s / per_unit
+    if clock is None or not len(clock[0]):
+        return t
+    k = np.minimum(np.searchsorted(clock[0], t_s), len(clock[0]) - 1)
+    hit = clock[0][k] == t_s
+    t[hit] = clock[1][k[hit]]
+    return t
+
+
+def _second_per_unit(rec: Recording, clock: tuple[np.ndarray, np.ndarray] | None = None) -> float:
+    """Seconds of physical time per unit of dimensionless t: the `run` property, or the clock's own
+    ratio where a cut-off file lost the properties (Rerun may write them after the first rows)."""
+    value = rec.properties.get("run", {}).get("second_per_unit")
+    if value is None and clock is not None and len(clock[0]) and clock[1][-1] > 0:
+        return float(clock[0][-1] / clock[1][-1])
+    try:
+        per_unit = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        if clock is not None and len(clock[0]):
+            return 1.0  # the clock alone (only t = 0 so far) gives every row's t
+        raise RecordingError(
+            f"{rec.path}: no physical time scale (run property second_per_unit) and no clock"
+        ) from None
+    if not per_unit > 0:
+        raise RecordingError(f"{rec.path}: run property second_per_unit = {value} must be > 0")
+    return per_unit
 
 
 def _trim_to_common_end(rec: Recording) -> None:

@@ -21,7 +21,6 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from stickslip.app.options import CliError, parse_param, parse_range
-from stickslip.app.signals import Interrupts
 
 if TYPE_CHECKING:
     from stickslip.model.description.params import Params
@@ -179,31 +178,29 @@ def estimate_s(spec: SweepSpec, executor: str, workers: int | None) -> float:
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
-    from stickslip.app.options import check_step
+    import signal
+
+    from stickslip.app.options import EXIT_SIGINT, announce, check_step
     from stickslip.app.paths import check_outputs
-    from stickslip.app.sweep.cluster import DASK_LOG_LEVEL, executor_from_args
+    from stickslip.app.sweep.cluster import DASK_LOG_LEVEL, executor_from_args, run_sweep
+    from stickslip.model.ensemble.sweep_result import SweepResult
 
     executor = executor_from_args(args, default="dask")
     spec = spec_from_args(args)
     for value in spec.values:
         check_step(args, spec.point(max(spec.speeds), value), speeds=(min(spec.speeds), max(spec.speeds)))
     outputs = check_outputs(args, OUTPUTS)
+    steps = spec.n_transient + spec.n_record
+    signalled: list[int] = []
+
+    def on_term(signum: int, frame: object) -> None:
+        signalled.append(signum)
+        raise KeyboardInterrupt  # run_sweep stops its workers and returns the finished points
+
     if executor == "dask":  # Dask's own log lines (a stopping worker's tracebacks) only on request
         os.environ.setdefault("DASK_LOGGING__DISTRIBUTED", DASK_LOG_LEVEL)
+    previous = signal.signal(signal.SIGTERM, on_term)
     bar = ProgressBar(f"sweep {spec.direction}, {spec.n_points} points", lines=args.progress)
-    # SIGTERM as Ctrl-C: run_sweep stops its workers and returns the finished points
-    with Interrupts() as stop:
-        return _sweep_and_write(args, spec, executor, outputs, bar, stop)
-
-
-def _sweep_and_write(args: argparse.Namespace, spec: SweepSpec, executor: str, outputs: dict[str, Path],
-                     bar: ProgressBar, stop: Interrupts) -> int:  # fmt: skip
-    """Run the sweep and write its outputs, partial ones too if it was interrupted (exit 130/143)."""
-    from stickslip.app.options import announce
-    from stickslip.app.sweep.cluster import run_sweep
-    from stickslip.model.ensemble.sweep_result import SweepResult
-
-    steps = spec.n_transient + spec.n_record
     try:
         try:
             announce(
@@ -219,14 +216,18 @@ def _sweep_and_write(args: argparse.Namespace, spec: SweepSpec, executor: str, o
         finally:
             bar.close()
         if result.partial:
-            return _write_partial(args, result, outputs, stop.code)
+            return _write_partial(args, result, outputs, 128 + signalled[-1] if signalled else EXIT_SIGINT)
         return _write_outputs(args, result, outputs)
     except KeyboardInterrupt:  # while writing: each output file is written whole or not at all
+        code = 128 + signalled[-1] if signalled else EXIT_SIGINT
+        what = "interrupted" if code == EXIT_SIGINT else "stopped by SIGTERM"
         print(
-            f"stickslip sweep: {stop.why} while writing the outputs; any not yet written is absent",
+            f"stickslip sweep: {what} while writing the outputs; any not yet written is absent",
             file=sys.stderr,
         )
-        return stop.code
+        return code
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 def _write_outputs(args: argparse.Namespace, result: SweepResult, outputs: dict[str, Path]) -> int:

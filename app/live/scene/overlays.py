@@ -1,10 +1,9 @@
 """What the live scene draws over the brake: force arrows, the pads' trails, the colours of W.
 
 `force_arrows` turns the contact forces P and F into arrows on each pad, `trail_segments`
-the pads' recent x into a stick/slip coloured strip chart beside the rim, `diverging_rgb`
-and `nice_scale` the deflection W into a steady colour scale (Paul Tol's BuRd). Pure numpy on
-the meshes of brake.py (beside this file) and the kinematics of app/geometry.py; view.py
-shows them.
+the pads' recent x into a stick/slip coloured strip chart beside the rim; the colours of W
+(`diverging_rgb`, `nice_scale`, Paul Tol's BuRd) are app/brake.py's, re-exported here. Pure
+numpy on the meshes of app/brake.py and the kinematics of app/geometry.py; view.py shows them.
 """
 
 from __future__ import annotations
@@ -13,24 +12,11 @@ import math
 
 import numpy as np
 
+from stickslip.app.brake import BACKING_SHARE, DIVERGING, W_SCALE_FLOOR, Brake, diverging_rgb, nice_scale
 from stickslip.app.geometry import SLIP_RGB, STICK_RGB, SURFACE_Y, rotate_x
-from stickslip.app.live.scene.brake import BACKING_SHARE, Brake
 
 FRICTION_RGB = (170, 40, 150)  # friction-force arrows: magenta, apart from the disc's and pads' hues
 NORMAL_RGB = (25, 25, 30)  # normal-force arrows
-#: Paul Tol's BuRd diverging scheme (blue = W < 0, neutral grey-white = 0, red = W > 0).
-DIVERGING = (
-    (33, 102, 172),
-    (67, 147, 195),
-    (146, 197, 222),
-    (209, 229, 240),
-    (247, 247, 247),
-    (253, 219, 199),
-    (244, 165, 130),
-    (214, 96, 77),
-    (178, 24, 43),
-)
-
 #: |P| at the preload is drawn NORMAL_LENGTH (m) long, the friction force at the static limit
 #: f_s |P(preload)| FRICTION_LENGTH: a friction arrow is μ / f_s of it.
 NORMAL_LENGTH = 0.06
@@ -94,33 +80,6 @@ def trail_segments(
     seg = np.stack([pts[:, :-1], pts[:, 1:]], axis=2)
     rgb = np.where((np.asarray(stick)[:, :-1] > 0.5)[..., None], STICK_RGB, SLIP_RGB).astype(np.uint8)
     return seg, np.repeat(rgb[:, :, None, :], 2, axis=2)
-
-
-def diverging_rgb(w: np.ndarray, scale: float) -> np.ndarray:
-    """uint8 RGB of W on the symmetric `DIVERGING` map: −scale blue, 0 neutral, +scale red.
-
-    Piecewise linear between the scheme's nine colours; W beyond ±scale saturates.
-    """
-    u = np.clip(np.asarray(w, dtype=np.float64) / scale, -1.0, 1.0)
-    pal = np.asarray(DIVERGING, dtype=np.float64)
-    pos = (u + 1.0) * 0.5 * (len(pal) - 1)
-    i = np.minimum(np.floor(pos).astype(int), len(pal) - 2)
-    f = (pos - i)[..., None]
-    return np.rint(pal[i] * (1.0 - f) + pal[i + 1] * f).astype(np.uint8)
-
-
-#: The colour scale of W never drops below this (W/h): at v = 2 (steady, |W| ~ 1e-5) the disc stays pale.
-W_SCALE_FLOOR = 5e-5
-
-
-def nice_scale(peak: float, floor: float = W_SCALE_FLOOR) -> float:
-    """The smallest (1, 1.5, 2, 3, 5, 7) × 10^k at or above max(peak, floor): a steady scale."""
-    v = max(float(peak), floor)
-    k = math.floor(math.log10(v))
-    for m in (1.0, 1.5, 2.0, 3.0, 5.0, 7.0, 10.0):
-        if m * 10.0**k >= v * (1 - 1e-12):
-            return m * 10.0**k
-    return 10.0 ** (k + 1)
 
 
 __all__ = [

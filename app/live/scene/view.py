@@ -1,6 +1,6 @@
 """The viser scene: one adapter that owns every 3D scene handle.
 
-`SceneView` builds the brake once from stickslip.app.live.scene.brake (a vented disc of rigid
+`SceneView` builds the brake once from stickslip.app.brake (a vented disc of rigid
 sectors coloured by its deflection W, the hat with its wheel studs, two pads with
 backing plates coloured stick or slip, the caliper bracket) plus the overlays of
 stickslip.app.live.scene.overlays (force arrows, the pads' trails) and a legend, poses them with
@@ -20,8 +20,8 @@ from collections.abc import Callable
 import numpy as np
 import viser
 
+from stickslip.app import brake as brk
 from stickslip.app import geometry as geo
-from stickslip.app.live.scene import brake as brk
 from stickslip.app.live.scene import overlays as ov
 from stickslip.model.description.params import Params
 from stickslip.model.systems.layout import CH
@@ -37,8 +37,6 @@ CONTROL_WIDTH = "medium"
 BACKGROUND_RGB = ((46, 52, 64), (118, 126, 140))
 #: The disc's colour scale follows the peak |W|, which decays by this factor per frame (~3 s at 30 Hz).
 PEAK_DECAY = 0.99
-#: The colour scale is this share of that peak: W is coloured most of the cycle, saturating at its peaks.
-SCALE_SHARE = 0.6
 #: The drawn lift of the disc never exceeds this fraction of its radius: a larger W (the FD disc's
 #: flutter, a diverging run) lowers the effective exaggeration instead of tearing the sectors apart.
 MAX_LIFT_SHARE = 0.1
@@ -237,7 +235,7 @@ class SceneView:
 
         w = w_at(b.sector_theta)
         self._peak = max(float(np.abs(w).max()), self._peak * PEAK_DECAY)
-        w_scale = ov.nice_scale(SCALE_SHARE * self._peak)
+        w_scale = ov.nice_scale(brk.SCALE_SHARE * self._peak)
         self.disc_ex_now = self.effective_disc_exaggeration()
         pos, wxyz = brk.sector_poses(b, w, self.disc_ex_now)
         colours = ov.diverging_rgb(w, w_scale)

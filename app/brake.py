@@ -1,10 +1,11 @@
-"""The live scene's brake: a vented disc of rigid sectors, its hat and studs, pads, caliper.
+"""The brake both views draw: a vented disc of rigid sectors, its hat and studs, pads, caliper.
 
 `build_brake` makes every part once from Table 1's dimensions (stickslip.app.geometry's
 ring and pads), the parts the paper leaves out in proportion to them; `sector_poses` moves
-the disc's sectors with the deflection W each frame. The meshes and their colours live here;
-the kinematics they follow (disc angle, pad poses) are app/geometry.py's, and the viser
-handles that show them are app/live/scene/view.py's.
+the disc's sectors with the deflection W each frame and `diverging_rgb` / `nice_scale`
+colour them by W. The meshes and their colours live here; the kinematics they follow (disc
+angle, pad poses) are app/geometry.py's. The live page (app/live/scene/view.py) and the Rerun
+recording (app/recording/scene.py) both draw this one geometry.
 """
 
 from __future__ import annotations
@@ -181,15 +182,68 @@ def sector_poses(brake: Brake, w_sector: np.ndarray, exaggeration: float) -> tup
     return pos, quat_zx(brake.sector_theta, np.arctan(slope))
 
 
+#: Paul Tol's BuRd diverging scheme (blue = W < 0, neutral grey-white = 0, red = W > 0).
+DIVERGING = (
+    (33, 102, 172),
+    (67, 147, 195),
+    (146, 197, 222),
+    (209, 229, 240),
+    (247, 247, 247),
+    (253, 219, 199),
+    (244, 165, 130),
+    (214, 96, 77),
+    (178, 24, 43),
+)
+#: The colour scale of W never drops below this (W/h): at v = 2 (steady, |W| ~ 1e-5) the disc stays pale.
+W_SCALE_FLOOR = 5e-5
+#: The colour scale is this share of the peak |W|: W is coloured most of the cycle, saturating at its peaks.
+SCALE_SHARE = 0.6
+
+
+def diverging_rgb(w: np.ndarray, scale: float | np.ndarray) -> np.ndarray:
+    """uint8 RGB of W on the symmetric `DIVERGING` map: −scale blue, 0 neutral, +scale red.
+
+    Piecewise linear between the scheme's nine colours; W beyond ±scale saturates.
+    """
+    u = np.clip(np.asarray(w, dtype=np.float64) / scale, -1.0, 1.0)
+    pal = np.asarray(DIVERGING, dtype=np.float64)
+    pos = (u + 1.0) * 0.5 * (len(pal) - 1)
+    i = np.minimum(np.floor(pos).astype(int), len(pal) - 2)
+    f = (pos - i)[..., None]
+    return np.rint(pal[i] * (1.0 - f) + pal[i + 1] * f).astype(np.uint8)
+
+
+def diverging_class(w: np.ndarray, scale: float | np.ndarray) -> np.ndarray:
+    """The index into `DIVERGING` of the colour nearest W's on that map (−scale 0, 0 the middle)."""
+    u = np.clip(np.asarray(w, dtype=np.float64) / scale, -1.0, 1.0)
+    return np.rint((u + 1.0) * 0.5 * (len(DIVERGING) - 1)).astype(np.int64)
+
+
+def nice_scale(peak: float, floor: float = W_SCALE_FLOOR) -> float:
+    """The smallest (1, 1.5, 2, 3, 5, 7) × 10^k at or above max(peak, floor): a steady scale."""
+    v = max(float(peak), floor)
+    k = math.floor(math.log10(v))
+    for m in (1.0, 1.5, 2.0, 3.0, 5.0, 7.0, 10.0):
+        if m * 10.0**k >= v * (1 - 1e-12):
+            return m * 10.0**k
+    return 10.0 ** (k + 1)
+
+
 __all__ = [
     "BACKING_RGB",
     "BACKING_SHARE",
     "CALIPER_RGB",
+    "DIVERGING",
     "HAT_RGB",
     "N_VANES",
+    "SCALE_SHARE",
     "STUD_RGB",
+    "W_SCALE_FLOOR",
     "Brake",
     "Part",
     "build_brake",
+    "diverging_class",
+    "diverging_rgb",
+    "nice_scale",
     "sector_poses",
 ]
