@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import itertools
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -202,7 +203,7 @@ def test_the_branch_from_the_hopf_point_round_the_fold(diagram: Diagram) -> None
     """Subcritical: unstable cycles leave the Hopf point upwards, fold, and come back stable."""
     v_c = stability.critical_speed(Params())
     assert v_c is not None and diagram.hopf_speed == pytest.approx(v_c, abs=1e-3)
-    assert diagram.fold_speed is not None and diagram.fold_speed > v_c + 0.5
+    assert diagram.fold_speed is not None and diagram.fold_speed > v_c + 0.5  # pinned to the doc: below
     assert diagram.grazing_speed is not None
     hopf = _points(diagram, "hopf")
     assert min(p.v for p in hopf) < 0.9  # down the stable branch
@@ -214,6 +215,32 @@ def test_the_branch_from_the_hopf_point_round_the_fold(diagram: Diagram) -> None
     sim = diagram.meta["halves"]["simulation"]["fold_speeds"]
     assert sim and max(sim) == pytest.approx(diagram.fold_speed, abs=SPREAD)
     assert Diagram.from_json(diagram.to_json()).fold_speed == diagram.fold_speed
+
+
+def doc_special_points() -> dict[str, str]:
+    """docs/continuation.md's table of special points: the bold speed of each row (Hopf, fold, grazing)."""
+    import re
+
+    text = (Path(__file__).resolve().parents[1] / "docs" / "continuation.md").read_text()
+    table = text.split("**Special points.**")[1]
+    return {
+        name: re.search(rf"^\| {re.escape(row)} .*?\*\*([0-9.]+)\*\*", table, re.M).group(1)  # type: ignore[union-attr]
+        for name, row in (("hopf", "Hopf (Fix(S))"), ("fold", "fold of cycles"), ("grazing", "grazing"))
+    }
+
+
+@pytest.mark.slow
+def test_the_docs_special_points_are_the_continuations(diagram: Diagram) -> None:
+    """docs/continuation.md's Hopf, fold and grazing speeds (its table to 6 decimals, its summary to
+    4) are this fixture's, to the digits printed (runs agree to 3e-9: a wrong digit fails), so the
+    doc and the code cannot drift (as tests/test_docs.py holds docs/model.md)."""
+    found = {"hopf": diagram.hopf_speed, "fold": diagram.fold_speed, "grazing": diagram.grazing_speed}
+    text = (Path(__file__).resolve().parents[1] / "docs" / "continuation.md").read_text()
+    for name, shown in doc_special_points().items():
+        value = found[name]
+        assert value is not None and f"{value:.{len(shown.split('.')[1])}f}" == shown, (name, shown, value)
+    summary = f"Hopf {found['hopf']:.4f}, grazing {found['grazing']:.4f}, fold {found['fold']:.4f}"
+    assert summary in " ".join(text.split()), summary
 
 
 @pytest.mark.slow
