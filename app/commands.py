@@ -12,14 +12,18 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import signal
 import sys
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
-from types import FrameType
+from typing import TYPE_CHECKING
 
 from stickslip.model.description.params import SPECS
+
+if TYPE_CHECKING:
+    from stickslip.model.description.params import Params
+    from stickslip.model.integration.simulate import Result
 
 
 def register(sub: argparse._SubParsersAction, add_param_options: Callable) -> None:
@@ -53,6 +57,19 @@ def register(sub: argparse._SubParsersAction, add_param_options: Callable) -> No
     p.add_argument("--exaggeration", type=float, default=None, help="scale of the drawn deflections")
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     p.add_argument(
+        "--integrator",
+        choices=("rk4", "dopri5", "dop853"),
+        default="rk4",
+        help="rk4: fixed step dt (the paper's, default); dopri5 / dop853: adaptive, the stick law's "
+        "switches located (reduced model; docs/integration.md)",
+    )
+    p.add_argument(
+        "--rtol", type=float, default=None, help="relative tolerance of dopri5 / dop853 (default 1e-8)"
+    )
+    p.add_argument(
+        "--atol", type=float, default=None, help="absolute tolerance of dopri5 / dop853 (default 1e-10)"
+    )
+    p.add_argument(
         "--wav",
         type=Path,
         default=None,
@@ -74,57 +91,48 @@ def register(sub: argparse._SubParsersAction, add_param_options: Callable) -> No
 
 
 # --- run ------------------------------------------------------------------------
-class Progress:
-    """A one-line progress bar on stderr; silent when stderr is not a terminal."""
+@dataclass(frozen=True)
+class RunPlan:
+    """What `stickslip run` will do, every option checked (one line each) before any work."""
 
-    def __init__(self, t_end: float, enabled: bool | None = None) -> None:
-        self.t_end = t_end
-        self.enabled = sys.stderr.isatty() if enabled is None else enabled
-        self.t0 = time.perf_counter()
-
-    def start(self, sim: object) -> None:
-        pass
-
-    def chunk(self, chunk: object) -> None:
-        if not self.enabled or not len(chunk.rows):  # type: ignore[attr-defined]
-            return
-        t = float(chunk.rows[-1, 0])  # type: ignore[attr-defined]
-        frac = min(1.0, t / self.t_end)
-        bar = "#" * int(30 * frac)
-        rate = t / max(time.perf_counter() - self.t0, 1e-9)
-        sys.stderr.write(f"\r[{bar:<30s}] t = {t:8.2f} / {self.t_end:g}  ({rate:,.0f} time units/s)")
-        sys.stderr.flush()
-
-    def end(self, result: object) -> None:
-        if self.enabled:
-            sys.stderr.write("\n")
-
-
-_SIGNALLED: list[int] = []  # the signal that ended the run (for the exit code, 128 + its number)
-
-
-def _terminate(signum: int, frame: FrameType | None) -> None:
-    _SIGNALLED.append(signum)
-    raise KeyboardInterrupt  # SIGTERM ends the run like Ctrl-C: cleanly, file complete
+    params: Params
+    out: Path
+    wav: Path | None
+    sample_every: int
+    frame_rate: float
+    exaggeration: float
+    integrator: str
+    rtol: float
+    atol: float
 
 
 def cmd_run(args: argparse.Namespace) -> int:
+    """A headless run recorded to --out: plan, compile, integrate, summarise, sound, report."""
+    from stickslip.app.signals import Interrupts
+
+    plan = _run_plan(args)
+    compile_s = _compile(plan)
+    with Interrupts() as stop:  # SIGTERM ends the run like Ctrl-C: cleanly, the file complete
+        result, wall = _integrate(plan)
+    summary = _summary(plan, result, wall, compile_s)
+    if plan.wav is not None and len(result.trace) >= 4:  # fewer only when the run blew up at once
+        summary["wav"] = _sound(plan.wav, result)
+    print(json.dumps(summary, indent=2, default=_json_default) if args.json else _run_text(summary))
+    if result.status == "blowup":
+        print(f"stickslip run: error: {result.message}", file=sys.stderr)
+        return 1
+    return stop.code if result.status == "interrupted" else 0
+
+
+def _run_plan(args: argparse.Namespace) -> RunPlan:
+    """The options checked: parameters, sampling, integrator, frame rate, output paths."""
     from stickslip.app.geometry import EXAGGERATION
-    from stickslip.app.options import (
-        EXIT_SIGINT,
-        CliError,
-        announce_run,
-        check_sampling,
-        finite,
-        params_from_args,
-    )
+    from stickslip.app.options import CliError, announce_run, check_sampling, finite, params_from_args
     from stickslip.app.paths import check_output_path
-    from stickslip.app.recording.recorder import FRAME_RATE, RecordingWriteError, RerunLogger
-    from stickslip.app.sound import write_wav
-    from stickslip.model.analysis.regime import summarize
-    from stickslip.model.description.units import Units
-    from stickslip.model.integration.simulate import simulate
-    from stickslip.model.integration.warmup import compile_notice, warm_up
+    from stickslip.app.recording.recorder import FRAME_RATE
+    from stickslip.model.description.params import ParamError
+    from stickslip.model.integration.adaptive import ATOL, RTOL, AdaptiveStepper
+    from stickslip.model.systems.build import build
 
     params = params_from_args(
         args, v=args.v, decel=args.decel, t_end=args.t_end, model=args.model, friction=args.friction
@@ -132,6 +140,15 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.sample_every < 1:
         raise CliError(f"--sample-every={args.sample_every}: must be an integer >= 1")
     check_sampling(args, params, args.sample_every)
+    rtol = RTOL if args.rtol is None else args.rtol
+    atol = ATOL if args.atol is None else args.atol
+    if args.integrator == "rk4" and (args.rtol is not None or args.atol is not None):
+        raise CliError("--rtol/--atol: only with --integrator dopri5 or dop853 (rk4 steps at a fixed dt)")
+    if args.integrator != "rk4":
+        try:  # the integrator's range, checked before anything is compiled or written
+            AdaptiveStepper(build(params), args.integrator, rtol, atol)
+        except ParamError as exc:
+            raise CliError(f"--integrator {args.integrator}: {exc}") from None
     announce_run(args, params)
     frame_rate = FRAME_RATE if args.frame_rate is None else args.frame_rate
     finite("--frame-rate", frame_rate)
@@ -143,34 +160,62 @@ def cmd_run(args: argparse.Namespace) -> int:
         )
     exaggeration = EXAGGERATION if args.exaggeration is None else args.exaggeration
     finite("--exaggeration", exaggeration, lo_open=False)
-    args.out = check_output_path(args.out, suffix=".rrd", flag="--out")
+    out = check_output_path(args.out, suffix=".rrd", flag="--out")
     wav = None if args.wav is None else check_output_path(args.wav, suffix=".wav", flag="--wav")
     if wav is not None and params.t_end < 3 * args.sample_every * params.dt:
         raise CliError(
             f"--wav {wav}: t_end={params.t_end:g} gives too few samples to sound: t_end must be >= "
             f"3 * sample_every * dt = {3 * args.sample_every * params.dt:g}"
         )
-    notice = compile_notice(params)
-    if notice is not None:  # a fresh clone or an edited model: say why the first run waits
+    return RunPlan(params, out, wav, args.sample_every, frame_rate, exaggeration, args.integrator, rtol, atol)
+
+
+def _compile(plan: RunPlan) -> float:
+    """Compile (or load) the kernels before the timed run, saying why a first run waits."""
+    from stickslip.model.integration.simulate import simulate
+    from stickslip.model.integration.warmup import compile_notice, warm_up
+
+    notice = compile_notice(plan.params)
+    if notice is not None:  # a fresh clone or an edited model
         print(f"stickslip run: {notice}", file=sys.stderr, flush=True)
-    compile_s = warm_up(params)  # compile (or load) here, so that wall_s and steps/s time the run alone
-    logger = RerunLogger(
-        args.out, frame_rate=frame_rate, exaggeration=exaggeration, properties={"command": " ".join(sys.argv)}
-    )
-    _SIGNALLED.clear()  # a second run in the same process starts unsignalled
-    previous = signal.signal(signal.SIGTERM, _terminate)
+    compile_s = warm_up(plan.params)
+    if plan.integrator != "rk4":  # the adaptive kernel too (a few steps)
+        t0 = time.perf_counter()
+        simulate(plan.params.with_(t_end=10 * plan.params.dt), integrator=plan.integrator, keep_trace=False)
+        compile_s += time.perf_counter() - t0
+    return compile_s
+
+
+def _integrate(plan: RunPlan) -> tuple[Result, float]:
+    """The run, into the recording at plan.out; a disk that fails is one line, the part written kept."""
+    from stickslip.app.options import CliError
+    from stickslip.app.progress import Progress
+    from stickslip.app.recording.recorder import RecordingWriteError, RerunLogger
+    from stickslip.model.integration.simulate import simulate
+
+    logger = RerunLogger(plan.out, frame_rate=plan.frame_rate, exaggeration=plan.exaggeration,
+                         properties={"command": " ".join(sys.argv)})  # fmt: skip
+    progress = Progress("run", plan.params.t_end, unit="time units", millions=False)
     wall0 = time.perf_counter()
     try:
-        result = simulate(params, observers=(logger, Progress(params.t_end)), sample_every=args.sample_every)
+        result = simulate(plan.params, observers=(logger, progress), sample_every=plan.sample_every,
+                          integrator=plan.integrator, rtol=plan.rtol, atol=plan.atol)  # fmt: skip
     except RecordingWriteError as exc:  # disk full, file system gone read-only: stop, keep what is written
         logger.close_quietly()
-        raise CliError(f"{exc} (the part written is readable: stickslip check {args.out})") from None
-    finally:
-        signal.signal(signal.SIGTERM, previous)
-    wall = time.perf_counter() - wall0
+        raise CliError(f"{exc} (the part written is readable: stickslip check {plan.out})") from None
+    return result, time.perf_counter() - wall0
+
+
+def _summary(plan: RunPlan, result: Result, wall: float, compile_s: float) -> dict[str, object]:
+    """`run --json`'s object: the regime of the run after its transient, in both unit systems."""
+    from stickslip.model.analysis.regime import summarize
+    from stickslip.model.description.units import Units, scale_note
+
+    params = plan.params
     s = summarize(result["t"], result["x_u"], result["stick_u"])
-    size = args.out.stat().st_size if args.out.exists() else 0
-    summary = {
+    size = plan.out.stat().st_size if plan.out.exists() else 0
+    units = Units.of(params)
+    summary: dict[str, object] = {
         **s.as_dict(),
         "status": result.status,
         "message": result.message,
@@ -180,47 +225,43 @@ def cmd_run(args: argparse.Namespace) -> int:
         "decel": params.decel,
         "wall_s": wall,
         "compile_s": compile_s,
-        "steps": result.steps,
+        "grid_steps": result.steps,
         "steps_per_s": result.steps / wall,
-        "recording": str(args.out),
+        **result.stats,
+        "recording": str(plan.out),
         "recording_mb": size / 1e6,
+        "duration": result.t_end,
+        "duration_s_physical": units.seconds(result.t_end),
+        "dominant_hz_physical": units.hz(s.dominant_hz),
+        "amplitude_mm": units.x_mm(s.amplitude),
+        "second_per_unit": units.second_per_unit,
+        "physical_scale": scale_note(units, params.v if params.v > 0.0 else 1.0),
     }
     if result.status == "blowup":  # the statistics of a diverged run describe no regime
         summary["regime"] = "blowup"
-    units = Units.of(params)
-    summary.update(
-        duration=result.t_end,
-        duration_s_physical=units.seconds(result.t_end),
-        dominant_hz_physical=units.hz(s.dominant_hz),
-        amplitude_mm=units.x_mm(s.amplitude),
-        second_per_unit=units.second_per_unit,
-    )
-    if wav is not None and len(result.trace) >= 4:  # fewer only when the run blew up at once
-        try:
-            wav_stats = write_wav(wav, result.trace, params)
-        except OSError as exc:
-            raise CliError(f"--wav {wav}: cannot write ({exc.strerror})") from None
-        except ValueError as exc:
-            raise CliError(f"--wav {wav}: {exc}") from None
-        summary["wav"] = wav_stats
-        if wav_stats.get("note"):
-            print(f"stickslip run: warning: --wav {wav}: {wav_stats['note']}", file=sys.stderr)
-        if wav_stats["clipped_samples"]:
-            print(
-                f"stickslip run: warning: --wav {wav}: {wav_stats['clipped_samples']:,} samples clipped "
-                f"(beyond 0 dBFS = {wav_stats['a_ref_m_s2']:g} m/s^2)",
-                file=sys.stderr,
-            )
-    if args.json:
-        print(json.dumps(summary, indent=2, default=_json_default))
-    else:
-        print(_run_text(summary))
-    if result.status == "blowup":
-        print(f"stickslip run: error: {result.message}", file=sys.stderr)
-        return 1
-    if result.status == "interrupted":
-        return 128 + _SIGNALLED[-1] if _SIGNALLED else EXIT_SIGINT
-    return 0
+    return summary
+
+
+def _sound(wav: Path, result: Result) -> dict[str, float | int | str]:
+    """The run's sound written to ``wav`` (docs/sound.md), with a warning for clipped samples."""
+    from stickslip.app.options import CliError
+    from stickslip.app.sound import write_wav
+
+    try:
+        stats = write_wav(wav, result.trace, result.params)
+    except OSError as exc:
+        raise CliError(f"--wav {wav}: cannot write ({exc.strerror})") from None
+    except ValueError as exc:
+        raise CliError(f"--wav {wav}: {exc}") from None
+    if stats.get("note"):
+        print(f"stickslip run: warning: --wav {wav}: {stats['note']}", file=sys.stderr)
+    if stats["clipped_samples"]:
+        print(
+            f"stickslip run: warning: --wav {wav}: {stats['clipped_samples']:,} samples clipped "
+            f"(beyond 0 dBFS = {stats['a_ref_m_s2']:g} m/s^2)",
+            file=sys.stderr,
+        )
+    return stats
 
 
 def _json_default(value: object) -> object:
@@ -245,12 +286,23 @@ def _run_text(s: dict) -> str:
             ),
             f"  amplitude     {s['amplitude']:.4g} = {s['amplitude_mm']:.4g} mm "
             f"(half peak-to-peak of x1 = X1/L; x1 in [{s['x1_min']:.4g}, {s['x1_max']:.4g}])",
-            f"  wall time     {s['wall_s']:.2f} s, {s['steps']:,} RK4 steps, "
-            f"{s['steps_per_s'] / 1e6:.2f} M steps/s (logging included; kernels compiled or "
-            f"loaded in {s['compile_s']:.1f} s before, not counted)",
+            f"  wall time     {s['wall_s']:.2f} s, {_steps_text(s)} (logging included; kernels "
+            f"compiled or loaded in {s['compile_s']:.1f} s before, not counted)",
             f"  recording     {s['recording']} ({s['recording_mb']:.1f} MB)",
+            f"  units         {s['physical_scale']}",
             *([_wav_text(s["wav"])] if s.get("wav") else []),
         ]
+    )
+
+
+def _steps_text(s: dict) -> str:
+    """The integrator's work: RK4's steps and rate, or an adaptive pair's steps, evaluations and events."""
+    if s["integrator"] == "rk4":
+        return f"{s['grid_steps']:,} RK4 steps, {s['steps_per_s'] / 1e6:.2f} M steps/s"
+    steps = s["steps"]
+    return (
+        f"{steps['accepted']:,} {s['integrator']} steps ({steps['rejected']:,} rejected, rtol {s['rtol']:g}, "
+        f"atol {s['atol']:g}), {s['rhs_evals']:,} field evaluations, {s['events']:,} switches located"
     )
 
 

@@ -24,7 +24,7 @@ VIEWERS = ("stickslip.app", "rerun", "viser", "trimesh")
 #: one above (docs/architecture.md). The root's modules are named one by one: the shared pieces
 #: at the bottom, the commands that tie the rooms together at the top.
 APP_ROOMS = (
-    ("base", ("options", "paths", "version", "geometry", "brake", "sound")),
+    ("base", ("signals", "progress", "options", "paths", "version", "geometry", "brake", "sound")),
     ("recording", ("recording",)),
     ("sweep", ("sweep",)),
     ("continuation", ("continuation",)),

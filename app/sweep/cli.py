@@ -12,15 +12,15 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
 import sys
-import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 from stickslip.app.options import CliError, parse_param, parse_range
+from stickslip.app.progress import Progress
+from stickslip.app.signals import Interrupts
 
 if TYPE_CHECKING:
     from stickslip.model.description.params import Params
@@ -119,48 +119,6 @@ def spec_from_args(args: argparse.Namespace) -> SweepSpec:
         raise CliError(exc.render(FLAGS)) from None
 
 
-class ProgressBar:
-    """A one-line text bar on stderr when it is a terminal; with ``lines`` (``--progress`` into a
-    pipe or a CI log) one plain line at most every LINE_S seconds instead."""
-
-    LINE_S = 1.0
-
-    def __init__(self, label: str, enabled: bool | None = None, lines: bool = False) -> None:
-        self.label = label
-        self.tty = sys.stderr.isatty()
-        self.enabled = (self.tty or lines) if enabled is None else enabled
-        self.lines = lines and not self.tty
-        self.t0 = time.perf_counter()
-        self._last_line = -math.inf
-
-    def __call__(self, done: int, total: int) -> None:
-        if not self.enabled:
-            return
-        frac = done / total if total else 1.0
-        wall = time.perf_counter() - self.t0
-        rate = done / wall / 1e6 if wall > 0 else 0.0
-        eta = wall * (1 - frac) / frac if frac > 0 else math.inf
-        if self.lines:
-            if wall - self._last_line >= self.LINE_S or done >= total:
-                self._last_line = wall
-                print(
-                    f"{self.label}: {100 * frac:.1f} % ({done:,} of {total:,} run-steps), "
-                    f"{rate:.1f} M run-steps/s, ETA {eta:.0f} s",
-                    file=sys.stderr,
-                    flush=True,
-                )
-            return
-        bar = "#" * int(30 * frac)
-        sys.stderr.write(
-            f"\r{self.label} [{bar:<30s}] {100 * frac:5.1f}%  {rate:6.1f} M run-steps/s  ETA {eta:5.0f} s"
-        )
-        sys.stderr.flush()
-
-    def close(self) -> None:
-        if self.enabled and not self.lines:
-            sys.stderr.write("\n")
-
-
 #: Run-steps per second per core for the estimate before a long sweep (docs/sweeps.md, 2-core
 #: machine): ~20 M with lanes in vector blocks (45 M on 2 cores), ~5 M for narrow sweeps (scalar lanes).
 RATE_PER_CORE = {"wide": 20e6, "narrow": 5e6}
@@ -178,29 +136,31 @@ def estimate_s(spec: SweepSpec, executor: str, workers: int | None) -> float:
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
-    import signal
-
-    from stickslip.app.options import EXIT_SIGINT, announce, check_step
+    from stickslip.app.options import check_step
     from stickslip.app.paths import check_outputs
-    from stickslip.app.sweep.cluster import DASK_LOG_LEVEL, executor_from_args, run_sweep
-    from stickslip.model.ensemble.sweep_result import SweepResult
+    from stickslip.app.sweep.cluster import DASK_LOG_LEVEL, executor_from_args
 
     executor = executor_from_args(args, default="dask")
     spec = spec_from_args(args)
     for value in spec.values:
         check_step(args, spec.point(max(spec.speeds), value), speeds=(min(spec.speeds), max(spec.speeds)))
     outputs = check_outputs(args, OUTPUTS)
-    steps = spec.n_transient + spec.n_record
-    signalled: list[int] = []
-
-    def on_term(signum: int, frame: object) -> None:
-        signalled.append(signum)
-        raise KeyboardInterrupt  # run_sweep stops its workers and returns the finished points
-
     if executor == "dask":  # Dask's own log lines (a stopping worker's tracebacks) only on request
         os.environ.setdefault("DASK_LOGGING__DISTRIBUTED", DASK_LOG_LEVEL)
-    previous = signal.signal(signal.SIGTERM, on_term)
-    bar = ProgressBar(f"sweep {spec.direction}, {spec.n_points} points", lines=args.progress)
+    bar = Progress(f"sweep {spec.direction}, {spec.n_points} points", unit="run-steps", lines=args.progress)
+    # SIGTERM as Ctrl-C: run_sweep stops its workers and returns the finished points
+    with Interrupts() as stop:
+        return _sweep_and_write(args, spec, executor, outputs, bar, stop)
+
+
+def _sweep_and_write(args: argparse.Namespace, spec: SweepSpec, executor: str, outputs: dict[str, Path],
+                     bar: Progress, stop: Interrupts) -> int:  # fmt: skip
+    """Run the sweep and write its outputs, partial ones too if it was interrupted (exit 130/143)."""
+    from stickslip.app.options import announce
+    from stickslip.app.sweep.cluster import run_sweep
+    from stickslip.model.ensemble.sweep_result import SweepResult
+
+    steps = spec.n_transient + spec.n_record
     try:
         try:
             announce(
@@ -216,18 +176,14 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         finally:
             bar.close()
         if result.partial:
-            return _write_partial(args, result, outputs, 128 + signalled[-1] if signalled else EXIT_SIGINT)
+            return _write_partial(args, result, outputs, stop.code)
         return _write_outputs(args, result, outputs)
     except KeyboardInterrupt:  # while writing: each output file is written whole or not at all
-        code = 128 + signalled[-1] if signalled else EXIT_SIGINT
-        what = "interrupted" if code == EXIT_SIGINT else "stopped by SIGTERM"
         print(
-            f"stickslip sweep: {what} while writing the outputs; any not yet written is absent",
+            f"stickslip sweep: {stop.why} while writing the outputs; any not yet written is absent",
             file=sys.stderr,
         )
-        return code
-    finally:
-        signal.signal(signal.SIGTERM, previous)
+        return stop.code
 
 
 def _write_outputs(args: argparse.Namespace, result: SweepResult, outputs: dict[str, Path]) -> int:
