@@ -1,0 +1,274 @@
+"""Work-precision of the integrators on the reduced model: error against wall time and evaluations.
+
+Run:  .venv/bin/python benchmarks/work_precision.py [--quick] [--out docs/figures/work-precision.png]
+
+Measured in one run, on one core (best of a few repeats for our kernels, compiled before timing):
+RK4 at several dt, dopri5 and dop853 (`integration.adaptive`) at several tolerances, and scipy's
+solve_ivp RK45, DOP853 and LSODA on the same right-hand side (the stick law without events: scipy
+cannot switch the field's formula at an event, so it steps across the switches; each run has a
+wall-time budget). Four cases: tanh v = 1, stick v = 1, smooth sliding v = 2, braking from v = 2
+through the disc's stop. The error of a run is the largest error of the pads' x and x' at t_end, each
+divided by its peak over the reference trace (`MOTION`); the reference is dop853 at rtol 1e-13,
+checked against dopri5 at 1e-13 and against the Richardson extrapolation of RK4 (order 4 on the
+smooth cases, 1 on the stick law, which RK4 steps across). Prints the table, the speed-up at equal
+error (1e-8, interpolated in log-log), the fitted orders (error against evaluations), the stick
+law's period at v = 1 against the dt -> 0 limit of RK4, and writes the figure.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from stickslip.model.description.params import Params  # noqa: E402
+from stickslip.model.integration.sections import crossings  # noqa: E402
+from stickslip.model.integration.simulate import simulate  # noqa: E402
+from stickslip.model.systems.build import build  # noqa: E402
+from stickslip.model.systems.layout import IX, N_DOF  # noqa: E402
+
+T_END = 10.0
+CASES = {
+    "tanh v = 1": {"friction": "tanh", "v": 1.0},
+    "stick v = 1": {"friction": "stick", "v": 1.0},
+    "smooth v = 2": {"friction": "stick", "v": 2.0},
+    "braking from v = 2": {"friction": "stick", "v": 2.0, "decel": -0.4},  # stops at t = 5
+}
+RK4_DT = (5e-4, 2.5e-4, 1e-4, 5e-5, 2.5e-5, 1e-5, 5e-6, 2e-6, 1e-6)
+TOLS = (1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11, 1e-12)
+SCIPY = ("RK45", "DOP853", "LSODA")
+SCIPY_BUDGET_S = 20.0
+TARGET = 1e-8  # the error at which speed-ups are compared
+REF_TOL = 1e-13
+
+
+def run_ours(params: Params, integrator: str, tol: float | None, repeats: int = 3) -> dict:
+    """Best wall time of ``repeats`` runs (no trace kept), its state at t_end and its counts."""
+    kwargs = {} if tol is None else {"rtol": tol, "atol": tol * 1e-2}
+    best, res = np.inf, None
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        res = simulate(params, integrator=integrator, keep_trace=False, sample_every=1000, **kwargs)
+        best = min(best, time.perf_counter() - t0)
+    assert res is not None and res.ok, res.message if res else "no run"
+    return {"wall": best, "evals": res.stats["rhs_evals"], "state": res.final_state, "stats": res.stats}
+
+
+def run_scipy(params: Params, method: str, tol: float) -> dict | None:
+    """solve_ivp on the system's field; None past the budget."""
+    from scipy.integrate import solve_ivp
+
+    system = build(params)
+    par, deadline = system.par, time.perf_counter() + SCIPY_BUDGET_S
+
+    class Late(Exception):
+        pass
+
+    def f(t: float, y: np.ndarray) -> np.ndarray:
+        if time.perf_counter() > deadline:
+            raise Late
+        return system.derivative(t, y, par)
+
+    t0 = time.perf_counter()
+    try:
+        sol = solve_ivp(
+            f, (0.0, params.t_end), system.initial_state(), method=method, rtol=tol, atol=tol * 1e-2
+        )
+    except Late:
+        return None
+    return {
+        "wall": time.perf_counter() - t0,
+        "evals": int(sol.nfev),
+        "state": sol.y[:, -1],
+        "ok": sol.success,
+    }
+
+
+#: The entries the error is taken over: the pads' tangential motion x and x' (the stick-slip; the
+#: fast, lightly loaded y, phi and M modes carry noise at ~1e-9 of their peaks in every method
+#: below rtol 1e-10, the two references included, measured: a floor, not the integrators' error).
+MOTION = [IX, IX + 1, N_DOF + IX, N_DOF + IX + 1]
+
+
+def error(state: np.ndarray, ref: np.ndarray, scale: np.ndarray) -> float:
+    """The largest error of the pads' x and x' at t_end, each relative to its peak over the run."""
+    return float(np.max(np.abs(state[MOTION] - ref[MOTION]) / scale[MOTION]))
+
+
+def extrapolated(points: list[tuple[float, float]], target: float) -> float:
+    """The cost at ``target`` from the power law through the three smallest errors (NaN if fewer)."""
+    pts = sorted((e, c) for e, c in points if e > 0 and np.isfinite(e))[:3]
+    if len(pts) < 2:
+        return float("nan")
+    slope, icpt = np.polyfit(np.log([p[0] for p in pts]), np.log([p[1] for p in pts]), 1)
+    return float(np.exp(icpt + slope * np.log(target)))
+
+
+def at_error(points: list[tuple[float, float]], target: float) -> float:
+    """The cost at ``target`` error, interpolated in log-log over (error, cost) points (NaN outside)."""
+    pts = sorted((e, c) for e, c in points if e > 0 and np.isfinite(e))
+    if not pts or not pts[0][0] <= target <= pts[-1][0]:
+        return float("nan")
+    e, c = np.log([p[0] for p in pts]), np.log([p[1] for p in pts])
+    return float(np.exp(np.interp(np.log(target), e, c)))
+
+
+def fitted_order(points: list[tuple[float, float]], lo: float = 1e-11, hi: float = 1e-4) -> float:
+    """-slope of log(error) against log(evaluations) over the points with error in [lo, hi]."""
+    pts = [(e, n) for e, n in points if lo <= e <= hi]
+    if len(pts) < 3:
+        return float("nan")
+    slope = np.polyfit(np.log([p[1] for p in pts]), np.log([p[0] for p in pts]), 1)[0]
+    return float(-slope)
+
+
+def study(name: str, values: dict, quick: bool) -> dict:
+    base = Params({**values, "t_end": T_END})
+    ref_run = simulate(base, integrator="dop853", rtol=REF_TOL, atol=REF_TOL * 1e-2, sample_every=10)
+    ref, scale = ref_run.final_state, np.maximum(np.abs(ref_run.trace[:, 1:15]).max(axis=0), 1e-300)
+    check5 = simulate(base, integrator="dopri5", rtol=REF_TOL, atol=REF_TOL * 1e-2, keep_trace=False)
+    rows: dict[str, list] = {}
+    dts = RK4_DT[2:6] if quick else RK4_DT
+    states = {}
+    for dt in dts:
+        r = run_ours(base.with_(dt=dt), "rk4", None, repeats=1 if dt < 2e-5 else 3)
+        rows.setdefault("rk4", []).append(
+            (f"dt={dt:g}", error(r["state"], ref, scale), r["wall"], r["evals"])
+        )
+        states[dt] = r["state"]
+    ratio = dts[-2] / dts[-1]
+    p = 1 if values["friction"] == "stick" and name.startswith("stick") else 4
+    richardson = states[dts[-1]] + (states[dts[-1]] - states[dts[-2]]) / (ratio**p - 1)
+    tols = TOLS[::2] if quick else TOLS
+    for integ in ("dopri5", "dop853"):
+        for tol in tols:
+            r = run_ours(base, integ, tol)
+            rows.setdefault(integ, []).append(
+                (f"rtol={tol:g}", error(r["state"], ref, scale), r["wall"], r["evals"])
+            )
+    for method in SCIPY:
+        for tol in tols[: 5 if quick else None]:
+            s = run_scipy(base, method, tol)
+            if s is None:
+                print(
+                    f"  {name}: scipy {method} rtol={tol:g}: over {SCIPY_BUDGET_S:g} s, skipped", flush=True
+                )
+                break
+            rows.setdefault(f"scipy {method}", []).append(
+                (f"rtol={tol:g}", error(s["state"], ref, scale), s["wall"], s["evals"])
+            )
+    return {
+        "rows": rows,
+        "ref_vs_dopri5": error(check5.final_state, ref, scale),
+        "ref_vs_richardson": error(richardson, ref, scale),
+        "richardson_order": p,
+        "ref_stats": ref_run.stats,
+    }
+
+
+def stick_period(quick: bool) -> dict:
+    """The stick law's period at v = 1 on its cycle (t in [60, 65]) by dop853 against rtol, and its
+    wall time; the section is the downward crossing of x_u through its mid-range."""
+    base = Params({"friction": "stick", "v": 1.0, "t_end": 65.0})
+    out: dict = {"rows": []}
+    ref = simulate(base, integrator="dop853", rtol=REF_TOL, atol=REF_TOL * 1e-2, sample_every=1)
+    late = ref["t"] > 60.0
+    level = 0.5 * (ref["x_u"][late].max() + ref["x_u"][late].min())
+
+    def per(res) -> float:  # type: ignore[no-untyped-def]
+        c = crossings(res["t"], res["x_u"], res["xd_u"], level)
+        return float(c[-1] - c[-2])
+
+    out["reference"] = per(ref)
+    for tol in TOLS[::2] if quick else TOLS:
+        t0 = time.perf_counter()
+        r = simulate(base, integrator="dop853", rtol=tol, atol=tol * 1e-2, sample_every=1)
+        wall = time.perf_counter() - t0
+        out["rows"].append((tol, per(r), abs(per(r) - out["reference"]), wall, r.stats["rhs_evals"]))
+    return out
+
+
+def figure(results: dict, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(2, len(results), figsize=(4.2 * len(results), 7.5), squeeze=False)
+    style = {"rk4": "k-o", "dopri5": "C0-s", "dop853": "C3-D", "scipy RK45": "C0:^", "scipy DOP853": "C3:v",
+             "scipy LSODA": "C2:x"}  # fmt: skip
+    for col, (name, res) in enumerate(results.items()):
+        for method, pts in res["rows"].items():
+            err = np.array([p[1] for p in pts])
+            for row, k in ((0, 2), (1, 3)):
+                axes[row, col].loglog([p[k] for p in pts], err, style[method], ms=4, label=method)
+        axes[0, col].set_title(f"{name}, state at t = {T_END:g}")
+        axes[0, col].set_xlabel("wall time of the run [s]")
+        axes[1, col].set_xlabel("right-hand-side evaluations")
+        for row in (0, 1):
+            axes[row, col].set_ylabel("error of x, x' at t_end (relative to peak)")
+            axes[row, col].axhline(TARGET, color="0.6", lw=0.8, ls="--")
+            axes[row, col].grid(True, which="major", alpha=0.3)
+    axes[0, 0].legend(fontsize=8)
+    fig.suptitle("Work-precision, reduced model (benchmarks/work_precision.py); dashed: 1e-8")
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="fewer points (a smoke test)")
+    ap.add_argument("--out", type=Path, default=ROOT / "docs/figures/work-precision.png")
+    ap.add_argument("--json", type=Path, default=None, help="also write the numbers as JSON")
+    args = ap.parse_args()
+    for integ in ("rk4", "dopri5", "dop853"):  # compile (or load) before anything is timed
+        simulate(Params({"t_end": 0.01}), integrator=integ)
+    results = {}
+    for name, values in CASES.items():
+        t0 = time.perf_counter()
+        res = results[name] = study(name, values, args.quick)
+        print(f"\n== {name} (t_end = {T_END:g}; measured in {time.perf_counter() - t0:.0f} s)")
+        print(f"  reference dop853 rtol {REF_TOL:g}: {res['ref_stats']}")
+        print(f"  reference - dopri5 rtol {REF_TOL:g}: {res['ref_vs_dopri5']:.2e}; reference - Richardson "
+              f"of RK4 (order {res['richardson_order']}): {res['ref_vs_richardson']:.2e}")  # fmt: skip
+        print(f"  {'method':14s} {'setting':12s} {'error':>9s} {'wall s':>9s} {'evals':>10s}")
+        for method, pts in res["rows"].items():
+            for label, err, wall, evals in pts:
+                print(f"  {method:14s} {label:12s} {err:9.2e} {wall:9.4f} {evals:10,d}")
+        walls = {m: at_error([(p[1], p[2]) for p in pts], TARGET) for m, pts in res["rows"].items()}
+        evals = {m: at_error([(p[1], p[3]) for p in pts], TARGET) for m, pts in res["rows"].items()}
+        for m, pts in res["rows"].items():
+            how = "measured"
+            if not np.isfinite(walls[m]):  # RK4 on the stick law never gets there: its power law
+                walls[m] = extrapolated([(p[1], p[2]) for p in pts], TARGET)
+                evals[m] = extrapolated([(p[1], p[3]) for p in pts], TARGET)
+                how = "EXTRAPOLATED from its three best points"
+            if m != "dop853":
+                print(f"  at error {TARGET:g}: {m} / dop853 wall {walls[m] / walls['dop853']:.3g}x, "
+                      f"evals {evals[m] / evals['dop853']:.3g}x ({how})")  # fmt: skip
+        orders = {m: fitted_order([(p[1], p[3]) for p in pts]) for m, pts in res["rows"].items()}
+        print("  fitted order (error vs evaluations, errors in [1e-11, 1e-4]): "
+              + ", ".join(f"{m} {o:.2f}" for m, o in orders.items()))  # fmt: skip
+        res["speedup_wall"], res["speedup_evals"], res["orders"] = walls, evals, orders
+    per = stick_period(args.quick)
+    print(f"\n== stick law's period at v = 1 (t in [60, 65]), dop853; reference {per['reference']:.12f}")
+    print("   (RK4's dt -> 0 limit from the issue: about 0.3236785)")
+    for tol, p, err, wall, evals in per["rows"]:
+        print(f"  rtol {tol:8.0e}: period {p:.12f}  error {err:.1e}  wall {wall:.3f} s  evals {evals:,}")
+    figure(results, args.out)
+    print(f"\nfigure: {args.out}")
+    if args.json:
+        clean = {k: {kk: vv for kk, vv in v.items() if kk != "ref_stats"} for k, v in results.items()}
+        args.json.write_text(json.dumps({"cases": clean, "period": per}, indent=1, default=str))
+
+
+if __name__ == "__main__":
+    main()
