@@ -245,7 +245,11 @@ def test_down_sweep_finds_the_linear_critical_speed(fig8_sweep) -> None:
 def test_up_sweep_shows_the_hysteresis(fig8_sweep) -> None:
     v_c = fig8_sweep.linear_critical[None]
     up = fig8_sweep.max_stick_slip_speed("up")
-    assert up > v_c + 0.5  # the subcritical Hopf: stick-slip coexists with stable sliding
+    # the subcritical Hopf: stick-slip coexists with stable sliding up to the fold of cycles, 2.113
+    # (docs/continuation.md; a slow up ramp keeps it to 2.10, loses it at 2.15), above this grid's top:
+    # so every speed of the up sweep, v_c + 0.75 included, is stick-slip (it was: any up > v_c + 0.5)
+    assert up == max(fig8_sweep.spec.speeds) == 2.0
+    assert all(p.regime == "stick-slip" for p in fig8_sweep.for_direction("up"))
     rows = [r for r in fig8_sweep.rows() if r["direction"] == "up" and r["regime"] == "stick-slip"]
     assert max(r["v_minus_linear_critical"] for r in rows) == pytest.approx(up - v_c)
     # the stick-slip cycle grows with speed while it lasts, and keeps its frequency
