@@ -49,7 +49,8 @@ def test_cli_live_on_a_busy_port_exits_2_in_one_line() -> None:
     assert f"port {port}" in r.stderr and "--port" in r.stderr and "Traceback" not in r.stderr
 
 
-@pytest.mark.parametrize(("sig", "code", "size"), [("SIGTERM", 143, 200_000), ("SIGINT", 130, 100_000)])
+# sizes past the static data (the brake's meshes and the blueprint: ~0.5 MB), so that rows have come
+@pytest.mark.parametrize(("sig", "code", "size"), [("SIGTERM", 143, 2_000_000), ("SIGINT", 130, 1_000_000)])
 def test_cli_live_records_until_a_signal(tmp_path, sig: str, code: int, size: int) -> None:
     """`stickslip live --record FILE` leaves a complete recording when it is stopped: SIGTERM
     exits 143, Ctrl-C 130 (128 + the signal, as a shell reports a terminated job)."""

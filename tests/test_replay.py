@@ -41,6 +41,26 @@ def test_rows_and_params_come_back_from_the_file(recording) -> None:
     assert recorded_params(rec).c_x == 90.0
 
 
+def test_the_streamed_rows_are_the_recorded_rows(recording) -> None:
+    """Replay streams the file into a row file read by window (issue 21): every row it reads
+    is the recording's own, the first, at any time and over any window."""
+    from stickslip.app.live.panels.snapshot import HISTORY_TIME
+
+    path, result = recording
+    whole = recorded_rows(rrd.read(path))
+    player = Player.load(path)
+    store = player.store
+    assert store.n == len(whole) and not player.reading and player.progress == ""
+    assert np.array_equal(store.rows(0, store.n), whole)
+    for t in (0.0, 0.0123, 3.7, 9.99, 10.0):
+        k = int(np.searchsorted(whole[:, 0], t, side="right")) - 1
+        assert np.array_equal(store.at(t), whole[k]), t
+        win = store.window(t, HISTORY_TIME)
+        want = whole[: k + 1][whole[: k + 1, 0] > whole[k, 0] - HISTORY_TIME]
+        assert np.array_equal(win, want), t
+    assert player.t_range == (result["t"][0], pytest.approx(result["t"][-1], abs=1e-5))
+
+
 def test_player_clock_seeks_pauses_and_plays(recording) -> None:
     path, result = recording
     player = Player.load(path, speed=2.0)

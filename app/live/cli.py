@@ -12,6 +12,7 @@ exit codes; the live page's controls are app/live/controls.py's.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import signal
 import sys
@@ -40,6 +41,12 @@ def register(sub: argparse._SubParsersAction, add_param_options: Callable) -> No
         metavar="FILE.rrd",
         help="record the session to this file (an existing file is overwritten; after a reset the "
         "recording goes on in FILE-2.rrd)",
+    )
+    p.add_argument(
+        "--record-max",
+        metavar="SIZE",
+        help="close the recording complete at this size and go on unrecorded (like 500M or 2G; at "
+        "least 1 MB; default half the free disk); the page and terminal warn at 80 %%",
     )
     p.add_argument("--model", choices=SPECS["model"].choices, help="reduced (Eq. 9) or fd (Sec. 2.1)")
     p.add_argument(
@@ -144,16 +151,17 @@ def cmd_live(args: argparse.Namespace) -> int:
         from stickslip.app.paths import check_output_path
 
         record = check_output_path(args.record, ".rrd", "--record")
+    loggers = _loggers(args)
     if params.model == "fd":
         from stickslip.model.systems.fd import check_step
 
-        check_step(params, params.frame, params.fd_stencil)  # ParamError: one line, exit 2
+        check_step(params)  # ParamError: one line, exit 2
 
     server = serve_args(args)
     stop = threading.Event()
     holder: dict[str, Any] = {}  # the threads, for the cleanup
     try:
-        return _serve_live(args, params, rate, record, server, stop, holder)
+        return _serve_live(args, params, rate, record, server, stop, holder, loggers)
     finally:
         stop.set()
         renderer, sim = holder.get("renderer"), holder.get("sim")
@@ -164,23 +172,34 @@ def cmd_live(args: argparse.Namespace) -> int:
         server.stop()
         if sim is not None and sim.failed and not holder.get("reported"):
             print(f"stickslip live: error: {sim.error}", file=sys.stderr, flush=True)  # on closing
+        for logger in loggers.made:  # last: what was recorded, where, how long, how big, complete
+            print(f"stickslip live: {logger.summary()}", flush=True)
+
+
+def _loggers(args: argparse.Namespace):
+    """The recording's logger factory with its --record-max (checked: one line, exit 2)."""
+    from stickslip.app.live.budget import LiveLoggers, parse_size
+    from stickslip.app.options import CliError
+
+    if args.record_max is None:
+        return LiveLoggers()
+    try:
+        return LiveLoggers(max_bytes=parse_size(args.record_max))
+    except ValueError as exc:
+        raise CliError(str(exc)) from None
 
 
 def _check_diagram(path: Path | None) -> None:
     """--diagram: a readable diagram JSON (`stickslip continue --json`), or one line and exit 2."""
     if path is None:
         return
-    import json
-
+    from stickslip.app.live.panels.bifurcation import DiagramError, load_diagram
     from stickslip.app.options import CliError
-    from stickslip.model.cycles.continuation.diagram import Diagram
 
     try:
-        Diagram.from_json(json.loads(path.read_text()))
-    except OSError as exc:
-        raise CliError(f"--diagram {path}: cannot read ({exc.strerror})") from None
-    except (ValueError, KeyError, TypeError) as exc:
-        raise CliError(f"--diagram {path}: not a diagram of stickslip continue --json ({exc!r})") from None
+        load_diagram(path)  # the page reads it the same way: what passes here draws
+    except DiagramError as exc:
+        raise CliError(f"--diagram {exc}") from None
 
 
 def _diagram_source(args: argparse.Namespace):
@@ -190,7 +209,7 @@ def _diagram_source(args: argparse.Namespace):
     return DiagramSource(args.diagram, args.diagram_cache or CACHE_DIR)
 
 
-def _serve_live(args, params: Params, rate: float, record, server, stop, holder: dict) -> int:
+def _serve_live(args, params: Params, rate: float, record, server, stop, holder: dict, loggers) -> int:
     """The live session on a started server; ``holder`` gets the threads for the cleanup."""
     from stickslip.app.live.server import server_url, wait_for_stop
 
@@ -203,7 +222,9 @@ def _serve_live(args, params: Params, rate: float, record, server, stop, holder:
     from stickslip.app.live.scene.view import SceneView, render_loop
     from stickslip.app.live.session import LiveSim
 
-    sim = holder["sim"] = LiveSim(params, rate=rate, record=record, playing=not args.paused)
+    sim = holder["sim"] = LiveSim(
+        params, rate=rate, record=record, playing=not args.paused, logger_factory=loggers
+    )
     if not sim.cached:
         print(f"stickslip live: {sim.snapshot().message}", flush=True)
     configure_layout(server)
@@ -216,6 +237,9 @@ def _serve_live(args, params: Params, rate: float, record, server, stop, holder:
 
     def frame(plots_due: bool) -> None:
         snap = sim.snapshot()  # one snapshot for the label, the numbers and the plots
+        notice = loggers.notice()  # the recording budget's warnings (80 %, the cap)
+        if notice and notice not in snap.message:
+            snap = dataclasses.replace(snap, message=f"{notice}; {snap.message}" if snap.message else notice)
         if snap.params.p != view.params.p or snap.params.l != view.params.l:
             view.rebuild(snap.params)
         x_nodes = sim.sim.system.x_nodes if sim.sim is not None else None
@@ -287,7 +311,12 @@ def cmd_replay(args: argparse.Namespace) -> int:
     speed = _rate_arg(args.speed, "--speed")
     _check_duration(args.duration)
     try:
-        player = Player.load(args.recording, speed=speed, loop=args.loop)
+        player = Player.open(  # the rest of the file is read while the page is served
+            args.recording,
+            speed=speed,
+            loop=args.loop,
+            on_read=lambda line: print(f"stickslip replay: {line}", flush=True),
+        )
     except RecordingError as exc:
         raise CliError(str(exc)) from None
     server = serve_args(args)

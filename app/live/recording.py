@@ -1,4 +1,4 @@
-"""The live session's recording: at most one open Rerun logger, one run per file.
+"""The live session's recording: at most one open Rerun logger, one run per file, within a budget.
 
 `LiveRecording` owns the logger of `stickslip live` (stickslip.app.recording.recorder.RerunLogger,
 or a factory the tests pass): it opens one on a path, feeds it every chunk the simulation
@@ -7,6 +7,9 @@ chunk, or one the recorder's writer thread has kept) is raised as `RecordingFail
 one line naming the file, so the session stops at once and says why. After a reset the
 recording goes on in the next file (`next_recording_path`: ``run.rrd`` -> ``run-2.rrd``).
 Only the simulation thread calls it (stickslip.app.live.session.LiveSim).
+
+Its loggers keep to the recording budget (stickslip.app.live.budget: thinned rows at high rates,
+the --record-max cap).
 """
 
 from __future__ import annotations
@@ -15,10 +18,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-#: A live recording's batches: at most this many rows, or this many wall seconds (a SIGKILL
-#: loses at most the last LIVE_FLUSH_S of the session).
-LIVE_FLUSH_ROWS = 65536
-LIVE_FLUSH_S = 10.0
+from stickslip.app.live.budget import LIVE_FLUSH_ROWS, LIVE_FLUSH_S, LiveLoggers
 
 
 def next_recording_path(path: Path) -> Path:
@@ -39,25 +39,11 @@ class RecordingFailed(RuntimeError):
         super().__init__(reason if str(path) in reason else f"recording to {path} failed: {reason}")
 
 
-def _rerun_logger(path: Path) -> Any:
-    from stickslip.app.recording.recorder import RerunLogger
-
-    # a live session has no end: batches are flushed every LIVE_FLUSH_S (not every 2 s),
-    # which keeps the footer's in-memory index (~3 KB per chunk) growing at ~35 MB/hour
-    # at rate 1 instead of ~170, while the file keeps its footer (rerun rrd verify)
-    return RerunLogger(
-        path,
-        properties={"command": "stickslip live"},
-        flush_rows=LIVE_FLUSH_ROWS,
-        flush_s=LIVE_FLUSH_S,
-    )
-
-
 class LiveRecording:
     """The open logger, if any (``logger_factory(path)`` makes one; default a RerunLogger)."""
 
     def __init__(self, logger_factory: Callable[[Path], Any] | None = None) -> None:
-        self._factory = logger_factory or _rerun_logger
+        self._factory = logger_factory or LiveLoggers()
         self._logger: Any = None
 
     @property

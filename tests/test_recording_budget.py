@@ -1,0 +1,206 @@
+"""The live recording's budget (issue 21): full density at rate 1, thinned rows at high rates, a
+size cap that closes the file complete while the session goes on; and replay in bounded memory
+on a large recording."""
+
+from __future__ import annotations
+
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from stickslip.app.live.budget import ROWS_PER_WALL_S, THIN_WINDOW_S, Thinning, parse_size
+from stickslip.app.recording import rrd
+
+BIN = Path(sys.executable).parent
+ENV = {**os.environ, "RERUN_ANALYTICS": "0"}
+
+
+def _feed(
+    thin: Thinning, rate: float, seconds: float, sample_dt: float = 0.005, start: float = 0.0
+) -> tuple[np.ndarray, list]:
+    """Rows arriving as the live loop makes them (a chunk every 10 ms of wall time) at ``rate``
+    time units per wall second from wall time ``start``; the kept times and (wall second, rows
+    kept in it)."""
+    kept, per_second = [], []
+    t, wall, dt_wall = start * rate, start, 0.01
+    seconds += start
+    n_per_chunk = rate * dt_wall / sample_dt
+    carry = 0.0
+    while wall < seconds:
+        carry += n_per_chunk
+        n = int(carry)
+        carry -= n
+        rows = np.zeros((n, 3))
+        rows[:, 0] = t + sample_dt * np.arange(1, n + 1)
+        t = rows[-1, 0] if n else t
+        keep = thin.take(rows, wall)
+        kept.append(rows[keep, 0])
+        per_second.append((int(wall), len(keep)))
+        wall += dt_wall
+    counts: dict[int, int] = {}
+    for sec, k in per_second:
+        counts[sec] = counts.get(sec, 0) + k
+    return np.concatenate(kept), sorted(counts.items())
+
+
+def test_rate_1_keeps_every_sample() -> None:
+    thin = Thinning()
+    times, _ = _feed(thin, 1.0, 5.0)
+    assert len(times) == thin.rows_in and thin.max_stride == 1
+    assert np.allclose(np.diff(times), 0.005)
+    assert not thin.properties()["thinned"]
+
+
+@pytest.mark.parametrize("rate", [30.0, 100.0, 1000.0])
+def test_high_rates_keep_a_uniform_grid_within_the_budget(rate: float) -> None:
+    """Every wall second after the first window writes at most the budget's rows, on a uniform
+    grid of every stride-th sample; at 30 units/s (6000 rows/s) the stride is 2."""
+    thin = Thinning()
+    times, counts = _feed(thin, rate, 6.0)
+    steady = [k for sec, k in counts if sec >= 1]
+    assert max(steady) <= ROWS_PER_WALL_S * 1.05, counts
+    assert min(steady) >= ROWS_PER_WALL_S / 2.5, counts  # not thinned more than it needs
+    spacing = np.diff(times[times > THIN_WINDOW_S * rate * 2])
+    assert np.allclose(spacing, spacing[0]) and spacing[0] == pytest.approx(0.005 * thin.stride)
+    need = rate * 200 / ROWS_PER_WALL_S  # 200 samples per time unit
+    assert np.ceil(need / 1.02) <= thin.stride <= np.ceil(need)  # within the 2 % jitter allowance
+    props = thin.properties()
+    assert props["thinned"] and props["stride_max"] == thin.stride and props["rows_kept"] == len(times)
+
+
+def test_the_stride_comes_back_down_when_the_rate_drops() -> None:
+    """A burst (the start's catch-up, or --rate 1000 then 30 from the page) thins hard; back at
+    30 units/s the stride returns to what 30 needs, 3, and at rate 1 to every sample."""
+    thin = Thinning()
+    _feed(thin, 1000.0, 2.0)
+    assert thin.stride >= 98
+    _feed(thin, 30.0, 3.0, start=2.0)
+    assert thin.stride == 3
+    _feed(thin, 1.0, 3.0, start=5.0)
+    assert thin.stride == 1 and thin.max_stride >= 98
+
+
+@pytest.mark.parametrize(("text", "value"), [("500M", 5e8), ("2G", 2e9), ("1.5GB", 1.5e9), ("3000000", 3e6)])
+def test_record_max_sizes(text: str, value: float) -> None:
+    assert parse_size(text) == value
+
+
+@pytest.mark.parametrize("text", ["5k", "0", "-1G", "lots", "nan", "1e400"])
+def test_record_max_refuses_in_one_line(text: str) -> None:
+    with pytest.raises(ValueError, match=r"--record-max=.*at least 1 MB"):
+        parse_size(text)
+
+
+@pytest.mark.slow
+def test_the_cap_closes_the_recording_complete_and_the_session_goes_on(tmp_path: Path) -> None:
+    """`live --rate 100 --record-max 6M`: the terminal warns at 80 % and at the cap, the file is
+    closed complete (`rerun rrd verify` passes, the reader reads it to its end) under the cap,
+    its metadata and `check` say how it was thinned, and the simulation runs on past it."""
+    from tests.browser import free_port
+
+    out = tmp_path / "capped.rrd"
+    cap = 6e6
+    cmd = ["live", "--port", str(free_port()), "--rate", "100", "--record", str(out), "--record-max", "6M"]
+    proc = subprocess.Popen(
+        [str(BIN / "stickslip"), *cmd],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        env=ENV,
+    )
+    lines: list[str] = []
+    assert proc.stdout is not None
+    for line in proc.stdout:
+        lines.append(line)
+        if "reached --record-max" in line:
+            break
+    capped_at = time.monotonic()
+    text = "".join(lines)
+    assert "reached --record-max = 6 MB" in text, text
+    warn = next(i for i, ln in enumerate(lines) if "% of --record-max" in ln)
+    assert warn < len(lines) - 1  # the 80 % notice came first
+    time.sleep(3)  # the file is closed (its last batch and footer written)
+    size_at_cap = out.stat().st_size
+    time.sleep(2)
+    assert proc.poll() is None  # the session goes on
+    proc.send_signal(signal.SIGINT)
+    rest, _ = proc.communicate(timeout=60)
+    assert proc.returncode == 130, rest
+    assert time.monotonic() - capped_at > 5
+    assert out.stat().st_size == size_at_cap <= cap  # nothing written after the cap
+    summary = next(ln for ln in rest.splitlines() if "recording saved" in ln)
+    assert str(out) in summary and "complete (closed at --record-max)" in summary and "MB" in summary
+    verify = subprocess.run([str(BIN / "rerun"), "rrd", "verify", str(out)], capture_output=True, text=True)
+    assert verify.returncode == 0, verify.stderr
+    rec = rrd.read(out, entities=("pads/upper/x",))
+    t, _ = rec.series("pads/upper/x")
+    assert rec.complete and rec.status == "ok" and t[-1] == pytest.approx(float(rec.result["t_end"]), abs=0.1)
+    thin = rec.properties["thinning"]
+    assert thin["thinned"] and thin["stride_max"] >= 10  # 100 units/s = 20000 samples/s for 2000
+    assert np.median(np.diff(t[len(t) // 2 :])) == pytest.approx(0.005 * thin["stride_now"], rel=0.01)
+    check = subprocess.run(
+        [str(BIN / "stickslip"), "check", str(out)], capture_output=True, text=True, timeout=120
+    )
+    assert check.returncode == 0, check.stderr
+    assert re.search(r"thinned while recorded .* up to every \d+th sample", check.stdout), check.stdout
+
+
+@pytest.fixture(scope="session")
+def big_recording(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A recording of ~0.3 GB with 600,000 rows (`stickslip run`, scalars every 10 steps)."""
+    out = tmp_path_factory.mktemp("big") / "big.rrd"
+    subprocess.run(
+        [str(BIN / "stickslip"), "run", "--t-end", "600", "--sample-every", "10", "--out", str(out)],
+        check=True,
+        capture_output=True,
+        env=ENV,
+        timeout=900,
+    )
+    return out
+
+
+def _replay_peak_mb(path: Path) -> tuple[float, str]:
+    """`stickslip replay FILE`'s peak RSS once it has read the whole file, and its output."""
+    from tests.browser import free_port
+
+    proc = subprocess.Popen(
+        [str(BIN / "stickslip"), "replay", str(path), "--port", str(free_port())],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        env=ENV,
+    )
+    lines = []
+    assert proc.stdout is not None
+    for line in proc.stdout:
+        lines.append(line)
+        if "read all of" in line or "error" in line:
+            break
+    with open(f"/proc/{proc.pid}/status") as f:
+        peak = next(int(ln.split()[1]) / 1024 for ln in f if ln.startswith("VmHWM"))
+    proc.send_signal(signal.SIGINT)
+    rest, _ = proc.communicate(timeout=60)
+    return peak, "".join(lines) + rest
+
+
+@pytest.mark.slow
+def test_replay_of_a_large_recording_stays_in_bounded_memory(big_recording: Path, tmp_path: Path) -> None:
+    """Replay's memory does not grow with the file: its peak RSS on a 0.3 GB recording of
+    600,000 rows is within 120 MB of its peak on a 10-unit one (reading all of it into memory,
+    as replay did, took ~2x the file)."""
+    small = tmp_path / "small.rrd"
+    subprocess.run([str(BIN / "stickslip"), "run", "--t-end", "10", "--out", str(small)], check=True, env=ENV)
+    base, _ = _replay_peak_mb(small)
+    peak, text = _replay_peak_mb(big_recording)
+    m = re.search(r"read all of .*: t in \[0, ([0-9.]+)\], ([0-9,]+) rows", text)
+    assert m, text
+    assert float(m.group(1)) == pytest.approx(600.0, abs=0.01) and int(m.group(2).replace(",", "")) == 600_001
+    assert big_recording.stat().st_size > 2.5e8
+    assert peak - base < 120.0, (peak, base)
