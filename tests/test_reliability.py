@@ -207,6 +207,30 @@ def test_a_diagram_file_is_read_bounded_and_typed(tmp_path: Path, capsys) -> Non
         assert fragment in err[0], (fragment, err[0])
 
 
+@pytest.mark.slow
+def test_a_disk_that_fills_while_a_sweep_writes_is_one_line(tmp_path: Path, capsys) -> None:
+    """--executor serial on a full tmpfs: the table's check passes (an empty file fits), the write after
+    the sweep meets ENOSPC: one line naming --table and the reason, exit 2, nothing left (was an
+    OSError traceback and exit 1)."""
+    full = tmp_path / "full"
+    full.mkdir()
+    r = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=64k", "tmpfs", str(full)], capture_output=True)
+    if r.returncode != 0:
+        pytest.skip(f"mounting is not permitted here ({r.stderr.decode().strip()})")
+    try:
+        with open(full / "filler", "wb", buffering=0) as fh, pytest.raises(OSError):
+            while True:
+                fh.write(b"\0" * 4096)
+        argv = ["sweep", "--v", "1:1.1:2", "--executor", "serial", "--t-transient", "1", "--t-record", "1"]
+        assert cli.main([*argv, "--table", str(full / "t.csv")]) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith(f"stickslip sweep: error: --table {full / 't.csv'}: "), err
+        assert "no space left on the device" in err[0]
+        assert sorted(q.name for q in full.iterdir()) == ["filler"]
+    finally:
+        subprocess.run(["umount", "-l", str(full)], check=False)
+
+
 def test_long_runs_and_sweeps_announce_their_time(capsys) -> None:
     args = argparse.Namespace(command="run")
     options.announce_run(args, Params({"t_end": 1e6}))  # 1e10 steps
