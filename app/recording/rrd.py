@@ -28,6 +28,8 @@ import numpy as np
 import pyarrow as pa
 from rerun.chunk import RrdReader
 
+from stickslip.app.paths import input_problem
+
 #: The recording's timeline: physical time as a duration (seconds), t / √η0 (its factor, seconds per
 #: unit of the paper's dimensionless t, is the `run` property `second_per_unit`). The dimensionless t
 #: itself is the scalar `CLOCK`, logged on every row: the reader gives every series in it, exactly.
@@ -180,6 +182,16 @@ def _copy_prefix(src: BinaryIO, dst: BinaryIO, n: int) -> None:
         left -= len(block)
 
 
+def check_input(path: Path) -> None:
+    """RecordingError unless ``path`` is a regular file: a FIFO or a device is never opened (it could
+    block or never end), a name too long is one line, a folder is named as such."""
+    problem = input_problem(path)
+    if problem == "is a directory":
+        raise RecordingError(f"{path}: is a directory, not a recording (give a .rrd file)")
+    if problem is not None:
+        raise RecordingError(f"{path}: {problem}")
+
+
 def read(
     path: str | Path, content: str = "/**", meshes: bool = False, entities: Sequence[str] | None = None
 ) -> Recording:
@@ -190,10 +202,7 @@ def read(
     any size.
     """
     path = Path(path)
-    if path.is_dir():
-        raise RecordingError(f"{path}: is a directory, not a recording (give a .rrd file)")
-    if not path.is_file():
-        raise RecordingError(f"{path}: no such file")
+    check_input(path)
     try:
         framing = scan(path)
     except OSError as exc:
