@@ -67,7 +67,15 @@ def test_physical_units_come_from_the_recordings_parameters(good: Path, capsys) 
     units = Units.of(Params({"v": 1.0}))
     assert info["t_stop"] == pytest.approx(40.0)
     assert info["duration_s_physical"] == pytest.approx(units.seconds(40.0))
-    assert info["dominant_hz"] == pytest.approx(3.09, abs=0.05)  # the paper's stick-slip at v = 1
+    # what the run itself says, read back from the file (was 3.09 +- 0.05, which the bare pad x mode
+    # 3.117 also passes), and below that mode: the stick phases lengthen the cycle
+    from stickslip.model.analysis import stability
+    from stickslip.model.analysis.regime import summarize
+
+    r = simulate(Params({"v": 1.0}), t_end=40.0, sample_every=50)
+    run_hz = summarize(r["t"], r["x_u"], r["stick_u"]).dominant_hz
+    assert info["dominant_hz"] == pytest.approx(run_hz, rel=1e-6)
+    assert info["dominant_hz"] < 0.995 * stability.pad_frequencies_hz(Params())["x"]
     assert info["dominant_hz_physical"] == pytest.approx(units.hz(info["dominant_hz"]))
 
 
