@@ -2,10 +2,10 @@
 
 Fig. 5 (v = 2), Fig. 6 (v = 1), Fig. 9 (phase portraits), Fig. 10 (braking at
 a-bar = -0.005 and -0.002), and `paper-vs-stickslip.md`. Fig. 8 (the
-bifurcation diagram) comes from the sweep module when it is installed
-(`stickslip.app.sweep.cli.fig8`); the table says so when it is not. The extended
-Fig. 8 (`extended_fig8`) adds the continued cycles, stable and unstable, with the
-Hopf, grazing and fold speeds (`stickslip continue`'s modules).
+bifurcation diagram) comes from the sweep module (`stickslip.app.sweep.cli.fig8`). The
+extended Fig. 8 (`extended_fig8`) adds the continued cycles, stable and unstable, with
+the Hopf, grazing and fold speeds (`stickslip continue`'s modules). Each row of the table
+states its criterion and its kind follows from it (`table_rows`).
 """
 
 from __future__ import annotations
