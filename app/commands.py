@@ -148,11 +148,11 @@ def _run_plan(args: argparse.Namespace) -> RunPlan:
         try:  # the integrator's range, checked before anything is compiled or written
             AdaptiveStepper(build(params), args.integrator, rtol, atol)
         except ParamError as exc:
-            raise CliError(f"--integrator {args.integrator}: {exc}") from None
+            raise CliError(str(exc)) from None  # it names integrator=, rtol= or atol=
     announce_run(args, params)
-    frame_rate = FRAME_RATE if args.frame_rate is None else args.frame_rate
-    finite("--frame-rate", frame_rate)
     sample_rate = 1.0 / (args.sample_every * params.dt)  # a mesh frame is drawn from a logged sample
+    frame_rate = min(FRAME_RATE, sample_rate) if args.frame_rate is None else args.frame_rate
+    finite("--frame-rate", frame_rate)
     if frame_rate > sample_rate:
         raise CliError(
             f"--frame-rate {frame_rate:g}: must be at most the sampling rate 1 / (sample_every * dt) = "

@@ -10,6 +10,7 @@ import time
 import numpy as np
 import pytest
 
+from stickslip.app.live import requests as rq
 from stickslip.app.live.session import STEP_TIME, LiveSim
 from stickslip.model.description.params import Params
 from stickslip.model.systems.layout import CH
@@ -35,20 +36,20 @@ def live():
 
 def test_pause_stops_time_and_play_resumes(live: LiveSim) -> None:
     wait_for(lambda: live.snapshot().t > 0.5)
-    live.post("pause")
+    live.post(rq.Pause())
     wait_for(lambda: not live.snapshot().playing)
     t1 = live.snapshot().t
     time.sleep(0.3)
     assert live.snapshot().t == t1
-    live.post("play")
+    live.post(rq.Play())
     wait_for(lambda: live.snapshot().t > t1 + 0.5)
 
 
 def test_step_advances_one_step_time_while_paused(live: LiveSim) -> None:
-    live.post("pause")
+    live.post(rq.Pause())
     wait_for(lambda: not live.snapshot().playing)
     t1 = live.snapshot().t
-    live.post("step")
+    live.post(rq.Step())
     wait_for(lambda: live.snapshot().t > t1)
     time.sleep(0.1)
     assert live.snapshot().t == pytest.approx(t1 + STEP_TIME, abs=1e-9)
@@ -57,26 +58,28 @@ def test_step_advances_one_step_time_while_paused(live: LiveSim) -> None:
 
 def test_reset_returns_to_the_initial_state(live: LiveSim) -> None:
     wait_for(lambda: live.snapshot().t > 0.5)
-    live.post("pause")
-    live.post("reset")
+    live.post(rq.Pause())
+    live.post(rq.Reset())
     wait_for(lambda: live.snapshot().t == 0.0)
     assert live.snapshot()["x_u"] == pytest.approx(Params().perturb)
 
 
 def test_commands_apply_in_order_from_many_threads(live: LiveSim) -> None:
-    live.post("pause")
-    threads = [threading.Thread(target=live.post, args=("set", {"f_s": 0.5 + 0.01 * i})) for i in range(5)]
+    live.post(rq.Pause())
+    values = {0.6 + 0.01 * i for i in range(5)}  # none of them the default f_s (0.5)
+    assert live.snapshot().params.f_s not in values
+    threads = [threading.Thread(target=live.post, args=(rq.SetParams({"f_s": f}),)) for f in values]
     for th in threads:
         th.start()
     for th in threads:
         th.join()
-    live.post("set", {"c_x": 123.0})
+    live.post(rq.SetParams({"c_x": 123.0}))
     wait_for(lambda: live.snapshot().params.c_x == 123.0)
-    assert live.snapshot().params.f_s in {0.5 + 0.01 * i for i in range(5)}
+    assert live.snapshot().params.f_s in values  # one of them, applied whole (no torn request)
 
 
 def test_bad_value_is_a_message_not_a_crash(live: LiveSim) -> None:
-    live.post("set", {"f_s": 0.1})  # below f_c
+    live.post(rq.SetParams({"f_s": 0.1}))  # below f_c
     wait_for(lambda: "f_s" in live.snapshot().message)
     wait_for(lambda: live.snapshot().t > 0.2)  # still running
 
@@ -89,7 +92,7 @@ def test_slider_changes_the_physics_next_chunk() -> None:
     try:
         wait_for(lambda: sim.snapshot().t > 20 and sim.snapshot().stick_fraction > 0.02, 60)
         assert sim.snapshot().verdict["max_real"] > 0
-        sim.post("set", {"v": 2.0})
+        sim.post(rq.SetParams({"v": 2.0}))
         wait_for(lambda: sim.snapshot()["v"] == 2.0)
         t_change = sim.snapshot().t
         wait_for(lambda: sim.snapshot().t > t_change + 40, 60)
@@ -103,7 +106,7 @@ def test_slider_changes_the_physics_next_chunk() -> None:
 
 def test_brake_decelerates_from_the_current_speed(live: LiveSim) -> None:
     wait_for(lambda: live.snapshot().t > 0.2)
-    live.post("brake", -0.5)
+    live.post(rq.Brake(-0.5))
     wait_for(lambda: live.snapshot()["v"] < 0.9)
     wait_for(lambda: live.snapshot()["v"] == 0.0)
     from stickslip.app.live.panels.snapshot import regime_text
@@ -116,11 +119,11 @@ def test_record_start_stop_writes_a_valid_file(live: LiveSim, tmp_path) -> None:
     from stickslip.app.recording import rrd
 
     out = tmp_path / "live.rrd"
-    live.post("record_start", str(out))
+    live.post(rq.RecordStart(str(out)))
     wait_for(lambda: live.snapshot().recording == str(out))
     t0 = live.snapshot().t
     wait_for(lambda: live.snapshot().t > t0 + 1.0)
-    live.post("record_stop")
+    live.post(rq.RecordStop())
     wait_for(lambda: live.snapshot().recording is None)
     rec = rrd.read(out)
     t, _ = rec.series("pads/upper/x")
@@ -133,15 +136,15 @@ def test_reset_while_recording_goes_on_in_a_new_file(live: LiveSim, tmp_path) ->
     from stickslip.app.recording import rrd
 
     out = tmp_path / "live.rrd"
-    live.post("record_start", str(out))
+    live.post(rq.RecordStart(str(out)))
     wait_for(lambda: live.snapshot().recording == str(out))
     t0 = live.snapshot().t
     wait_for(lambda: live.snapshot().t > t0 + 0.5)
-    live.post("reset")
+    live.post(rq.Reset())
     second = tmp_path / "live-2.rrd"
     wait_for(lambda: live.snapshot().recording == str(second))
     wait_for(lambda: live.snapshot().t > 0.5)
-    live.post("record_stop")
+    live.post(rq.RecordStop())
     wait_for(lambda: live.snapshot().recording is None)
     for path in (out, second):
         rec = rrd.read(path)
@@ -213,8 +216,8 @@ def test_a_fresh_cache_says_compiling_with_the_expected_time(tmp_path) -> None:
 
 
 def test_step_says_how_far_it_stepped(live: LiveSim) -> None:
-    live.post("pause")
-    live.post("step")
+    live.post(rq.Pause())
+    live.post(rq.Step())
     wait_for(lambda: "stepped" in live.snapshot().message)
     assert live.snapshot().message == f"stepped {STEP_TIME:g} time units (100 RK4 steps)"
 

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import viser
 
+from stickslip.app.live import requests as rq
 from stickslip.app.live.panels.layout import exaggeration_sliders
 from stickslip.app.live.panels.snapshot import Snapshot
 from stickslip.app.live.session import STEP_TIME, LiveSim
@@ -84,7 +85,8 @@ def live_controls(server: viser.ViserServer, sim: LiveSim, view: object) -> Call
             hint=f"{step_label} advances a paused run by {STEP_TIME:g} time units "
             f"({max(1, round(STEP_TIME / p.dt))} RK4 steps of dt = {p.dt:g})",
         )
-        actions = {"Play": "play", "Pause": "pause", step_label: "step", "Reset": "reset"}
+        actions: dict[str, rq.Request] = {"Play": rq.Play(), "Pause": rq.Pause(), step_label: rq.Step(),
+                                          "Reset": rq.Reset()}  # fmt: skip
         run.on_click(lambda ev: sim.post(actions[ev.target.value]))
         lo, hi = RATE_LOG10
         now = round(math.log10(sim.rate), 1)
@@ -94,7 +96,7 @@ def live_controls(server: viser.ViserServer, sim: LiveSim, view: object) -> Call
 
         def set_rate(ev: viser.GuiEvent) -> None:
             if ev.client is not None:  # the user's move (the program never sets it)
-                sim.post("rate", 10.0**rate.value)
+                sim.post(rq.Rate(10.0**rate.value))
 
         rate.on_update(set_rate)
     touched: dict[str, float] = {}
@@ -110,20 +112,20 @@ def live_controls(server: viser.ViserServer, sim: LiveSim, view: object) -> Call
 
         def set_law(ev: viser.GuiEvent) -> None:
             if ev.client is not None:
-                sim.post("set", {"friction": law.value})
+                sim.post(rq.SetParams({"friction": law.value}))
 
         law.on_update(set_law)
         b_lo, b_hi = slider_range(BRAKE, BRAKE_START)
         brake = gui.add_number(BRAKE.label, BRAKE_START, min=b_lo, max=b_hi, step=BRAKE.step)
         hint = f"decelerate from the current speed at a-bar (in [{b_lo:g}, 0))"
-        gui.add_button("Brake", hint=hint).on_click(lambda _: sim.post("brake", brake.value))
+        gui.add_button("Brake", hint=hint).on_click(lambda _: sim.post(rq.Brake(brake.value)))
     with gui.add_folder("View", order=3):
         exaggeration_sliders(gui, view)
     with gui.add_folder("Record", order=4):
         gui.add_button("Start recording", hint="to recordings/live-DATE-TIME.rrd").on_click(
-            lambda _: sim.post("record_start")
+            lambda _: sim.post(rq.RecordStart())
         )
-        gui.add_button("Stop recording").on_click(lambda _: sim.post("record_stop"))
+        gui.add_button("Stop recording").on_click(lambda _: sim.post(rq.RecordStop()))
 
     v_slider = sliders["v"]
 
@@ -145,7 +147,7 @@ def _poster(
         if ev.client is None:  # set by the program (the v slider following the brake): no command
             return
         touched[key] = time.monotonic()
-        sim.post("set", {key: handle.value})
+        sim.post(rq.SetParams({key: handle.value}))
 
     return post
 

@@ -24,12 +24,12 @@ import queue
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from stickslip.app.live import requests as rq
 from stickslip.app.live.panels.snapshot import (
     HISTORY_TIME,
     LONG_HISTORY_TIME,
@@ -55,14 +55,6 @@ STEP_TIME = 0.01
 SAMPLE_EVERY = 50
 
 
-@dataclass(frozen=True)
-class Command:
-    """One request to the simulation thread."""
-
-    kind: str  # play, pause, step, reset, set, brake, rate, record_start, record_stop, stop
-    value: object = None
-
-
 class LiveSim:
     """The simulation thread of `stickslip live`."""
 
@@ -77,7 +69,7 @@ class LiveSim:
         self.params = params
         self.rate = rate
         self.playing = playing
-        self.commands: queue.Queue[Command] = queue.Queue()
+        self.commands: queue.Queue[rq.Request] = queue.Queue()
         self._lock = threading.Lock()
         self._recording = LiveRecording(logger_factory)
         self._record_path = record
@@ -98,8 +90,9 @@ class LiveSim:
         self._snapshot = self._placeholder()
 
     # --- public API (any thread) ---------------------------------------------
-    def post(self, kind: str, value: object = None) -> None:
-        self.commands.put(Command(kind, value))
+    def post(self, request: rq.Request) -> None:
+        """Queue a request (`app.live.requests`) for the simulation thread: any thread may call this."""
+        self.commands.put(request)
 
     def snapshot(self) -> Snapshot:
         with self._lock:
@@ -112,7 +105,7 @@ class LiveSim:
 
     def stop(self, timeout: float = 10.0) -> None:
         """Stop the thread and close the recording (a failure to close it sets `error`)."""
-        self.post("stop")
+        self.post(rq.Stop())
         if self._thread is not None:
             self._thread.join(timeout)
         try:
@@ -227,57 +220,66 @@ class LiveSim:
             except (ParamError, ValueError) as exc:
                 self._message = str(exc)
 
-    def _apply(self, cmd: Command) -> None:
-        k, val = cmd.kind, cmd.value
-        if k == "stop":
-            self._running = False
-        elif k == "play":
-            self.playing, self._anchor = True, None
-        elif k == "pause":
-            self.playing = False
-        elif k == "step":
-            self.playing = False
-            n = max(1, round(STEP_TIME / self.params.dt))
-            self._run_steps(n)
-            self._message = f"stepped {n * self.params.dt:g} time units ({n} RK4 steps)"
-        elif k == "reset":
-            self._restart("reset to t = 0")
-        elif k == "rate":
-            self.rate, self._anchor = check_rate(float(val)), None  # type: ignore[arg-type]
-        elif k == "set":
-            changes = dict(val)  # type: ignore[call-overload]
-            new = self.params.with_(**changes)
-            speed_law = "v" in changes or "decel" in changes
-            if "model" in changes or "p" in changes:  # a new state layout: start afresh
-                self.params = new
-                self._restart("restarted")
-            else:
-                self.running.set_params(new, restart_speed=speed_law)
-                self.params = new
-            self._message = ", ".join(f"{a} = {b}" for a, b in changes.items())
-        elif k == "brake":
-            decel = float(val) if val is not None else self.params.decel  # type: ignore[arg-type]
-            if not decel < 0:
-                raise ValueError(f"brake: deceleration a-bar={decel} must be < 0")
-            self.running.brake(decel)
-            self.params = self.params.with_(decel=decel)
-            self._message = f"braking at a-bar = {decel:g} from v = {self.running.speed()[0]:.3f}"
-        elif k == "record_start":
-            from stickslip.app.options import CliError
-            from stickslip.app.paths import check_output_path
+    def _apply(self, cmd: rq.Request) -> None:
+        match cmd:
+            case rq.Stop():
+                self._running = False
+            case rq.Play():
+                self.playing, self._anchor = True, None
+            case rq.Pause():
+                self.playing = False
+            case rq.Step():
+                self._step()
+            case rq.Reset():
+                self._restart("reset to t = 0")
+            case rq.Rate(rate):
+                self.rate, self._anchor = check_rate(float(rate)), None
+            case rq.SetParams(changes):
+                self._set(dict(changes))
+            case rq.Brake(decel):
+                self._brake(decel)
+            case rq.RecordStart(path):
+                self._record_start(path)
+            case rq.RecordStop():
+                self._close_logger("record stopped")
+            case _:
+                raise ValueError(f"unknown request {cmd!r}")
 
-            try:  # a path refused before anything is written is a message, not a failure
-                path = check_output_path(
-                    Path(str(val)) if val else self._default_record_path(), ".rrd", "record"
-                )
-            except CliError as exc:
-                self._message = f"not recording: {exc}"
-                return
-            self._open_logger(path)
-        elif k == "record_stop":
-            self._close_logger("record stopped")
+    def _step(self) -> None:
+        self.playing = False
+        n = max(1, round(STEP_TIME / self.params.dt))
+        self._run_steps(n)
+        self._message = f"stepped {n * self.params.dt:g} time units ({n} RK4 steps)"
+
+    def _set(self, changes: dict[str, float | str]) -> None:
+        new = self.params.with_(**changes)
+        speed_law = "v" in changes or "decel" in changes
+        if "model" in changes or "p" in changes:  # a new state layout: start afresh
+            self.params = new
+            self._restart("restarted")
         else:
-            raise ValueError(f"unknown command {k!r}")
+            self.running.set_params(new, restart_speed=speed_law)
+            self.params = new
+        self._message = ", ".join(f"{a} = {b}" for a, b in changes.items())
+
+    def _brake(self, value: float | None) -> None:
+        decel = float(value) if value is not None else self.params.decel
+        if not decel < 0:
+            raise ValueError(f"brake: deceleration a-bar={decel} must be < 0")
+        self.running.brake(decel)
+        self.params = self.params.with_(decel=decel)
+        self._message = f"braking at a-bar = {decel:g} from v = {self.running.speed()[0]:.3f}"
+
+    def _record_start(self, val: str | None) -> None:
+        from stickslip.app.options import CliError
+        from stickslip.app.paths import check_output_path
+
+        try:  # a path refused before anything is written is a message, not a failure
+            path = check_output_path(Path(str(val)) if val else self._default_record_path(), ".rrd", "record")
+        except CliError as exc:
+            self._message = f"not recording: {exc}"
+            return
+        self._open_logger(path)
 
     def _advance_to_clock(self) -> int:
         now = time.perf_counter()
@@ -390,7 +392,6 @@ class LiveSim:
 __all__ = [
     "SAMPLE_EVERY",
     "STEP_TIME",
-    "Command",
     "LiveSim",
     "RecordingFailed",
 ]
