@@ -12,20 +12,16 @@ import argparse
 import importlib
 import json
 import math
-import os
 import signal
 import sys
-import threading
 from collections.abc import Callable, Sequence
 
 from stickslip.app.options import (
-    EXIT_SIGINT,
-    EXIT_SIGTERM,
-    EXIT_USAGE,
     CliError,
     add_param_options,
     params_from_args,
 )
+from stickslip.app.signals import EXIT_SIGINT, EXIT_USAGE, exit_at_once
 from stickslip.model.description.params import SPECS, ParamError
 
 
@@ -139,31 +135,15 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _sigterm_exit(who: str):
-    """A SIGTERM handler for the time before a command takes the signal over (imports, kernel
-    compiles): nothing is open yet, so say so in one line and exit 143 at once. (Raising from the
-    handler instead can land in a ctypes callback of numba's compiler, where it is printed and
-    ignored.)"""
-
-    def handler(signum: int, frame: object) -> None:
-        sys.stderr.write(f"{who}: stopped by SIGTERM\n")
-        sys.stderr.flush()
-        os._exit(EXIT_SIGTERM)
-
-    return handler
-
-
 def main(argv: Sequence[str] | None = None) -> int:
     # Until a command installs its own handler (run, live, replay, sweep do, to close their
     # files), SIGTERM ends it at once with one line and 143: also during start-up.
-    in_main = threading.current_thread() is threading.main_thread()
-    previous = signal.signal(signal.SIGTERM, _sigterm_exit("stickslip")) if in_main else None
+    previous = exit_at_once("stickslip")
     who = "stickslip"  # the prefix of a one-line message: "stickslip run: ..."
     try:
         args = build_parser().parse_args(argv)
         who = f"stickslip {args.command}"
-        if in_main:
-            signal.signal(signal.SIGTERM, _sigterm_exit(who))
+        exit_at_once(who)
         return int(args.func(args) or 0)
     except (ParamError, CliError) as exc:
         print(f"{who}: error: {exc}", file=sys.stderr)

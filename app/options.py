@@ -14,10 +14,9 @@ import math
 import sys
 from collections.abc import Sequence
 
+from stickslip.app.signals import EXIT_SIGINT, EXIT_SIGTERM, EXIT_USAGE  # noqa: F401  (re-exported)
 from stickslip.model.description.params import DT_MIN, Params, build_params
 
-EXIT_USAGE = 2
-EXIT_SIGINT, EXIT_SIGTERM = 130, 143  # 128 + the signal's number, as shells report them
 #: Work estimated above this many seconds is announced (on stderr) before it starts.
 ANNOUNCE_S = 60.0
 

@@ -90,9 +90,10 @@ def fig_convergence(pads_hz: dict[int, float]) -> None:
     fig, ax = plt.subplots(1, 2, figsize=(10, 4))
     print("\n## spatial convergence")
     for n in (1, 2, 3):
-        exact = np.array(modal.continuum_frequencies(Params(), 1.0, n, "paper"))
+        exact = np.array(modal.continuum_frequencies(variant(Params(), "paper"), 1.0, n))
         err = [
-            np.max(np.abs(np.array(modal.grid_frequencies(refined(p), 1.0, n, "paper")) - exact)) for p in ps
+            np.max(np.abs(np.array(modal.grid_frequencies(variant(refined(p), "paper"), 1.0, n)) - exact))
+            for p in ps
         ]
         ax[0].loglog(dx, err, "o-", label=f"beam mode n = {n} (paper frame, v = 1)")
         print(f"beam n={n}: |f_grid - f_exact| at p={ps}: " + ", ".join(f"{e:.3e}" for e in err))
@@ -182,10 +183,10 @@ def fig_frequencies() -> None:
     prm = refined(400)
     fig, ax = plt.subplots(figsize=(8, 4.5))
     for n, style in ((1, "-"), (2, "--")):
-        pairs = np.array([modal.grid_frequencies(prm, v, n, "paper") for v in vs])
+        pairs = np.array([modal.grid_frequencies(variant(prm, "paper"), v, n) for v in vs])
         ax.plot(vs, pairs[:, 0], "C0" + style, label=f"FD, paper frame, n = {n} (pair)")
         ax.plot(vs, pairs[:, 1], "C0" + style)
-        mat = [modal.grid_frequencies(prm, v, n, "material")[0] for v in vs]
+        mat = [modal.grid_frequencies(variant(prm, "material"), v, n)[0] for v in vs]
         ax.plot(vs, mat, "C2" + style, label=f"FD, material frame, n = {n}")
     ax.plot(vs, [modal.reduced_frequency(Params(), v) for v in vs], "C3", lw=2, label="Eq. (9), reduced")
     for f in (1.25, 2.5):
@@ -208,16 +209,16 @@ def frequencies_table() -> None:
         red = modal.reduced_frequency(prm, v)
         print(f"v={v:g}: reduced Eq. (9): {red:.3f}")
         for frame in ("paper", "material"):
-            modes = modal.natural_frequencies(prm, v, frame)
+            modes = modal.natural_frequencies(variant(prm, frame), v)
             for n in (1, 2):
                 sel = modes.hz[modes.mode == n]
                 gr = modes.growth[modes.mode == n]
-                cont = modal.continuum_frequencies(prm, v, n, frame)
+                cont = modal.continuum_frequencies(variant(prm, frame), v, n)
                 print(
                     f"   {frame:8s} n={n}: FD {', '.join(f'{h:.3f}' for h in sel)} "
                     f"(Re {', '.join(f'{g:+.4f}' for g in gr)}); continuum {cont[0]:.3f}, {cont[1]:.3f}"
                 )
-        lo, hi = modal.grid_frequencies(prm, v, 1, "paper")
+        lo, hi = modal.grid_frequencies(variant(prm, "paper"), v, 1)
         print(f"   geometric mean of the paper-frame n=1 pair: {math.sqrt(lo * hi):.3f}")
     g = prm.groups
     k1 = 2 * math.pi / prm.l
@@ -249,7 +250,7 @@ def coupled_growth(p: int, v: float, frame: str, contact: str, t_end: float = 15
 
 def frozen_top(p: int, v: float, contact: str) -> tuple[float, int]:
     """Largest Re of a beam eigenvalue of the coupled model, contact frozen (pad-fixed description)."""
-    cm = modal.coupled_modes(refined(p, v=v), v, 0.0, contact=contact)
+    cm = modal.coupled_modes(variant(refined(p, v=v), contact=contact), v, 0.0)
     beam = cm.beam_fraction > 0.9
     i = int(np.argmax(np.where(beam, cm.eigenvalues.real, -np.inf)))
     return float(cm.eigenvalues[i].real), int(cm.mode[i])
@@ -263,7 +264,7 @@ def paper_frame_prediction(prm: Params, v: float, f: float, contact: str) -> tup
     k = 2.0 * np.pi * n / prm.l
     om = np.sqrt(modal.stiffness_eigenvalues(prm))
     q = g.eta1 * v * k / (2.0 * om) + 1j * v * (k - np.sin(2.0 * np.pi * n / p) / dx)
-    e = modal.follower_rates(prm, f, contact=contact)
+    e = modal.follower_rates(variant(prm, contact=contact), f)
     rate = np.abs(np.sqrt(q * q + 2.0 * e * q).real) - 0.5 * g.eta1
     m = 1 + int(np.argmax(rate[1:]))
     return float(rate[m]), m
@@ -303,9 +304,9 @@ def fig_growth_vs_p() -> None:
     per_mode = {}
     for contact in ("point", "distributed"):
         for v in (1.0, 2.0):
-            f = modal.follower_coefficient(Params({"v": v}), v, contact=contact)
+            f = modal.follower_coefficient(variant(Params({"v": v}), contact=contact), v)
             prm = refined(400, v=v)
-            e = modal.follower_rates(prm, f, contact=contact)
+            e = modal.follower_rates(variant(prm, contact=contact), f)
             half = 0.5 * prm.groups.eta1
             m = 1 + int(np.argmax(e[1:]))
             per_mode[(contact, v)] = e[:16]
@@ -511,7 +512,7 @@ def main() -> None:
         for frame in ("paper", "material"):
             for sigma in (0.0, 0.01):
                 for term in (True, False):
-                    cm = modal.coupled_modes(Params({"v": v}), v, sigma, frame=frame, friction_term=term)
+                    cm = modal.coupled_modes(variant(Params({"v": v}), frame), v, sigma, friction_term=term)
                     beam = cm.beam_fraction > 0.9
                     i = np.argmax(np.where(beam, cm.eigenvalues.real, -np.inf))
                     z = cm.eigenvalues[i]

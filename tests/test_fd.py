@@ -120,7 +120,7 @@ def test_distributed_contact_conserves_force_and_moment(sigma: float, b: float) 
     """Eq. (2)'s P = int (K_en/L) alpha db: the load spread uniformly over the pad length b,
     each element split by Fig. 3's rule. Weights sum to 1, first moment sigma, span b + 2 dx."""
     prm = Params({"b": b})
-    par = fd_pack(prm, contact="distributed")
+    par = fd_pack(variant(prm, contact="distributed"))
     dx, half = prm.l / prm.p, par[B_HALF]
     j0, u0 = window_start(sigma, dx, prm.p, half)
     w = np.array([window_weight(u0 - i * dx, half, dx) for i in range(int(par[B_NWIN]))])
@@ -154,7 +154,7 @@ def test_fd_contact_is_a_params_key_through_the_one_entry_point() -> None:
     flat = fd_sim(prm).state
     flat[W0 : W0 + prm.p] = -0.01
     d_pt = rhs_array(0.3, flat, fd_pack(prm))
-    d_ds = rhs_array(0.3, flat, fd_pack(prm, contact="distributed"))
+    d_ds = rhs_array(0.3, flat, fd_pack(variant(prm, contact="distributed")))
     assert np.allclose(d_pt[:12], d_ds[:12], rtol=1e-12, atol=1e-12)
     assert d_pt[W0 + prm.p :].sum() == pytest.approx(d_ds[W0 + prm.p :].sum(), rel=1e-9)
 
@@ -194,18 +194,18 @@ def test_beam_matrix_eigenvalues_are_the_stencil_symbols() -> None:
     """The operator's eigenfrequencies are the grid dispersion relation, mode by mode."""
     prm = Params({"c": 0.0})
     for frame in ("paper", "material"):
-        modes = modal.natural_frequencies(prm, 2.0, frame)
+        modes = modal.natural_frequencies(variant(prm, frame), 2.0)
         for n in (1, 2, 3, 10):
-            for f in modal.grid_frequencies(prm, 2.0, n, frame):
+            for f in modal.grid_frequencies(variant(prm, frame), 2.0, n):
                 assert np.min(np.abs(modes.hz - f)) < 1e-9 * max(1.0, f)
 
 
 def test_beam_frequencies_converge_at_second_order() -> None:
     for frame in ("paper", "material"):
         for n in (1, 2, 3):
-            exact = np.array(modal.continuum_frequencies(Params(), 1.0, n, frame))
+            exact = np.array(modal.continuum_frequencies(variant(Params(), frame), 1.0, n))
             err = [
-                np.max(np.abs(np.array(modal.grid_frequencies(refined(p), 1.0, n, frame)) - exact))
+                np.max(np.abs(np.array(modal.grid_frequencies(variant(refined(p), frame), 1.0, n)) - exact))
                 for p in (50, 100, 200)
             ]
             assert math.log2(err[0] / err[1]) == pytest.approx(2.0, abs=0.1)
@@ -219,10 +219,10 @@ def test_eq9_frequency_is_the_geometric_mean_of_the_fd_pair() -> None:
     prm = paper_study(400)
     f_red = modal.reduced_frequency(paper_study(), 2.0)
     assert f_red == pytest.approx(1.25, abs=0.01)
-    lo, hi = modal.grid_frequencies(prm, 2.0, 1, "paper")
+    lo, hi = modal.grid_frequencies(variant(prm, "paper"), 2.0, 1)
     assert math.sqrt(lo * hi) == pytest.approx(f_red, rel=1e-3)
     assert lo < 0.5 < 4.0 < hi  # neither is 1.25 or 2.50 Hz
-    om1 = modal.grid_frequencies(prm, 2.0, 1, "material")
+    om1 = modal.grid_frequencies(variant(prm, "material"), 2.0, 1)
     assert om1[0] == pytest.approx(om1[1]) == pytest.approx(2.36, abs=0.01)
 
 
@@ -237,8 +237,8 @@ def test_material_frame_first_mode_is_the_papers_frequency_at_every_speed() -> N
 def test_compact_axial_stencil_diverges_on_the_grid_at_v2() -> None:
     """The 3-point W_xx makes (d/dt + v d/dx)^2 indefinite near the grid's Nyquist mode."""
     prm = Params()
-    compact = modal.natural_frequencies(prm, 2.0, "paper", "compact")
-    consistent = modal.natural_frequencies(prm, 2.0, "paper", "consistent")
+    compact = modal.natural_frequencies(variant(prm, "paper", "compact"), 2.0)
+    consistent = modal.natural_frequencies(variant(prm, "paper", "consistent"), 2.0)
     b, dx = (prm.h / prm.l) ** 2, prm.l / prm.p
     rate = math.sqrt(4.0 * 4.0 / dx**2 - (b * 16.0 / dx**4 + prm.groups.kappa))
     assert compact.growth.max() == pytest.approx(rate, rel=0.01)
@@ -249,14 +249,14 @@ def test_compact_axial_stencil_diverges_on_the_grid_at_v2() -> None:
 def test_supercritical_modes_grow_by_the_unconvected_damping() -> None:
     """Paper frame: eta1 W_t in the frame of the axial terms feeds modes with v k > Omega."""
     prm = Params()
-    modes = modal.natural_frequencies(prm, 2.0, "paper")
+    modes = modal.natural_frequencies(variant(prm, "paper"), 2.0)
     g = prm.groups
     for n in (3, 5):
         lam = modal.stiffness_eigenvalues(prm)[n]
         vk = 2.0 * math.sin(2 * math.pi * n / prm.p) * prm.p / prm.l
         expect = g.eta1 * (vk - math.sqrt(lam)) / (2.0 * math.sqrt(lam))
         assert np.min(np.abs(modes.growth[modes.mode == n] - expect)) < 0.1 * expect
-    assert modal.natural_frequencies(prm, 2.0, "material").growth.max() < 0.0
+    assert modal.natural_frequencies(variant(prm, "material"), 2.0).growth.max() < 0.0
 
 
 # --- the modal view ------------------------------------------------------------------
@@ -264,7 +264,7 @@ def test_modal_energy_is_the_beam_energy() -> None:
     prm = Params()
     rng = np.random.default_rng(1)
     w, wd = rng.normal(size=(3, prm.p)), rng.normal(size=(3, prm.p))
-    a = modal.beam_matrix(prm.with_(c=0.0), 0.0, frame="material")
+    a = modal.beam_matrix(variant(prm.with_(c=0.0), "material"), 0.0)
     k_mat = -a[prm.p :, : prm.p]
     direct = 0.5 * (prm.l / prm.p) * (np.sum(wd**2, axis=1) + np.einsum("ij,jk,ik->i", w, k_mat, w))
     assert np.allclose(modal.modal_energy(w, wd, prm).sum(axis=1), direct, rtol=1e-12)
@@ -568,9 +568,9 @@ def test_follower_load_growth_is_first_order_mode_by_mode() -> None:
     prm = paper_study(100, v=2.0, c=0.0)  # the gyroscopic term splits the pairs
     f = 1e-3
     for contact in ("point", "distributed"):
-        ev, vec = np.linalg.eig(modal.follower_matrix(prm, 2.0, f, contact=contact))
+        ev, vec = np.linalg.eig(modal.follower_matrix(variant(prm, contact=contact), 2.0, f))
         n = modal.dominant_ring_mode(vec[: prm.p, :])
-        rates = modal.follower_rates(prm, f, contact=contact)
+        rates = modal.follower_rates(variant(prm, contact=contact), f)
         for m in range(1, 9):
             assert ev[n == m].real.max() == pytest.approx(rates[m], rel=1e-3)
 
@@ -587,13 +587,13 @@ def test_point_follower_rates_converge_and_peak_where_bending_meets_the_foundati
     assert rates[400][100] < 0.25 * rates[400].max()
     err = [np.max(np.abs(rates[p][1:11] - rates[400][1:11])) for p in (100, 200)]
     assert math.log2(err[0] / err[1]) > 1.5
-    dist = modal.follower_rates(prm, f, contact="distributed")
+    dist = modal.follower_rates(variant(prm, contact="distributed"), f)
     assert dist[10] < 0.01 * rates[400][10]  # k b/2 = pi: the window averages the slope away
     assert dist[1:4].min() > 0.7 * rates[400][1:4].min()
 
 
 def frozen_top(p: int, v: float, contact: str) -> tuple[float, int]:
-    cm = modal.coupled_modes(paper_study(p, v=v), v, 0.0, contact=contact)  # pad-fixed, frozen
+    cm = modal.coupled_modes(variant(paper_study(p, v=v), contact=contact), v, 0.0)  # pad-fixed, frozen
     beam = cm.beam_fraction > 0.9
     i = int(np.argmax(np.where(beam, cm.eigenvalues.real, -np.inf)))
     return float(cm.eigenvalues[i].real), int(cm.mode[i])
@@ -636,9 +636,10 @@ def test_distributed_contact_material_frame_growth_is_grid_converged() -> None:
     rates = [r.energy_growth_rate for r in reps]
     assert max(rates) / min(rates) < 1.05
     assert all(r.dominant_mode == 2 and r.first_mode_share < 0.05 for r in reps)
-    f = modal.follower_coefficient(paper_study(v=1.0), 1.0, contact="distributed")
+    f = modal.follower_coefficient(variant(paper_study(v=1.0), contact="distributed"), 1.0)
     bound = 2 * (
-        modal.follower_rates(paper_study(200), f, contact="distributed").max() - Params().groups.eta1 / 2
+        modal.follower_rates(variant(paper_study(200), contact="distributed"), f).max()
+        - Params().groups.eta1 / 2
     )
     assert 0.5 * bound < rates[-1] < bound
 

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from stickslip.model.analysis.differences import central_jacobian
 from stickslip.model.description.params import Params
 from stickslip.model.systems.fd import FRAMES, beam_accel, beam_coefficients, fd_pack, trial_shape
 from stickslip.model.systems.reduced import disc_motion
@@ -132,14 +133,14 @@ def dominant_ring_mode(w: np.ndarray) -> np.ndarray:
     return np.argmax(folded, axis=0)
 
 
-def beam_matrix(params: Params, v: float, vdot: float = 0.0, frame: str | None = None,
-                stencil: str = "consistent") -> np.ndarray:  # fmt: skip
+def beam_matrix(params: Params, v: float, vdot: float = 0.0) -> np.ndarray:
     """The FD beam's first-order system matrix A (2p x 2p): d(W, W')/dt = A (W, W'), no pads.
 
-    Built by applying the simulation's own stencil kernel to unit vectors.
+    Built by applying the simulation's own stencil kernel to unit vectors, in the params' variant
+    of Eq. (5) (`systems.fd.variant` asks for another).
     """
     p = int(params.p)
-    par = fd_pack(params, v0=v, decel=0.0, frame=frame, stencil=stencil)
+    par = fd_pack(params, v0=v, decel=0.0)
     a0, a1, a2, eta1, g1 = beam_coefficients(v, vdot, par)
     a = np.zeros((2 * p, 2 * p))
     a[:p, p:] = np.eye(p)
@@ -163,12 +164,10 @@ class BeamModes:
     mode: np.ndarray  # ring mode number n of each eigenvector
 
 
-def natural_frequencies(
-    params: Params, v: float, frame: str | None = None, stencil: str = "consistent"
-) -> BeamModes:
+def natural_frequencies(params: Params, v: float) -> BeamModes:
     """The FD beam's natural frequencies and growth rates at speed v (Eq. 5's linear part)."""
     p = int(params.p)
-    ev, vec = np.linalg.eig(beam_matrix(params, v, 0.0, frame, stencil))
+    ev, vec = np.linalg.eig(beam_matrix(params, v, 0.0))
     keep = ev.imag >= -1e-12
     ev, vec = ev[keep], vec[:, keep]
     n = dominant_ring_mode(vec[:p, :])
@@ -176,7 +175,7 @@ def natural_frequencies(
     return BeamModes(hz=np.abs(ev.imag[order]) / (2 * math.pi), growth=ev.real[order], mode=n[order])
 
 
-def continuum_frequencies(params: Params, v: float, n: int, frame: str | None = None) -> tuple[float, float]:
+def continuum_frequencies(params: Params, v: float, n: int) -> tuple[float, float]:
     """The continuous ring's two frequencies of mode n (undamped): |v k_n -+ Omega_n| / 2 pi.
 
     Omega_n^2 = (h^2/L^2) k_n^4 + kappa; in the paper frame the axial terms Doppler-shift
@@ -184,21 +183,20 @@ def continuum_frequencies(params: Params, v: float, n: int, frame: str | None = 
     """
     k = 2.0 * math.pi * n / params.l
     om = math.sqrt((params.h / params.l) ** 2 * k**4 + params.groups.kappa)
-    shift = FRAMES[params.frame if frame is None else frame] * v * k
+    shift = FRAMES[params.frame] * v * k
     lo, hi = sorted((abs(shift - om), abs(shift + om)))
     return lo / (2 * math.pi), hi / (2 * math.pi)
 
 
-def grid_frequencies(params: Params, v: float, n: int, frame: str | None = None,
-                     stencil: str = "consistent") -> tuple[float, float]:  # fmt: skip
+def grid_frequencies(params: Params, v: float, n: int) -> tuple[float, float]:
     """The same pair for the FD grid (undamped), from the stencils' symbols; exact for the grid."""
     p, l = int(params.p), params.l
     dx = l / p
     th = 2.0 * math.pi * n / p
     lam = stiffness_eigenvalues(params)[n]
-    axial = FRAMES[params.frame if frame is None else frame]
+    axial = FRAMES[params.frame]
     s = axial * v * math.sin(th) / dx  # symbol of 2 v D1 / 2
-    c2 = (math.sin(th) / dx) ** 2 if stencil == "consistent" else (2.0 - 2.0 * math.cos(th)) / dx**2
+    c2 = (math.sin(th) / dx) ** 2 if params.fd_stencil == "consistent" else (2.0 - 2.0 * math.cos(th)) / dx**2
     disc = s * s - axial * v * v * c2 + lam
     root = math.sqrt(disc) if disc >= 0.0 else 0.0
     lo, hi = sorted((abs(s - root), abs(s + root)))
@@ -250,10 +248,8 @@ class CoupledModes:
     beam_fraction: np.ndarray  # share of each eigenvector's norm in W, W'
 
 
-def _frozen_par(params: Params, v: float, sigma: float, frame: str | None, stencil: str, friction_term: bool,
-                contact: str = "point") -> np.ndarray:  # fmt: skip
-    par = fd_pack(params.with_(friction="sgn"), v0=v, decel=0.0, t_ref=0.0, sigma_ref=sigma,
-                  frame=frame, stencil=stencil, contact=contact)  # fmt: skip
+def _frozen_par(params: Params, v: float, sigma: float, friction_term: bool) -> np.ndarray:
+    par = fd_pack(params.with_(friction="sgn"), v0=v, decel=0.0, t_ref=0.0, sigma_ref=sigma)
     if not friction_term:
         from stickslip.model.systems.fd import B_FRIC
 
@@ -261,43 +257,34 @@ def _frozen_par(params: Params, v: float, sigma: float, frame: str | None, stenc
     return par
 
 
-def coupled_equilibrium(params: Params, v: float, sigma: float = 0.0, frame: str | None = None,
-                        stencil: str = "consistent", friction_term: bool = True,
-                        contact: str = "point") -> np.ndarray:  # fmt: skip
+def coupled_equilibrium(
+    params: Params, v: float, sigma: float = 0.0, friction_term: bool = True
+) -> np.ndarray:
     """The FD model's relative equilibrium at speed v with the contact frozen at sigma
     (`stability.solve_positions` from the pads pressed by the preload, the disc flat)."""
     from stickslip.model.analysis.stability import solve_positions
     from stickslip.model.systems.fd import N_PAD_STATE, position_velocity_indices, rhs_array
 
     p = int(params.p)
-    par = _frozen_par(params, v, sigma, frame, stencil, friction_term, contact)
+    par = _frozen_par(params, v, sigma, friction_term)
     guess = np.zeros(N_PAD_STATE + 2 * p)
     guess[2], guess[3] = -params.y_static, params.y_static
     positions, velocities = position_velocity_indices(p)
     return solve_positions(rhs_array, par, positions, velocities, guess, f"the FD model at v={v}")
 
 
-def coupled_modes(params: Params, v: float, sigma: float = 0.0, frame: str | None = None,
-                  stencil: str = "consistent", friction_term: bool = True,
-                  contact: str = "point") -> CoupledModes:  # fmt: skip
+def coupled_modes(params: Params, v: float, sigma: float = 0.0, friction_term: bool = True) -> CoupledModes:
     """Eigenvalues of the coupled FD model (pads + beam) linearised at its relative equilibrium.
 
-    ``friction_term=False`` drops Eq. (5)'s eta6 sum F s W_x load (to show what it does);
-    ``contact`` is the FD model's point or distributed (pad length b) contact.
+    ``friction_term=False`` drops Eq. (5)'s eta6 sum F s W_x load (to show what it does); the
+    contact (point or distributed over the pad length b) is params.fd_contact.
     """
     from stickslip.model.systems.fd import N_PAD_STATE, rhs_array
 
     p = int(params.p)
-    par = _frozen_par(params, v, sigma, frame, stencil, friction_term, contact)
-    s0 = coupled_equilibrium(params, v, sigma, frame, stencil, friction_term, contact)
-    n = s0.size
-    jac = np.zeros((n, n))
-    for j in range(n):
-        h = 1e-7 * max(1.0, abs(s0[j]))
-        sp, sm = s0.copy(), s0.copy()
-        sp[j] += h
-        sm[j] -= h
-        jac[:, j] = (rhs_array(0.0, sp, par) - rhs_array(0.0, sm, par)) / (2.0 * h)
+    par = _frozen_par(params, v, sigma, friction_term)
+    s0 = coupled_equilibrium(params, v, sigma, friction_term)
+    jac = central_jacobian(lambda s: rhs_array(0.0, s, par), s0)
     ev, vec = np.linalg.eig(jac)
     order = np.lexsort((-ev.imag, -ev.real))
     ev, vec = ev[order], vec[:, order]
@@ -307,43 +294,42 @@ def coupled_modes(params: Params, v: float, sigma: float = 0.0, frame: str | Non
 
 
 # --- the friction-slope (follower) load of Eq. (5), mode by mode -----------------------
-def contact_weights(params: Params, sigma: float, contact: str = "point") -> tuple[np.ndarray, np.ndarray]:
-    """(nodes, weights) of the FD contact at sigma: Fig. 3's split or the pad-length window."""
+def contact_weights(params: Params, sigma: float) -> tuple[np.ndarray, np.ndarray]:
+    """(nodes, weights) of the FD contact (params.fd_contact) at sigma: Fig. 3's split or the
+    pad-length window."""
     from stickslip.model.systems.fd import B_HALF, B_NWIN
     from stickslip.model.systems.fd_grid import load_weights, window_start, window_weight
 
     p, dx = int(params.p), params.l / int(params.p)
-    if contact == "point":
+    if params.fd_contact == "point":
         e, th = load_weights(sigma, dx, p)
         return np.array([e, (e + 1) % p]), np.array([1.0 - th, th])
-    par = fd_pack(params, contact=contact)
+    par = fd_pack(params)
     half, n_win = par[B_HALF], int(par[B_NWIN])
     j0, u0 = window_start(sigma, dx, p, half)
     nodes = (j0 + np.arange(n_win)) % p
     return nodes, np.array([window_weight(u0 - i * dx, half, dx) for i in range(n_win)])
 
 
-def follower_coefficient(params: Params, v: float, sigma: float = 0.0, frame: str | None = None,
-                         contact: str = "point") -> float:  # fmt: skip
+def follower_coefficient(params: Params, v: float, sigma: float = 0.0) -> float:
     """f = eta5 eta6 (F1 s1 + F2 s2) of Eq. (5) at the frozen relative equilibrium (`coupled_equilibrium`)."""
     from stickslip.model.systems.fd import B_FRIC, fd_rhs
 
-    s0 = coupled_equilibrium(params, v, sigma, frame, contact=contact)
-    par = _frozen_par(params, v, sigma, frame, "consistent", True, contact)
+    s0 = coupled_equilibrium(params, v, sigma)
+    par = _frozen_par(params, v, sigma, True)
     aux = fd_rhs(s0, par, disc_motion(0.0, par), np.empty_like(s0))
     return float(par[B_FRIC] * (aux[1] * aux[4] + aux[7] * aux[10]))
 
 
-def follower_matrix(params: Params, v: float, f: float, sigma: float = 0.0, frame: str | None = None,
-                    contact: str = "point") -> np.ndarray:  # fmt: skip
+def follower_matrix(params: Params, v: float, f: float, sigma: float = 0.0) -> np.ndarray:
     """`beam_matrix` plus Eq. (5)'s follower load f W_x(sigma) delta(x - sigma) alone (no pads).
 
     The load vector is the contact weights / dx, the slope read back with the same
     weights from the central differences, as `systems.fd.fd_rhs` does.
     """
     p, dx = int(params.p), params.l / int(params.p)
-    a = beam_matrix(params, v, 0.0, frame)
-    nodes, wts = contact_weights(params, sigma, contact)
+    a = beam_matrix(params, v, 0.0)
+    nodes, wts = contact_weights(params, sigma)
     read = np.zeros(p)
     for j, wgt in zip(nodes, wts, strict=True):
         read[(j + 1) % p] += wgt / (2.0 * dx)
@@ -354,7 +340,7 @@ def follower_matrix(params: Params, v: float, f: float, sigma: float = 0.0, fram
     return a
 
 
-def follower_rates(params: Params, f: float, sigma: float = 0.0, contact: str = "point") -> np.ndarray:
+def follower_rates(params: Params, f: float, sigma: float = 0.0) -> np.ndarray:
     """First-order growth rate of each ring mode n = 0 .. p/2 under Eq. (5)'s follower load.
 
     For the pair e^{+-i k_n x} the load f W_x(sigma) delta(x - sigma) adds i eps_n to one
@@ -368,7 +354,7 @@ def follower_rates(params: Params, f: float, sigma: float = 0.0, contact: str = 
     p, l = int(params.p), params.l
     dx = l / p
     n = mode_numbers(p)
-    nodes, wts = contact_weights(params, sigma, contact)
+    nodes, wts = contact_weights(params, sigma)
     k = 2.0 * np.pi * n / l
     transform = np.exp(1j * np.outer(k, nodes * dx)) @ wts
     slope = np.sin(2.0 * np.pi * n / p) / dx

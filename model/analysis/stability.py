@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import optimize
 
+from stickslip.model.analysis.differences import central_jacobian
 from stickslip.model.description.params import Params
 from stickslip.model.systems.build import reduced_system
 from stickslip.model.systems.layout import IM, IX, IY
@@ -46,15 +47,7 @@ def jacobian(model: Model, state: np.ndarray, v: float, sigma: float = 0.0) -> n
     """Central-difference Jacobian of the system's right-hand side at ``state`` (steady sliding at v)."""
     system = system_of(model)
     par = system.frozen(v, sigma)
-    n = system.n_state
-    jac = np.zeros((n, n))
-    for j in range(n):
-        step = 1e-7 * max(1.0, abs(state[j]))
-        sp, sm = state.copy(), state.copy()
-        sp[j] += step
-        sm[j] -= step
-        jac[:, j] = (system.derivative(0.0, sp, par) - system.derivative(0.0, sm, par)) / (2.0 * step)
-    return jac
+    return central_jacobian(lambda s: system.derivative(0.0, s, par), state)
 
 
 def equilibrium(model: Model, v: float | None = None, sigma: float = 0.0) -> np.ndarray:

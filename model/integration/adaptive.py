@@ -237,7 +237,7 @@ class AdaptiveStepper:
         if integrator not in PAIRS:
             raise ParamError(f"integrator={integrator!r}: must be one of {', '.join(INTEGRATORS)}")
         if system.kind != "reduced":
-            raise ParamError(f"integrator={integrator}: runs the reduced model only (model=reduced); use rk4")
+            raise ParamError(f"integrator={integrator}: runs model=reduced, not model={system.kind}; use rk4")
         if system.params.friction not in ("tanh", "stick"):
             raise ParamError(f"integrator={integrator}: runs friction=tanh or stick; use rk4 for sgn")
         check_tolerances(rtol, atol)

@@ -20,8 +20,9 @@ import numpy as np
 
 from stickslip.model.analysis.limits import MAX_ABS, diagnose_blowup
 from stickslip.model.description.params import MAX_STEPS, ParamError, Params
+from stickslip.model.integration.adaptive import ATOL, RTOL, AdaptiveStepper
 from stickslip.model.systems.build import build
-from stickslip.model.systems.layout import CH, CHANNELS, N_CH
+from stickslip.model.systems.layout import CH, CHANNELS, N_CH, Pads, channel
 from stickslip.model.systems.reduced import DECEL, S_REF, T_REF, V0, disc_motion
 from stickslip.model.systems.system import System
 
@@ -152,6 +153,14 @@ class Simulator:
             why += f" ({WHY[self.params.disc]})"
         return f"run stopped at t={t_fail:.6g}: state {name} became non-finite or exceeded {MAX_ABS:g}; {why}"
 
+    def stats(self) -> dict[str, object]:
+        """The integrator's counts (`run --json`): RK4 takes 4 evaluations a step and locates no event."""
+        steps = {"accepted": self.steps, "rejected": 0}
+        return {"integrator": "rk4", "rhs_evals": 4 * self.steps, "steps": steps, "events": 0}
+
+    def steps_said(self) -> str:
+        return f"{self.steps:,} steps"
+
     def run(
         self,
         t_end: float,
@@ -191,7 +200,7 @@ class Simulator:
         except KeyboardInterrupt:
             status, message = Status.INTERRUPTED, f"interrupted at t={self.t:.6g}"
         if status is Status.OK:
-            message = f"reached t={self.t:g} after {self.steps:,} steps ({params.friction} friction law)"
+            message = f"reached t={self.t:g} after {self.steps_said()} ({params.friction} friction law)"
         result = Result(
             params=params,
             trace=np.empty((0, N_CH)),
@@ -201,6 +210,7 @@ class Simulator:
             wall_s=time.perf_counter() - wall0,
             final_state=self.state.copy(),
             t_end=self.t,
+            stats=self.stats(),
         )
         for o in observers:
             o.end(result)
@@ -220,9 +230,17 @@ class Result:
     final_state: np.ndarray
     t_end: float
     channels: tuple[str, ...] = field(default=CHANNELS)
+    stats: Mapping[str, object] = field(default_factory=dict)  # the integrator's (`Simulator.stats`)
 
     def __getitem__(self, name: str) -> np.ndarray:
-        return self.trace[:, CH[name]]
+        """A channel's column, by its paper symbol (``x1``, ``P2``, ``W``: `layout.SYMBOLS`) or its
+        internal name (``x_u``)."""
+        return self.trace[:, channel(name)]
+
+    @property
+    def pads(self) -> Pads:
+        """Each pad's channels: ``result.pads.upper.x`` is x1, ``result.pads.lower.stick`` stick2."""
+        return Pads.of(self.trace)
 
     @property
     def ok(self) -> bool:
@@ -253,6 +271,46 @@ class TraceRecorder:
         return np.concatenate(self.parts) if self.parts else np.empty((0, N_CH))
 
 
+class AdaptiveSimulator(Simulator):
+    """A `Simulator` that integrates with an adaptive pair, the stick law event-driven
+    (`integration.adaptive`): a chunk of n grid steps covers n dt and writes RK4's rows."""
+
+    def __init__(self, system: System, stepper: AdaptiveStepper, state: np.ndarray | None = None,
+                 t: float = 0.0, sample_every: int = 100) -> None:  # fmt: skip
+        super().__init__(system, state=state, t=t, sample_every=sample_every)
+        self.stepper = stepper
+
+    def set_params(self, params: Params, restart_speed: bool = False) -> None:
+        super().set_params(params, restart_speed)
+        self.stepper.reset_modes()
+
+    def brake(self, decel: float) -> None:
+        super().brake(decel)
+        self.stepper.reset_modes()
+
+    def advance(self, n_steps: int) -> Chunk:
+        every, dt = self.sample_every, self.params.dt
+        first, last = self.steps // every + 1, (self.steps + n_steps) // every
+        sample_t = self.t0 + np.arange(first, last + 1) * (every * dt)
+        t_end = self.t0 + (self.steps + n_steps) * dt
+        rows, status, t_reached = self.stepper.run(
+            self.state, self.par, self.params.friction, self.t, t_end, sample_t
+        )
+        chunk = Chunk(rows, self.params, {})
+        if status:
+            self.steps = int((t_reached - self.t0) / dt)
+            raise BlowUp(self.stepper.failure(status, t_reached, self.system.state_names), chunk)
+        self.steps += n_steps
+        return chunk
+
+    def stats(self) -> dict[str, object]:
+        return self.stepper.stats()
+
+    def steps_said(self) -> str:
+        s = self.stepper.stats()
+        return f"{s['steps']['accepted']:,} {self.stepper.integrator} steps, {s['events']:,} events"  # type: ignore[index]
+
+
 def simulate(
     params: Params,
     t_end: float | None = None,
@@ -262,12 +320,35 @@ def simulate(
     state: np.ndarray | None = None,
     keep_trace: bool = True,
     should_stop: Callable[[], bool] | None = None,
+    integrator: str = "rk4",
+    rtol: float = RTOL,
+    atol: float = ATOL,
 ) -> Result:
-    """Build the system of ``params`` and integrate it from t = 0 to t_end (default params.t_end)."""
-    sim = Simulator(build(params), state=state, sample_every=sample_every)
+    """Build the system of ``params`` and integrate it from t = 0 to t_end (default params.t_end).
+
+    ``integrator``: "rk4" (fixed step params.dt, the paper's) or an adaptive pair of
+    `integration.adaptive` ("dopri5", "dop853") with the error test's ``rtol`` and ``atol``.
+    """
+    system = build(params)
+    sim: Simulator
+    if integrator == "rk4":
+        sim = Simulator(system, state=state, sample_every=sample_every)
+    else:
+        stepper = AdaptiveStepper(system, integrator, rtol, atol)
+        sim = AdaptiveSimulator(system, stepper, state=state, sample_every=sample_every)
     keep: tuple[Observer, ...] = (TraceRecorder(),) if keep_trace else ()
     t_end = params.t_end if t_end is None else t_end
     return sim.run(t_end, keep + tuple(observers), chunk_steps=chunk_steps, should_stop=should_stop)
 
 
-__all__ = ["BlowUp", "Chunk", "Observer", "Result", "Simulator", "Status", "TraceRecorder", "simulate"]
+__all__ = [
+    "AdaptiveSimulator",
+    "BlowUp",
+    "Chunk",
+    "Observer",
+    "Result",
+    "Simulator",
+    "Status",
+    "TraceRecorder",
+    "simulate",
+]

@@ -55,14 +55,13 @@ def fd_system(params: Params, coupled: bool = True, load: float = 0.0) -> System
     """The FD disc (Eqs. 4, 5, 7) in the variant of Eq. (5) that params names (frame,
     fd_stencil, fd_contact); ``coupled=False`` with ``load`` runs Sec. 2.1's moving load alone.
     Fields: W and W' at the p nodes."""
-    frame, stencil, contact = params.frame, params.fd_stencil, params.fd_contact
-    fd.check_step(params, frame, stencil)
+    fd.check_step(params)
     p = int(params.p)
     x_nodes = np.arange(p) * (params.l / p)
     n_state = fd.N_PAD_STATE + 2 * p
 
     def repack(prm: Params) -> np.ndarray:
-        return fd.fd_pack(prm, frame=frame, stencil=stencil, coupled=coupled, load=load, contact=contact)
+        return fd.fd_pack(prm, coupled=coupled, load=load)
 
     def state0(prm: Params) -> np.ndarray:
         return fd.from_reduced(initial_state(prm), x_nodes, prm.l)

@@ -74,27 +74,18 @@ def fd_pack(
     decel: float | None = None,
     t_ref: float = 0.0,
     sigma_ref: float = 0.0,
-    frame: str | None = None,
-    stencil: str = "consistent",
     coupled: bool = True,
     load: float = 0.0,
-    contact: str = "point",
 ) -> np.ndarray:
     """The pads' `pack` array followed by the FD beam's coefficients (Eqs. 3, 5).
 
     ``coupled=False`` freezes the pads and drops their forces; ``load`` is a constant
     dimensionless force added at sigma (Sec. 2.1's moving load on its own).
-    ``contact`` is ``point`` (Fig. 3's split of a point load) or ``distributed``
-    (uniform over the pad length b, Eq. 2's P = int (K_en/L) alpha db). ``frame``
-    None is ``params.frame``.
+    The variant of Eq. (5) is the params' (validated there): ``frame``, ``fd_stencil`` and
+    ``fd_contact``, which is ``point`` (Fig. 3's split of a point load) or ``distributed`` (uniform
+    over the pad length b, Eq. 2's P = int (K_en/L) alpha db); `variant` asks for another.
     """
-    frame = params.frame if frame is None else frame
-    if frame not in FRAMES:
-        raise ParamError(f"frame={frame!r} is not allowed: frame must be one of {', '.join(FRAMES)}")
-    if stencil not in STENCILS:
-        raise ParamError(f"stencil={stencil!r} is not allowed: stencil must be one of {', '.join(STENCILS)}")
-    if contact not in CONTACTS:
-        raise ParamError(f"contact={contact!r} is not allowed: contact must be one of {', '.join(CONTACTS)}")
+    frame, stencil, contact = params.frame, params.fd_stencil, params.fd_contact
     g = params.groups
     p, l = int(params.p), params.l
     dx = l / p
@@ -121,9 +112,9 @@ def fd_pack(
     return np.concatenate([pack(params, v0, decel, t_ref, sigma_ref), beam])
 
 
-def omega_max(params: Params, frame: str | None = None, stencil: str = "consistent") -> float:
+def omega_max(params: Params) -> float:
     """The FD beam's largest |eigenvalue| over the grid's modes (undamped, at v0), from the symbols."""
-    frame = params.frame if frame is None else frame
+    frame, stencil = params.frame, params.fd_stencil
     p, l = int(params.p), params.l
     dx = l / p
     th = 2.0 * np.pi * np.arange(p // 2 + 1) / p
@@ -136,9 +127,9 @@ def omega_max(params: Params, frame: str | None = None, stencil: str = "consiste
     return float(np.max(np.where(disc >= 0.0, np.abs(s) + root, np.hypot(s, root))))
 
 
-def check_step(params: Params, frame: str | None = None, stencil: str = "consistent") -> None:
+def check_step(params: Params) -> None:
     """Fail loudly when dt is beyond RK4's stability limit for this grid."""
-    w = omega_max(params, frame, stencil)
+    w = omega_max(params)
     if w * params.dt > RK4_LIMIT:
         raise ParamError(
             f"dt={params.dt:g} is too large for the FD disc at p={params.p}: its fastest mode "

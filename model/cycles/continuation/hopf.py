@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import optimize
 
+from stickslip.model.analysis.differences import central_jacobian
 from stickslip.model.analysis.stability import critical_speed, solve_positions
 from stickslip.model.cycles.continuation.period_map import PeriodMap
 from stickslip.model.description.params import ParamError
@@ -31,14 +32,7 @@ def symmetric_equilibrium(pmap: PeriodMap, v: float) -> np.ndarray:
 
 def symmetric_jacobian(pmap: PeriodMap, u: np.ndarray, v: float) -> np.ndarray:
     """Central-difference Jacobian of the field in Fix(S) coordinates."""
-    d = u.size
-    jac = np.zeros((d, d))
-    for j in range(d):
-        h = 1e-7 * max(1.0, abs(u[j]))
-        e = np.zeros(d)
-        e[j] = h
-        jac[:, j] = (pmap.field(u + e, v) - pmap.field(u - e, v)) / (2.0 * h)
-    return jac
+    return central_jacobian(lambda x: pmap.field(x, v), u)
 
 
 @dataclass(frozen=True)
