@@ -224,3 +224,37 @@ READ_FIELD = """(label) => {
   }
   return null;
 }"""
+
+
+# --- the live page's panels (shared by the panel, bifurcation and replay tests) -----------------
+W, H = 1600, 1000
+
+AXIS_LABELS = """() => Object.values(window.__viserTestpoints?.uplots ?? {})
+  .flatMap(u => u.chart.axes.map(a => a.label))"""
+
+CANVAS_BOXES = """() => [...document.querySelectorAll('.uplot canvas')]
+  .map(c => c.getBoundingClientRect())
+  .filter(r => r.width > 0 && r.height > 0)
+  .map(r => [r.left, r.top, r.right, r.bottom])"""
+
+
+def field(page, label: str) -> str | None:
+    return page.evaluate(READ_FIELD, label)
+
+
+def wait_until(pred, timeout: float, what: str) -> None:
+    deadline = time.time() + timeout
+    while time.time() < deadline:
+        try:
+            if pred():
+                return
+        except (TypeError, ValueError):
+            pass
+        time.sleep(0.5)
+    raise AssertionError(f"not reached in {timeout} s: {what}")
+
+
+def open_page(page, url: str) -> None:
+    page.goto(url)
+    page.wait_for_selector("canvas", timeout=60_000)
+    wait_until(lambda: float(field(page, "sim time t")) > 1.0, 180, "the simulation runs")

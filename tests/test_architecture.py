@@ -219,3 +219,16 @@ def test_one_top_level_package_and_no_bare_model_import(tmp_path: Path) -> None:
 def test_no_code_generation_or_cloning_in_the_model(word: str) -> None:
     hits = [str(p.relative_to(ROOT)) for p in (ROOT / "model").rglob("*.py") if word in p.read_text()]
     assert not hits, hits
+
+
+def test_test_modules_share_helpers_only_through_helper_modules() -> None:
+    """A test module imports shared helpers from tests/helpers.py, tests/browser.py or conftest.py,
+    never from another test module (whose fixtures and tests would be collected twice)."""
+    shared = {"tests.helpers", "tests.browser", "tests.conftest"}
+    bad = []
+    for path in sorted((ROOT / "tests").glob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.ImportFrom) and (node.module or "").startswith("tests."):
+                if node.module not in shared:
+                    bad.append(f"{path.name}: from {node.module} import ...")
+    assert not bad, bad

@@ -22,7 +22,7 @@ from stickslip.app.live.panels.bifurcation import (
     where_text,
 )
 from stickslip.model.description.params import Params
-from tests.test_continue import FOLD, HOPF, hand_built_diagram
+from tests.helpers import FOLD, HOPF, hand_built_diagram
 
 
 def wait_for(source: DiagramSource, timeout: float = 10.0):

@@ -14,16 +14,20 @@ import time
 import pytest
 
 from tests.browser import (
+    AXIS_LABELS,
     READ_FIELD,
+    H,
+    W,
     browser_page,
     click,
     colour_fraction,
+    open_page,
     require_browser,
     save_screenshot,
     served,
+    wait_until,
 )
-from tests.test_browser_panel import AXIS_LABELS, H, W, open_page, wait_until
-from tests.test_continue import hand_built_diagram
+from tests.helpers import hand_built_diagram
 
 STABLE, UNSTABLE = (31, 119, 180), (255, 127, 14)  # bifurcation_panel's colours
 GRAZING, FOLD = (44, 160, 44), (148, 103, 189)

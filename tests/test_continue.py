@@ -8,7 +8,6 @@ the end-to-end test at the bottom runs the real continuation."""
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 
 import numpy as np
@@ -20,31 +19,7 @@ from stickslip.app.continuation.run import Run, Task
 from stickslip.model.cycles.continuation.diagram import Branch, CyclePoint, Diagram
 from stickslip.model.description.params import Params
 from stickslip.model.systems.layout import CH, N_CH
-
-HOPF, FOLD, GRAZING = 1.25, 2.2, 1.4
-
-
-def _point(v: float, amplitude: float, stable: bool) -> CyclePoint:
-    mu_out = 0.8 if stable else 1.3
-    return CyclePoint(
-        v=v, period=1 / 3.1, x1_min=0.011 - amplitude, x1_max=0.011 + amplitude,
-        stick_fraction=0.0 if v < GRAZING and not stable else 0.05,
-        multipliers_sym=np.array([1.0 + 0j, mu_out + 0j, 0.1 + 0.2j]),
-        multipliers_anti=np.array([0.9994 + 0j, 0.05 + 0j]),
-        residual=1e-10, state=np.zeros(14),
-    )  # fmt: skip
-
-
-def hand_built_diagram(law: str = "tanh", shift: float = 0.0) -> Diagram:
-    """Test data for the outputs: an unstable branch from the Hopf point up to the fold, a stable one
-    from the fold down to v = 0.6 (amplitudes made up in the shape a subcritical Hopf has)."""
-    up = tuple(
-        _point(v, 0.05 * math.sqrt((v - HOPF) / (FOLD - HOPF)), False) for v in np.linspace(HOPF, FOLD, 8)
-    )
-    down = tuple(_point(v, 0.05 + 0.02 * (FOLD - v), True) for v in np.linspace(FOLD, 0.6, 9))
-    return Diagram(
-        HOPF, GRAZING, FOLD + shift, (Branch(False, up, law, "hopf"), Branch(True, down, law, "hopf"))
-    )
+from tests.helpers import FOLD, HOPF, cycle_point, hand_built_diagram
 
 
 def hand_built_run(laws=("tanh",), values=(None,), key=None) -> Run:
@@ -131,7 +106,7 @@ def test_a_missing_fold_has_no_width_and_nan_becomes_null() -> None:
 
 
 def test_monotone_runs_cut_a_branch_where_v_turns() -> None:
-    pts = tuple(_point(v, 0.01, True) for v in (1.0, 1.2, 1.4, 1.3, 1.1))
+    pts = tuple(cycle_point(v, 0.01, True) for v in (1.0, 1.2, 1.4, 1.3, 1.1))
     assert Branch(True, pts).monotone_runs() == [[0, 1, 2], [2, 3, 4]]
 
 

@@ -14,7 +14,7 @@ from stickslip.model.analysis import stability
 from stickslip.model.analysis.regime import summarize
 from stickslip.model.description.params import Params
 from tests.conftest import cached_run
-from tests.test_physics import amplitude_at_speed, stick_slip_phase
+from tests.helpers import amplitude_at_speed, stick_slip_phase
 
 DOC = Path(__file__).resolve().parents[1] / "docs" / "model.md"
 

@@ -14,18 +14,10 @@ from stickslip.app.live import requests as rq
 from stickslip.app.live.session import STEP_TIME, LiveSim
 from stickslip.model.description.params import Params
 from stickslip.model.systems.layout import CH
+from tests.helpers import wait_for
 
 
 # --- the simulation thread -----------------------------------------------------------
-def wait_for(pred, timeout: float = 30.0) -> None:
-    deadline = time.time() + timeout
-    while time.time() < deadline:
-        if pred():
-            return
-        time.sleep(0.02)
-    raise AssertionError("condition not reached")
-
-
 @pytest.fixture
 def live():
     sim = LiveSim(Params({"v": 1.0}), rate=50.0)

@@ -9,7 +9,7 @@ import subprocess
 import pytest
 
 from stickslip.app.live.server import PortBusy, serve
-from tests.test_live import wait_for
+from tests.helpers import wait_for
 
 
 # --- the server -----------------------------------------------------------------------

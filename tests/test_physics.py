@@ -11,6 +11,7 @@ from stickslip.model.analysis import stability
 from stickslip.model.analysis.regime import stick_intervals, summarize
 from stickslip.model.description.params import Params
 from tests.conftest import cached_run
+from tests.helpers import amplitude_at_speed, braking_run, stick_slip_phase
 
 
 def test_pad_natural_frequencies(params: Params) -> None:
@@ -148,23 +149,6 @@ def test_pads_are_mirrored_apart_from_the_sin_phi_terms() -> None:
     assert np.allclose(r["y_u"][n:], -r["y_l"][n:], rtol=0, atol=2e-4 * Params().y_static)
 
 
-def braking_run(decel: float):
-    """Fig. 10: braking from v0 = 2 at a-bar = decel, 50 time units past standstill."""
-    return cached_run(2.0, t_end=2.0 / -decel + 50.0, sample_every=20, decel=decel)
-
-
-def stick_slip_phase(decel: float) -> tuple[float, float, float, float]:
-    """(first stick time, the start of the stick that holds the pad for good, largest half
-    peak-to-peak of x_u in between, the longest time between two stick onsets in between): all
-    measured on the upper pad, none assumed from the kinematics."""
-    r = braking_run(decel)
-    iv = stick_intervals(r["t"], r["stick_u"])
-    t_first, t_held = iv[0][0], iv[-1][0]
-    m = (r["t"] >= t_first) & (r["t"] <= t_held)
-    gap = float(np.diff([a for a, _ in iv]).max())
-    return t_first, t_held, 0.5 * float(np.ptp(r["x_u"][m])), gap
-
-
 @pytest.mark.slow
 @pytest.mark.parametrize("decel", [-0.005, -0.002])
 def test_braking_stays_bounded_to_standstill_and_beyond(decel: float) -> None:
@@ -179,12 +163,6 @@ def test_braking_stays_bounded_to_standstill_and_beyond(decel: float) -> None:
     v_first = 2.0 + decel * t_first
     assert 0.5 < v_first < stability.critical_speed(Params())
     assert amp > 0.02
-
-
-def amplitude_at_speed(decel: float, v: float, width: float = 0.01) -> float:
-    """Half peak-to-peak of x_u while the braking disc's speed is within ``width`` of v."""
-    r = braking_run(decel)
-    return 0.5 * float(np.ptp(r["x_u"][np.abs(r["v"] - v) < width]))
 
 
 @pytest.mark.slow

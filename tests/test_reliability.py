@@ -172,7 +172,7 @@ def test_a_diagram_file_is_read_bounded_and_typed(tmp_path: Path, capsys) -> Non
     import json
 
     from stickslip.app.live.panels.bifurcation import MAX_DIAGRAM_BYTES, POINT_NUMBERS, parse_diagram
-    from tests.test_continue import hand_built_diagram
+    from tests.helpers import hand_built_diagram
 
     good = hand_built_diagram().to_json()
     back = parse_diagram(json.dumps(good), "d.json")

@@ -215,7 +215,7 @@ def test_replay_listen_plays_the_rows_up_to_the_clock(recording) -> None:
 def test_replay_page_has_the_live_readouts_and_starts_its_clock_with_the_viewer(recording) -> None:
     """The replay page shows the live page's readouts and charts; its clock starts when the
     browser connects (a late viewer still sees the run from its start)."""
-    from tests.test_browser_panel import CANVAS_BOXES, field, wait_until
+    from tests.browser import CANVAS_BOXES, field, wait_until
 
     require_browser()
     path, _ = recording
