@@ -109,6 +109,8 @@ class Pads:
     @classmethod
     def of(cls, trace: np.ndarray) -> Pads:
         return cls(*(PadTrace.of(trace, i) for i in range(N_PAD)))
+
+
 N_CH = len(CHANNELS)
 _T, _S0, _AUX0, _V, _SIGMA, _W = CH["t"], CH["x_u"], CH["P_u"], CH["v"], CH["sigma"], CH["w"]
 _N_Q = len(AUX_NAMES)
