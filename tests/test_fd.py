@@ -481,8 +481,11 @@ def test_coupled_fd_disc_is_not_first_mode_dominated(v: float, t_end: float, t_f
     keep = t >= t_from
     rep = modal.modal_report(t[keep], w[keep], wd[keep], sim.system.x_nodes, sim.params)
     assert rep.first_mode_share < 0.05
-    assert 2 <= rep.dominant_mode <= 8
-    assert rep.energy_growth_rate > 0.05  # flutter, see the next test
+    # the docstring's modes (measured: 4 at v = 1, 3 at v = 2, where it says n = 2-3), not "2 to 8"
+    assert (rep.dominant_mode == 4) if v == 1.0 else (rep.dominant_mode in (2, 3))
+    # flutter at the rate of the frozen-contact follower load (0.1 to 0.35 from p = 25 to 200,
+    # test_point_contact_frozen_growth_is_bounded_under_refinement): measured 0.234 and 0.235
+    assert 0.1 < rep.energy_growth_rate < 0.35
 
 
 @pytest.mark.parametrize("v", [1.0, 2.0])
