@@ -52,7 +52,8 @@ def register(sub: argparse._SubParsersAction, add_param_options: Callable) -> No
         type=float,
         default=None,
         metavar="F",
-        help="mesh frames per unit of simulated time (default 10)",
+        help="mesh frames per unit of simulated time (default the recorder's FRAME_RATE, 30, or the sampling "
+        "rate where that is lower)",
     )
     p.add_argument("--exaggeration", type=float, default=None, help="scale of the drawn deflections")
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
