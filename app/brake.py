@@ -169,16 +169,17 @@ def build_brake(params: Params, n_vanes: int = N_VANES) -> Brake:
 
 
 def sector_poses(brake: Brake, w_sector: np.ndarray, exaggeration: float) -> tuple[np.ndarray, np.ndarray]:
-    """(positions (n, 3), wxyz (n, 4)) of the disc's sectors in the disc frame.
+    """(positions (..., n, 3), wxyz (..., n, 4)) of the disc's n sectors in the disc frame.
 
     Each sector turns to its material angle, rises by W there (× h × exaggeration)
     and tilts with the slope of the drawn W along the ring (central differences).
+    ``w_sector`` is (n,) for one frame or (n_frames, n).
     """
     w = np.asarray(w_sector, dtype=np.float64) * brake.scene.h * exaggeration
-    dth = 2.0 * math.pi / len(w)
-    slope = (np.roll(w, -1) - np.roll(w, 1)) / (2.0 * dth * brake.scene.disc.radius)
-    pos = np.zeros((len(w), 3))
-    pos[:, 2] = w
+    dth = 2.0 * math.pi / w.shape[-1]
+    slope = (np.roll(w, -1, axis=-1) - np.roll(w, 1, axis=-1)) / (2.0 * dth * brake.scene.disc.radius)
+    pos = np.zeros((*w.shape, 3))
+    pos[..., 2] = w
     return pos, quat_zx(brake.sector_theta, np.arctan(slope))
 
 

@@ -50,11 +50,11 @@ from stickslip.model.description.units import Units
 from stickslip.model.integration.simulate import Chunk, Result, Simulator
 from stickslip.model.systems.layout import CH
 
-#: Defaults: scalars every 50 RK4 steps (set on the Simulator), 30 frames of the brake per unit
-#: of simulated time (the live page's 30 frames per second at its default rate of one time unit
-#: per second, which the blueprint's playback speed matches: ~10 frames per v = 1 stick-slip
-#: cycle), a spectrum (over the last 10 time units) every 10.
-FRAME_RATE = 30.0
+#: Defaults: scalars every 50 RK4 steps (set on the Simulator), 10 frames of the brake per unit
+#: of simulated time (the blueprint plays one time unit per second: 10 frames per second, about 3
+#: per v = 1 stick-slip cycle; `--frame-rate 30` gives the live page's 30, at 2.5x the scene's
+#: cost), a spectrum (over the last 10 time units) every 10.
+FRAME_RATE = 10.0
 SPECTRUM_INTERVAL = 10.0
 SPECTRUM_WINDOW = 10.0
 SPECTRUM_MAX_HZ = 10.0  # the pads' frequencies are 1.3-3.1 Hz

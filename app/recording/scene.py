@@ -60,21 +60,15 @@ def _class_columns(member: np.ndarray, pos: np.ndarray, quat: np.ndarray) -> rr.
     """One colour class's instance poses per frame (``member`` (n_f, n_sectors)): the sectors in it,
     or a single pose of scale 0 where none is (no poses at all would draw the mesh once, unposed)."""
     n_f = len(member)
-    counts = np.maximum(member.sum(axis=1), 1)
-    t, q, sc = [], [], []
-    for j in range(n_f):
-        idx = np.nonzero(member[j])[0]
-        if len(idx):
-            t.append(pos[j, idx])
-            q.append(quat[j, idx])
-            sc.append(np.ones((len(idx), 3), dtype=np.float32))
-        else:
-            t.append(np.zeros((1, 3), dtype=np.float32))
-            q.append(np.array([[0.0, 0.0, 0.0, 1.0]], dtype=np.float32))
-            sc.append(np.zeros((1, 3), dtype=np.float32))
-    return rr.InstancePoses3D.columns(
-        translations=np.concatenate(t), quaternions=np.concatenate(q), scales=np.concatenate(sc)
-    ).partition(counts)
+    empty = np.logical_not(np.any(member, axis=1))
+    keep = np.concatenate([member, empty[:, None]], axis=1)  # a last, zero-scale pose for empty frames
+    t = np.concatenate([pos, np.zeros((n_f, 1, 3), dtype=np.float32)], axis=1)
+    q = np.concatenate([quat, np.tile(np.array([0.0, 0.0, 0.0, 1.0], dtype=np.float32), (n_f, 1, 1))], axis=1)
+    sc = np.ones((n_f, keep.shape[1], 3), dtype=np.float32)
+    sc[:, -1] = 0.0
+    return rr.InstancePoses3D.columns(translations=t[keep], quaternions=q[keep], scales=sc[keep]).partition(
+        keep.sum(axis=1)
+    )
 
 
 class BrakeScene:
@@ -105,6 +99,22 @@ class BrakeScene:
             return np.atleast_2d(geo.field_deflection(theta, x_nodes, field, self.brake.scene.length))
         return geo.mode_deflection(theta, sel[:, CH["M"]])
 
+    def w_under(
+        self, theta: np.ndarray, sel: np.ndarray, field: np.ndarray | None, x_nodes: np.ndarray | None
+    ) -> np.ndarray:
+        """W (n_frames,) of each frame at its own material angle ``theta[j]`` (where a pad is drawn)."""
+        if field is not None and x_nodes is not None:
+            length = self.brake.scene.length
+            return np.array(
+                [
+                    geo.field_deflection(np.array([th]), x_nodes, f, length)[0]
+                    for th, f in zip(theta, field, strict=True)
+                ]
+            )
+        return np.array(
+            [geo.mode_deflection(np.array([th]), m)[0] for th, m in zip(theta, sel[:, CH["M"]], strict=True)]
+        )
+
     def log_frames(
         self,
         rec: rr.RecordingStream,
@@ -121,14 +131,14 @@ class BrakeScene:
         turn[:, 2], turn[:, 3] = np.sin(angle / 2), np.cos(angle / 2)
         rec.send_columns(SCENE_DISC, indexes=index, columns=rr.Transform3D.columns(quaternion=turn))
         w = self.w_at(b.sector_theta, sel, field, x_nodes)  # (n_f, n_sectors)
-        scales = np.empty(n_f)
-        for j in range(n_f):  # the scale steps up with the run's peak, as the live page's legend does
-            self.peak = max(self.peak, float(np.abs(w[j]).max()))
-            scales[j] = brk.nice_scale(brk.SCALE_SHARE * self.peak)
+        # the scale steps up with the run's peak |W| so far, as the live page's legend does
+        peaks = np.maximum.accumulate(np.maximum(np.abs(w).max(axis=1), self.peak))
+        self.peak = float(peaks[-1])
+        levels, at = np.unique(peaks, return_inverse=True)
+        scales = np.array([brk.nice_scale(brk.SCALE_SHARE * p) for p in levels])[at]
         classes = brk.diverging_class(w, scales[:, None])  # (n_f, n_sectors)
-        poses = [brk.sector_poses(b, w[j], ex) for j in range(n_f)]
-        pos = np.stack([p for p, _ in poses]).astype(np.float32)  # (n_f, n_sectors, 3)
-        quat = _xyzw(np.stack([q for _, q in poses]))
+        pos_f, wxyz = brk.sector_poses(b, w, ex)
+        pos, quat = pos_f.astype(np.float32), _xyzw(wxyz)  # (n_f, n_sectors, 3 | 4)
         for k in range(len(brk.DIVERGING)):
             cols = _class_columns(classes == k, pos, quat)
             rec.send_columns(w_class_path(k), indexes=index, columns=cols)
@@ -160,7 +170,7 @@ class BrakeScene:
         x = sel[:, CH[f"x_{s}"]]
         theta = np.arctan2(geo.SURFACE_Y * x * g.length, g.disc.radius) - angle  # material angle there
         d = SLOPE_DTHETA
-        w3 = np.stack([np.diagonal(self.w_at(theta + o, sel, field, x_nodes)) for o in (-d, 0.0, d)])
+        w3 = np.stack([self.w_under(theta + o, sel, field, x_nodes) for o in (-d, 0.0, d)])
         return geo.pad_pose(
             g,
             pad,
