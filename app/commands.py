@@ -52,7 +52,7 @@ def register(sub: argparse._SubParsersAction, add_param_options: Callable) -> No
         type=float,
         default=None,
         metavar="F",
-        help="mesh frames per unit of simulated time (default the recorder's FRAME_RATE, 30, or the sampling "
+        help="mesh frames per unit of simulated time (default the recorder's FRAME_RATE, 10, or the sampling "
         "rate where that is lower)",
     )
     p.add_argument("--exaggeration", type=float, default=None, help="scale of the drawn deflections")
