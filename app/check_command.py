@@ -196,7 +196,7 @@ def _check_text(path: Path, out: dict) -> str:
     if out["stick_fraction"] is not None:
         dom = out["dominant_hz"]
         phys = out["dominant_hz_physical"]
-        dom_text = "none" if dom is None else f"{dom:.3f} Hz" + (f" ({phys:,.0f} Hz physical)" * bool(phys))
+        dom_text = "none" if dom is None else f"{dom:.3f} cycles/unit" + (f" = {phys / 1e3:.3f} kHz" * bool(phys))
         lines.append(
             f"  stick time {100 * out['stick_fraction']:.1f} %, dominant {dom_text}, "
             f"amplitude {out['amplitude']:.4g}, x1 in [{out['x1_min']:.4g}, {out['x1_max']:.4g}]"
@@ -205,8 +205,8 @@ def _check_text(path: Path, out: dict) -> str:
     if thin and thin["thinned"]:
         budget, nyq = thin["budget_rows_per_wall_s"], thin["nyquist_min"]
         lines.append(
-            f"  thinned while recorded (live budget {budget:g} rows per wall second): up to every "
-            f"{thin['stride_max']}th sample, {thin['rows_kept']:,} of {thin['rows_in']:,} kept; spacing "
+            f"  thinned while recorded (live budget {budget:g} rows per wall second): at most 1 in "
+            f"{thin['stride_max']} samples, {thin['rows_kept']:,} of {thin['rows_in']:,} rows kept; spacing "
             f"up to {thin['spacing_max']:.3g} time units"
             + (f" (frequencies above {nyq:.3g} cycles/unit alias)" if nyq else "")
         )

@@ -61,7 +61,7 @@ def test_rate_1_keeps_every_sample() -> None:
 @pytest.mark.parametrize("rate", [30.0, 100.0, 1000.0])
 def test_high_rates_keep_a_uniform_grid_within_the_budget(rate: float) -> None:
     """Every wall second after the first window writes at most the budget's rows, on a uniform
-    grid of every stride-th sample; at 30 units/s (6000 rows/s) the stride is 2."""
+    grid of every stride-th sample; at 30 units/s (6000 rows/s) the stride is 3."""
     thin = Thinning()
     times, counts = _feed(thin, rate, 6.0)
     steady = [k for sec, k in counts if sec >= 1]
@@ -149,7 +149,8 @@ def test_the_cap_closes_the_recording_complete_and_the_session_goes_on(tmp_path:
         [str(BIN / "stickslip"), "check", str(out)], capture_output=True, text=True, timeout=120
     )
     assert check.returncode == 0, check.stderr
-    assert re.search(r"thinned while recorded .* up to every \d+th sample", check.stdout), check.stdout
+    said = r"thinned while recorded .* at most 1 in \d+ samples, [0-9,]+ of [0-9,]+ rows kept"
+    assert re.search(said, check.stdout), check.stdout
 
 
 @pytest.fixture(scope="session")
@@ -171,7 +172,7 @@ def _replay_peak_mb(path: Path) -> tuple[float, str]:
     from tests.browser import free_port
 
     proc = subprocess.Popen(
-        [str(BIN / "stickslip"), "replay", str(path), "--port", str(free_port())],
+        [str(BIN / "stickslip"), "replay", str(path), "--port", str(free_port()), "--duration", "300"],
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
         text=True,
@@ -182,7 +183,7 @@ def _replay_peak_mb(path: Path) -> tuple[float, str]:
     for line in proc.stdout:
         lines.append(line)
         if "read all of" in line or "error" in line:
-            break
+            break  # (a replay that never says so ends after --duration, and the test fails)
     with open(f"/proc/{proc.pid}/status") as f:
         peak = next(int(ln.split()[1]) / 1024 for ln in f if ln.startswith("VmHWM"))
     proc.send_signal(signal.SIGINT)

@@ -295,7 +295,7 @@ class BudgetedLogger:
         state = "complete" if framing.ended else "NOT complete (no footer: `rerun rrd optimize` repairs it)"
         thin = self.thinning
         how = (
-            f"; thinned at the rate it ran (up to every {thin.max_stride}th sample: "
+            f"; thinned at the rate it ran (at most 1 in {thin.max_stride} samples kept: "
             f"{thin.rows_kept:,} of {thin.rows_in:,} rows kept)"
             if thin.max_stride > 1
             else ""
@@ -331,6 +331,10 @@ class LiveLoggers:
         logger = BudgetedLogger(self.make(path, cap), cap, self.notify, self.rows_per_s)
         self.made.append(logger)
         return logger
+
+    def capped(self) -> bool:
+        """The file being written (the last one made) was closed at its cap."""
+        return bool(self.made) and self.made[-1].capped
 
     def notice(self) -> str:
         """The latest notice of the file being written (or of the last one, once capped)."""

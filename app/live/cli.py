@@ -239,7 +239,11 @@ def _serve_live(args, params: Params, rate: float, record, server, stop, holder:
         snap = sim.snapshot()  # one snapshot for the label, the numbers and the plots
         notice = loggers.notice()  # the recording budget's warnings (80 %, the cap)
         if notice and notice not in snap.message:
-            snap = dataclasses.replace(snap, message=f"{notice}; {snap.message}" if snap.message else notice)
+            if loggers.capped():  # closed: the notice says where it is; nothing is being recorded
+                snap = dataclasses.replace(snap, message=notice, recording=None)
+            else:
+                message = f"{notice}; {snap.message}" if snap.message else notice
+                snap = dataclasses.replace(snap, message=message)
         if snap.params.p != view.params.p or snap.params.l != view.params.l:
             view.rebuild(snap.params)
         x_nodes = sim.sim.system.x_nodes if sim.sim is not None else None
