@@ -84,16 +84,21 @@ class Player:
         ``on_read`` gets one line when the reading thread is done (all read, or why not)."""
         rec = rrd.Recording(Path(path))
         blocks = stream_rows(path, [(e, c) for e, c, _ in ENTITIES], rec)
-        store = RowFile()
+        try:
+            store = RowFile()
+        except OSError as exc:
+            raise rrd.RecordingError(f"{path}: no room for replay's row file ({exc.strerror})") from None
         try:
             first = next(blocks, None)
+            if first is None:
+                raise rrd.RecordingError(f"{path}: holds no scalars (is it a stickslip recording?)")
+            store.append(first)
+        except OSError as exc:
+            store.close()
+            raise rrd.RecordingError(f"{path}: no room for replay's row file ({exc.strerror})") from None
         except BaseException:
             store.close()
             raise
-        if first is None:
-            store.close()
-            raise rrd.RecordingError(f"{path}: holds no scalars (is it a stickslip recording?)")
-        store.append(first)
         player = cls(store, recorded_params(rec), Path(path), speed=speed, loop=loop)
         player._on_read = on_read
         threading.Thread(target=player._read, args=(blocks,), name="replay-reader", daemon=True).start()
