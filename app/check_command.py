@@ -196,7 +196,8 @@ def _check_text(path: Path, out: dict) -> str:
     if out["stick_fraction"] is not None:
         dom = out["dominant_hz"]
         phys = out["dominant_hz_physical"]
-        dom_text = "none" if dom is None else f"{dom:.3f} cycles/unit" + (f" = {phys / 1e3:.3f} kHz" * bool(phys))
+        khz = f" = {phys / 1e3:.3f} kHz" if phys else ""
+        dom_text = "none" if dom is None else f"{dom:.3f} cycles/unit{khz}"
         lines.append(
             f"  stick time {100 * out['stick_fraction']:.1f} %, dominant {dom_text}, "
             f"amplitude {out['amplitude']:.4g}, x1 in [{out['x1_min']:.4g}, {out['x1_max']:.4g}]"
