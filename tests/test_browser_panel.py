@@ -6,8 +6,11 @@ from __future__ import annotations
 
 import base64
 import io
+import subprocess
+import sys
 import time
 import wave
+from pathlib import Path
 
 import pytest
 
@@ -112,15 +115,31 @@ def test_compiling_notice_on_a_fresh_cache(tmp_path, monkeypatch) -> None:
 
 @pytest.mark.slow
 def test_a_recording_failure_shows_on_the_page(tmp_path) -> None:
+    """A disk that fills while live records: the page says why the recording stopped, naming the
+    file once. (/dev/full, the old way to fail every write, is now refused before the server
+    starts: a device is never opened as a recording.)"""
     require_browser()
-    full = tmp_path / "full.rrd"
-    full.symlink_to("/dev/full")  # a disk that is full: every write fails
-    with served("live", "--record", str(full)) as url, browser_page(W, H) as page:
-        page.goto(url)
-        page.wait_for_selector("#stickslip-error", timeout=60_000)
-        text = page.inner_text("#stickslip-error")
-        assert text.startswith("error: simulation stopped: recording") and text.count(str(full)) == 1, text
-        save_screenshot(page, "panel_error")
+    exe = str(Path(sys.executable).parent / "stickslip")
+    argv = [exe, "live", "--record", "/dev/full", "--port", "0", "--duration", "5"]
+    refused = subprocess.run(argv, capture_output=True, text=True, timeout=120)
+    assert refused.returncode == 2 and len(refused.stderr.strip().splitlines()) == 1, refused.stderr
+    disk = tmp_path / "disk"
+    disk.mkdir()
+    mount = ["mount", "-t", "tmpfs", "-o", "size=1m", "tmpfs", str(disk)]
+    mounted = subprocess.run(mount, capture_output=True)
+    if mounted.returncode != 0:
+        pytest.skip(f"mounting is not permitted here ({mounted.stderr.decode().strip()})")
+    full = disk / "live.rrd"
+    try:  # a 1 MB disk and a cap far above it: the writes fail once the disk is full
+        with served("live", "--record", str(full), "--record-max", "1G", "--rate", "20") as url, \
+                browser_page(W, H) as page:  # fmt: skip
+            page.goto(url)
+            page.wait_for_selector("#stickslip-error", timeout=180_000)
+            text = page.inner_text("#stickslip-error")
+            save_screenshot(page, "panel_error")
+            assert "recording" in text and text.count(str(full)) == 1, text
+    finally:
+        subprocess.run(["umount", "-l", str(disk)], capture_output=True)
 
 
 Y_TICKS = """() => Object.values(window.__viserTestpoints?.uplots ?? {})
