@@ -144,7 +144,11 @@ def test_the_cap_closes_the_recording_complete_and_the_session_goes_on(tmp_path:
     assert rec.complete and rec.status == "ok" and t[-1] == pytest.approx(float(rec.result["t_end"]), abs=0.1)
     thin = rec.properties["thinning"]
     assert thin["thinned"] and thin["stride_max"] >= 10  # 100 units/s = 20000 samples/s for 2000
-    assert np.median(np.diff(t[len(t) // 2 :])) == pytest.approx(0.005 * thin["stride_now"], rel=0.01)
+    # the kept rows lie on the sample grid (0.005) thinned by a whole stride, at most stride_max: the
+    # stride is re-decided every 0.5 s, so under load the last half may have run at another one
+    stride = np.median(np.diff(t[len(t) // 2 :])) / 0.005
+    assert stride == pytest.approx(round(stride), abs=0.01), stride
+    assert 2 <= round(stride) <= thin["stride_max"], (stride, thin)
     check = subprocess.run(
         [str(BIN / "stickslip"), "check", str(out)], capture_output=True, text=True, timeout=120
     )
