@@ -184,12 +184,27 @@ def test_cli_live_starts_with_every_value_params_allows() -> None:
 
 @pytest.mark.slow
 def test_cli_live_recording_failure_is_one_line_and_exit_1(tmp_path) -> None:
-    """A recording that cannot be written (a file on a full disk: /dev/full) ends the session:
-    one line on the terminal, exit 1, no traceback."""
-    full = tmp_path / "full.rrd"
-    full.symlink_to("/dev/full")
-    proc = _stickslip("live", "--port", "0", "--record", str(full), "--duration", "30")
+    """A recording that cannot be written (a file on a 1 MB disk, the cap far above it) ends the
+    session: one line on the terminal, exit 1, no traceback. (A device such as /dev/full is refused
+    before anything starts: exit 2, one line.)"""
+    device = tmp_path / "full.rrd"
+    device.symlink_to("/dev/full")
+    proc = _stickslip("live", "--port", "0", "--record", str(device), "--duration", "30")
     _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 2 and "is a character device" in err and len(err.strip().splitlines()) == 1, err
+    disk = tmp_path / "disk"
+    disk.mkdir()
+    mount = ["mount", "-t", "tmpfs", "-o", "size=1m", "tmpfs", str(disk)]
+    mounted = subprocess.run(mount, capture_output=True)
+    if mounted.returncode != 0:
+        pytest.skip(f"mounting is not permitted here ({mounted.stderr.decode().strip()})")
+    full = disk / "live.rrd"
+    try:
+        argv = ["live", "--port", "0", "--record", str(full), "--record-max", "1G", "--duration", "60"]
+        proc = _stickslip(*argv)
+        _, err = proc.communicate(timeout=180)
+    finally:
+        subprocess.run(["umount", "-l", str(disk)], capture_output=True)
     assert proc.returncode == 1, err
     lines = [line for line in err.splitlines() if line.startswith("stickslip live: error:")]
     assert len(lines) == 1, err
