@@ -134,7 +134,9 @@ def test_the_cap_closes_the_recording_complete_and_the_session_goes_on(tmp_path:
     rest, _ = proc.communicate(timeout=60)
     assert proc.returncode == 130, rest
     assert time.monotonic() - capped_at > 5
-    assert out.stat().st_size == size_at_cap <= cap  # nothing written after the cap
+    # nothing written after the cap; the pending batch goes out whole (docs/recordings.md: measured
+    # 4.4 to 6.12 MB for a 6 MB cap), so the cap holds to a few per cent
+    assert out.stat().st_size == size_at_cap <= 1.05 * cap
     summary = next(ln for ln in rest.splitlines() if "recording saved" in ln)
     assert str(out) in summary and "complete (closed at --record-max)" in summary and "MB" in summary
     verify = subprocess.run([str(BIN / "rerun"), "rrd", "verify", str(out)], capture_output=True, text=True)

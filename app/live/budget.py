@@ -239,7 +239,9 @@ class BudgetedLogger:
             return
         if size > self._size:  # the largest step: a batch's bytes, at most what is still pending
             self._step, self._size = max(self._step, size - self._size), size
-        projected = size * (1 + FOOTER_FRACTION) + self._step
+        # two of the largest steps ahead: under load the writer thread can hold a batch more than the
+        # last step showed (a clean-clone run under load closed 3.5 % past a 6 MB cap with one)
+        projected = size * (1 + FOOTER_FRACTION) + 2 * self._step
         if projected >= self.max_bytes:
             self._say(
                 f"recording {self.path} reached --record-max = {self.max_bytes / 1e6:.0f} MB at "
