@@ -497,11 +497,12 @@ def test_sweep_on_a_dask_cluster_stops_its_workers_on_sigterm(tmp_path: Path) ->
 
 
 def test_sigterm_while_kernels_compile_is_one_line_and_143(tmp_path: Path) -> None:
-    """SIGTERM before a command has taken the signal over (here: `eig` compiling its kernels into
-    an empty numba cache) ends it with one line and 143, not the default death (rc -15)."""
+    """SIGTERM before a command has taken the signal over (here: `run` compiling its RK4 chunk into
+    an empty numba cache, before it opens its recording) ends it with one line and 143, not the
+    default death (rc -15). (`eig` compiled too fast on a quiet machine: it ended before 2 s of CPU.)"""
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
     proc = subprocess.Popen(
-        [str(BIN / "stickslip"), "eig", "--v", "1"],
+        [str(BIN / "stickslip"), "run", "--t-end", "1", "--out", str(tmp_path / "r.rrd")],
         cwd=tmp_path,
         env=env,
         stdout=subprocess.PIPE,
@@ -510,14 +511,16 @@ def test_sigterm_while_kernels_compile_is_one_line_and_143(tmp_path: Path) -> No
     )
     import psutil
 
-    # signal once the process has spent 2 s of CPU (imports take about 1 s; compiling eig's
-    # kernels into the empty cache takes several more): mid-compile, whatever the machine's load
+    # signal once the process has spent 3 s of CPU (imports take about 1 s; compiling the chunk
+    # kernels into the empty cache takes tens of seconds more): mid-compile, whatever the load
     child, deadline = psutil.Process(proc.pid), time.monotonic() + 120
-    while child.cpu_times().user < 2.0 and proc.poll() is None and time.monotonic() < deadline:
+    while child.cpu_times().user < 3.0 and proc.poll() is None and time.monotonic() < deadline:
         time.sleep(0.05)
-    assert proc.poll() is None, "eig ended before the signal"
+    assert proc.poll() is None, "run ended before the signal"
     proc.send_signal(signal.SIGTERM)
     out, err = proc.communicate(timeout=120)
     assert proc.returncode == 143, err
-    assert err.strip().splitlines() == ["stickslip eig: stopped by SIGTERM"]
-    assert "eigenvalues" not in out
+    lines = err.strip().splitlines()
+    assert lines[-1] == "stickslip run: stopped by SIGTERM" and len(lines) <= 2, err  # the compile notice
+    assert all(line.startswith("stickslip run: ") for line in lines) and "Traceback" not in err, err
+    assert out == "" and not (tmp_path / "r.rrd").exists()  # nothing run, nothing recorded
