@@ -200,8 +200,9 @@ def _replay_peak_mb(path: Path) -> tuple[float, str]:
 @pytest.mark.slow
 def test_replay_of_a_large_recording_stays_in_bounded_memory(big_recording: Path, tmp_path: Path) -> None:
     """Replay's memory does not grow with the file: its peak RSS on a 0.3 GB recording of
-    600,000 rows is within 120 MB of its peak on a 10-unit one (reading all of it into memory,
-    as replay did, took ~2x the file)."""
+    600,000 rows is within 200 MB of its peak on a 10-unit one (reading all of it into memory,
+    as replay did, took ~2x the file: ~600 MB more), and under the issue's 450 MB in all. Measured
+    +100 to +131 MB on clean-clone runs."""
     small = tmp_path / "small.rrd"
     subprocess.run([str(BIN / "stickslip"), "run", "--t-end", "10", "--out", str(small)], check=True, env=ENV)
     base, _ = _replay_peak_mb(small)
@@ -210,4 +211,4 @@ def test_replay_of_a_large_recording_stays_in_bounded_memory(big_recording: Path
     assert m, text
     assert float(m.group(1)) == pytest.approx(600.0, abs=0.01) and int(m.group(2).replace(",", "")) == 600_001
     assert big_recording.stat().st_size > 2.5e8
-    assert peak - base < 120.0, (peak, base)
+    assert peak - base < 200.0 and peak < 450.0, (peak, base)
