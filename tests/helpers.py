@@ -4,9 +4,14 @@ conftest.py, never from each other)."""
 from __future__ import annotations
 
 import math
+import subprocess
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
 
 import numpy as np
+import pytest
 
 from stickslip.model.analysis.regime import stick_intervals
 from stickslip.model.cycles.continuation.diagram import Branch, CyclePoint, Diagram
@@ -21,6 +26,23 @@ def wait_for(pred, timeout: float = 30.0) -> None:
             return
         time.sleep(0.02)
     raise AssertionError("condition not reached")
+
+
+@contextmanager
+def small_disk(tmp_path: Path, size: str = "1m") -> Iterator[Path]:
+    """A tmpfs of ``size`` mounted under tmp_path (a disk that fills for real); skips where mounting
+    is not permitted; unmounted after."""
+    disk = tmp_path / "disk"
+    disk.mkdir()
+    mounted = subprocess.run(
+        ["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(disk)], capture_output=True
+    )
+    if mounted.returncode != 0:
+        pytest.skip(f"mounting is not permitted here ({mounted.stderr.decode().strip()})")
+    try:
+        yield disk
+    finally:
+        subprocess.run(["umount", "-l", str(disk)], capture_output=True)
 
 
 # --- a hand-built bifurcation diagram (the continuation's outputs without a continuation) -------

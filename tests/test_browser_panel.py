@@ -28,6 +28,7 @@ from tests.browser import (
     served,
     wait_until,
 )
+from tests.helpers import small_disk
 
 
 @pytest.mark.slow
@@ -123,14 +124,8 @@ def test_a_recording_failure_shows_on_the_page(tmp_path) -> None:
     argv = [exe, "live", "--record", "/dev/full", "--port", "0", "--duration", "5"]
     refused = subprocess.run(argv, capture_output=True, text=True, timeout=120)
     assert refused.returncode == 2 and len(refused.stderr.strip().splitlines()) == 1, refused.stderr
-    disk = tmp_path / "disk"
-    disk.mkdir()
-    mount = ["mount", "-t", "tmpfs", "-o", "size=1m", "tmpfs", str(disk)]
-    mounted = subprocess.run(mount, capture_output=True)
-    if mounted.returncode != 0:
-        pytest.skip(f"mounting is not permitted here ({mounted.stderr.decode().strip()})")
-    full = disk / "live.rrd"
-    try:  # a 1 MB disk and a cap far above it: the writes fail once the disk is full
+    with small_disk(tmp_path) as disk:  # a 1 MB disk and a cap far above it: the writes fail once it is full
+        full = disk / "live.rrd"
         with served("live", "--record", str(full), "--record-max", "1G", "--rate", "20") as url, \
                 browser_page(W, H) as page:  # fmt: skip
             page.goto(url)
@@ -138,8 +133,6 @@ def test_a_recording_failure_shows_on_the_page(tmp_path) -> None:
             text = page.inner_text("#stickslip-error")
             save_screenshot(page, "panel_error")
             assert "recording" in text and text.count(str(full)) == 1, text
-    finally:
-        subprocess.run(["umount", "-l", str(disk)], capture_output=True)
 
 
 Y_TICKS = """() => Object.values(window.__viserTestpoints?.uplots ?? {})

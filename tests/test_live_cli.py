@@ -9,7 +9,7 @@ import subprocess
 import pytest
 
 from stickslip.app.live.server import PortBusy, serve
-from tests.helpers import wait_for
+from tests.helpers import small_disk, wait_for
 
 
 # --- the server -----------------------------------------------------------------------
@@ -192,19 +192,11 @@ def test_cli_live_recording_failure_is_one_line_and_exit_1(tmp_path) -> None:
     proc = _stickslip("live", "--port", "0", "--record", str(device), "--duration", "30")
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 2 and "is a character device" in err and len(err.strip().splitlines()) == 1, err
-    disk = tmp_path / "disk"
-    disk.mkdir()
-    mount = ["mount", "-t", "tmpfs", "-o", "size=1m", "tmpfs", str(disk)]
-    mounted = subprocess.run(mount, capture_output=True)
-    if mounted.returncode != 0:
-        pytest.skip(f"mounting is not permitted here ({mounted.stderr.decode().strip()})")
-    full = disk / "live.rrd"
-    try:
+    with small_disk(tmp_path) as disk:  # a 1 MB disk, the cap far above it
+        full = disk / "live.rrd"
         argv = ["live", "--port", "0", "--record", str(full), "--record-max", "1G", "--duration", "60"]
         proc = _stickslip(*argv)
         _, err = proc.communicate(timeout=180)
-    finally:
-        subprocess.run(["umount", "-l", str(disk)], capture_output=True)
     assert proc.returncode == 1, err
     lines = [line for line in err.splitlines() if line.startswith("stickslip live: error:")]
     assert len(lines) == 1, err
