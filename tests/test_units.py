@@ -6,6 +6,7 @@ import math
 import re
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from stickslip.model.description.params import Params
@@ -28,6 +29,21 @@ def test_table1_values_by_hand() -> None:
     assert u.x_mm(0.0556) == pytest.approx(55.6, rel=1e-12)  # x = X/L, L = 1 m
     assert u.y_mm(1e-3) == pytest.approx(0.016, rel=1e-12)  # y = Y/h, h = 16 mm
     assert u.speed_m_s(1.0) == pytest.approx(1444.2, rel=1e-4)  # v = 1 is ~1444 m/s of surface speed
+
+
+def test_force_scale_is_the_papers_h() -> None:
+    """Eq. (3): P̄ = P/h. At the preload the pad's spring K_y and the contact spring K_en are in
+    series, squeezed by Δ·h in all, so each carries K_y K_en / (K_y + K_en) · Δ h newtons: with
+    Table 1's K_y = K_en = 3.0e4 kN/m, Δ = 14.59 and h = 16 mm that is 1.5e7 · 0.23344 = 3.5016 MN.
+    The model's P̄ there (K_en times the contact's y_static) must convert to exactly that."""
+    p = Params()
+    u = Units.of(p)
+    p_bar = p.k_en * p.y_static  # what the kernels compute at the preload (N per m of h)
+    assert u.force_n(p_bar) == pytest.approx(3.5016e6, rel=1e-4)
+    assert u.force_kn(p_bar) == pytest.approx(3501.6, rel=1e-4)
+    # the same force from Eq. (4b)'s other side: the pad's spring K_y (Δ - y_static) h, in N
+    assert u.force_n(p_bar) == pytest.approx(p.k_y * (p.delta - p.y_static) * p.h, rel=1e-12)
+    assert u.force_n(np.array([1.0, -2.0])) == pytest.approx([0.016, -0.032], rel=1e-12)
 
 
 def test_round_trip_of_time_and_frequency() -> None:
@@ -53,6 +69,8 @@ def test_conversions_follow_params(change: dict[str, float]) -> None:
     assert p.x_mm(0.1) == pytest.approx(0.1 * v["l"] * 1e3, rel=1e-12)
     assert p.y_mm(0.1) == pytest.approx(0.1 * v["h"] * 1e3, rel=1e-12)
     assert p.speed_m_s(1.0) == pytest.approx(v["l"] * s, rel=1e-12)
+    assert p.force_n(1.0) == pytest.approx(v["h"], rel=1e-12)  # P = P̄ h (Eq. 3)
+    assert p.force_kn(1.0) == pytest.approx(v["h"] * 1e-3, rel=1e-12)
     assert (p.sqrt_eta0 != base.sqrt_eta0) or (p.length != base.length)
 
 
@@ -77,6 +95,7 @@ def test_docs_units_table_matches_the_code() -> None:
         "unit_ms": u.second_per_unit * 1e3,
         "lc_khz": u.hz(lc) / 1e3,
         "v1_m_s": u.speed_m_s(1.0),
+        "preload_kn": u.force_kn(Params().k_en * Params().y_static),
     }
     text = (Path(__file__).resolve().parents[1] / "docs" / "model.md").read_text()
     shown = dict(re.findall(r"<!-- units:(\w+) --> ([0-9.]+)", text))

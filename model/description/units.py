@@ -6,7 +6,10 @@ The paper scales time by the disc's bending time, t = √η0 · t_phys with
 * time: 1 unit = 1/√η0 s (about 0.69 ms at Table 1's values);
 * frequency: f_Hz = f · √η0 (the v = 1 stick-slip at 3.09 cycles per unit is ≈ 4.46 kHz);
 * x (along the beam, tangential) in mm: x · L · 1000; y (normal) in mm: y · h · 1000;
-* the disc's surface speed: v · L · √η0 in m/s (v = dσ/dt, σ in units of L).
+* the disc's surface speed: v · L · √η0 in m/s (v = dσ/dt, σ in units of L);
+* forces: the paper's P̄ = P/h and F̄ = F/h (Eq. 3), so the contact pressure and the friction force
+  are P = P̄ · h and F = F̄ · h in N (P̄ = K_en α is in N/m: Eqs. 4a-f are Newton's laws divided by
+  h or L; about 3.5 MN at the preload of Table 1).
 """
 
 from __future__ import annotations
@@ -67,6 +70,14 @@ class Units:
     def speed_m_s(self, v: _X) -> _X:
         """A dimensionless speed (the disc's v, a pad's dx/dt, v_r) → m/s."""
         return v * self.length * self.sqrt_eta0
+
+    def force_n(self, f: _X) -> _X:
+        """The paper's scaled contact pressure P̄ or friction force F̄ (Eq. 3: P̄ = P/h) → N."""
+        return f * self.thickness
+
+    def force_kn(self, f: _X) -> _X:
+        """P̄ or F̄ → kN (the recordings' and the page's force unit)."""
+        return f * (self.thickness * 1e-3)
 
 
 def scale_note(units: Units, v: float = 1.0) -> str:
