@@ -35,8 +35,13 @@ CONTROL_LAYOUT = "fixed"
 CONTROL_WIDTH = "medium"
 #: The background: a vertical gradient (top, bottom) behind a ground grid.
 BACKGROUND_RGB = ((46, 52, 64), (118, 126, 140))
-#: The disc's colour scale follows the peak |W|, which decays by this factor per frame (~3 s at 30 Hz).
+#: The disc's colour scale follows the run's own recent peak |W| (`brake.SCALE_SHARE` of it), which
+#: decays by this factor per frame (an e-fold in ~3 s at 30 Hz): at v = 1 the mode's |W| peaks at
+#: ~4e-5 h, under the recording's fixed floor (`brake.W_SCALE_FLOOR`, 5e-5 h), which left the page's
+#: disc pale. The page's floor is only round-off's: below `W_SCALE_ROUNDOFF` h W is drawn neutral.
 PEAK_DECAY = 0.99
+PEAK_WINDOW_S = 1.0 / ((1.0 - PEAK_DECAY) * FRAME_HZ)
+W_SCALE_ROUNDOFF = 1e-9
 #: The drawn lift of the disc never exceeds this fraction of its radius: a larger W (the FD disc's
 #: flutter, a diverging run) lowers the effective exaggeration instead of tearing the sectors apart.
 MAX_LIFT_SHARE = 0.1
@@ -235,7 +240,7 @@ class SceneView:
 
         w = w_at(b.sector_theta)
         self._peak = max(float(np.abs(w).max()), self._peak * PEAK_DECAY)
-        w_scale = ov.nice_scale(brk.SCALE_SHARE * self._peak)
+        w_scale = ov.nice_scale(brk.SCALE_SHARE * self._peak, floor=W_SCALE_ROUNDOFF)
         self.disc_ex_now = self.effective_disc_exaggeration()
         pos, wxyz = brk.sector_poses(b, w, self.disc_ex_now)
         colours = ov.diverging_rgb(w, w_scale)
@@ -349,7 +354,8 @@ def legend_html(w_scale: float, h: float, disc_ex: float, pad_ex: float) -> str:
         '<div style="display:flex;justify-content:space-between">'
         f"<span>−{w_scale:.0e} h</span><span>0</span><span>+{w_scale:.0e} h</span></div>"
         '<div style="text-align:center;opacity:0.8">'
-        f"±{w_scale:.0e} h = ±{um:.3g} µm (blue down, red up)</div>"
+        f"±{w_scale:.0e} h = ±{um:.3g} µm (blue down, red up; the scale follows "
+        f"{100 * brk.SCALE_SHARE:.0f} % of the largest |W| of the last ~{PEAK_WINDOW_S:.0f} s)</div>"
         f"<b>pads</b> {swatch(geo.STICK_RGB, 'stick')} &nbsp; {swatch(geo.SLIP_RGB, 'slip')}"
         f" &nbsp;(normal motion, tilt ×{_ex_text(pad_ex)}; x true scale)<br>"
         f"<b>forces on the pads</b> {swatch(ov.NORMAL_RGB, 'normal P', height='0.3em')}"
