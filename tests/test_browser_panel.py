@@ -142,7 +142,8 @@ Y_TICKS = """() => Object.values(window.__viserTestpoints?.uplots ?? {})
 @pytest.mark.slow
 def test_y_ticks_stay_distinct_when_the_signal_is_flat() -> None:
     """v = 2 (above the critical speed): x, v_r and mu settle to nearly constant values; the
-    ticks that uPlot prints stay distinct, and each title says how the axis is shifted and scaled."""
+    ticks that uPlot prints stay distinct, and the axes' span floors keep round-off flat: no title
+    says "×10⁻⁹" (layout.SPAN_FLOOR; before it, mu read "axis = mu − 0.3 (×10⁻⁹)")."""
     require_browser()
     with served("live", "--rate", "20", "--set", "v=2") as url, browser_page(W, H) as page:
         open_page(page, url)
@@ -152,4 +153,4 @@ def test_y_ticks_stay_distinct_when_the_signal_is_flat() -> None:
         for label in ("x = X/L", "v_r", "mu"):
             ticks, text = charts[label]
             assert len(ticks) >= 2 and len(set(ticks)) == len(ticks), (label, ticks, shot)
-            assert "axis = " in text, (label, text, shot)  # e.g. "axis = x − 0.011074  (×10⁻⁹)"
+            assert "×10" not in text and "ticks:" not in text, (label, text, shot)

@@ -4,6 +4,8 @@ campbell.py, display.py)."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -48,6 +50,46 @@ def test_y_frame_is_kept_while_the_data_stays_inside() -> None:
     assert frame.holds(0.0110 + 1e-7, 0.0110 + 1.9e-6)  # a little movement: the axis stays
     assert not frame.holds(0.0, 0.05)  # stick-slip starts: re-frame
     assert not frame.holds(0.0110, 0.0110 + 1e-9)  # the data shrank to a sliver: re-frame
+
+
+@pytest.mark.parametrize(
+    ("decel", "v", "t_end"),
+    [(-0.05, 1.0, 40.0), (0.0, 2.0, 200.0)],  # braked to rest at t = 20; steady sliding at v = 2
+)
+def test_the_span_floor_keeps_round_off_flat(decel: float, v: float, t_end: float) -> None:
+    """At rest v_r is 0 to round-off (the axis read ×10⁻¹⁵) and at v = 2 mu is constant to 1e-9 (×10⁻⁹):
+    with the page's floors every time plot shows plain ticks there, in both unit systems, while the
+    stick-slip at v = 1 is framed as without a floor."""
+    from stickslip.app.live.panels.display import Display
+    from stickslip.app.live.panels.layout import span_floors
+    from stickslip.app.live.panels.plots import y_frame
+    from stickslip.app.live.panels.snapshot import HISTORY_TIME
+    from stickslip.model.description.units import Units
+    from stickslip.model.systems.layout import CH
+    from tests.conftest import cached_run
+
+    def frames(run, d: Display) -> dict[str, tuple[object, object]]:
+        t = run.trace[:, CH["t"]]
+        h = run.trace[t > t[-1] - HISTORY_TIME]
+        shown = {
+            "x": d.x(h[:, [CH["x_u"], CH["x_l"]]]),
+            "v_r": d.speed(h[:, [CH["vr_u"], CH["vr_l"]]]),
+            "mu": h[:, [CH["mu_u"], CH["mu_l"]]],
+        }
+        floor = span_floors(d)
+        return {k: (y_frame(y.min(), y.max(), floor[k]), y_frame(y.min(), y.max())) for k, y in shown.items()}
+
+    run = cached_run(v, t_end=t_end, sample_every=10, decel=decel)
+    magnified = 0
+    for system in ("dimensionless", "physical"):
+        d = Display(Units.of(Params()), system)
+        for name, (floored, bare) in frames(run, d).items():
+            assert floored.exponent == 0 and floored.offset == 0.0, (system, name, floored)
+            magnified += bare.exponent <= -6  # what the page showed without a floor
+    assert magnified >= 2  # the case is real: round-off spans 1e-9 or less on at least two plots
+    stick_slip = frames(cached_run(1.0, t_end=60.0, sample_every=10), Display(Units.of(Params())))
+    for name, (floored, bare) in stick_slip.items():
+        assert floored == dataclasses.replace(bare, min_span=floored.min_span), name
 
 
 def test_campbell_growth_changes_sign_at_the_critical_speed(params: Params) -> None:

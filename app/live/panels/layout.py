@@ -42,6 +42,10 @@ from stickslip.model.systems.layout import CH
 from stickslip.model.systems.reduced import PAD_SUFFIX
 
 PLOT_POINTS = 400
+#: The least span of each time plot's y axis, in the paper's units (`Plot`'s floor): a pad at rest or
+#: in steady sliding is a flat line on plain ticks, not its round-off magnified (v_r at ×10⁻¹⁵ at rest,
+#: mu at ×10⁻⁹ at v = 2). Stick-slip spans x ~0.1, v_r ~2 and mu ~0.25 at v = 1.
+SPAN_FLOOR = {"x": 0.01, "v_r": 0.05, "mu": 0.02}
 PLOTS_WIDTH = 360  # px: the left panel
 CONTROLS_WIDTH = 365  # px: the right panel
 LISTEN_SECONDS = 2.0
@@ -97,9 +101,22 @@ class Readouts:
             d = self.display
             span = (-float(d.time(HISTORY_TIME)), 0.0)
             tl = _t_label(d)
-            self.plot_x = Plot(server, "pad displacement x", pad_series("x"), tl, d.x_label, x_span=span)
-            self.plot_vr = Plot(server, "relative velocity v_r", pad_series("v_r"), tl, "v_r", x_span=span)
-            self.plot_mu = Plot(server, "friction mu (Eq. 6)", pad_series("mu"), tl, "mu", x_span=span)
+            floor = span_floors(d)
+            self.plot_x = Plot(
+                server, "pad displacement x", pad_series("x"), tl, d.x_label, x_span=span, min_span=floor["x"]
+            )
+            self.plot_vr = Plot(
+                server,
+                "relative velocity v_r",
+                pad_series("v_r"),
+                tl,
+                "v_r",
+                x_span=span,
+                min_span=floor["v_r"],
+            )
+            self.plot_mu = Plot(
+                server, "friction mu (Eq. 6)", pad_series("mu"), tl, "mu", x_span=span, min_span=floor["mu"]
+            )
             self.plot_f = Plot(
                 server,
                 f"spectrum of x1, upper pad (last {SPECTRUM_WINDOW:g} time units)",
@@ -157,9 +174,10 @@ class Readouts:
             h, t = np.concatenate([np.full((1, h.shape[1]), np.nan), h]), np.concatenate([[-HISTORY_TIME], t])
         t = d.time(t)
         tl, span = _t_label(d), (-float(d.time(HISTORY_TIME)), 0.0)
-        self.plot_x.relabel(tl, d.x_label, span)
-        self.plot_vr.relabel(tl, "v_r" + (" (m/s)" if d.physical else ""), span)
-        self.plot_mu.relabel(tl, "mu", span)
+        floor = span_floors(d)
+        self.plot_x.relabel(tl, d.x_label, span, floor["x"])
+        self.plot_vr.relabel(tl, "v_r" + (" (m/s)" if d.physical else ""), span, floor["v_r"])
+        self.plot_mu.relabel(tl, "mu", span, floor["mu"])
         self.plot_x.draw(t, [d.x(h[:, CH[f"x_{s}"]]) for s in PAD_SUFFIX])
         self.plot_vr.draw(t, [d.speed(h[:, CH[f"vr_{s}"]]) for s in PAD_SUFFIX])
         self.plot_mu.draw(t, [h[:, CH[f"mu_{s}"]] for s in PAD_SUFFIX])
@@ -194,6 +212,15 @@ def exaggeration_sliders(gui: viser.GuiApi, view: object) -> None:
             setattr(view, name, float(slider.value))  # a view setting: drawing only
 
         slider.on_update(apply)
+
+
+def span_floors(d: Display) -> dict[str, float]:
+    """`SPAN_FLOOR` in the page's units now (x in mm and v_r in m/s when physical)."""
+    return {
+        "x": float(d.x(SPAN_FLOOR["x"])),
+        "v_r": float(d.speed(SPAN_FLOOR["v_r"])),
+        "mu": SPAN_FLOOR["mu"],
+    }
 
 
 def _t_label(d: Display) -> str:
@@ -292,5 +319,6 @@ __all__ = [
     "exaggeration_sliders",
     "frequency_text",
     "recording_text",
+    "span_floors",
     "table_html",
 ]

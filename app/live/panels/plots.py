@@ -1,8 +1,10 @@
 """The pages' time plots: uPlot charts whose y axes keep distinct ticks, and the spectrum.
 
 `y_frame` picks an offset, an engineering exponent and a padded range so that uPlot's
-three-decimal tick labels stay distinct however flat a signal is (`YFrame`); `Plot` is one
-chart framed that way, re-framed only when the data leaves its frame; `pad_series` styles
+three-decimal tick labels stay distinct however flat a signal is (`YFrame`), never narrower than
+the chart's floor on its span (so a signal at rest, or in steady sliding, is a flat line on plain
+ticks, not its round-off magnified to ×10⁻¹⁵); `Plot` is one chart framed that way, re-framed only
+when the data leaves its frame; `pad_series` styles
 the two pads apart (colour and dash); `spectrum_db` is x1's amplitude spectrum in dB for
 the spectrum chart. The panel that lays these out is app/live/panels/layout.py.
 """
@@ -48,6 +50,7 @@ class YFrame:
     exponent: int
     lo: float
     hi: float
+    min_span: float = 0.0  # the floor on the span (data units) this frame was made with
 
     def apply(self, y: np.ndarray) -> np.ndarray:
         return (y - self.offset) / 10.0**self.exponent
@@ -62,14 +65,20 @@ class YFrame:
         return text
 
     def holds(self, lo: float, hi: float) -> bool:
-        """True while data in [lo, hi] fits this frame and fills a fair part of it."""
+        """True while data in [lo, hi] fits this frame and fills a fair part of it (or the frame
+        is already at its floor)."""
         a, b = self.apply(np.array([lo, hi]))
         span = self.hi - self.lo
-        return self.lo <= a and b <= self.hi and (b - a) > 0.2 * span
+        at_floor = span <= 1.2 * self.min_span / 10.0**self.exponent
+        return self.lo <= a and b <= self.hi and ((b - a) > 0.2 * span or at_floor)
 
 
-def y_frame(lo: float, hi: float) -> YFrame:
-    """An offset, engineering exponent and padded range that show [lo, hi] with distinct ticks."""
+def y_frame(lo: float, hi: float, min_span: float = 0.0) -> YFrame:
+    """An offset, engineering exponent and padded range that show [lo, hi] with distinct ticks,
+    spanning at least ``min_span`` (centred on the data): a narrower signal is drawn flat."""
+    if hi - lo < min_span:
+        mid = 0.5 * (lo + hi)
+        lo, hi = mid - 0.5 * min_span, mid + 0.5 * min_span
     mag = max(abs(lo), abs(hi))
     span = hi - lo
     floor = max(mag * 1e-9, 1e-15)
@@ -85,7 +94,7 @@ def y_frame(lo: float, hi: float) -> YFrame:
     scale = 10.0**exponent
     a, b = (lo - offset) / scale, (hi - offset) / scale
     pad = 0.08 * (b - a)
-    return YFrame(offset, exponent, a - pad, b + pad)
+    return YFrame(offset, exponent, a - pad, b + pad, min_span)
 
 
 class Plot:
@@ -101,8 +110,10 @@ class Plot:
         fixed_y: tuple[float, float] | None = None,
         height: int = PLOT_HEIGHT,
         x_span: tuple[float, float] = (-1.0, 0.0),
+        min_span: float = 0.0,
     ) -> None:
         self.server, self.y_name, self.x_label, self.fixed_y = server, y_label, x_label, fixed_y
+        self.min_span = min_span  # the floor on the y axis's span (display units): round-off stays flat
         self.title = title
         self.frame: YFrame | None = None
         n = len(series)
@@ -131,8 +142,12 @@ class Plot:
             uplot.Axis(label=y_label, labelSize=18, size=52, space=Y_TICK_SPACE_PX),
         )
 
-    def relabel(self, x_label: str, y_label: str, x_span: tuple[float, float]) -> None:
-        """New axis names and x span (the units changed): the chart is made again."""
+    def relabel(
+        self, x_label: str, y_label: str, x_span: tuple[float, float], min_span: float | None = None
+    ) -> None:
+        """New axis names, x span and y floor (the units changed): the chart is made again."""
+        if min_span is not None and min_span != self.min_span:
+            self.min_span, self.frame = min_span, None
         if (x_label, y_label, x_span) != (self.x_label, self.y_name, self.x_span):
             self.x_label, self.y_name, self.x_span, self.frame = x_label, y_label, x_span, None
             with self.server.atomic():
@@ -145,13 +160,13 @@ class Plot:
             finite = np.concatenate([y[np.isfinite(y)] for y in ys] or [np.zeros(1)])
             lo, hi = (float(finite.min()), float(finite.max())) if finite.size else (0.0, 0.0)
             if self.frame is None or not self.frame.holds(lo, hi):
-                self.frame = y_frame(lo, hi)
+                self.frame = y_frame(lo, hi, self.min_span)
                 with self.server.atomic():  # one client update
                     # the y axis keeps its name; the title says how the ticks are shifted and scaled
                     # (a vertical axis label has no room for it)
                     sym = self.y_name.split(" ", 1)[0]
                     shown = self.frame.label(sym)
-                    self.handle.title = self.title if shown == sym else f"{self.title}:  axis = {shown}"
+                    self.handle.title = self.title if shown == sym else f"{self.title}  (ticks: {shown})"
                     self.handle.scales = self._scales((self.frame.lo, self.frame.hi))
             ys = [self.frame.apply(y) for y in ys]
         self.handle.data = (np.asarray(x, dtype=float), *(np.asarray(y, dtype=float) for y in ys))
