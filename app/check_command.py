@@ -17,6 +17,12 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+import numpy as np
+
+from stickslip.app.options import CliError
+from stickslip.model.analysis.regime import summarize
+from stickslip.model.description.params import ParamError, Params
+
 if TYPE_CHECKING:  # heavy modules, imported by the functions that need them
     import numpy as np
 
@@ -76,7 +82,6 @@ CHECK_STATUSES = ("ok", "blowup", "interrupted", "cut-off")
 
 def cmd_check(args: argparse.Namespace) -> int:
     """Recompute the regime of a recording, read as far as it is consistent; say how the run ended."""
-    from stickslip.app.options import CliError
     from stickslip.app.recording.rrd import RecordingError
 
     if not 0.0 <= args.transient < 1.0:
@@ -97,7 +102,6 @@ def check_summary(path: str | Path, transient: float = TRANSIENT) -> dict[str, o
     run ended and the regime recomputed from its own scalars after the first ``transient``
     fraction. A file that cannot be read raises `RecordingError` (one line)."""
     from stickslip.app.recording.rrd import read
-    from stickslip.model.analysis.regime import summarize
 
     rec = read(path, entities=("pads/upper/x", "pads/upper/stick"))
     t, x, stick = _check_series(rec)
@@ -158,7 +162,6 @@ def check_summary(path: str | Path, transient: float = TRANSIENT) -> dict[str, o
 
 def _check_series(rec: Recording) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """t, x1 and stick1 of a recording, on their common samples (empty where the file has none)."""
-    import numpy as np
 
     xs, sticks = (rec.scalars.get(e) for e in ("pads/upper/x", "pads/upper/stick"))
     if xs is None or sticks is None:
@@ -171,7 +174,6 @@ def _check_series(rec: Recording) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 def _recording_units(rec: Recording) -> Units | None:
     """`Units` of the recording's own parameters (None if they do not make a valid Params)."""
-    from stickslip.model.description.params import ParamError, Params
     from stickslip.model.description.units import Units
 
     props = rec.properties.get("params") or {}

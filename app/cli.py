@@ -21,8 +21,11 @@ from stickslip.app.options import (
     add_param_options,
     params_from_args,
 )
+from stickslip.app.paths import remove_created_dirs
 from stickslip.app.signals import EXIT_SIGINT, EXIT_USAGE, exit_at_once
+from stickslip.model.analysis import stability
 from stickslip.model.description.params import SPECS, ParamError
+from stickslip.model.systems.reduced import STATE_NAMES
 
 
 # --- params -------------------------------------------------------------------
@@ -46,7 +49,6 @@ def _fmt(v: float | str) -> str:
 
 # --- eig ----------------------------------------------------------------------
 def cmd_eig(args: argparse.Namespace) -> int:
-    from stickslip.model.analysis import stability
     from stickslip.model.description.units import Units, scale_note
 
     params = params_from_args(args, step_check=False, v=args.v)
@@ -100,8 +102,6 @@ def _z(z: complex) -> dict[str, float]:
 
 
 def _state_names() -> tuple[str, ...]:
-    from stickslip.model.systems.reduced import STATE_NAMES
-
     return STATE_NAMES[:7]
 
 
@@ -147,7 +147,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         return int(args.func(args) or 0)
     except (ParamError, CliError) as exc:
         print(f"{who}: error: {exc}", file=sys.stderr)
-        from stickslip.app.paths import remove_created_dirs
 
         remove_created_dirs()  # the output folders made by a check before the refusal
         return EXIT_USAGE

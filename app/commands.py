@@ -19,7 +19,13 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from stickslip.model.description.params import SPECS
+from stickslip.app.options import CliError, announce_run, check_sampling, finite, params_from_args
+from stickslip.app.paths import check_output_dir, check_output_path, os_reason
+from stickslip.app.progress import Progress
+from stickslip.app.signals import Interrupts
+from stickslip.model.analysis.regime import summarize
+from stickslip.model.description.params import SPECS, ParamError
+from stickslip.model.systems.build import build
 
 if TYPE_CHECKING:
     from stickslip.model.description.params import Params
@@ -109,7 +115,6 @@ class RunPlan:
 
 def cmd_run(args: argparse.Namespace) -> int:
     """A headless run recorded to --out: plan, compile, integrate, summarise, sound, report."""
-    from stickslip.app.signals import Interrupts
 
     plan = _run_plan(args)
     compile_s = _compile(plan)
@@ -128,12 +133,8 @@ def cmd_run(args: argparse.Namespace) -> int:
 def _run_plan(args: argparse.Namespace) -> RunPlan:
     """The options checked: parameters, sampling, integrator, frame rate, output paths."""
     from stickslip.app.geometry import EXAGGERATION
-    from stickslip.app.options import CliError, announce_run, check_sampling, finite, params_from_args
-    from stickslip.app.paths import check_output_path
     from stickslip.app.recording.recorder import FRAME_RATE
-    from stickslip.model.description.params import ParamError
     from stickslip.model.integration.adaptive import ATOL, RTOL, AdaptiveStepper
-    from stickslip.model.systems.build import build
 
     params = params_from_args(
         args, v=args.v, decel=args.decel, t_end=args.t_end, model=args.model, friction=args.friction
@@ -189,8 +190,6 @@ def _compile(plan: RunPlan) -> float:
 
 def _integrate(plan: RunPlan) -> tuple[Result, float]:
     """The run, into the recording at plan.out; a disk that fails is one line, the part written kept."""
-    from stickslip.app.options import CliError
-    from stickslip.app.progress import Progress
     from stickslip.app.recording.recorder import RecordingWriteError, RerunLogger
     from stickslip.model.integration.simulate import simulate
 
@@ -209,7 +208,6 @@ def _integrate(plan: RunPlan) -> tuple[Result, float]:
 
 def _summary(plan: RunPlan, result: Result, wall: float, compile_s: float) -> dict[str, object]:
     """`run --json`'s object: the regime of the run after its transient, in both unit systems."""
-    from stickslip.model.analysis.regime import summarize
     from stickslip.model.description.units import Units, scale_note
 
     params = plan.params
@@ -245,7 +243,6 @@ def _summary(plan: RunPlan, result: Result, wall: float, compile_s: float) -> di
 
 def _sound(wav: Path, result: Result) -> dict[str, float | int | str]:
     """The run's sound written to ``wav`` (docs/sound.md), with a warning for clipped samples."""
-    from stickslip.app.options import CliError
     from stickslip.app.sound import write_wav
 
     try:
@@ -328,8 +325,6 @@ def _wav_text(w: dict) -> str:
 
 # --- reproduce -------------------------------------------------------------------
 def cmd_reproduce(args: argparse.Namespace) -> int:
-    from stickslip.app.options import CliError, params_from_args
-    from stickslip.app.paths import check_output_dir
     from stickslip.app.recording.writer import RecordingWriteError
     from stickslip.app.reproduce import reproduce
 
@@ -340,7 +335,5 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     except RecordingWriteError as exc:
         raise CliError(str(exc)) from None
     except OSError as exc:  # a figure or the table could not be written
-        from stickslip.app.paths import os_reason
-
         raise CliError(f"--out {out}: {exc.filename or out}: {os_reason(exc)}") from None
     return 0

@@ -11,11 +11,16 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
 from collections.abc import Sequence
 
+import numpy as np
+
 from stickslip.app.signals import EXIT_SIGINT, EXIT_SIGTERM, EXIT_USAGE  # noqa: F401  (re-exported)
+from stickslip.model.analysis.stability import pad_frequencies_hz
 from stickslip.model.description.params import DT_MIN, Params, build_params
+from stickslip.model.systems.layout import N_CH
 
 #: Work estimated above this many seconds is announced (on stderr) before it starts.
 ANNOUNCE_S = 60.0
@@ -78,10 +83,6 @@ TRACE_MEMORY_FRACTION = 0.5
 
 def check_sampling(args: argparse.Namespace, params: Params, sample_every: int) -> None:
     """--sample-every against the run: enough samples, a trace that fits in memory, aliasing (warned)."""
-    import os
-
-    from stickslip.model.analysis.stability import pad_frequencies_hz
-    from stickslip.model.systems.layout import N_CH
 
     steps = round(params.t_end / params.dt)
     if sample_every > steps // 4:
@@ -163,7 +164,6 @@ def finite(flag: str, value: float | None, lo: float = 0.0, lo_open: bool = True
 
 def parse_range(text: str, flag: str = "--v") -> tuple[float, ...]:
     """START:STOP:N (N points, both ends included), or a single number; a CliError names ``flag``."""
-    import numpy as np
 
     from stickslip.model.ensemble.sweep import MAX_POINTS
 

@@ -10,6 +10,7 @@ states its criterion and its kind follows from it (`table_rows`).
 
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -17,7 +18,11 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from stickslip.app.continuation.outputs import draw_png, json_summary
+from stickslip.app.continuation.rrd import write_recording
+from stickslip.app.continuation.run import Run, Task, run_task
 from stickslip.app.recording.recorder import RerunLogger
+from stickslip.app.sweep import cli as sweep
 from stickslip.model.analysis import stability
 from stickslip.model.analysis.regime import spectrum, stick_intervals, summarize
 from stickslip.model.description.params import Params
@@ -154,7 +159,6 @@ def reproduce(params: Params, out: Path, quick: bool = False) -> dict[str, objec
 def _fig8(out: Path, quick: bool, params: Params) -> dict:
     """Fig. 8 (the sweeps, `stickslip.app.sweep.cli.fig8`) and the extended Fig. 8 (the continuation
     with the same sweeps overlaid, `extended_fig8`)."""
-    from stickslip.app.sweep import cli as sweep
 
     result = sweep.fig8_sweep(quick, params)
     numbers = sweep.fig8(out, quick=quick, result=result)
@@ -179,11 +183,6 @@ EXTENDED_ROWS = (
 def extended_fig8(out: Path, quick: bool, params: Params, sweeps: SweepResult | None) -> dict[str, str]:
     """fig8_extended.png, .rrd and continuation.json: the cycles continued in v (tanh law) with Fig. 8's
     sweeps overlaid; the Hopf, grazing and fold speeds for the table."""
-    import json
-
-    from stickslip.app.continuation.outputs import draw_png, json_summary
-    from stickslip.app.continuation.rrd import write_recording
-    from stickslip.app.continuation.run import Run, Task, run_task
 
     task = Task(params, "tanh", None, *EXTENDED_V, EXTENDED_START[quick], EXTENDED_POINTS[quick])
     run = Run(params, (task,), (run_task(task),), None, sweeps)

@@ -27,6 +27,7 @@ from pathlib import Path
 from typing import Any, TypeVar
 
 from numba import config, njit
+from numba.core.caching import FunctionCache, IndexDataCacheFile
 
 F = TypeVar("F", bound=Callable[..., Any])
 
@@ -92,7 +93,6 @@ class Kernels:
 def _stable_cache(py_func: Callable[..., Any], key: str, stamp: str) -> Any:
     """numba's FunctionCache for ``py_func`` with ``key`` in its file names and index keys and the
     package ``stamp`` as its source stamp (numba drops an index whose stamp differs)."""
-    from numba.core.caching import FunctionCache, IndexDataCacheFile
 
     class StableCache(FunctionCache):
         def __init__(self, func: Callable[..., Any]) -> None:

@@ -232,3 +232,95 @@ def test_test_modules_share_helpers_only_through_helper_modules() -> None:
                 if node.module not in shared:
                     bad.append(f"{path.name}: from {node.module} import ...")
     assert not bad, bad
+
+
+#: Imported only where they are used (docs/architecture.md, "Imports inside functions"): each
+#: costs 0.1-0.4 s on top of `stickslip --help`'s 0.6 s here, 1.3 s all together.
+HEAVY = ("rerun", "viser", "trimesh", "matplotlib", "dask", "distributed", "pyarrow", "playwright")
+
+
+def function_level_imports(path: Path) -> list[tuple[int, str]]:
+    """(line, module) of every import inside a function of ``path``; ``from X import y`` names X.y
+    where that is a module of ours, else X."""
+    out = []
+    for fn in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        if not isinstance(fn, ast.FunctionDef | ast.AsyncFunctionDef):
+            continue
+        for node in ast.walk(fn):
+            if isinstance(node, ast.Import):
+                out += [(node.lineno, a.name) for a in node.names]
+            elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+                subs = [f"{node.module}.{a.name}" for a in node.names if f"{node.module}.{a.name}" in MODULES]
+                out += [(node.lineno, m) for m in subs] or [(node.lineno, node.module)]
+    return sorted(set(out))
+
+
+def start_up_modules() -> set[str]:
+    """The modules `stickslip --help` has loaded once its parser is built."""
+    code = "import sys; import stickslip.app.cli as c; c.build_parser(); print(*sorted(sys.modules))"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    return set(out.stdout.split())
+
+
+def top_level_imports(path: Path) -> set[str]:
+    """What importing ``path`` imports (its module-level statements, not TYPE_CHECKING blocks)."""
+    out: set[str] = set()
+    body = list(ast.parse(path.read_text(encoding="utf-8")).body)
+    while body:
+        node = body.pop()
+        if isinstance(node, ast.If) and "TYPE_CHECKING" in ast.unparse(node.test):
+            body += node.orelse
+        elif isinstance(node, ast.If | ast.Try):
+            body += [*node.body, *node.orelse, *getattr(node, "finalbody", [])]
+        elif isinstance(node, ast.Import):
+            out.update(a.name for a in node.names)
+        elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+            out.add(node.module)
+            out.update(f"{node.module}.{a.name}" for a in node.names if f"{node.module}.{a.name}" in MODULES)
+    return out
+
+
+def brings_in_heavy(module: str, seen: set[str] | None = None) -> bool:
+    """True if importing ``module`` (one of ours, or a third party) loads a HEAVY one."""
+    if module.split(".")[0] in HEAVY:
+        return True
+    if module not in MODULES:
+        return False
+    seen = set() if seen is None else seen
+    seen.add(module)
+    parents = [".".join(module.split(".")[:i]) for i in range(2, module.count(".") + 1)]
+    deps = top_level_imports(MODULES[module]) | {p for p in parents if p in MODULES}
+    return any(brings_in_heavy(d, seen) for d in deps - seen)
+
+
+def deferral_faults(paths: dict[str, Path], loaded: set[str]) -> list[str]:
+    """Function-level imports that keep nothing out of start-up. One is justified only if its
+    module is not loaded by `stickslip --help` and either the importer is a module `--help` loads
+    (every module kept out of it counts) or the import brings in a HEAVY one (rerun for a
+    recording, matplotlib for a PNG, Dask for a cluster: kept out of the commands that need none)."""
+    faults = []
+    for name, path in sorted(paths.items()):
+        for line, mod in function_level_imports(path):
+            if mod in loaded or not (name in loaded or brings_in_heavy(mod)):
+                where = path.relative_to(ROOT) if path.is_relative_to(ROOT) else path.name
+                faults.append(f"{where}:{line}: {mod}")
+    return faults
+
+
+def test_imports_inside_functions_are_the_measured_ones() -> None:
+    """app/ and model/ import inside a function only what keeps `stickslip --help` fast: no
+    deferred import of a module that start-up loads anyway (numpy, options, params, ...)."""
+    loaded = start_up_modules()
+    assert "stickslip.app.commands" in loaded and "rerun" not in loaded
+    paths = {n: p for n, p in MODULES.items() if n.startswith(("stickslip.app", "stickslip.model"))}
+    faults = deferral_faults(paths, loaded)
+    assert not faults, "hoist these to the module's top:\n" + "\n".join(faults)
+
+
+def test_the_deferral_scan_finds_a_pointless_one(tmp_path: Path) -> None:
+    """The scan above can fail: a function-level numpy import in a start-up module is a fault,
+    a deferred rerun is not."""
+    planted = tmp_path / "planted.py"
+    planted.write_text("def f():\n    import numpy\n    import rerun\n")
+    faults = deferral_faults({"stickslip.app.planted": planted}, {"numpy", "stickslip.app.planted"})
+    assert faults == ["planted.py:2: numpy"]

@@ -28,8 +28,9 @@ from stickslip.app.continuation.run import (
     compute,
     warm_up,
 )
-from stickslip.app.options import CliError
+from stickslip.app.options import EXIT_SIGINT, CliError, check_step, params_from_args, parse_param
 from stickslip.app.paths import check_outputs, writing
+from stickslip.model.description.params import SPECS
 
 if TYPE_CHECKING:
     from stickslip.model.cycles.continuation.diagram import CyclePoint
@@ -112,7 +113,6 @@ def register(
 
 def parse_speeds(text: str) -> tuple[float, float]:
     """--v LO:HI with 0 < LO < HI <= the largest v a parameter set takes."""
-    from stickslip.model.description.params import SPECS
 
     hi_max = float(SPECS["v"].hi)
     try:
@@ -129,7 +129,6 @@ def parse_speeds(text: str) -> tuple[float, float]:
 
 def tasks_from_args(args: argparse.Namespace) -> tuple[Params, str | None, tuple[Task, ...]]:
     """The base parameters, ``--param``'s key and the continuations the options ask for."""
-    from stickslip.app.options import check_step, params_from_args, parse_param
     from stickslip.model.ensemble.sweep import NOT_SWEEPABLE
 
     base = params_from_args(args, step_check=False)
@@ -160,7 +159,6 @@ def tasks_from_args(args: argparse.Namespace) -> tuple[Params, str | None, tuple
 
 def cmd_continue(args: argparse.Namespace) -> int:
     from stickslip.app.continuation.outputs import draw_png, json_summary, print_summary
-    from stickslip.app.options import EXIT_SIGINT
     from stickslip.app.sweep.cluster import executor_from_args
 
     executor = executor_from_args(args, default="dask" if args.param else "serial")

@@ -18,7 +18,9 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from stickslip.app.paths import whole
-from stickslip.app.sweep.outputs import COLORS
+from stickslip.app.sweep.outputs import COLORS, _samples
+from stickslip.model.analysis import stability
+from stickslip.model.description.params import SPECS
 
 if TYPE_CHECKING:
     from stickslip.app.continuation.run import Run, Task
@@ -48,8 +50,6 @@ def clean(x: Any) -> Any:
 
 @functools.cache
 def linear_critical(params: Params) -> float | None:
-    from stickslip.model.analysis import stability
-
     return stability.critical_speed(params)
 
 
@@ -125,8 +125,6 @@ def print_summary(run: Run, outputs: dict[str, Path]) -> None:
 
 # --- the figure -------------------------------------------------------------------------------
 def _equilibrium(params: Params, v_min: float, v_max: float) -> tuple[np.ndarray, np.ndarray]:
-    from stickslip.model.analysis import stability
-
     vs = np.linspace(v_min, v_max, EQUILIBRIUM_POINTS)
     return vs, np.array([stability.analyse(params, float(v)).state[0] for v in vs])
 
@@ -262,8 +260,6 @@ def _draw_sweeps(ax: Any, run: Run) -> list[Any]:
     show where they agree); coloured by direction, or by --param's value."""
     from matplotlib.lines import Line2D
 
-    from stickslip.app.sweep.outputs import _samples
-
     sweeps = run.sweeps
     assert sweeps is not None
     by_value = {t.value: t for t in run.tasks}
@@ -288,7 +284,6 @@ def _draw_sweeps(ax: Any, run: Run) -> list[Any]:
 
 def _draw_width(ax: Any, run: Run) -> None:
     """The hysteresis width fold − Hopf against --param's values (and the sweeps' up − linear)."""
-    from stickslip.model.description.params import SPECS
 
     key = run.param_key
     assert key is not None

@@ -27,8 +27,12 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from stickslip.app.continuation.outputs import json_summary, linear_critical
 from stickslip.app.paths import whole
-from stickslip.app.sweep.outputs import COLORS
+from stickslip.app.sweep.outputs import COLORS, _samples
+from stickslip.model.analysis.stability import pad_frequencies_hz
+from stickslip.model.cycles.continuation.cycles import cycle_trace
+from stickslip.model.systems.layout import CH
 
 if TYPE_CHECKING:
     from stickslip.app.continuation.run import Run, Task
@@ -65,7 +69,6 @@ def selected(b: Branch, n: int = CYCLES_PER_BRANCH) -> list[int]:
 
 def cycle_traces(run: Run) -> dict[tuple[int, int, int], np.ndarray]:
     """The selected points' orbits (`continuation.cycles.cycle_trace`)."""
-    from stickslip.model.cycles.continuation.cycles import cycle_trace
 
     out = {}
     for ti, (task, d) in enumerate(zip(run.tasks, run.diagrams, strict=True)):
@@ -101,8 +104,6 @@ def write_recording(run: Run, path: Path, traces: Traces | None = None) -> None:
     """The recording of ``run`` at ``path``; ``traces`` (default: computed) are the cycles drawn."""
     import rerun as rr
 
-    from stickslip.app.continuation.outputs import json_summary, linear_critical
-
     if traces is None:
         traces = cycle_traces(run)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -112,7 +113,6 @@ def write_recording(run: Run, path: Path, traces: Traces | None = None) -> None:
         rec.send_property("params", rr.AnyValues(**run.base.as_dict()))  # type: ignore[arg-type]
         special = {k: v for k, v in json_summary(run).items() if k.endswith("_speed") or k == "param"}
         rec.send_property("continuation", rr.AnyValues(summary=json.dumps(special)))
-        from stickslip.model.analysis.stability import pad_frequencies_hz
 
         omega_x = 2 * np.pi * pad_frequencies_hz(run.base)["x"]  # the phase portrait's scale, as a run's
         for ti, (task, d) in enumerate(zip(run.tasks, run.diagrams, strict=True)):
@@ -164,8 +164,6 @@ def _log_branch(rec: Any, name: str, b: Branch) -> None:
 def _log_cycle(rec: Any, name: str, rows: np.ndarray, omega_x: float) -> None:
     import rerun as rr
 
-    from stickslip.model.systems.layout import CH
-
     t = rows[:, CH["t"]] - rows[0, CH["t"]]
     x, xd = rows[:, CH["x_u"]], rows[:, CH["xd_u"]]
     rest = name.removeprefix("cycles/")  # TAG/B/pK: one subtree per view (entity filters end in /**)
@@ -184,7 +182,6 @@ def _log_context(rec: Any, run: Run, v_c: float | None) -> None:
                 static=True)  # fmt: skip
     if run.sweeps is None:
         return
-    from stickslip.app.sweep.outputs import _samples
 
     for d in ("down", "up"):
         v, x = _sweep_points(run, d, _samples)

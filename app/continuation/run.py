@@ -14,6 +14,10 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
+import numpy as np
+
+from stickslip.model.systems.layout import N_STATE
+
 if TYPE_CHECKING:
     from stickslip.model.cycles.continuation.diagram import CyclePoint, Diagram
     from stickslip.model.description.params import Params
@@ -56,12 +60,10 @@ def warm_up(task: Task) -> None:
     the law is a run-time argument, so one task warms every law) and the reduced model's chunk, row
     and right-hand side (`model.integration.warmup`). ``continue --nice`` lowers the priority after
     this, so a cold cache is compiled at the priority the command was started with."""
-    import numpy as np
 
     from stickslip.model.cycles.continuation.period_map import frozen_par
     from stickslip.model.ensemble.lanes import run_lanes
     from stickslip.model.integration.warmup import warm_up as warm_up_model
-    from stickslip.model.systems.layout import N_STATE
 
     params = task.params.with_(friction=task.law, decel=0.0, model="reduced")
     warm_up_model(params)
@@ -130,7 +132,6 @@ def _per_point(
 def _sweeps(base: Params, key: str | None, tasks: Sequence[Task], n: int, executor: str, client: Any = None):
     """The brute-force up and down sweeps (both) over the continuation's speeds, coarse and quick,
     v ramped between speeds."""
-    import numpy as np
 
     from stickslip.app.sweep.cluster import run_sweep
     from stickslip.model.ensemble.sweep import SweepSpec

@@ -13,13 +13,17 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
+from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
+
+from stickslip.model.integration.simulate import Status
 
 #: A live recording's batches: at most this many rows, or this many wall seconds (a SIGKILL
 #: loses at most the last LIVE_FLUSH_S of the session).
@@ -47,7 +51,7 @@ FOOTER_FRACTION = 0.08
 
 
 def _rerun_logger(path: Path, max_bytes: float | None = None) -> Any:
-    from stickslip.app.recording.recorder import RerunLogger
+    from stickslip.app.recording.recorder import RerunLogger  # rerun: only when recording
 
     # a live session has no end: batches are flushed every LIVE_FLUSH_S (not every 2 s),
     # which keeps the footer's in-memory index (~3 KB per chunk) growing at ~35 MB/hour
@@ -70,7 +74,6 @@ def flush_interval(max_bytes: float | None) -> float:
 def parse_size(text: str, flag: str = "--record-max") -> float:
     """'500M', '2G', '1.5GB', '800000000' -> bytes (decimal units, as the sizes printed); ValueError
     in one line naming ``flag`` and the allowed range."""
-    import re
 
     m = re.fullmatch(r"\s*([0-9]*\.?[0-9]+(?:e[0-9]+)?)\s*([kmgt]?)(?:i?b)?\s*", text.lower())
     value = float(m.group(1)) * 1000.0 ** " kmgt".index(m.group(2) or " ") if m else math.nan
@@ -81,7 +84,7 @@ def parse_size(text: str, flag: str = "--record-max") -> float:
 
 def default_max_bytes(path: Path) -> float | None:
     """FREE_FRACTION of the free disk where ``path`` is written (None where unknown)."""
-    from stickslip.app.recording.writer import free_bytes
+    from stickslip.app.recording.writer import free_bytes  # rerun: only when recording
 
     free = free_bytes(path)
     return None if free is None else max(MIN_RECORD_BYTES, FREE_FRACTION * free)
@@ -262,9 +265,6 @@ class BudgetedLogger:
 
     def _cap_result(self) -> Any:
         """The end-of-run record of a file closed at the cap (what `RerunLogger.end` reads)."""
-        from types import SimpleNamespace
-
-        from stickslip.model.integration.simulate import Status
 
         return SimpleNamespace(
             status=Status.OK,

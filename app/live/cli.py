@@ -22,7 +22,11 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from stickslip.app.live.panels.snapshot import LONG_HISTORY_TIME, RATE_RANGE, check_rate, regime_text
+from stickslip.app.options import CliError, params_from_args
+from stickslip.app.paths import check_output_path
 from stickslip.model.description.params import SPECS, Params
+from stickslip.model.systems.fd import check_step
 
 #: How long a failed session keeps serving its page so that a browser shows the error: this
 #: long once a browser is connected, waiting up to FAIL_WAIT_S for one to connect.
@@ -30,8 +34,6 @@ FAIL_LINGER_S, FAIL_WAIT_S = 3.0, 10.0
 
 
 def register(sub: argparse._SubParsersAction, add_param_options: Callable) -> None:
-    from stickslip.app.live.panels.snapshot import RATE_RANGE
-
     p = sub.add_parser("live", help="the live 3D scene in a browser tab (viser)")
     add_param_options(p)
     _server_options(p)
@@ -94,16 +96,11 @@ def _server_options(p: argparse.ArgumentParser) -> None:
 
 
 def _check_duration(duration: float | None) -> None:
-    from stickslip.app.options import CliError
-
     if duration is not None and not (math.isfinite(duration) and duration > 0):
         raise CliError(f"--duration={duration}: must be a finite number of seconds > 0")
 
 
 def _rate_arg(value: float, flag: str) -> float:
-    from stickslip.app.live.panels.snapshot import check_rate
-    from stickslip.app.options import CliError
-
     try:
         return check_rate(value, flag)
     except ValueError as exc:
@@ -140,7 +137,6 @@ def _sigterm_exits(cmd: Callable[[argparse.Namespace], int]) -> Callable[[argpar
 def cmd_live(args: argparse.Namespace) -> int:
     """`stickslip live`: checks every value, serves the page, runs until stopped or failed."""
     from stickslip.app.live.server import serve_args
-    from stickslip.app.options import params_from_args
 
     params = params_from_args(args, model=args.model)
     rate = _rate_arg(args.rate, "--rate")
@@ -148,13 +144,9 @@ def cmd_live(args: argparse.Namespace) -> int:
     _check_diagram(args.diagram)
     record = None
     if args.record is not None:
-        from stickslip.app.paths import check_output_path
-
         record = check_output_path(args.record, ".rrd", "--record")
     loggers = _loggers(args)
     if params.model == "fd":
-        from stickslip.model.systems.fd import check_step
-
         check_step(params)  # ParamError: one line, exit 2
 
     server = serve_args(args)
@@ -179,7 +171,6 @@ def cmd_live(args: argparse.Namespace) -> int:
 def _loggers(args: argparse.Namespace):
     """The recording's logger factory with its --record-max (checked: one line, exit 2)."""
     from stickslip.app.live.budget import LiveLoggers, parse_size
-    from stickslip.app.options import CliError
 
     if args.record_max is None:
         return LiveLoggers()
@@ -194,7 +185,6 @@ def _check_diagram(path: Path | None) -> None:
     if path is None:
         return
     from stickslip.app.live.panels.bifurcation import DiagramError, load_diagram
-    from stickslip.app.options import CliError
 
     try:
         load_diagram(path)  # the page reads it the same way: what passes here draws
@@ -218,7 +208,6 @@ def _serve_live(args, params: Params, rate: float, record, server, stop, holder:
 
     from stickslip.app.live.controls import live_controls
     from stickslip.app.live.panels.layout import Readouts, configure_layout
-    from stickslip.app.live.panels.snapshot import regime_text
     from stickslip.app.live.scene.view import SceneView, render_loop
     from stickslip.app.live.session import LiveSim
 
@@ -292,7 +281,6 @@ def _linger(server) -> None:
 def _clip(source, seconds: float, params: Params | None = None) -> bytes:
     """The Listen clip: stickslip.app.sound.clip_wav over the longest history ``source`` keeps (the live
     simulation, or a replay's rows up to its clock), at most ``seconds`` of physical time."""
-    from stickslip.app.live.panels.snapshot import LONG_HISTORY_TIME
     from stickslip.app.sound import clip_wav
     from stickslip.model.description.units import Units
 
@@ -309,7 +297,6 @@ def cmd_replay(args: argparse.Namespace) -> int:
     """`stickslip replay`: the recording on the live page, its clock started by the first viewer."""
     from stickslip.app.live.replay import Player
     from stickslip.app.live.server import serve_args
-    from stickslip.app.options import CliError
     from stickslip.app.recording.rrd import RecordingError
 
     speed = _rate_arg(args.speed, "--speed")
@@ -335,7 +322,6 @@ def _serve_replay(args, player, server) -> int:
 
     print(f"stickslip replay: {args.recording} at {server_url(args.host, server.get_port())}", flush=True)
     from stickslip.app.live.panels.layout import Readouts, configure_layout
-    from stickslip.app.live.panels.snapshot import regime_text
     from stickslip.app.live.scene.view import SceneView, render_loop
 
     configure_layout(server)

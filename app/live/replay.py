@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from stickslip.app.live.panels.snapshot import HISTORY_TIME, Snapshot, window_statistics
+from stickslip.app.live.panels.snapshot import HISTORY_TIME, RATE_RANGE, Snapshot, window_statistics
 from stickslip.app.recording import rrd
 from stickslip.app.recording.layout import ENTITIES
 from stickslip.app.recording.rows import RowFile, stream_rows
@@ -227,7 +227,6 @@ class Player:
     def controls(self, server, view) -> None:
         gui = server.gui
         t0, t1 = self.t_range
-        from stickslip.app.live.panels.snapshot import RATE_RANGE
 
         with gui.add_folder("Replay", order=0):
             self._header = gui.add_markdown(self._header_text())

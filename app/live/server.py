@@ -14,6 +14,8 @@ from collections.abc import Callable
 
 import viser
 
+from stickslip.app.options import CliError, warn
+
 
 class BindError(RuntimeError):
     """The server cannot listen where asked: the message says what failed and what to do."""
@@ -157,7 +159,6 @@ def exposure_warning(host: str, port: int) -> str | None:
 
 def serve_args(args: argparse.Namespace) -> viser.ViserServer:
     """`serve` for --host/--port: a BindError becomes a one-line CliError; a wildcard host is warned about."""
-    from stickslip.app.options import CliError, warn
 
     try:
         server = serve(args.host, args.port)

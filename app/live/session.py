@@ -20,6 +20,7 @@ show (the CLI then exits non-zero).
 from __future__ import annotations
 
 import math
+import os
 import queue
 import threading
 import time
@@ -41,18 +42,40 @@ from stickslip.app.live.panels.snapshot import (
     window_statistics,
 )
 from stickslip.app.live.recording import LiveRecording, RecordingFailed, next_recording_path
+from stickslip.app.options import CliError
+from stickslip.app.paths import check_output_path
 from stickslip.model.description.params import ParamError, Params
 from stickslip.model.integration import warmup
 from stickslip.model.integration.simulate import BlowUp, Chunk, Result, Simulator, Status
 from stickslip.model.systems.build import build
 from stickslip.model.systems.layout import CH, N_CH
 from stickslip.model.systems.reduced import STATE_NAMES
+from stickslip.model.systems.states import initial_state
 
 #: Wall time one iteration of the loop may spend integrating (keeps commands responsive).
 SLICE_S = 0.01
 #: Simulated time that a single step advances while paused.
 STEP_TIME = 0.01
 SAMPLE_EVERY = 50
+
+
+def compile_message(params: Params) -> str | None:
+    """The start-up line while the kernels compile (None when they are cached): warmup's estimate
+    (measured on this 2-core machine at load ~2.5) and, when the machine is busier now, the range
+    that its load stretches it to (single-threaded compile: ~(load + 1) / cores slower; the
+    estimate said 24 s where a run under load took ~90 s)."""
+    notice = warmup.compile_notice(params)
+    if notice is None:
+        return None
+    expected, cores = warmup.expected_compile_s(params), os.cpu_count() or 1
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else 0.0
+    stretched = expected * max(1.0, (load + 1.0) / cores)
+    if stretched < 1.2 * expected:
+        return f"compiling kernels (first start only, about {expected:.0f} s; longer on a busy machine)"
+    return (
+        f"compiling kernels (first start only, {expected:.0f}-{stretched:.0f} s: about {expected:.0f} s "
+        f"on a quiet machine, more at this one's load now, {load:.1f} on {cores} cores)"
+    )
 
 
 class LiveSim:
@@ -84,7 +107,7 @@ class LiveSim:
         self.compile_s: float | None = None  # the warm-up's seconds (not counted as sim speed)
         self.error: str | None = None
         self._phase, self._phase_since = "starting", time.perf_counter()
-        notice = warmup.compile_notice(params)
+        notice = compile_message(params)
         self.cached = notice is None
         self._message = notice or "loading the numba kernels (about 1 s)"
         self._snapshot = self._placeholder()
@@ -142,7 +165,6 @@ class LiveSim:
 
     def _placeholder(self) -> Snapshot:
         """The initial state before the kernels are ready (pure Python: no compilation here)."""
-        from stickslip.model.systems.states import initial_state
 
         row = np.zeros(N_CH)
         row[1 : 1 + len(STATE_NAMES)] = initial_state(self.params)[: len(STATE_NAMES)]
@@ -226,6 +248,8 @@ class LiveSim:
                 self._running = False
             case rq.Play():
                 self.playing, self._anchor = True, None
+                if self._message.startswith("stepped "):  # said of a paused run: not true once it plays
+                    self._message = ""
             case rq.Pause():
                 self.playing = False
             case rq.Step():
@@ -271,9 +295,6 @@ class LiveSim:
         self._message = f"braking at a-bar = {decel:g} from v = {self.running.speed()[0]:.3f}"
 
     def _record_start(self, val: str | None) -> None:
-        from stickslip.app.options import CliError
-        from stickslip.app.paths import check_output_path
-
         try:  # a path refused before anything is written is a message, not a failure
             path = check_output_path(Path(str(val)) if val else self._default_record_path(), ".rrd", "record")
         except CliError as exc:
@@ -391,6 +412,7 @@ class LiveSim:
 
 __all__ = [
     "SAMPLE_EVERY",
+    "compile_message",
     "STEP_TIME",
     "LiveSim",
     "RecordingFailed",

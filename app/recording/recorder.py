@@ -26,6 +26,7 @@ import rerun as rr
 
 from stickslip.app import brake as brk
 from stickslip.app import geometry as geo
+from stickslip.app.paths import check_output_path
 from stickslip.app.recording.layout import (
     APP_ID,
     DISC_FIELD,
@@ -141,8 +142,6 @@ class RerunLogger:
 
     # --- observer protocol ---------------------------------------------------
     def start(self, sim: Simulator) -> None:
-        from stickslip.app.paths import check_output_path
-
         try:
             check_output_path(self.path, None, "recording")
         except Exception as exc:  # CliError: a plain one-line reason

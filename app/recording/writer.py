@@ -29,6 +29,7 @@ os.environ.setdefault("RUST_LOG", "warn,re_log_encoding::rrd=off,re_sdk::recordi
 import numpy as np
 import rerun as rr
 
+from stickslip.app.paths import os_reason
 from stickslip.model.systems.layout import CH
 
 #: Coalescing: write a batch once it holds this many scalar rows (82 time units at the
@@ -266,7 +267,6 @@ class BatchWriter:
 
     def reason(self) -> str:
         """Why writing to the file fails, as far as the file system tells."""
-        from stickslip.app.paths import os_reason
 
         free = free_bytes(self.path)
         if free is not None and free < FULL_BYTES:

@@ -18,9 +18,11 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from stickslip.app.options import CliError, parse_param, parse_range
+from stickslip.app.options import CliError, announce, check_step, params_from_args, parse_param, parse_range
+from stickslip.app.paths import check_outputs, writing
 from stickslip.app.progress import Progress
 from stickslip.app.signals import Interrupts
+from stickslip.model.description.params import Params
 
 if TYPE_CHECKING:
     from stickslip.model.description.params import Params
@@ -96,7 +98,6 @@ def register(
 
 def spec_from_args(args: argparse.Namespace) -> SweepSpec:
     """The `SweepSpec` the options describe (CliError naming the flag, or ParamError, on bad input)."""
-    from stickslip.app.options import params_from_args
     from stickslip.model.ensemble.sweep import T_RECORD, T_TRANSIENT, SweepError, SweepSpec
 
     base = params_from_args(args)
@@ -136,8 +137,6 @@ def estimate_s(spec: SweepSpec, executor: str, workers: int | None) -> float:
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
-    from stickslip.app.options import check_step
-    from stickslip.app.paths import check_outputs
     from stickslip.app.sweep.cluster import DASK_LOG_LEVEL, executor_from_args
 
     executor = executor_from_args(args, default="dask")
@@ -156,7 +155,6 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 def _sweep_and_write(args: argparse.Namespace, spec: SweepSpec, executor: str, outputs: dict[str, Path],
                      bar: Progress, stop: Interrupts) -> int:  # fmt: skip
     """Run the sweep and write its outputs, partial ones too if it was interrupted (exit 130/143)."""
-    from stickslip.app.options import announce
     from stickslip.app.sweep.cluster import run_sweep
     from stickslip.model.ensemble.sweep_result import SweepResult
 
@@ -188,7 +186,6 @@ def _sweep_and_write(args: argparse.Namespace, spec: SweepSpec, executor: str, o
 
 def _write_outputs(args: argparse.Namespace, result: SweepResult, outputs: dict[str, Path]) -> int:
     """The complete sweep's outputs and summary."""
-    from stickslip.app.paths import writing
     from stickslip.app.sweep.outputs import (
         draw_png,
         json_default,
@@ -216,7 +213,6 @@ def _write_outputs(args: argparse.Namespace, result: SweepResult, outputs: dict[
 
 def _write_partial(args: argparse.Namespace, result: SweepResult, outputs: dict[str, Path], code: int) -> int:
     """After Ctrl-C/SIGTERM: the finished points into the table (marked partial), no figure, no recording."""
-    from stickslip.app.paths import writing
     from stickslip.app.sweep.outputs import json_default, json_summary, write_table
 
     n, total = len(result.points), result.spec.n_points
@@ -241,7 +237,6 @@ def _write_partial(args: argparse.Namespace, result: SweepResult, outputs: dict[
 def fig8_sweep(quick: bool = False, params: Params | None = None) -> SweepResult:
     """Fig. 8's down and up sweeps (31 speeds from 2 to 0.5; 16 and shorter runs with ``quick``)."""
     from stickslip.app.sweep.cluster import run_sweep
-    from stickslip.model.description.params import Params
     from stickslip.model.ensemble.sweep import SweepSpec
 
     spec = SweepSpec(

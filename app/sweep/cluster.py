@@ -18,6 +18,7 @@ import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from typing import TYPE_CHECKING, Any
+from urllib.parse import urlsplit
 
 from stickslip.app.options import CliError
 from stickslip.model.ensemble.sweep import (
@@ -188,7 +189,6 @@ def check_scheduler(address: str | None) -> None:
     distributed's own parser raises a ValueError traceback, and only once the work has started."""
     if address is None:
         return
-    from urllib.parse import urlsplit
 
     try:
         url = urlsplit(address)

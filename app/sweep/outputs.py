@@ -13,6 +13,8 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+import numpy as np
+
 from stickslip.app.paths import whole
 from stickslip.model.analysis.regime import Regime
 
@@ -120,8 +122,6 @@ def write_table(result, path: Path) -> None:
 
 
 def _samples(result, direction: str, value=None):
-    import numpy as np
-
     pts = result.for_direction(direction, value)
     v = np.concatenate([np.full(len(p.fig8), p.v) for p in pts]) if pts else np.zeros(0)
     x = np.concatenate([p.fig8 for p in pts]) if pts else np.zeros(0)
@@ -134,7 +134,6 @@ def draw_png(result, path: Path) -> None:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    import numpy as np
 
     spec = result.spec
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -186,8 +185,6 @@ def draw_png(result, path: Path) -> None:
 
 
 def _edges(centres):
-    import numpy as np
-
     c = np.asarray(centres, dtype=float)
     if len(c) == 1:
         return np.array([c[0] - 0.5, c[0] + 0.5])
@@ -210,7 +207,6 @@ def write_recording(result, path: Path) -> None:
 
 def _log_diagram(rec, result) -> None:
     """The diagram's entities into the open recording ``rec``."""
-    import numpy as np
     import rerun as rr
 
     spec = result.spec

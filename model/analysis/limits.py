@@ -13,9 +13,10 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from stickslip.model.analysis.stability import analyse, pad_frequencies_hz
 from stickslip.model.description.params import Params
 from stickslip.model.systems.layout import IX, N_AUX, N_CH, N_DOF, N_STATE, STATE_NAMES
-from stickslip.model.systems.reduced import disc_motion, pack
+from stickslip.model.systems.reduced import disc_motion, pack, rhs
 from stickslip.model.systems.states import initial_state
 
 if TYPE_CHECKING:
@@ -52,7 +53,6 @@ def stuck_rate(params: Params) -> float:
     The stick law pulls v_r to 0 at the rate 1/stick_tau; tanh(v_r/eps) has the slope mu P / eps
     there; the sign law as printed (sgn) has none (it chatters instead).
     """
-    from stickslip.model.systems.reduced import rhs
 
     par = pack(params, v0=params.v, decel=0.0)
     s = initial_state(params.with_(init="preload", perturb=0.0))
@@ -77,7 +77,6 @@ def step_limit(params: Params, speeds: tuple[float, ...] | None = None) -> StepL
     accuracy limit) or the tanh law's `stuck_rate` (RK4_LIMIT). The printed sgn law chatters at
     any dt. The FD disc checks its own grid (`stickslip.model.systems.fd`).
     """
-    from stickslip.model.analysis.stability import analyse, pad_frequencies_hz
 
     limits = []
     for v in speeds or (params.v,):
@@ -122,7 +121,6 @@ def diagnose_blowup(
     mode (or the tanh law's stuck mode) is the step; otherwise the last stretch, from ``state0``
     at step ``steps0`` of the time grid anchored at ``t0``, runs again with dt/2.
     """
-    from stickslip.model.analysis.stability import analyse, pad_frequencies_hz
 
     params = system.params
     v, _, _ = disc_motion(t_fail, par)
@@ -172,7 +170,6 @@ def diagnose_blowup(
 
 def divergence_speed(params: Params, v_hi: float, tol: float = 1e-3) -> float | None:
     """The lowest speed below v_hi from which the linearisation has a real positive eigenvalue (bisection)."""
-    from stickslip.model.analysis.stability import analyse
 
     def diverges(v: float) -> bool:
         try:

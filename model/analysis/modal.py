@@ -16,8 +16,23 @@ from dataclasses import dataclass
 import numpy as np
 
 from stickslip.model.analysis.differences import central_jacobian
+from stickslip.model.analysis.stability import solve_positions
 from stickslip.model.description.params import Params
-from stickslip.model.systems.fd import FRAMES, beam_accel, beam_coefficients, fd_pack, trial_shape
+from stickslip.model.systems.fd import (
+    B_FRIC,
+    B_HALF,
+    B_NWIN,
+    FRAMES,
+    N_PAD_STATE,
+    beam_accel,
+    beam_coefficients,
+    fd_pack,
+    fd_rhs,
+    position_velocity_indices,
+    rhs_array,
+    trial_shape,
+)
+from stickslip.model.systems.fd_grid import load_weights, window_start, window_weight
 from stickslip.model.systems.reduced import disc_motion
 
 
@@ -251,8 +266,6 @@ class CoupledModes:
 def _frozen_par(params: Params, v: float, sigma: float, friction_term: bool) -> np.ndarray:
     par = fd_pack(params.with_(friction="sgn"), v0=v, decel=0.0, t_ref=0.0, sigma_ref=sigma)
     if not friction_term:
-        from stickslip.model.systems.fd import B_FRIC
-
         par[B_FRIC] = 0.0
     return par
 
@@ -262,8 +275,6 @@ def coupled_equilibrium(
 ) -> np.ndarray:
     """The FD model's relative equilibrium at speed v with the contact frozen at sigma
     (`stability.solve_positions` from the pads pressed by the preload, the disc flat)."""
-    from stickslip.model.analysis.stability import solve_positions
-    from stickslip.model.systems.fd import N_PAD_STATE, position_velocity_indices, rhs_array
 
     p = int(params.p)
     par = _frozen_par(params, v, sigma, friction_term)
@@ -279,7 +290,6 @@ def coupled_modes(params: Params, v: float, sigma: float = 0.0, friction_term: b
     ``friction_term=False`` drops Eq. (5)'s eta6 sum F s W_x load (to show what it does); the
     contact (point or distributed over the pad length b) is params.fd_contact.
     """
-    from stickslip.model.systems.fd import N_PAD_STATE, rhs_array
 
     p = int(params.p)
     par = _frozen_par(params, v, sigma, friction_term)
@@ -297,8 +307,6 @@ def coupled_modes(params: Params, v: float, sigma: float = 0.0, friction_term: b
 def contact_weights(params: Params, sigma: float) -> tuple[np.ndarray, np.ndarray]:
     """(nodes, weights) of the FD contact (params.fd_contact) at sigma: Fig. 3's split or the
     pad-length window."""
-    from stickslip.model.systems.fd import B_HALF, B_NWIN
-    from stickslip.model.systems.fd_grid import load_weights, window_start, window_weight
 
     p, dx = int(params.p), params.l / int(params.p)
     if params.fd_contact == "point":
@@ -313,7 +321,6 @@ def contact_weights(params: Params, sigma: float) -> tuple[np.ndarray, np.ndarra
 
 def follower_coefficient(params: Params, v: float, sigma: float = 0.0) -> float:
     """f = eta5 eta6 (F1 s1 + F2 s2) of Eq. (5) at the frozen relative equilibrium (`coupled_equilibrium`)."""
-    from stickslip.model.systems.fd import B_FRIC, fd_rhs
 
     s0 = coupled_equilibrium(params, v, sigma)
     par = _frozen_par(params, v, sigma, True)

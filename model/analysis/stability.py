@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy import optimize
+from scipy.optimize import linear_sum_assignment
 
 from stickslip.model.analysis.differences import central_jacobian
 from stickslip.model.description.params import Params
@@ -192,7 +193,6 @@ def campbell(model: Model, v_grid: np.ndarray, sigma: float = 0.0) -> Campbell:
     Costs one `analyse` per speed (about a millisecond each for the reduced model once its
     kernel is compiled).
     """
-    from scipy.optimize import linear_sum_assignment
 
     system = system_of(model)
     n_dof = len(system.positions)

@@ -33,7 +33,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from stickslip.model.description.params import MAX_STEPS, ParamError, Params, coerce
+from stickslip.model.ensemble.lanes import BLOCK, needs_general, run_lanes
 from stickslip.model.systems.reduced import pack
+from stickslip.model.systems.states import initial_state
 from stickslip.model.systems.system import System
 
 DIRECTIONS = ("down", "up", "independent", "both")
@@ -181,7 +183,6 @@ class SweepSpec:
 
         Decided for the whole sweep, as `narrow`: the two steps agree to rounding, not bitwise.
         """
-        from stickslip.model.ensemble.lanes import needs_general
 
         return needs_general(np.array([pack(self.point(self.speeds[0], val)) for val in self.values]))
 
@@ -191,7 +192,6 @@ class SweepSpec:
 
         Decided for the whole sweep, never per job, so chunking cannot change a number.
         """
-        from stickslip.model.ensemble.lanes import BLOCK
 
         n_lanes = len(self.values) * (
             len(self.speeds) if self.direction == "independent" else len(self.directions)
@@ -276,7 +276,6 @@ def run_job(
 
     Interrupted (Ctrl-C, SIGTERM), it raises `SweepInterrupted` with the points it finished.
     """
-    from stickslip.model.systems.states import initial_state
 
     spec, lanes = job.spec, job.lanes
     n_seg = max(len(lane.speeds) for lane in lanes)
@@ -295,7 +294,6 @@ def _run_segments(spec, lanes, n_seg, states, sigma, steps_per_seg, threads, pro
     """The speed steps of `run_job`, appending each finished point to ``out``: at each speed after
     a chain's first, the ramp from the previous speed (`SweepSpec.n_ramp` steps, v0 the previous
     speed, dv/dt constant), then the rest of the transient and the record at the speed itself."""
-    from stickslip.model.ensemble.lanes import run_lanes
 
     dt, length = spec.base.dt, spec.base.l
     for k in range(n_seg):
@@ -341,7 +339,6 @@ def _run_segments(spec, lanes, n_seg, states, sigma, steps_per_seg, threads, pro
 
 def default_chunk_lanes(spec: SweepSpec, n_workers: int) -> int:
     """A few chunks per worker (balance, and little lost work if one dies), whole blocks of lanes."""
-    from stickslip.model.ensemble.lanes import BLOCK
 
     lanes = len(make_jobs(spec, 1 << 30)[0].lanes)
     per = math.ceil(lanes / max(1, 3 * n_workers))

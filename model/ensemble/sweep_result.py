@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from stickslip.model.analysis.regime import Regime
+from stickslip.model.analysis.stability import critical_speed
 from stickslip.model.ensemble.sweep import DIRECTIONS, PointResult, SweepSpec
 
 
@@ -108,7 +109,6 @@ def _order(p: PointResult) -> tuple:
 
 def linear_critical_speeds(spec: SweepSpec) -> dict[float | None, float | None]:
     """The eigenvalue critical speed (`stability.critical_speed`) for each second-parameter value."""
-    from stickslip.model.analysis.stability import critical_speed
 
     hi = max(2.0, 1.5 * max(spec.speeds))
     out: dict[float | None, float | None] = {}

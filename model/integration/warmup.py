@@ -19,9 +19,16 @@ Compile time is start-up cost, not simulation speed: front ends time the run aft
 from __future__ import annotations
 
 import importlib
+import os
+import subprocess
+import sys
+import tempfile
 import time
 
+from stickslip.model.analysis.stability import analyse
 from stickslip.model.description.params import Params
+from stickslip.model.integration.simulate import Simulator
+from stickslip.model.systems.build import build
 
 #: (module, function, compile seconds) of the cached kernels each model runs: the RK4 chunk and
 #: its trace row, and the reduced right-hand side that the stability analysis (live verdict,
@@ -88,9 +95,6 @@ def warm_up(params: Params) -> float:
 
     Runs a few RK4 steps of the model and one stability analysis; touches no global state.
     """
-    from stickslip.model.analysis.stability import analyse
-    from stickslip.model.integration.simulate import Simulator
-    from stickslip.model.systems.build import build
 
     t0 = time.perf_counter()
     sim = Simulator(build(params), sample_every=1)
@@ -103,10 +107,6 @@ def warm_up(params: Params) -> float:
 def measure_compile_s(model: str) -> float:
     """Time `warm_up` in a fresh interpreter with an empty, throw-away numba cache (for
     refreshing `EXPECTED_COMPILE_S`)."""
-    import os
-    import subprocess
-    import sys
-    import tempfile
 
     code = (
         "import sys; from stickslip.model.description.params import Params; "

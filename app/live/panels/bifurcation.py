@@ -33,8 +33,10 @@ from viser import uplot
 from stickslip.app.live.panels.campbell import with_markers
 from stickslip.app.live.panels.display import Display
 from stickslip.app.live.panels.worker import KeyedWorker
+from stickslip.app.paths import input_problem, os_reason
 from stickslip.model.cycles.continuation.diagram import Branch, Diagram
 from stickslip.model.description.params import Params
+from stickslip.model.jit import KERNELS
 
 if TYPE_CHECKING:
     from stickslip.app.live.panels.snapshot import Snapshot
@@ -104,7 +106,6 @@ def parse_diagram(text: str | bytes, where: str) -> Diagram:
 def load_diagram(path: Path) -> Diagram:
     """`parse_diagram` of a file: a regular file (a FIFO or a device is never opened) of at most
     `MAX_DIAGRAM_BYTES`, read bounded (``/dev/zero`` is refused, not read forever)."""
-    from stickslip.app.paths import input_problem, os_reason
 
     problem = input_problem(path)
     if problem is not None:
@@ -121,7 +122,6 @@ def load_diagram(path: Path) -> Diagram:
 
 def diagram_key(params: Params, law: str = LAW, v_range: tuple[float, float] = V_RANGE) -> str:
     """A name for the diagram of ``params``: the values that change it, the law, the speeds, the model."""
-    from stickslip.model.jit import KERNELS
 
     values = {k: v for k, v in sorted(params.as_dict().items()) if k not in NOT_IN_KEY}
     text = json.dumps([values, law, START, list(v_range), KERNELS.stamp], sort_keys=True)
