@@ -109,7 +109,7 @@ def test_compiling_notice_on_a_fresh_cache(tmp_path, monkeypatch) -> None:
         page.goto(url)
         page.wait_for_selector("#stickslip-compiling", timeout=60_000)
         text = page.inner_text("#stickslip-compiling")
-        assert text.startswith("compiling kernels (first start only, about "), text
+        assert text.startswith("compiling kernels (first start only, ") and " s so far" in text, text
         assert float(field(page, "sim time t")) == 0.0
         save_screenshot(page, "panel_compiling")
 

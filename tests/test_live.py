@@ -204,7 +204,17 @@ def test_a_fresh_cache_says_compiling_with_the_expected_time(tmp_path) -> None:
     r = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=60)
     cached, phase, expected, message = r.stdout.strip().split("|")
     assert (cached, phase) == ("False", "starting")
-    assert message == f"compiling kernels (first start only, about {expected} s)"
+    assert message.startswith("compiling kernels (first start only, ") and f"about {expected} s" in message
+    # honest under load: the estimate (measured at load ~2.5) stretched by the load now, as a range
+    if "cores)" in message:
+        lo, hi = message.split("first start only, ")[1].split(" s:")[0].split("-")
+        load, cores = message.split("load now, ")[1].rstrip(")").split(" on ")
+        stretched = float(expected) * (float(load) + 1.0) / float(cores.split()[0])
+        assert (
+            lo == expected and float(hi) == pytest.approx(stretched, abs=1.0) and float(hi) >= 1.2 * float(lo)
+        )
+    else:
+        assert message.endswith("; longer on a busy machine)"), message
 
 
 def test_step_says_how_far_it_stepped(live: LiveSim) -> None:
@@ -212,6 +222,9 @@ def test_step_says_how_far_it_stepped(live: LiveSim) -> None:
     live.post(rq.Step())
     wait_for(lambda: "stepped" in live.snapshot().message)
     assert live.snapshot().message == f"stepped {STEP_TIME:g} time units (100 RK4 steps)"
+    live.post(rq.Play())  # the banner said so of a paused run: it goes once the run plays
+    wait_for(lambda: live.snapshot().playing)
+    assert "stepped" not in live.snapshot().message
 
 
 class FailingLogger:

@@ -74,7 +74,7 @@ def compile_message(params: Params) -> str | None:
         return f"compiling kernels (first start only, about {expected:.0f} s; longer on a busy machine)"
     return (
         f"compiling kernels (first start only, {expected:.0f}-{stretched:.0f} s: about {expected:.0f} s "
-        f"on a quiet machine, more at this one's load now, {load:.1f} on {cores} cores)"
+        f"as measured, more under the machine's load now, {load:.1f} on {cores} cores)"
     )
 
 
@@ -412,8 +412,8 @@ class LiveSim:
 
 __all__ = [
     "SAMPLE_EVERY",
-    "compile_message",
     "STEP_TIME",
     "LiveSim",
     "RecordingFailed",
+    "compile_message",
 ]

@@ -119,7 +119,7 @@ class Readouts:
             )
             self.plot_f = Plot(
                 server,
-                f"spectrum of x1, upper pad (last {SPECTRUM_WINDOW:g} time units)",
+                spectrum_title(d),
                 (uplot.Series(label="f"), uplot.Series(label="|X1|", stroke="#1f77b4", width=1.5)),
                 f"f ({d.f_unit})",
                 "dB re peak",
@@ -183,6 +183,8 @@ class Readouts:
         self.plot_mu.draw(t, [h[:, CH[f"mu_{s}"]] for s in PAD_SUFFIX])
         f, db = spectrum_db(rows_for(SPECTRUM_WINDOW))
         self.plot_f.relabel(f"f ({d.f_unit})", "dB re peak", (0.0, float(d.freq(SPECTRUM_MAX))))
+        if self.plot_f.title != spectrum_title(d):
+            self.plot_f.title = self.plot_f.handle.title = spectrum_title(d)
         self.plot_f.draw(d.freq(f), [db])
 
     # --- Listen --------------------------------------------------------------------------
@@ -221,6 +223,10 @@ def span_floors(d: Display) -> dict[str, float]:
         "v_r": float(d.speed(SPAN_FLOOR["v_r"])),
         "mu": SPAN_FLOOR["mu"],
     }
+
+
+def spectrum_title(d: Display) -> str:
+    return f"spectrum of x1, upper pad (last {window_text(SPECTRUM_WINDOW, d)})"
 
 
 def _t_label(d: Display) -> str:
@@ -266,6 +272,16 @@ def recording_text(path: str | None) -> str:
     return f"recording to {path} ({size / 1e6:.1f} MB)"
 
 
+def rate_text(rate: float, d: Display) -> str:
+    """A simulation rate (time units per wall second) in the page's units: ms of the run per s."""
+    return f"{d.time(rate):.3g} ms of the run per s" if d.physical else f"{rate:.3g} time units/s"
+
+
+def window_text(duration: float, d: Display) -> str:
+    """A window of simulated time (time units) in the page's units: '5 time units' or '3.46 ms'."""
+    return f"{d.time(duration):.3g} ms" if d.physical else f"{duration:g} time units"
+
+
 def frequency_text(hz: float, d: Display) -> str:
     """The dominant frequency in the page's units; 0 (`window_statistics`: no oscillation) as a dash."""
     if hz <= 0.0:
@@ -287,16 +303,16 @@ def table_html(snap: Snapshot, d: Display) -> str:
     if getattr(snap, "phase", "running") == "starting":
         rate = "starting"
     elif sps > 0:
-        rate = f"{sps * snap.params.dt:.3g} time units/s ({sps / 1e6:.2f} M steps/s)"
+        rate = f"{rate_text(sps * snap.params.dt, d)} ({sps / 1e6:.2f} M steps/s)"
     else:
-        rate = f"{snap.rate:g} time units/s"
+        rate = rate_text(snap.rate, d)
     rate += "" if snap.playing else "  [paused]"
     if getattr(snap, "phase", "running") != "running" and snap.steps_per_s == 0 and snap.t == 0.0:
         wait = "once the kernels are ready" if snap.phase == "starting" else "—"
         return f"<table style='font-size:0.8em'><tr><td>readouts {wait}</td></tr></table>"
     rows = (
         ("regime", regime_text(snap)),
-        ("stick time", f"{100 * snap.stick_fraction:.1f} % of the last {HISTORY_TIME:g} units"),
+        ("stick time", f"{100 * snap.stick_fraction:.1f} % of the last {window_text(HISTORY_TIME, d)}"),
         ("dominant frequency", f_dom),
         ("sim rate", rate),
         ("stability", stab),
@@ -318,7 +334,10 @@ __all__ = [
     "configure_layout",
     "exaggeration_sliders",
     "frequency_text",
+    "rate_text",
     "recording_text",
     "span_floors",
+    "spectrum_title",
     "table_html",
+    "window_text",
 ]
