@@ -245,7 +245,7 @@ def _serve_live(args, params: Params, rate: float, record, server, stop, holder:
         readouts.update_fast(snap)
         if plots_due:
             readouts.update_slow(snap, sim.recent)
-            follow(snap)
+            follow(snap, readouts.display)
 
     renderer = holder["renderer"] = threading.Thread(
         target=lambda: stats.update(render_loop(server, frame, stop)), name="render", daemon=True

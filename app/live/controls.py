@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import viser
 
 from stickslip.app.live import requests as rq
+from stickslip.app.live.panels.display import Display
 from stickslip.app.live.panels.layout import exaggeration_sliders
 from stickslip.app.live.panels.snapshot import Snapshot
 from stickslip.app.live.session import STEP_TIME, LiveSim
@@ -72,6 +73,14 @@ def slider_range(span: UiSpan, value: float) -> tuple[float, float]:
     return min(lo, value), max(hi, value)
 
 
+def rate_label(display: Display | None) -> str:
+    """The rate slider's label: its value is log10 of time units per wall second; in physical units
+    it says what 0 (one time unit per second) is in ms of the run."""
+    if display is None or not display.physical:
+        return "rate log10 (time units/s)"
+    return f"rate log10 (0: {display.time(1.0):.3g} ms of the run per s)"
+
+
 def live_controls(server: viser.ViserServer, sim: LiveSim, view: object) -> Callable[[Snapshot], None]:
     """Buttons and sliders: each callback posts one command. Returns ``follow(snapshot)``,
     which moves the v slider with the running speed (braking) on the render thread."""
@@ -91,7 +100,7 @@ def live_controls(server: viser.ViserServer, sim: LiveSim, view: object) -> Call
         lo, hi = RATE_LOG10
         now = round(math.log10(sim.rate), 1)
         rate = gui.add_slider(
-            "rate log10 (time units/s)", min=min(lo, now), max=max(hi, now), step=0.1, initial_value=now
+            rate_label(None), min=min(lo, now), max=max(hi, now), step=0.1, initial_value=now
         )
 
         def set_rate(ev: viser.GuiEvent) -> None:
@@ -129,8 +138,12 @@ def live_controls(server: viser.ViserServer, sim: LiveSim, view: object) -> Call
 
     v_slider = sliders["v"]
 
-    def follow(snap: Snapshot) -> None:
-        """The v slider shows the running speed while it changes (braking), unless touched."""
+    def follow(snap: Snapshot, display: Display | None = None) -> None:
+        """The v slider shows the running speed while it changes (braking), unless touched; the rate
+        slider's label follows the page's units (``display``)."""
+        label = rate_label(display)
+        if rate.label != label:
+            rate.label = label
         v = snap["v"]
         if time.monotonic() - touched.get("v", -1e9) < FOLLOW_AFTER_S:
             return
@@ -152,4 +165,4 @@ def _poster(
     return post
 
 
-__all__ = ["BRAKE", "SLIDERS", "UiSpan", "live_controls", "slider_range"]
+__all__ = ["BRAKE", "SLIDERS", "UiSpan", "live_controls", "rate_label", "slider_range"]
