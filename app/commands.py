@@ -19,7 +19,15 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from stickslip.app.options import CliError, announce_run, check_sampling, finite, params_from_args
+from stickslip.app.options import (
+    CliError,
+    add_integrator_options,
+    announce_run,
+    check_sampling,
+    finite,
+    integration_from_args,
+    params_from_args,
+)
 from stickslip.app.paths import check_output_dir, check_output_path, os_reason
 from stickslip.app.progress import Progress
 from stickslip.app.signals import Interrupts
@@ -51,7 +59,8 @@ def register(sub: argparse._SubParsersAction, add_param_options: Callable) -> No
         type=int,
         default=50,
         metavar="N",
-        help="log the scalars every N RK4 steps (1 = every step; default 50)",
+        help="log the scalars every N steps of dt (1 = every step; default 50); the adaptive integrators "
+        "write the same grid of dt from their dense output",
     )
     p.add_argument(
         "--frame-rate",
@@ -63,19 +72,7 @@ def register(sub: argparse._SubParsersAction, add_param_options: Callable) -> No
     )
     p.add_argument("--exaggeration", type=float, default=None, help="scale of the drawn deflections")
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
-    p.add_argument(
-        "--integrator",
-        choices=("rk4", "dopri5", "dop853"),
-        default="rk4",
-        help="rk4: fixed step dt (the paper's, default); dopri5 / dop853: adaptive, the stick law's "
-        "switches located (reduced model; docs/integration.md)",
-    )
-    p.add_argument(
-        "--rtol", type=float, default=None, help="relative tolerance of dopri5 / dop853 (default 1e-8)"
-    )
-    p.add_argument(
-        "--atol", type=float, default=None, help="absolute tolerance of dopri5 / dop853 (default 1e-10)"
-    )
+    add_integrator_options(p)
     p.add_argument(
         "--wav",
         type=Path,
@@ -134,7 +131,7 @@ def _run_plan(args: argparse.Namespace) -> RunPlan:
     """The options checked: parameters, sampling, integrator, frame rate, output paths."""
     from stickslip.app.geometry import EXAGGERATION
     from stickslip.app.recording.recorder import FRAME_RATE
-    from stickslip.model.integration.adaptive import ATOL, RTOL, AdaptiveStepper
+    from stickslip.model.integration.adaptive import AdaptiveStepper
 
     params = params_from_args(
         args, v=args.v, decel=args.decel, t_end=args.t_end, model=args.model, friction=args.friction
@@ -142,15 +139,13 @@ def _run_plan(args: argparse.Namespace) -> RunPlan:
     if args.sample_every < 1:
         raise CliError(f"--sample-every={args.sample_every}: must be an integer >= 1")
     check_sampling(args, params, args.sample_every)
-    rtol = RTOL if args.rtol is None else args.rtol
-    atol = ATOL if args.atol is None else args.atol
-    if args.integrator == "rk4" and (args.rtol is not None or args.atol is not None):
-        raise CliError("--rtol/--atol: only with --integrator dopri5 or dop853 (rk4 steps at a fixed dt)")
-    if args.integrator != "rk4":
-        try:  # the integrator's range, checked before anything is compiled or written
-            AdaptiveStepper(build(params), args.integrator, rtol, atol)
+    how = integration_from_args(args)
+    if how.adaptive:
+        try:  # the model and law it runs, checked before anything is compiled or written
+            AdaptiveStepper(build(params), how.integrator, how.rtol, how.atol)
         except ParamError as exc:
-            raise CliError(str(exc)) from None  # it names integrator=, rtol= or atol=
+            said = str(exc).replace(f"integrator={how.integrator}", f"--integrator {how.integrator}", 1)
+            raise CliError(said) from None  # the model's reason, under the flag's name
     announce_run(args, params)
     sample_rate = 1.0 / (args.sample_every * params.dt)  # a mesh frame is drawn from a logged sample
     frame_rate = min(FRAME_RATE, sample_rate) if args.frame_rate is None else args.frame_rate
@@ -169,7 +164,9 @@ def _run_plan(args: argparse.Namespace) -> RunPlan:
             f"--wav {wav}: t_end={params.t_end:g} gives too few samples to sound: t_end must be >= "
             f"3 * sample_every * dt = {3 * args.sample_every * params.dt:g}"
         )
-    return RunPlan(params, out, wav, args.sample_every, frame_rate, exaggeration, args.integrator, rtol, atol)
+    return RunPlan(
+        params, out, wav, args.sample_every, frame_rate, exaggeration, how.integrator, how.rtol, how.atol
+    )
 
 
 def _compile(plan: RunPlan) -> float:

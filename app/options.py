@@ -4,7 +4,8 @@
 `--config`/`--set`/`--force` options every subcommand takes. The command line (`app.cli`) and the
 subcommand modules (`app.commands`, `app.check_command`, `app.live.cli`, `app.sweep.cli`, ...) all
 import this module. `parse_range` and `parse_param` are the one parser of ``START:STOP:N`` and
-``--param KEY=START:STOP:N``.
+``--param KEY=START:STOP:N``. `add_integrator_options` and `integration_from_args` are the one
+``--integrator``/``--rtol``/``--atol`` block (run, sweep, continue, reproduce).
 """
 
 from __future__ import annotations
@@ -14,12 +15,23 @@ import math
 import os
 import sys
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
 from stickslip.app.signals import EXIT_SIGINT, EXIT_SIGTERM, EXIT_USAGE  # noqa: F401  (re-exported)
 from stickslip.model.analysis.stability import pad_frequencies_hz
-from stickslip.model.description.params import DT_MIN, Params, build_params
+from stickslip.model.description.params import DT_MIN, ParamError, Params, build_params
+from stickslip.model.integration.tolerances import (
+    ADAPTIVE,
+    ATOL,
+    ATOL_MAX,
+    INTEGRATORS,
+    RTOL,
+    RTOL_MAX,
+    RTOL_MIN,
+    check_tolerances,
+)
 from stickslip.model.systems.layout import N_CH
 
 #: Work estimated above this many seconds is announced (on stderr) before it starts.
@@ -45,6 +57,77 @@ def add_param_options(p: argparse.ArgumentParser) -> None:
         action="store_true",
         help="run even when dt is above this run's stability/accuracy limit (with a warning)",
     )
+
+
+@dataclass(frozen=True)
+class Integration:
+    """The integrator a command runs: its name and, for an adaptive pair, the error test's tolerances."""
+
+    integrator: str = "rk4"
+    rtol: float = RTOL
+    atol: float = ATOL
+
+    @property
+    def adaptive(self) -> bool:
+        return self.integrator != "rk4"
+
+    def said(self) -> str:
+        """How a summary names it: ``rk4`` or ``dop853 (rtol 1e-10, atol 1e-12)``."""
+        return (
+            self.integrator
+            if not self.adaptive
+            else f"{self.integrator} (rtol {self.rtol:g}, atol {self.atol:g})"
+        )
+
+
+def add_integrator_options(p: argparse.ArgumentParser, *, rtol: float = RTOL, atol: float = ATOL,
+                           where: str = "") -> None:  # fmt: skip
+    """``--integrator rk4|dopri5|dop853``, ``--rtol``, ``--atol``: the one block of every command
+    that integrates (``rtol``/``atol``: this command's defaults; ``where``: what the choice drives)."""
+    p.add_argument(
+        "--integrator", choices=INTEGRATORS, default="rk4",
+        help="rk4: the paper's fixed step dt (default); dopri5 / dop853: adaptive embedded pairs, the stick "
+        f"law's switches located on their dense output (reduced model, tanh or stick law){where} "
+        "(docs/integration.md)",
+    )  # fmt: skip
+    p.add_argument(
+        "--rtol", type=float, default=None, metavar="R",
+        help=f"relative tolerance of dopri5 / dop853 (default {rtol:g}; {RTOL_MIN:g} to {RTOL_MAX:g})",
+    )  # fmt: skip
+    p.add_argument(
+        "--atol", type=float, default=None, metavar="A",
+        help=f"absolute tolerance of dopri5 / dop853 (default {atol:g}; above 0, at most {ATOL_MAX:g})",
+    )  # fmt: skip
+
+
+def integration_from_args(args: argparse.Namespace, *, rtol: float = RTOL, atol: float = ATOL,
+                          rtol_max: float = RTOL_MAX) -> Integration:  # fmt: skip
+    """The checked ``--integrator``/``--rtol``/``--atol`` (CliError naming the flag and its range):
+    tolerances only with an adaptive pair; ``rtol``/``atol`` this command's defaults, ``rtol_max`` the
+    loosest rtol it takes."""
+    name = getattr(args, "integrator", None) or "rk4"
+    given_r, given_a = getattr(args, "rtol", None), getattr(args, "atol", None)
+    if name not in INTEGRATORS:
+        raise CliError(f"--integrator {name!r}: must be one of {', '.join(INTEGRATORS)}")
+    if name == "rk4":
+        if given_r is not None or given_a is not None:
+            flag = "--rtol" if given_r is not None else "--atol"
+            raise CliError(
+                f"{flag}: only with --integrator {' or '.join(ADAPTIVE)} (rk4 steps at a fixed dt)"
+            )
+        return Integration()
+    r = rtol if given_r is None else float(given_r)
+    a = atol if given_a is None else float(given_a)
+    if not (math.isfinite(r) and RTOL_MIN <= r <= min(rtol_max, RTOL_MAX)):
+        why = "" if rtol_max >= RTOL_MAX else f" for {getattr(args, 'command', 'this command')}"
+        raise CliError(f"--rtol {r:g}: must be in [{RTOL_MIN:g}, {min(rtol_max, RTOL_MAX):g}]{why}")
+    if not (math.isfinite(a) and 0.0 < a <= ATOL_MAX):
+        raise CliError(f"--atol {a:g}: must be in (0, {ATOL_MAX:g}]")
+    try:
+        check_tolerances(r, a)  # the model's own check (the same ranges)
+    except ParamError as exc:
+        raise CliError(str(exc)) from None
+    return Integration(name, r, a)
 
 
 def params_from_args(args: argparse.Namespace, *, step_check: bool = True, **direct: object) -> Params:

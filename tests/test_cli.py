@@ -104,6 +104,47 @@ def test_run_refuses_bad_options_in_one_line(arg: list[str]) -> None:
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1
 
 
+@pytest.mark.parametrize(
+    ("arg", "fragment"),
+    [
+        (["--integrator", "dop853", "--rtol", "0.5"], "--rtol 0.5: must be in [1e-14, 0.01]"),
+        (["--integrator", "dopri5", "--rtol", "nan"], "--rtol nan: must be in [1e-14, 0.01]"),
+        (["--integrator", "dop853", "--atol", "0"], "--atol 0: must be in (0, 1]"),
+        (["--rtol", "1e-9"], "--rtol: only with --integrator dopri5 or dop853"),
+        (["--atol", "1e-9"], "--atol: only with --integrator dopri5 or dop853"),
+        (
+            ["--integrator", "dop853", "--model", "fd"],
+            "--integrator dop853: integrator=dop853: runs model=reduced",
+        ),
+        (["--integrator", "euler"], "invalid choice: 'euler'"),
+    ],
+)
+def test_run_refuses_a_bad_integrator_in_one_line_naming_the_flag(arg: list[str], fragment: str) -> None:
+    """The shared --integrator/--rtol/--atol block (app.options): the flag and its range, one line."""
+    r = run("run", "--t-end", "0.1", *arg)
+    assert r.returncode == 2 and fragment in r.stderr, r.stderr
+    assert "Traceback" not in r.stderr
+    if "invalid choice" not in fragment:  # argparse's own usage line comes first there
+        assert len(r.stderr.strip().splitlines()) == 1, r.stderr
+
+
+def test_the_integrator_options_are_one_block_in_run_sweep_and_continue() -> None:
+    """run, sweep and continue take the same three flags with the same choices (app.options), and
+    run's --sample-every speaks of steps of dt, not of RK4 steps."""
+    from stickslip.app import cli as app_cli
+
+    parser = app_cli.build_parser()
+    sub = next(a for a in parser._actions if a.dest == "command").choices  # type: ignore[union-attr]
+    for name in ("run", "sweep", "continue"):
+        acts = {a.dest: a for a in sub[name]._actions}
+        assert (
+            acts["integrator"].choices == ("rk4", "dopri5", "dop853") and acts["integrator"].default == "rk4"
+        )
+        assert acts["rtol"].default is None and acts["atol"].default is None, name
+    helps = {a.dest: a.help for a in sub["run"]._actions}
+    assert "RK4 steps" not in helps["sample_every"] and "steps of dt" in helps["sample_every"]
+
+
 def test_force_runs_above_the_step_limit_with_a_warning(tmp_path: Path) -> None:
     out = tmp_path / "forced.rrd"
     r = run("run", "--t-end", "1", "--set", "dt=2e-3", "--force", "--out", str(out))

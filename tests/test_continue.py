@@ -62,6 +62,18 @@ def hand_built_run(laws=("tanh",), values=(None,), key=None) -> Run:
         (["--out", "d.txt"], "--out d.txt: the file must end in .rrd"),
         (["--executor", "serial", "--workers", "2"], "--workers needs --executor dask"),
         (["--workers", "0", "--param", "delta=10:12:2"], "--workers 0: must be in [1,"),
+        (
+            ["--integrator", "dop853", "--rtol", "1e-8"],
+            "--rtol 1e-08: must be in [1e-14, 1e-10] for continue",
+        ),
+        (["--integrator", "dopri5", "--atol", "-1"], "--atol -1: must be in (0, 1]"),
+        (["--atol", "1e-12"], "--atol: only with --integrator dopri5 or dop853"),
+        (
+            ["--integrator", "dop853", "--set", "model=fd"],
+            "--integrator dop853: continue shoots on the reduced",
+        ),
+        (["--json", "d.txt"], "--json d.txt: the file must end in .json"),
+        (["--json", "/proc/d.json"], "--json /proc/d.json"),
     ],
 )
 def test_bad_options_end_in_one_line_naming_the_flag(argv, fragment, capsys) -> None:
@@ -338,3 +350,23 @@ def test_sigterm_mid_dask_continuation_is_one_line(tmp_path) -> None:
     assert proc.returncode == 143, err
     assert err.strip() == "stickslip continue: stopped by SIGTERM; outputs not yet written are absent", err
     assert not (tmp_path / "d.png").exists()
+
+
+def test_json_file_and_the_event_driven_flow(tmp_path, capsys) -> None:
+    """``continue --json FILE`` writes the diagram there (stdout keeps the text summary, naming the
+    file), and ``--integrator dop853`` shoots on the event-driven flow: the tanh law's Hopf, grazing
+    and fold agree with the RK4 map's (docs/continuation.md: 1.2475, 2.0951, 2.1131) to RK4's error,
+    every point closes to < 1e-8, and the meta says which flow was shot."""
+    path = tmp_path / "d.json"
+    argv = ["continue", "--start", "hopf", "--sweeps", "0", "--max-points", "60", "--integrator", "dop853",
+            "--json", str(path)]  # fmt: skip
+    assert cli.main(argv) == 0
+    out = capsys.readouterr().out
+    assert f"--json: {path}" in out and not out.lstrip().startswith("{")
+    d = json.loads(path.read_text())
+    assert d["meta"]["integrator"] == "dop853" and d["meta"]["rtol"] == 1e-12
+    assert d["hopf_speed"] == pytest.approx(1.2475, abs=5e-5)
+    assert d["grazing_speed"] == pytest.approx(2.0951, abs=5e-5)
+    assert d["fold_speed"] == pytest.approx(2.1131, abs=5e-5)
+    points = [p for b in d["branches"] for p in b["points"]]
+    assert len(points) > 20 and all(p["residual"] < 1e-8 and p["monodromy"] == "located" for p in points)

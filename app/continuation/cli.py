@@ -18,6 +18,7 @@ import os
 import signal
 import sys
 from collections.abc import Callable
+from pathlib import Path
 from typing import TYPE_CHECKING
 
 from stickslip.app.continuation.run import (
@@ -28,9 +29,19 @@ from stickslip.app.continuation.run import (
     compute,
     warm_up,
 )
-from stickslip.app.options import EXIT_SIGINT, CliError, check_step, params_from_args, parse_param
-from stickslip.app.paths import check_outputs, writing
+from stickslip.app.options import (
+    EXIT_SIGINT,
+    CliError,
+    add_integrator_options,
+    check_step,
+    integration_from_args,
+    params_from_args,
+    parse_param,
+)
+from stickslip.app.paths import check_output_path, check_outputs, whole, writing
+from stickslip.model.cycles.continuation.ranges import HOPF_BRACKET
 from stickslip.model.description.params import SPECS
+from stickslip.model.integration.tolerances import SHOOTING_ATOL, SHOOTING_RTOL, SHOOTING_RTOL_MAX
 
 if TYPE_CHECKING:
     from stickslip.model.cycles.continuation.diagram import CyclePoint
@@ -43,9 +54,9 @@ V_RANGE = (0.5, 3.0)
 MAX_POINTS, MAX_POINTS_LIMIT = 200, 10_000
 #: The fewest points a continuation takes (`continue_cycles` refuses fewer).
 MAX_POINTS_MIN = 2
-#: The lowest --v LO: `hopf_point` brackets the critical speed (or the range's middle) by ±0.05, and
-#: the relative equilibrium it linearises about exists only for v > 0.
-V_LO_MIN = 0.05
+#: The lowest --v LO: `hopf_point` brackets the critical speed (or the range's middle) by
+#: ±HOPF_BRACKET, and the relative equilibrium it linearises about exists only for v > 0.
+V_LO_MIN = HOPF_BRACKET
 #: The largest --nice (the lowest CPU priority).
 MAX_NICE = 19
 OUTPUTS = (("png", (".png",)), ("out", (".rrd",)))
@@ -94,8 +105,15 @@ def register(
         "default without --param)",
     )  # fmt: skip
     p.add_argument(
-        "--json", action="store_true", help="print the diagram as one JSON object (docs/continuation.md)"
-    )
+        "--json", nargs="?", const="-", default=None, metavar="FILE.json",
+        help="the diagram as one JSON object (docs/continuation.md): printed, or written to FILE.json",
+    )  # fmt: skip
+    add_integrator_options(
+        p, rtol=SHOOTING_RTOL, atol=SHOOTING_ATOL,
+        where=": the flow the shooting closes (rk4: the stepped map at dt = T / n; an adaptive pair: the "
+        f"event-driven flow, the monodromy's differences across located switches; rtol at most "
+        f"{SHOOTING_RTOL_MAX:g})",
+    )  # fmt: skip
     p.add_argument(
         "--png", metavar="FILE.png", help="the bifurcation diagram (and the hysteresis width with --param)"
     )
@@ -148,13 +166,28 @@ def tasks_from_args(args: argparse.Namespace) -> tuple[Params, str | None, tuple
         key, values = parse_param(args.param)
         if key in NOT_SWEEPABLE:
             raise CliError(f"--param {key}: cannot be varied here ({', '.join(NOT_SWEEPABLE)} cannot)")
+    how = integration_from_args(args, rtol=SHOOTING_RTOL, atol=SHOOTING_ATOL, rtol_max=SHOOTING_RTOL_MAX)
+    if how.adaptive and base.model != "reduced":
+        raise CliError(
+            f"--integrator {how.integrator}: continue shoots on the reduced model, not model={base.model}"
+        )
     laws = LAWS if args.law == "both" else (args.law,)
     tasks = []
     for value in values:
         params = base if value is None else base.with_(**{key: value})  # type: ignore[arg-type]  # ParamError names the key
         check_step(args, params, speeds=(v_min, v_max))
-        tasks += [Task(params, law, value, v_min, v_max, args.start, args.max_points) for law in laws]
+        run = (v_min, v_max, args.start, args.max_points, how.integrator, how.rtol, how.atol)
+        tasks += [Task(params, law, value, *run) for law in laws]
     return base, key, tuple(tasks)
+
+
+def json_path(args: argparse.Namespace) -> Path | None:
+    """``--json FILE.json``'s path, checked before any work (None: no file; ``--json`` alone prints)."""
+    if args.json is None or args.json == "-":
+        return None
+    if Path(args.json).suffix != ".json":
+        raise CliError(f"--json {args.json}: the file must end in .json")
+    return check_output_path(args.json, None, "--json")
 
 
 def cmd_continue(args: argparse.Namespace) -> int:
@@ -164,6 +197,7 @@ def cmd_continue(args: argparse.Namespace) -> int:
     executor = executor_from_args(args, default="dask" if args.param else "serial")
     base, key, tasks = tasks_from_args(args)
     outputs = check_outputs(args, OUTPUTS)
+    json_file = json_path(args)
     show = args.progress or sys.stderr.isatty()
     signalled: list[int] = []
 
@@ -202,6 +236,9 @@ def cmd_continue(args: argparse.Namespace) -> int:
 
             with writing("--out", outputs["out"]):
                 write_recording(run, outputs["out"])
+        if json_file is not None:
+            with writing("--json", json_file), whole(json_file) as tmp:
+                tmp.write_text(json.dumps(json_summary(run), indent=2, allow_nan=False) + "\n")
     except KeyboardInterrupt:
         code = 128 + signalled[-1] if signalled else EXIT_SIGINT
         what = "interrupted" if code == EXIT_SIGINT else "stopped by SIGTERM"
@@ -209,10 +246,10 @@ def cmd_continue(args: argparse.Namespace) -> int:
         return code
     finally:
         signal.signal(signal.SIGTERM, previous)
-    if args.json:
+    if args.json == "-":
         print(json.dumps(json_summary(run), indent=2, allow_nan=False))
     else:
-        print_summary(run, outputs)
+        print_summary(run, {**outputs, "json": json_file} if json_file is not None else outputs)
     return 0
 
 

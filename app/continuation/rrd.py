@@ -75,8 +75,9 @@ def cycle_traces(run: Run) -> dict[tuple[int, int, int], np.ndarray]:
         for bi, b in enumerate(d.branches):
             for pi in selected(b):
                 out[(ti, bi, pi)] = cycle_trace(
-                    task.params, b.points[pi], law=task.law, samples=CYCLE_SAMPLES
-                )
+                    task.params, b.points[pi], law=task.law, samples=CYCLE_SAMPLES,
+                    integrator=task.integrator, rtol=task.rtol, atol=task.atol,
+                )  # fmt: skip
     return out
 
 

@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from stickslip.model.integration.tolerances import SHOOTING_ATOL, SHOOTING_RTOL
 from stickslip.model.systems.layout import N_STATE
 
 if TYPE_CHECKING:
@@ -41,6 +42,9 @@ class Task:
     v_max: float
     start: str
     max_points: int
+    integrator: str = "rk4"  # the flow the shooting closes (`cycles.period_map`)
+    rtol: float = SHOOTING_RTOL
+    atol: float = SHOOTING_ATOL
 
 
 @dataclass(frozen=True)
@@ -58,9 +62,11 @@ def warm_up(task: Task) -> None:
     """Compile (or load from numba's cache) the kernels a continuation of ``task`` runs, with a few
     steps each: the ensemble lanes the period map and the symmetric runs take (vector and narrow;
     the law is a run-time argument, so one task warms every law) and the reduced model's chunk, row
-    and right-hand side (`model.integration.warmup`). ``continue --nice`` lowers the priority after
+    and right-hand side (`model.integration.warmup`), and an adaptive pair's kernel where the task
+    shoots on the event-driven flow. ``continue --nice`` lowers the priority after
     this, so a cold cache is compiled at the priority the command was started with."""
 
+    from stickslip.model.cycles.continuation.cycles import period_map
     from stickslip.model.cycles.continuation.period_map import frozen_par
     from stickslip.model.ensemble.lanes import run_lanes
     from stickslip.model.integration.warmup import warm_up as warm_up_model
@@ -70,6 +76,9 @@ def warm_up(task: Task) -> None:
     for narrow in (False, True):
         run_lanes(np.zeros((1, N_STATE)), frozen_par(params, task.v_min)[None], params.dt, 0, 2,
                   narrow=narrow, threads=1)  # fmt: skip
+    if task.integrator != "rk4":  # the adaptive pair's kernel (a few steps)
+        pmap = period_map(params, task.integrator, task.rtol, task.atol)
+        pmap.full(np.zeros((1, N_STATE)), 2 * params.dt, np.array([task.v_min]))
 
 
 def run_task(task: Task, progress: Callable[[CyclePoint], None] | None = None) -> Diagram:
@@ -78,7 +87,8 @@ def run_task(task: Task, progress: Callable[[CyclePoint], None] | None = None) -
 
     return continue_cycles(
         task.params, v_min=task.v_min, v_max=task.v_max, law=task.law, start=task.start,
-        max_points=task.max_points, progress=progress,
+        max_points=task.max_points, progress=progress, integrator=task.integrator, rtol=task.rtol,
+        atol=task.atol,
     )  # fmt: skip
 
 

@@ -18,7 +18,16 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from stickslip.app.options import CliError, announce, check_step, params_from_args, parse_param, parse_range
+from stickslip.app.options import (
+    CliError,
+    add_integrator_options,
+    announce,
+    check_step,
+    integration_from_args,
+    params_from_args,
+    parse_param,
+    parse_range,
+)
 from stickslip.app.paths import check_outputs, writing
 from stickslip.app.progress import Progress
 from stickslip.app.signals import Interrupts
@@ -81,6 +90,10 @@ def register(
         default=None,
         help="dask (default: a local cluster, or --scheduler), prange (this process, all cores), serial",
     )
+    add_integrator_options(
+        p, where=": a sweep runs its points as vector RK4 lanes and takes rk4 only (an adaptive pair is "
+        "refused in one line: per-lane adaptive sweeps are measured in docs/sweeps.md, not yet built)",
+    )  # fmt: skip
     p.add_argument(
         "--floquet", action="store_true", help="Floquet multipliers of each stick-slip cycle (tanh law)"
     )
@@ -136,10 +149,23 @@ def estimate_s(spec: SweepSpec, executor: str, workers: int | None) -> float:
     return spec.run_steps / rate
 
 
+def check_integrator(args: argparse.Namespace) -> None:
+    """``--integrator``: the sweep's lanes are fixed-step RK4 (`ensemble.lanes`); an adaptive pair is
+    refused in one line rather than ignored."""
+    how = integration_from_args(args)
+    if how.adaptive:
+        raise CliError(
+            f"--integrator {how.integrator}: a sweep runs its points as vector RK4 lanes at the fixed dt; "
+            "per-lane adaptive sweeps are not built yet (docs/sweeps.md): use --integrator rk4, or "
+            f"'stickslip run --integrator {how.integrator}' at one speed"
+        )
+
+
 def cmd_sweep(args: argparse.Namespace) -> int:
     from stickslip.app.sweep.cluster import DASK_LOG_LEVEL, executor_from_args
 
     executor = executor_from_args(args, default="dask")
+    check_integrator(args)
     spec = spec_from_args(args)
     for value in spec.values:
         check_step(args, spec.point(max(spec.speeds), value), speeds=(min(spec.speeds), max(spec.speeds)))

@@ -36,6 +36,7 @@ from stickslip.model.integration.modes import (
     frozen_pack,
     region,
 )
+from stickslip.model.integration.tolerances import ADAPTIVE, ATOL, INTEGRATORS, RTOL, check_tolerances
 from stickslip.model.jit import inline, kernel, leaf
 from stickslip.model.schemes.embedded import ERR_FLOOR, MIN_FACTOR, PAIRS, SAFETY, Embedded, make_adaptive
 from stickslip.model.systems.layout import N_CH, N_STATE
@@ -52,8 +53,6 @@ H_MAX = 2e-2
 H_MIN = 1e-14
 #: Events in a row without a regular step: more is chatter, and the run stops saying so.
 MAX_BURST = 1000
-#: Defaults of `simulate(..., integrator=...)`: the tolerances of the error test.
-RTOL, ATOL = 1e-8, 1e-10
 #: Slots of the control array the kernel keeps between calls, and of its counters.
 T, H, ERR_PREV, CODE_U, CODE_L, N_CTL = 0, 1, 2, 3, 4, 5
 EVALS, ACCEPTED, REJECTED, EVENTS, N_STATS = 0, 1, 2, 3, 4
@@ -210,18 +209,10 @@ def make_advance(pair: Embedded, key: str):  # type: ignore[no-untyped-def]
     return advance
 
 
+if tuple(PAIRS) != ADAPTIVE:  # the light module's names are the pairs'
+    raise ImportError(f"tolerances.ADAPTIVE {ADAPTIVE} must name the pairs {tuple(PAIRS)}")
 #: The compiled kernel of each pair (`schemes.embedded.PAIRS`).
 ADVANCE = {name: make_advance(pair, f"reduced.adaptive.{name}") for name, pair in PAIRS.items()}
-#: The integrators `simulate` takes: RK4 (fixed step, the default) and the adaptive pairs.
-INTEGRATORS = ("rk4", *PAIRS)
-
-
-def check_tolerances(rtol: float, atol: float) -> None:
-    """ParamError unless 1e-14 <= rtol <= 1e-2 and 0 < atol <= 1 (the error test's range)."""
-    if not 1e-14 <= rtol <= 1e-2:
-        raise ParamError(f"rtol={rtol:g}: must be in [1e-14, 1e-2]")
-    if not 0.0 < atol <= 1.0:
-        raise ParamError(f"atol={atol:g}: must be in (0, 1]")
 
 
 class AdaptiveStepper:

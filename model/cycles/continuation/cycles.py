@@ -9,6 +9,9 @@ antisymmetric multipliers come from the full 14 x 14 monodromy at each converged
 `continue_cycles` starts at the Hopf point (and / or from a simulated cycle), follows the branch
 round the fold, locates the Hopf, grazing (min v_r of the upper pad = 0) and fold speeds, and
 returns a `Diagram`; `cycle_trace` gives one period of an orbit as trace rows.
+With an adaptive ``integrator`` (dopri5, dop853) the map is `period_map.EventPeriodMap` instead: the
+event-driven flow, the stick law's switches located per lane, so Newton closes the true flow's
+orbit and the monodromy's central differences hold the saltation ("located").
 docs/continuation.md says what is continued and what is approximated.
 """
 
@@ -25,10 +28,17 @@ from stickslip.model.cycles.continuation import saltation
 from stickslip.model.cycles.continuation import shooting as sh
 from stickslip.model.cycles.continuation.diagram import Branch, CyclePoint, Diagram
 from stickslip.model.cycles.continuation.hopf import Hopf, hopf_point
-from stickslip.model.cycles.continuation.period_map import PeriodMap
+from stickslip.model.cycles.continuation.period_map import EventPeriodMap, PeriodMap
 from stickslip.model.cycles.continuation.symmetry import from_upper, split
 from stickslip.model.description.params import ParamError, Params
 from stickslip.model.ensemble.lanes import run_lanes
+from stickslip.model.integration.tolerances import (
+    SHOOTING_ATOL,
+    SHOOTING_RTOL,
+    SHOOTING_RTOL_MAX,
+    check_integrator,
+    check_tolerances,
+)
 from stickslip.model.systems.layout import CH, IX, N_DOF, N_STATE
 from stickslip.model.systems.states import equilibrium_state
 
@@ -78,13 +88,32 @@ class CycleProblem:
     full: sh.Problem  # on the 14-state (for the antisymmetric multipliers)
 
 
-def cycle_problem(params: Params, law: str, v_min: float, v_max: float) -> CycleProblem:
-    """The shooting problem for ``law`` (params' regularisation kept) on [v_min, v_max]."""
+def period_map(params: Params, integrator: str = "rk4", rtol: float = SHOOTING_RTOL,
+               atol: float = SHOOTING_ATOL) -> PeriodMap:  # fmt: skip
+    """The period map the shooting closes: RK4 lanes (``rk4``, dt = T / n) or the event-driven flow
+    of an adaptive pair (`EventPeriodMap`; rtol at most SHOOTING_RTOL_MAX, its Jacobians being
+    central differences of the map)."""
+    check_integrator(integrator)
+    if integrator == "rk4":
+        return PeriodMap(params)
+    check_tolerances(rtol, atol)
+    if rtol > SHOOTING_RTOL_MAX:
+        raise ParamError(
+            f"rtol={rtol:g}: the shooting needs rtol <= {SHOOTING_RTOL_MAX:g} (its Jacobians are central "
+            "differences of the flow map, steps 1e-6 of each entry's scale)"
+        )
+    return EventPeriodMap(params, integrator, rtol, atol)
+
+
+def cycle_problem(params: Params, law: str, v_min: float, v_max: float, integrator: str = "rk4",
+                  rtol: float = SHOOTING_RTOL, atol: float = SHOOTING_ATOL) -> CycleProblem:  # fmt: skip
+    """The shooting problem for ``law`` (params' regularisation kept) on [v_min, v_max], on the
+    period map of ``integrator`` (`period_map`)."""
     if law not in LAWS:
         raise ParamError(f"law={law!r}: the continuation shoots with one of {', '.join(LAWS)}")
     if not 0.0 < v_min < v_max:
         raise ParamError(f"v_min={v_min:g}, v_max={v_max:g}: need 0 < v_min < v_max")
-    pmap = PeriodMap(params.with_(friction=law, decel=0.0))
+    pmap = period_map(params.with_(friction=law, decel=0.0), integrator, rtol, atol)
     hopf = hopf_point(pmap, v_min, v_max)
     return problem_with(pmap, hopf, scales(pmap, hopf))
 
@@ -106,13 +135,16 @@ def hopf_of(cp: CycleProblem) -> Hopf:
     return cp.hopf
 
 
-def cycle_trace(params: Params, point: CyclePoint, law: str = "tanh", samples: int = 400) -> np.ndarray:
+def cycle_trace(params: Params, point: CyclePoint, law: str = "tanh", samples: int = 400,
+                integrator: str = "rk4", rtol: float = SHOOTING_RTOL,
+                atol: float = SHOOTING_ATOL) -> np.ndarray:  # fmt: skip
     """One period of the orbit through ``point.state`` as trace rows (`layout.CHANNELS`, t from 0):
-    samples + 1 rows of the frozen-contact reduced model under ``law``."""
+    samples + 1 rows of the frozen-contact reduced model under ``law``, by the map the point was
+    shot on (`period_map`)."""
     if samples < 2:
         raise ParamError(f"samples={samples}: need at least 2 per period")
     p = params.with_(friction=law, decel=0.0)
-    return PeriodMap(p).trace(point.state, point.period, point.v, samples)
+    return period_map(p, integrator, rtol, atol).trace(point.state, point.period, point.v, samples)
 
 
 def _measure(cp: CycleProblem, orb: sh.Orbit) -> tuple[np.ndarray, np.ndarray]:
@@ -138,12 +170,13 @@ def split_multipliers(
     cp: CycleProblem, x: np.ndarray, orb: sh.Orbit
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, str]:
     """The full monodromy at the symmetric orbit through x (central differences, 14-state; for the
-    stick law the saltated one of `saltation.monodromy`: the stepped map's derivative misses the
-    band's events) and its multipliers split by symmetry: (phi_T(x) - x of the stepped map, the
-    Fix(S) block's multipliers, the Fix(-S) block's, how far the full monodromy's own multipliers
-    lie from those of the two blocks, how the monodromy was found: `CyclePoint.monodromy`)."""
-    mono, how = None, "fd"
-    if cp.params.friction == "stick":
+    stick law on the RK4 map the saltated one of `saltation.monodromy`: the stepped map's derivative
+    misses the band's events; on the event-driven map its own central differences, "located") and
+    its multipliers split by symmetry: (phi_T(x) - x of the map, the Fix(S) block's multipliers, the
+    Fix(-S) block's, how far the full monodromy's own multipliers lie from those of the two blocks,
+    how the monodromy was found: `CyclePoint.monodromy`)."""
+    mono, how = None, "located" if isinstance(cp.pmap, EventPeriodMap) else "fd"
+    if cp.params.friction == "stick" and how == "fd":
         try:
             mono = saltation.monodromy(cp.pmap, x, orb.period, orb.lam, cp.full.scale).monodromy
             how = "saltated"
@@ -169,7 +202,7 @@ def cycle_point(cp: CycleProblem, orb: sh.Orbit) -> CyclePoint:
     pads' x or x' scale)."""
     x, tr = _measure(cp, orb)
     closure, sym_mu, anti_mu, shift, how = split_multipliers(cp, x, orb)
-    if how == "fd":  # the Fix(S) shooting's own monodromy (no events to salt)
+    if how in ("fd", "located"):  # the Fix(S) shooting's own monodromy (no events to salt, or located)
         sym_mu = _ordered(orb.monodromy)
     kind = np.where(np.arange(N_STATE) < N_DOF, cp.full.scale[IX], cp.full.scale[N_DOF + IX])
     leak = float(np.max(np.abs(cp.pmap.e_anti.T @ closure) / (np.abs(cp.pmap.e_anti.T) @ kind)))
@@ -308,7 +341,8 @@ def nonsmooth_fold(half: Half) -> float | None:
 def continue_cycles(params: Params, v_min: float = 0.5, v_max: float = 3.0, law: str = "tanh",
                     start: str = "both", max_points: int = 200,
                     progress: Callable[[CyclePoint], None] | None = None,
-                    v_sim: float | None = None) -> Diagram:  # fmt: skip
+                    v_sim: float | None = None, integrator: str = "rk4", rtol: float = SHOOTING_RTOL,
+                    atol: float = SHOOTING_ATOL) -> Diagram:  # fmt: skip
     """The branches of symmetric stick-slip cycles on [v_min, v_max] (module docstring).
 
     ``start``: "hopf" (from the Hopf point's eigenvector up the unstable branch, round the fold, down
@@ -316,13 +350,15 @@ def continue_cycles(params: Params, v_min: float = 0.5, v_max: float = 3.0, law:
     params.v if that lies below 0.95 v_Hopf, else midway between v_min and v_Hopf; up round the
     fold and back down the unstable branch to the Hopf point) or "both".
     ``max_points`` bounds each half. ``progress`` hears every point as it is found.
+    ``integrator``: the period map shot (`period_map`): "rk4" (the stepped map, the default) or an
+    adaptive pair on the event-driven flow at (rtol, atol).
     """
     if start not in STARTS:
         raise ParamError(f"start={start!r}: must be one of {', '.join(STARTS)}")
     if max_points < 2:
         raise ParamError(f"max_points={max_points}: need at least 2")
     t_start = time.perf_counter()
-    cp = cycle_problem(params, law, v_min, v_max)
+    cp = cycle_problem(params, law, v_min, v_max, integrator, rtol, atol)
     hopf = hopf_of(cp)
     if v_sim is None:  # params.v where it lies below the Hopf point, else between v_min and it
         v_sim = params.v if v_min <= params.v < SIM_BELOW_HOPF * hopf.v else 0.5 * (v_min + hopf.v)
@@ -345,6 +381,9 @@ def continue_cycles(params: Params, v_min: float = 0.5, v_max: float = 3.0, law:
         "v_stick": cp.params.v_stick,
         "stick_tau": cp.params.stick_tau if law == "stick" else None,
         "dt_max": cp.pmap.dt_max,
+        "integrator": integrator,
+        "rtol": rtol if integrator != "rk4" else None,
+        "atol": atol if integrator != "rk4" else None,
         "hopf_speed_eig": hopf.v_eig,
         "hopf_omega": hopf.omega,
         "fold_kind": fold_kind,
@@ -361,8 +400,12 @@ def continue_cycles(params: Params, v_min: float = 0.5, v_max: float = 3.0, law:
         "continued": "symmetric cycles (x_u = x_l, y_u = -y_l, phi_u = phi_l, M = 0) of the reduced model "
         "with the contact frozen at sigma = 0, shot on E^T phi_T E in Fix(S)",
         "approximated": "the contact frozen (autonomous); the symmetry-breaking tilt terms' leak out of "
-        "Fix(S) projected away (symmetry_leak per point); monodromy by central differences (stick law: "
-        "of segments between located band events, with saltation matrices)",
+        "Fix(S) projected away (symmetry_leak per point); monodromy by central differences ("
+        + (
+            "of the event-driven flow, each lane's switches located: saltation included)"
+            if integrator != "rk4"
+            else "stick law: of segments between located band events, with saltation matrices)"
+        ),
         "wall_s": time.perf_counter() - t_start,
     }
     return Diagram(hopf.v, graze, fold, tuple(branches), meta)

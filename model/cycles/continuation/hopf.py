@@ -15,6 +15,7 @@ from scipy import optimize
 from stickslip.model.analysis.differences import central_jacobian
 from stickslip.model.analysis.stability import critical_speed, solve_positions
 from stickslip.model.cycles.continuation.period_map import PeriodMap
+from stickslip.model.cycles.continuation.ranges import HOPF_BRACKET
 from stickslip.model.description.params import ParamError
 from stickslip.model.systems.states import equilibrium_state
 
@@ -47,7 +48,8 @@ class Hopf:
 
 
 def hopf_point(pmap: PeriodMap, v_lo: float, v_hi: float) -> Hopf:
-    """Where the largest real part of the symmetric Jacobian's eigenvalues crosses zero (brentq)."""
+    """Where the largest real part of the symmetric Jacobian's eigenvalues crosses zero (brentq, in
+    the critical speed +- HOPF_BRACKET)."""
     v_eig = critical_speed(pmap.params, v_lo, v_hi)
 
     def growth(v: float) -> float:
@@ -56,7 +58,7 @@ def hopf_point(pmap: PeriodMap, v_lo: float, v_hi: float) -> Hopf:
         )
 
     centre = v_eig if v_eig is not None else 0.5 * (v_lo + v_hi)
-    lo, hi = centre - 0.05, centre + 0.05
+    lo, hi = centre - HOPF_BRACKET, centre + HOPF_BRACKET
     if not growth(lo) > 0.0 > growth(hi):
         raise ParamError(
             f"no Hopf point of the symmetric cycles near v = {centre:.4g}: v_min..v_max must hold one"

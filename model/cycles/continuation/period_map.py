@@ -5,6 +5,10 @@ system is autonomous (as in `stability`); `PeriodMap` runs phi_T of many states 
 (`ensemble.lanes.run_lanes`), in the full 14-state or restricted to the pads' symmetric subspace
 Fix(S) (`continuation.symmetry`), traces one period (`systems.reduced.chunk`), and simulates in Fix(S)
 (`run_symmetric`). `continuation.cycles` shoots on it; `floquet` too.
+
+`EventPeriodMap` is the same map on the event-driven flow (`integration.adaptive`: an embedded pair,
+the stick law's switches located on its dense output, each lane with its own event times), so that
+its central differences are the derivative of the true, piecewise-smooth flow, saltation included.
 """
 
 from __future__ import annotations
@@ -16,8 +20,13 @@ import numpy as np
 
 from stickslip.model.analysis.limits import MAX_ABS
 from stickslip.model.cycles.continuation.symmetry import bases
-from stickslip.model.description.params import Params
+from stickslip.model.description.friction import LAW_CODES
+from stickslip.model.description.params import ParamError, Params
 from stickslip.model.ensemble.lanes import run_lanes
+from stickslip.model.integration.adaptive import ADVANCE, EVENTS, N_STATS
+from stickslip.model.integration.modes import frozen_pack
+from stickslip.model.integration.tolerances import SHOOTING_ATOL, SHOOTING_RTOL, check_tolerances
+from stickslip.model.schemes.embedded import ERR_FLOOR
 from stickslip.model.systems import reduced
 from stickslip.model.systems.layout import N_CH
 from stickslip.model.systems.reduced import LENGTH, pack
@@ -90,4 +99,60 @@ class PeriodMap:
         return np.vstack([first, out])
 
 
-__all__ = ["FROZEN_LENGTH", "SYMMETRIC_CHUNK", "PeriodMap", "frozen_par"]
+class EventPeriodMap(PeriodMap):
+    """phi_T of the frozen-contact reduced model by the event-driven flow (`integration.adaptive`):
+    each lane is one run of the pair ``integrator`` at (rtol, atol), from t = 0 with its modes taken
+    from its own state, its switches located to `adaptive.ROOT_TOL` on the dense output. The map is
+    smooth in x, T and v between switches and differentiable across them (each lane's event times
+    move with it), up to the error test's ~rtol: central differences of it hold the saltation."""
+
+    def __init__(self, params: Params, integrator: str = "dop853", rtol: float = SHOOTING_RTOL,
+                 atol: float = SHOOTING_ATOL) -> None:  # fmt: skip
+        super().__init__(params)
+        if integrator not in ADVANCE:
+            raise ParamError(
+                f"integrator={integrator!r}: the event-driven map runs one of {', '.join(ADVANCE)}"
+            )
+        if params.friction not in ("tanh", "stick"):
+            raise ParamError(f"friction={params.friction}: the event-driven map runs the tanh or stick law")
+        check_tolerances(rtol, atol)
+        self.integrator, self.rtol, self.atol = integrator, float(rtol), float(atol)
+        self.law = LAW_CODES[params.friction]
+        self.counts = np.zeros(N_STATS, dtype=np.int64)  # every lane's, summed (`stats`)
+
+    def _run(
+        self, x: np.ndarray, period: float, v: float, sample_t: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """One lane: (the state after ``period``, the trace rows at ``sample_t``)."""
+        y = np.array(x, dtype=float)
+        ctl = np.array([0.0, self.dt_max, ERR_FLOOR, -1.0, -1.0])
+        out = np.empty((sample_t.size, N_CH))
+        rows, status = ADVANCE[self.integrator](
+            y, ctl, frozen_pack(self.par(v), self.law), period, sample_t, out, np.empty((sample_t.size, 0)),
+            self.counts, MAX_ABS, self.rtol, self.atol,
+        )  # fmt: skip
+        if status:
+            raise FloatingPointError(f"the event-driven flow failed at v={v:g} (status {int(status)})")
+        return y, out[:rows]
+
+    def full(self, states: np.ndarray, period: float, vs: np.ndarray) -> np.ndarray:
+        """phi_T of full 14-states (n, 14), lane i at speed vs[i], each its own event-driven run."""
+        none = np.empty(0)
+        return np.array(
+            [self._run(x, period, float(v), none)[0] for x, v in zip(np.atleast_2d(states), vs, strict=True)]
+        )
+
+    def trace(self, x: np.ndarray, period: float, v: float, samples: int) -> np.ndarray:
+        """Trace rows of one period from x by the event-driven flow: samples + 1 rows, t from 0 to T."""
+        first = np.empty((1, N_CH))
+        reduced.row(0.0, np.array(x, dtype=float), self.par(v), first[0], np.empty(0))
+        ts = np.linspace(0.0, period, samples + 1)[1:]
+        ts[-1] = period
+        return np.vstack([first, self._run(x, period, v, ts)[1]])
+
+    def events(self) -> int:
+        """The switches located so far, over every lane run."""
+        return int(self.counts[EVENTS])
+
+
+__all__ = ["FROZEN_LENGTH", "SYMMETRIC_CHUNK", "EventPeriodMap", "PeriodMap", "frozen_par"]
