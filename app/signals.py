@@ -42,10 +42,17 @@ class Interrupts:
     def __init__(self) -> None:
         self.received: list[int] = []
         self._previous: object = None
+        self._raise = True
 
     def _on_term(self, signum: int, frame: FrameType | None) -> None:
         self.received.append(signum)
-        raise KeyboardInterrupt
+        if self._raise:
+            raise KeyboardInterrupt
+
+    def settle(self) -> None:
+        """From now on SIGTERM is only kept (for `code`), not raised: the cleanup after a command's
+        wait (closing a recording, stopping a server) finishes even if a second one arrives."""
+        self._raise = False
 
     def __enter__(self) -> Interrupts:
         if threading.current_thread() is threading.main_thread():

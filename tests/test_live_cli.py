@@ -204,3 +204,41 @@ def test_cli_live_recording_failure_is_one_line_and_exit_1(tmp_path) -> None:
         lines[0].startswith("stickslip live: error: simulation stopped: recording") and str(full) in lines[0]
     )
     assert "Traceback" not in err  # the reason is the recorder's (app/recording/recorder.py) wording
+
+
+def test_a_crash_in_the_render_thread_is_one_line_for_the_exit_code() -> None:
+    """A panel that cannot draw what it was given (here the Bifurcation tab's law text on a branch
+    whose law is a number, built past the file check) ended the render thread with a traceback while
+    `live` went on serving a frozen page and exited 0: `render_thread` keeps one line, which the
+    command prints as its error, exiting 1."""
+    import json
+    import threading
+
+    from stickslip.app.live.cli import render_thread
+    from stickslip.app.live.panels.bifurcation import BifurcationTab
+    from stickslip.app.live.panels.display import Display
+    from stickslip.app.live.server import serve
+    from stickslip.model.cycles.continuation.diagram import Diagram
+    from stickslip.model.description.params import Params
+    from stickslip.model.description.units import Units
+    from tests.helpers import hand_built_diagram
+
+    data = hand_built_diagram().to_json()
+    data["branches"][0]["law"] = 5
+    diagram = Diagram.from_json(json.loads(json.dumps(data)))
+    server = serve("127.0.0.1", 0)
+    try:
+        tab = BifurcationTab(server)
+        failure: list[str] = []
+        drawn = threading.Event()
+        ok = render_thread(drawn.set, failure)
+        ok.start()
+        ok.join(10)
+        assert drawn.is_set() and failure == []
+        bad = render_thread(lambda: tab._draw(diagram, 1.0, Display(Units.of(Params())), Params()), failure)
+        bad.start()
+        bad.join(30)
+        assert not bad.is_alive() and len(failure) == 1
+        assert failure[0].startswith("the page stopped drawing (TypeError: ") and "\n" not in failure[0]
+    finally:
+        server.stop()

@@ -14,7 +14,6 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import math
-import signal
 import sys
 import threading
 import time
@@ -25,6 +24,7 @@ from typing import Any
 from stickslip.app.live.panels.snapshot import LONG_HISTORY_TIME, RATE_RANGE, check_rate, regime_text
 from stickslip.app.options import CliError, params_from_args
 from stickslip.app.paths import check_output_path
+from stickslip.app.signals import Interrupts
 from stickslip.model.description.params import SPECS, Params
 from stickslip.model.systems.fd import check_step
 
@@ -107,34 +107,45 @@ def _rate_arg(value: float, flag: str) -> float:
         raise CliError(str(exc)) from None
 
 
-class Terminated(Exception):
-    """SIGTERM arrived before the waiting loop (stickslip.app.live.server.wait_for_stop) took it over."""
-
-
-def _on_early_sigterm(*_: object) -> None:
-    raise Terminated
-
-
-def _sigterm_exits(cmd: Callable[[argparse.Namespace], int]) -> Callable[[argparse.Namespace], int]:
-    """Run ``cmd`` with SIGTERM ending it as exit 143 even during start-up (cleanup runs in
-    its ``finally`` blocks); once it waits, `wait_for_stop` handles the signal."""
+def _sigterm_exits(
+    cmd: Callable[[argparse.Namespace, Interrupts], int],
+) -> Callable[[argparse.Namespace], int]:
+    """Run ``cmd`` inside app/signals.py's `Interrupts`: SIGTERM arrives as KeyboardInterrupt, like
+    Ctrl-C, from start-up on; the command's ``finally`` blocks close what it opened and it exits
+    143 (its wait, `wait_for_stop`, turns either into the exit code). Ctrl-C before the wait is
+    main's one line and 130, as before."""
 
     def run(args: argparse.Namespace) -> int:
-        from stickslip.app.live.server import EXIT_SIGTERM
-
-        signal.signal(signal.SIGTERM, _on_early_sigterm)
-        try:
-            return cmd(args)
-        except Terminated:
-            return EXIT_SIGTERM
+        with Interrupts() as interrupts:
+            try:
+                return cmd(args, interrupts)
+            except KeyboardInterrupt:
+                if not interrupts.received:
+                    raise
+                return interrupts.code
 
     run.__doc__ = cmd.__doc__
     return run
 
 
+def render_thread(target: Callable[[], object], failure: list[str], name: str = "render") -> threading.Thread:
+    """The render loop's thread: an exception there (a panel that cannot draw what it was given)
+    is kept in ``failure`` as one line instead of ending the thread silently, so the command stops
+    with an error and exit 1 rather than serving a page that no longer moves and exiting 0."""
+
+    def run() -> None:
+        try:
+            target()
+        except Exception as exc:  # reported on the terminal and in the exit code, never swallowed
+            first = (str(exc).strip().splitlines() or [""])[0][:200]
+            failure.append(f"the page stopped drawing ({type(exc).__name__}: {first})")
+
+    return threading.Thread(target=run, name=name, daemon=True)
+
+
 # --- live -------------------------------------------------------------------------
 @_sigterm_exits
-def cmd_live(args: argparse.Namespace) -> int:
+def cmd_live(args: argparse.Namespace, interrupts: Interrupts) -> int:
     """`stickslip live`: checks every value, serves the page, runs until stopped or failed."""
     from stickslip.app.live.server import serve_args
 
@@ -153,7 +164,7 @@ def cmd_live(args: argparse.Namespace) -> int:
     stop = threading.Event()
     holder: dict[str, Any] = {}  # the threads, for the cleanup
     try:
-        return _serve_live(args, params, rate, record, server, stop, holder, loggers)
+        return _serve_live(args, params, rate, record, server, stop, holder, loggers, interrupts)
     finally:
         stop.set()
         renderer, sim = holder.get("renderer"), holder.get("sim")
@@ -199,7 +210,9 @@ def _diagram_source(args: argparse.Namespace):
     return DiagramSource(args.diagram, args.diagram_cache or CACHE_DIR)
 
 
-def _serve_live(args, params: Params, rate: float, record, server, stop, holder: dict, loggers) -> int:
+def _serve_live(
+    args, params: Params, rate: float, record, server, stop, holder: dict, loggers, interrupts: Interrupts
+) -> int:
     """The live session on a started server; ``holder`` gets the threads for the cleanup."""
     from stickslip.app.live.server import server_url, wait_for_stop
 
@@ -247,16 +260,22 @@ def _serve_live(args, params: Params, rate: float, record, server, stop, holder:
             readouts.update_slow(snap, sim.recent)
             follow(snap, readouts.display)
 
-    renderer = holder["renderer"] = threading.Thread(
-        target=lambda: stats.update(render_loop(server, frame, stop)), name="render", daemon=True
+    failure: list[str] = []
+    renderer = holder["renderer"] = render_thread(
+        lambda: stats.update(render_loop(server, frame, stop)), failure
     )
     sim.start()  # compiles (or loads the cached kernels) in its own thread: the page is already up
     renderer.start()
-    code = wait_for_stop(threading.Event(), args.duration, until=lambda: sim.failed)  # frames go on
+    code = wait_for_stop(  # frames go on meanwhile
+        threading.Event(), args.duration, until=lambda: sim.failed or bool(failure), interrupts=interrupts
+    )
     if sim.failed:
         print(f"stickslip live: error: {sim.error}", file=sys.stderr, flush=True)
         holder["reported"] = True
         _linger(server)  # the page shows the error before the server goes
+    elif failure:
+        print(f"stickslip live: error: {failure[0]}", file=sys.stderr, flush=True)
+        code = 1
     stop.set()
     renderer.join(5)
     sim.stop()  # closes the recording (a failure to close it sets sim.error)
@@ -267,7 +286,7 @@ def _serve_live(args, params: Params, rate: float, record, server, stop, holder:
             f"{stats.get('wall_s', 0):.2f} s, compile = {sim.compile_s or 0.0:.2f} s",
             flush=True,
         )
-    return 1 if sim.failed else code
+    return 1 if sim.failed or failure else code
 
 
 def _linger(server) -> None:
@@ -293,7 +312,7 @@ def _clip(source, seconds: float, params: Params | None = None) -> bytes:
 
 # --- replay -----------------------------------------------------------------------
 @_sigterm_exits
-def cmd_replay(args: argparse.Namespace) -> int:
+def cmd_replay(args: argparse.Namespace, interrupts: Interrupts) -> int:
     """`stickslip replay`: the recording on the live page, its clock started by the first viewer."""
     from stickslip.app.live.replay import Player
     from stickslip.app.live.server import serve_args
@@ -312,12 +331,12 @@ def cmd_replay(args: argparse.Namespace) -> int:
         raise CliError(str(exc)) from None
     server = serve_args(args)
     try:
-        return _serve_replay(args, player, server)
+        return _serve_replay(args, player, server, interrupts)
     finally:
         server.stop()
 
 
-def _serve_replay(args, player, server) -> int:
+def _serve_replay(args, player, server, interrupts: Interrupts) -> int:
     from stickslip.app.live.server import server_url, wait_for_stop
 
     print(f"stickslip replay: {args.recording} at {server_url(args.host, server.get_port())}", flush=True)
@@ -344,13 +363,18 @@ def _serve_replay(args, player, server) -> int:
             readouts.update_slow(snap, player.recent)
             player.sync_gui()
 
-    renderer = threading.Thread(target=lambda: render_loop(server, frame, stop), daemon=True)
+    failure: list[str] = []
+    renderer = render_thread(lambda: render_loop(server, frame, stop), failure)
     renderer.start()
     try:
-        return wait_for_stop(stop, args.duration)
+        code = wait_for_stop(stop, args.duration, until=lambda: bool(failure), interrupts=interrupts)
     finally:
         stop.set()
         renderer.join(5)
+    if failure:
+        print(f"stickslip replay: error: {failure[0]}", file=sys.stderr, flush=True)
+        return 1
+    return code
 
 
 __all__ = ["register"]

@@ -81,8 +81,10 @@ def rate_label(display: Display | None) -> str:
     return f"rate log10 (0: {display.time(1.0):.3g} ms of the run per s)"
 
 
-def live_controls(server: viser.ViserServer, sim: LiveSim, view: object) -> Callable[[Snapshot], None]:
-    """Buttons and sliders: each callback posts one command. Returns ``follow(snapshot)``,
+def live_controls(
+    server: viser.ViserServer, sim: LiveSim, view: object
+) -> Callable[[Snapshot, Display | None], None]:
+    """Buttons and sliders: each callback posts one command. Returns ``follow(snapshot, display)``,
     which moves the v slider with the running speed (braking) on the render thread."""
     gui = server.gui
     p: Params = sim.params

@@ -6,15 +6,16 @@ import argparse
 import errno
 import ipaddress
 import logging
-import signal
 import socket
 import threading
 import time
 from collections.abc import Callable
+from contextlib import nullcontext
 
 import viser
 
 from stickslip.app.options import CliError, warn
+from stickslip.app.signals import Interrupts
 
 
 class BindError(RuntimeError):
@@ -170,32 +171,29 @@ def serve_args(args: argparse.Namespace) -> viser.ViserServer:
     return server
 
 
-EXIT_SIGINT, EXIT_SIGTERM = 130, 143  # 128 + the signal's number, as shells report them
-
-
 def wait_for_stop(
-    stop: threading.Event, duration: float | None, until: Callable[[], bool] | None = None
+    stop: threading.Event,
+    duration: float | None,
+    until: Callable[[], bool] | None = None,
+    interrupts: Interrupts | None = None,
 ) -> int:
     """Block until Ctrl-C, SIGTERM, ``duration`` seconds, ``stop`` or ``until()``; sets ``stop``.
 
-    Returns the exit code the command should end with: 130 after Ctrl-C, 143 after SIGTERM,
-    else 0 (the caller then closes its recording and stops its server).
+    The signals are app/signals.py's: inside ``interrupts`` (the command's, or one of its own)
+    SIGTERM arrives as KeyboardInterrupt like Ctrl-C. Returns the exit code the command should end
+    with: 130 after Ctrl-C, 143 after SIGTERM, else 0; the caller then closes its recording and
+    stops its server, with a later SIGTERM only kept (`Interrupts.settle`), so that it finishes.
     """
     code = 0
-
-    def on_term(*_: object) -> None:
-        nonlocal code
-        code = EXIT_SIGTERM
-        stop.set()
-
-    signal.signal(signal.SIGTERM, on_term)
-    try:
-        end = None if duration is None else time.monotonic() + duration
-        while not stop.is_set() and (end is None or time.monotonic() < end):
-            if until is not None and until():
-                break
-            stop.wait(0.2)
-    except KeyboardInterrupt:
-        code = EXIT_SIGINT
+    with nullcontext(interrupts) if interrupts is not None else Interrupts() as signals:
+        try:
+            end = None if duration is None else time.monotonic() + duration
+            while not stop.is_set() and (end is None or time.monotonic() < end):
+                if until is not None and until():
+                    break
+                stop.wait(0.2)
+        except KeyboardInterrupt:
+            code = signals.code
+        signals.settle()
     stop.set()
     return code
