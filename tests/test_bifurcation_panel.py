@@ -41,11 +41,51 @@ def test_the_key_follows_what_changes_the_diagram() -> None:
     assert diagram_key(base) != diagram_key(base, law="stick")
 
 
-def test_the_child_is_stickslip_continue_with_the_changed_values_niced_after_compiling() -> None:
+def test_the_child_is_stickslip_continue_with_the_changed_values_reporting_progress() -> None:
     argv = continue_command(Params({"delta": 12.0, "v": 1.7}))
     assert argv[:3] == [sys.executable, "-m", "stickslip.app.cli"]  # started at the page's priority
-    assert argv[3:5] == ["continue", "--json"] and argv[argv.index("--nice") + 1] == "19"
+    assert argv[3:6] == ["continue", "--json", "--progress"]  # a line per cycle: the tab's progress
+    assert "--nice" not in argv  # lowered by the page after its first cycle, once every kernel is compiled
     assert "delta=12.0" in argv and not any(a.startswith("v=") for a in argv)
+
+
+def test_progress_counts_the_childs_cycles_in_the_pages_units() -> None:
+    """The lines of `stickslip continue --progress` (as app/continuation/cli.py prints them) move the
+    tab's progress; others (warnings) do not."""
+    from stickslip.app.live.panels.bifurcation import Progress
+    from stickslip.app.live.panels.display import Display
+    from stickslip.model.description.units import Units
+
+    p = Progress(started=100.0)
+    d = Display(Units.of(Params()))
+    assert "compiling its kernels and finding the first cycle" in p.text(d, now=130.0) and "30 s" in p.text(
+        d, now=130.0
+    )
+    for v in (1.2480, 1.2611):
+        line = f"stickslip continue: tanh: v = {v:.4f}, period 0.3237, x1 in [-0.05, 0.06], unstable"
+        p = p.seen(f"{line}, residual 1.0e-10\n")
+    p = p.seen("stickslip continue: warning: something else\n").seen("v = not a number, ...")
+    assert (p.cycles, p.v) == (2, 1.2611)
+    assert p.text(d, now=160.0).startswith("2 cycles so far, now at v = 1.261 dimensionless")
+    phys = p.text(Display(Units.of(Params()), "physical"), now=160.0)
+    assert "m/s" in phys and "lowest CPU priority" in phys
+
+
+@pytest.mark.parametrize(
+    ("field", "value"), [("law", 5), ("law", None), ("law", [1]), ("start", 3.0), ("stable", "no")]
+)
+def test_a_branch_field_of_the_wrong_type_is_refused(tmp_path, field: str, value: object) -> None:
+    """``"law": 5`` passed the diagram check and then killed the page's render thread (law_text sorts
+    the laws); every branch field is type-checked when the file is read, in one line."""
+    from stickslip.app.live.panels.bifurcation import DiagramError, load_diagram
+
+    data = hand_built_diagram().to_json()
+    data["branches"][0][field] = value
+    bad = tmp_path / "d.json"
+    bad.write_text(json.dumps(data))
+    with pytest.raises(DiagramError, match=rf"branches\[0\]\.{field} must be") as err:
+        load_diagram(bad)
+    assert "\n" not in str(err.value)
 
 
 def test_a_saved_diagram_is_loaded_and_a_cached_one_found_by_its_key(tmp_path) -> None:

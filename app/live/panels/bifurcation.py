@@ -5,13 +5,14 @@ render loop: from a saved diagram JSON (``live --diagram FILE.json``), from the 
 (`CACHE_DIR`/KEY.json, KEY a hash of the parameters, the law, the start, the speed range and the
 model's sources), or else by running ``stickslip continue --json`` in a child process, started from a
 worker thread (`worker.KeyedWorker`) once the simulation runs and a browser is connected (a
-headless session or a benchmark computes nothing), and cached for the next start. The child compiles
-its kernels at the page's priority (a cold numba cache: a fresh install) and then runs the
-continuation at the lowest (``--nice 19``).
-Until then the tab says it is computing. `BifurcationTab` draws x1's max and min over a cycle
-against v (stable branches solid, unstable dashed) with lines at v now, at the Hopf speed, at the
-grazing and at the fold, and says in words where v now lies: below the Hopf speed, in the
-hysteresis band, or above the fold. Nothing here touches the simulation.
+headless session or a benchmark computes nothing), and cached for the next start. The child reports
+each cycle it finds (``--progress``); it compiles its kernels and finds the first cycle at the page's
+priority (a cold numba cache, a fresh install: minutes at the lowest priority beside the page, 12.5 min
+under load), and is lowered to the lowest (`NICE`) once the first cycle is there. Meanwhile the tab
+says how far it is (`Progress`: cycles found, the speed reached, seconds). `BifurcationTab` draws
+x1's max and min over a cycle against v (stable branches solid, unstable dashed) with lines at v now,
+at the Hopf speed, at the grazing and at the fold, and says in words where v now lies: below the
+Hopf speed, in the hysteresis band, or above the fold. Nothing here touches the simulation.
 """
 
 from __future__ import annotations
@@ -23,6 +24,9 @@ import json
 import os
 import subprocess
 import sys
+import threading
+import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -48,13 +52,16 @@ LAW, START, V_RANGE = "tanh", "hopf", (0.5, 3.0)
 NOT_IN_KEY = ("v", "decel", "t_end", "init")
 STABLE_COLOUR, UNSTABLE_COLOUR = "#1f77b4", "#ff7f0e"
 NOW_COLOUR, HOPF_COLOUR, GRAZING_COLOUR, FOLD_COLOUR = "#111111", "#d62728", "#2ca02c", "#9467bd"
-#: The child's CPU priority once its kernels are compiled (`continue --nice`): the lowest.
+#: The child's CPU priority once its first cycle is found (its kernels compiled): the lowest.
 NICE = 19
 #: A diagram JSON larger than this is refused unread (200 points of 7 DOF are ~1 MB; /dev/zero never ends).
 MAX_DIAGRAM_BYTES = 64 << 20
 #: The numbers every point of a diagram JSON must hold (finite or not, but numbers: a string here
 #: passed `Diagram.from_json` and then killed the render thread when the page drew it).
 POINT_NUMBERS = ("v", "period", "x1_min", "x1_max", "stick_fraction", "residual")
+#: A branch's own fields and their types (key, type, in words): ``"law": 5`` passed `Diagram.from_json`
+#: and then killed the render thread in `law_text`.
+BRANCH_FIELDS = (("law", str, "a string"), ("start", str, "a string"), ("stable", bool, "true or false"))
 
 
 class DiagramError(ValueError):
@@ -84,6 +91,9 @@ def parse_diagram(text: str | bytes, where: str) -> Diagram:
         points = b.get("points") if isinstance(b, dict) else None
         if not isinstance(points, list):
             raise DiagramError(f"{where}: branches[{i}] has no list 'points'")
+        for key, kind, name in BRANCH_FIELDS:  # a number for the law passed, then crashed the page's draw
+            if key in b and not isinstance(b[key], kind):
+                raise DiagramError(f"{where}: branches[{i}].{key} must be {name}, not {b[key]!r:.40}")
         for j, pt in enumerate(points):
             at = f"branches[{i}].points[{j}]"
             if not isinstance(pt, dict):
@@ -129,14 +139,48 @@ def diagram_key(params: Params, law: str = LAW, v_range: tuple[float, float] = V
 
 
 def continue_command(params: Params, law: str = LAW, v_range: tuple[float, float] = V_RANGE) -> list[str]:
-    """``stickslip continue --json`` for ``params`` (from the Hopf point, no sweeps), ``--nice 19``: its
-    kernels compiled at this process's priority (minutes at nice 19 from a cold numba cache), the
-    continuation itself at the lowest."""
+    """``stickslip continue --json --progress`` for ``params`` (from the Hopf point, no sweeps), started
+    at this process's priority: `DiagramSource` lowers it to `NICE` once its first cycle is reported
+    (every kernel compiled: ``continue --nice`` lowers it before the shooting's kernels compile,
+    minutes at nice 19 beside the page)."""
     defaults = Params().as_dict()
     sets = [f"{k}={v}" for k, v in params.as_dict().items() if k not in NOT_IN_KEY and defaults[k] != v]
-    argv = [sys.executable, "-m", "stickslip.app.cli", "continue", "--json", "--sweeps", "0", "--law", law,
-            "--start", START, "--nice", str(NICE)]  # fmt: skip
+    argv = [sys.executable, "-m", "stickslip.app.cli", "continue", "--json", "--progress", "--sweeps", "0",
+            "--law", law, "--start", START]  # fmt: skip
     return [*argv, "--v", f"{v_range[0]:g}:{v_range[1]:g}", *(a for s in sets for a in ("--set", s))]
+
+
+@dataclass(frozen=True)
+class Progress:
+    """How far the child is: cycles reported, the last one's speed, when it started (monotonic s)."""
+
+    started: float
+    cycles: int = 0
+    v: float | None = None
+
+    def seen(self, line: str) -> Progress:
+        """After one of `stickslip continue --progress`'s lines ("...: v = 1.2480, period ...")."""
+        if " v = " not in line:
+            return self
+        try:
+            v = float(line.split(" v = ", 1)[1].split(",", 1)[0])
+        except ValueError:
+            return self
+        return Progress(self.started, self.cycles + 1, v)
+
+    def text(self, d: Display, now: float | None = None) -> str:
+        """The tab's line while the diagram is computed."""
+        took = (time.monotonic() if now is None else now) - self.started
+        if self.cycles == 0:
+            return (
+                f"compiling its kernels and finding the first cycle at the page's priority ({took:.0f} s so "
+                "far; from a cold numba cache this takes minutes)"
+            )
+        return (
+            f"{self.cycles} cycles so far, now at v = {d.speed(self.v or 0.0):.4g} {d.v_unit} (the branch "
+            f"runs from the Hopf speed up to the fold and back down to {d.speed(V_RANGE[0]):.3g}), at the "
+            f"lowest CPU priority; {took:.0f} s so far"
+        )
 
 
 class DiagramSource(KeyedWorker[Params, str, Diagram]):
@@ -148,6 +192,7 @@ class DiagramSource(KeyedWorker[Params, str, Diagram]):
     def __init__(self, saved: Path | None = None, cache_dir: Path | None = CACHE_DIR) -> None:
         self.saved, self.cache_dir = saved, cache_dir
         self.computing = False
+        self.progress: Progress | None = None  # while a child computes
         self._child: subprocess.Popen[str] | None = None
         super().__init__("bifurcation")
         atexit.register(self.stop)
@@ -186,14 +231,17 @@ class DiagramSource(KeyedWorker[Params, str, Diagram]):
                 env={**os.environ, "RERUN_ANALYTICS": "0"},
             )  # fmt: skip
             child = self._child
-        out, err = child.communicate()
+            self.progress = Progress(time.monotonic())
+        out, err = self._follow(child)
         with self._lock:
-            self._child = None
+            self._child, self.progress = None, None
         if child.returncode != 0:
             if child.returncode < 0:  # killed: the parameters changed, or the page is closing
                 return None
-            lines = [line for line in err.strip().splitlines() if line.strip()]
-            raise RuntimeError(lines[-1] if lines else f"stickslip continue exited with {child.returncode}")
+            lines = [line for line in err if line.strip() and " v = " not in line]
+            raise RuntimeError(
+                lines[-1].strip() if lines else f"stickslip continue exited with {child.returncode}"
+            )
         diagram = parse_diagram(out, "stickslip continue --json")
         if cached is not None:
             cached.parent.mkdir(parents=True, exist_ok=True)
@@ -201,6 +249,30 @@ class DiagramSource(KeyedWorker[Params, str, Diagram]):
             tmp.write_text(out)
             os.replace(tmp, cached)
         return diagram
+
+    def _follow(self, child: subprocess.Popen[str]) -> tuple[str, list[str]]:
+        """The child's stdout (the JSON, read beside) and its stderr lines, read as they come: each
+        cycle moves `progress`; the first lowers the child to `NICE` (its kernels are compiled)."""
+        assert child.stdout is not None and child.stderr is not None
+        out: list[str] = []
+        reader = threading.Thread(target=lambda: out.append(child.stdout.read()), daemon=True)  # type: ignore[union-attr]
+        reader.start()
+        err: list[str] = []
+        for line in child.stderr:
+            err = [*err[-50:], line]
+            with self._lock:
+                if self.progress is None:
+                    continue
+                before, self.progress = self.progress.cycles, self.progress.seen(line)
+                lowered = before == 0 and self.progress.cycles == 1
+            if lowered:
+                try:
+                    os.setpriority(os.PRIO_PROCESS, child.pid, NICE)
+                except OSError:  # gone already, or not permitted: it just stays at the page's priority
+                    pass
+        child.wait()
+        reader.join()
+        return (out[0] if out else ""), err
 
 
 def runs_of(b: Branch) -> list[list[int]]:
@@ -266,12 +338,14 @@ class BifurcationTab:
         self.source.request(snap.params)
         diagram = self.source.latest()
         if diagram is None:
-            why = self.source.error
+            why, progress = self.source.error, self.source.progress
             self.md.content = (
                 f"**Bifurcation diagram failed:** {html.escape(why)}"
                 if why
                 else "*Bifurcation diagram: computing the continuation of the cycles in the background "
-                "(`stickslip continue`, lowest CPU priority; cached for the next start) ...*"
+                "(`stickslip continue`; cached for the next start)"
+                + (f": {html.escape(progress.text(d))}" if progress is not None else "")
+                + " ...*"
             )
             return
         v_now = snap["v"]
@@ -369,6 +443,6 @@ def marked_columns(
 
 
 __all__ = [
-    "CACHE_DIR", "BifurcationTab", "DiagramSource", "branch_series", "diagram_key", "law_text",
+    "CACHE_DIR", "BifurcationTab", "DiagramSource", "Progress", "branch_series", "diagram_key", "law_text",
     "marked_columns", "where_text",
 ]  # fmt: skip
