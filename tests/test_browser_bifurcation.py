@@ -110,8 +110,34 @@ def test_the_diagram_is_computed_in_the_background_and_cached(tmp_path) -> None:
         t0 = float(page.evaluate(READ_FIELD, "sim time t"))
         time.sleep(3)
         assert float(page.evaluate(READ_FIELD, "sim time t")) > t0 + 5, shot  # the simulation runs on
+        # progress, not a bare "computing": the cycles found so far; the child then runs at nice 19
+        body = page.inner_text("body")
+        if "Hopf 1.2" not in body:
+            wait_until(lambda: "cycles so far" in page.inner_text("body"), 600, "the progress line")
+            shot, _ = save_screenshot(page, "panel_bifurcation_progress")
+            # None: it has finished meanwhile
+            wait_until(lambda: _child_nice(str(cache)) in (None, 19), 30, f"the child at nice 19 ({shot})")
         wait_until(lambda: "Hopf 1.2" in page.inner_text("body"), 600, "the computed diagram")
         shot, _ = save_screenshot(page, "panel_bifurcation_computed")
         v_c = stability.critical_speed(Params())
         assert f"Hopf {v_c:.4g}" in page.inner_text("body"), shot
     assert len(list(cache.glob("*.json"))) == 1
+
+
+def _child_nice(cache: str) -> int | None:
+    """The nice value of the page's `stickslip continue` child (the live process's cmdline names
+    ``cache``), or None when there is none now."""
+    from pathlib import Path
+
+    for proc in Path("/proc").iterdir():
+        try:
+            argv = (proc / "cmdline").read_bytes().split(b"\0")
+            if b"continue" not in argv or b"--progress" not in argv:
+                continue
+            stat = (proc / "stat").read_text().rsplit(")", 1)[1].split()
+            parent = (Path("/proc") / stat[1] / "cmdline").read_bytes()
+        except OSError:
+            continue
+        if cache.encode() in parent:
+            return int(stat[16])  # field 19 of /proc/PID/stat: nice
+    return None
