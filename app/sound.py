@@ -208,8 +208,35 @@ def loop_length(a: np.ndarray, fs: float, f0: float, max_len: float) -> float:
 
 def clip_wav(rows: np.ndarray, params: Params, seconds: float = 2.0) -> bytes:
     """About ``seconds`` of sound for the live page's Listen control, as WAV bytes (see `clip_audio`)."""
-    pcm, _ = pcm16(clip_audio(rows, params, seconds).samples)
-    return _wav(pcm, SAMPLE_RATE)
+    return listen_clip(rows, params, seconds)[0]
+
+
+def listen_clip(rows: np.ndarray, params: Params, seconds: float = 2.0) -> tuple[bytes, str]:
+    """The Listen clip's WAV bytes and the line the page shows beside it: its level on `write_wav`'s
+    scale (the same `A_REF`: `run --wav` of a settled run at this v gives the same RMS) and which part
+    of the run it is. A young run's loop holds its start, quieter than the settled stick-slip (the
+    clip at t = 3 of a v = 1 run is -18 dBFS RMS, at t >= 12 -10.2 as `run --wav`'s -10.4)."""
+    audio = clip_audio(rows, params, seconds)
+    pcm, clipped = pcm16(audio.samples)
+    st = level_stats(audio, clipped)
+    t = np.asarray(rows, dtype=float)[:, CH["t"]]
+    back = np.nonzero(np.diff(t) <= 0.0)[0]
+    t = t[back[-1] + 1 :] if len(back) else t
+    u = Units.of(params)
+    span_ms = 1e3 * float(u.seconds(t[-1] - t[0]))
+    looped = span_ms < 1e3 * seconds
+    text = (
+        f"{st['rms_dbfs']:.1f} dBFS RMS, peak {st['peak_dbfs']:.1f} dBFS, on the scale of "
+        f"stickslip run --wav (0 dBFS = {A_REF:.0e} m/s²): the last "
+        f"{min(span_ms, 1e3 * LOOP_WINDOW_S) if looped else 1e3 * seconds:.3g} ms of the run"
+        + (", looped" if looped else "")
+    )
+    from_start = len(t) > 1 and t[0] <= 1.5 * (t[1] - t[0])  # the rows begin at the run's t = 0
+    if looped and from_start and float(u.seconds(t[-1])) < LOOP_WINDOW_S:
+        text += "; the run is young, so the loop holds its quieter start"
+    if clipped:
+        text += f"; {clipped} samples clipped"
+    return _wav(pcm, SAMPLE_RATE), text
 
 
 def clip_audio(rows: np.ndarray, params: Params, seconds: float = 2.0) -> Audio:
@@ -273,6 +300,7 @@ __all__ = [
     "clip_wav",
     "dbfs",
     "level_stats",
+    "listen_clip",
     "pcm16",
     "proxy",
     "to_audio",

@@ -286,3 +286,22 @@ def test_run_reports_clipping(tmp_path: Path) -> None:
     assert clipped > 0 and f"{clipped:,} samples clipped" in r.stderr
     x, _ = read_wav(wav)
     assert np.count_nonzero(np.abs(x) == 1.0) >= clipped
+
+
+def test_listen_is_at_run_wavs_level_and_says_so(tmp_path: Path) -> None:
+    """Issue 24 measured Listen at -22.4 dBFS RMS beside `run --wav`'s -10.4 at v = 1. Both use one full
+    scale: the clip of a settled run's live history (100 units, the live page's sampling) is within
+    0.5 dB of the run's WAV after its start, and the page's line states the level and the scale; a
+    young run's clip (t <= 3, the growth from equilibrium in its loop) is quieter, and its line says why."""
+    r = cached_run(1.0, sample_every=SAMPLE_EVERY)
+    x_run, _, stats = wav_of(tmp_path, "run", 1.0)
+    wav, line = sound.listen_clip(r.trace, r.params, seconds=2.0)
+    x, rate = read_wav(wav)
+    body = x[rate // 10 : -rate // 10]
+    assert rms_db(body) == pytest.approx(rms_db(second_half(x_run)), abs=0.5)
+    assert stats["rms_dbfs"] == pytest.approx(rms_db(x_run), abs=0.1)
+    rms = float(line.split(" dBFS RMS")[0])
+    assert rms == pytest.approx(rms_db(x), abs=0.1) and "stickslip run --wav" in line and "young" not in line
+    young, young_line = sound.listen_clip(r.trace[r["t"] <= 3.0], r.params, seconds=2.0)
+    assert rms_db(read_wav(young)[0]) < rms_db(body) - 5.0
+    assert "the run is young" in young_line

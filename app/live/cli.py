@@ -232,7 +232,7 @@ def _serve_live(
     configure_layout(server)
     view = SceneView(server, params)
     readouts = Readouts(
-        server, params, listen=lambda seconds: _clip(sim, seconds), order=1.0, diagram=_diagram_source(args)
+        server, params, listen=lambda seconds: _listen(sim, seconds), order=1.0, diagram=_diagram_source(args)
     )
     follow = live_controls(server, sim, view)
     stats: dict[str, float] = {}
@@ -298,16 +298,22 @@ def _linger(server) -> None:
 
 
 def _clip(source, seconds: float, params: Params | None = None) -> bytes:
-    """The Listen clip: stickslip.app.sound.clip_wav over the longest history ``source`` keeps (the live
-    simulation, or a replay's rows up to its clock), at most ``seconds`` of physical time."""
-    from stickslip.app.sound import clip_wav
+    """The Listen clip's WAV bytes (see `_listen`)."""
+    return _listen(source, seconds, params)[0]
+
+
+def _listen(source, seconds: float, params: Params | None = None) -> tuple[bytes, str]:
+    """The Listen clip and its level line: stickslip.app.sound.listen_clip over the longest history
+    ``source`` keeps (the live simulation, or a replay's rows up to its clock), at most ``seconds``
+    of physical time."""
+    from stickslip.app.sound import listen_clip
     from stickslip.model.description.units import Units
 
     params = source.snapshot().params if params is None else params
     rows = source.recent(min(LONG_HISTORY_TIME, seconds * Units.of(params).sqrt_eta0))
     if len(rows) < 64:
         raise ValueError("not enough of the run yet: play it for a moment first")
-    return clip_wav(rows, params, seconds=seconds)
+    return listen_clip(rows, params, seconds=seconds)
 
 
 # --- replay -----------------------------------------------------------------------
@@ -345,7 +351,7 @@ def _serve_replay(args, player, server, interrupts: Interrupts) -> int:
 
     configure_layout(server)
     view = SceneView(server, player.params)
-    readouts = Readouts(server, player.params, listen=lambda s: _clip(player, s, player.params), order=1.0)
+    readouts = Readouts(server, player.params, listen=lambda s: _listen(player, s, player.params), order=1.0)
     player.controls(server, view)
     server.on_client_connect(lambda _client: player.start_clock())  # the clock starts with a viewer
     stop = threading.Event()

@@ -63,15 +63,16 @@ class Readouts:
     """Numbers, status, time plots, spectrum, Campbell panel and the Listen control.
 
     ``listen`` (optional) is called on the render thread with the number of physical seconds
-    wanted and returns WAV bytes (or raises with a message for the page). ``diagram`` is where the
-    Bifurcation tab gets its diagram (default: the cache, or computed in the background).
+    wanted and returns WAV bytes and their level line (or raises with a message for the page).
+    ``diagram`` is where the Bifurcation tab gets its diagram (default: the cache, or computed in
+    the background).
     """
 
     def __init__(
         self,
         server: viser.ViserServer,
         params: Params,
-        listen: Callable[[float], bytes] | None = None,
+        listen: Callable[[float], tuple[bytes, str]] | None = None,
         order: float = 1.0,
         diagram: DiagramSource | None = None,
     ) -> None:
@@ -194,11 +195,11 @@ class Readouts:
     def _listen(self) -> None:
         assert self._listen_fn is not None
         try:
-            wav = self._listen_fn(LISTEN_SECONDS)
+            wav, level = self._listen_fn(LISTEN_SECONDS)
         except Exception as exc:  # shown on the page: the control must say why there is no sound
             self.audio.content = f"<p style='color:#b00020'>no sound: {html.escape(str(exc))}</p>"
             return
-        self.audio.content = audio_html(wav)
+        self.audio.content = audio_html(wav, level)
 
 
 def exaggeration_sliders(gui: viser.GuiApi, view: object) -> None:
@@ -233,12 +234,17 @@ def _t_label(d: Display) -> str:
     return f"t − now ({d.t_unit})"
 
 
-def audio_html(wav: bytes) -> str:
-    """An <audio> element that plays ``wav`` (a data URI; see DEPENDENCIES.md)."""
+def audio_html(wav: bytes, level: str = "") -> str:
+    """An <audio> element that plays ``wav`` (a data URI; see DEPENDENCIES.md), with its level line."""
     data = base64.b64encode(wav).decode("ascii")
+    note = (
+        f"<div id='stickslip-listen-level' style='font-size:0.8em'>{html.escape(level)}</div>"
+        if level
+        else ""
+    )
     return (
         f"<audio controls autoplay data-bytes='{len(wav)}' style='width:100%' "
-        f"src='data:audio/wav;base64,{data}'></audio>"
+        f"src='data:audio/wav;base64,{data}'></audio>{note}"
     )
 
 
