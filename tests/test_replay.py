@@ -156,7 +156,9 @@ def test_replay_snapshot_is_the_live_pages_snapshot(recording) -> None:
     assert snap.t == pytest.approx(8.0, abs=0.01) and h[-1] == snap.t
     assert h[-1] - h[0] == pytest.approx(HISTORY_TIME, abs=0.01)
     assert snap.stick_fraction > 0.02  # v = 1: stick-slip
-    assert snap.dominant_hz == pytest.approx(3.09, abs=0.15)
+    # the stick-slip frequency of this run (c_x = 90): 3.0896 over this window, 3.0887 settled (t = 10-60);
+    # the bare pad x mode, 3.117 (eig), lies 0.027 away: ±0.15 admitted it, ±0.01 does not
+    assert snap.dominant_hz == pytest.approx(3.089, abs=0.01)
     from stickslip.model.analysis import stability
 
     assert snap.verdict["max_real"] == pytest.approx(stability.max_real_part(player.params, 1.0), abs=0.02)
