@@ -24,8 +24,9 @@ from stickslip.app.continuation.run import Run, Task, run_task
 from stickslip.app.recording.recorder import RerunLogger
 from stickslip.app.sweep import cli as sweep
 from stickslip.model.analysis import stability
-from stickslip.model.analysis.regime import spectrum, stick_intervals, summarize
+from stickslip.model.analysis.regime import STEADY_AMPLITUDE, spectrum, stick_intervals, summarize
 from stickslip.model.description.params import Params
+from stickslip.model.description.units import Units
 from stickslip.model.integration.simulate import Result, simulate
 
 if TYPE_CHECKING:
@@ -54,21 +55,41 @@ def _record(
     return r
 
 
+#: Fig. 6's panel (b): the disc's W over the last this many time units (~15 stick-slip cycles at
+#: v = 1): over the whole run its ~300 cycles alias into a moiré at the figure's resolution.
+W_WINDOW = 5.0
+#: A phase portrait narrower than this (x1 or dx1/dt, half peak to peak: `regime.STEADY_AMPLITUDE`'s
+#: scale) is steady sliding: drawn as its point on axes of at least `PORTRAIT_SPAN`, not as its
+#: round-off magnified (Fig. 9 at v = 2 printed overlapping ticks like 0.0110741).
+PORTRAIT_SPAN = 0.02
+
+
 def _response_figure(r: Result, v: float, title: str, path: Path) -> None:
     """Figs. 5 and 6: x of the upper pad, the disc deflection, spectra of x and y."""
     plt = _plt()
+    u = Units.of(r.params)
     fig, ax = plt.subplots(2, 2, figsize=(11, 7))
     t = r["t"]
+    t_label = f"t (dimensionless; 1 = {1e3 * u.second_per_unit:.3g} ms)"
     ax[0, 0].plot(t, r["x_u"], lw=0.6)
-    ax[0, 0].set(xlabel="t", ylabel="x1", title="(a) x displacement of the upper pad")
-    ax[0, 1].plot(t, r["w"], lw=0.6, color="tab:green")
-    ax[0, 1].set(xlabel="t", ylabel="W under the pads", title="(b) transverse deflection of the disc")
+    ax[0, 0].set(xlabel=t_label, ylabel="x1 = X1 / L", title="(a) x displacement of the upper pad")
+    late = t >= t[-1] - W_WINDOW
+    ax[0, 1].plot(t[late], r["w"][late], lw=0.9, color="tab:green", marker=".", ms=1.5)
+    ax[0, 1].set(
+        xlabel=t_label,
+        ylabel="W / h under the pads",
+        title=f"(b) transverse deflection of the disc (last {W_WINDOW:g} time units)",
+    )
     half = t >= t[-1] / 2
     for a, ch, lab in ((ax[1, 0], "x_u", "(c) spectrum of x1"), (ax[1, 1], "y_u", "(d) spectrum of y1")):
         f, amp = spectrum(t[half], r[ch][half])
         keep = (f > 0) & (f < 8)
         a.semilogy(f[keep], amp[keep] + 1e-16, lw=0.8)
-        a.set(xlabel="frequency (Hz, cycles per unit t)", ylabel="amplitude", title=lab)
+        a.set(
+            xlabel=f"frequency (cycles per time unit; 1 = {u.hz(1.0) / 1e3:.3g} kHz)",
+            ylabel="amplitude (dimensionless)",
+            title=lab,
+        )
     fig.suptitle(f"{title}: v = {v:g} ({r.params.friction} friction law)")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
@@ -76,12 +97,24 @@ def _response_figure(r: Result, v: float, title: str, path: Path) -> None:
 
 
 def _phase_figure(runs: dict[float, Result], path: Path) -> None:
+    from matplotlib.ticker import MaxNLocator
+
     plt = _plt()
     fig, ax = plt.subplots(1, len(runs), figsize=(5 * len(runs), 4.2))
     for a, (v, r) in zip(np.atleast_1d(ax), runs.items(), strict=True):
         half = r["t"] >= r["t"][-1] / 2
-        a.plot(r["x_u"][half], r["xd_u"][half], lw=0.6)
-        a.set(xlabel="x1", ylabel="dx1/dt", title=f"v = {v:g}")
+        x, xd = r["x_u"][half], r["xd_u"][half]
+        a.plot(x, xd, lw=0.6)
+        steady = max(np.ptp(x), np.ptp(xd)) / 2 <= STEADY_AMPLITUDE
+        for lim, data in ((a.set_xlim, x), (a.set_ylim, xd)):
+            mid, span = float(np.mean(data)), max(float(np.ptp(data)) * 1.1, PORTRAIT_SPAN)
+            lim(mid - span / 2, mid + span / 2)
+        if steady:
+            a.plot(x[-1:], xd[-1:], "o", color="tab:blue")
+            a.text(0.5, 0.9, "steady sliding: a point", transform=a.transAxes, ha="center")
+        a.xaxis.set_major_locator(MaxNLocator(5))
+        a.yaxis.set_major_locator(MaxNLocator(6))
+        a.set(xlabel="x1 = X1 / L", ylabel="dx1/dt (dimensionless)", title=f"v = {v:g}")
     fig.suptitle("Fig. 9: phase portraits of the upper pad (second half of the run)")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
@@ -93,10 +126,12 @@ def _braking_figure(runs: dict[float, Result], path: Path) -> None:
     fig, ax = plt.subplots(len(runs), 1, figsize=(11, 3.2 * len(runs)), sharex=False)
     for a, (decel, r) in zip(np.atleast_1d(ax), runs.items(), strict=True):
         a.plot(r["t"], r["x_u"], lw=0.4, label="x1")
-        a.set(xlabel="t", ylabel="x1", title=f"a-bar = {decel:g}")
+        a.set(xlabel="t (dimensionless)", ylabel="x1 = X1 / L", title=f"a-bar = {decel:g}")
         b = a.twinx()
         b.plot(r["t"], r["v"], color="tab:red", lw=1.0, label="v")
-        b.set_ylabel("v", color="tab:red")
+        # a rotated lone "v" reads as ">": the words say what the axis is
+        b.set_ylabel("disc speed v", color="tab:red")
+        b.tick_params(axis="y", colors="tab:red")
     fig.suptitle("Fig. 10: braking from v0 = 2")
     fig.tight_layout()
     fig.savefig(path, dpi=110)

@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from stickslip.app.paths import whole
-from stickslip.app.sweep.outputs import COLORS, _samples
+from stickslip.app.sweep.outputs import COLORS, TRANSIENT_LABEL, TRANSIENT_STYLE, _samples
 from stickslip.model.analysis import stability
 from stickslip.model.description.params import SPECS
 
@@ -264,20 +264,30 @@ def _draw_sweeps(ax: Any, run: Run) -> list[Any]:
     assert sweeps is not None
     by_value = {t.value: t for t in run.tasks}
     handles = []
+    transient = False
     for direction, marker, size in (("down", "v", 30), ("up", "^", 12)):
         tops = []
         for val in sweeps.spec.values:
-            v, x = _samples(sweeps, direction, val)
+            v, x = _samples(sweeps, direction, val, settled=True)
             rgb = np.array(COLORS[direction]) / 255 if val is None else _color(run, by_value[val])
             ax.scatter(
                 v, x, s=size, marker=marker, facecolors="none", edgecolors=[rgb], linewidths=0.8, zorder=3
             )
+            v, x = _samples(sweeps, direction, val, settled=False)  # a decaying transient: no attractor
+            if len(v):
+                ax.scatter(v, x, zorder=1, **TRANSIENT_STYLE)
+                transient = True
             tops.append(sweeps.max_stick_slip_speed(direction, val))
         note = f", highest stick-slip v = {tops[0]:.2f}" if len(tops) == 1 and tops[0] is not None else ""
         rgb = np.array(COLORS[direction]) / 255 if run.param_key is None else "k"
         handles.append(
             Line2D([], [], marker=marker, ls="none", mfc="none", mec=rgb, ms=6 if direction == "down" else 4,
-                   label=f"sweep {direction} (x1 at dx1/dt = 0{note})")
+                   label=f"sweep {direction} (x1 at dx1/dt = 0, settled{note})")
+        )  # fmt: skip
+    if transient:
+        handles.append(
+            Line2D([], [], marker=TRANSIENT_STYLE["marker"], ls="none", mec=TRANSIENT_STYLE["color"], ms=6,
+                   label=f"sweeps' {TRANSIENT_LABEL}")
         )  # fmt: skip
     return handles
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -121,8 +122,19 @@ def write_table(result, path: Path) -> None:
             pcsv.write_csv(table, tmp)
 
 
-def _samples(result, direction: str, value=None):
+#: The regimes whose Fig. 8 samples are no attractor: a transient still on its way (a decaying
+#: oscillation's extrema form a column of points at its v). The figures draw them apart (`TRANSIENT_STYLE`).
+TRANSIENT = (Regime.DECAYING,)
+TRANSIENT_STYLE: dict[str, Any] = {"color": "0.7", "marker": "|", "s": 6, "linewidths": 0.5}
+TRANSIENT_LABEL = "decaying transient (not settled; no attractor)"
+
+
+def _samples(result, direction: str, value=None, settled: bool | None = None):
+    """(v, x1 at dx1/dt = 0) of a sweep's points: all of them, or only the settled ones
+    (``settled=True``) or only the transients (``settled=False``, the regimes in `TRANSIENT`)."""
     pts = result.for_direction(direction, value)
+    if settled is not None:
+        pts = [p for p in pts if (p.regime not in TRANSIENT) == settled]
     v = np.concatenate([np.full(len(p.fig8), p.v) for p in pts]) if pts else np.zeros(0)
     x = np.concatenate([p.fig8 for p in pts]) if pts else np.zeros(0)
     return v, x
@@ -139,17 +151,24 @@ def draw_png(result, path: Path) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     if spec.param_key is None:
         fig, ax = plt.subplots(figsize=(6.4, 4.2), dpi=150)
+        transient = False
         for d in spec.directions:
-            v, x = _samples(result, d)
+            v, x = _samples(result, d, settled=False)  # below the settled samples, in grey
+            if len(v):
+                ax.scatter(v, x, zorder=1, label=None if transient else TRANSIENT_LABEL, **TRANSIENT_STYLE)
+                transient = True
+        for d in spec.directions:
+            v, x = _samples(result, d, settled=True)
             c = np.array(COLORS[d]) / 255
             ax.scatter(
-                v, x, s=1.5, color=c, label=f"{d} (max stick-slip v = {result.max_stick_slip_speed(d)})"
-            )
+                v, x, s=1.5, color=c, zorder=2,
+                label=f"{d} (max stick-slip v = {result.max_stick_slip_speed(d)})",
+            )  # fmt: skip
         v_c = result.linear_critical.get(None)
         if v_c is not None:
             ax.axvline(v_c, color="0.5", ls="--", lw=1, label=f"linear critical speed {v_c:.3f}")
         ax.set_xlabel("v (dimensionless disc speed)")
-        ax.set_ylabel("x1 at dx1/dt = 0")
+        ax.set_ylabel("x1 = X1/L at dx1/dt = 0 (settled)")
         ax.set_title("Bifurcation of the pad's horizontal motion (Fig. 8)")
         ax.legend(fontsize=7, loc="best")
     else:
