@@ -169,3 +169,26 @@ def rrd_entities(path: Path) -> set[str]:
     from rerun.chunk import RrdReader
 
     return {c.entity_path for c in RrdReader(path).stream().to_chunks()}
+
+
+def test_fig8_draws_a_transient_apart_from_the_attractors() -> None:
+    """Fig. 8's samples (x1 where dx1/dt = 0) of a run that grows from the equilibrium into stick-slip
+    (v = 1.2, as a down sweep jumps there) and of a settled stick-slip cycle: the growth's extrema are
+    the transient (issue 24: drawn as a column of points, as if it were an attractor), the settled
+    cycle's all recur, and the grown run's last cycle is its settled part."""
+    import numpy as np
+
+    from stickslip.app.sweep.outputs import settled_mask
+    from tests.conftest import cached_run
+
+    def extrema(run, t_from: float) -> np.ndarray:
+        t, x, xd = run["t"], run["x_u"], run["xd_u"]
+        turn = np.nonzero((np.sign(xd[1:]) != np.sign(xd[:-1])) & (t[1:] > t_from))[0]
+        return x[turn]
+
+    growing = extrema(cached_run(1.2, t_end=20.0, sample_every=10), 0.0)  # from the perturbed start
+    mask = settled_mask(growing)
+    assert 0 < mask.sum() < 0.5 * len(growing)  # most of the growth is the transient
+    assert mask[-8:].all() and not mask[: len(growing) // 4].any()  # the start is not, the end is
+    cycle = extrema(cached_run(1.0, t_end=60.0, sample_every=10), 40.0)
+    assert settled_mask(cycle).all()

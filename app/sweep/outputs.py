@@ -122,21 +122,43 @@ def write_table(result, path: Path) -> None:
             pcsv.write_csv(table, tmp)
 
 
-#: The regimes whose Fig. 8 samples are no attractor: a transient still on its way (a decaying
-#: oscillation's extrema form a column of points at its v). The figures draw them apart (`TRANSIENT_STYLE`).
-TRANSIENT = (Regime.DECAYING,)
+#: A point's Fig. 8 samples (x1 where dx1/dt = 0, in time order) are settled where they recur in its
+#: last `SETTLED_LAST` samples (the last cycles: every extremum of a limit cycle, the equilibrium's
+#: last wiggles) to `SETTLED_TOL` of their spread; the rest are a transient on its way (a growing or
+#: decaying oscillation: a column of points at its v, no attractor). The figures draw those apart.
+SETTLED_LAST = 8
+SETTLED_TOL = 0.01
 TRANSIENT_STYLE: dict[str, Any] = {"color": "0.7", "marker": "|", "s": 6, "linewidths": 0.5}
-TRANSIENT_LABEL = "decaying transient (not settled; no attractor)"
+TRANSIENT_LABEL = "transient (not settled; no attractor)"
+
+
+def settled_mask(x: np.ndarray) -> np.ndarray:
+    """Which of one point's Fig. 8 samples (time order) recur in its last `SETTLED_LAST` ones."""
+    x = np.asarray(x, dtype=float)
+    if len(x) <= SETTLED_LAST:
+        return np.ones(len(x), dtype=bool)
+    last = x[-SETTLED_LAST:]
+    tol = SETTLED_TOL * max(float(np.ptp(last)), 1e-4)
+    return np.abs(x[:, None] - last[None, :]).min(axis=1) <= tol
 
 
 def _samples(result, direction: str, value=None, settled: bool | None = None):
-    """(v, x1 at dx1/dt = 0) of a sweep's points: all of them, or only the settled ones
-    (``settled=True``) or only the transients (``settled=False``, the regimes in `TRANSIENT`)."""
+    """(v, x1 at dx1/dt = 0) of a sweep's points: all samples, or only the settled ones
+    (``settled=True``, `settled_mask`) or only the transients' (``settled=False``)."""
     pts = result.for_direction(direction, value)
-    if settled is not None:
-        pts = [p for p in pts if (p.regime not in TRANSIENT) == settled]
-    v = np.concatenate([np.full(len(p.fig8), p.v) for p in pts]) if pts else np.zeros(0)
-    x = np.concatenate([p.fig8 for p in pts]) if pts else np.zeros(0)
+    keep = [
+        np.ones(len(p.fig8), dtype=bool) if settled is None else settled_mask(p.fig8) == settled for p in pts
+    ]
+    v = (
+        np.concatenate([np.full(int(k.sum()), p.v) for p, k in zip(pts, keep, strict=True)])
+        if pts
+        else np.zeros(0)
+    )
+    x = (
+        np.concatenate([np.asarray(p.fig8)[k] for p, k in zip(pts, keep, strict=True)])
+        if pts
+        else np.zeros(0)
+    )
     return v, x
 
 
