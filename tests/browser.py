@@ -151,6 +151,18 @@ def _solid(mask: np.ndarray, size: int = 5) -> np.ndarray:
     return ndimage.binary_opening(mask, structure=np.ones((size, size), dtype=bool))
 
 
+def w_tint_fraction(rgb: np.ndarray) -> float:
+    """Fraction of pixels in the disc's strong W colours (the BuRd map's blue and red halves, lit):
+    blue well above red and green, or red well above blue and green with some blue (the stick
+    orange has none; the slip green's green exceeds its blue). The pale middle of the map is left
+    out: a disc drawn only in it reads as uncoloured (the v = 1 page before issue 24: 4e-4)."""
+    c = rgb.astype(int)
+    r, g, b = c[..., 0], c[..., 1], c[..., 2]
+    blue = (b > r + 50) & (b > g)
+    red = (r > b + 50) & (r > g + 50) & (b > 0.5 * g)
+    return float((blue | red).mean())
+
+
 def scene_masks(rgb: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(disc: its W colours and hat, pads: stick or slip colour) pixel masks, robust to shading."""
     m = _hue_masks(rgb)

@@ -21,10 +21,13 @@ from tests.browser import (
     require_browser,
     save_screenshot,
     served,
+    w_tint_fraction,
     wait_for_scene,
 )
 
 BIN = Path(sys.executable).parent
+#: The least fraction of the 3D canvas in strong W colours at v = 1 (browser.w_tint_fraction).
+W_TINT_MIN = 0.01
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -138,13 +141,14 @@ def test_v1_scene_reads_as_a_brake(live_app: str) -> None:
         x0, y0, x1, y1 = canvas_box(page)
         stick = slip = 0.0
         tints: list[tuple[np.ndarray, np.ndarray]] = []
-        covers, spans = [], []
+        covers, spans, coloured = [], [], []
         for k in range(8):
             path, rgb = save_screenshot(page, f"live_brake_{k}")
             view = rgb[y0:y1, x0:x1]
             solid, thin = colour_masks(view), colour_masks(view, solid=False)
             stick, slip = max(stick, thin["stick"].mean()), max(slip, solid["slip"].mean())
             tints.append((_tint(view), solid["disc"]))
+            coloured.append(w_tint_fraction(view))
             content = solid["content"] | solid["slip"] | solid["stick"]
             covers.append(content.mean())
             rows, cols = np.nonzero(content)
@@ -162,6 +166,11 @@ def test_v1_scene_reads_as_a_brake(live_app: str) -> None:
         # smallest pair 2.0 and 0.65 (frames at nearly the same phase, so a still disc gives < 0.65)
         change = _tint_change(tints)
         assert change > 2.0, f"disc colours do not change: {change:.2f} ({path})"
+        # the mode's W is visible (issue 24): strong blue and red on the disc in most frames, where the
+        # old scale (floored above the v = 1 mode's peak) left 4e-4 of the canvas tinted (the README's
+        # figure); the scale is said in the legend
+        assert np.median(coloured) > W_TINT_MIN, f"W colours {coloured} below {W_TINT_MIN} ({path})"
+        assert "largest |W| of the last" in page.inner_text("body")
         # the brake fills the 3D view: it spans most of its width and half its height; lit pixels
         # (disc, hat, pads, arrows) are >= 10 % of it in the three-column page (canvas ~770 x 1000)
         assert min(covers) > 0.1, f"scene covers {min(covers):.2f} of the canvas ({path})"

@@ -61,6 +61,13 @@ def test_plots_readouts_units_listen_and_campbell_at_1600x1000() -> None:
         assert v_phys == pytest.approx(Units.of(Params()).speed_m_s(1.0), rel=1e-3)
         assert float(field(page, "sim time t (ms)")) > 0
         wait_until(lambda: "t − now (ms)" in page.evaluate(AXIS_LABELS), 10, "plots in ms")
+        # physical units say physical things: the sim rate, the stick-time window and the spectrum's
+        # window in ms, nothing in "time units/s" or "units" of the paper's time
+        wait_until(lambda: "ms of the run per s" in page.inner_text("body"), 10, "the rate in ms")
+        body = page.inner_text("body")
+        shot, _ = save_screenshot(page, "panel_physical")
+        assert "time units/s" not in body and "of the last 5 units" not in body, shot
+        assert "% of the last 3.46 ms" in body and "(last 13.8 ms)" in body, shot
 
         # Listen: an <audio> element with a WAV of about 2 s that the browser loads
         click(page.get_by_role("button", name="Listen (last 2 s)"))
@@ -71,6 +78,9 @@ def test_plots_readouts_units_listen_and_campbell_at_1600x1000() -> None:
             assert w.getnframes() / w.getframerate() == pytest.approx(2.0, abs=0.05)
         wait_until(lambda: page.eval_on_selector("audio", "a => a.readyState") >= 1, 15, "the audio loads")
         assert page.eval_on_selector("audio", "a => a.duration") == pytest.approx(2.0, abs=0.05)
+        level = page.inner_text("#stickslip-listen-level")  # its level on run --wav's scale, said
+        assert " dBFS RMS, peak " in level and "stickslip run --wav" in level, level
+        assert -14.0 < float(level.split(" dBFS")[0]) < -8.0, level  # v = 1's stick-slip: -10.2
 
         # Campbell: the modes against v, the current speed and v_c marked
         click(page.get_by_role("tab", name="Campbell"))
