@@ -91,6 +91,10 @@ def register(sub: argparse._SubParsersAction, add_param_options: Callable) -> No
         help="output folder (created if missing; files of an earlier run there are overwritten)",
     )
     p.add_argument("--quick", action="store_true", help="shorter runs (for a smoke test)")
+    add_integrator_options(
+        p, where=": the paper's runs (Figs. 5, 6, 9, 10); not wired into reproduce yet, so an adaptive pair "
+        "is refused in one line",
+    )  # fmt: skip
     p.set_defaults(func=cmd_reproduce)
 
 
@@ -326,6 +330,12 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     from stickslip.app.reproduce import reproduce
 
     params = params_from_args(args)
+    how = integration_from_args(args)
+    if how.adaptive:  # app.reproduce does not take an integrator yet: refused, not ignored
+        raise CliError(
+            f"--integrator {how.integrator}: reproduce runs the paper's cases with rk4 only for now; "
+            f"'stickslip run --integrator {how.integrator}' runs one case adaptively"
+        )
     out = check_output_dir(args.out, flag="--out")
     try:
         reproduce(params, out, quick=args.quick)

@@ -81,18 +81,21 @@ class Integration:
 
 
 def add_integrator_options(p: argparse.ArgumentParser, *, rtol: float = RTOL, atol: float = ATOL,
-                           where: str = "") -> None:  # fmt: skip
+                           where: str = "", default: str | None = "rk4",
+                           rtol_max: float = RTOL_MAX) -> None:  # fmt: skip
     """``--integrator rk4|dopri5|dop853``, ``--rtol``, ``--atol``: the one block of every command
-    that integrates (``rtol``/``atol``: this command's defaults; ``where``: what the choice drives)."""
+    that integrates (``rtol``/``atol``: this command's defaults; ``where``: what the choice drives;
+    ``default`` None: the command picks one per case and says so in ``where``)."""
     p.add_argument(
-        "--integrator", choices=INTEGRATORS, default="rk4",
-        help="rk4: the paper's fixed step dt (default); dopri5 / dop853: adaptive embedded pairs, the stick "
+        "--integrator", choices=INTEGRATORS, default=default,
+        help=f"rk4: the paper's fixed step dt{' (default)' if default == 'rk4' else ''}; dopri5 / dop853: "
+        "adaptive embedded pairs, the stick "
         f"law's switches located on their dense output (reduced model, tanh or stick law){where} "
         "(docs/integration.md)",
     )  # fmt: skip
     p.add_argument(
         "--rtol", type=float, default=None, metavar="R",
-        help=f"relative tolerance of dopri5 / dop853 (default {rtol:g}; {RTOL_MIN:g} to {RTOL_MAX:g})",
+        help=f"relative tolerance of dopri5 / dop853 (default {rtol:g}; {RTOL_MIN:g} to {rtol_max:g})",
     )  # fmt: skip
     p.add_argument(
         "--atol", type=float, default=None, metavar="A",

@@ -129,18 +129,22 @@ def test_run_refuses_a_bad_integrator_in_one_line_naming_the_flag(arg: list[str]
 
 
 def test_the_integrator_options_are_one_block_in_run_sweep_and_continue() -> None:
-    """run, sweep and continue take the same three flags with the same choices (app.options), and
-    run's --sample-every speaks of steps of dt, not of RK4 steps."""
+    """run, sweep, continue and reproduce take the same three flags with the same choices
+    (app.options; reproduce refuses an adaptive pair in one line until it is wired), and run's
+    --sample-every speaks of steps of dt, not of RK4 steps."""
     from stickslip.app import cli as app_cli
 
     parser = app_cli.build_parser()
     sub = next(a for a in parser._actions if a.dest == "command").choices  # type: ignore[union-attr]
-    for name in ("run", "sweep", "continue"):
+    for name in ("run", "sweep", "continue", "reproduce"):
         acts = {a.dest: a for a in sub[name]._actions}
-        assert (
-            acts["integrator"].choices == ("rk4", "dopri5", "dop853") and acts["integrator"].default == "rk4"
-        )
+        assert acts["integrator"].choices == ("rk4", "dopri5", "dop853"), name
+        assert acts["integrator"].default == (None if name == "continue" else "rk4"), name  # per law
         assert acts["rtol"].default is None and acts["atol"].default is None, name
+    refused = run("reproduce", "--integrator", "dop853", "--quick", "--out", "/nonexistent/x")
+    assert refused.returncode == 2 and "--integrator dop853: reproduce runs the paper's cases with rk4" in (
+        refused.stderr
+    )
     helps = {a.dest: a.help for a in sub["run"]._actions}
     assert "RK4 steps" not in helps["sample_every"] and "steps of dt" in helps["sample_every"]
 

@@ -341,17 +341,37 @@ def test_the_grazing_speed_does_not_depend_on_the_run(diagram: Diagram) -> None:
     assert max(h["fold_speeds"][0] for h in halves) - min(h["fold_speeds"][0] for h in halves) < SPREAD
 
 
+@pytest.fixture(scope="module")
+def stick_diagram() -> Diagram:
+    """The stick law on the event-driven flow (dop853, rtol 1e-12): both halves."""
+    return cycles.continue_cycles(Params(), v_min=0.8, v_max=3.0, law="stick", start="both", max_points=120,
+                                  integrator="dop853")  # fmt: skip
+
+
 @pytest.mark.slow
-def test_the_stick_laws_unstable_branch_ends_in_a_grazing_fold(diagram: Diagram) -> None:
-    """With the stick law the unstable slipping cycles grow until they graze the band and turn
-    stable there at once (their largest multiplier ~1.37 drops through 1): a non-smooth fold at the
-    grazing speed, just above the tanh law's smooth fold (which tends to it as eps -> 0)."""
-    d = cycles.continue_cycles(Params(), v_min=0.8, v_max=3.0, law="stick", start="hopf", max_points=60)
-    assert d.meta["fold_kind"] == "non-smooth (grazing)" and d.fold_speed == d.grazing_speed
-    assert d.fold_speed is not None and diagram.fold_speed is not None
+def test_the_stick_laws_branches_meet_at_a_fold_past_the_grazing(diagram: Diagram, stick_diagram) -> None:
+    """The stick law shot on the event-driven flow (each lane's switches located, so Newton closes
+    the true flow and the monodromy's differences hold the saltation): the unstable slipping cycles
+    grow from the Hopf point until they graze the band, turn at a fold just past it and come back as
+    the stable stick-slip branch, which the simulated start follows up to the same fold. Every point
+    closes to < 1e-8 and its trivial and relative-phase multipliers are 1 to 1e-6 (1e-5 within 1e-4
+    of the corner); both halves put the fold at one speed, just above the tanh law's smooth fold."""
+    d = stick_diagram
+    assert d.fold_speed is not None and d.grazing_speed is not None and diagram.fold_speed is not None
+    assert 0.0 <= d.fold_speed - d.grazing_speed < 1e-4
     assert 0.0 < d.fold_speed - diagram.fold_speed < 0.01
+    folds = [f for h in d.meta["halves"].values() for f in h["fold_speeds"]]
+    assert len(folds) == 2 and max(folds) - min(folds) < 1e-6, folds  # one per half, none spurious
     points = [p for b in d.branches for p in b.points]
-    unstable = [p for p in points if not p.stable]
-    assert all(p.stick_fraction == 0.0 for p in unstable) and max(p.max_modulus for p in unstable) > 1.3
-    assert points[-1].stable and abs(points[-1].v - d.fold_speed) < cycles.NONSMOOTH_FOLD_TOL
-    assert sum(p.monodromy == "saltated" for p in points) >= 0.8 * len(points)
+    assert all(p.monodromy == "located" and p.residual < 1e-8 for p in points)
+    for p in points:
+        tol = 1e-5 if abs(p.v - d.fold_speed) < 1e-4 else 1e-6
+        for mu in (p.multipliers_sym, p.multipliers_anti):
+            assert np.min(np.abs(np.asarray(mu) - 1.0)) < tol, (p.v, mu)
+    hopf = _points(d, "hopf")
+    unstable = [p for p in hopf if not p.stable]
+    assert unstable and all(p.stick_fraction == 0.0 for p in unstable)
+    assert max(p.max_modulus for p in unstable) > 1.3
+    stable = [p for p in _points(d, "simulation") if p.stable and p.stick_fraction > 0.0]
+    assert stable and max(p.v for p in stable) > d.fold_speed - 1e-3  # resolved up to its corner
+    assert min(p.v for p in hopf) < 0.9 and hopf[-1].stable  # the Hopf half comes back down stable

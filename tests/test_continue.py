@@ -18,6 +18,7 @@ from stickslip.app.continuation.outputs import json_summary
 from stickslip.app.continuation.run import Run, Task
 from stickslip.model.cycles.continuation.diagram import Branch, CyclePoint, Diagram
 from stickslip.model.description.params import Params
+from stickslip.model.integration.tolerances import SHOOTING_RTOL
 from stickslip.model.systems.layout import CH, N_CH
 from tests.helpers import FOLD, HOPF, cycle_point, hand_built_diagram
 
@@ -64,7 +65,7 @@ def hand_built_run(laws=("tanh",), values=(None,), key=None) -> Run:
         (["--workers", "0", "--param", "delta=10:12:2"], "--workers 0: must be in [1,"),
         (
             ["--integrator", "dop853", "--rtol", "1e-8"],
-            "--rtol 1e-08: must be in [1e-14, 1e-10] for continue",
+            "--rtol 1e-08: must be in [1e-14, 1e-12] for continue",
         ),
         (["--integrator", "dopri5", "--atol", "-1"], "--atol -1: must be in (0, 1]"),
         (["--atol", "1e-12"], "--atol: only with --integrator dopri5 or dop853"),
@@ -364,7 +365,7 @@ def test_json_file_and_the_event_driven_flow(tmp_path, capsys) -> None:
     out = capsys.readouterr().out
     assert f"--json: {path}" in out and not out.lstrip().startswith("{")
     d = json.loads(path.read_text())
-    assert d["meta"]["integrator"] == "dop853" and d["meta"]["rtol"] == 1e-12
+    assert d["meta"]["integrator"] == "dop853" and d["meta"]["rtol"] == SHOOTING_RTOL
     assert d["hopf_speed"] == pytest.approx(1.2475, abs=5e-5)
     assert d["grazing_speed"] == pytest.approx(2.0951, abs=5e-5)
     assert d["fold_speed"] == pytest.approx(2.1131, abs=5e-5)

@@ -32,6 +32,7 @@ from stickslip.app.continuation.run import (
 from stickslip.app.options import (
     EXIT_SIGINT,
     CliError,
+    Integration,
     add_integrator_options,
     check_step,
     integration_from_args,
@@ -60,6 +61,10 @@ V_LO_MIN = HOPF_BRACKET
 #: The largest --nice (the lowest CPU priority).
 MAX_NICE = 19
 OUTPUTS = (("png", (".png",)), ("out", (".rrd",)))
+#: The flow each law is shot on without --integrator: the tanh law on the RK4 map (its pinned numbers,
+#: docs/continuation.md), the stick law on the event-driven one (the stepped map steps across its
+#: switches: first order, and its saltation had to guess the events from the trace).
+LAW_INTEGRATOR = {"tanh": "rk4", "stick": "dop853"}
 
 
 def register(
@@ -109,10 +114,11 @@ def register(
         help="the diagram as one JSON object (docs/continuation.md): printed, or written to FILE.json",
     )  # fmt: skip
     add_integrator_options(
-        p, rtol=SHOOTING_RTOL, atol=SHOOTING_ATOL,
+        p, rtol=SHOOTING_RTOL, atol=SHOOTING_ATOL, default=None, rtol_max=SHOOTING_RTOL_MAX,
         where=": the flow the shooting closes (rk4: the stepped map at dt = T / n; an adaptive pair: the "
-        f"event-driven flow, the monodromy's differences across located switches; rtol at most "
-        f"{SHOOTING_RTOL_MAX:g})",
+        "event-driven flow, the monodromy's differences across located switches; rtol at most "
+        f"{SHOOTING_RTOL_MAX:g}); default: "
+        + ", ".join(f"{v} for the {k} law" for k, v in LAW_INTEGRATOR.items()),
     )  # fmt: skip
     p.add_argument(
         "--png", metavar="FILE.png", help="the bifurcation diagram (and the hysteresis width with --param)"
@@ -166,19 +172,37 @@ def tasks_from_args(args: argparse.Namespace) -> tuple[Params, str | None, tuple
         key, values = parse_param(args.param)
         if key in NOT_SWEEPABLE:
             raise CliError(f"--param {key}: cannot be varied here ({', '.join(NOT_SWEEPABLE)} cannot)")
-    how = integration_from_args(args, rtol=SHOOTING_RTOL, atol=SHOOTING_ATOL, rtol_max=SHOOTING_RTOL_MAX)
-    if how.adaptive and base.model != "reduced":
-        raise CliError(
-            f"--integrator {how.integrator}: continue shoots on the reduced model, not model={base.model}"
-        )
     laws = LAWS if args.law == "both" else (args.law,)
+    hows = law_integrations(args, laws)
+    if args.integrator not in (None, "rk4") and base.model != "reduced":
+        raise CliError(
+            f"--integrator {args.integrator}: continue shoots on the reduced model, not model={base.model}"
+        )
     tasks = []
     for value in values:
         params = base if value is None else base.with_(**{key: value})  # type: ignore[arg-type]  # ParamError names the key
         check_step(args, params, speeds=(v_min, v_max))
-        run = (v_min, v_max, args.start, args.max_points, how.integrator, how.rtol, how.atol)
-        tasks += [Task(params, law, value, *run) for law in laws]
+        for law in laws:
+            how = hows[law]
+            tasks.append(Task(params, law, value, v_min, v_max, args.start, args.max_points, how.integrator,
+                              how.rtol, how.atol))  # fmt: skip
     return base, key, tuple(tasks)
+
+
+def law_integrations(args: argparse.Namespace, laws: tuple[str, ...]) -> dict[str, Integration]:
+    """Each law's flow: --integrator's for all, or without it `LAW_INTEGRATOR`'s (with --law both,
+    --rtol/--atol are then the stick law's; with the tanh law alone they are refused, as for rk4)."""
+    out = {}
+    for law in laws:
+        name = args.integrator or LAW_INTEGRATOR[law]
+        if args.integrator is None and name == "rk4" and len(laws) > 1:
+            out[law] = Integration()
+            continue
+        chosen = argparse.Namespace(**{**vars(args), "integrator": name})
+        out[law] = integration_from_args(
+            chosen, rtol=SHOOTING_RTOL, atol=SHOOTING_ATOL, rtol_max=SHOOTING_RTOL_MAX
+        )
+    return out
 
 
 def json_path(args: argparse.Namespace) -> Path | None:

@@ -6,7 +6,10 @@ with PI step control from t to t_end, each pad's mode of the stick law frozen pe
 same rows, channels and grid as the RK4 chunk, so recordings, spectra and check see no difference).
 
 Events. After each accepted step the region of its end state, and of the cubic Hermite midpoint,
-are compared with the step's (`modes.region`: mode and contact of each pad). If one differs, the
+are compared with the step's (`modes.region`: mode, band and contact of each pad); under the stick
+law also the dense output where a pad's x' peaks inside the step (the cubic Hermite's zero slope),
+if the Hermite puts v_r within `BAND_GATE` v_stick of zero there: a visit to the band shorter than
+a step, between the probes, is not missed (near the grazing of the band). If one differs, the
 switch is bracketed by bisection on the pair's dense output (each probe's region evaluated on the
 frozen flow continued past the switch) until the bracket is below `ROOT_TOL` in time; the step is
 retaken to the bracket's far end, the modes set to the region found there, and the integration goes
@@ -26,11 +29,12 @@ import math
 import numpy as np
 
 from stickslip.model.analysis.limits import MAX_ABS
-from stickslip.model.description.friction import LAW_CODES
+from stickslip.model.description.friction import LAW_CODES, STICK
 from stickslip.model.description.params import ParamError
 from stickslip.model.integration.modes import (
     MODE_L,
     MODE_U,
+    code_mode,
     frozen_derivs,
     frozen_kinematics,
     frozen_pack,
@@ -39,7 +43,7 @@ from stickslip.model.integration.modes import (
 from stickslip.model.integration.tolerances import ADAPTIVE, ATOL, INTEGRATORS, RTOL, check_tolerances
 from stickslip.model.jit import inline, kernel, leaf
 from stickslip.model.schemes.embedded import ERR_FLOOR, MIN_FACTOR, PAIRS, SAFETY, Embedded, make_adaptive
-from stickslip.model.systems.layout import N_CH, N_STATE
+from stickslip.model.systems.layout import IX, N_CH, N_DOF, N_STATE
 from stickslip.model.systems.reduced import DECEL, LAW, T_REF, V0, V_STICK, as_tuple, first_bad, write_row
 from stickslip.model.systems.system import System
 
@@ -51,6 +55,9 @@ ROOT_TOL = 1e-13
 H_MAX = 2e-2
 #: A step below this times max(1, |t|) is a failure (the error test cannot be met).
 H_MIN = 1e-14
+#: A pad's x' peaking inside a step with the Hermite's v_r below this many v_stick is probed there.
+BAND_GATE = 3.0
+_XD = N_DOF + IX  # x_u' (x_l' at _XD + 1)
 #: Events in a row without a regular step: more is chatter, and the run stops saying so.
 MAX_BURST = 1000
 #: Slots of the control array the kernel keeps between calls, and of its counters.
@@ -72,6 +79,38 @@ def frozen_rhs(t, y, par, K, i):  # type: ignore[no-untyped-def]
         K[i, j] = ds[j]
 
 
+@inline
+def slope_roots(p0: float, p1: float, m0: float, m1: float) -> tuple[float, float]:
+    """The theta in (0, 1) where the cubic Hermite through (p0, slope m0) at 0 and (p1, m1) at 1 has
+    zero slope (-1 where there is none): the roots of a theta^2 + b theta + m0."""
+    a = 6.0 * (p0 - p1) + 3.0 * (m0 + m1)
+    b = -6.0 * (p0 - p1) - 4.0 * m0 - 2.0 * m1
+    r1, r2 = -1.0, -1.0
+    if a == 0.0:
+        if b != 0.0:
+            r1 = -m0 / b
+    else:
+        disc = b * b - 4.0 * a * m0
+        if disc >= 0.0:
+            q = -0.5 * (b + math.copysign(math.sqrt(disc), b))
+            r1 = q / a
+            if q != 0.0:
+                r2 = m0 / q
+    return (r1 if 0.0 < r1 < 1.0 else -1.0), (r2 if 0.0 < r2 < 1.0 else -1.0)
+
+
+@inline
+def hermite(theta: float, p0: float, p1: float, m0: float, m1: float) -> float:
+    """The cubic Hermite through (p0, m0) at 0 and (p1, m1) at 1, at theta."""
+    t2, t3 = theta * theta, theta * theta * theta
+    return (
+        (2.0 * t3 - 3.0 * t2 + 1.0) * p0
+        + (t3 - 2.0 * t2 + theta) * m0
+        + (3.0 * t2 - 2.0 * t3) * p1
+        + (t3 - t2) * m1
+    )
+
+
 @leaf
 def sample_row(t, y, par, out_row, fields_row):  # type: ignore[no-untyped-def]
     """The trace row of the state y at time t, by the stick law itself (`reduced.write_row`)."""
@@ -88,7 +127,7 @@ def make_advance(pair: Embedded, key: str):  # type: ignore[no-untyped-def]
 
     @inline
     def set_modes(par, cu, cl):  # type: ignore[no-untyped-def]
-        par[MODE_U], par[MODE_L] = cu // 2, cl // 2
+        par[MODE_U], par[MODE_L] = code_mode(cu), code_mode(cl)
 
     @inline
     def rows_until(t, h, t_hi, y, y_new, K, par, y_s, sample_t, out, fields, row, have_dense):  # type: ignore[no-untyped-def]
@@ -156,9 +195,26 @@ def make_advance(pair: Embedded, key: str):  # type: ignore[no-untyped-def]
                     dense_at(0.5, y, h, K, y_s)
                     nu, nl, ev = region(t + 0.5 * h, y_s, par, law, v_stick)
                     stats[EVALS] += ev
+            if nu == cu and nl == cl and law == STICK:  # a dip into the band between the probes
+                for j in range(_XD, _XD + 2):
+                    p0, p1, m0, m1 = y[j], y_new[j], h * K[0, j], h * K[n_s, j]
+                    for th in slope_roots(p0, p1, m0, m1):
+                        if th < 0.0 or nu != cu or nl != cl:
+                            continue
+                        vr = frozen_kinematics(t + th * h, par)[0] - hermite(th, p0, p1, m0, m1)
+                        if abs(vr) < BAND_GATE * v_stick:
+                            if not have_dense:
+                                stages(t, y, h, par, K, y_s, n_s + 1, n_ext)
+                                have_dense = True
+                            dense_at(th, y, h, K, y_s)
+                            pu, pl, ev = region(t + th * h, y_s, par, law, v_stick)
+                            stats[EVALS] += ev
+                            if pu != cu or pl != cl:
+                                theta_hi, nu, nl = th, pu, pl
             if nu != cu or nl != cl:  # bisect for the switch on the dense output
                 if not have_dense:
                     stages(t, y, h, par, K, y_s, n_s + 1, n_ext)
+                    have_dense = True
                 lo, hi = 0.0, theta_hi
                 while (hi - lo) * h > ROOT_TOL:
                     mid = 0.5 * (lo + hi)

@@ -10,9 +10,13 @@ an integrator that steps across either loses its order. Here each pad's mode is 
 * `FROZEN` are Eqs. (4a-f), (9) with each pad's formula read from two entries appended to the
   packed coefficients (`frozen_pack`): STUCK uses s_req unclipped, whatever the band says, so the
   field is smooth inside a mode and a step may look past a switch (the root finder needs it);
-* `region(t, y, par, v_stick)` is where the law puts a state: per pad its mode and whether it
-  touches the disc (contact loss is a kink of P), as one code, mode * 2 + contact. A step whose
-  end lies in another region than its start holds an event.
+* `region(t, y, par, v_stick)` is where the law puts a state: per pad its mode, whether it lies in
+  the band |v_r| < v_stick and whether it touches the disc (contact loss is a kink of P), as one
+  code, (mode * 2 + band) * 2 + contact (`code_mode` takes the mode back). A step whose end lies in
+  another region than its start holds an event. The band is part of the region even where the mode
+  does not change (a pad that enters the band with |s_req| > 1 slips on): its entry is then
+  located exactly, and the mode decided there, so a stuck phase that would start at the entry and
+  last less than a step is not missed (the corner of the stick law's branch, docs/continuation.md).
 
 The tanh law has no modes (TANH for both pads); its events are contact changes only.
 """
@@ -82,9 +86,16 @@ def mode_of(v_r: float, s_req: float, v_stick: float) -> int:
     return SLIP_UP if v_r > 0.0 else SLIP_DOWN
 
 
+@inline
+def code_mode(code: int) -> int:
+    """The frozen mode of a region code (`region`)."""
+    return code // 4
+
+
 @leaf
 def region(t: float, y: np.ndarray, par: np.ndarray, law: int, v_stick: float) -> tuple[int, int, int]:
-    """(code of the upper pad, of the lower, whether the field was evaluated): code = mode * 2 + contact.
+    """(code of the upper pad, of the lower, whether the field was evaluated): code = (mode * 2 + band)
+    * 2 + contact.
 
     ``par`` is a frozen pack; s_req is evaluated (one field evaluation, both pads STUCK) only when a
     pad is inside the band.
@@ -94,8 +105,10 @@ def region(t: float, y: np.ndarray, par: np.ndarray, law: int, v_stick: float) -
     contact_u = 1 if y[IY] - w < 0.0 else 0  # alpha = min(0, y - W) for the upper pad
     contact_l = 1 if y[IY + 1] - w > 0.0 else 0  # max(0, y - W) for the lower
     if law != STICK:
-        return TANH * 2 + contact_u, TANH * 2 + contact_l, 0
+        return TANH * 4 + contact_u, TANH * 4 + contact_l, 0
     vr_u, vr_l = v - y[_XD], v - y[_XD + 1]
+    band_u = 2 if abs(vr_u) < v_stick else 0
+    band_l = 2 if abs(vr_l) < v_stick else 0
     s_u, s_l, evaluated = 0.0, 0.0, 0
     if abs(vr_u) < v_stick or abs(vr_l) < v_stick:
         m_u, m_l = par[MODE_U], par[MODE_L]
@@ -104,7 +117,8 @@ def region(t: float, y: np.ndarray, par: np.ndarray, law: int, v_stick: float) -
         aux = frozen_derivs(s, par, (v, vdot, shape, wave))[1]
         par[MODE_U], par[MODE_L] = m_u, m_l
         s_u, s_l, evaluated = aux[4], aux[10], 1
-    return mode_of(vr_u, s_u, v_stick) * 2 + contact_u, mode_of(vr_l, s_l, v_stick) * 2 + contact_l, evaluated
+    code_u = mode_of(vr_u, s_u, v_stick) * 4 + band_u + contact_u
+    return code_u, mode_of(vr_l, s_l, v_stick) * 4 + band_l + contact_l, evaluated
 
 
 __all__ = [
@@ -116,6 +130,7 @@ __all__ = [
     "SLIP_DOWN",
     "SLIP_UP",
     "STUCK",
+    "code_mode",
     "frozen_derivs",
     "frozen_kinematics",
     "frozen_pack",

@@ -20,9 +20,12 @@ RTOL, ATOL = 1e-8, 1e-10
 #: The allowed ranges: rtol in [RTOL_MIN, RTOL_MAX], atol in (0, ATOL_MAX].
 RTOL_MIN, RTOL_MAX, ATOL_MAX = 1e-14, 1e-2, 1.0
 #: The shooting of `cycles.continuation` on the event-driven flow: its defaults, and the loosest rtol
-#: it takes (its Jacobians are central differences of the flow map with steps 1e-6 of each entry's
-#: scale, so the map's own error, ~rtol, must stay far below that: 1e-10 leaves them good to ~1e-4).
-SHOOTING_RTOL, SHOOTING_ATOL, SHOOTING_RTOL_MAX = 1e-12, 1e-14, 1e-10
+#: it takes. Its Jacobians are central differences of the flow map with steps 1e-5 of each entry's
+#: scale, each lane its own adaptive run: where two lanes' step sequences differ, the map jumps by its
+#: error, ~rtol |x|, and y sits at 1.6e5 of its scale (the static deflection against the motion), so
+#: rtol 1e-13 leaves those columns good to ~2e-3 at worst and the multipliers to ~1e-6 (measured,
+#: docs/continuation.md); 1e-12 is the loosest that keeps the multipliers' stability verdicts.
+SHOOTING_RTOL, SHOOTING_ATOL, SHOOTING_RTOL_MAX = 1e-13, 1e-15, 1e-12
 
 
 def check_tolerances(rtol: float, atol: float) -> None:

@@ -20,7 +20,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
@@ -53,6 +53,9 @@ SCALE_FLOOR = 1e-3  # the smallest scale of an entry, as a share of the pads' x 
 NONSMOOTH_FOLD_TOL = 1e-3  # how near the grazing speed the stick law's branch must turn stable
 _XD_U, _VR_U, _STICK_U, _X_U = CH["xd_u"], CH["vr_u"], CH["stick_u"], CH["x_u"]
 SETTINGS = sh.Settings(tol=1e-9, max_newton=8, fd_rel=1e-6, fd_lam=1e-6, ds=0.1, ds_min=1e-5, ds_max=0.6)
+#: On the event-driven map the central differences step 1e-5 of each entry's scale: each lane is its
+#: own adaptive run, and 10x the step is 10x less of its step-sequence noise (`tolerances.SHOOTING_RTOL`).
+EVENT_SETTINGS = replace(SETTINGS, fd_rel=1e-5)
 
 
 def scales(pmap: PeriodMap, hopf: Hopf) -> np.ndarray:
@@ -86,6 +89,7 @@ class CycleProblem:
     hopf: Hopf | None  # None where the problem was set up at one speed (`floquet`)
     problem: sh.Problem  # on Fix(S)
     full: sh.Problem  # on the 14-state (for the antisymmetric multipliers)
+    settings: sh.Settings = SETTINGS  # EVENT_SETTINGS on the event-driven map
 
 
 def period_map(params: Params, integrator: str = "rk4", rtol: float = SHOOTING_RTOL,
@@ -100,7 +104,7 @@ def period_map(params: Params, integrator: str = "rk4", rtol: float = SHOOTING_R
     if rtol > SHOOTING_RTOL_MAX:
         raise ParamError(
             f"rtol={rtol:g}: the shooting needs rtol <= {SHOOTING_RTOL_MAX:g} (its Jacobians are central "
-            "differences of the flow map, steps 1e-6 of each entry's scale)"
+            "differences of the flow map, each lane its own adaptive run)"
         )
     return EventPeriodMap(params, integrator, rtol, atol)
 
@@ -125,7 +129,8 @@ def problem_with(pmap: PeriodMap, hopf: Hopf | None, scale: np.ndarray) -> Cycle
     full_scale[disc] = 1e-3 * np.max(full_scale[IX : IX + 2])  # the disc: not in Fix(S); a small scale
     problem = sh.Problem(pmap, pmap.field, scale, section=pmap.e_sym.shape[1] // 2 + IX)  # x' = 0
     full = sh.Problem(pmap.full, pmap.field_full, full_scale)
-    return CycleProblem(pmap.params, pmap, hopf, problem, full)
+    settings = EVENT_SETTINGS if isinstance(pmap, EventPeriodMap) else SETTINGS
+    return CycleProblem(pmap.params, pmap, hopf, problem, full, settings)
 
 
 def hopf_of(cp: CycleProblem) -> Hopf:
@@ -183,7 +188,7 @@ def split_multipliers(
         except RuntimeError:  # an event the stepped trace shows but the located flow does not bracket
             how = "fd-unsaltated"
     if mono is None:
-        lin = cp.full.linearise(x, orb.period, orb.lam, SETTINGS)
+        lin = cp.full.linearise(x, orb.period, orb.lam, cp.settings)
         mono, closure = lin.monodromy, lin.closure
     else:  # the stepped map's closure alone (the central differences would be thrown away)
         closure = cp.full.flow(x[None], orb.period, np.array([orb.lam]))[0] - x
@@ -228,7 +233,7 @@ def settle_cycle(cp: CycleProblem, v: float, t_settle: float = T_SETTLE) -> sh.O
         raise ParamError(f"v={v:g}: the simulation finds no stick-slip cycle to start from (try a lower v)")
     tr = pmap.trace(run.final_state[0], 1.0 / hz, v, pmap.steps(1.0 / hz))
     x = from_upper(tr[int(np.argmax(tr[:, _X_U])), 1 : 1 + N_STATE])  # the pads may drift apart in phase
-    return sh.shoot(cp.problem, pmap.e_sym.T @ x, 1.0 / hz, v, SETTINGS)
+    return sh.shoot(cp.problem, pmap.e_sym.T @ x, 1.0 / hz, v, cp.settings)
 
 
 def _split_branches(points: list[CyclePoint], law: str, start: str) -> list[Branch]:
@@ -252,7 +257,7 @@ def _follow(cp: CycleProblem, first: sh.Orbit, t0: np.ndarray, f_ref0: np.ndarra
     """Continue from ``first`` along t0; each point measured (`cycle_point`) and passed to progress."""
     steps: list[sh.Step] = []
     points: list[CyclePoint] = []
-    for k, step in enumerate(sh.continue_branch(cp.problem, first, t0, v_min, v_max, max_points, SETTINGS,
+    for k, step in enumerate(sh.continue_branch(cp.problem, first, t0, v_min, v_max, max_points, cp.settings,
                                                 f_ref0=f_ref0, stop=stop)):  # fmt: skip
         if k == 0 and skip_first:
             continue
@@ -276,7 +281,7 @@ def _locate(cp: CycleProblem, steps: list[sh.Step], value: Callable[[sh.Step], f
         if fa * fb < 0.0:
             nearer = a if abs(fa) < abs(fb) else b
             try:
-                r = sh.refine(cp.problem, a, b, value, SETTINGS, tol=1e-10)
+                r = sh.refine(cp.problem, a, b, value, cp.settings, tol=1e-10)
             except (sh.ShootingError, np.linalg.LinAlgError):
                 r = nearer
             lo, hi = sorted((a.orbit.lam, b.orbit.lam))
@@ -315,8 +320,14 @@ def _half(cp: CycleProblem, start: str, v_min: float, v_max: float, v_sim: float
         t0 = sh.tangent(cp.problem, first, cp.problem.phase_normal(first.x, first.lam), up)
         f_ref, skip = None, False
 
+        turned: list[bool] = []  # the branch has come round its fold and heads down in v
+
         def stop(step: sh.Step) -> bool:  # back at the Hopf point: the cycle has shrunk away
-            return step.tangent[-1] < 0.0 and _amplitude(cp, step, h.u_eq) < HOPF_END
+            if step.tangent[-1] < 0.0:
+                turned.append(True)
+            # once turned, a small cycle ends it on either side of the Hopf point: a step that lands
+            # past it (the amplitude through zero, v rising again) must not climb the branch twice
+            return bool(turned) and _amplitude(cp, step, h.u_eq) < HOPF_END
 
     steps, points = _follow(cp, first, t0, f_ref, v_min, v_max, max_points, progress, stop, skip)
     folds = [f for f in _locate(cp, steps, sh.fold_value) if _amplitude(cp, f, h.u_eq) > HOPF_END]
@@ -387,7 +398,7 @@ def continue_cycles(params: Params, v_min: float = 0.5, v_max: float = 3.0, law:
         "hopf_speed_eig": hopf.v_eig,
         "hopf_omega": hopf.omega,
         "fold_kind": fold_kind,
-        "settings": asdict(SETTINGS),
+        "settings": asdict(cp.settings),
         "halves": {
             h.start: {
                 "points": len(h.points),
