@@ -171,7 +171,7 @@ def test_a_diagram_file_is_read_bounded_and_typed(tmp_path: Path, capsys) -> Non
     check and kill the render thread on connect); the real diagram's JSON reads back equal."""
     import json
 
-    from stickslip.app.live.panels.bifurcation import MAX_DIAGRAM_BYTES, POINT_NUMBERS, parse_diagram
+    from stickslip.app.live.panels.diagrams import MAX_DIAGRAM_BYTES, POINT_NUMBERS, parse_diagram
     from tests.helpers import hand_built_diagram
 
     good = hand_built_diagram().to_json()

@@ -195,7 +195,7 @@ def _check_diagram(path: Path | None) -> None:
     """--diagram: a readable diagram JSON (`stickslip continue --json`), or one line and exit 2."""
     if path is None:
         return
-    from stickslip.app.live.panels.bifurcation import DiagramError, load_diagram
+    from stickslip.app.live.panels.diagrams import DiagramError, load_diagram
 
     try:
         load_diagram(path)  # the page reads it the same way: what passes here draws
@@ -205,7 +205,7 @@ def _check_diagram(path: Path | None) -> None:
 
 def _diagram_source(args: argparse.Namespace):
     """The Bifurcation tab's source: --diagram (checked here: readable JSON), else the cache."""
-    from stickslip.app.live.panels.bifurcation import CACHE_DIR, DiagramSource
+    from stickslip.app.live.panels.diagrams import CACHE_DIR, DiagramSource
 
     return DiagramSource(args.diagram, args.diagram_cache or CACHE_DIR)
 
