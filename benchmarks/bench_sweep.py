@@ -10,6 +10,8 @@
 3. Continuation: the down and up chains side by side (narrow lanes), and a 2-D
    continuation with one down and one up chain per preload value (vector lanes).
 4. Scaling from 1 to 2 workers: numba threads (prange) and Dask worker processes.
+5. Per-lane adaptive runs against the vector RK4 lanes at equal accuracy of the amplitude and the
+   period a sweep reports (``--adaptive`` runs only this part).
 
 Timings on a shared machine move by tens of percent; the ratios are taken within
 one run. Nothing here asserts a time.
@@ -28,6 +30,7 @@ from stickslip.app.sweep.cluster import run_sweep
 from stickslip.model.description.params import Params
 from stickslip.model.ensemble.lanes import run_lanes
 from stickslip.model.ensemble.sweep import SweepSpec
+from stickslip.model.integration.sections import crossings
 from stickslip.model.integration.simulate import simulate
 from stickslip.model.systems.reduced import pack, rhs
 from stickslip.model.systems.states import initial_state
@@ -145,11 +148,90 @@ def scaling(quick: bool) -> dict[str, float]:
     return out
 
 
+#: Part 5: stick-slip speeds (below the Hopf point, so an independent run from the perturbed start
+#: settles on the cycle), the sweep's window (150 + 100 time units), and what each method is tried at.
+ADAPTIVE_SPEEDS = tuple(float(v) for v in np.linspace(0.5, 1.2, 16))  # one vector block (BLOCK = 16)
+WINDOW = (150.0, 100.0)
+LANE_DT = (1e-4, 5e-5, 2.5e-5)
+PAIR_RTOL = (1e-6, 1e-8, 1e-10)
+ROW_DT = 1e-3  # the adaptive runs' rows (dense output): the extremes and crossings are found between them
+
+
+def amplitude_period(trace: np.ndarray, t0: float) -> tuple[float, float]:
+    """Half the peak-to-peak of x_u over t >= t0 (each extreme the cubic Hermite's, between rows, through
+    x_u and x_u') and the mean period of its downward crossings of the mid-level (`sections.crossings`)."""
+    t, x, xd = trace[:, 0], trace[:, 1], trace[:, 8]  # CHANNELS: t, x_u, ..., xd_u
+    keep = t >= t0
+    t, x, xd = t[keep], x[keep], xd[keep]
+    theta = np.linspace(0.0, 1.0, 1001)[:, None]
+    ends = []
+    for sign in (1.0, -1.0):  # maxima (x' from + to -), minima
+        i = np.flatnonzero((sign * xd[:-1] > 0.0) & (sign * xd[1:] <= 0.0))
+        h = t[i + 1] - t[i]
+        t2, t3 = theta * theta, theta**3
+        ends_part = (2 * t3 - 3 * t2 + 1) * x[i] + (3 * t2 - 2 * t3) * x[i + 1]
+        cubic = ends_part + (t3 - 2 * t2 + theta) * h * xd[i] + (t3 - t2) * h * xd[i + 1]
+        ends.append(float(np.max(sign * cubic)) * sign)
+    c = crossings(t, x, xd, 0.5 * (ends[0] + ends[1]))
+    return 0.5 * (ends[0] - ends[1]), float(np.mean(np.diff(c)))
+
+
+def adaptive_vs_lanes(quick: bool) -> dict[str, list[tuple[str, float, float, float]]]:
+    """Per point: (setting, wall s per point, amplitude error, period error), errors relative and the
+    worst over ADAPTIVE_SPEEDS against dop853 at rtol 1e-12. RK4: the vector lanes' wall (`run_lanes`,
+    all speeds in one call, one thread), its accuracy from the same RK4 as single runs (they agree to
+    rounding, `run_lanes`); the pairs: one `simulate` per point with rows every ROW_DT (and the kernel
+    alone, no rows kept: what a summary built into the kernel would cost)."""
+    t_tr, t_rec = (50.0, 30.0) if quick else WINDOW
+    t_end = t_tr + t_rec
+    pts = [Params({"v": v, "t_end": t_end}) for v in ADAPTIVE_SPEEDS]
+    every = round(ROW_DT / Params().dt)
+
+    def measure(p: Params, **kw) -> tuple[float, float]:  # type: ignore[no-untyped-def]
+        return amplitude_period(simulate(p, sample_every=every, **kw).trace, t_tr)
+
+    refs = [measure(p, integrator="dop853", rtol=1e-12, atol=1e-14) for p in pts]
+
+    def worst(got: list[tuple[float, float]]) -> tuple[float, float]:
+        return (max(abs(g[0] - r[0]) / r[0] for g, r in zip(got, refs, strict=True)),
+                max(abs(g[1] - r[1]) / r[1] for g, r in zip(got, refs, strict=True)))  # fmt: skip
+
+    out: dict[str, list[tuple[str, float, float, float]]] = {"rk4 vector lanes": [], "dop853 per lane": [],
+                                                             "dop853 kernel only": []}  # fmt: skip
+    states = np.array([initial_state(p) for p in pts])
+    pars = np.array([pack(p) for p in pts])
+    run_lanes(states, pars, 1e-4, 10, 10, threads=1, narrow=False)  # compiled before timing
+    for dt in LANE_DT[:2] if quick else LANE_DT:
+        n_rec = round(t_rec / dt)
+        n_tr = round(t_end / dt) - n_rec
+
+        def lanes_run(dt: float = dt, a: int = n_tr, b: int = n_rec) -> object:
+            return run_lanes(states, pars, dt, a, b, threads=1, narrow=False)
+
+        wall = best_of(lanes_run, 1)
+        rows = round(ROW_DT / dt)
+        got = [amplitude_period(simulate(p.with_(dt=dt), sample_every=rows).trace, t_tr) for p in pts]
+        out["rk4 vector lanes"].append((f"dt={dt:g}", wall / len(pts), *worst(got)))
+    for rtol in PAIR_RTOL:
+        kw = {"integrator": "dop853", "rtol": rtol, "atol": rtol * 1e-2}
+        t0 = time.perf_counter()
+        got = [measure(p, **kw) for p in pts]
+        wall = (time.perf_counter() - t0) / len(pts)
+        out["dop853 per lane"].append((f"rtol={rtol:g}", wall, *worst(got)))
+        bare = best_of(lambda kw=kw: [simulate(p, keep_trace=False, sample_every=10**6, **kw) for p in pts])
+        out["dop853 kernel only"].append((f"rtol={rtol:g}", bare / len(pts), *worst(got)))
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="short runs (a smoke test of the script)")
+    ap.add_argument("--adaptive", action="store_true", help="only part 5 (per-lane adaptive against lanes)")
     args = ap.parse_args()
     print(f"cores: {os.cpu_count()}  load average before: {os.getloadavg()[0]:.2f}")
+    if args.adaptive:
+        _print_adaptive(args.quick)
+        return
     print("\n1. throughput, (runs x RK4 steps) / s")
     tp = throughput(args.quick)
     ref = tp["single-run kernel (simulate), 1 run"]
@@ -169,7 +251,18 @@ def main() -> None:
         print(f"   {name:24s} {wall:7.2f} s")
     print(f"   prange 1 -> 2 threads: x{sc['prange, 1 thread(s)'] / sc['prange, 2 thread(s)']:.2f};"
           f"  dask 1 -> 2 workers: x{sc['dask, 1 worker(s)'] / sc['dask, 2 worker(s)']:.2f}")  # fmt: skip
+    _print_adaptive(args.quick)
     print(f"load average after: {os.getloadavg()[0]:.2f}")
+
+
+def _print_adaptive(quick: bool) -> None:
+    print(f"\n5. per-lane adaptive against vector RK4 lanes: stick law, {len(ADAPTIVE_SPEEDS)} speeds in "
+          f"[{ADAPTIVE_SPEEDS[0]:g}, {ADAPTIVE_SPEEDS[-1]:g}], window "
+          f"{WINDOW[0]:g} + {WINDOW[1]:g}; worst relative error of the amplitude and the period")  # fmt: skip
+    for method, rows in adaptive_vs_lanes(quick).items():
+        for setting, wall, e_amp, e_per in rows:
+            print(f"   {method:20s} {setting:12s} {wall:8.3f} s/point  amplitude {e_amp:.1e}  "
+                  f"period {e_per:.1e}")  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -3,17 +3,21 @@
 Run:  .venv/bin/python benchmarks/work_precision.py [--quick] [--out docs/figures/work-precision.png]
 
 Measured in one run, on one core (best of a few repeats for our kernels, compiled before timing):
-RK4 at several dt, dopri5 and dop853 (`integration.adaptive`) at several tolerances, and scipy's
-solve_ivp RK45, DOP853 and LSODA on the same right-hand side (the stick law without events: scipy
-cannot switch the field's formula at an event, so it steps across the switches; each run has a
-wall-time budget). Four cases: tanh v = 1, stick v = 1, smooth sliding v = 2, braking from v = 2
-through the disc's stop. The error of a run is the largest error of the pads' x and x' at t_end, each
-divided by its peak over the reference trace (`MOTION`); the reference is dop853 at rtol 1e-13,
-checked against dopri5 at 1e-13 and against the Richardson extrapolation of RK4 (order 4 on the
-smooth cases, 1 on the stick law, which RK4 steps across). Prints the table, the speed-up at equal
-error (1e-8, interpolated in log-log), the fitted orders (error against evaluations), the stick
-law's period at v = 1 against the dt -> 0 limit of RK4, and writes the figure.
-"""
+RK4 at several dt (on the stick law down to dt = 1e-7, to measure rather than extrapolate how far it
+gets), dopri5 and dop853 (`integration.adaptive`) at several tolerances, and scipy's solve_ivp RK45,
+DOP853 and LSODA on the same right-hand side; on the stick law with events (`run_scipy_events`: the
+field of each pad's frozen mode, terminal events on |v_r| - v_stick and |s_req| - 1 of each pad, the
+modes decided past each event, a restart there), which is what scipy can do: it locates a sign
+change of an event function only between its steps. Each scipy run has a wall-time budget. Four
+cases: tanh v = 1, stick v = 1, smooth sliding v = 2, braking from v = 2 through the disc's stop.
+The error of a run is the largest error of the pads' x and x' at t_end, each divided by its peak
+over the reference trace (`MOTION`); the reference is dop853 at rtol 1e-13, checked against dopri5
+at 1e-13 and against the Richardson extrapolation of RK4 (order 4 on the smooth cases, 1 on the
+stick law, which RK4 steps across). Prints the table, the speed-up at equal error (1e-8,
+interpolated in log-log), the fitted orders (error against evaluations), the stick law's period at v
+= 1 against the dt -> 0 limit of RK4, and writes the figure. `fd_study` (on by default, ``--no-fd``
+leaves it out) asks whether an adaptive pair would pay on the FD disc: RK4 at several dt against
+scipy's RK45 and DOP853 on the same FD right-hand side, error against evaluations."""
 
 from __future__ import annotations
 
@@ -28,11 +32,24 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from stickslip.model.description.friction import LAW_CODES, STICK  # noqa: E402
 from stickslip.model.description.params import Params  # noqa: E402
+from stickslip.model.integration.adaptive import frozen_rhs  # noqa: E402
+from stickslip.model.integration.modes import (  # noqa: E402
+    MODE_L,
+    MODE_U,
+    STUCK,
+    code_mode,
+    frozen_derivs,
+    frozen_kinematics,
+    frozen_pack,
+    region,
+)
 from stickslip.model.integration.sections import crossings  # noqa: E402
 from stickslip.model.integration.simulate import simulate  # noqa: E402
 from stickslip.model.systems.build import build  # noqa: E402
-from stickslip.model.systems.layout import IX, N_DOF  # noqa: E402
+from stickslip.model.systems.layout import AUX_NAMES, IX, N_DOF, N_STATE  # noqa: E402
+from stickslip.model.systems.reduced import DECEL, T_REF, V0  # noqa: E402
 
 T_END = 10.0
 CASES = {
@@ -42,6 +59,9 @@ CASES = {
     "braking from v = 2": {"friction": "stick", "v": 2.0, "decel": -0.4},  # stops at t = 5
 }
 RK4_DT = (5e-4, 2.5e-4, 1e-4, 5e-5, 2.5e-5, 1e-5, 5e-6, 2e-6, 1e-6)
+#: On the stick law's cases RK4 also runs these (first order there: it never reaches 1e-8 in a
+#: reasonable time, 2e9 steps; these measure how far it gets in 1e8).
+RK4_DT_STICK = (5e-7, 2e-7, 1e-7)
 TOLS = (1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11, 1e-12)
 SCIPY = ("RK45", "DOP853", "LSODA")
 SCIPY_BUDGET_S = 20.0
@@ -61,10 +81,77 @@ def run_ours(params: Params, integrator: str, tol: float | None, repeats: int = 
     return {"wall": best, "evals": res.stats["rhs_evals"], "state": res.final_state, "stats": res.stats}
 
 
-def run_scipy(params: Params, method: str, tol: float) -> dict | None:
-    """solve_ivp on the system's field; None past the budget."""
+_XD = N_DOF + IX  # x_u' (x_l' at _XD + 1)
+_S = [len(AUX_NAMES) * pad + AUX_NAMES.index("s") for pad in (0, 1)]  # s (s_req when STUCK) per pad
+NUDGE = 1e-10  # past an event, in the old modes (an Euler step: its error 1e-20), before deciding
+
+
+def run_scipy_events(params: Params, method: str, tol: float) -> dict | None:
+    """solve_ivp on the stick law as scipy can do it: the field of each pad's frozen mode
+    (`adaptive.frozen_rhs`), terminal events on each pad's |v_r| - v_stick (the band) and
+    |s_req| - 1 (stick and slip inside it), the modes decided (`modes.region`) a NUDGE past each
+    event, and a restart there; the disc's stop under braking ends a segment. None past the budget."""
     from scipy.integrate import solve_ivp
 
+    system = build(params)
+    law = LAW_CODES[params.friction]
+    par = frozen_pack(system.par, law)
+    stuck = par.copy()
+    stuck[MODE_U] = stuck[MODE_L] = STUCK
+    v_stick, deadline = params.v_stick, time.perf_counter() + SCIPY_BUDGET_S
+    k = np.empty((1, N_STATE))
+
+    def f(t: float, y: np.ndarray) -> np.ndarray:
+        if time.perf_counter() > deadline:
+            raise TimeoutError
+        frozen_rhs(t, y, par, k, 0)
+        return k[0].copy()
+
+    def band(pad: int):  # type: ignore[no-untyped-def]
+        def g(t: float, y: np.ndarray) -> float:
+            return abs(frozen_kinematics(t, par)[0] - y[_XD + pad]) - v_stick
+
+        g.terminal = True  # type: ignore[attr-defined]
+        return g
+
+    def clip(pad: int):  # type: ignore[no-untyped-def]
+        def g(t: float, y: np.ndarray) -> float:
+            return abs(frozen_derivs(tuple(y), stuck, frozen_kinematics(t, stuck))[1][_S[pad]]) - 1.0
+
+        g.terminal = True  # type: ignore[attr-defined]
+        return g
+
+    events = [band(0), band(1), clip(0), clip(1)]
+    stops = [params.t_end]
+    if par[DECEL] < 0.0 and 0.0 < par[T_REF] - par[V0] / par[DECEL] < params.t_end:
+        stops.insert(0, par[T_REF] - par[V0] / par[DECEL])
+    t, y, nfev, n_events = 0.0, system.initial_state().astype(float), 0, 0
+    t0 = time.perf_counter()
+    try:
+        for t_stop in stops:
+            while t < t_stop:
+                cu, cl, _ = region(t, y, par, law, v_stick)
+                par[MODE_U], par[MODE_L] = code_mode(cu), code_mode(cl)
+                sol = solve_ivp(f, (t, t_stop), y, method=method, rtol=tol, atol=tol * 1e-2, events=events)
+                nfev += int(sol.nfev)
+                t, y = float(sol.t[-1]), sol.y[:, -1].copy()
+                if sol.status == 1:  # an event: past it in the old modes; the next segment decides
+                    n_events += 1
+                    y, t = y + NUDGE * f(t, y), t + NUDGE
+                elif sol.status != 0:
+                    raise RuntimeError(sol.message)
+    except TimeoutError:
+        return None
+    return {"wall": time.perf_counter() - t0, "evals": nfev, "state": y, "ok": True, "events": n_events}
+
+
+def run_scipy(params: Params, method: str, tol: float) -> dict | None:
+    """solve_ivp on the system's field (the stick law with events: `run_scipy_events`); None past
+    the budget."""
+    from scipy.integrate import solve_ivp
+
+    if params.model == "reduced" and LAW_CODES[params.friction] == STICK:
+        return run_scipy_events(params, method, tol)
     system = build(params)
     par, deadline = system.par, time.perf_counter() + SCIPY_BUDGET_S
 
@@ -135,9 +222,11 @@ def study(name: str, values: dict, quick: bool) -> dict:
     ref, scale = ref_run.final_state, np.maximum(np.abs(ref_run.trace[:, 1:15]).max(axis=0), 1e-300)
     check5 = simulate(base, integrator="dopri5", rtol=REF_TOL, atol=REF_TOL * 1e-2, keep_trace=False)
     rows: dict[str, list] = {}
-    dts = RK4_DT[2:6] if quick else RK4_DT
+    dts = RK4_DT[2:6] if quick else RK4_DT + (RK4_DT_STICK if name.startswith(("stick", "braking")) else ())
     states = {}
     for dt in dts:
+        if dt < 1e-6:  # 2e7 .. 1e8 steps (the Params' dt floor is checked there too)
+            print(f"  {name}: RK4 dt={dt:g} ({T_END / dt:.2g} steps) ...", flush=True)
         r = run_ours(base.with_(dt=dt), "rk4", None, repeats=1 if dt < 2e-5 else 3)
         rows.setdefault("rk4", []).append(
             (f"dt={dt:g}", error(r["state"], ref, scale), r["wall"], r["evals"])
@@ -171,6 +260,47 @@ def study(name: str, values: dict, quick: bool) -> dict:
         "richardson_order": p,
         "ref_stats": ref_run.stats,
     }
+
+
+#: The FD disc's study: p = 50 (the default), the tanh law at v = 1 (smooth: a fair field for any
+#: method), the pads' x and x' at T_FD (their entries in the FD state: x_u, x_l, xd_u, xd_l).
+T_FD = 10.0
+FD_MOTION = [0, 1, 6, 7]
+FD_DT = (2.5e-4, 1e-4, 5e-5, 2.5e-5, 1.25e-5)
+
+
+def fd_study(quick: bool) -> dict:
+    """Would an adaptive pair pay on the FD disc? RK4 at FD_DT (our compiled chunk) against scipy's
+    RK45 and DOP853 on the same FD right-hand side (`system.derivative`): error against evaluations
+    (a compiled pair would cost about RK4's time per evaluation). Reference: RK4's Richardson
+    extrapolation (order 4) from its two finest runs, checked against scipy DOP853 at rtol 1e-12."""
+    base = Params({"model": "fd", "friction": "tanh", "v": 1.0, "t_end": T_FD})
+    trace = simulate(base, sample_every=10).trace
+    scale = np.maximum(np.abs(trace[:, 1:15]).max(axis=0), 1e-300)
+    scale = np.array([scale[0], scale[1], scale[7], scale[8]])  # x_u, x_l, xd_u, xd_l in CHANNELS
+    rows: dict[str, list] = {}
+    states = {}
+    dts = FD_DT[1:4] if quick else FD_DT
+    for dt in dts:
+        r = run_ours(base.with_(dt=dt), "rk4", None, repeats=1 if dt < 5e-5 else 3)
+        states[dt] = r["state"]
+        rows.setdefault("rk4", []).append((f"dt={dt:g}", r["state"], r["wall"], r["evals"]))
+    ref = states[dts[-1]] + (states[dts[-1]] - states[dts[-2]]) / ((dts[-2] / dts[-1]) ** 4 - 1)
+
+    def err(state: np.ndarray) -> float:
+        return float(np.max(np.abs(state[FD_MOTION] - ref[FD_MOTION]) / scale))
+
+    rows["rk4"] = [(lab, err(st), w, n) for lab, st, w, n in rows["rk4"]]
+    check = run_scipy(base, "DOP853", 1e-12)
+    for method in ("RK45", "DOP853"):
+        for tol in (1e-4, 1e-6, 1e-8, 1e-10)[: 2 if quick else None]:
+            sres = run_scipy(base, method, tol)
+            if sres is None:
+                print(f"  FD: scipy {method} rtol={tol:g}: over {SCIPY_BUDGET_S:g} s, skipped", flush=True)
+                break
+            rows.setdefault(f"scipy {method}", []).append((f"rtol={tol:g}", err(sres["state"]), sres["wall"],
+                                                            sres["evals"]))  # fmt: skip
+    return {"rows": rows, "ref_vs_dop853": err(check["state"]) if check else float("nan")}
 
 
 def stick_period(quick: bool) -> dict:
@@ -228,6 +358,7 @@ def main() -> None:
     ap.add_argument("--quick", action="store_true", help="fewer points (a smoke test)")
     ap.add_argument("--out", type=Path, default=ROOT / "docs/figures/work-precision.png")
     ap.add_argument("--json", type=Path, default=None, help="also write the numbers as JSON")
+    ap.add_argument("--no-fd", action="store_true", help="leave out the FD disc's study")
     args = ap.parse_args()
     for integ in ("rk4", "dopri5", "dop853"):  # compile (or load) before anything is timed
         simulate(Params({"t_end": 0.01}), integrator=integ)
@@ -254,6 +385,12 @@ def main() -> None:
             if m != "dop853":
                 print(f"  at error {TARGET:g}: {m} / dop853 wall {walls[m] / walls['dop853']:.3g}x, "
                       f"evals {evals[m] / evals['dop853']:.3g}x ({how})")  # fmt: skip
+        rk4_best = min(res["rows"]["rk4"], key=lambda p: p[1])  # measured: RK4's best, and dop853 there
+        at_best = at_error([(p[1], p[2]) for p in res["rows"]["dop853"]], rk4_best[1])
+        res["rk4_best"] = {"setting": rk4_best[0], "error": rk4_best[1], "wall": rk4_best[2],
+                           "dop853_wall_there": at_best}  # fmt: skip
+        print(f"  RK4's best, {rk4_best[0]}: error {rk4_best[1]:.2e} in {rk4_best[2]:.3g} s; dop853 at that "
+              f"error {at_best:.3g} s: {rk4_best[2] / at_best:.3g}x (both measured)")  # fmt: skip
         orders = {m: fitted_order([(p[1], p[3]) for p in pts]) for m, pts in res["rows"].items()}
         print("  fitted order (error vs evaluations, errors in [1e-11, 1e-4]): "
               + ", ".join(f"{m} {o:.2f}" for m, o in orders.items()))  # fmt: skip
@@ -263,11 +400,24 @@ def main() -> None:
     print("   (RK4's dt -> 0 limit from the issue: about 0.3236785)")
     for tol, p, err, wall, evals in per["rows"]:
         print(f"  rtol {tol:8.0e}: period {p:.12f}  error {err:.1e}  wall {wall:.3f} s  evals {evals:,}")
+    fd = None
+    if not args.no_fd:
+        t0 = time.perf_counter()
+        fd = fd_study(args.quick)
+        print(f"\n== FD disc, p = 50, tanh law, v = 1, state at t = {T_FD:g} (measured in "
+              f"{time.perf_counter() - t0:.0f} s); reference RK4 Richardson - scipy DOP853 rtol 1e-12: "
+              f"{fd['ref_vs_dop853']:.2e}")  # fmt: skip
+        for method, pts in fd["rows"].items():
+            for label, err, wall, evals in pts:
+                print(f"  {method:14s} {label:12s} {err:9.2e} {wall:9.4f} {evals:10,d}")
+        for target in (1e-6, 1e-8):
+            ev = {m: at_error([(p[1], p[3]) for p in pts], target) for m, pts in fd["rows"].items()}
+            print(f"  at error {target:g}, evaluations: " + ", ".join(f"{m} {n:,.0f}" for m, n in ev.items()))
     figure(results, args.out)
     print(f"\nfigure: {args.out}")
     if args.json:
         clean = {k: {kk: vv for kk, vv in v.items() if kk != "ref_stats"} for k, v in results.items()}
-        args.json.write_text(json.dumps({"cases": clean, "period": per}, indent=1, default=str))
+        args.json.write_text(json.dumps({"cases": clean, "period": per, "fd": fd}, indent=1, default=str))
 
 
 if __name__ == "__main__":

@@ -42,7 +42,7 @@ class Task:
     v_max: float
     start: str
     max_points: int
-    integrator: str = "rk4"  # the flow the shooting closes (`cycles.period_map`)
+    integrator: str = "rk4"  # the flow the shooting closes (`period_map.make_period_map`)
     rtol: float = SHOOTING_RTOL
     atol: float = SHOOTING_ATOL
 
@@ -66,8 +66,7 @@ def warm_up(task: Task) -> None:
     shoots on the event-driven flow. ``continue --nice`` lowers the priority after
     this, so a cold cache is compiled at the priority the command was started with."""
 
-    from stickslip.model.cycles.continuation.cycles import period_map
-    from stickslip.model.cycles.continuation.period_map import frozen_par
+    from stickslip.model.cycles.continuation.period_map import frozen_par, make_period_map
     from stickslip.model.ensemble.lanes import run_lanes
     from stickslip.model.integration.warmup import warm_up as warm_up_model
 
@@ -77,7 +76,7 @@ def warm_up(task: Task) -> None:
         run_lanes(np.zeros((1, N_STATE)), frozen_par(params, task.v_min)[None], params.dt, 0, 2,
                   narrow=narrow, threads=1)  # fmt: skip
     if task.integrator != "rk4":  # the adaptive pair's kernel (a few steps)
-        pmap = period_map(params, task.integrator, task.rtol, task.atol)
+        pmap = make_period_map(params, task.integrator, task.rtol, task.atol)
         pmap.full(np.zeros((1, N_STATE)), 2 * params.dt, np.array([task.v_min]))
 
 

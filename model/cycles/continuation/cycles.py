@@ -28,17 +28,11 @@ from stickslip.model.cycles.continuation import saltation
 from stickslip.model.cycles.continuation import shooting as sh
 from stickslip.model.cycles.continuation.diagram import Branch, CyclePoint, Diagram
 from stickslip.model.cycles.continuation.hopf import Hopf, hopf_point
-from stickslip.model.cycles.continuation.period_map import EventPeriodMap, PeriodMap
+from stickslip.model.cycles.continuation.period_map import EventPeriodMap, PeriodMap, make_period_map
 from stickslip.model.cycles.continuation.symmetry import from_upper, split
 from stickslip.model.description.params import ParamError, Params
 from stickslip.model.ensemble.lanes import run_lanes
-from stickslip.model.integration.tolerances import (
-    SHOOTING_ATOL,
-    SHOOTING_RTOL,
-    SHOOTING_RTOL_MAX,
-    check_integrator,
-    check_tolerances,
-)
+from stickslip.model.integration.tolerances import SHOOTING_ATOL, SHOOTING_RTOL
 from stickslip.model.systems.layout import CH, IX, N_DOF, N_STATE
 from stickslip.model.systems.states import equilibrium_state
 
@@ -92,32 +86,15 @@ class CycleProblem:
     settings: sh.Settings = SETTINGS  # EVENT_SETTINGS on the event-driven map
 
 
-def period_map(params: Params, integrator: str = "rk4", rtol: float = SHOOTING_RTOL,
-               atol: float = SHOOTING_ATOL) -> PeriodMap:  # fmt: skip
-    """The period map the shooting closes: RK4 lanes (``rk4``, dt = T / n) or the event-driven flow
-    of an adaptive pair (`EventPeriodMap`; rtol at most SHOOTING_RTOL_MAX, its Jacobians being
-    central differences of the map)."""
-    check_integrator(integrator)
-    if integrator == "rk4":
-        return PeriodMap(params)
-    check_tolerances(rtol, atol)
-    if rtol > SHOOTING_RTOL_MAX:
-        raise ParamError(
-            f"rtol={rtol:g}: the shooting needs rtol <= {SHOOTING_RTOL_MAX:g} (its Jacobians are central "
-            "differences of the flow map, each lane its own adaptive run)"
-        )
-    return EventPeriodMap(params, integrator, rtol, atol)
-
-
 def cycle_problem(params: Params, law: str, v_min: float, v_max: float, integrator: str = "rk4",
                   rtol: float = SHOOTING_RTOL, atol: float = SHOOTING_ATOL) -> CycleProblem:  # fmt: skip
     """The shooting problem for ``law`` (params' regularisation kept) on [v_min, v_max], on the
-    period map of ``integrator`` (`period_map`)."""
+    period map of ``integrator`` (`period_map.make_period_map`)."""
     if law not in LAWS:
         raise ParamError(f"law={law!r}: the continuation shoots with one of {', '.join(LAWS)}")
     if not 0.0 < v_min < v_max:
         raise ParamError(f"v_min={v_min:g}, v_max={v_max:g}: need 0 < v_min < v_max")
-    pmap = period_map(params.with_(friction=law, decel=0.0), integrator, rtol, atol)
+    pmap = make_period_map(params.with_(friction=law, decel=0.0), integrator, rtol, atol)
     hopf = hopf_point(pmap, v_min, v_max)
     return problem_with(pmap, hopf, scales(pmap, hopf))
 
@@ -145,11 +122,11 @@ def cycle_trace(params: Params, point: CyclePoint, law: str = "tanh", samples: i
                 atol: float = SHOOTING_ATOL) -> np.ndarray:  # fmt: skip
     """One period of the orbit through ``point.state`` as trace rows (`layout.CHANNELS`, t from 0):
     samples + 1 rows of the frozen-contact reduced model under ``law``, by the map the point was
-    shot on (`period_map`)."""
+    shot on (`period_map.make_period_map`)."""
     if samples < 2:
         raise ParamError(f"samples={samples}: need at least 2 per period")
     p = params.with_(friction=law, decel=0.0)
-    return period_map(p, integrator, rtol, atol).trace(point.state, point.period, point.v, samples)
+    return make_period_map(p, integrator, rtol, atol).trace(point.state, point.period, point.v, samples)
 
 
 def _measure(cp: CycleProblem, orb: sh.Orbit) -> tuple[np.ndarray, np.ndarray]:
@@ -361,8 +338,8 @@ def continue_cycles(params: Params, v_min: float = 0.5, v_max: float = 3.0, law:
     params.v if that lies below 0.95 v_Hopf, else midway between v_min and v_Hopf; up round the
     fold and back down the unstable branch to the Hopf point) or "both".
     ``max_points`` bounds each half. ``progress`` hears every point as it is found.
-    ``integrator``: the period map shot (`period_map`): "rk4" (the stepped map, the default) or an
-    adaptive pair on the event-driven flow at (rtol, atol).
+    ``integrator``: the period map shot (`period_map.make_period_map`): "rk4" (the stepped map, the
+    default) or an adaptive pair on the event-driven flow at (rtol, atol).
     """
     if start not in STARTS:
         raise ParamError(f"start={start!r}: must be one of {', '.join(STARTS)}")

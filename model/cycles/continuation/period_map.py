@@ -25,7 +25,13 @@ from stickslip.model.description.params import ParamError, Params
 from stickslip.model.ensemble.lanes import run_lanes
 from stickslip.model.integration.adaptive import ADVANCE, EVENTS, N_STATS
 from stickslip.model.integration.modes import frozen_pack
-from stickslip.model.integration.tolerances import SHOOTING_ATOL, SHOOTING_RTOL, check_tolerances
+from stickslip.model.integration.tolerances import (
+    SHOOTING_ATOL,
+    SHOOTING_RTOL,
+    SHOOTING_RTOL_MAX,
+    check_integrator,
+    check_tolerances,
+)
 from stickslip.model.schemes.embedded import ERR_FLOOR
 from stickslip.model.systems import reduced
 from stickslip.model.systems.layout import N_CH
@@ -155,4 +161,21 @@ class EventPeriodMap(PeriodMap):
         return int(self.counts[EVENTS])
 
 
-__all__ = ["FROZEN_LENGTH", "SYMMETRIC_CHUNK", "EventPeriodMap", "PeriodMap", "frozen_par"]
+def make_period_map(params: Params, integrator: str = "rk4", rtol: float = SHOOTING_RTOL,
+               atol: float = SHOOTING_ATOL) -> PeriodMap:  # fmt: skip
+    """The period map the shooting closes: RK4 lanes (``rk4``, dt = T / n) or the event-driven flow
+    of an adaptive pair (`EventPeriodMap`; rtol at most SHOOTING_RTOL_MAX, its Jacobians being
+    central differences of the map)."""
+    check_integrator(integrator)
+    if integrator == "rk4":
+        return PeriodMap(params)
+    check_tolerances(rtol, atol)
+    if rtol > SHOOTING_RTOL_MAX:
+        raise ParamError(
+            f"rtol={rtol:g}: the shooting needs rtol <= {SHOOTING_RTOL_MAX:g} (its Jacobians are central "
+            "differences of the flow map, each lane its own adaptive run)"
+        )
+    return EventPeriodMap(params, integrator, rtol, atol)
+
+
+__all__ = ["FROZEN_LENGTH", "SYMMETRIC_CHUNK", "EventPeriodMap", "PeriodMap", "frozen_par", "make_period_map"]
