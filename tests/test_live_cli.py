@@ -184,9 +184,9 @@ def test_cli_live_starts_with_every_value_params_allows() -> None:
 
 @pytest.mark.slow
 def test_cli_live_recording_failure_is_one_line_and_exit_1(tmp_path) -> None:
-    """A recording that cannot be written (a file on a 1 MB disk, the cap far above it) ends the
-    session: one line on the terminal, exit 1, no traceback. (A device such as /dev/full is refused
-    before anything starts: exit 2, one line.)"""
+    """A recording that cannot be written (a file on a 1 MB disk, the cap far above it) stops with
+    one line on the terminal while the session goes on; exit 1 at the end, no traceback. (A device
+    such as /dev/full is refused before anything starts: exit 2, one line.)"""
     device = tmp_path / "full.rrd"
     device.symlink_to("/dev/full")
     proc = _stickslip("live", "--port", "0", "--record", str(device), "--duration", "30")
@@ -194,15 +194,14 @@ def test_cli_live_recording_failure_is_one_line_and_exit_1(tmp_path) -> None:
     assert proc.returncode == 2 and "is a character device" in err and len(err.strip().splitlines()) == 1, err
     with small_disk(tmp_path) as disk:  # a 1 MB disk, the cap far above it
         full = disk / "live.rrd"
-        argv = ["live", "--port", "0", "--record", str(full), "--record-max", "1G", "--duration", "60"]
+        argv = ["live", "--port", "0", "--record", str(full), "--record-max", "1G", "--duration", "10"]
         proc = _stickslip(*argv)
         _, err = proc.communicate(timeout=180)
     assert proc.returncode == 1, err
     lines = [line for line in err.splitlines() if line.startswith("stickslip live: error:")]
     assert len(lines) == 1, err
-    assert (
-        lines[0].startswith("stickslip live: error: simulation stopped: recording") and str(full) in lines[0]
-    )
+    assert lines[0].startswith("stickslip live: error: recording") and str(full) in lines[0]
+    assert "the session goes on without recording" in lines[0]
     assert "Traceback" not in err  # the reason is the recorder's (app/recording/recorder.py) wording
 
 

@@ -101,8 +101,10 @@ def test_record_max_refuses_in_one_line(text: str) -> None:
 @pytest.mark.slow
 def test_the_cap_closes_the_recording_complete_and_the_session_goes_on(tmp_path: Path) -> None:
     """`live --rate 100 --record-max 6M`: the terminal warns at 80 % and at the cap, the file is
-    closed complete (`rerun rrd verify` passes, the reader reads it to its end) under the cap,
-    its metadata and `check` say how it was thinned, and the simulation runs on past it."""
+    closed complete (its end-of-run record written, the reader reads it to its end) within a few
+    per cent under the cap (the rows not yet handed to Rerun are dropped at the close: it stopped
+    ~8 % early when it projected two batches and a footer ahead), its metadata and `check` say how
+    it was thinned, and the simulation runs on past it."""
     from tests.browser import free_port
 
     out = tmp_path / "capped.rrd"
@@ -126,7 +128,7 @@ def test_the_cap_closes_the_recording_complete_and_the_session_goes_on(tmp_path:
     assert "reached --record-max = 6 MB" in text, text
     warn = next(i for i, ln in enumerate(lines) if "% of --record-max" in ln)
     assert warn < len(lines) - 1  # the 80 % notice came first
-    time.sleep(3)  # the file is closed (its last batch and footer written)
+    time.sleep(3)  # the file is closed (its last batch and end-of-run record written)
     size_at_cap = out.stat().st_size
     time.sleep(2)
     assert proc.poll() is None  # the session goes on
@@ -134,13 +136,12 @@ def test_the_cap_closes_the_recording_complete_and_the_session_goes_on(tmp_path:
     rest, _ = proc.communicate(timeout=60)
     assert proc.returncode == 130, rest
     assert time.monotonic() - capped_at > 5
-    # nothing written after the cap; the pending batch goes out whole (docs/recordings.md: measured
-    # 4.4 to 6.12 MB for a 6 MB cap), so the cap holds to a few per cent
-    assert out.stat().st_size == size_at_cap <= 1.05 * cap
+    # nothing written after the cap, and the file ends within a batch (~0.3 s at ~1.6 MB/s) of it
+    assert out.stat().st_size == size_at_cap <= 1.02 * cap
+    assert size_at_cap >= 0.85 * cap, size_at_cap
     summary = next(ln for ln in rest.splitlines() if "recording saved" in ln)
     assert str(out) in summary and "complete (closed at --record-max)" in summary and "MB" in summary
-    verify = subprocess.run([str(BIN / "rerun"), "rrd", "verify", str(out)], capture_output=True, text=True)
-    assert verify.returncode == 0, verify.stderr
+    assert "at t = " in text and "its rows end at t = " in text
     rec = rrd.read(out, entities=("pads/upper/x",))
     t, _ = rec.series("pads/upper/x")
     assert rec.complete and rec.status == "ok" and t[-1] == pytest.approx(float(rec.result["t_end"]), abs=0.1)

@@ -5,12 +5,22 @@ At rate 1 every sample is kept; faster, the rows are thinned to every n-th sampl
 at most `FRAMES_PER_WALL_S` are drawn (`Thinning`, `BudgetedLogger`); the file's `thinning` property
 says how. The file is closed complete at ``max_bytes`` (`--record-max`, by default half the free
 disk), with notices at `WARN_FRACTION` and at the cap (the terminal, and the page through
-`LiveLoggers.notice`), and the session goes on unrecorded. `LiveLoggers` is the logger factory
-of `stickslip live` (stickslip.app.live.recording.LiveRecording calls it with each file).
+`LiveLoggers.notice`), and the session goes on unrecorded. A write failure (a full disk, a file
+system gone read-only) does the same: the file is closed as far as it was written, one notice
+says where and why, the session goes on unrecorded, and the command exits 1 at its end.
+`LiveLoggers` is the logger factory of `stickslip live` (stickslip.app.live.recording.LiveRecording
+calls it with each file).
+
+A live recording is written without a footer (Rerun's chunk manifest, which its file sink keeps in
+memory until the file closes: ~170 KB per batch, measured) and in batches every `LIVE_FLUSH_S`,
+so its samples reach the disk every ~2 s of wall time (a SIGKILL loses at most that) while the
+process stays flat (~4 KB per batch). The reader, `check`, `replay` and the viewer read such a file
+from its start; `rerun rrd optimize` adds a footer where `rerun rrd verify` is wanted.
 """
 
 from __future__ import annotations
 
+import collections
 import dataclasses
 import math
 import re
@@ -21,46 +31,46 @@ from pathlib import Path
 from types import SimpleNamespace
 from typing import Any
 
-import numpy as np
-
+from stickslip.app.live.thinning import ROWS_PER_WALL_S, THIN_WINDOW_S, Thinning
+from stickslip.app.recording.errors import RecordingWriteError
 from stickslip.model.integration.simulate import Status
 
 #: A live recording's batches: at most this many rows, or this many wall seconds (a SIGKILL
-#: loses at most the last LIVE_FLUSH_S of the session).
+#: loses at most the last LIVE_FLUSH_S of the session; the writer's FLUSH_S).
 LIVE_FLUSH_ROWS = 65536
-LIVE_FLUSH_S = 10.0
-#: The budget: trace rows written per wall second, at most (rate 1 writes 200: all of them; a row
-#: of the ~37 scalar entities takes ~800 B on disk, measured).
-ROWS_PER_WALL_S = 2000.0
+LIVE_FLUSH_S = 2.0
 #: ... and mesh frames per wall second, at most (the recorder's frame rate is halved until they fit).
 FRAMES_PER_WALL_S = 60.0
-#: The thinning is decided again from the rows that came in the last THIN_WINDOW_S wall seconds.
-THIN_WINDOW_S = 0.5
 #: The default --record-max: this fraction of the free disk where the recording is written.
 FREE_FRACTION = 0.5
 #: Smallest --record-max (bytes) and the fraction of it at which the page and terminal warn.
 MIN_RECORD_BYTES = 1e6
 WARN_FRACTION = 0.8
 #: Under a small cap batches are written more often (at most every LIVE_FLUSH_S, at least every
-#: CAP_FLUSH_MIN_S): this many wall seconds per MB of cap.
-CAP_FLUSH_S_PER_MB = 0.1
-CAP_FLUSH_MIN_S = 0.5
-#: The file is closed this far ahead of the cap: the footer (~6 % of a file, measured: ~300 B per
-#: chunk), and the largest batch seen so far (what may still be on its way to the disk).
-FOOTER_FRACTION = 0.08
+#: CAP_FLUSH_MIN_S): this many wall seconds per MB of cap (a 6 MB cap: every 0.3 s).
+CAP_FLUSH_S_PER_MB = 0.05
+CAP_FLUSH_MIN_S = 0.25
+#: The file is closed this far ahead of the cap: the largest batch seen so far (what may still be
+#: on its way to the disk when the rows not yet handed to Rerun are dropped) and this many bytes
+#: for the end-of-run record.
+CLOSE_BYTES = 50_000
+#: ... of the last this many batches (the first, at full density before the thinning's first
+#: decision, can be several times the later ones).
+STEPS_KEPT = 6
 
 
 def _rerun_logger(path: Path, max_bytes: float | None = None) -> Any:
     from stickslip.app.recording.recorder import RerunLogger  # rerun: only when recording
 
-    # a live session has no end: batches are flushed every LIVE_FLUSH_S (not every 2 s),
-    # which keeps the footer's in-memory index (~3 KB per chunk) growing at ~35 MB/hour
-    # at rate 1 instead of ~170, while the file keeps its footer (rerun rrd verify)
+    # a live session has no end: no footer (its manifest would grow in memory by ~170 KB per
+    # batch, ~300 MB an hour at a batch every 2 s), so the batches can reach the disk every 2 s
     return RerunLogger(
         path,
         properties={"command": "stickslip live"},
         flush_rows=LIVE_FLUSH_ROWS,
         flush_s=flush_interval(max_bytes),
+        footer=False,
+        confirm=max_bytes is not None,  # each batch on disk before the next: the cap reads the size
     )
 
 
@@ -90,64 +100,6 @@ def default_max_bytes(path: Path) -> float | None:
     return None if free is None else max(MIN_RECORD_BYTES, FREE_FRACTION * free)
 
 
-class Thinning:
-    """Keep every ``stride``-th row, the stride chosen so that at most ``rows_per_s`` rows per
-    wall second are kept (decided every THIN_WINDOW_S from the rows that came)."""
-
-    def __init__(self, rows_per_s: float = ROWS_PER_WALL_S) -> None:
-        self.rows_per_s = rows_per_s
-        self.stride = 1
-        self.max_stride = 1
-        self.rows_in = 0
-        self.rows_kept = 0
-        self.changes: list[tuple[float, int]] = []  # (t, stride) from then on
-        self._count = 0
-        self._since: float | None = None
-        self._window_rows = 0
-        self._down = 0  # windows in a row that asked for a smaller stride
-        self._window_t0 = 0.0
-        self.time_per_s = 0.0  # simulated time units per wall second, over the last window
-
-    def take(self, rows: np.ndarray, now: float) -> np.ndarray:
-        """The indices of ``rows`` to keep; the stride follows the rows' arrival rate."""
-        n = len(rows)
-        if self._since is None:
-            self._since, self._window_t0 = now, float(rows[0, 0]) if n else 0.0
-        window = THIN_WINDOW_S if self.changes else THIN_WINDOW_S / 5  # the first decision soon
-        if now - self._since >= window and n:  # the rows before these came in the window
-            per_s = self._window_rows / (now - self._since)
-            self.time_per_s = (float(rows[0, 0]) - self._window_t0) / (now - self._since)
-            self._window_t0 = float(rows[0, 0])
-            want = max(1, math.ceil(per_s / (1.02 * self.rows_per_s)))  # 2 %: the arrival's jitter
-            first = not self.changes
-            self._down = self._down + 1 if want < self.stride else 0  # down after two windows agree
-            if first or want > self.stride or self._down >= 2:
-                self.stride = want
-                self.max_stride = max(self.max_stride, want)
-                self.changes.append((float(rows[0, 0]) if n else math.nan, want))
-            self._since, self._window_rows = now, 0
-        self._window_rows += n
-        keep = np.nonzero((self._count + np.arange(n)) % self.stride == 0)[0]
-        self._count += n
-        self.rows_in += n
-        self.rows_kept += len(keep)
-        return keep
-
-    def properties(self) -> dict[str, object]:
-        """The file's `thinning` property: how the rows were thinned."""
-        changes = self.changes or [(0.0, 1)]
-        return {
-            "thinned": self.max_stride > 1,
-            "budget_rows_per_wall_s": self.rows_per_s,
-            "stride_now": self.stride,
-            "stride_max": self.max_stride,
-            "rows_in": self.rows_in,
-            "rows_kept": self.rows_kept,
-            "change_t": [t for t, _ in changes],
-            "change_stride": [k for _, k in changes],
-        }
-
-
 class BudgetedLogger:
     """A live recording's logger within the budget: thins the rows, closes the file at the cap.
 
@@ -169,26 +121,56 @@ class BudgetedLogger:
         self.thinning = Thinning(rows_per_s)
         self.frame_rate_top = self.frame_rate = self.frame_rate_min = float(getattr(inner, "frame_rate", 0.0))
         self.notice = ""  # the latest notice (the page shows it)
-        self.capped = False
+        self.capped = False  # closed before the session's end: at the cap, or on a write failure
+        self.failed: str | None = None  # the write failure's reason (then capped too)
         self.closed = False
+        self.clean = False  # closed with its end-of-run record written
         self.close_error: str | None = None
         self.t_end = 0.0
         self._warned = False
         self._stride_sent = 0
         self._size = 0
-        self._step = 0  # the largest growth of the file between two looks (one batch)
+        #: the file's last growths between two looks (a batch each): the largest is what may be in flight
+        self._steps: collections.deque[int] = collections.deque(maxlen=STEPS_KEPT)
 
     @property
     def error(self) -> BaseException | None:
         return None if self.capped else self.inner.error
 
     def start(self, sim: Any) -> None:
-        self.inner.start(sim)
+        try:
+            self.inner.start(sim)
+        except RecordingWriteError as exc:
+            self._write_failed(exc)
+            return
         self._send_thinning()
+        self._size = self.path.stat().st_size if self.path.is_file() else 0  # the static data: no batch
 
     def chunk(self, chunk: Any) -> None:
         if self.capped or len(chunk.rows) == 0:
             return
+        try:
+            self._take(chunk)
+        except RecordingWriteError as exc:
+            self._write_failed(exc)
+            return
+        failure = self.inner.error  # kept by the recorder's writer thread
+        if isinstance(failure, RecordingWriteError):
+            self._write_failed(failure)
+
+    def _write_failed(self, exc: RecordingWriteError) -> None:
+        """The file cannot be written on: closed as far as written, one notice, the session goes on."""
+        self.capped, self.closed, self.failed = True, True, exc.reason
+        close = getattr(self.inner, "close_quietly", None)
+        if close is not None:
+            close()  # never raises; a dead file writer is not waited on (app/recording/writer.py)
+        t_file = float(getattr(self.inner, "t_written", exc.t_written))
+        self._say(
+            f"error: recording {self.path} stopped at t = {self.t_end:.6g}: {exc.reason}; the file holds "
+            f"t = 0 to {t_file:.6g} (stickslip check reads it); the session goes on without recording"
+        )
+
+    def _take(self, chunk: Any) -> None:
         keep = self.thinning.take(chunk.rows, time.monotonic())
         if len(keep) < len(chunk.rows):
             fields = {k: v[keep] for k, v in chunk.fields.items() if len(v) == len(chunk.rows)}
@@ -197,8 +179,8 @@ class BudgetedLogger:
         if self.thinning.stride != self._stride_sent:
             self._send_thinning()
         if len(chunk.rows):
-            self.inner.chunk(chunk)
             self.t_end = float(chunk.rows[-1, 0])
+            self.inner.chunk(chunk)
         self._check_size()
 
     def _budget_frames(self) -> None:
@@ -240,18 +222,21 @@ class BudgetedLogger:
             size = self.path.stat().st_size
         except OSError:
             return
-        if size > self._size:  # the largest step: a batch's bytes, at most what is still pending
-            self._step, self._size = max(self._step, size - self._size), size
-        # two of the largest steps ahead: under load the writer thread can hold a batch more than the
-        # last step showed (a clean-clone run under load closed 3.5 % past a 6 MB cap with one)
-        projected = size * (1 + FOOTER_FRACTION) + 2 * self._step
+        if size > self._size:
+            self._steps.append(size - self._size)
+            self._size = size
+        # at the close the rows not yet handed to Rerun are dropped: what may still reach the file
+        # is the batch in flight (at most the largest recent step) and the end-of-run record
+        projected = size + max(self._steps, default=0) + CLOSE_BYTES
         if projected >= self.max_bytes:
+            self.capped = True
+            self._close(self._cap_result(), drop_pending=True)
+            t_file = float(getattr(self.inner, "t_written", self.t_end))
             self._say(
                 f"recording {self.path} reached --record-max = {self.max_bytes / 1e6:.0f} MB at "
-                f"t = {self.t_end:.6g}: closed complete; the session goes on without recording"
+                f"t = {self.t_end:.6g}: closed complete (its rows end at t = {t_file:.6g}); the session "
+                "goes on without recording"
             )
-            self.capped = True
-            self._close(self._cap_result())
         elif projected >= WARN_FRACTION * self.max_bytes and not self._warned:
             self._warned = True
             self._say(
@@ -274,12 +259,16 @@ class BudgetedLogger:
             wall_s=0.0,
         )
 
-    def _close(self, result: Any) -> None:
+    def _close(self, result: Any, drop_pending: bool = False) -> None:
         if self.closed:
             return
         self.closed = True
         self._send_thinning()
-        self.inner.end(result)
+        if drop_pending and hasattr(self.inner, "close"):
+            self.inner.close(result.status, result.message, result.t_end, drop_pending=True)
+        else:
+            self.inner.end(result)
+        self.clean = True
 
     def end(self, result: Any) -> None:
         if not self.capped:
@@ -290,11 +279,19 @@ class BudgetedLogger:
         """One line for the terminal: the file, its simulated time, its size, complete or not."""
         from stickslip.app.recording.rrd import scan
 
+        t_file = float(getattr(self.inner, "t_written", self.t_end)) if self.capped else self.t_end
+        if self.failed is not None:
+            size = self.path.stat().st_size if self.path.is_file() else 0
+            return (
+                f"recording {self.path}: NOT complete: stopped by a write failure ({self.failed}); "
+                f"t = 0 to {t_file:.6g} time units, {size / 1e6:.1f} MB, readable up to there"
+            )
         try:
             framing = scan(self.path)
         except (OSError, ValueError, RuntimeError) as exc:
             return f"recording {self.path}: cannot be read back ({exc})"
-        state = "complete" if framing.ended else "NOT complete (no footer: `rerun rrd optimize` repairs it)"
+        whole = self.clean and not framing.torn
+        state = "complete" if whole else "NOT complete (cut off: `stickslip check` reads what is there)"
         thin = self.thinning
         how = (
             f"; thinned at the rate it ran (at most 1 in {thin.max_stride} samples kept: "
@@ -306,7 +303,7 @@ class BudgetedLogger:
             how += f"; mesh frames down to {self.frame_rate_min:.3g} per time unit"
         cap = " (closed at --record-max)" if self.capped else ""
         return (
-            f"recording saved: {self.path}: t = 0 to {self.t_end:.6g} time units, "
+            f"recording saved: {self.path}: t = 0 to {t_file:.6g} time units, "
             f"{framing.size / 1e6:.1f} MB, {state}{cap}{how}"
         )
 
@@ -335,8 +332,13 @@ class LiveLoggers:
         return logger
 
     def capped(self) -> bool:
-        """The file being written (the last one made) was closed at its cap."""
+        """The file being written (the last one made) was closed before the session's end (at its
+        cap or on a write failure): nothing is being recorded."""
         return bool(self.made) and self.made[-1].capped
+
+    def failed(self) -> bool:
+        """A recording of this session stopped on a write failure (the command then exits 1)."""
+        return any(logger.failed is not None for logger in self.made)
 
     def notice(self) -> str:
         """The latest notice of the file being written (or of the last one, once capped)."""
@@ -352,6 +354,7 @@ __all__ = [
     "LIVE_FLUSH_ROWS",
     "LIVE_FLUSH_S",
     "ROWS_PER_WALL_S",
+    "THIN_WINDOW_S",
     "BudgetedLogger",
     "LiveLoggers",
     "Thinning",

@@ -286,7 +286,7 @@ def _serve_live(
             f"{stats.get('wall_s', 0):.2f} s, compile = {sim.compile_s or 0.0:.2f} s",
             flush=True,
         )
-    return 1 if sim.failed or failure else code
+    return 1 if sim.failed or failure or (code == 0 and loggers.failed()) else code  # a recording lost: 1
 
 
 def _linger(server) -> None:

@@ -95,6 +95,7 @@ class RerunLogger:
         flush_rows: int = FLUSH_ROWS,
         flush_s: float = FLUSH_S,
         footer: bool = True,
+        confirm: bool = False,
     ) -> None:
         if frame_rate <= 0:
             raise ValueError("frame_rate must be > 0")
@@ -106,6 +107,7 @@ class RerunLogger:
             threaded=threaded,
             flush_rows=flush_rows,
             flush_s=flush_s,
+            confirm=confirm,
         )
         self.frame_rate = frame_rate
         self.spectrum_interval = spectrum_interval
@@ -204,9 +206,23 @@ class RerunLogger:
         except RecordingWriteError:
             pass
 
-    def close(self, status: str, message: str, t_end: float, steps: int = 0, wall_s: float = 0.0) -> None:
-        """Close the recording with a result record (also after a failure: then status is cut-off)."""
-        self._writer.close(dict(status=status, message=message, t_end=t_end, steps=steps, wall_s=wall_s))
+    def close(
+        self,
+        status: str,
+        message: str,
+        t_end: float,
+        steps: int = 0,
+        wall_s: float = 0.0,
+        drop_pending: bool = False,
+    ) -> None:
+        """Close the recording with a result record (also after a failure: then status is cut-off).
+
+        ``drop_pending`` (the live budget's size cap): the rows not yet handed to Rerun are dropped,
+        so the file ends within one batch of where it was when the cap was seen."""
+        self._writer.close(
+            dict(status=status, message=message, t_end=t_end, steps=steps, wall_s=wall_s),
+            drop_pending=drop_pending,
+        )
 
     # --- drawing (called by the writer, one batch at a time) -------------------
     def _estimate_bytes(self, batch: Batch) -> float:

@@ -9,10 +9,18 @@ hundred bytes per chunk in memory until the footer is written, so the batch coun
 memory of a long live session. Write failures (disk full, a file system gone read-only, a writer
 that stopped) become `RecordingWriteError`, one line naming the file and the reason, kept until the
 caller looks (`error`, `add`, `close`); the part already written stays readable.
+
+Rerun's own calls that wait for its file writer (opening the file, the last flush, closing it) never
+block for good: once the file writer has died (a write that failed), rerun-sdk 0.41's waits are
+never answered (`save` hung in 4 of 6 tries on a disk with 4 KB free, and the process then hung at
+exit too). They run on a helper thread and are waited for at most FLUSH_TIMEOUT_S, or FLUSH_POLL_S
+when the disk is full; a writer given up on is left open and never dropped (`_abandon`), since
+dropping the stream waits on the dead writer as well.
 """
 
 from __future__ import annotations
 
+import ctypes
 import os
 import queue
 import threading
@@ -30,6 +38,7 @@ import numpy as np
 import rerun as rr
 
 from stickslip.app.paths import os_reason
+from stickslip.app.recording.errors import RecordingWriteError
 from stickslip.model.systems.layout import CH
 
 #: Coalescing: write a batch once it holds this many scalar rows (82 time units at the
@@ -43,16 +52,32 @@ FLUSH_CHECK_BYTES = 2e9
 RESERVE_BYTES = 512 * 1024
 #: A write failure with less than this free is reported as a full disk.
 FULL_BYTES = 1 << 20
-#: How long a flush may wait for the file writer before the recording counts as failed
-#: (polled every FLUSH_POLL_S; a full disk fails at the first poll).
+#: How long a flush (or opening or closing the file) may wait for the file writer before the
+#: recording counts as failed (polled every FLUSH_POLL_S; a full disk fails at the first poll).
 FLUSH_TIMEOUT_S = 60.0
 FLUSH_POLL_S = 2.0
+#: The poll of Rerun's calls run on a helper thread (opening and closing the file).
+SINK_POLL_S = 0.25
+#: What opening a recording writes at once (the brake's meshes, the blueprint, the properties:
+#: ~0.5 MB measured); with less free than this and RESERVE_BYTES the file is not opened.
+STATIC_BYTES = 600_000
 #: Batches the writer thread may be behind before the simulation waits (memory stays bounded).
 QUEUE_BATCHES = 4
 
 
-class RecordingWriteError(RuntimeError):
-    """The recording could not be written on (disk full, read-only, ...): one line, path and reason."""
+#: Recording streams whose file writer died: kept referenced for good (see `_abandon`).
+_ABANDONED: list[Any] = []
+
+
+def _abandon(rec: Any) -> None:
+    """Never drop ``rec``: dropping a Rerun stream (also when the interpreter exits) flushes it,
+    and a flush into a dead file writer waits for good. Its reference count is raised once so that
+    not even the interpreter's shutdown frees it, and Rerun's exit hook is removed (every recording
+    this app makes is flushed and closed explicitly, by `BatchWriter.close`)."""
+    if rec is not None and not any(r is rec for r in _ABANDONED):
+        _ABANDONED.append(rec)
+        ctypes.pythonapi.Py_IncRef(ctypes.py_object(rec))
+    rr.unregister_shutdown()
 
 
 @dataclass
@@ -61,6 +86,10 @@ class Batch:
 
     rows: np.ndarray
     w_field: np.ndarray | None = None
+
+
+def _no_space(free: float, need: float) -> str:
+    return f"no space left on the device ({free / 1e6:.1f} MB free, about {need / 1e6:.1f} MB needed)"
 
 
 def free_bytes(path: Path) -> int | None:
@@ -88,6 +117,7 @@ class BatchWriter:
         threaded: bool = True,
         flush_rows: int = FLUSH_ROWS,
         flush_s: float = FLUSH_S,
+        confirm: bool = False,
     ) -> None:
         if flush_rows < 1 or not flush_s > 0:
             raise ValueError("flush_rows must be >= 1 and flush_s > 0")
@@ -97,6 +127,7 @@ class BatchWriter:
         self.threaded = threaded
         self.flush_rows = int(flush_rows)
         self.flush_s = float(flush_s)
+        self.confirm = confirm  # wait for each batch to reach the file (a size cap reads the file's size)
         self.rec: rr.RecordingStream | None = None
         self.batches = 0  # batches written (each is one Rerun chunk per entity)
         self.t_written = 0.0  # time of the last row written
@@ -111,6 +142,7 @@ class BatchWriter:
         self._bytes_per_row = 0.0
         self._rows_total = 0
         self._size0: int | None = None
+        self._drop = False  # close(drop_pending=True): the worker discards what is still queued
 
     @property
     def error(self) -> BaseException | None:
@@ -118,12 +150,48 @@ class BatchWriter:
         return self._error
 
     def open(self, rec: rr.RecordingStream, blueprint: Any, footer: bool) -> None:
-        """Send ``rec`` to the file (with its default blueprint); RecordingWriteError if it cannot."""
+        """Send ``rec`` to the file (with its default blueprint); RecordingWriteError if it cannot
+        (also when the disk has no room for the static data: Rerun's writer would die on it)."""
+        need = STATIC_BYTES + RESERVE_BYTES
+        free = free_bytes(self.path)
+        if free is not None and free < need:
+            self._failed = True
+            reason = (
+                f"no space left on the device ({free / 1e6:.1f} MB free, about {need / 1e6:.1f} MB needed)"
+            )
+            raise RecordingWriteError(f"recording {self.path}: {reason}", reason)
         self.rec = rec
         try:
-            rec.save(self.path, default_blueprint=blueprint, write_footer=footer)
+            self._wait(lambda: rec.save(self.path, default_blueprint=blueprint, write_footer=footer))
         except RuntimeError:
-            raise RecordingWriteError(f"recording {self.path}: {self.reason()}") from None
+            self._writer_failed()
+            reason = self.reason()
+            raise RecordingWriteError(f"recording {self.path}: {reason}", reason) from None
+
+    def _wait(self, call: Callable[[], object]) -> None:
+        """Run ``call``, a Rerun call that waits for the file writer, on a helper thread: at most
+        FLUSH_TIMEOUT_S, or SINK_POLL_S once the disk is full (RuntimeError "timed out" then)."""
+        failure: list[BaseException] = []
+
+        def run() -> None:
+            try:
+                call()
+            except BaseException as exc:  # handed to the caller's thread
+                failure.append(exc)
+
+        helper = threading.Thread(target=run, name="rerun-file-wait", daemon=True)
+        helper.start()
+        waited = 0.0
+        while True:
+            helper.join(SINK_POLL_S)
+            if not helper.is_alive():
+                break
+            waited += SINK_POLL_S
+            free = free_bytes(self.path)
+            if (free is not None and free < FULL_BYTES) or waited >= FLUSH_TIMEOUT_S:
+                raise RuntimeError(f"the file writer did not answer in {waited:.3g} s (timed out)")
+        if failure:
+            raise failure[0]
 
     def write_now(self, batch: Batch) -> None:
         """Write one batch at once, on this thread; raise the failure if there is one."""
@@ -190,7 +258,8 @@ class BatchWriter:
                     continue
             if batch is None:
                 return
-            self._write_batch(batch)
+            if not self._drop:
+                self._write_batch(batch)
 
     def _write_batch(self, batch: Batch) -> None:
         """Write one batch and wait for the file writer; on failure keep the error and stop writing."""
@@ -200,20 +269,20 @@ class BatchWriter:
             need = self._batch_bytes(batch) * 1.2 + RESERVE_BYTES
             free = free_bytes(self.path)
             if free is not None and free < need:
-                raise RecordingWriteError(
-                    f"recording {self.path}: no space left on the device ({free / 1e6:.1f} MB free, "
-                    f"about {need / 1e6:.1f} MB needed); stopped at t = {self.t_written:.6g}"
-                )
+                raise self._failure(_no_space(free, need))
             self.draw(batch)
-            if free is None or free < FLUSH_CHECK_BYTES:  # a disk that may fill: confirm each batch
+            if self.confirm or free is None or free < FLUSH_CHECK_BYTES:  # a disk that may fill: confirm each
                 self._flush()
         except RecordingWriteError as exc:
             self._error = exc
             return
         except RuntimeError:  # the file writer failed (the Rust side says only that it stopped)
             self._writer_failed()
+            reason = self.reason()
             self._error = RecordingWriteError(
-                f"recording {self.path}: {self.reason()}; stopped at t = {self.t_written:.6g}"
+                f"recording {self.path}: {reason}; stopped at t = {self.t_written:.6g}",
+                reason,
+                self.t_written,
             )
             return
         except BaseException as exc:  # re-raised by add() and close()
@@ -231,15 +300,17 @@ class BatchWriter:
             self._rows_total += len(batch.rows)
             self._bytes_per_row = (size - self._size0) / self._rows_total
 
-    def _writer_failed(self) -> None:
-        """Rerun's file writer failed: never wait on it again.
+    def _failure(self, reason: str) -> RecordingWriteError:
+        """The write failure, in one line: the file, ``reason`` and where its rows end."""
+        return RecordingWriteError(
+            f"recording {self.path}: {reason}; stopped at t = {self.t_written:.6g}", reason, self.t_written
+        )
 
-        Disconnecting a failed writer (or Rerun's own flush at interpreter exit) was seen to block
-        for good after a "flush timed out": the recording is left open, and Rerun's exit hook is
-        removed (every recording this app makes is flushed and closed explicitly by `close`).
-        """
+    def _writer_failed(self) -> None:
+        """Rerun's file writer failed: never wait on it again, and never drop the stream
+        (`_abandon`: disconnecting or dropping it, or Rerun's flush at exit, would wait for good)."""
         self._failed = True
-        rr.unregister_shutdown()
+        _abandon(self.rec)
 
     def _flush(self) -> None:
         """Wait until Rerun's file writer has written everything; raise RuntimeError if it failed.
@@ -278,37 +349,52 @@ class BatchWriter:
             return os_reason(exc)
         return "the file writer stopped (Rerun logged why on the terminal's stderr)"
 
-    def close(self, result: dict[str, object]) -> None:
+    def close(self, result: dict[str, object], drop_pending: bool = False) -> None:
         """Write what is pending, then ``result`` as the end-of-run record, and close the file.
 
         ``result`` holds status, message and t_end (and more); after a write failure the status
-        becomes cut-off (when there is room to say so) and `RecordingWriteError` is raised.
+        becomes cut-off (when there is room to say so) and `RecordingWriteError` is raised. With
+        ``drop_pending`` (a size cap) the rows not yet handed to Rerun are dropped instead, and
+        t_end is where the file's rows end.
         """
         if self.rec is None:
             return
         if self._worker is not None:
+            self._drop = drop_pending
             self._queue.put(None)
             self._worker.join()
             self._worker = None
         with self._lock:
             batch = self._take_pending()
-        if batch is not None:
+        if batch is not None and not drop_pending:
             self._write_batch(batch)
+        if drop_pending:
+            result = {**result, "t_end": self.t_written}
         error = self._error
         if isinstance(error, RecordingWriteError):
             result = {**result, "status": "cut-off", "message": str(error), "t_end": self.t_written}
-        rec, self.rec = self.rec, None
+        rec = self.rec
         if not self._failed:
             try:
                 rec.send_property("result", rr.AnyValues(**result, complete=error is None))  # type: ignore[arg-type]
-                rec.flush(timeout_sec=FLUSH_TIMEOUT_S)
-                rec.disconnect()
+                self._flush()
+                self._wait(rec.disconnect)
             except RuntimeError:
                 self._writer_failed()
                 if error is None:
-                    error = RecordingWriteError(f"recording {self.path}: {self.reason()}")
+                    reason = self.reason()
+                    error = RecordingWriteError(f"recording {self.path}: {reason}", reason, self.t_written)
+        self.rec = None
         if error is not None:
             raise error
 
 
-__all__ = ["FLUSH_ROWS", "FLUSH_S", "Batch", "BatchWriter", "RecordingWriteError", "free_bytes"]
+__all__ = [
+    "FLUSH_ROWS",
+    "FLUSH_S",
+    "STATIC_BYTES",
+    "Batch",
+    "BatchWriter",
+    "RecordingWriteError",
+    "free_bytes",
+]
