@@ -127,8 +127,8 @@ def test_compiling_notice_on_a_fresh_cache(tmp_path, monkeypatch) -> None:
 @pytest.mark.slow
 def test_a_recording_failure_shows_on_the_page(tmp_path) -> None:
     """A disk that fills while live records: the page says why the recording stopped, naming the
-    file once. (/dev/full, the old way to fail every write, is now refused before the server
-    starts: a device is never opened as a recording.)"""
+    file once, and the run goes on. (/dev/full, the old way to fail every write, is now refused
+    before the server starts: a device is never opened as a recording.)"""
     require_browser()
     exe = str(Path(sys.executable).parent / "stickslip")
     argv = [exe, "live", "--record", "/dev/full", "--port", "0", "--duration", "5"]
@@ -139,10 +139,11 @@ def test_a_recording_failure_shows_on_the_page(tmp_path) -> None:
         with served("live", "--record", str(full), "--record-max", "1G", "--rate", "20") as url, \
                 browser_page(W, H) as page:  # fmt: skip
             page.goto(url)
-            page.wait_for_selector("#stickslip-error", timeout=180_000)
-            text = page.inner_text("#stickslip-error")
+            page.wait_for_selector("#stickslip-recording-error", timeout=180_000)
+            text = page.inner_text("#stickslip-recording-error")
             save_screenshot(page, "panel_error")
             assert "recording" in text and text.count(str(full)) == 1, text
+            assert "the session goes on without recording" in text, text
 
 
 Y_TICKS = """() => Object.values(window.__viserTestpoints?.uplots ?? {})

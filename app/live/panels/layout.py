@@ -262,6 +262,11 @@ def banner_html(snap: Snapshot) -> str:
             "<div id='stickslip-compiling' style='background:#fff4d6;color:#6b4e00;padding:6px;"
             f"border-radius:4px'>{html.escape(snap.message)}: {elapsed:.0f} s so far</div>"
         )
+    if snap.message.startswith("error: "):  # a recording that stopped on a write failure; the run goes on
+        return (
+            "<div id='stickslip-recording-error' style='background:#fde8e8;color:#8b0000;padding:6px;"
+            f"border-radius:4px'>{html.escape(snap.message)}</div>"
+        )
     if snap.message:
         return f"<div style='color:#333;font-size:0.85em'>{html.escape(snap.message)}</div>"
     return ""
