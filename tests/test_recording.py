@@ -461,3 +461,21 @@ def test_a_recording_without_footer_reads_and_checks_as_complete(tmp_path: Path,
     assert rrd.read(out).complete
     assert cli.main(["check", str(out), "--expect", "stick-slip"]) == 0
     capsys.readouterr()
+
+
+def test_the_physical_forces_are_in_kn(recorded) -> None:
+    """The physical tab's forces: P = P̄ h and F = F̄ h in kN (Eq. 3), sample for sample, and of the
+    size Table 1 gives by hand: at the preload the series springs K_y, K_en carry 3.50 MN, so the
+    pressure oscillates about ±3502 kN (the upper pad's negative)."""
+    _, result, rec = recorded
+    h = Params({"v": 1.0}).h
+    for pad, s in (("upper", "u"), ("lower", "l")):
+        for quantity, channel in (("pressure", "P"), ("friction", "F")):
+            t, kn = rec.series(f"physical/contact/{pad}/{quantity}")
+            _, bar = rec.series(f"contact/{pad}/{quantity}")
+            assert len(t) == len(result["t"]) and np.allclose(kn, bar * h * 1e-3, rtol=1e-12, atol=0.0)
+    _, p_upper = rec.series("physical/contact/upper/pressure")
+    _, p_lower = rec.series("physical/contact/lower/pressure")
+    assert np.median(p_upper) == pytest.approx(-3501.6, rel=0.1) and np.median(p_lower) == pytest.approx(
+        3501.6, rel=0.1
+    )

@@ -16,6 +16,7 @@ import rerun.blueprint as rrb
 
 from stickslip.app import geometry as geo
 from stickslip.app.recording.rrd import CLOCK, TIMELINE
+from stickslip.model.description.units import Units
 
 APP_ID = "stickslip"
 PADS = (("upper", "u"), ("lower", "l"))
@@ -62,8 +63,11 @@ PHYSICAL_X = tuple((f"physical/pads/{pad}/x", f"x_{s}", "mm") for pad, s in PADS
 PHYSICAL_VR = tuple((f"physical/friction/{pad}/vr", f"vr_{s}", "m/s") for pad, s in PADS)
 PHYSICAL_V = ("physical/disc/v", "v", "m/s")
 PHYSICAL_W = ("physical/disc/w", "w", "µm")
+#: The contact forces in kN (Eq. 3: P = P̄ h, F = F̄ h; `Units.force_kn`).
+PHYSICAL_P = tuple((f"physical/contact/{pad}/pressure", f"P_{s}", "kN") for pad, s in PADS)
+PHYSICAL_F = tuple((f"physical/contact/{pad}/friction", f"F_{s}", "kN") for pad, s in PADS)
 PHYSICAL_SPECTRUM = "physical/spectra/upper/x"  # X1's amplitude (mm) against frequency (kHz)
-PHYSICAL = (*PHYSICAL_X, *PHYSICAL_VR, PHYSICAL_V, PHYSICAL_W)
+PHYSICAL = (*PHYSICAL_X, *PHYSICAL_VR, PHYSICAL_V, PHYSICAL_W, *PHYSICAL_P, *PHYSICAL_F)
 #: The pads' series colours, as the live page's charts (app/live/panels/plots.py): upper blue, lower orange.
 PAD_RGB = ((31, 119, 180), (232, 113, 10))
 DISC_SERIES_RGB = (90, 90, 90)
@@ -85,7 +89,7 @@ def series_styles() -> dict[str, object]:
         policy = rr.components.AggregationPolicy.Max if path.endswith("/stick") else None
         name = "t (dimensionless time)" if path == CLOCK else path.split("/", 1)[1]
         out[path] = rr.SeriesLines(names=name, colors=[colour], aggregation_policy=policy)
-    for i, (path, _, unit) in enumerate((*PHYSICAL_X, *PHYSICAL_VR)):
+    for i, (path, _, unit) in enumerate((*PHYSICAL_X, *PHYSICAL_VR, *PHYSICAL_P, *PHYSICAL_F)):
         name = path.removeprefix("physical/")
         out[path] = rr.SeriesLines(names=f"{name} ({unit})", colors=[PAD_RGB[i % 2]])
     for path, _, unit in (PHYSICAL_V, PHYSICAL_W):
@@ -107,14 +111,19 @@ def _series(
     )
 
 
-def blueprint(scene: geo.Scene, second_per_unit: float) -> rrb.Blueprint:
+def blueprint(scene: geo.Scene, units: Units) -> rrb.Blueprint:
     """The layout a person sees on opening the file: two tabs, the paper's units and physical ones.
 
     Both have the brake in 3-D (opening on the contact) and the time on the timeline ``time``
-    in physical seconds; the first plots the paper's dimensionless quantities, the second mm,
-    m/s, µm and kHz. Playback runs at one time unit per wall second, the live page's default rate.
+    in physical seconds; the first plots the paper's dimensionless quantities (its names say that
+    their time axis is physical, and how to read the paper's t off it), the second mm, m/s, µm, kN
+    and kHz. Playback runs at one time unit per wall second, the live page's default rate.
     """
+    second_per_unit = units.second_per_unit
+    p_kn = units.force_kn(scene.p_ref)  # |P| at the preload
     eye, target = geo.contact_camera(scene)
+    # the one timeline is physical: the paper's tab says how to read its t off the axis
+    against = f"time axis in ms: t = time / {1e3 * second_per_unit:.4g} ms"
     trail = rrb.VisibleTimeRange(
         TIMELINE,
         start=rrb.TimeRangeBoundary.cursor_relative(seconds=-second_per_unit),
@@ -145,19 +154,19 @@ def blueprint(scene: geo.Scene, second_per_unit: float) -> rrb.Blueprint:
             row_shares=[3, 2],
         ),
         rrb.Vertical(
-            _series(f"pad x = X/L (dimensionless; {key})", _both("/pads/{}/x")),
+            _series(f"pad x = X/L against physical time ({against}; {key})", _both("/pads/{}/x")),
             _series(
                 f"relative velocity v_r ({key}) and disc speed v (grey), dimensionless",
                 [*_both("/friction/{}/vr"), "/disc/v"],
             ),
             _series(
-                f"contact pressure P = K_en alpha (dimensionless; {key})",
+                f"contact pressure P-bar = K_en alpha (the paper's P/h, N/m; {key})",
                 _both("/contact/{}/pressure"),
                 (-FORCE_SPAN * scene.p_ref, FORCE_SPAN * scene.p_ref),  # both pads' ±P at the preload
                 lock=False,
             ),
             _series(
-                f"friction force F = mu |P| (dimensionless; {key})",
+                f"friction force F-bar = mu |P-bar| (the paper's F/h, N/m; {key})",
                 _both("/contact/{}/friction"),
                 (0.0, FORCE_SPAN * scene.p_ref),
                 lock=False,
@@ -166,7 +175,7 @@ def blueprint(scene: geo.Scene, second_per_unit: float) -> rrb.Blueprint:
             _series("disc mode M (dimensionless)", ["/disc/M"]),
         ),
         column_shares=[3, 2],
-        name="paper's units (dimensionless)",
+        name=f"paper's units (dimensionless; {against})",
     )
     physical = rrb.Horizontal(
         rrb.Vertical(
@@ -185,11 +194,23 @@ def blueprint(scene: geo.Scene, second_per_unit: float) -> rrb.Blueprint:
                 [*(f"/{p}" for p, _, _ in PHYSICAL_VR), f"/{PHYSICAL_V[0]}"],
             ),
             _series("disc deflection W under the pads (µm)", [f"/{PHYSICAL_W[0]}"]),
+            _series(
+                f"contact pressure P = P-bar h (kN; {key})",
+                [f"/{p}" for p, _, _ in PHYSICAL_P],
+                (-FORCE_SPAN * p_kn, FORCE_SPAN * p_kn),
+                lock=False,
+            ),
+            _series(
+                f"friction force F = mu |P| (kN; {key})",
+                [f"/{p}" for p, _, _ in PHYSICAL_F],
+                (0.0, FORCE_SPAN * p_kn),
+                lock=False,
+            ),
             _series(f"friction coefficient mu ({key})", _both("/friction/{}/mu")),
             _series(f"stick (1) / slip (0) ({key})", _both("/pads/{}/stick"), (-0.1, 1.1)),
         ),
         column_shares=[3, 2],
-        name="physical units (mm, m/s, kHz; time in ms)",
+        name="physical units (mm, m/s, kN, kHz; time in ms)",
     )
     return rrb.Blueprint(
         rrb.Tabs(paper, physical, active_tab=0),

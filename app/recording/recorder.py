@@ -32,6 +32,8 @@ from stickslip.app.recording.layout import (
     DISC_FIELD,
     ENTITIES,
     PHASE,
+    PHYSICAL_F,
+    PHYSICAL_P,
     PHYSICAL_SPECTRUM,
     PHYSICAL_V,
     PHYSICAL_VR,
@@ -153,7 +155,7 @@ class RerunLogger:
         self.units = Units.of(p)
         self.brake = brk.build_brake(p)
         self.scene = self.brake.scene
-        self._writer.open(rec, blueprint(self.scene, self.units.second_per_unit), self.footer)
+        self._writer.open(rec, blueprint(self.scene, self.units), self.footer)
         # the phase portrait is drawn as (x1, x1'/omega_x): a cycle looks round, not a line
         self.omega_x = 2.0 * math.pi * pad_frequencies_hz(p)["x"]
         rec.send_property("params", rr.AnyValues(**p.as_dict()))  # type: ignore[arg-type]  # stubs: bool
@@ -246,6 +248,7 @@ class RerunLogger:
         physical = [(p, u.x_mm(rows[:, CH[c]])) for p, c, _ in PHYSICAL_X]
         physical += [(p, u.speed_m_s(rows[:, CH[c]])) for p, c, _ in (*PHYSICAL_VR, PHYSICAL_V)]
         physical.append((PHYSICAL_W[0], u.y_mm(rows[:, CH[PHYSICAL_W[1]]]) * 1e3))  # mm -> µm
+        physical += [(p, u.force_kn(rows[:, CH[c]])) for p, c, _ in (*PHYSICAL_P, *PHYSICAL_F)]
         for path, values in physical:
             rec.send_columns(path, indexes=time, columns=rr.Scalars.columns(scalars=values))
         rec.send_columns(
