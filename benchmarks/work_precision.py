@@ -362,6 +362,9 @@ def main() -> None:
     args = ap.parse_args()
     for integ in ("rk4", "dopri5", "dop853"):  # compile (or load) before anything is timed
         simulate(Params({"t_end": 0.01}), integrator=integ)
+    for friction in ("tanh", "stick"):  # scipy's paths too: the frozen field and events compile on first call
+        run_scipy(Params({"t_end": 0.01, "friction": friction}), "RK45", 1e-6)
+    run_scipy(Params({"t_end": 0.01, "model": "fd", "friction": "tanh"}), "RK45", 1e-6)
     results = {}
     for name, values in CASES.items():
         t0 = time.perf_counter()
