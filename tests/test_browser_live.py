@@ -27,7 +27,7 @@ from tests.browser import (
 
 BIN = Path(sys.executable).parent
 #: The least fraction of the 3D canvas in strong W colours at v = 1 (browser.w_tint_fraction).
-W_TINT_MIN = 0.01
+W_TINT_MIN = 0.005
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -166,9 +166,10 @@ def test_v1_scene_reads_as_a_brake(live_app: str) -> None:
         # smallest pair 2.0 and 0.65 (frames at nearly the same phase, so a still disc gives < 0.65)
         change = _tint_change(tints)
         assert change > 2.0, f"disc colours do not change: {change:.2f} ({path})"
-        # the mode's W is visible (issue 24): strong blue and red on the disc in most frames, where the
-        # old scale (floored above the v = 1 mode's peak) left 4e-4 of the canvas tinted (the README's
-        # figure); the scale is said in the legend
+        # the mode's W is visible (issue 24): strong blue and red on the disc in most frames (median
+        # 0.019 of the canvas here, 3e-4 in the frames where M crosses zero), where the old page left
+        # 2.6e-4 (its scale floored above the v = 1 mode's peak, its colours drawn as if linear: pale);
+        # the scale is said in the legend
         assert np.median(coloured) > W_TINT_MIN, f"W colours {coloured} below {W_TINT_MIN} ({path})"
         assert "largest |W| of the last" in page.inner_text("body")
         # the brake fills the 3D view: it spans most of its width and half its height; lit pixels

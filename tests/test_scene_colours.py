@@ -13,7 +13,7 @@ import pytest
 
 import stickslip as s
 from stickslip.app import brake as brk
-from stickslip.app.live.scene.view import FRAME_HZ, SceneView
+from stickslip.app.live.scene.view import FRAME_HZ, SceneView, linear_rgb
 from stickslip.app.live.server import serve
 from stickslip.model.systems.layout import CH, N_CH
 
@@ -26,9 +26,10 @@ def server():
 
 
 def _strength(colours: np.ndarray) -> float:
-    """How far the most coloured sector lies from neutral: |red - blue| / the palette's largest."""
+    """How far the most coloured sector lies from neutral: |red - blue| / the palette's largest (both
+    as the linear values the batched mesh takes, `linear_rgb`)."""
     c = np.asarray(colours, dtype=float)
-    pal = np.asarray(brk.DIVERGING, dtype=float)
+    pal = linear_rgb(np.asarray(brk.DIVERGING, dtype=np.uint8)).astype(float)
     return float(np.abs(c[:, 0] - c[:, 2]).max() / np.abs(pal[:, 0] - pal[:, 2]).max())
 
 
@@ -44,9 +45,9 @@ def test_v1_mode_colours_the_disc_and_the_legend_states_the_scale(server) -> Non
         strengths.append(_strength(view.sectors.batched_colors))
     late = np.array(strengths[len(strengths) // 2 :])  # once the scale has followed the run's peak
     # the mode's peaks reach the palette's ends, and the disc is strongly coloured most of the cycle:
-    # median 0.91 here; 0.50 with the fixed floor (light tints, which the scene's lighting washes out)
+    # median 0.98 here; 0.73 with the fixed floor (the page's light tints)
     assert late.max() > 0.9
-    assert np.median(late) > 0.75
+    assert np.median(late) > 0.85
     legend = view.legend.content
     assert "h = ±" in legend and "largest |W| of the last" in legend  # the scale is said on the page
     w_scale = float(legend.split("<span>+")[1].split(" h</span>")[0])

@@ -83,6 +83,15 @@ def _look_down(elevation: float, azimuth: float) -> tuple[float, float, float, f
     return (math.cos(ang / 2), float(axis[0]) * sn, float(axis[1]) * sn, float(axis[2]) * sn)
 
 
+def linear_rgb(rgb: np.ndarray) -> np.ndarray:
+    """sRGB colours (uint8) as the linear values viser 1.1.1's batched meshes take: their instance
+    colours are drawn as if linear, so the BuRd blue (33, 102, 172) showed as a pale (150, 200, 220)
+    and the disc read as uncoloured (checked beside plain meshes of the same colours in Chromium)."""
+    x = np.asarray(rgb, dtype=np.float64) / 255.0
+    lin = np.where(x <= 0.04045, x / 12.92, ((x + 0.055) / 1.055) ** 2.4)
+    return np.rint(255.0 * lin).astype(np.uint8)
+
+
 def _hex(rgb: tuple[int, int, int] | np.ndarray) -> str:
     return "#" + "".join(f"{int(c):02x}" for c in rgb)
 
@@ -160,7 +169,7 @@ class SceneView:
             b.sector.faces,
             batched_wxyzs=geo.quat_zx(b.sector_theta, np.zeros(n)),
             batched_positions=np.zeros((n, 3)),
-            batched_colors=np.tile(np.asarray(ov.DIVERGING[4], dtype=np.uint8), (n, 1)),
+            batched_colors=linear_rgb(np.tile(np.asarray(ov.DIVERGING[4], dtype=np.uint8), (n, 1))),
             lod="off",
             flat_shading=True,
         )
@@ -243,7 +252,7 @@ class SceneView:
         w_scale = ov.nice_scale(brk.SCALE_SHARE * self._peak, floor=W_SCALE_ROUNDOFF)
         self.disc_ex_now = self.effective_disc_exaggeration()
         pos, wxyz = brk.sector_poses(b, w, self.disc_ex_now)
-        colours = ov.diverging_rgb(w, w_scale)
+        colours = linear_rgb(ov.diverging_rgb(w, w_scale))
         angle = float(geo.disc_angle(row[CH["sigma"]], g.length))
         pivots, tilts = self._pad_poses(row, w_at, angle)
         arrows, _ = ov.force_arrows(  # in each pad's own frame
