@@ -118,11 +118,13 @@ def _sigterm_exits(
     def run(args: argparse.Namespace) -> int:
         with Interrupts() as interrupts:
             try:
-                return cmd(args, interrupts)
+                code = cmd(args, interrupts)
             except KeyboardInterrupt:
                 if not interrupts.received:
                     raise
                 return interrupts.code
+        # a SIGTERM during the cleanup after the wait was only kept (`Interrupts.settle`): still 143
+        return interrupts.code if interrupts.received and code == 0 else code
 
     run.__doc__ = cmd.__doc__
     return run
