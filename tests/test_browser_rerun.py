@@ -31,8 +31,8 @@ VIEWPORT = (1600, 1000)
 #: tab bar, the time panel below): the 3-D view's drawing area, whose centre is the camera's target,
 #: the contact. Measured on the screenshots; a window of a fifth of the view around it is "at the contact".
 VIEW_3D = (0, 85, 960, 530)
-#: The physical tab's button in the tab bar.
-PHYSICAL_TAB = (345, 50)
+#: The physical tab's button in the tab bar (after the paper tab's name, which gives the time factor).
+PHYSICAL_TAB = (600, 50)
 
 
 def _strings(buf: bytes) -> Iterator[str]:

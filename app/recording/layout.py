@@ -123,7 +123,8 @@ def blueprint(scene: geo.Scene, units: Units) -> rrb.Blueprint:
     p_kn = units.force_kn(scene.p_ref)  # |P| at the preload
     eye, target = geo.contact_camera(scene)
     # the one timeline is physical: the paper's tab says how to read its t off the axis
-    against = f"time axis in ms: t = time / {1e3 * second_per_unit:.4g} ms"
+    t_from = f"time / {1e3 * second_per_unit:.4g} ms"
+    against = f"time axis in ms: t = {t_from}"
     trail = rrb.VisibleTimeRange(
         TIMELINE,
         start=rrb.TimeRangeBoundary.cursor_relative(seconds=-second_per_unit),
@@ -154,19 +155,19 @@ def blueprint(scene: geo.Scene, units: Units) -> rrb.Blueprint:
             row_shares=[3, 2],
         ),
         rrb.Vertical(
-            _series(f"pad x = X/L against physical time ({against}; {key})", _both("/pads/{}/x")),
+            _series(f"pad x = X/L against time in ms (t = {t_from}; {key})", _both("/pads/{}/x")),
             _series(
                 f"relative velocity v_r ({key}) and disc speed v (grey), dimensionless",
                 [*_both("/friction/{}/vr"), "/disc/v"],
             ),
             _series(
-                f"contact pressure P-bar = K_en alpha (the paper's P/h, N/m; {key})",
+                f"contact pressure P-bar = K_en alpha (P/h, N/m; {key})",
                 _both("/contact/{}/pressure"),
                 (-FORCE_SPAN * scene.p_ref, FORCE_SPAN * scene.p_ref),  # both pads' ±P at the preload
                 lock=False,
             ),
             _series(
-                f"friction force F-bar = mu |P-bar| (the paper's F/h, N/m; {key})",
+                f"friction force F-bar = mu |P-bar| (F/h, N/m; {key})",
                 _both("/contact/{}/friction"),
                 (0.0, FORCE_SPAN * scene.p_ref),
                 lock=False,
