@@ -3,6 +3,7 @@
 Run:  .venv/bin/python benchmarks/bench_recording.py [--t-end 100] [--repeats 3]
       .venv/bin/python benchmarks/bench_recording.py --live [--seconds 30] [--rates 1,30,100,1000]
       .venv/bin/python benchmarks/bench_recording.py --replay FILE.rrd   (or --big GB: write one)
+      .venv/bin/python benchmarks/bench_recording.py --profile [--t-end 100]
 
 Default: the same run (v = 1, stick-slip, default sample rates) is timed without any observer
 and with the Rerun logger, alternately, best of N each; the ratio is the cost of recording.
@@ -10,6 +11,8 @@ and with the Rerun logger, alternately, best of N each; the ratio is the cost of
 ``--live``: `stickslip live --duration S` at each rate, plain and with ``--record``, in
 separate processes: the recording's MB per simulated time unit and per wall second (its size
 over the seconds the simulation ran, compile excluded), and the peak RSS (VmHWM) of each.
+``--profile``: where a recorded run's time goes (cProfile, the writer on the simulation's thread):
+the kernel, the spectra, the brake's frames, the scalars, the file's start and close.
 ``--replay``: `stickslip replay FILE` (its peak RSS, the seconds to its URL and until the whole
 file is read, from its page header) and `stickslip check FILE` (peak RSS, wall time).
 """
@@ -158,6 +161,39 @@ def bench_run(t_end: float, repeats: int, sample_every: int, frame_rate: float) 
     print(f"  .rrd size        {size / 1e6:.1f} MB = {size / 1e6 / t_end:.2f} MB per time unit")
 
 
+def profile_run(t_end: float) -> None:
+    import cProfile
+    import pstats
+
+    from stickslip.app.recording.recorder import RerunLogger
+    from stickslip.model.description.params import Params
+    from stickslip.model.integration.simulate import simulate
+
+    p = Params({"v": 1.0})
+    simulate(p, t_end=1.0, keep_trace=False)  # compile / load the kernels
+    with tempfile.TemporaryDirectory() as tmp:
+        logger = RerunLogger(Path(tmp) / "p.rrd", threaded=False)
+        prof = cProfile.Profile()
+        prof.runcall(simulate, p, t_end=t_end, keep_trace=False, observers=(logger,))
+    stats = pstats.Stats(prof)
+    parts = {
+        "RK4 kernel": "rk4.py:.*(chunk)",
+        "spectra": "recorder.py:.*(_spectra)",
+        "brake frames": "recorder.py:.*(_frames)",
+        "one batch, all": "recorder.py:.*(_write)",
+        "start (static)": "recorder.py:.*(start)",
+        "close (last flush)": "writer.py:.*(close)",
+    }
+    print(f"recorded run of {t_end:g} time units at v = 1, writer on the simulation's thread (cProfile):")
+    for name, pattern in parts.items():
+        total = sum(
+            v[3]
+            for k, v in stats.stats.items()
+            if re.search(pattern, f"{k[0]}:{k[1]}({k[2]})")  # type: ignore[attr-defined]
+        )
+        print(f"  {name:20s} {total:6.3f} s")
+
+
 def main() -> None:
     from stickslip.app.recording.recorder import FRAME_RATE
 
@@ -171,8 +207,11 @@ def main() -> None:
     ap.add_argument("--rates", default="1,30,100,1000")
     ap.add_argument("--replay", type=Path, metavar="FILE.rrd", help="replay's and check's memory on FILE")
     ap.add_argument("--big", type=float, metavar="GB", help="write a recording of about GB first (--replay)")
+    ap.add_argument("--profile", action="store_true", help="where a recorded run's time goes")
     args = ap.parse_args()
-    if args.live:
+    if args.profile:
+        profile_run(args.t_end)
+    elif args.live:
         bench_live([float(r) for r in args.rates.split(",")], args.seconds)
     elif args.replay is not None:
         if args.big:
