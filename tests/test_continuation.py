@@ -189,6 +189,22 @@ def test_the_stick_laws_multipliers_are_saltated() -> None:
     assert point.stable
 
 
+def test_the_event_driven_map_closes_the_stick_laws_cycle() -> None:
+    """On the event-driven flow (dop853, each lane's switches located) the stick law's v = 1 cycle
+    closes to < 1e-9, its trivial and relative-phase multipliers are 1 to 1e-6 with no saltation
+    matrix (the lanes' own event times carry it: "located"), it is stable, and its period lies
+    within the stepped RK4 map's first-order error (~1e-6) of that map's."""
+    cp = cycles.cycle_problem(Params(), "stick", 0.5, 3.0, integrator="dop853")
+    point = cycles.cycle_point(cp, cycles.settle_cycle(cp, 1.0))
+    assert point.monodromy == "located" and point.residual < 1e-9 and point.stable
+    assert point.stick_fraction > 0.05
+    for mu in (point.multipliers_sym, point.multipliers_anti):
+        assert np.min(np.abs(np.asarray(mu) - 1.0)) < 1e-6
+    stepped = cycles.cycle_problem(Params(), "stick", 0.5, 3.0)
+    orb = sh.shoot(stepped.problem, stepped.pmap.e_sym.T @ point.state, point.period, 1.0, cycles.SETTINGS)
+    assert 1e-8 < abs(orb.period - point.period) < 1e-5
+
+
 @pytest.fixture(scope="module")
 def diagram() -> Diagram:
     return cycles.continue_cycles(Params(), v_min=0.8, v_max=3.0, law="tanh", start="both", max_points=80)
