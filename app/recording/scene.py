@@ -111,9 +111,8 @@ class BrakeScene:
                     for th, f in zip(theta, field, strict=True)
                 ]
             )
-        return np.array(
-            [geo.mode_deflection(np.array([th]), m)[0] for th, m in zip(theta, sel[:, CH["M"]], strict=True)]
-        )
+        # Eq. (8) at each frame's own angle: the diagonal of mode_deflection's (n, n) outer product
+        return sel[:, CH["M"]] * np.sin(np.asarray(theta) + 0.25 * np.pi)
 
     def log_frames(
         self,
