@@ -92,11 +92,11 @@ def bench_live(rates: list[float], seconds: float) -> None:
             out = Path(tmp) / f"live-{rate:g}.rrd"
             rec = live(rate, seconds, out)
             size = out.stat().st_size / 1e6
-            ran = seconds - float(rec["compile"])
+            ran = seconds - float(rec["compile"])  # type: ignore[arg-type]
             thin = re.search(r"thinned .*?\)", str(rec["out"]))
             print(
                 f"  {rate:4g} | {plain['rss']:6.0f} MB | {rec['rss']:9.0f} MB | {rec['t']:9.1f} | "
-                f"{size:6.1f} | {size / max(float(rec['t']), 1e-9):12.3f} | {size / ran:9.2f} | "
+                f"{size:6.1f} | {size / max(float(rec['t']), 1e-9):12.3f} | {size / ran:9.2f} | "  # type: ignore[arg-type]
                 f"{thin.group(0) if thin else 'none'}"
             )
             summary = [ln for ln in str(rec["out"]).splitlines() if "recording saved" in ln]
@@ -175,7 +175,7 @@ def profile_run(t_end: float) -> None:
         logger = RerunLogger(Path(tmp) / "p.rrd", threaded=False)
         prof = cProfile.Profile()
         prof.runcall(simulate, p, t_end=t_end, keep_trace=False, observers=(logger,))
-    stats = pstats.Stats(prof)
+    raw: dict = pstats.Stats(prof).stats  # type: ignore[attr-defined]  # (file, line, name) -> counts, times
     parts = {
         "RK4 kernel": "rk4.py:.*(chunk)",
         "spectra": "recorder.py:.*(_spectra)",
@@ -186,11 +186,7 @@ def profile_run(t_end: float) -> None:
     }
     print(f"recorded run of {t_end:g} time units at v = 1, writer on the simulation's thread (cProfile):")
     for name, pattern in parts.items():
-        total = sum(
-            v[3]
-            for k, v in stats.stats.items()
-            if re.search(pattern, f"{k[0]}:{k[1]}({k[2]})")  # type: ignore[attr-defined]
-        )
+        total = sum(v[3] for k, v in raw.items() if re.search(pattern, f"{k[0]}:{k[1]}({k[2]})"))
         print(f"  {name:20s} {total:6.3f} s")
 
 

@@ -469,8 +469,8 @@ def test_the_physical_forces_are_in_kn(recorded) -> None:
     pressure oscillates about ±3502 kN (the upper pad's negative)."""
     _, result, rec = recorded
     h = Params({"v": 1.0}).h
-    for pad, s in (("upper", "u"), ("lower", "l")):
-        for quantity, channel in (("pressure", "P"), ("friction", "F")):
+    for pad in ("upper", "lower"):
+        for quantity in ("pressure", "friction"):
             t, kn = rec.series(f"physical/contact/{pad}/{quantity}")
             _, bar = rec.series(f"contact/{pad}/{quantity}")
             assert len(t) == len(result["t"]) and np.allclose(kn, bar * h * 1e-3, rtol=1e-12, atol=0.0)
