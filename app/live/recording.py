@@ -9,7 +9,10 @@ recording goes on in the next file (`next_recording_path`: ``run.rrd`` -> ``run-
 Only the simulation thread calls it (stickslip.app.live.session.LiveSim).
 
 Its loggers keep to the recording budget (stickslip.app.live.budget: thinned rows at high rates,
-the --record-max cap).
+the --record-max cap). Those of `stickslip live` (`LiveLoggers`) also take a write failure
+themselves: the file is closed as written, a notice says where and why, and the session goes on
+unrecorded (the command exits 1 at its end); `RecordingFailed` then comes only from other loggers
+(a test's factory) or from a failure that is not a write failure.
 """
 
 from __future__ import annotations
