@@ -114,7 +114,7 @@ def test_run_refuses_bad_options_in_one_line(arg: list[str]) -> None:
         (["--atol", "1e-9"], "--atol: only with --integrator dopri5 or dop853"),
         (
             ["--integrator", "dop853", "--model", "fd"],
-            "--integrator dop853: integrator=dop853: runs model=reduced",
+            "--integrator dop853: runs model=reduced, not model=fd",
         ),
         (["--integrator", "euler"], "invalid choice: 'euler'"),
     ],
