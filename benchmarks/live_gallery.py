@@ -35,6 +35,7 @@ from tests.browser import (  # noqa: E402
     colour_masks,
     dismiss_toasts,
     served,
+    w_tint_fraction,
     wait_for_scene,
 )
 
@@ -101,8 +102,9 @@ def shoot(name: str, args: tuple[str, ...], t_shot: float, units: str | None, ou
             m = colour_masks(rgb)
             c = rgb.astype(float)
             tint = float(np.abs(c[..., 0] - c[..., 2])[m["disc"]].mean()) if m["disc"].any() else 0.0
-            score = 1000.0 * float(m["stick"].mean() > 1e-3) + tint
-            note = f"stuck pad {m['stick'].mean():.4f}, disc tint {tint:.1f}"
+            strong = w_tint_fraction(rgb)  # the disc's strong W colours (the pale disc mask misses them)
+            score = 1000.0 * float(m["stick"].mean() > 1e-3) + 1e5 * strong + tint
+            note = f"stuck pad {m['stick'].mean():.4f}, disc tint {tint:.1f}, strong W colours {strong:.4f}"
             if best is None or score > best[0]:
                 best = (score, png, note)
             time.sleep(0.4)
