@@ -87,6 +87,8 @@ def test_the_span_floor_keeps_round_off_flat(decel: float, v: float, t_end: floa
             assert floored.exponent == 0 and floored.offset == 0.0, (system, name, floored)
             magnified += bare.exponent <= -6  # what the page showed without a floor
     assert magnified >= 2  # the case is real: round-off spans 1e-9 or less on at least two plots
+    # a span of exactly the floor (as the page saw at v = 2, x at 0.0110741: "x (×10⁻³)") is plain too
+    assert y_frame(0.0110741, 0.0110741 + 1e-9, span_floors(Display(Units.of(Params())))["x"]).exponent == 0
     stick_slip = frames(cached_run(1.0, t_end=60.0, sample_every=10), Display(Units.of(Params())))
     for name, (floored, bare) in stick_slip.items():
         assert floored == dataclasses.replace(bare, min_span=floored.min_span), name

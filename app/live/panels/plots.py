@@ -86,7 +86,9 @@ def y_frame(lo: float, hi: float, min_span: float = 0.0) -> YFrame:
         span = max(mag * 1e-6, 1e-12) if mag > 0 else 2.0
         lo, hi = lo - span / 2, hi + span / 2
     # three decimals resolve ticks of a span >= 0.01; below that (or for huge spans) scale by 10^3k
-    exponent = 0 if 0.01 <= span < 1e5 else 3 * math.floor(math.log10(span) / 3)
+    exponent = (
+        0 if 0.01 * (1 - 1e-9) <= span < 1e5 else 3 * math.floor(math.log10(span) / 3)
+    )  # a floor of 0.01: plain
     offset = 0.0
     if mag > 100.0 * span:  # the mean would swamp the ticks: subtract a rounded offset
         q = 10.0 ** math.floor(math.log10(span))
