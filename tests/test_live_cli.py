@@ -194,7 +194,7 @@ def test_cli_live_recording_failure_is_one_line_and_exit_1(tmp_path) -> None:
     assert proc.returncode == 2 and "is a character device" in err and len(err.strip().splitlines()) == 1, err
     with small_disk(tmp_path) as disk:  # a 1 MB disk, the cap far above it
         full = disk / "live.rrd"
-        argv = ["live", "--port", "0", "--record", str(full), "--record-max", "1G", "--duration", "10"]
+        argv = ["live", "--port", "0", "--record", str(full), "--record-max", "1G", "--duration", "30"]
         proc = _stickslip(*argv)
         _, err = proc.communicate(timeout=180)
     assert proc.returncode == 1, err

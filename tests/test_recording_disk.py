@@ -137,7 +137,7 @@ def test_live_recording_on_a_full_disk_stops_and_the_session_goes_on(
         if leave is not None:
             _fill(disk, leave)
         out = disk / "live.rrd"
-        proc = _live("--rate", rate, "--record", str(out), "--record-max", "1G", "--duration", "12")
+        proc = _live("--rate", rate, "--record", str(out), "--record-max", "1G", "--duration", "20")
         stdout, stderr = proc.communicate(timeout=DEADLINE_S + 60)
     assert proc.returncode == 1, stderr
     errors = [ln for ln in stderr.splitlines() if ln.startswith("stickslip live: error:")]
