@@ -40,7 +40,7 @@ from stickslip.app.options import (
     parse_param,
 )
 from stickslip.app.paths import check_output_path, check_outputs, whole, writing
-from stickslip.model.cycles.continuation.ranges import HOPF_BRACKET
+from stickslip.model.cycles.continuation.ranges import HOPF_BRACKET, LAW_INTEGRATOR
 from stickslip.model.description.params import SPECS
 from stickslip.model.integration.tolerances import SHOOTING_ATOL, SHOOTING_RTOL, SHOOTING_RTOL_MAX
 
@@ -61,10 +61,6 @@ V_LO_MIN = HOPF_BRACKET
 #: The largest --nice (the lowest CPU priority).
 MAX_NICE = 19
 OUTPUTS = (("png", (".png",)), ("out", (".rrd",)))
-#: The flow each law is shot on without --integrator: the tanh law on the RK4 map (its pinned numbers,
-#: docs/continuation.md), the stick law on the event-driven one (the stepped map steps across its
-#: switches: first order, and its saltation had to guess the events from the trace).
-LAW_INTEGRATOR = {"tanh": "rk4", "stick": "dop853"}
 
 
 def register(

@@ -29,6 +29,7 @@ from stickslip.model.cycles.continuation import shooting as sh
 from stickslip.model.cycles.continuation.diagram import Branch, CyclePoint, Diagram
 from stickslip.model.cycles.continuation.hopf import Hopf, hopf_point
 from stickslip.model.cycles.continuation.period_map import EventPeriodMap, PeriodMap, make_period_map
+from stickslip.model.cycles.continuation.ranges import LAW_INTEGRATOR
 from stickslip.model.cycles.continuation.symmetry import from_upper, split
 from stickslip.model.description.params import ParamError, Params
 from stickslip.model.ensemble.lanes import run_lanes
@@ -329,7 +330,7 @@ def nonsmooth_fold(half: Half) -> float | None:
 def continue_cycles(params: Params, v_min: float = 0.5, v_max: float = 3.0, law: str = "tanh",
                     start: str = "both", max_points: int = 200,
                     progress: Callable[[CyclePoint], None] | None = None,
-                    v_sim: float | None = None, integrator: str = "rk4", rtol: float = SHOOTING_RTOL,
+                    v_sim: float | None = None, integrator: str | None = None, rtol: float = SHOOTING_RTOL,
                     atol: float = SHOOTING_ATOL) -> Diagram:  # fmt: skip
     """The branches of symmetric stick-slip cycles on [v_min, v_max] (module docstring).
 
@@ -338,14 +339,16 @@ def continue_cycles(params: Params, v_min: float = 0.5, v_max: float = 3.0, law:
     params.v if that lies below 0.95 v_Hopf, else midway between v_min and v_Hopf; up round the
     fold and back down the unstable branch to the Hopf point) or "both".
     ``max_points`` bounds each half. ``progress`` hears every point as it is found.
-    ``integrator``: the period map shot (`period_map.make_period_map`): "rk4" (the stepped map, the
-    default) or an adaptive pair on the event-driven flow at (rtol, atol).
+    ``integrator``: the period map shot (`period_map.make_period_map`): "rk4" (the stepped map) or an
+    adaptive pair on the event-driven flow at (rtol, atol); None: the law's (`ranges.LAW_INTEGRATOR`:
+    rk4 for tanh, dop853 for the stick law).
     """
     if start not in STARTS:
         raise ParamError(f"start={start!r}: must be one of {', '.join(STARTS)}")
     if max_points < 2:
         raise ParamError(f"max_points={max_points}: need at least 2")
     t_start = time.perf_counter()
+    integrator = LAW_INTEGRATOR.get(law, "rk4") if integrator is None else integrator
     cp = cycle_problem(params, law, v_min, v_max, integrator, rtol, atol)
     hopf = hopf_of(cp)
     if v_sim is None:  # params.v where it lies below the Hopf point, else between v_min and it
