@@ -93,6 +93,7 @@ class BifurcationTab:
         self.server = server
         self.source = source or DiagramSource()
         self._drawn: tuple | None = None
+        self._waiting = ""
         self.md = server.gui.add_markdown("*Bifurcation diagram: waiting for the simulation to start ...*")
         self.chart = server.gui.add_uplot(
             (np.zeros(2), np.zeros(2)), (uplot.Series(label="v"), uplot.Series(label="…")), height=330
@@ -106,7 +107,7 @@ class BifurcationTab:
         diagram = self.source.latest()
         if diagram is None:
             why, progress = self.source.error, self.source.progress
-            self.md.content = (
+            text = (
                 f"**Bifurcation diagram failed:** {html.escape(why)}"
                 if why
                 else "*Bifurcation diagram: computing the continuation of the cycles in the background "
@@ -114,12 +115,14 @@ class BifurcationTab:
                 + (f": {html.escape(progress.text(d))}" if progress is not None else "")
                 + " ...*"
             )
+            if text != self._waiting:  # sent only when it changes: no re-render of the page at 5 Hz
+                self.md.content = self._waiting = text
             return
         v_now = snap["v"]
         key = (id(diagram), round(v_now, 3), d.system)
         if key == self._drawn:
             return
-        self._drawn = key
+        self._drawn, self._waiting = key, ""
         self._draw(diagram, v_now, d, snap.params)
 
     def _draw(self, diagram: Diagram, v_now: float, d: Display, params: Params) -> None:

@@ -38,6 +38,8 @@ CACHE_DIR = Path("recordings/continuation")
 LAW, START, V_RANGE = "tanh", "hopf", (0.5, 3.0)
 #: Parameters that do not change the diagram (the speed law, the run's length and start).
 NOT_IN_KEY = ("v", "decel", "t_end", "init")
+#: The progress line's seconds are counted in steps of this.
+PROGRESS_STEP_S = 5.0
 #: The child's CPU priority once its first cycle is found (its kernels compiled): the lowest.
 NICE = 19
 #: A diagram JSON larger than this is refused unread (200 points of 7 DOF are ~1 MB; /dev/zero never ends).
@@ -156,7 +158,10 @@ class Progress:
 
     def text(self, d: Display, now: float | None = None) -> str:
         """The tab's line while the diagram is computed."""
-        took = (time.monotonic() if now is None else now) - self.started
+        # in steps of PROGRESS_STEP_S: the page's text (and the client's re-render) changes that rarely
+        took = PROGRESS_STEP_S * (
+            ((time.monotonic() if now is None else now) - self.started) // PROGRESS_STEP_S
+        )
         if self.cycles == 0:
             return (
                 f"compiling its kernels and finding the first cycle at the page's priority ({took:.0f} s so "
