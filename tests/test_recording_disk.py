@@ -189,3 +189,32 @@ def _rows_end(path: Path) -> float:
     except rrd.RecordingError:
         return 0.0
     return float(t[-1]) if len(t) else 0.0
+
+
+@pytest.mark.parametrize(
+    "command",
+    [
+        ["sweep", "--v", "1:1.1:2", "--t-transient", "1", "--t-record", "1", "--executor", "serial"],
+        ["continue", "--law", "tanh", "--v", "1:1.3", "--sweeps", "0", "--executor", "serial"],
+    ],
+    ids=["sweep", "continue"],
+)
+def test_one_go_recordings_on_a_full_disk_are_one_line_and_end(tmp_path: Path, command: list[str]) -> None:
+    """A sweep's and a continuation's `--out` (written in one go, `writer.save_whole`/`close_whole`)
+    on a disk with 4 KB free: one line naming the file and the full disk, no traceback, no file
+    left, and the process ends (their unbounded `flush()`/`disconnect()` was class 3's hang)."""
+    with small_disk(tmp_path) as disk:
+        _fill(disk, 4096)
+        out = disk / "out.rrd"
+        r = subprocess.run(
+            [str(BIN / "stickslip"), *command, "--out", str(out)],
+            capture_output=True,
+            text=True,
+            env=ENV,
+            timeout=DEADLINE_S,
+        )
+        left = sorted(p.name for p in disk.iterdir())
+    errors = [line for line in r.stderr.splitlines() if "error" in line]
+    assert r.returncode != 0 and "Traceback" not in r.stderr, r.stderr
+    assert len(errors) == 1 and "out.rrd" in errors[0] and "no space left" in errors[0], r.stderr
+    assert left == ["filler"], left

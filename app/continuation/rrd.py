@@ -103,6 +103,8 @@ def blueprint() -> Any:
 
 def write_recording(run: Run, path: Path, traces: Traces | None = None) -> None:
     """The recording of ``run`` at ``path``; ``traces`` (default: computed) are the cycles drawn."""
+    from stickslip.app.recording.writer import close_whole, save_whole  # noqa: I001 (first: it quiets Rerun's log)
+
     import rerun as rr
 
     if traces is None:
@@ -110,7 +112,7 @@ def write_recording(run: Run, path: Path, traces: Traces | None = None) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     rec = rr.RecordingStream(APP_ID)
     with whole(path) as tmp:
-        rec.save(tmp, default_blueprint=blueprint())
+        save_whole(rec, tmp, default_blueprint=blueprint())  # an OSError on a full disk, never a hang
         rec.send_property("params", rr.AnyValues(**run.base.as_dict()))  # type: ignore[arg-type]
         special = {k: v for k, v in json_summary(run).items() if k.endswith("_speed") or k == "param"}
         rec.send_property("continuation", rr.AnyValues(summary=json.dumps(special)))
@@ -133,8 +135,7 @@ def write_recording(run: Run, path: Path, traces: Traces | None = None) -> None:
                 rec.log(f"diagram/{t}/special", rr.Points2D(xy, radii=0.01, colors=[SPECIAL_RGB],
                         labels=[f"{n} v = {v:.3f}" for n, v, _ in at]), static=True)  # fmt: skip
         _log_context(rec, run, linear_critical(run.tasks[0].params))
-        rec.flush()
-        rec.disconnect()
+        close_whole(rec, tmp)
 
 
 def _end(p: CyclePoint, name: str) -> float:

@@ -21,6 +21,7 @@ dropping the stream waits on the dead writer as well.
 from __future__ import annotations
 
 import ctypes
+import errno
 import os
 import queue
 import threading
@@ -78,6 +79,56 @@ def _abandon(rec: Any) -> None:
         _ABANDONED.append(rec)
         ctypes.pythonapi.Py_IncRef(ctypes.py_object(rec))
     rr.unregister_shutdown()
+
+
+def wait_for_writer(path: Path, call: Callable[[], object]) -> None:
+    """Run ``call``, a Rerun call that waits for the file writer of ``path``, on a helper thread: at
+    most FLUSH_TIMEOUT_S, or SINK_POLL_S once the disk is full (RuntimeError "timed out" then)."""
+    failure: list[BaseException] = []
+
+    def run() -> None:
+        try:
+            call()
+        except BaseException as exc:  # handed to the caller's thread
+            failure.append(exc)
+
+    helper = threading.Thread(target=run, name="rerun-file-wait", daemon=True)
+    helper.start()
+    waited = 0.0
+    while True:
+        helper.join(SINK_POLL_S)
+        if not helper.is_alive():
+            break
+        waited += SINK_POLL_S
+        free = free_bytes(path)
+        if (free is not None and free < FULL_BYTES) or waited >= FLUSH_TIMEOUT_S:
+            raise RuntimeError(f"the file writer did not answer in {waited:.3g} s (timed out)")
+    if failure:
+        raise failure[0]
+
+
+def save_whole(rec: Any, path: Path, **save: Any) -> None:
+    """``rec.save(path, **save)`` for a recording written in one go (a sweep's, a continuation's),
+    bounded as `wait_for_writer`: an OSError naming the reason where the disk is full or the writer
+    died, never a wait for good."""
+    _bounded(rec, path, lambda: rec.save(path, **save))
+
+
+def close_whole(rec: Any, path: Path) -> None:
+    """Flush and close such a recording, bounded the same way (its data is on disk after this)."""
+    _bounded(rec, path, rec.flush)
+    _bounded(rec, path, rec.disconnect)
+
+
+def _bounded(rec: Any, path: Path, call: Callable[[], object]) -> None:
+    try:
+        wait_for_writer(path, call)
+    except RuntimeError as exc:
+        _abandon(rec)  # dropping it, or Rerun's flush at exit, would wait on the dead writer
+        free = free_bytes(path)
+        full = (free is not None and free < FULL_BYTES) or "No space" in str(exc)
+        reason = "no space left on the device" if full else f"Rerun's file writer failed ({exc})"
+        raise OSError(errno.ENOSPC if full else errno.EIO, reason, str(path)) from None
 
 
 @dataclass
@@ -169,29 +220,8 @@ class BatchWriter:
             raise RecordingWriteError(f"recording {self.path}: {reason}", reason) from None
 
     def _wait(self, call: Callable[[], object]) -> None:
-        """Run ``call``, a Rerun call that waits for the file writer, on a helper thread: at most
-        FLUSH_TIMEOUT_S, or SINK_POLL_S once the disk is full (RuntimeError "timed out" then)."""
-        failure: list[BaseException] = []
-
-        def run() -> None:
-            try:
-                call()
-            except BaseException as exc:  # handed to the caller's thread
-                failure.append(exc)
-
-        helper = threading.Thread(target=run, name="rerun-file-wait", daemon=True)
-        helper.start()
-        waited = 0.0
-        while True:
-            helper.join(SINK_POLL_S)
-            if not helper.is_alive():
-                break
-            waited += SINK_POLL_S
-            free = free_bytes(self.path)
-            if (free is not None and free < FULL_BYTES) or waited >= FLUSH_TIMEOUT_S:
-                raise RuntimeError(f"the file writer did not answer in {waited:.3g} s (timed out)")
-        if failure:
-            raise failure[0]
+        """`wait_for_writer` on this recording's file."""
+        wait_for_writer(self.path, call)
 
     def write_now(self, batch: Batch) -> None:
         """Write one batch at once, on this thread; raise the failure if there is one."""
@@ -396,5 +426,8 @@ __all__ = [
     "Batch",
     "BatchWriter",
     "RecordingWriteError",
+    "close_whole",
     "free_bytes",
+    "save_whole",
+    "wait_for_writer",
 ]

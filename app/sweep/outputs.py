@@ -235,15 +235,16 @@ def _edges(centres):
 
 def write_recording(result, path: Path) -> None:
     """A Rerun recording: Fig. 8 samples as 2-D points, the critical speed, per-speed measures as columns."""
+    from stickslip.app.recording.writer import close_whole, save_whole  # noqa: I001 (first: it quiets Rerun's log)
+
     import rerun as rr
 
     path.parent.mkdir(parents=True, exist_ok=True)
     rec = rr.RecordingStream("stickslip-sweep")
     with whole(path) as tmp:
-        rec.save(tmp)
+        save_whole(rec, tmp)  # never waits for good on a full disk (an OSError instead)
         _log_diagram(rec, result)
-        rec.flush()
-        rec.disconnect()
+        close_whole(rec, tmp)
 
 
 def _log_diagram(rec, result) -> None:
