@@ -18,8 +18,10 @@ import pytest
 import rerun as rr
 
 from stickslip.app import geometry as geo
+from stickslip.app.brake import build_brake
 from stickslip.app.check_command import EXPECTABLE
 from stickslip.app.recording import rrd
+from stickslip.app.recording.layout import UNITS_NOTE, blueprint
 from stickslip.app.recording.recorder import ENTITIES, SCENE_PADS, RerunLogger
 from stickslip.app.recording.rrd import OLD_TIMELINE, TIMELINE
 from stickslip.model.description.params import Params
@@ -479,3 +481,22 @@ def test_the_physical_forces_are_in_kn(recorded) -> None:
     assert np.median(p_upper) == pytest.approx(-3501.6, rel=0.1) and np.median(p_lower) == pytest.approx(
         3501.6, rel=0.1
     )
+
+
+def test_the_physical_tab_says_what_the_si_values_mean(recorded) -> None:
+    """Issue 24 item 3: the Rerun view says, as the page and `run` do, where the paper's scales put
+    the model (v = 1 slides at ~1444 m/s, a car disc at 5-40 m/s), in a text view of the physical tab."""
+    path, _, _ = recorded
+    text = next(c for c in _chunks(path, f"/{UNITS_NOTE}") if c.is_static).to_record_batch()
+    note = " ".join(str(v) for col in text.columns for v in col.to_pylist() if "1444" in str(v))
+    assert "1444 m/s" in note and "5-40 m/s" in note and "not a car brake" in note, note
+    p = Params({"v": 1.0})
+    physical = blueprint(build_brake(p).scene, Units.of(p)).root_container.contents[1]
+
+    def views(box):
+        for c in getattr(box, "contents", None) or []:
+            yield c
+            yield from views(c)
+
+    texts = [v.origin for v in views(physical) if type(v).__name__ == "TextDocumentView"]
+    assert texts == [f"/{UNITS_NOTE}"], texts

@@ -66,6 +66,8 @@ PHYSICAL_W = ("physical/disc/w", "w", "µm")
 #: The contact forces in kN (Eq. 3: P = P̄ h, F = F̄ h; `Units.force_kn`).
 PHYSICAL_P = tuple((f"physical/contact/{pad}/pressure", f"P_{s}", "kN") for pad, s in PADS)
 PHYSICAL_F = tuple((f"physical/contact/{pad}/friction", f"F_{s}", "kN") for pad, s in PADS)
+#: The one line on what the SI values mean (`units.scale_note`), shown on the physical tab.
+UNITS_NOTE = "physical/units_note"
 PHYSICAL_SPECTRUM = "physical/spectra/upper/x"  # X1's amplitude (mm) against frequency (kHz)
 PHYSICAL = (*PHYSICAL_X, *PHYSICAL_VR, PHYSICAL_V, PHYSICAL_W, *PHYSICAL_P, *PHYSICAL_F)
 #: The pads' series colours, as the live page's charts (app/live/panels/plots.py): upper blue, lower orange.
@@ -186,7 +188,8 @@ def blueprint(scene: geo.Scene, units: Units) -> rrb.Blueprint:
                 name="spectrum of X1: amplitude (mm) vs frequency (kHz)",
                 plot_legend=rrb.PlotLegend(visible=False),
             ),
-            row_shares=[3, 2],
+            rrb.TextDocumentView(origin=f"/{UNITS_NOTE}", name="what the SI values mean"),
+            row_shares=[12, 8, 3],
         ),
         rrb.Vertical(
             _series(f"pad displacement X (mm; {key})", [f"/{p}" for p, _, _ in PHYSICAL_X]),

@@ -41,6 +41,7 @@ from stickslip.app.recording.layout import (
     PHYSICAL_X,
     SCENE_PADS,
     SPECTRA,
+    UNITS_NOTE,
     blueprint,
     series_styles,
 )
@@ -49,7 +50,7 @@ from stickslip.app.recording.scene import BrakeScene
 from stickslip.app.version import code_version
 from stickslip.model.analysis.regime import spectrum
 from stickslip.model.analysis.stability import pad_frequencies_hz
-from stickslip.model.description.units import Units
+from stickslip.model.description.units import Units, scale_note
 from stickslip.model.integration.simulate import Chunk, Result, Simulator
 from stickslip.model.systems.layout import CH
 
@@ -181,6 +182,8 @@ class RerunLogger:
         self.drawn = BrakeScene(self.brake, self.exaggeration)
         self.drawn.log_static(rec)
         rec.log(PHASE, rr.Points2D.from_fields(radii=0.0015, colors=[[40, 120, 220]]), static=True)
+        note = scale_note(self.units, p.v if p.v > 0.0 else 1.0)  # the run's speed: the page's sentence
+        rec.log(UNITS_NOTE, rr.TextDocument(note[0].upper() + note[1:] + "."), static=True)
         self._writer.write_now(Batch(sim.row()[None, :]))  # t = 0 (the FD field comes with the first chunk)
         self._writer.start_thread()
 
