@@ -15,7 +15,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import signal
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -30,7 +29,6 @@ from stickslip.app.continuation.run import (
     warm_up,
 )
 from stickslip.app.options import (
-    EXIT_SIGINT,
     CliError,
     Integration,
     add_integrator_options,
@@ -40,6 +38,7 @@ from stickslip.app.options import (
     parse_param,
 )
 from stickslip.app.paths import check_output_path, check_outputs, whole, writing
+from stickslip.app.signals import Interrupts
 from stickslip.model.cycles.continuation.ranges import HOPF_BRACKET, LAW_INTEGRATOR
 from stickslip.model.description.params import SPECS
 from stickslip.model.integration.tolerances import SHOOTING_ATOL, SHOOTING_RTOL, SHOOTING_RTOL_MAX
@@ -219,11 +218,6 @@ def cmd_continue(args: argparse.Namespace) -> int:
     outputs = check_outputs(args, OUTPUTS)
     json_file = json_path(args)
     show = args.progress or sys.stderr.isatty()
-    signalled: list[int] = []
-
-    def on_term(signum: int, frame: object) -> None:
-        signalled.append(signum)
-        raise KeyboardInterrupt  # dask_client stops the cluster it started; nothing is half-written
 
     def progress(task: Task, p: CyclePoint) -> None:
         if show:
@@ -239,33 +233,30 @@ def cmd_continue(args: argparse.Namespace) -> int:
         from stickslip.app.sweep.cluster import DASK_LOG_LEVEL
 
         os.environ.setdefault("DASK_LOGGING__DISTRIBUTED", DASK_LOG_LEVEL)
-    previous = signal.signal(signal.SIGTERM, on_term)
-    try:
-        if args.nice:  # a cold numba cache compiles at the priority started with, not at the lowered one
-            warm_up(tasks[0])
-            os.nice(args.nice)
+    # SIGTERM as Ctrl-C (app.signals): dask_client stops the cluster it started; nothing is half-written
+    with Interrupts() as stop:
         try:
-            run = compute(base, key, tasks, executor, args.sweeps, args.workers, args.scheduler, progress)
-        except OSError as exc:
-            raise CliError(f"--scheduler {args.scheduler}: cannot reach the cluster ({exc})") from None
-        if "png" in outputs:
-            with writing("--png", outputs["png"]):  # a disk that filled meanwhile: one line
-                draw_png(run, outputs["png"])
-        if "out" in outputs:
-            from stickslip.app.continuation.rrd import write_recording
+            if args.nice:  # a cold numba cache compiles at the priority started with, not at the lowered one
+                warm_up(tasks[0])
+                os.nice(args.nice)
+            try:
+                run = compute(base, key, tasks, executor, args.sweeps, args.workers, args.scheduler, progress)
+            except OSError as exc:
+                raise CliError(f"--scheduler {args.scheduler}: cannot reach the cluster ({exc})") from None
+            if "png" in outputs:
+                with writing("--png", outputs["png"]):  # a disk that filled meanwhile: one line
+                    draw_png(run, outputs["png"])
+            if "out" in outputs:
+                from stickslip.app.continuation.rrd import write_recording
 
-            with writing("--out", outputs["out"]):
-                write_recording(run, outputs["out"])
-        if json_file is not None:
-            with writing("--json", json_file), whole(json_file) as tmp:
-                tmp.write_text(json.dumps(json_summary(run), indent=2, allow_nan=False) + "\n")
-    except KeyboardInterrupt:
-        code = 128 + signalled[-1] if signalled else EXIT_SIGINT
-        what = "interrupted" if code == EXIT_SIGINT else "stopped by SIGTERM"
-        print(f"stickslip continue: {what}; outputs not yet written are absent", file=sys.stderr)
-        return code
-    finally:
-        signal.signal(signal.SIGTERM, previous)
+                with writing("--out", outputs["out"]):
+                    write_recording(run, outputs["out"])
+            if json_file is not None:
+                with writing("--json", json_file), whole(json_file) as tmp:
+                    tmp.write_text(json.dumps(json_summary(run), indent=2, allow_nan=False) + "\n")
+        except KeyboardInterrupt:
+            print(f"stickslip continue: {stop.why}; outputs not yet written are absent", file=sys.stderr)
+            return stop.code
     if args.json == "-":
         print(json.dumps(json_summary(run), indent=2, allow_nan=False))
     else:
