@@ -6,6 +6,7 @@ missing browser skips the browser tests; in CI (CI=true) it fails them.
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import socket
@@ -19,6 +20,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+
+from tests.helpers import hand_built_diagram
 
 CHROMIUM = "/usr/bin/chromium"
 FLAGS = [
@@ -105,9 +108,18 @@ def wait_port(port: int, timeout: float = 30.0) -> None:
 
 @contextmanager
 def served(*args: str, timeout: float = 60.0) -> Iterator[str]:
-    """Run `stickslip ARGS --port P` in its own process group; yield its URL; stop it after."""
+    """Run `stickslip ARGS --port P` in its own process group; yield its URL; stop it after.
+
+    A `live` page that is given no diagram (``--diagram``/``--diagram-cache``) gets the hand-built one
+    of tests.helpers: otherwise its Bifurcation tab starts `stickslip continue`, which compiles at the
+    page's priority (minutes from a cold numba cache, as in CI) beside the test's page and Chromium
+    (a fill then timed out under load). The Bifurcation tests pass their own."""
     port = free_port()
     exe = Path(sys.executable).parent / "stickslip"
+    if args and args[0] == "live" and not any(a.startswith("--diagram") for a in args):
+        saved = Path(tempfile.mkdtemp(prefix="stickslip-diagram-")) / "diagram.json"
+        saved.write_text(json.dumps(hand_built_diagram().to_json()))
+        args = (*args, "--diagram", str(saved))
     with tempfile.TemporaryFile("w+") as log:
         proc = subprocess.Popen(
             [str(exe), *args, "--port", str(port)],
