@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING
 
 from stickslip.app.options import (
     CliError,
+    Integration,
     add_integrator_options,
     announce_run,
     check_sampling,
@@ -92,10 +93,22 @@ def register(sub: argparse._SubParsersAction, add_param_options: Callable) -> No
     )
     p.add_argument("--quick", action="store_true", help="shorter runs (for a smoke test)")
     add_integrator_options(
-        p, where=": the paper's runs (Figs. 5, 6, 9, 10); not wired into reproduce yet, so an adaptive pair "
-        "is refused in one line",
+        p, where=": the paper's runs (Figs. 5, 6, 9, 10); Fig. 8's sweeps stay the ensemble's RK4 lanes",
     )  # fmt: skip
     p.set_defaults(func=cmd_reproduce)
+
+
+def check_integrator(params: Params, how: Integration) -> None:
+    """An adaptive pair the model or law cannot run (the FD disc): one line under the flag's name,
+    checked before anything is compiled or written."""
+    if how.adaptive:
+        from stickslip.model.integration.adaptive import AdaptiveStepper
+
+        try:
+            AdaptiveStepper(build(params), how.integrator, how.rtol, how.atol)
+        except ParamError as exc:
+            said = str(exc).replace(f"integrator={how.integrator}", f"--integrator {how.integrator}", 1)
+            raise CliError(said) from None  # the model's reason
 
 
 # --- run ------------------------------------------------------------------------
@@ -135,7 +148,6 @@ def _run_plan(args: argparse.Namespace) -> RunPlan:
     """The options checked: parameters, sampling, integrator, frame rate, output paths."""
     from stickslip.app.geometry import EXAGGERATION
     from stickslip.app.recording.recorder import FRAME_RATE
-    from stickslip.model.integration.adaptive import AdaptiveStepper
 
     params = params_from_args(
         args, v=args.v, decel=args.decel, t_end=args.t_end, model=args.model, friction=args.friction
@@ -144,12 +156,7 @@ def _run_plan(args: argparse.Namespace) -> RunPlan:
         raise CliError(f"--sample-every={args.sample_every}: must be an integer >= 1")
     check_sampling(args, params, args.sample_every)
     how = integration_from_args(args)
-    if how.adaptive:
-        try:  # the model and law it runs, checked before anything is compiled or written
-            AdaptiveStepper(build(params), how.integrator, how.rtol, how.atol)
-        except ParamError as exc:
-            said = str(exc).replace(f"integrator={how.integrator}", f"--integrator {how.integrator}", 1)
-            raise CliError(said) from None  # the model's reason, under the flag's name
+    check_integrator(params, how)
     announce_run(args, params)
     sample_rate = 1.0 / (args.sample_every * params.dt)  # a mesh frame is drawn from a logged sample
     frame_rate = min(FRAME_RATE, sample_rate) if args.frame_rate is None else args.frame_rate
@@ -331,14 +338,10 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
     params = params_from_args(args)
     how = integration_from_args(args)
-    if how.adaptive:  # app.reproduce does not take an integrator yet: refused, not ignored
-        raise CliError(
-            f"--integrator {how.integrator}: reproduce runs the paper's cases with rk4 only for now; "
-            f"'stickslip run --integrator {how.integrator}' runs one case adaptively"
-        )
+    check_integrator(params, how)
     out = check_output_dir(args.out, flag="--out")
     try:
-        reproduce(params, out, quick=args.quick)
+        reproduce(params, out, quick=args.quick, how=how)
     except RecordingWriteError as exc:
         raise CliError(str(exc)) from None
     except OSError as exc:  # a figure or the table could not be written

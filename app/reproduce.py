@@ -21,6 +21,7 @@ import numpy as np
 from stickslip.app.continuation.outputs import draw_png, json_summary
 from stickslip.app.continuation.rrd import write_recording
 from stickslip.app.continuation.run import Run, Task, run_task
+from stickslip.app.options import Integration
 from stickslip.app.recording.recorder import RerunLogger
 from stickslip.app.sweep import cli as sweep
 from stickslip.model.analysis import stability
@@ -46,10 +47,20 @@ def _plt():
 
 
 def _record(
-    params: Params, path: Path, t_end: float, sample_every: int = 50, frame_rate: float = 10.0
+    params: Params,
+    path: Path,
+    t_end: float,
+    sample_every: int = 50,
+    frame_rate: float = 10.0,
+    how: Integration = Integration(),
 ) -> Result:
-    logger = RerunLogger(path, frame_rate=frame_rate, properties={"case": path.stem})
-    r = simulate(params, t_end=t_end, observers=(logger,), sample_every=sample_every)
+    logger = RerunLogger(
+        path, frame_rate=frame_rate, properties={"case": path.stem, "integrator": how.said()}
+    )
+    r = simulate(
+        params, t_end=t_end, observers=(logger,), sample_every=sample_every,
+        integrator=how.integrator, rtol=how.rtol, atol=how.atol,
+    )  # fmt: skip
     if not r.ok:
         raise RuntimeError(f"{path.stem}: {r.message}")
     return r
@@ -156,14 +167,18 @@ def _braking_numbers(r: Result, decel: float, v0: float) -> dict[str, float]:
     }
 
 
-def reproduce(params: Params, out: Path, quick: bool = False) -> dict[str, object]:
-    """Run the paper's cases into ``out``; returns the numbers of the table."""
+def reproduce(
+    params: Params, out: Path, quick: bool = False, how: Integration = Integration()
+) -> dict[str, object]:
+    """Run the paper's cases into ``out`` (Figs. 5, 6, 9, 10 integrated by ``how``; Fig. 8's sweeps
+    are the ensemble's RK4 lanes, the extended Fig. 8 the tanh law's RK4 map); returns the numbers
+    of the table."""
     out.mkdir(parents=True, exist_ok=True)
     t_end = 30.0 if quick else 100.0
     steady = {}
     for v, fig, name in ((2.0, "fig5", "Fig. 5"), (1.0, "fig6", "Fig. 6")):
         p = params.with_(v=v, decel=0.0)
-        r = _record(p, out / f"{fig}_v{v:g}.rrd", t_end)
+        r = _record(p, out / f"{fig}_v{v:g}.rrd", t_end, how=how)
         _response_figure(r, v, name, out / f"{fig}.png")
         steady[v] = r
         print(f"  {fig}: {out / f'{fig}.png'}, {out / f'{fig}_v{v:g}.rrd'}")
@@ -180,6 +195,7 @@ def reproduce(params: Params, out: Path, quick: bool = False) -> dict[str, objec
             t_stop + (10.0 if quick else 50.0),
             sample_every=200,
             frame_rate=1.0,
+            how=how,
         )
     _braking_figure(braking, out / "fig10.png")
     print(f"  fig10: {out / 'fig10.png'}")

@@ -130,7 +130,7 @@ def test_run_refuses_a_bad_integrator_in_one_line_naming_the_flag(arg: list[str]
 
 def test_the_integrator_options_are_one_block_in_run_sweep_and_continue() -> None:
     """run, sweep, continue and reproduce take the same three flags with the same choices
-    (app.options; reproduce refuses an adaptive pair in one line until it is wired), and run's
+    (app.options; a pair the model cannot run is one line, before any work), and run's
     --sample-every speaks of steps of dt, not of RK4 steps."""
     from stickslip.app import cli as app_cli
 
@@ -141,10 +141,13 @@ def test_the_integrator_options_are_one_block_in_run_sweep_and_continue() -> Non
         assert acts["integrator"].choices == ("rk4", "dopri5", "dop853"), name
         assert acts["integrator"].default == (None if name == "continue" else "rk4"), name  # per law
         assert acts["rtol"].default is None and acts["atol"].default is None, name
-    refused = run("reproduce", "--integrator", "dop853", "--quick", "--out", "/nonexistent/x")
-    assert refused.returncode == 2 and "--integrator dop853: reproduce runs the paper's cases with rk4" in (
-        refused.stderr
+    refused = run(
+        "reproduce", "--integrator", "dop853", "--set", "model=fd", "--quick", "--out", "/nonexistent/x"
     )
+    assert (
+        refused.returncode == 2 and "--integrator dop853: runs model=reduced, not model=fd" in refused.stderr
+    )
+    assert len(refused.stderr.strip().splitlines()) == 1, refused.stderr
     helps = {a.dest: a.help for a in sub["run"]._actions}
     assert "RK4 steps" not in helps["sample_every"] and "steps of dt" in helps["sample_every"]
 

@@ -6,6 +6,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from stickslip.app import reproduce
@@ -192,3 +193,21 @@ def test_fig8_draws_a_transient_apart_from_the_attractors() -> None:
     assert mask[-8:].all() and not mask[: len(growing) // 4].any()  # the start is not, the end is
     cycle = extrema(cached_run(1.0, t_end=60.0, sample_every=10), 40.0)
     assert settled_mask(cycle).all()
+
+
+def test_reproduce_integrates_the_paper_cases_with_the_integrator_asked(tmp_path: Path) -> None:
+    """`reproduce --integrator dop853`: the paper's runs (`_record`) go through the adaptive pair,
+    sampled on the same grid as RK4's, and the recording says which integrator made it. The stick
+    law's RK4 is first order (its x1 off by ~1e-4 at dt = 1e-4), so the two agree to 1e-3, not
+    bitwise; the dop853 run at rtol 1e-10 is the one to trust."""
+    from stickslip.app.options import Integration
+    from stickslip.app.reproduce import _record
+
+    p = Params(v=1.0)
+    fine = _record(p, tmp_path / "dop853.rrd", 5.0, how=Integration("dop853", 1e-10, 1e-12))
+    rk4 = _record(p, tmp_path / "rk4.rrd", 5.0)
+    assert len(fine["t"]) == len(rk4["t"]) and np.allclose(fine["t"], rk4["t"], rtol=0.0, atol=1e-12)
+    diff = np.max(np.abs(fine["x1"] - rk4["x1"]))
+    assert 0.0 < diff < 1e-3, diff
+    said = rrd.read(tmp_path / "dop853.rrd").properties["run"]["integrator"]
+    assert said.startswith("dop853 (rtol 1e-10"), said
