@@ -210,7 +210,9 @@ def _integrate(plan: RunPlan) -> tuple[Result, float]:
                           integrator=plan.integrator, rtol=plan.rtol, atol=plan.atol)  # fmt: skip
     except RecordingWriteError as exc:  # disk full, file system gone read-only: stop, keep what is written
         logger.close_quietly()
-        raise CliError(f"{exc} (the part written is readable: stickslip check {plan.out})") from None
+        written = plan.out.exists() and logger.batches > 0  # a refused open wrote nothing
+        hint = f"the part written is readable: stickslip check {plan.out}" if written else "nothing recorded"
+        raise CliError(f"{exc} ({hint})") from None
     return result, time.perf_counter() - wall0
 
 

@@ -55,6 +55,7 @@ def test_run_on_a_full_disk_is_one_line_and_ends(tmp_path: Path, leave: int) -> 
     assert r.returncode == 2, r.stderr
     assert len(lines) == 1 and str(out) in lines[0] and "no space left on the device" in lines[0], r.stderr
     assert "Traceback" not in r.stderr
+    assert "(nothing recorded)" in lines[0] and "readable" not in lines[0], r.stderr  # no file to check
 
 
 #: A recorder whose file writer dies: the disk fills (someone else) while Rerun has more on its way
