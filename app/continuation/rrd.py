@@ -103,7 +103,7 @@ def blueprint() -> Any:
 
 def write_recording(run: Run, path: Path, traces: Traces | None = None) -> None:
     """The recording of ``run`` at ``path``; ``traces`` (default: computed) are the cycles drawn."""
-    from stickslip.app.recording.writer import close_whole, save_whole  # noqa: I001 (first: it quiets Rerun's log)
+    from stickslip.app.recording.sink import close_whole, save_whole  # noqa: I001 (first: it quiets Rerun's log)
 
     import rerun as rr
 

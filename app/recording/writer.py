@@ -14,15 +14,12 @@ Rerun's own calls that wait for its file writer (opening the file, the last flus
 block for good: once the file writer has died (a write that failed), rerun-sdk 0.41's waits are
 never answered (`save` hung in 4 of 6 tries on a disk with 4 KB free, and the process then hung at
 exit too). They run on a helper thread and are waited for at most FLUSH_TIMEOUT_S, or FLUSH_POLL_S
-when the disk is full; a writer given up on is left open and never dropped (`_abandon`), since
+when the disk is full; a writer given up on is left open and never dropped (`abandon`), since
 dropping the stream waits on the dead writer as well.
 """
 
 from __future__ import annotations
 
-import ctypes
-import errno
-import os
 import queue
 import threading
 import time
@@ -31,15 +28,18 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-# Rerun's file writer logs a write failure as several lines of its own; the writer reports it in
-# one line (RecordingWriteError). Read by rerun_bindings when first imported; a user's RUST_LOG wins.
-os.environ.setdefault("RUST_LOG", "warn,re_log_encoding::rrd=off,re_sdk::recording_stream=off")
-
 import numpy as np
-import rerun as rr
+import rerun as rr  # after app/recording/__init__.py, which quiets its log
 
 from stickslip.app.paths import os_reason
 from stickslip.app.recording.errors import RecordingWriteError
+from stickslip.app.recording.sink import (
+    FLUSH_TIMEOUT_S,
+    FULL_BYTES,
+    abandon,
+    free_bytes,
+    wait_for_writer,
+)
 from stickslip.model.systems.layout import CH
 
 #: Coalescing: write a batch once it holds this many scalar rows (82 time units at the
@@ -51,84 +51,13 @@ FLUSH_S = 2.0
 FLUSH_CHECK_BYTES = 2e9
 #: Free space kept for the end-of-run record and the footer; below it the run stops cleanly.
 RESERVE_BYTES = 512 * 1024
-#: A write failure with less than this free is reported as a full disk.
-FULL_BYTES = 1 << 20
-#: How long a flush (or opening or closing the file) may wait for the file writer before the
-#: recording counts as failed (polled every FLUSH_POLL_S; a full disk fails at the first poll).
-FLUSH_TIMEOUT_S = 60.0
+#: A flush's poll of Rerun's writer while there is space (FLUSH_TIMEOUT_S in all).
 FLUSH_POLL_S = 2.0
-#: The poll of Rerun's calls run on a helper thread (opening and closing the file).
-SINK_POLL_S = 0.25
 #: What opening a recording writes at once (the brake's meshes, the blueprint, the properties:
 #: ~0.5 MB measured); with less free than this and RESERVE_BYTES the file is not opened.
 STATIC_BYTES = 600_000
 #: Batches the writer thread may be behind before the simulation waits (memory stays bounded).
 QUEUE_BATCHES = 4
-
-
-#: Recording streams whose file writer died: kept referenced for good (see `_abandon`).
-_ABANDONED: list[Any] = []
-
-
-def _abandon(rec: Any) -> None:
-    """Never drop ``rec``: dropping a Rerun stream (also when the interpreter exits) flushes it,
-    and a flush into a dead file writer waits for good. Its reference count is raised once so that
-    not even the interpreter's shutdown frees it, and Rerun's exit hook is removed (every recording
-    this app makes is flushed and closed explicitly, by `BatchWriter.close`)."""
-    if rec is not None and not any(r is rec for r in _ABANDONED):
-        _ABANDONED.append(rec)
-        ctypes.pythonapi.Py_IncRef(ctypes.py_object(rec))
-    rr.unregister_shutdown()
-
-
-def wait_for_writer(path: Path, call: Callable[[], object]) -> None:
-    """Run ``call``, a Rerun call that waits for the file writer of ``path``, on a helper thread: at
-    most FLUSH_TIMEOUT_S, or SINK_POLL_S once the disk is full (RuntimeError "timed out" then)."""
-    failure: list[BaseException] = []
-
-    def run() -> None:
-        try:
-            call()
-        except BaseException as exc:  # handed to the caller's thread
-            failure.append(exc)
-
-    helper = threading.Thread(target=run, name="rerun-file-wait", daemon=True)
-    helper.start()
-    waited = 0.0
-    while True:
-        helper.join(SINK_POLL_S)
-        if not helper.is_alive():
-            break
-        waited += SINK_POLL_S
-        free = free_bytes(path)
-        if (free is not None and free < FULL_BYTES) or waited >= FLUSH_TIMEOUT_S:
-            raise RuntimeError(f"the file writer did not answer in {waited:.3g} s (timed out)")
-    if failure:
-        raise failure[0]
-
-
-def save_whole(rec: Any, path: Path, **save: Any) -> None:
-    """``rec.save(path, **save)`` for a recording written in one go (a sweep's, a continuation's),
-    bounded as `wait_for_writer`: an OSError naming the reason where the disk is full or the writer
-    died, never a wait for good."""
-    _bounded(rec, path, lambda: rec.save(path, **save))
-
-
-def close_whole(rec: Any, path: Path) -> None:
-    """Flush and close such a recording, bounded the same way (its data is on disk after this)."""
-    _bounded(rec, path, rec.flush)
-    _bounded(rec, path, rec.disconnect)
-
-
-def _bounded(rec: Any, path: Path, call: Callable[[], object]) -> None:
-    try:
-        wait_for_writer(path, call)
-    except RuntimeError as exc:
-        _abandon(rec)  # dropping it, or Rerun's flush at exit, would wait on the dead writer
-        free = free_bytes(path)
-        full = (free is not None and free < FULL_BYTES) or "No space" in str(exc)
-        reason = "no space left on the device" if full else f"Rerun's file writer failed ({exc})"
-        raise OSError(errno.ENOSPC if full else errno.EIO, reason, str(path)) from None
 
 
 @dataclass
@@ -141,15 +70,6 @@ class Batch:
 
 def _no_space(free: float, need: float) -> str:
     return f"no space left on the device ({free / 1e6:.1f} MB free, about {need / 1e6:.1f} MB needed)"
-
-
-def free_bytes(path: Path) -> int | None:
-    """Bytes free for unprivileged writers on the file system holding ``path`` (None if unknown)."""
-    try:
-        st = os.statvfs(path.parent if not path.exists() else path)
-    except OSError:
-        return None
-    return st.f_bavail * st.f_frsize
 
 
 class BatchWriter:
@@ -338,9 +258,9 @@ class BatchWriter:
 
     def _writer_failed(self) -> None:
         """Rerun's file writer failed: never wait on it again, and never drop the stream
-        (`_abandon`: disconnecting or dropping it, or Rerun's flush at exit, would wait for good)."""
+        (`abandon`: disconnecting or dropping it, or Rerun's flush at exit, would wait for good)."""
         self._failed = True
-        _abandon(self.rec)
+        abandon(self.rec)
 
     def _flush(self) -> None:
         """Wait until Rerun's file writer has written everything; raise RuntimeError if it failed.
@@ -426,8 +346,5 @@ __all__ = [
     "Batch",
     "BatchWriter",
     "RecordingWriteError",
-    "close_whole",
     "free_bytes",
-    "save_whole",
-    "wait_for_writer",
 ]

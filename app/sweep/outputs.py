@@ -235,7 +235,7 @@ def _edges(centres):
 
 def write_recording(result, path: Path) -> None:
     """A Rerun recording: Fig. 8 samples as 2-D points, the critical speed, per-speed measures as columns."""
-    from stickslip.app.recording.writer import close_whole, save_whole  # noqa: I001 (first: it quiets Rerun's log)
+    from stickslip.app.recording.sink import close_whole, save_whole  # noqa: I001 (first: it quiets Rerun's log)
 
     import rerun as rr
 
