@@ -277,3 +277,14 @@ def test_the_live_history_feeds_the_listen_clip(live: LiveSim) -> None:
     wav = _clip(live, 0.5)
     with wave.open(io.BytesIO(wav)) as w:
         assert abs(w.getnframes() / w.getframerate() - 0.5) < 0.01
+
+
+def test_the_scene_key_gives_the_trail_in_both_units() -> None:
+    """The legend's trail is told in the paper's time unit and in ms (it read 'time unit' alone in
+    physical mode): 0.7 time units = 0.485 ms at Table 1's values (1 unit = 0.692 ms)."""
+    from stickslip.app.live.scene.view import legend_html
+    from stickslip.model.description.units import Units
+
+    ms = 1e3 * Units.of(Params()).second_per_unit
+    html = legend_html(3e-5, Params().h, 3000.0, 200.0, ms)
+    assert "over the last 0.7 time units (0.485 ms)" in html, html

@@ -24,6 +24,7 @@ from stickslip.app import brake as brk
 from stickslip.app import geometry as geo
 from stickslip.app.live.scene import overlays as ov
 from stickslip.model.description.params import Params
+from stickslip.model.description.units import Units
 from stickslip.model.systems.layout import CH
 
 FRAME_HZ = 30.0
@@ -337,7 +338,8 @@ class SceneView:
         if key == self._legend_key:
             return
         self._legend_key = key
-        self.legend.content = legend_html(w_scale, self.geom.h, self.disc_ex_now, self.pad_exaggeration)
+        ms = 1e3 * Units.of(self.params).second_per_unit
+        self.legend.content = legend_html(w_scale, self.geom.h, self.disc_ex_now, self.pad_exaggeration, ms)
 
 
 def _ex_text(ex: float) -> str:
@@ -345,7 +347,7 @@ def _ex_text(ex: float) -> str:
     return f"{ex:.0f}" if ex >= 10 else f"{ex:.2g}"
 
 
-def legend_html(w_scale: float, h: float, disc_ex: float, pad_ex: float) -> str:
+def legend_html(w_scale: float, h: float, disc_ex: float, pad_ex: float, ms_per_unit: float) -> str:
     """The scene's key: the W colour bar with its scale, stick/slip swatches, arrows, trail, exaggerations."""
     bar = ", ".join(_hex(c) for c in ov.DIVERGING)
     um = w_scale * h * 1e6
@@ -371,7 +373,8 @@ def legend_html(w_scale: float, h: float, disc_ex: float, pad_ex: float) -> str:
         f" ({100 * ov.NORMAL_LENGTH:.0f} cm = preload) &nbsp; "
         f"{swatch(ov.FRICTION_RGB, 'friction F', height='0.3em')}"
         f" ({100 * ov.FRICTION_LENGTH:.0f} cm = f_s × preload)<br>"
-        f"<b>trail</b>: each pad's x over the last {ov.TRAIL_TIME:g} time unit, older further out"
+        f"<b>trail</b>: each pad's x over the last {ov.TRAIL_TIME:g} time units "
+        f"({ov.TRAIL_TIME * ms_per_unit:.3g} ms), older further out"
         "</div>"
     )
 
