@@ -6,6 +6,7 @@ from __future__ import annotations
 import subprocess
 import threading
 import time
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -288,3 +289,27 @@ def test_the_scene_key_gives_the_trail_in_both_units() -> None:
     ms = 1e3 * Units.of(Params()).second_per_unit
     html = legend_html(3e-5, Params().h, 3000.0, 200.0, ms)
     assert "over the last 0.7 time units (0.485 ms)" in html, html
+
+
+def test_the_a_bar_slider_shows_the_deceleration_a_reset_keeps(live: LiveSim) -> None:
+    """Issue 24: Reset went on braking while the a-bar slider read 0. After Brake the run's a-bar is
+    the brake's (Reset keeps it), and the slider follows it on a real viser page's controls."""
+    from stickslip.app.live.controls import live_controls
+    from stickslip.app.live.server import serve
+
+    server = serve("127.0.0.1", 0)
+    try:
+        follow = live_controls(server, live, view=SimpleNamespace(exaggeration=1.0))
+        handles = server.gui._gui_input_handle_from_uuid.values()  # viser 1.1.1's own registry
+        slider = next(h for h in handles if h.label == "a-bar (deceleration)")
+        assert slider.value == 0.0
+        live.post(rq.Pause())
+        live.post(rq.Brake(-0.01))
+        live.post(rq.Reset())
+        wait_for(lambda: live.snapshot().t == 0.0 and live.snapshot().params.decel == -0.01)
+        follow(live.snapshot(), None)
+        assert slider.value == pytest.approx(-0.01)
+        live.post(rq.Play())
+        wait_for(lambda: live.snapshot()["v"] < 1.0 - 1e-3)  # and the reset run does brake
+    finally:
+        server.stop()

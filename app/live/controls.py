@@ -85,7 +85,8 @@ def live_controls(
     server: viser.ViserServer, sim: LiveSim, view: object
 ) -> Callable[[Snapshot, Display | None], None]:
     """Buttons and sliders: each callback posts one command. Returns ``follow(snapshot, display)``,
-    which moves the v slider with the running speed (braking) on the render thread."""
+    which moves the v slider with the running speed (braking) and the a-bar slider with the
+    run's deceleration (the Brake button sets it, and Reset keeps it) on the render thread."""
     gui = server.gui
     p: Params = sim.params
     with gui.add_folder("Run", order=0):
@@ -138,7 +139,7 @@ def live_controls(
         )
         gui.add_button("Stop recording").on_click(lambda _: sim.post(rq.RecordStop()))
 
-    v_slider = sliders["v"]
+    v_slider, a_slider = sliders["v"], sliders["decel"]
 
     def follow(snap: Snapshot, display: Display | None = None) -> None:
         """The v slider shows the running speed while it changes (braking), unless touched; the rate
@@ -146,8 +147,15 @@ def live_controls(
         label = rate_label(display)
         if rate.label != label:
             rate.label = label
+        now = time.monotonic()
+        decel = float(snap.params.decel)  # a Reset after Brake goes on braking: the slider says so
+        if (
+            now - touched.get("decel", -1e9) >= FOLLOW_AFTER_S
+            and abs(a_slider.value - decel) > 0.5 * a_slider.step
+        ):
+            a_slider.value = min(max(decel, a_slider.min), a_slider.max)  # type: ignore[misc]  # viser: a setter
         v = snap["v"]
-        if time.monotonic() - touched.get("v", -1e9) < FOLLOW_AFTER_S:
+        if now - touched.get("v", -1e9) < FOLLOW_AFTER_S:
             return
         if abs(v_slider.value - v) > 0.5 * v_slider.step:
             v_slider.value = min(max(round(v, 2), v_slider.min), v_slider.max)  # type: ignore[misc]  # viser: a setter
