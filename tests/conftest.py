@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import functools
+import signal
 
 import pytest
 
@@ -14,6 +15,14 @@ from stickslip.model.integration.simulate import Result, simulate
 def cached_run(v: float, t_end: float = 100.0, sample_every: int = 10, **kw: object) -> Result:
     """A run of the reduced model, shared between tests (runs are deterministic)."""
     return simulate(Params({"v": v, **kw}), t_end=t_end, sample_every=sample_every)
+
+
+# A suite started in the background without job control (`nohup ... &` in a script) inherits SIGINT
+# ignored, and so would every command it starts: the tests that stop `run`/`live`/`replay` with
+# Ctrl-C (SIGINT) would then find it ignored. A handled signal is reset to the default in a child
+# (exec), so handling it here gives each child Ctrl-C as a user's terminal does.
+if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 @pytest.fixture(scope="session")
