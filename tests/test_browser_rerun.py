@@ -4,10 +4,13 @@ both unit tabs, and the viewer on the physical-time timeline."""
 from __future__ import annotations
 
 import os
+import re
+import shutil
 import signal
 import subprocess
 import sys
 import time
+import warnings
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -33,6 +36,27 @@ VIEWPORT = (1600, 1000)
 VIEW_3D = (0, 85, 960, 530)
 #: The physical tab's button in the tab bar (after the paper tab's name, which gives the time factor).
 PHYSICAL_TAB = (600, 50)
+
+
+def time_axis_text(rgb: np.ndarray) -> str | None:
+    """The time panel's tick labels as drawn, read back by Tesseract OCR (None where it is not
+    installed: .ci/run installs Debian's tesseract-ocr). The strip under the streams' header, right
+    of the tree, grey-scaled and enlarged 3x; this run's read '+0s +10 ms' and the cursor's
+    '+0.013 848 087s' (a dimensionless-as-seconds axis read '+1m 40s')."""
+    if shutil.which("tesseract") is None:
+        warnings.warn("tesseract is not installed: the time axis's tick text was not read", stacklevel=2)
+        return None
+    from PIL import Image
+
+    h, w = rgb.shape[:2]
+    strip = Image.fromarray(rgb[int(0.86 * h) : int(0.93 * h), int(0.1 * w) :]).convert("L")
+    strip = strip.resize((strip.width * 3, strip.height * 3), Image.LANCZOS)
+    png = ARTIFACTS / "rerun-time-axis.png"
+    strip.save(png)
+    out = subprocess.run(
+        ["tesseract", str(png), "-", "--psm", "6"], capture_output=True, text=True, timeout=60
+    )
+    return " ".join(out.stdout.split())
 
 
 def _strings(buf: bytes) -> Iterator[str]:
@@ -139,6 +163,10 @@ def test_recording_in_the_rerun_web_viewer(tmp_path: Path) -> None:
             strings = set(_strings(state))
             assert "time" in strings, sorted(strings)[:40]
             assert "t" not in strings
+            ticks = time_axis_text(paper)  # the ticks as drawn (egui paints them into the canvas)
+            if ticks is not None:
+                assert re.search(r"\+\d+ ms", ticks), f"no '+N ms' tick on the time axis: {ticks!r}"
+                assert not re.search(r"\d+m \d+s|\+\d+m\b", ticks), f"minutes on the time axis: {ticks!r}"
             page.mouse.click(*PHYSICAL_TAB)
             deadline, bars = time.time() + 120, 0.0
             while time.time() < deadline:
