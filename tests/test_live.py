@@ -199,21 +199,22 @@ def test_a_fresh_cache_says_compiling_with_the_expected_time(tmp_path) -> None:
         "from stickslip.app.live.session import LiveSim; "
         "from stickslip.model.description.params import Params; "
         "from stickslip.model.integration.warmup import EXPECTED_COMPILE_S as E; s = LiveSim(Params()); "
-        "print(s.cached, s.snapshot().phase, round(E['reduced']), s.snapshot().message, sep='|')"
+        "snap = s.snapshot(); "
+        "print(s.cached, snap.phase, round(E['reduced']), E['reduced'], snap.message, sep='|')"
     )
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path)}
     r = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=60)
-    cached, phase, expected, message = r.stdout.strip().split("|")
+    cached, phase, expected, exact, message = r.stdout.strip().split("|")
     assert (cached, phase) == ("False", "starting")
     assert message.startswith("compiling kernels (first start only, ") and f"about {expected} s" in message
     # honest under load: the estimate (measured at load ~2.5) stretched by the load now, as a range
     if "cores)" in message:
         lo, hi = message.split("first start only, ")[1].split(" s:")[0].split("-")
         load, cores = message.split("load now, ")[1].rstrip(")").split(" on ")
-        stretched = float(expected) * (float(load) + 1.0) / float(cores.split()[0])
-        assert (
-            lo == expected and float(hi) == pytest.approx(stretched, abs=1.0) and float(hi) >= 1.2 * float(lo)
-        )
+        per_load = float(exact) / float(cores.split()[0])  # the load is printed to 0.1, hi to 1 s
+        low, high = per_load * (float(load) + 0.95) - 1.0, per_load * (float(load) + 1.05) + 1.0
+        assert lo == expected and float(hi) >= 1.2 * float(lo)
+        assert low <= float(hi) <= high, (message, low, high)
     else:
         assert message.endswith("; longer on a busy machine)"), message
 
