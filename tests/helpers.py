@@ -29,20 +29,24 @@ def wait_for(pred, timeout: float = 30.0) -> None:
 
 
 @contextmanager
+def mounted(target: Path, *args: str) -> Iterator[Path]:
+    """``mount ARGS target`` (made if missing); skips where mounting is not permitted; unmounted after."""
+    target.mkdir(exist_ok=True)
+    r = subprocess.run(["mount", *args, str(target)], capture_output=True, text=True)
+    if r.returncode != 0:
+        pytest.skip(f"mounting is not permitted here ({r.stderr.strip()})")
+    try:
+        yield target
+    finally:
+        subprocess.run(["umount", "-l", str(target)], capture_output=True)
+
+
+@contextmanager
 def small_disk(tmp_path: Path, size: str = "1m") -> Iterator[Path]:
     """A tmpfs of ``size`` mounted under tmp_path (a disk that fills for real); skips where mounting
     is not permitted; unmounted after."""
-    disk = tmp_path / "disk"
-    disk.mkdir()
-    mounted = subprocess.run(
-        ["mount", "-t", "tmpfs", "-o", f"size={size}", "tmpfs", str(disk)], capture_output=True
-    )
-    if mounted.returncode != 0:
-        pytest.skip(f"mounting is not permitted here ({mounted.stderr.decode().strip()})")
-    try:
+    with mounted(tmp_path / "disk", "-t", "tmpfs", "-o", f"size={size}", "tmpfs") as disk:
         yield disk
-    finally:
-        subprocess.run(["umount", "-l", str(disk)], capture_output=True)
 
 
 # --- a hand-built bifurcation diagram (the continuation's outputs without a continuation) -------

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import contextlib
 import json
 import math
 import os
@@ -27,6 +26,7 @@ from stickslip.app.recording.rrd import OLD_TIMELINE, TIMELINE
 from stickslip.model.description.params import Params
 from stickslip.model.description.units import Units
 from stickslip.model.integration.simulate import simulate
+from tests.helpers import mounted
 
 BIN = Path(sys.executable).parent
 ROOT = Path(__file__).resolve().parents[1]
@@ -364,28 +364,16 @@ def test_permission_denied_is_one_line(tmp_path: Path, capsys) -> None:
         subprocess.run(["chattr", "-i", str(locked)], check=True)
 
 
-@contextlib.contextmanager
-def _mounted(target: Path, *args: str):
-    target.mkdir(exist_ok=True)
-    r = subprocess.run(["mount", *args, str(target)], capture_output=True, text=True)
-    if r.returncode != 0:
-        pytest.skip(f"mounting is not permitted here ({r.stderr.strip()})")
-    try:
-        yield target
-    finally:
-        subprocess.run(["umount", "-l", str(target)], check=False)
-
-
 def test_read_only_file_system_is_one_line(tmp_path: Path, capsys) -> None:
     src = tmp_path / "src"
     src.mkdir()
-    with _mounted(tmp_path / "ro", "--bind", "-o", "ro", str(src)) as ro:
+    with mounted(tmp_path / "ro", "--bind", "-o", "ro", str(src)) as ro:
         _refused(capsys, ["run", "--t-end", "1", "--out", str(ro / "x.rrd")], "read-only file system")
 
 
 def test_a_full_disk_stops_the_run_and_leaves_a_readable_file(tmp_path: Path) -> None:
     """Issue 11.3: a 48 MB tmpfs fills mid-run: one line, exit 2, and check reads the part written."""
-    with _mounted(tmp_path / "small", "-t", "tmpfs", "-o", "size=48M", "tmpfs") as small:
+    with mounted(tmp_path / "small", "-t", "tmpfs", "-o", "size=48M", "tmpfs") as small:
         out = small / "full.rrd"
         r = stickslip("run", "--v", "1", "--t-end", "5000", "--out", str(out))
         assert r.returncode == 2, r.stderr
@@ -442,7 +430,7 @@ except RecordingWriteError as exc:
 
 def test_a_failing_file_writer_stops_the_run_in_one_line(tmp_path: Path) -> None:
     """When Rerun's writer itself hits the full disk: one line, no hang, and the file reads as cut off."""
-    with _mounted(tmp_path / "tiny", "-t", "tmpfs", "-o", "size=3M", "tmpfs") as tiny:
+    with mounted(tmp_path / "tiny", "-t", "tmpfs", "-o", "size=3M", "tmpfs") as tiny:
         out = tiny / "full.rrd"
         cmd = [sys.executable, "-c", FILL_UP, str(out)]
         r = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, env=ENV, timeout=180)
