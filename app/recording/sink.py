@@ -63,8 +63,7 @@ def wait_for_writer(path: Path, call: Callable[[], object]) -> None:
         if not helper.is_alive():
             break
         waited += SINK_POLL_S
-        free = free_bytes(path)
-        if (free is not None and free < FULL_BYTES) or waited >= FLUSH_TIMEOUT_S:
+        if disk_full(path) or waited >= FLUSH_TIMEOUT_S:
             raise RuntimeError(f"the file writer did not answer in {waited:.3g} s (timed out)")
     if failure:
         raise failure[0]
@@ -88,8 +87,7 @@ def _bounded(rec: Any, path: Path, call: Callable[[], object]) -> None:
         wait_for_writer(path, call)
     except RuntimeError as exc:
         abandon(rec)  # dropping it, or Rerun's flush at exit, would wait on the dead writer
-        free = free_bytes(path)
-        full = (free is not None and free < FULL_BYTES) or "No space" in str(exc)
+        full = disk_full(path) or "No space" in str(exc)
         reason = "no space left on the device" if full else f"Rerun's file writer failed ({exc})"
         raise OSError(errno.ENOSPC if full else errno.EIO, reason, str(path)) from None
 
@@ -103,12 +101,19 @@ def free_bytes(path: Path) -> int | None:
     return st.f_bavail * st.f_frsize
 
 
+def disk_full(path: Path) -> bool:
+    """True where the file system holding ``path`` has less than FULL_BYTES free (False if unknown)."""
+    free = free_bytes(path)
+    return free is not None and free < FULL_BYTES
+
+
 __all__ = [
     "FLUSH_TIMEOUT_S",
     "FULL_BYTES",
     "SINK_POLL_S",
     "abandon",
     "close_whole",
+    "disk_full",
     "free_bytes",
     "save_whole",
     "wait_for_writer",

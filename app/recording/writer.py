@@ -35,8 +35,8 @@ from stickslip.app.paths import os_reason
 from stickslip.app.recording.errors import RecordingWriteError
 from stickslip.app.recording.sink import (
     FLUSH_TIMEOUT_S,
-    FULL_BYTES,
     abandon,
+    disk_full,
     free_bytes,
     wait_for_writer,
 )
@@ -275,9 +275,7 @@ class BatchWriter:
                 return
             except RuntimeError as exc:
                 waited += FLUSH_POLL_S
-                free = free_bytes(self.path)
-                full = free is not None and free < FULL_BYTES
-                if "timed out" not in str(exc) or full or waited >= FLUSH_TIMEOUT_S:
+                if "timed out" not in str(exc) or disk_full(self.path) or waited >= FLUSH_TIMEOUT_S:
                     raise
 
     def _batch_bytes(self, batch: Batch) -> float:
@@ -288,9 +286,7 @@ class BatchWriter:
 
     def reason(self) -> str:
         """Why writing to the file fails, as far as the file system tells."""
-
-        free = free_bytes(self.path)
-        if free is not None and free < FULL_BYTES:
+        if disk_full(self.path):
             return "no space left on the device"
         try:
             with open(self.path, "ab"):
