@@ -50,6 +50,7 @@ from stickslip.app.recording.scene import BrakeScene
 from stickslip.app.version import code_version
 from stickslip.model.analysis.regime import spectrum
 from stickslip.model.analysis.stability import pad_frequencies_hz
+from stickslip.model.description.params import Params
 from stickslip.model.description.units import Units, scale_note
 from stickslip.model.integration.simulate import Chunk, Result, Simulator
 from stickslip.model.systems.layout import CH
@@ -147,6 +148,12 @@ class RerunLogger:
 
     # --- observer protocol ---------------------------------------------------
     def start(self, sim: Simulator) -> None:
+        """Open the file (a refusal is one line, here); the static data follow on the writer thread.
+
+        Only what can refuse the file runs on the simulation's thread: the path check, building the
+        brake and the blueprint, and Rerun's open. The static data (the properties, the series'
+        styles, the brake's meshes, the units note) and the t = 0 row are the writer thread's first
+        job, beside the first chunk's integration (`_static`)."""
         try:
             check_output_path(self.path, None, "recording")
         except Exception as exc:  # CliError: a plain one-line reason
@@ -159,6 +166,16 @@ class RerunLogger:
         self._writer.open(rec, blueprint(self.scene, self.units), self.footer)
         # the phase portrait is drawn as (x1, x1'/omega_x): a cycle looks round, not a line
         self.omega_x = 2.0 * math.pi * pad_frequencies_hz(p)["x"]
+        self.x_nodes = sim.system.x_nodes
+        self.drawn = BrakeScene(self.brake, self.exaggeration)
+        first = Batch(sim.row()[None, :])  # t = 0 (the FD field comes with the first chunk)
+        self._writer.start_thread(lambda: self._static(p, sim.sample_every), first)
+
+    def _static(self, p: Params, sample_every: int) -> None:
+        """The data sent once: the parameters and the run as properties, the styles, the meshes."""
+        rec = self.rec
+        if rec is None:
+            return
         rec.send_property("params", rr.AnyValues(**p.as_dict()))  # type: ignore[arg-type]  # stubs: bool
         rec.send_property(
             "run",
@@ -167,8 +184,8 @@ class RerunLogger:
                 model=p.model,
                 friction=p.friction,
                 disc=p.disc,
-                sample_every=sim.sample_every,
-                sample_dt=sim.sample_every * p.dt,
+                sample_every=sample_every,
+                sample_dt=sample_every * p.dt,
                 frame_rate=self.frame_rate,
                 exaggeration=self.exaggeration,
                 phase_scale=self.omega_x,
@@ -176,16 +193,12 @@ class RerunLogger:
                 **{k: str(v) for k, v in self.extra.items()},  # type: ignore[arg-type]  # stubs: bool
             ),
         )
-        self.x_nodes = sim.system.x_nodes
         for path, style in series_styles().items():
             rec.log(path, style, static=True)  # type: ignore[arg-type]
-        self.drawn = BrakeScene(self.brake, self.exaggeration)
         self.drawn.log_static(rec)
         rec.log(PHASE, rr.Points2D.from_fields(radii=0.0015, colors=[[40, 120, 220]]), static=True)
         note = scale_note(self.units, p.v if p.v > 0.0 else 1.0)  # the run's speed: the page's sentence
         rec.log(UNITS_NOTE, rr.TextDocument(note[0].upper() + note[1:] + "."), static=True)
-        self._writer.write_now(Batch(sim.row()[None, :]))  # t = 0 (the FD field comes with the first chunk)
-        self._writer.start_thread()
 
     def chunk(self, chunk: Chunk) -> None:
         """Take a chunk of rows; write them once enough rows or wall time have gathered.

@@ -143,17 +143,24 @@ class BatchWriter:
         """`wait_for_writer` on this recording's file."""
         wait_for_writer(self.path, call)
 
-    def write_now(self, batch: Batch) -> None:
-        """Write one batch at once, on this thread; raise the failure if there is one."""
-        self._write_batch(batch)
+    def write_now(self, batch: Batch, before: Callable[[], None] | None = None) -> None:
+        """Write one batch at once, on this thread (``before`` it, the static data); raise the
+        failure if there is one."""
+        self._write_batch(batch, before)
         if self._error is not None:
             raise self._error
 
-    def start_thread(self) -> None:
-        """From now on batches are written by a worker thread (when ``threaded``)."""
-        if self.threaded:
-            self._worker = threading.Thread(target=self._drain, name="rerun-logger", daemon=True)
-            self._worker.start()
+    def start_thread(self, static: Callable[[], None], first: Batch) -> None:
+        """Send the data sent once (``static``) and the ``first`` batch, then write batches as they
+        come: on a worker thread when ``threaded`` (the simulation starts meanwhile: its failures are
+        raised by the next `add` or by `close`), else here, at once."""
+        if not self.threaded:
+            self.write_now(first, static)
+            return
+        self._worker = threading.Thread(
+            target=self._drain, args=(static, first), name="rerun-logger", daemon=True
+        )
+        self._worker.start()
 
     def add(self, chunk: Any) -> None:
         """Take a chunk (``rows``, and ``w_field`` for the FD model); write once enough has gathered.
@@ -195,8 +202,10 @@ class BatchWriter:
             w_field = np.concatenate(fields)  # type: ignore[arg-type]
         return Batch(rows, w_field)
 
-    def _drain(self) -> None:
-        """The worker: write batches as they come; flush rows that waited too long (a paused session)."""
+    def _drain(self, static: Callable[[], None], first: Batch) -> None:
+        """The worker: the static data and the first batch, then batches as they come; rows that
+        waited too long are flushed (a paused session)."""
+        self._write_batch(first, static)
         while True:
             try:
                 batch = self._queue.get(timeout=self.flush_s / 2)
@@ -211,11 +220,14 @@ class BatchWriter:
             if not self._drop:
                 self._write_batch(batch)
 
-    def _write_batch(self, batch: Batch) -> None:
-        """Write one batch and wait for the file writer; on failure keep the error and stop writing."""
+    def _write_batch(self, batch: Batch, before: Callable[[], None] | None = None) -> None:
+        """Write one batch (``before`` it, the static data) and wait for the file writer where the
+        disk may fill; on failure keep the error and stop writing."""
         if self._error is not None or self.rec is None:
             return
         try:
+            if before is not None:
+                before()
             need = self._batch_bytes(batch) * 1.2 + RESERVE_BYTES
             free = free_bytes(self.path)
             if free is not None and free < need:
