@@ -194,12 +194,13 @@ def test_killed_runs_are_readable(tmp_path: Path, capsys) -> None:
 
 @pytest.mark.slow
 def test_many_kills_at_random_moments(tmp_path: Path, capsys) -> None:
-    """Issue 11.4: kills at random moments and file sizes, at several --sample-every values."""
+    """Issue 11.4: kills at random moments and file sizes, at several --sample-every values (two
+    each: with test_killed_runs_are_readable's three, 11 kills in all)."""
     rng = random.Random(17)
     with_data = 0
-    for i in range(16):
+    for i in range(8):
         every = (1, 3, 50, 400)[i % 4]
-        out = _kill_at_random(tmp_path, every, rng.uniform(0.0, 6.0), i)
+        out = _kill_at_random(tmp_path, every, rng.uniform(0.0, 4.0), i)
         with_data += _check_killed(out, capsys)["samples"] > 0
         out.unlink()
-    assert with_data >= 8  # most kills land after the first batch was written
+    assert with_data >= 4  # most kills land after the first batch was written

@@ -431,15 +431,18 @@ def test_run_exits_143_on_sigterm_and_130_on_sigint(tmp_path: Path) -> None:
         assert "Traceback" not in err
 
 
-def _sweep_killed(tmp_path: Path, extra: list[str], after_s: float) -> tuple[int, str, Path, list]:
+def _sweep_killed(
+    tmp_path: Path, extra: list[str], after_s: float, span: tuple[str, str, str] = ("2:0.5:16", "400", "200")
+) -> tuple[int, str, Path, list]:
     """SIGTERM a sweep ``after_s`` seconds after its first progress line (`--progress`: the work
-    has started, so the kill does not depend on how long imports and kernel loading take)."""
+    has started, so the kill does not depend on how long imports and kernel loading take); ``span``
+    is its --v, --t-transient and --t-record."""
     import threading
 
     import psutil
 
     table = tmp_path / "partial.csv"
-    argv = ["sweep", "--v", "2:0.5:16", "--t-transient", "400", "--t-record", "200", "--table", str(table)]
+    argv = ["sweep", "--v", span[0], "--t-transient", span[1], "--t-record", span[2], "--table", str(table)]
     proc = _start([*argv, "--png", str(tmp_path / "f.png"), "--progress", *extra], tmp_path)
     lines: list[str] = []
     started = threading.Event()
@@ -452,12 +455,19 @@ def _sweep_killed(tmp_path: Path, extra: list[str], after_s: float) -> tuple[int
 
     reader = threading.Thread(target=read, daemon=True)
     reader.start()
-    assert started.wait(300), "".join(lines)
-    time.sleep(after_s)
-    assert proc.poll() is None, "the sweep ended before the signal: lengthen it"
-    children = psutil.Process(proc.pid).children(recursive=True)
-    os.kill(proc.pid, signal.SIGTERM)
-    proc.wait(timeout=120)
+    children: list = []
+    try:
+        assert started.wait(300), "".join(lines)
+        time.sleep(after_s)
+        assert proc.poll() is None, "the sweep ended before the signal: lengthen it"
+        children = psutil.Process(proc.pid).children(recursive=True)
+        os.kill(proc.pid, signal.SIGTERM)
+        proc.wait(timeout=120)
+    finally:  # a failed wait leaves no sweep (or Dask worker) running on
+        if proc.poll() is None:
+            for p in [*psutil.Process(proc.pid).children(recursive=True), psutil.Process(proc.pid)]:
+                p.kill()
+            proc.wait(timeout=60)
     reader.join(10)
     return proc.returncode, "".join(lines), table, children
 
@@ -484,13 +494,14 @@ def test_sweep_on_sigterm_keeps_the_finished_points_and_exits_143(tmp_path: Path
 @pytest.mark.slow
 def test_sweep_on_a_dask_cluster_stops_its_workers_on_sigterm(tmp_path: Path) -> None:
     code, err, table, workers = _sweep_killed(
-        # 4 preloads x 2 directions = 8 chains on 2 workers: the first progress line comes when a
-        # chain is done, the others are still to run when the signal comes
+        # 4 preloads x 2 directions = 8 chains of 8 speeds on 2 workers: the first progress line
+        # comes when a chain is done (~1.2e7 steps), the others are still to run when the signal comes
         tmp_path,
         ["--workers", "2", "--direction", "both", "--param", "delta=12:16:4"],
         after_s=0.5,
+        span=("2:0.5:8", "100", "50"),
     )
-    _assert_partial(code, err, table, total=2 * 4 * 16, kept=16)  # at least the finished chain
+    _assert_partial(code, err, table, total=2 * 4 * 8, kept=8)  # at least the finished chain
     assert len(workers) >= 2  # the cluster was up when the signal came
     time.sleep(1.0)
     assert not [w.pid for w in workers if w.is_running() and w.status() != "zombie"]
