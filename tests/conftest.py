@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import fcntl
 import functools
 import signal
 
@@ -31,10 +32,20 @@ def params() -> Params:
 
 
 @pytest.fixture(scope="session", autouse=True)
-def warm_kernels() -> None:
+def warm_kernels(tmp_path_factory: pytest.TempPathFactory) -> None:
     """Compile the numba kernels once (cache=True writes them to disk), so that the
-    subprocesses the tests start (stickslip run/live) load them instead of compiling."""
-    simulate(Params(), t_end=0.01, sample_every=10)
+    subprocesses the tests start (stickslip run/live) load them instead of compiling.
+
+    The suite runs in two pytest-xdist workers (pyproject's addopts): one compiles while the other
+    waits on a lock in their shared temporary directory and then loads the kernels from the cache,
+    so an empty cache is compiled once, not twice at once."""
     from stickslip.model.analysis.stability import analyse
 
-    analyse(Params(), 1.0)
+    shared = tmp_path_factory.getbasetemp().parent  # pytest-N/, the workers' common parent
+    with open(shared / "warm_kernels.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        try:
+            simulate(Params(), t_end=0.01, sample_every=10)
+            analyse(Params(), 1.0)
+        finally:
+            fcntl.flock(lock, fcntl.LOCK_UN)
