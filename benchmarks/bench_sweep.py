@@ -10,8 +10,9 @@
 3. Continuation: the down and up chains side by side (narrow lanes), and a 2-D
    continuation with one down and one up chain per preload value (vector lanes).
 4. Scaling from 1 to 2 workers: numba threads (prange) and Dask worker processes.
-5. Per-lane adaptive runs against the vector RK4 lanes at equal accuracy of the amplitude and the
-   period a sweep reports (``--adaptive`` runs only this part).
+5. The sweep on an adaptive pair (each point its own event-driven run) against its vector RK4 lanes
+   at equal accuracy of the amplitude and the period it reports, and the pair's executors (a thread
+   per lane, Dask workers) (``--adaptive`` runs only this part).
 
 Timings on a shared machine move by tens of percent; the ratios are taken within
 one run. Nothing here asserts a time.
@@ -20,6 +21,7 @@ one run. Nothing here asserts a time.
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import time
 
@@ -30,7 +32,6 @@ from stickslip.app.sweep.cluster import run_sweep
 from stickslip.model.description.params import Params
 from stickslip.model.ensemble.lanes import run_lanes
 from stickslip.model.ensemble.sweep import SweepSpec
-from stickslip.model.integration.sections import crossings
 from stickslip.model.integration.simulate import simulate
 from stickslip.model.systems.reduced import pack, rhs
 from stickslip.model.systems.states import initial_state
@@ -149,77 +150,95 @@ def scaling(quick: bool) -> dict[str, float]:
 
 
 #: Part 5: stick-slip speeds (below the Hopf point, so an independent run from the perturbed start
-#: settles on the cycle), the sweep's window (150 + 100 time units), and what each method is tried at.
-ADAPTIVE_SPEEDS = tuple(float(v) for v in np.linspace(0.5, 1.2, 16))  # one vector block (BLOCK = 16)
+#: settles on the cycle; two vector blocks, BLOCK = 16), the sweep's window (150 + 100 time units), and
+#: what each method is tried at; the reference is the adaptive sweep at REF_RTOL.
+ADAPTIVE_SPEEDS = tuple(float(v) for v in np.linspace(0.5, 1.2, 32))
 WINDOW = (150.0, 100.0)
 LANE_DT = (1e-4, 5e-5, 2.5e-5)
 PAIR_RTOL = (1e-6, 1e-8, 1e-10)
-ROW_DT = 1e-3  # the adaptive runs' rows (dense output): the extremes and crossings are found between them
+REF_RTOL = 1e-12
+
+Row = tuple[str, str, float, float, float]  # method, setting, wall s per point, amplitude err, period err
 
 
-def amplitude_period(trace: np.ndarray, t0: float) -> tuple[float, float]:
-    """Half the peak-to-peak of x_u over t >= t0 (each extreme the cubic Hermite's, between rows, through
-    x_u and x_u') and the mean period of its downward crossings of the mid-level (`sections.crossings`)."""
-    t, x, xd = trace[:, 0], trace[:, 1], trace[:, 8]  # CHANNELS: t, x_u, ..., xd_u
-    keep = t >= t0
-    t, x, xd = t[keep], x[keep], xd[keep]
-    theta = np.linspace(0.0, 1.0, 1001)[:, None]
-    ends = []
-    for sign in (1.0, -1.0):  # maxima (x' from + to -), minima
-        i = np.flatnonzero((sign * xd[:-1] > 0.0) & (sign * xd[1:] <= 0.0))
-        h = t[i + 1] - t[i]
-        t2, t3 = theta * theta, theta**3
-        ends_part = (2 * t3 - 3 * t2 + 1) * x[i] + (3 * t2 - 2 * t3) * x[i + 1]
-        cubic = ends_part + (t3 - 2 * t2 + theta) * h * xd[i] + (t3 - t2) * h * xd[i + 1]
-        ends.append(float(np.max(sign * cubic)) * sign)
-    c = crossings(t, x, xd, 0.5 * (ends[0] + ends[1]))
-    return 0.5 * (ends[0] - ends[1]), float(np.mean(np.diff(c)))
+def adaptive_spec(t_tr: float, t_rec: float, integrator: str = "rk4", dt: float = 1e-4, rtol: float = 1e-8,
+                  speeds: tuple[float, ...] = ADAPTIVE_SPEEDS) -> SweepSpec:  # fmt: skip
+    """The part-5 sweep: independent points, RK4 lanes at dt or a pair at rtol (atol = rtol / 100)."""
+    return SweepSpec(Params({"dt": dt}), speeds, "independent", t_transient=t_tr, t_record=t_rec,
+                     integrator=integrator, rtol=rtol, atol=rtol * 1e-2)  # fmt: skip
 
 
-def adaptive_vs_lanes(quick: bool) -> dict[str, list[tuple[str, float, float, float]]]:
-    """Per point: (setting, wall s per point, amplitude error, period error), errors relative and the
-    worst over ADAPTIVE_SPEEDS against dop853 at rtol 1e-12. RK4: the vector lanes' wall (`run_lanes`,
-    all speeds in one call, one thread), its accuracy from the same RK4 as single runs (they agree to
-    rounding, `run_lanes`); the pairs: one `simulate` per point with rows every ROW_DT (and the kernel
-    alone, no rows kept: what a summary built into the kernel would cost)."""
+def measures(res) -> np.ndarray:  # type: ignore[no-untyped-def]
+    """(amplitude, period) of each point, in speed order: the sweep's own summary."""
+    pts = sorted(res.points, key=lambda p: p.v)
+    return np.array([(p.amplitude, 1.0 / p.dominant_hz if p.dominant_hz else np.nan) for p in pts])
+
+
+def adaptive_vs_lanes(quick: bool) -> tuple[list[Row], dict[str, float]]:
+    """Rows (method, setting, wall s per point on one thread, worst relative amplitude and period errors
+    over ADAPTIVE_SPEEDS against the adaptive sweep at REF_RTOL), all through `run_sweep` (the built
+    paths: the RK4 vector lanes and the per-lane adaptive runs); and the walls of the default settings
+    on every core (prange: vector blocks / a thread per lane) and on a 2-worker Dask cluster."""
     t_tr, t_rec = (50.0, 30.0) if quick else WINDOW
-    t_end = t_tr + t_rec
-    pts = [Params({"v": v, "t_end": t_end}) for v in ADAPTIVE_SPEEDS]
-    every = round(ROW_DT / Params().dt)
+    n = len(ADAPTIVE_SPEEDS)
+    for integrator in ("rk4", "dop853"):  # compiled / loaded before any clock starts
+        for ex in ("serial", "prange"):
+            run_sweep(adaptive_spec(1.0, 1.0, integrator, speeds=ADAPTIVE_SPEEDS[:16]), ex)
+    ref = measures(run_sweep(adaptive_spec(t_tr, t_rec, "dop853", rtol=REF_RTOL), "prange"))
 
-    def measure(p: Params, **kw) -> tuple[float, float]:  # type: ignore[no-untyped-def]
-        return amplitude_period(simulate(p, sample_every=every, **kw).trace, t_tr)
+    def row(method: str, setting: str, res) -> Row:  # type: ignore[no-untyped-def]
+        err = np.nanmax(np.abs(measures(res) - ref) / ref, axis=0)
+        return method, setting, res.wall_s / n, float(err[0]), float(err[1])
 
-    refs = [measure(p, integrator="dop853", rtol=1e-12, atol=1e-14) for p in pts]
+    rows = [row("rk4 vector lanes", f"dt={dt:g}", run_sweep(adaptive_spec(t_tr, t_rec, dt=dt), "serial"))
+            for dt in (LANE_DT[:2] if quick else LANE_DT)]  # fmt: skip
+    for r in PAIR_RTOL:
+        rows.append(
+            row(
+                "dop853 per lane",
+                f"rtol={r:g}",
+                run_sweep(adaptive_spec(t_tr, t_rec, "dop853", rtol=r), "serial"),
+            )
+        )
+    rows.append(
+        row("dopri5 per lane", "rtol=1e-08", run_sweep(adaptive_spec(t_tr, t_rec, "dopri5"), "serial"))
+    )
+    walls = {
+        "rk4 dt=1e-4, prange (2 blocks)": run_sweep(adaptive_spec(t_tr, t_rec), "prange").wall_s,
+        "dop853 rtol=1e-8, serial": n
+        * next(w for m, s, w, _, _ in rows if (m, s) == ("dop853 per lane", "rtol=1e-08")),
+        "dop853 rtol=1e-8, prange (a thread per lane)": run_sweep(
+            adaptive_spec(t_tr, t_rec, "dop853"), "prange"
+        ).wall_s,
+    }
+    from dask.distributed import Client, LocalCluster
 
-    def worst(got: list[tuple[float, float]]) -> tuple[float, float]:
-        return (max(abs(g[0] - r[0]) / r[0] for g, r in zip(got, refs, strict=True)),
-                max(abs(g[1] - r[1]) / r[1] for g, r in zip(got, refs, strict=True)))  # fmt: skip
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as lc:
+        with Client(lc) as client:
+            client.run(_warm_adaptive)
+            walls["dop853 rtol=1e-8, dask (2 workers)"] = run_sweep(
+                adaptive_spec(t_tr, t_rec, "dop853"), "dask", client=client
+            ).wall_s
+    return rows, walls
 
-    out: dict[str, list[tuple[str, float, float, float]]] = {"rk4 vector lanes": [], "dop853 per lane": [],
-                                                             "dop853 kernel only": []}  # fmt: skip
-    states = np.array([initial_state(p) for p in pts])
-    pars = np.array([pack(p) for p in pts])
-    run_lanes(states, pars, 1e-4, 10, 10, threads=1, narrow=False)  # compiled before timing
-    for dt in LANE_DT[:2] if quick else LANE_DT:
-        n_rec = round(t_rec / dt)
-        n_tr = round(t_end / dt) - n_rec
 
-        def lanes_run(dt: float = dt, a: int = n_tr, b: int = n_rec) -> object:
-            return run_lanes(states, pars, dt, a, b, threads=1, narrow=False)
+def _warm_adaptive() -> None:
+    run_sweep(adaptive_spec(0.5, 0.5, "dop853", speeds=(1.0,)), "serial")
 
-        wall = best_of(lanes_run, 1)
-        rows = round(ROW_DT / dt)
-        got = [amplitude_period(simulate(p.with_(dt=dt), sample_every=rows).trace, t_tr) for p in pts]
-        out["rk4 vector lanes"].append((f"dt={dt:g}", wall / len(pts), *worst(got)))
-    for rtol in PAIR_RTOL:
-        kw = {"integrator": "dop853", "rtol": rtol, "atol": rtol * 1e-2}
-        t0 = time.perf_counter()
-        got = [measure(p, **kw) for p in pts]
-        wall = (time.perf_counter() - t0) / len(pts)
-        out["dop853 per lane"].append((f"rtol={rtol:g}", wall, *worst(got)))
-        bare = best_of(lambda kw=kw: [simulate(p, keep_trace=False, sample_every=10**6, **kw) for p in pts])
-        out["dop853 kernel only"].append((f"rtol={rtol:g}", bare / len(pts), *worst(got)))
+
+def equal_accuracy(rows: list[Row]) -> list[tuple[str, float, float]]:
+    """Per pair row: RK4's wall per point at the pair's amplitude and period accuracy, extrapolated from
+    its two finest rows by the order they show (err ~ dt^p, wall ~ 1/dt), over the pair's wall."""
+    rk = [r for r in rows if r[0].startswith("rk4")][-2:]
+    (_, _, w1, a1, p1), (_, _, w2, a2, p2) = rk
+    ratio = w2 / w1  # one halving of dt
+    order_a, order_p = math.log2(a1 / a2), math.log2(p1 / p2)
+    out = []
+    for method, setting, wall, e_a, e_p in rows:
+        if method.startswith("rk4"):
+            continue
+        halvings = max(math.log2(a2 / e_a) / order_a, math.log2(p2 / e_p) / order_p, 0.0)
+        out.append((f"{method} {setting}", w2 * ratio**halvings, wall))
     return out
 
 
@@ -256,13 +275,22 @@ def main() -> None:
 
 
 def _print_adaptive(quick: bool) -> None:
-    print(f"\n5. per-lane adaptive against vector RK4 lanes: stick law, {len(ADAPTIVE_SPEEDS)} speeds in "
-          f"[{ADAPTIVE_SPEEDS[0]:g}, {ADAPTIVE_SPEEDS[-1]:g}], window "
-          f"{WINDOW[0]:g} + {WINDOW[1]:g}; worst relative error of the amplitude and the period")  # fmt: skip
-    for method, rows in adaptive_vs_lanes(quick).items():
-        for setting, wall, e_amp, e_per in rows:
-            print(f"   {method:20s} {setting:12s} {wall:8.3f} s/point  amplitude {e_amp:.1e}  "
-                  f"period {e_per:.1e}")  # fmt: skip
+    print(f"\n5. the sweep on an adaptive pair against its vector RK4 lanes: stick law, "
+          f"{len(ADAPTIVE_SPEEDS)} independent speeds in [{ADAPTIVE_SPEEDS[0]:g}, {ADAPTIVE_SPEEDS[-1]:g}], "
+          f"window {WINDOW[0]:g} + {WINDOW[1]:g}; worst relative error of the amplitude and the period "
+          f"(1 / dominant_hz) against dop853 at rtol {REF_RTOL:g}; one thread")  # fmt: skip
+    rows, walls = adaptive_vs_lanes(quick)
+    for method, setting, wall, e_amp, e_per in rows:
+        print(f"   {method:18s} {setting:12s} {wall:8.3f} s/point  amplitude {e_amp:.1e}  period {e_per:.1e}")
+    print("   RK4 at the pair's accuracy of both (extrapolated by RK4's measured orders):")
+    for name, rk4_wall, wall in equal_accuracy(rows):
+        print(
+            f"   {name:30s} rk4 would take {rk4_wall:9.3g} s/point, the pair {wall:.3f}: "
+            f"x{rk4_wall / wall:.3g}"
+        )
+    print(f"   the whole {len(ADAPTIVE_SPEEDS)}-point sweep, wall s:")
+    for name, wall in walls.items():
+        print(f"   {name:46s} {wall:7.2f} s")
 
 
 if __name__ == "__main__":

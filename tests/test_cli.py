@@ -139,7 +139,8 @@ def test_the_integrator_options_are_one_block_in_run_sweep_and_continue() -> Non
     for name in ("run", "sweep", "continue", "reproduce"):
         acts = {a.dest: a for a in sub[name]._actions}
         assert acts["integrator"].choices == ("rk4", "dopri5", "dop853"), name
-        assert acts["integrator"].default == (None if name == "continue" else "rk4"), name  # per law
+        # continue: per law; sweep: the faster for the accuracy asked
+        assert acts["integrator"].default == (None if name in ("continue", "sweep") else "rk4"), name
         assert acts["rtol"].default is None and acts["atol"].default is None, name
     refused = run(
         "reproduce", "--integrator", "dop853", "--set", "model=fd", "--quick", "--out", "/nonexistent/x"

@@ -97,9 +97,8 @@ def test_cli_rejects_bad_input_with_exit_2(capsys) -> None:
         (["--t-transient", "inf"], "--t-transient inf"),
         (["--t-record", "nan"], "--t-record nan"),
         (["--t-record", "0"], "--t-record 0: must be a finite time > 0"),
-        (["--integrator", "dop853"], "--integrator dop853: a sweep runs its points as vector RK4 lanes"),
         (["--integrator", "dopri5", "--rtol", "1"], "--rtol 1: must be in [1e-14, 0.01]"),
-        (["--rtol", "1e-9"], "--rtol: only with --integrator dopri5 or dop853"),
+        (["--integrator", "rk4", "--atol", "1e-9"], "--atol: only with --integrator dopri5 or dop853"),
     ],
 )
 def test_contradictory_or_non_finite_options_are_refused(argv: list[str], fragment: str, capsys) -> None:

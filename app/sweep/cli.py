@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING
 
 from stickslip.app.options import (
     CliError,
+    Integration,
     add_integrator_options,
     announce,
     check_step,
@@ -47,6 +48,9 @@ FLAGS = {
     "t_transient": "--t-transient",
     "t_record": "--t-record",
     "t_ramp": "--ramp",
+    "integrator": "--integrator",
+    "rtol": "--rtol",
+    "atol": "--atol",
 }
 
 
@@ -91,8 +95,10 @@ def register(
         help="dask (default: a local cluster, or --scheduler), prange (this process, all cores), serial",
     )
     add_integrator_options(
-        p, where=": a sweep runs its points as vector RK4 lanes and takes rk4 only (an adaptive pair is "
-        "refused in one line: per-lane adaptive sweeps are measured in docs/sweeps.md, not yet built)",
+        p, default=None,
+        where=": rk4 runs the points as vector lanes at dt, a pair each point as its own adaptive run. "
+        "Left out: rk4, unless --rtol asks for more than RK4's dt gives the period (3e-2 dt relative: "
+        "3e-6 at dt = 1e-4), then dop853 (docs/sweeps.md)",
     )  # fmt: skip
     p.add_argument(
         "--floquet", action="store_true", help="Floquet multipliers of each stick-slip cycle (tanh law)"
@@ -109,11 +115,16 @@ def register(
     p.set_defaults(func=cmd_sweep)
 
 
-def spec_from_args(args: argparse.Namespace) -> SweepSpec:
-    """The `SweepSpec` the options describe (CliError naming the flag, or ParamError, on bad input)."""
+def spec_from_args(args: argparse.Namespace, how: Integration | None = None) -> SweepSpec:
+    """The `SweepSpec` the options describe (CliError naming the flag, or ParamError, on bad input);
+    ``how``: the integrator (default: `choose_integrator`'s)."""
     from stickslip.model.ensemble.sweep import T_RECORD, T_TRANSIENT, SweepError, SweepSpec
 
-    base = params_from_args(args)
+    base = params_from_args(args, step_check=False)
+    if how is None:
+        how = choose_integrator(args, base)[0]
+    if not how.adaptive:
+        check_step(args, base)
     key: str | None = None
     values: tuple[float, ...] = ()
     if args.param:
@@ -128,14 +139,18 @@ def spec_from_args(args: argparse.Namespace) -> SweepSpec:
             t_transient=T_TRANSIENT if args.t_transient is None else args.t_transient,
             t_record=T_RECORD if args.t_record is None else args.t_record,
             t_ramp=args.ramp,
+            integrator=how.integrator,
+            rtol=how.rtol,
+            atol=how.atol,
         )
     except SweepError as exc:
         raise CliError(exc.render(FLAGS)) from None
 
 
 #: Run-steps per second per core for the estimate before a long sweep (docs/sweeps.md, 2-core
-#: machine): ~20 M with lanes in vector blocks (45 M on 2 cores), ~5 M for narrow sweeps (scalar lanes).
-RATE_PER_CORE = {"wide": 20e6, "narrow": 5e6}
+#: machine): ~20 M with lanes in vector blocks (45 M on 2 cores), ~5 M for narrow sweeps (scalar lanes),
+#: and for adaptive lanes the steps of dt their time covers (dop853 at rtol 1e-8, stick-slip).
+RATE_PER_CORE = {"wide": 20e6, "narrow": 5e6, "adaptive": 6e6}
 OUTPUTS = (("table", (".csv", ".parquet")), ("png", (".png",)), ("out", (".rrd",)))
 
 
@@ -145,30 +160,44 @@ def estimate_s(spec: SweepSpec, executor: str, workers: int | None) -> float:
 
     cores = 1 if executor == "serial" else (workers or os.cpu_count() or 1)
     lanes = len(make_jobs(spec, 1 << 30)[0].lanes)
-    rate = RATE_PER_CORE["narrow" if spec.narrow else "wide"] * max(1, min(cores, lanes))
+    kind = "adaptive" if spec.adaptive else ("narrow" if spec.narrow else "wide")
+    rate = RATE_PER_CORE[kind] * max(1, min(cores, lanes))
     return spec.run_steps / rate
 
 
-def check_integrator(args: argparse.Namespace) -> None:
-    """``--integrator``: the sweep's lanes are fixed-step RK4 (`ensemble.lanes`); an adaptive pair is
-    refused in one line rather than ignored."""
-    how = integration_from_args(args)
-    if how.adaptive:
+def choose_integrator(args: argparse.Namespace, base: Params) -> tuple[Integration, str]:
+    """The integrator the sweep runs and why: ``--integrator`` as given (checked by
+    `integration_from_args`), or left out the faster for the accuracy asked
+    (`ensemble.sweep.faster_integrator`: rk4 unless ``--rtol`` asks for more than RK4's dt gives)."""
+    from stickslip.model.ensemble.sweep import AUTO_PAIR, faster_integrator, rk4_accuracy
+
+    if args.integrator is not None:
+        return integration_from_args(args), "as asked (--integrator)"
+    dt, friction = base.dt, base.friction
+    rk4_gives = f"RK4 at dt={dt:g} gives the period to ~{rk4_accuracy(dt):.0e}"
+    if args.rtol is None and args.atol is None:
+        return Integration(), f"the default: {rk4_gives}"
+    pair = integration_from_args(argparse.Namespace(**{**vars(args), "integrator": AUTO_PAIR}))
+    if faster_integrator(pair.rtol, dt) == "rk4":
+        return Integration(), f"the faster for --rtol {pair.rtol:g}: {rk4_gives}"
+    if friction not in ("tanh", "stick"):
         raise CliError(
-            f"--integrator {how.integrator}: a sweep runs its points as vector RK4 lanes at the fixed dt; "
-            "per-lane adaptive sweeps are not built yet (docs/sweeps.md): use --integrator rk4, or "
-            f"'stickslip run --integrator {how.integrator}' at one speed"
+            f"--rtol {pair.rtol:g}: asks for more than {rk4_gives}; only the adaptive pairs do better, "
+            f"and they run friction=tanh or stick, not friction={friction}: drop --rtol to sweep with rk4"
         )
+    return pair, f"the faster for --rtol {pair.rtol:g}: {rk4_gives}, 10x the steps per digit beyond"
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
     from stickslip.app.sweep.cluster import DASK_LOG_LEVEL, executor_from_args
 
     executor = executor_from_args(args, default="dask")
-    check_integrator(args)
-    spec = spec_from_args(args)
-    for value in spec.values:
-        check_step(args, spec.point(max(spec.speeds), value), speeds=(min(spec.speeds), max(spec.speeds)))
+    how, why = choose_integrator(args, params_from_args(args, step_check=False))
+    spec = spec_from_args(args, how)
+    args.integrator_choice = why
+    if not spec.adaptive:  # an adaptive run has no fixed step to hold to the limit
+        for value in spec.values:
+            check_step(args, spec.point(max(spec.speeds), value), speeds=(min(spec.speeds), max(spec.speeds)))
     outputs = check_outputs(args, OUTPUTS)
     if executor == "dask":  # Dask's own log lines (a stopping worker's tracebacks) only on request
         os.environ.setdefault("DASK_LOGGING__DISTRIBUTED", DASK_LOG_LEVEL)
@@ -187,11 +216,14 @@ def _sweep_and_write(args: argparse.Namespace, spec: SweepSpec, executor: str, o
     steps = spec.n_transient + spec.n_record
     try:
         try:
-            announce(
-                args,
-                f"{spec.n_points:,} points x {steps:,} steps = {spec.run_steps:.3g} run-steps ({executor})",
-                estimate_s(spec, executor, args.workers),
+            work = (
+                f"{spec.n_points:,} points x {spec.t_transient + spec.t_record:g} time units "
+                f"({spec.said()}, {executor})"
+                if spec.adaptive
+                else f"{spec.n_points:,} points x {steps:,} steps = {spec.run_steps:.3g} run-steps "
+                f"({executor})"
             )
+            announce(args, work, estimate_s(spec, executor, args.workers))
             result = run_sweep(spec, executor, workers=args.workers, scheduler=args.scheduler, progress=bar)
         except OSError as exc:
             raise CliError(f"--scheduler {args.scheduler}: cannot reach the cluster ({exc})") from None
@@ -230,6 +262,7 @@ def _write_outputs(args: argparse.Namespace, result: SweepResult, outputs: dict[
             with writing(f"--{opt}", outputs[opt]):  # a disk that filled during the sweep: one line
                 write(result, outputs[opt])
     summary = json_summary(result)
+    summary["run"]["integrator_choice"] = getattr(args, "integrator_choice", None)
     if args.json:
         print(json.dumps(summary, indent=2, default=json_default))
     else:
@@ -260,17 +293,24 @@ def _write_partial(args: argparse.Namespace, result: SweepResult, outputs: dict[
 
 
 # --- the hook for `stickslip reproduce` ----------------------------------------------
-def fig8_sweep(quick: bool = False, params: Params | None = None) -> SweepResult:
-    """Fig. 8's down and up sweeps (31 speeds from 2 to 0.5; 16 and shorter runs with ``quick``)."""
+def fig8_sweep(
+    quick: bool = False, params: Params | None = None, how: Integration | None = None
+) -> SweepResult:
+    """Fig. 8's down and up sweeps (31 speeds from 2 to 0.5; 16 and shorter runs with ``quick``), on
+    ``how``'s integrator (default rk4)."""
     from stickslip.app.sweep.cluster import run_sweep
     from stickslip.model.ensemble.sweep import SweepSpec
 
+    how = how or Integration()
     spec = SweepSpec(
         params if params is not None else Params(),
         parse_range("2:0.5:16" if quick else "2:0.5:31"),
         "both",
         t_transient=100.0 if quick else 150.0,
         t_record=50.0 if quick else 100.0,
+        integrator=how.integrator,
+        rtol=how.rtol,
+        atol=how.atol,
     )
     return run_sweep(spec, "prange")
 

@@ -70,6 +70,10 @@ def json_summary(result) -> dict:
             "linear_critical_speed": [result.linear_critical.get(val) for val in spec.values],
         }
     out["run"] = {
+        "integrator": spec.integrator,
+        "rtol": spec.rtol if spec.adaptive else None,
+        "atol": spec.atol if spec.adaptive else None,
+        "dt": None if spec.adaptive else spec.base.dt,
         "executor": result.executor,
         "chunks": result.chunks,
         "wall_s": result.wall_s,
@@ -92,10 +96,20 @@ def print_summary(result, summary: dict) -> None:
             for val, t, lc in zip(spec.values, top, summary["param"]["linear_critical_speed"], strict=True):
                 print(f"{d:12s} {spec.param_key}={val:g}: highest stick-slip speed {t}, linear {lc}")
     r = summary["run"]
-    print(
-        f"{spec.n_points} points x {r['steps_per_point']} steps in {r['wall_s']:.1f} s "
-        f"({r['run_steps'] / r['wall_s'] / 1e6:.1f} M run-steps/s, {r['executor']}, {r['chunks']} chunks)"
-    )
+    if spec.adaptive:
+        print(
+            f"{spec.n_points} points x {spec.t_transient + spec.t_record:g} time units "
+            f"in {r['wall_s']:.1f} s "
+            f"({spec.said()}, each point its own adaptive run; {r['executor']}, {r['chunks']} chunks)"
+        )
+    else:
+        print(
+            f"{spec.n_points} points x {r['steps_per_point']} steps in {r['wall_s']:.1f} s "
+            f"({r['run_steps'] / r['wall_s'] / 1e6:.1f} M run-steps/s, {spec.said()} vector lanes, "
+            f"{r['executor']}, {r['chunks']} chunks)"
+        )
+    if r.get("integrator_choice"):
+        print(f"integrator: {spec.integrator}, {r['integrator_choice']}")
 
 
 def write_table(result, path: Path) -> None:

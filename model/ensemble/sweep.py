@@ -34,6 +34,16 @@ import numpy as np
 
 from stickslip.model.description.params import MAX_STEPS, ParamError, Params, coerce
 from stickslip.model.ensemble.lanes import BLOCK, needs_general, run_lanes
+from stickslip.model.integration.tolerances import (
+    ADAPTIVE,
+    ATOL,
+    ATOL_MAX,
+    INTEGRATORS,
+    RTOL,
+    RTOL_MAX,
+    RTOL_MIN,
+    check_tolerances,
+)
 from stickslip.model.systems.reduced import pack
 from stickslip.model.systems.states import initial_state
 from stickslip.model.systems.system import System
@@ -45,6 +55,24 @@ T_TRANSIENT, T_RECORD = 150.0, 100.0
 MAX_POINTS = 1_000_000
 #: Keys a sweep cannot take as its second parameter (the speed itself, the step, the laws).
 NOT_SWEEPABLE = ("v", "dt", "friction", "disc", "model", "init")
+#: RK4's relative error in the stick-slip period a sweep reports, per unit of dt (first order: the
+#: switches fall inside its steps): 3.0e-6 at dt = 1e-4, 1.5e-6 at 5e-5, 7.1e-7 at 2.5e-5
+#: (docs/sweeps.md); its amplitude is better (1.7e-7 at 1e-4).
+RK4_PERIOD_ERROR_PER_DT = 3e-2
+#: The pair a sweep takes when the accuracy asked is beyond RK4's (`faster_integrator`).
+AUTO_PAIR = "dop853"
+
+
+def rk4_accuracy(dt: float) -> float:
+    """The relative accuracy of the period the RK4 lanes report at step dt (RK4_PERIOD_ERROR_PER_DT)."""
+    return RK4_PERIOD_ERROR_PER_DT * dt
+
+
+def faster_integrator(rtol: float | None, dt: float) -> str:
+    """The integrator that reaches relative accuracy ``rtol`` (None: the sweep's default) in less time:
+    rk4 where its dt already gives it (at dt = 1e-4 a RK4 lane and a dop853 lane cost about the same,
+    docs/sweeps.md), else AUTO_PAIR (RK4 would need 10x the steps per digit of the period)."""
+    return "rk4" if rtol is None or rtol >= rk4_accuracy(dt) else AUTO_PAIR
 
 
 class _Names(dict):
@@ -86,6 +114,11 @@ class SweepSpec:
     t_transient: float = T_TRANSIENT
     t_record: float = T_RECORD
     t_ramp: float = 0.0  # continuation chains: v ramped from the previous speed over this much time
+    #: rk4: the vector lanes at the fixed dt; dopri5 / dop853: each lane an event-driven adaptive run
+    #: (`ensemble.adaptive_lanes`) with the error test's rtol and atol
+    integrator: str = "rk4"
+    rtol: float = RTOL
+    atol: float = ATOL
 
     def __post_init__(self) -> None:
         if isinstance(self.base, System):
@@ -136,8 +169,42 @@ class SweepSpec:
                 most=f"{MAX_STEPS:g}",
                 longest=f"{MAX_STEPS * self.base.dt:g}",
             )
+        self._check_integrator()
         object.__setattr__(self, "speeds", tuple(float(v) for v in self.speeds))
         object.__setattr__(self, "param_values", tuple(float(p) for p in self.param_values))
+
+    def _check_integrator(self) -> None:
+        if self.integrator not in INTEGRATORS:
+            raise SweepError(
+                "{integrator} {value}: must be one of " + ", ".join(INTEGRATORS), value=repr(self.integrator)
+            )
+        if not self.adaptive:
+            return
+        try:
+            check_tolerances(self.rtol, self.atol)
+        except ParamError:
+            raise SweepError(
+                "{rtol} {r} / {atol} {a}: rtol must be in "
+                f"[{RTOL_MIN:g}, {RTOL_MAX:g}] and atol in (0, {ATOL_MAX:g}]",
+                r=f"{self.rtol:g}", a=f"{self.atol:g}",
+            ) from None  # fmt: skip
+        if self.base.friction not in ("tanh", "stick"):
+            raise SweepError(
+                "{integrator} {value}: the adaptive pairs run friction=tanh or stick, not "
+                "friction={law}; use rk4",
+                value=self.integrator, law=self.base.friction,
+            )  # fmt: skip
+
+    @property
+    def adaptive(self) -> bool:
+        """Whether the lanes are adaptive runs (`ensemble.adaptive_lanes`), not RK4 vector lanes."""
+        return self.integrator in ADAPTIVE
+
+    def said(self) -> str:
+        """How a summary names the integrator: ``rk4 (dt 0.0001)`` or ``dop853 (rtol 1e-10, atol 1e-12)``."""
+        if self.adaptive:
+            return f"{self.integrator} (rtol {self.rtol:g}, atol {self.atol:g})"
+        return f"rk4 (dt {self.base.dt:g})"
 
     @property
     def directions(self) -> tuple[str, ...]:
@@ -274,9 +341,14 @@ def run_job(
 ) -> list[PointResult]:
     """Run one job: its lanes side by side, speed step by speed step. Pure: same job, same numbers.
 
-    Interrupted (Ctrl-C, SIGTERM), it raises `SweepInterrupted` with the points it finished.
+    Interrupted (Ctrl-C, SIGTERM), it raises `SweepInterrupted` with the points it finished. On an
+    adaptive pair each lane is its own run (`ensemble.adaptive_lanes.run_chains`).
     """
 
+    if job.spec.adaptive:
+        from stickslip.model.ensemble.adaptive_lanes import run_chains
+
+        return run_chains(job, threads=threads, progress=progress)
     spec, lanes = job.spec, job.lanes
     n_seg = max(len(lane.speeds) for lane in lanes)
     states = np.array([initial_state(spec.point(lane.speeds[0], lane.value)) for lane in lanes])
@@ -372,13 +444,17 @@ def run_jobs(
 
 
 __all__ = [
+    "AUTO_PAIR",
     "DIRECTIONS",
+    "RK4_PERIOD_ERROR_PER_DT",
     "Job",
     "PointResult",
     "SweepError",
     "SweepSpec",
     "default_chunk_lanes",
+    "faster_integrator",
     "make_jobs",
+    "rk4_accuracy",
     "run_job",
     "run_jobs",
 ]
