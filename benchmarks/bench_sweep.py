@@ -168,10 +168,12 @@ def adaptive_spec(t_tr: float, t_rec: float, integrator: str = "rk4", dt: float 
                      integrator=integrator, rtol=rtol, atol=rtol * 1e-2)  # fmt: skip
 
 
-def measures(res) -> np.ndarray:  # type: ignore[no-untyped-def]
-    """(amplitude, period) of each point, in speed order: the sweep's own summary."""
+def measures(res, only: np.ndarray | None = None) -> np.ndarray:  # type: ignore[no-untyped-def]
+    """(amplitude, period) of each point (or of the points ``only`` marks), in speed order: the sweep's
+    own summary."""
     pts = sorted(res.points, key=lambda p: p.v)
-    return np.array([(p.amplitude, 1.0 / p.dominant_hz if p.dominant_hz else np.nan) for p in pts])
+    out = np.array([(p.amplitude, 1.0 / p.dominant_hz if p.dominant_hz else np.nan) for p in pts])
+    return out if only is None else out[only]
 
 
 def adaptive_vs_lanes(quick: bool) -> tuple[list[Row], dict[str, float]]:
@@ -184,10 +186,13 @@ def adaptive_vs_lanes(quick: bool) -> tuple[list[Row], dict[str, float]]:
     for integrator in ("rk4", "dop853"):  # compiled / loaded before any clock starts
         for ex in ("serial", "prange"):
             run_sweep(adaptive_spec(1.0, 1.0, integrator, speeds=ADAPTIVE_SPEEDS[:16]), ex)
-    ref = measures(run_sweep(adaptive_spec(t_tr, t_rec, "dop853", rtol=REF_RTOL), "prange"))
+    ref_run = run_sweep(adaptive_spec(t_tr, t_rec, "dop853", rtol=REF_RTOL), "prange")
+    cycles = np.array([p.regime == "stick-slip" for p in sorted(ref_run.points, key=lambda p: p.v)])
+    print(f"   {cycles.sum()} of {n} points on the stick-slip cycle in the reference: the errors are theirs")
+    ref = measures(ref_run, cycles)
 
     def row(method: str, setting: str, res) -> Row:  # type: ignore[no-untyped-def]
-        err = np.nanmax(np.abs(measures(res) - ref) / ref, axis=0)
+        err = np.nanmax(np.abs(measures(res, cycles) - ref) / ref, axis=0)
         return method, setting, res.wall_s / n, float(err[0]), float(err[1])
 
     rows = [row("rk4 vector lanes", f"dt={dt:g}", run_sweep(adaptive_spec(t_tr, t_rec, dt=dt), "serial"))

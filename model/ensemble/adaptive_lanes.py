@@ -13,7 +13,8 @@ the rows by the cubic Hermite through x_u and x_u' (`summarize_rows`):
   (the growth rate ln(A2 / A1) / (T / 2)); the stick fraction is pad u's stuck rows over all rows;
 * the dominant frequency is 1 / the mean period of x_u's downward crossings of its mid-level
   (`integration.sections.crossings`), one per cycle counted as `summary.cycle_frequency` counts
-  (a maximum above the mid-level after a minimum below it).
+  (a maximum above the mid-level after a minimum below it), over the cycles of the last RING
+  samples as the RK4 lanes take it (a point that settles late in the window reports its cycle).
 
 The lanes are independent runs: `run_chains` runs them one after the other, or on a pool of threads
 (the kernel releases the GIL). A point whose run fails (non-finite, step underflow, chatter) is
@@ -124,14 +125,15 @@ def summarize_rows(t: np.ndarray, x: np.ndarray, xd: np.ndarray, stick: np.ndarr
     growth = math.nan
     if math.isfinite(amp1) and math.isfinite(amp2) and amp1 > 0.0 and amp2 > 0.0:
         growth = math.log(amp2 / amp1) / (t[-1] - t_mid)
+    keep = slice(max(0, xe.size - RING), xe.size)
+    ring = (ext[0][keep], ext[1][keep], ext[2][keep])
     hz = 0.0
-    if amp > STEADY_AMPLITUDE:
-        c = cycle_crossings(t, x, xd, ext, 0.5 * (x_max + x_min))
+    if amp > STEADY_AMPLITUDE:  # over the cycles of the ring, as the RK4 lanes (a late settling too)
+        c = cycle_crossings(t, x, xd, ring, 0.5 * (x_max + x_min))
         if c.size >= 3:
             hz = (c.size - 1) / (c[-1] - c[0])
     summary = LaneSummary(regime_of(amp, frac, amp1, amp2), amp, frac, hz, growth, x_min, x_max, math.nan)
-    keep = slice(max(0, xe.size - RING), xe.size)
-    return summary, (ext[0][keep], ext[1][keep], ext[2][keep])
+    return summary, ring
 
 
 def failed(t_fail: float) -> tuple[LaneSummary, Fig8]:
