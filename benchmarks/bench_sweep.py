@@ -183,7 +183,7 @@ def adaptive_vs_lanes(quick: bool) -> tuple[list[Row], dict[str, float]]:
     on every core (prange: vector blocks / a thread per lane) and on a 2-worker Dask cluster."""
     t_tr, t_rec = (50.0, 30.0) if quick else WINDOW
     n = len(ADAPTIVE_SPEEDS)
-    for integrator in ("rk4", "dop853"):  # compiled / loaded before any clock starts
+    for integrator in ("rk4", "dop853", "dopri5"):  # compiled / loaded before any clock starts
         for ex in ("serial", "prange"):
             run_sweep(adaptive_spec(1.0, 1.0, integrator, speeds=ADAPTIVE_SPEEDS[:16]), ex)
     ref_run = run_sweep(adaptive_spec(t_tr, t_rec, "dop853", rtol=REF_RTOL), "prange")
@@ -232,18 +232,20 @@ def _warm_adaptive() -> None:
 
 
 def equal_accuracy(rows: list[Row]) -> list[tuple[str, float, float]]:
-    """Per pair row: RK4's wall per point at the pair's amplitude and period accuracy, extrapolated from
-    its two finest rows by the order they show (err ~ dt^p, wall ~ 1/dt), over the pair's wall."""
-    rk = [r for r in rows if r[0].startswith("rk4")][-2:]
-    (_, _, w1, a1, p1), (_, _, w2, a2, p2) = rk
-    ratio = w2 / w1  # one halving of dt
+    """Per pair row: RK4's wall per point at the pair's amplitude and period accuracy, over the pair's
+    wall. RK4's dt for it is extrapolated from its two finest rows by the order they show (err ~ dt^p),
+    its wall from the dt = 1e-4 row as 1/dt (the steps; the finer rows' own walls are noisier)."""
+    rk = [r for r in rows if r[0].startswith("rk4")]
+    w0 = rk[0][2]
+    (_, _, _, a1, p1), (_, _, _, a2, p2) = rk[-2:]
+    halvings_to_last = len(rk) - 1  # LANE_DT halves dt row by row
     order_a, order_p = math.log2(a1 / a2), math.log2(p1 / p2)
     out = []
     for method, setting, wall, e_a, e_p in rows:
         if method.startswith("rk4"):
             continue
-        halvings = max(math.log2(a2 / e_a) / order_a, math.log2(p2 / e_p) / order_p, 0.0)
-        out.append((f"{method} {setting}", w2 * ratio**halvings, wall))
+        more = max(math.log2(a2 / e_a) / order_a, math.log2(p2 / e_p) / order_p, 0.0)
+        out.append((f"{method} {setting}", w0 * 2.0 ** (halvings_to_last + more), wall))
     return out
 
 
