@@ -80,12 +80,12 @@ def test_the_adaptive_sweep_reports_what_the_rk4_lanes_report(both_ways) -> None
 
 def test_the_adaptive_sweeps_period_at_v1_is_converged(both_ways) -> None:
     """The v = 1 period (the mean over the record window) to 1e-9 of the same window of a dop853 run at
-    rtol 1e-12 with a row every 1e-4, measured the same way; within a cycle's spread of the documented
+    rtol 1e-12 with a row every 5e-4, measured the same way; within a cycle's spread of the documented
     cycle's period. RK4's lanes at dt = 1e-4 are 6e-7 short."""
     rk4, pair = both_ways
     t_tr, t_end = WINDOW["t_transient"], WINDOW["t_transient"] + WINDOW["t_record"]
     fine = simulate(Params({"v": 1.0, "init": "equilibrium", "t_end": t_end}), integrator="dop853",
-                    rtol=1e-12, atol=1e-14, sample_every=1)  # fmt: skip
+                    rtol=1e-12, atol=1e-14, sample_every=5)  # fmt: skip
     k = fine["t"] >= t_tr - 1e-9
     ref, _ = summarize_rows(fine["t"][k], fine["x_u"][k], fine["xd_u"][k], fine["stick_u"][k][1:],
                             t_tr + 0.5 * WINDOW["t_record"])  # fmt: skip
