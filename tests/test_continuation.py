@@ -17,7 +17,7 @@ import pytest
 
 from stickslip.model.analysis import stability
 from stickslip.model.analysis.regime import Regime
-from stickslip.model.cycles.continuation import cycles, hopf, symmetry
+from stickslip.model.cycles.continuation import cycles, hopf, segments, symmetry
 from stickslip.model.cycles.continuation import shooting as sh
 from stickslip.model.cycles.continuation.diagram import RESIDUAL_MAX, Diagram
 from stickslip.model.cycles.floquet import floquet, frozen_par
@@ -34,6 +34,9 @@ RK4_STEPS = 800  # per period of the test oscillators (RK4 error ~1e-12)
 #: only the Newton and refinement tolerances (measured 3e-9); a section through the last point moved
 #: the grazing by 1.2e-3 and the fold by 4.6e-5 from run to run (docs/continuation.md).
 SPREAD = 1e-6
+#: How far the stick law's trivial and relative-phase multipliers may lie from 1 at every point of its
+#: continuation, its corner included (issue 23: multipliers good to 1e-6; measured: docs/continuation.md).
+TRIVIAL_TOL = 1e-6
 
 
 def stuart_landau(cubic: float, quintic: float) -> sh.Problem:
@@ -161,6 +164,8 @@ def test_bad_inputs_fail_with_one_line() -> None:
         cycles.continue_cycles(Params(), start="middle")
     with pytest.raises(ParamError, match="v_min=2, v_max=1"):
         cycles.continue_cycles(Params(), v_min=2.0, v_max=1.0)
+    with pytest.raises(ParamError, match="model=fd: the continuation shoots on the reduced model only"):
+        cycles.continue_cycles(Params({"model": "fd"}), law="stick")
 
 
 def test_floquet_converges_at_v1() -> None:
@@ -189,17 +194,40 @@ def test_the_stick_laws_multipliers_are_saltated() -> None:
     assert point.stable
 
 
+def _blocks(cp: cycles.CycleProblem, mono: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The multipliers of the Fix(S) and Fix(-S) blocks of a full monodromy (scaled basis)."""
+    d = np.diag(cp.full.scale)
+    sym, anti, _ = symmetry.split(np.linalg.solve(d, mono @ d))
+    return np.linalg.eigvals(sym), np.linalg.eigvals(anti)
+
+
+def _nearest(a: np.ndarray, b: np.ndarray) -> float:
+    """The largest distance from a multiplier of ``a`` to the nearest of ``b``."""
+    return float(np.max(np.min(np.abs(a[:, None] - b[None, :]), axis=1)))
+
+
 def test_the_event_driven_map_closes_the_stick_laws_cycle() -> None:
     """On the event-driven flow (dop853, each lane's switches located) the stick law's v = 1 cycle
-    closes to < 1e-9, its trivial and relative-phase multipliers are 1 to 1e-6 with no saltation
-    matrix (the lanes' own event times carry it: "located"), it is stable, and its period lies
-    within the stepped RK4 map's first-order error (~1e-6) of that map's."""
+    closes to < 1e-9; its monodromy comes from segments between the orbit's located switches (each
+    pad enters the band stuck, slips inside it and leaves it; the field jumps only at the entry), with the
+    saltation matrix there: the trivial and relative-phase multipliers are 1 to TRIVIAL_TOL, the
+    segments' flow ends where the kernel's does, and the event-driven map's own central differences
+    (valid here, far from any corner) give the same multipliers. The cycle is stable, and its period
+    lies within the stepped RK4 map's first-order error (~1e-6) of that map's."""
     cp = cycles.cycle_problem(Params(), "stick", 0.5, 3.0, integrator="dop853")
     point = cycles.cycle_point(cp, cycles.settle_cycle(cp, 1.0))
-    assert point.monodromy == "located" and point.residual < 1e-9 and point.stable
+    assert point.monodromy == "segments" and point.residual < 1e-9 and point.stable
     assert point.stick_fraction > 0.05
     for mu in (point.multipliers_sym, point.multipliers_anti):
-        assert np.min(np.abs(np.asarray(mu) - 1.0)) < 1e-6
+        assert np.min(np.abs(np.asarray(mu) - 1.0)) < TRIVIAL_TOL
+    seg = segments.monodromy(cp.pmap, point.state, point.period, 1.0, cp.full.scale)
+    kinds = sorted((pad, sw.kind(pad)) for sw in seg.switches for pad in (0, 1) if sw.kind(pad))
+    assert kinds == sorted((pad, k) for pad in (0, 1) for k in ("enter", "slip", "exit")), kinds
+    assert seg.salt_max > 1.0 + 1e-3  # the entry's saltation matrix (the field jumps into STUCK)
+    assert np.max(np.abs(seg.end - seg.end_kernel) / cp.full.scale) < 1e-9
+    fd = cp.full.linearise(point.state, point.period, 1.0, cp.settings).monodromy
+    for a, b in zip(_blocks(cp, seg.monodromy), _blocks(cp, fd), strict=True):
+        assert _nearest(a, b) < 1e-5 and abs(a[np.argmin(np.abs(a - 1))] - b[np.argmin(np.abs(b - 1))]) < 1e-6
     stepped = cycles.cycle_problem(Params(), "stick", 0.5, 3.0)
     orb = sh.shoot(stepped.problem, stepped.pmap.e_sym.T @ point.state, point.period, 1.0, cycles.SETTINGS)
     assert 1e-8 < abs(orb.period - point.period) < 1e-5
@@ -367,23 +395,24 @@ def stick_diagram() -> Diagram:
 @pytest.mark.slow
 def test_the_stick_laws_branches_meet_at_a_fold_past_the_grazing(diagram: Diagram, stick_diagram) -> None:
     """The stick law shot on the event-driven flow (each lane's switches located, so Newton closes
-    the true flow and the monodromy's differences hold the saltation): the unstable slipping cycles
-    grow from the Hopf point until they graze the band, turn at a fold just past it and come back as
-    the stable stick-slip branch, which the simulated start follows up to the same fold. Every point
-    closes to < 1e-8 and its trivial and relative-phase multipliers are 1 to 1e-6 (1e-5 within 1e-4
-    of the corner); both halves put the fold at one speed, just above the tanh law's smooth fold."""
+    the true flow; the monodromy from segments between the orbit's located switches, with saltation):
+    the unstable slipping cycles grow from the Hopf point until they graze the band, turn at a
+    (smooth) fold just past it and come back as the stable stick-slip branch, which the simulated
+    start follows up to the same fold. Every point closes to < 1e-8 and its trivial and
+    relative-phase multipliers are 1 to TRIVIAL_TOL, the corner included; both halves put the fold at
+    one speed, just above the tanh law's smooth fold."""
     d = stick_diagram
     assert d.fold_speed is not None and d.grazing_speed is not None and diagram.fold_speed is not None
+    assert d.meta["fold_kind"] == "smooth"
     assert 0.0 <= d.fold_speed - d.grazing_speed < 1e-4
     assert 0.0 < d.fold_speed - diagram.fold_speed < 0.01
     folds = [f for h in d.meta["halves"].values() for f in h["fold_speeds"]]
     assert len(folds) == 2 and max(folds) - min(folds) < 1e-6, folds  # one per half, none spurious
     points = [p for b in d.branches for p in b.points]
-    assert all(p.monodromy == "located" and p.residual < 1e-8 for p in points)
+    assert all(p.monodromy == "segments" and p.residual < 1e-8 for p in points)
     for p in points:
-        tol = 1e-5 if abs(p.v - d.fold_speed) < 1e-4 else 1e-6
         for mu in (p.multipliers_sym, p.multipliers_anti):
-            assert np.min(np.abs(np.asarray(mu) - 1.0)) < tol, (p.v, mu)
+            assert np.min(np.abs(np.asarray(mu) - 1.0)) < TRIVIAL_TOL, (p.v, mu)
     hopf = _points(d, "hopf")
     unstable = [p for p in hopf if not p.stable]
     assert unstable and all(p.stick_fraction == 0.0 for p in unstable)
@@ -391,3 +420,25 @@ def test_the_stick_laws_branches_meet_at_a_fold_past_the_grazing(diagram: Diagra
     stable = [p for p in _points(d, "simulation") if p.stable and p.stick_fraction > 0.0]
     assert stable and max(p.v for p in stable) > d.fold_speed - 1e-3  # resolved up to its corner
     assert min(p.v for p in hopf) < 0.9 and hopf[-1].stable  # the Hopf half comes back down stable
+
+
+@pytest.mark.slow
+def test_the_stick_laws_multipliers_at_its_corner_are_converged(stick_diagram: Diagram) -> None:
+    """At the stick law's point nearest its fold (the corner, where the stuck phase is born) the
+    segmented monodromy is converged: a tighter one (difference step 1e-6 instead of 1e-5 of the
+    scale, segment steps of 2.5e-4 instead of 1e-3) moves no multiplier by more than 1e-7 (they are
+    good to that, the event-driven map's central differences straddle the corner there), and it maps
+    the flow f(x) onto f(phi_T(x)) to 1e-7 of its size: the two checks besides the trivial multiplier."""
+    d = stick_diagram
+    assert d.fold_speed is not None
+    point = min((p for b in d.branches for p in b.points), key=lambda p: abs(p.v - d.fold_speed))
+    assert abs(point.v - d.fold_speed) < 1e-5
+    cp = cycles.cycle_problem(Params(), "stick", 0.8, 3.0, integrator="dop853")
+    seg = segments.monodromy(cp.pmap, point.state, point.period, point.v, cp.full.scale)
+    tight = segments.monodromy(cp.pmap, point.state, point.period, point.v, cp.full.scale, fd_rel=1e-6,
+                               h_seg=2.5e-4)  # fmt: skip
+    for a, b in zip(_blocks(cp, seg.monodromy), _blocks(cp, tight.monodromy), strict=True):
+        assert _nearest(a, b) < 1e-7
+    f0, f1 = cp.pmap.field_full(point.state, point.v), cp.pmap.field_full(seg.end_kernel, point.v)
+    scaled = np.diag(1.0 / cp.full.scale)
+    assert np.max(np.abs(scaled @ (seg.monodromy @ f0 - f1))) < 1e-7 * np.max(np.abs(scaled @ f1))

@@ -169,9 +169,10 @@ def tasks_from_args(args: argparse.Namespace) -> tuple[Params, str | None, tuple
             raise CliError(f"--param {key}: cannot be varied here ({', '.join(NOT_SWEEPABLE)} cannot)")
     laws = LAWS if args.law == "both" else (args.law,)
     hows = law_integrations(args, laws)
-    if args.integrator not in (None, "rk4") and base.model != "reduced":
+    if base.model != "reduced":  # every integrator: the period maps run the reduced model's equations
         raise CliError(
-            f"--integrator {args.integrator}: continue shoots on the reduced model, not model={base.model}"
+            f"--model {base.model}: continue shoots on the reduced model only (Eqs. 4, 9; every "
+            "--integrator); use --model reduced"
         )
     tasks = []
     for value in values:

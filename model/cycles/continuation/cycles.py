@@ -11,7 +11,9 @@ round the fold, locates the Hopf, grazing (min v_r of the upper pad = 0) and fol
 returns a `Diagram`; `cycle_trace` gives one period of an orbit as trace rows.
 With an adaptive ``integrator`` (dopri5, dop853) the map is `period_map.EventPeriodMap` instead: the
 event-driven flow, the stick law's switches located per lane, so Newton closes the true flow's
-orbit and the monodromy's central differences hold the saltation ("located").
+orbit; the stick law's monodromy there is built from segments between the orbit's located switches
+with saltation matrices (`continuation.segments`, "segments"), the tanh law's is the map's central
+differences ("located").
 docs/continuation.md says what is continued and what is approximated.
 """
 
@@ -24,7 +26,7 @@ from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
-from stickslip.model.cycles.continuation import saltation
+from stickslip.model.cycles.continuation import saltation, segments
 from stickslip.model.cycles.continuation import shooting as sh
 from stickslip.model.cycles.continuation.diagram import Branch, CyclePoint, Diagram
 from stickslip.model.cycles.continuation.hopf import Hopf, hopf_point
@@ -45,12 +47,19 @@ HOPF_END = 0.3
 T_SETTLE = 100.0
 SIM_BELOW_HOPF = 0.95  # the default simulated start: params.v if below this share of the Hopf speed
 SCALE_FLOOR = 1e-3  # the smallest scale of an entry, as a share of the pads' x (or x')
-NONSMOOTH_FOLD_TOL = 1e-3  # how near the grazing speed the stick law's branch must turn stable
 _XD_U, _VR_U, _STICK_U, _X_U = CH["xd_u"], CH["vr_u"], CH["stick_u"], CH["x_u"]
 SETTINGS = sh.Settings(tol=1e-9, max_newton=8, fd_rel=1e-6, fd_lam=1e-6, ds=0.1, ds_min=1e-5, ds_max=0.6)
 #: On the event-driven map the central differences step 1e-5 of each entry's scale: each lane is its
 #: own adaptive run, and 10x the step is 10x less of its step-sequence noise (`tolerances.SHOOTING_RTOL`).
 EVENT_SETTINGS = replace(SETTINGS, fd_rel=1e-5)
+#: How the monodromy is found, by (law, on the RK4 map): the Diagram's meta "approximated".
+MONODROMY_HOW = {
+    ("tanh", True): "of the RK4 map",
+    ("stick", True): "stick law: of segments between located band events, with saltation matrices",
+    ("tanh", False): "of the event-driven flow",
+    ("stick", False): "of segments in frozen modes between the event-driven flow's located switches, with "
+    "saltation matrices",
+}
 
 
 def scales(pmap: PeriodMap, hopf: Hopf) -> np.ndarray:
@@ -95,6 +104,10 @@ def cycle_problem(params: Params, law: str, v_min: float, v_max: float, integrat
         raise ParamError(f"law={law!r}: the continuation shoots with one of {', '.join(LAWS)}")
     if not 0.0 < v_min < v_max:
         raise ParamError(f"v_min={v_min:g}, v_max={v_max:g}: need 0 < v_min < v_max")
+    if params.model != "reduced":
+        raise ParamError(
+            f"model={params.model}: the continuation shoots on the reduced model only (Eqs. 4, 9)"
+        )
     pmap = make_period_map(params.with_(friction=law, decel=0.0), integrator, rtol, atol)
     hopf = hopf_point(pmap, v_min, v_max)
     return problem_with(pmap, hopf, scales(pmap, hopf))
@@ -154,12 +167,20 @@ def split_multipliers(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, str]:
     """The full monodromy at the symmetric orbit through x (central differences, 14-state; for the
     stick law on the RK4 map the saltated one of `saltation.monodromy`: the stepped map's derivative
-    misses the band's events; on the event-driven map its own central differences, "located") and
+    misses the band's events; on the event-driven map its own central differences, "located", and
+    for the stick law there the segments between its located switches, `segments.monodromy`: the
+    differences of the whole map straddle the corner where the stuck phase is born) and
     its multipliers split by symmetry: (phi_T(x) - x of the map, the Fix(S) block's multipliers, the
     Fix(-S) block's, how far the full monodromy's own multipliers lie from those of the two blocks,
     how the monodromy was found: `CyclePoint.monodromy`)."""
-    mono, how = None, "located" if isinstance(cp.pmap, EventPeriodMap) else "fd"
-    if cp.params.friction == "stick" and how == "fd":
+    mono, how, closure = None, "located" if isinstance(cp.pmap, EventPeriodMap) else "fd", None
+    if cp.params.friction == "stick" and isinstance(cp.pmap, EventPeriodMap):
+        try:
+            seg = segments.monodromy(cp.pmap, x, orb.period, orb.lam, cp.full.scale)
+            mono, how, closure = seg.monodromy, "segments", seg.end_kernel - x
+        except RuntimeError:  # a switch off the band's edge where the field jumps: the map's differences
+            pass
+    elif cp.params.friction == "stick":
         try:
             mono = saltation.monodromy(cp.pmap, x, orb.period, orb.lam, cp.full.scale).monodromy
             how = "saltated"
@@ -168,7 +189,7 @@ def split_multipliers(
     if mono is None:
         lin = cp.full.linearise(x, orb.period, orb.lam, cp.settings)
         mono, closure = lin.monodromy, lin.closure
-    else:  # the stepped map's closure alone (the central differences would be thrown away)
+    elif closure is None:  # the stepped map's closure alone (the central differences would be thrown away)
         closure = cp.full.flow(x[None], orb.period, np.array([orb.lam]))[0] - x
     d = np.diag(cp.full.scale)
     sym_block, anti_block, _ = split(np.linalg.solve(d, mono @ d))
@@ -180,9 +201,9 @@ def split_multipliers(
 
 def cycle_point(cp: CycleProblem, orb: sh.Orbit) -> CyclePoint:
     """The reported numbers of one orbit: amplitude, stick fraction, multipliers split by symmetry
-    (`split_multipliers`; for the tanh law the symmetric ones from the Fix(S) shooting's own
-    monodromy), the residual and the symmetry leak (the antisymmetric part of phi_T(x) over the
-    pads' x or x' scale)."""
+    (`split_multipliers`; where that is the plain central difference, "fd" or "located", the
+    symmetric ones from the Fix(S) shooting's own monodromy), the residual and the symmetry leak
+    (the antisymmetric part of phi_T(x) over the pads' x or x' scale)."""
     x, tr = _measure(cp, orb)
     closure, sym_mu, anti_mu, shift, how = split_multipliers(cp, x, orb)
     if how in ("fd", "located"):  # the Fix(S) shooting's own monodromy (no events to salt, or located)
@@ -313,20 +334,6 @@ def _half(cp: CycleProblem, start: str, v_min: float, v_max: float, v_sim: float
     return Half(start, steps, points, folds, grazings)
 
 
-def nonsmooth_fold(half: Half) -> float | None:
-    """The stick law's fold: where the unstable slipping branch grazes the band and turns stable at
-    once (its largest multiplier drops from ~1.37 through 1 within NONSMOOTH_FOLD_TOL of the
-    grazing speed): a grazing-sliding (non-smooth) fold, the corner where it meets the stable
-    stick-slip branch (docs/continuation.md). None where the half shows no such change."""
-    if not half.grazings:
-        return None
-    v_g = half.grazings[0].orbit.lam
-    for a, b in zip(half.points, half.points[1:], strict=False):
-        if not a.stable and b.stable and abs(b.v - v_g) < NONSMOOTH_FOLD_TOL:
-            return v_g
-    return None
-
-
 def continue_cycles(params: Params, v_min: float = 0.5, v_max: float = 3.0, law: str = "tanh",
                     start: str = "both", max_points: int = 200,
                     progress: Callable[[CyclePoint], None] | None = None,
@@ -363,9 +370,6 @@ def continue_cycles(params: Params, v_min: float = 0.5, v_max: float = 3.0, law:
     fold = max((f.orbit.lam for f in main.folds), default=None)
     graze = main.grazings[0].orbit.lam if main.grazings else None  # the first along the branch
     fold_kind = "smooth" if fold is not None else None
-    if fold is None and law == "stick":
-        fold = nonsmooth_fold(main)
-        fold_kind = "non-smooth (grazing)" if fold is not None else None
     meta = {
         "law": law,
         "eps": cp.params.eps if law == "tanh" else None,
@@ -392,11 +396,8 @@ def continue_cycles(params: Params, v_min: float = 0.5, v_max: float = 3.0, law:
         "with the contact frozen at sigma = 0, shot on E^T phi_T E in Fix(S)",
         "approximated": "the contact frozen (autonomous); the symmetry-breaking tilt terms' leak out of "
         "Fix(S) projected away (symmetry_leak per point); monodromy by central differences ("
-        + (
-            "of the event-driven flow, each lane's switches located: saltation included)"
-            if integrator != "rk4"
-            else "stick law: of segments between located band events, with saltation matrices)"
-        ),
+        + MONODROMY_HOW[(law, integrator == "rk4")]
+        + ")",
         "wall_s": time.perf_counter() - t_start,
     }
     return Diagram(hopf.v, graze, fold, tuple(branches), meta)

@@ -38,7 +38,9 @@ class CyclePoint:
     coupling: float = math.nan  # how far the full monodromy's multipliers lie from the two blocks'
     #: how the multipliers were found: "fd" (central differences of the RK4 map), "saltated" (stick
     #: law: segments between located events, `continuation.saltation`), "fd-unsaltated" (stick law
-    #: where the events could not be located: the stepped map's, its trivial multiplier ~1.03)
+    #: where the events could not be located: the stepped map's, its trivial multiplier ~1.03),
+    #: "located" (central differences of the event-driven map), "segments" (stick law on the
+    #: event-driven map: segments between its located switches, `continuation.segments`)
     monodromy: str = "fd"
 
     @property

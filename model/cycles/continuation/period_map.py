@@ -23,7 +23,7 @@ from stickslip.model.cycles.continuation.symmetry import bases
 from stickslip.model.description.friction import LAW_CODES
 from stickslip.model.description.params import ParamError, Params
 from stickslip.model.ensemble.lanes import run_lanes
-from stickslip.model.integration.adaptive import ADVANCE, EVENTS, N_STATS
+from stickslip.model.integration.adaptive import ADVANCE, CODE_L, CODE_U, EVENTS, N_STATS
 from stickslip.model.integration.modes import frozen_pack
 from stickslip.model.integration.tolerances import (
     SHOOTING_ATOL,
@@ -130,16 +130,34 @@ class EventPeriodMap(PeriodMap):
         self, x: np.ndarray, period: float, v: float, sample_t: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
         """One lane: (the state after ``period``, the trace rows at ``sample_t``)."""
+        y, rows, _, _ = self._advance(x, period, v, sample_t)
+        return y, rows
+
+    def _advance(
+        self, x: np.ndarray, t_end: float, v: float, sample_t: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, int, tuple[int, int]]:
+        """One lane from t = 0 to t_end: (state, trace rows at ``sample_t``, switches located on the
+        way, the pads' region codes at t_end: `modes.region`)."""
         y = np.array(x, dtype=float)
         ctl = np.array([0.0, self.dt_max, ERR_FLOOR, -1.0, -1.0])
+        counts = np.zeros(N_STATS, dtype=np.int64)
         out = np.empty((sample_t.size, N_CH))
         rows, status = ADVANCE[self.integrator](
-            y, ctl, frozen_pack(self.par(v), self.law), period, sample_t, out, np.empty((sample_t.size, 0)),
-            self.counts, MAX_ABS, self.rtol, self.atol,
+            y, ctl, frozen_pack(self.par(v), self.law), t_end, sample_t, out, np.empty((sample_t.size, 0)),
+            counts, MAX_ABS, self.rtol, self.atol,
         )  # fmt: skip
+        self.counts += counts
         if status:
             raise FloatingPointError(f"the event-driven flow failed at v={v:g} (status {int(status)})")
-        return y, out[:rows]
+        return y, out[:rows], int(counts[EVENTS]), (int(ctl[CODE_U]), int(ctl[CODE_L]))
+
+    def switches_until(
+        self, x: np.ndarray, t_end: float, v: float
+    ) -> tuple[np.ndarray, int, tuple[int, int]]:
+        """The state at t_end from x, how many switches the flow located before it (each pad's region
+        change counts one) and the pads' region codes there (`modes.region`)."""
+        y, _, n, codes = self._advance(x, t_end, v, np.empty(0))
+        return y, n, codes
 
     def full(self, states: np.ndarray, period: float, vs: np.ndarray) -> np.ndarray:
         """phi_T of full 14-states (n, 14), lane i at speed vs[i], each its own event-driven run."""
