@@ -69,9 +69,10 @@ def hand_built_run(laws=("tanh",), values=(None,), key=None) -> Run:
         ),
         (["--integrator", "dopri5", "--atol", "-1"], "--atol -1: must be in (0, 1]"),
         (["--atol", "1e-12"], "--atol: only with --integrator dopri5 or dop853"),
-        (["--integrator", "dop853", "--set", "model=fd"], "--model fd: continue shoots on the reduced model"),
-        (["--integrator", "rk4", "--model", "fd"], "--model fd: continue shoots on the reduced model only"),
-        (["--law", "stick", "--model", "fd"], "--model fd: continue shoots on the reduced model only"),
+        (["--integrator", "dop853", "--set", "model=fd"], "model=fd: continue shoots on the reduced model"),
+        (["--integrator", "rk4", "--set", "model=fd"], "model=fd: continue shoots on the reduced model only"),
+        (["--set", "model=fd"], "model=fd: continue shoots on the reduced model only"),  # ran the reduced one
+        (["--law", "stick", "--set", "model=fd"], "model=fd: continue shoots on the reduced model only"),
         (["--json", "d.txt"], "--json d.txt: the file must end in .json"),
         (["--json", "/proc/d.json"], "--json /proc/d.json"),
     ],

@@ -171,8 +171,8 @@ def tasks_from_args(args: argparse.Namespace) -> tuple[Params, str | None, tuple
     hows = law_integrations(args, laws)
     if base.model != "reduced":  # every integrator: the period maps run the reduced model's equations
         raise CliError(
-            f"--model {base.model}: continue shoots on the reduced model only (Eqs. 4, 9; every "
-            "--integrator); use --model reduced"
+            f"model={base.model}: continue shoots on the reduced model only (Eqs. 4, 9; with every "
+            "--integrator); use model=reduced"
         )
     tasks = []
     for value in values:

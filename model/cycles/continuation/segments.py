@@ -13,8 +13,9 @@ straddle the corner's kink: the fold's multiplier came out up to 4e-4 off there.
   (`modes.region`: mode, band, contact) before and after;
 * each segment between two switches runs in its frozen modes (`modes.FROZEN`: per pad s = s_req
   unclipped, +1 or -1), by `frozen_flow`, fixed DOP853 steps of at most `H_SEG`: a smooth flow with
-  the same step sequence in every lane, so the central difference of step `FD_REL` of each entry's
-  scale is its transition matrix Phi_k, free of switches and of step-control noise;
+  the same step sequence in every lane, so the central differences (steps `FD_REL` and half of it of
+  each entry's scale, Richardson-combined) are its transition matrix Phi_k, free of switches and of
+  step-control noise;
 * at a switch where the field jumps (a pad's band edge crossed into or out of STUCK) the saltation
   matrix S = I + (f+ - f-) n^T / (n^T f-), n = grad(|v - x_i'| - v_stick), is applied
   (`saltation.saltation_matrix`); where the field is continuous (the clip |s_req| = 1, a band edge
@@ -41,11 +42,13 @@ from stickslip.model.systems.layout import IX, N_DOF, N_STATE
 #: The longest step of the frozen segments' fixed-step DOP853 (2e-3 or 5e-4 instead move the
 #: multipliers by ~1e-6, the differences' rounding: docs/continuation.md).
 H_SEG = 1e-3
-#: The central-difference step of each entry, times its scale. The frozen flow has no step-control
-#: noise, so the step is bounded below only by rounding: y sits at 1.6e5 of its scale (the static
-#: deflection), so the y rows carry ~2e-16 * 1.6e5 / FD_REL (6e-6 of a multiplier at 1e-5, 7e-7 at
-#: 1e-4, measured); the truncation error is ~FD_REL^2.
-FD_REL = 1e-4
+#: The central-difference step of each entry, times its scale: Richardson's combination of the
+#: differences of steps FD_REL and FD_REL / 2, (4 D(h/2) - D(h)) / 3, whose truncation error is
+#: ~FD_REL^4 (the plain one's, ~FD_REL^2, moved a multiplier by 5e-5 from 1e-4 to 3e-4). The frozen
+#: flow has no step-control noise, so rounding bounds the step from below: y sits at 1.6e5 of its
+#: scale (the static deflection), and the y rows carry ~2e-16 * 1.6e5 / FD_REL (measured: 6e-6 of a
+#: multiplier at 1e-5).
+FD_REL = 2e-4
 #: The switches' times are bisected to this (the kernel itself locates them to `adaptive.ROOT_TOL`).
 EVENT_TOL = 4e-13
 #: A field jump below this share of |f| counts as continuous (the clip's is ~5e-13): S = I.
@@ -165,9 +168,12 @@ def monodromy(pmap: EventPeriodMap, x: np.ndarray, period: float, v: float, scal
         tau = t_next - t
         if tau > 0.0:
             n = max(1, math.ceil(tau / h_seg))
-            lanes = np.vstack([state, state + np.diag(eps), state - np.diag(eps)])
+            steps = np.diag(eps)
+            lanes = np.vstack([state, state + steps, state - steps, state + 0.5 * steps, state - 0.5 * steps])
             frozen_flow(lanes, _pack_modes(base, codes), t, tau / n, n)
-            mono = ((lanes[1 : 1 + N_STATE] - lanes[1 + N_STATE :]).T / (2.0 * eps)) @ mono
+            ends = lanes[1:].reshape(4, N_STATE, N_STATE)  # row j: entry j moved by +h, -h, +h/2, -h/2
+            wide, narrow = (ends[0] - ends[1]) / (2.0 * eps[:, None]), (ends[2] - ends[3]) / eps[:, None]
+            mono = ((4.0 * narrow - wide) / 3.0).T @ mono  # Richardson: the h^2 terms cancel
             state = lanes[0]
         t = t_next
         if sw is None:
