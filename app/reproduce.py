@@ -170,9 +170,9 @@ def _braking_numbers(r: Result, decel: float, v0: float) -> dict[str, float]:
 def reproduce(
     params: Params, out: Path, quick: bool = False, how: Integration = Integration()
 ) -> dict[str, object]:
-    """Run the paper's cases into ``out`` (Figs. 5, 6, 9, 10 integrated by ``how``; Fig. 8's sweeps
-    are the ensemble's RK4 lanes, the extended Fig. 8 the tanh law's RK4 map); returns the numbers
-    of the table."""
+    """Run the paper's cases into ``out`` (Figs. 5, 6, 9, 10 and Fig. 8's sweeps integrated by
+    ``how``: RK4 lanes or per-lane adaptive runs; the extended Fig. 8 is the tanh law's RK4 map);
+    returns the numbers of the table."""
     out.mkdir(parents=True, exist_ok=True)
     t_end = 30.0 if quick else 100.0
     steady = {}
@@ -201,17 +201,17 @@ def reproduce(
     print(f"  fig10: {out / 'fig10.png'}")
 
     numbers = _table_numbers(params, steady, braking)
-    fig8 = _fig8(out, quick, params)
+    fig8 = _fig8(out, quick, params, how)
     (out / "paper-vs-stickslip.md").write_text(_table(numbers, fig8))
     print(f"  table: {out / 'paper-vs-stickslip.md'}")
     return numbers
 
 
-def _fig8(out: Path, quick: bool, params: Params) -> dict:
-    """Fig. 8 (the sweeps, `stickslip.app.sweep.cli.fig8`) and the extended Fig. 8 (the continuation
-    with the same sweeps overlaid, `extended_fig8`)."""
+def _fig8(out: Path, quick: bool, params: Params, how: Integration) -> dict:
+    """Fig. 8 (the sweeps on ``how``'s integrator, `stickslip.app.sweep.cli.fig8`) and the extended
+    Fig. 8 (the continuation with the same sweeps overlaid, `extended_fig8`)."""
 
-    result = sweep.fig8_sweep(quick, params)
+    result = sweep.fig8_sweep(quick, params, how)
     numbers = sweep.fig8(out, quick=quick, result=result)
     numbers.update(extended_fig8(out, quick, params, result))
     return numbers

@@ -23,7 +23,8 @@ from stickslip.model.cycles.continuation.diagram import RESIDUAL_MAX, Diagram
 from stickslip.model.cycles.floquet import floquet, frozen_par
 from stickslip.model.description.params import ParamError, Params
 from stickslip.model.ensemble.lanes import run_lanes
-from stickslip.model.ensemble.sweep import SweepSpec, make_jobs, run_jobs
+from stickslip.model.ensemble.runs import run_jobs
+from stickslip.model.ensemble.sweep import SweepSpec, make_jobs
 from stickslip.model.systems.layout import IPHI, N_AUX, N_DOF, N_STATE
 from stickslip.model.systems.reduced import rhs
 from stickslip.model.systems.states import equilibrium_state

@@ -16,7 +16,8 @@ from stickslip.app.sweep.cluster import run_sweep
 from stickslip.model.analysis.regime import Regime
 from stickslip.model.description.params import Params
 from stickslip.model.ensemble.adaptive_lanes import ROW_DT, extremes, summarize_rows
-from stickslip.model.ensemble.sweep import SweepError, SweepSpec, faster_integrator, rk4_accuracy
+from stickslip.model.ensemble.points import faster_integrator, rk4_accuracy
+from stickslip.model.ensemble.sweep import SweepError, SweepSpec
 from stickslip.model.ensemble.sweep_result import compare
 from stickslip.model.integration.simulate import simulate
 

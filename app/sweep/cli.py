@@ -168,8 +168,8 @@ def estimate_s(spec: SweepSpec, executor: str, workers: int | None) -> float:
 def choose_integrator(args: argparse.Namespace, base: Params) -> tuple[Integration, str]:
     """The integrator the sweep runs and why: ``--integrator`` as given (checked by
     `integration_from_args`), or left out the faster for the accuracy asked
-    (`ensemble.sweep.faster_integrator`: rk4 unless ``--rtol`` asks for more than RK4's dt gives)."""
-    from stickslip.model.ensemble.sweep import AUTO_PAIR, faster_integrator, rk4_accuracy
+    (`ensemble.points.faster_integrator`: rk4 unless ``--rtol`` asks for more than RK4's dt gives)."""
+    from stickslip.model.ensemble.points import AUTO_PAIR, faster_integrator, rk4_accuracy
 
     if args.integrator is not None:
         return integration_from_args(args), "as asked (--integrator)"

@@ -21,14 +21,13 @@ from typing import TYPE_CHECKING, Any
 from urllib.parse import urlsplit
 
 from stickslip.app.options import CliError
+from stickslip.model.ensemble.runs import run_job, run_jobs
 from stickslip.model.ensemble.sweep import (
     Job,
     PointResult,
     SweepSpec,
     default_chunk_lanes,
     make_jobs,
-    run_job,
-    run_jobs,
 )
 from stickslip.model.ensemble.sweep_result import SweepResult, linear_critical_speeds
 

@@ -34,6 +34,7 @@ import numpy as np
 from numba import get_num_threads
 
 from stickslip.model.analysis.regime import STEADY_AMPLITUDE, Regime
+from stickslip.model.ensemble.points import PointResult, SweepInterrupted
 from stickslip.model.ensemble.summary import RING, LaneSummary, regime_of
 from stickslip.model.integration.adaptive import AdaptiveStepper
 from stickslip.model.integration.sections import crossings
@@ -43,7 +44,7 @@ from stickslip.model.systems.reduced import pack
 from stickslip.model.systems.states import initial_state
 
 if TYPE_CHECKING:
-    from stickslip.model.ensemble.sweep import Job, Lane, PointResult, SweepSpec
+    from stickslip.model.ensemble.sweep import Job, Lane, SweepSpec
 
 #: Spacing of the record window's rows from the dense output: the cubic Hermite between rows is good
 #: to ~ROW_DT^4 |x''''| / 384 (the extremes and crossings fall in slip, away from the switches).
@@ -174,12 +175,10 @@ def run_lane(
     stop: threading.Event | None = None,
 ) -> None:
     """A lane's points (one independent point, or a chain of speeds) on ``spec.integrator``, appended
-    to ``out`` as each finishes, as the RK4 path runs them (`sweep._run_segments`): at each speed after
+    to ``out`` as each finishes, as the RK4 path runs them (`runs._run_segments`): at each speed after
     a chain's first, the ramp from the previous speed (`SweepSpec.n_ramp` steps of dt), then the rest
     of the transient and the record, the contact position sigma carried (mod L). ``progress(run_steps)``
     hears each point finished; ``stop`` set ends the lane before its next point."""
-    from stickslip.model.ensemble.sweep import PointResult
-
     dt, length = spec.base.dt, spec.base.l
     first = spec.point(lane.speeds[0], lane.value)
     state, sigma = initial_state(first), 0.0
@@ -222,7 +221,7 @@ def run_lane(
 def run_chains(
     job: Job, threads: int | None = 1, progress: Callable[[int], None] | None = None
 ) -> list[PointResult]:
-    """`sweep.run_job` on an adaptive pair: the job's lanes, each its own run (`run_lane`), one after
+    """`runs.run_job` on an adaptive pair: the job's lanes, each its own run (`run_lane`), one after
     the other (``threads`` 1) or on a pool of that many threads (None: numba's thread count; the
     kernel releases the GIL), the points in the RK4 path's order (speed step, then lane).
     ``progress(done)`` hears run-steps (of dt) done.
@@ -230,8 +229,6 @@ def run_chains(
     Interrupted, it raises `sweep.SweepInterrupted` with the points finished (a lane's current point
     is finished first, on the pool).
     """
-    from stickslip.model.ensemble.sweep import SweepInterrupted
-
     lanes = job.lanes
     workers = 1 if threads == 1 else (get_num_threads() if threads is None else threads)
     workers = max(1, min(workers, len(lanes)))

@@ -17,7 +17,7 @@ ensemble kernel (`stickslip.model.ensemble.lanes.run_lanes`):
   (docs/continuation.md, *The fold against up sweeps*).
 * ``both``: the down and the up chains together.
 
-Jobs are pure functions of their description (`run_job`), and a lane's numbers do not depend on
+Jobs are pure functions of their description (`ensemble.runs.run_job`), and a lane's numbers do not depend on
 which other lanes share its call, so however the jobs are run (`run_jobs` here in this process; the
 app's executors on a Dask cluster) the table is the same. The results and their measures live in
 `stickslip.model.ensemble.sweep_result`.
@@ -25,15 +25,15 @@ app's executors on a Dask cluster) the table is the same. The results and their 
 
 from __future__ import annotations
 
-import functools
 import math
-from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Mapping
+from dataclasses import dataclass
 
 import numpy as np
 
 from stickslip.model.description.params import MAX_STEPS, ParamError, Params, coerce
-from stickslip.model.ensemble.lanes import BLOCK, needs_general, run_lanes
+from stickslip.model.ensemble.lanes import BLOCK, needs_general
+from stickslip.model.ensemble.points import PointResult
 from stickslip.model.integration.tolerances import (
     ADAPTIVE,
     ATOL,
@@ -45,7 +45,6 @@ from stickslip.model.integration.tolerances import (
     check_tolerances,
 )
 from stickslip.model.systems.reduced import pack
-from stickslip.model.systems.states import initial_state
 from stickslip.model.systems.system import System
 
 DIRECTIONS = ("down", "up", "independent", "both")
@@ -55,24 +54,6 @@ T_TRANSIENT, T_RECORD = 150.0, 100.0
 MAX_POINTS = 1_000_000
 #: Keys a sweep cannot take as its second parameter (the speed itself, the step, the laws).
 NOT_SWEEPABLE = ("v", "dt", "friction", "disc", "model", "init")
-#: RK4's relative error in the stick-slip period a sweep reports, per unit of dt (first order: the
-#: switches fall inside its steps): 3.0e-6 at dt = 1e-4, 1.5e-6 at 5e-5, 7.1e-7 at 2.5e-5
-#: (docs/sweeps.md); its amplitude is better (1.7e-7 at 1e-4).
-RK4_PERIOD_ERROR_PER_DT = 3e-2
-#: The pair a sweep takes when the accuracy asked is beyond RK4's (`faster_integrator`).
-AUTO_PAIR = "dop853"
-
-
-def rk4_accuracy(dt: float) -> float:
-    """The relative accuracy of the period the RK4 lanes report at step dt (RK4_PERIOD_ERROR_PER_DT)."""
-    return RK4_PERIOD_ERROR_PER_DT * dt
-
-
-def faster_integrator(rtol: float | None, dt: float) -> str:
-    """The integrator that reaches relative accuracy ``rtol`` (None: the sweep's default) in less time:
-    rk4 where its dt already gives it (at dt = 1e-4 a RK4 lane and a dop853 lane cost about the same,
-    docs/sweeps.md), else AUTO_PAIR (RK4 would need 10x the steps per digit of the period)."""
-    return "rk4" if rtol is None or rtol >= rk4_accuracy(dt) else AUTO_PAIR
 
 
 class _Names(dict):
@@ -308,107 +289,6 @@ def make_jobs(spec: SweepSpec, chunk_lanes: int = 64) -> list[Job]:
     return [Job(i, spec, tuple(lanes[k : k + size])) for i, k in enumerate(range(0, len(lanes), size))]
 
 
-class SweepInterrupted(KeyboardInterrupt):
-    """Ctrl-C or SIGTERM inside `run_job`: carries the points the job had finished."""
-
-    def __init__(self, points: list[PointResult]) -> None:
-        super().__init__()
-        self.points = points
-
-
-@dataclass(frozen=True)
-class PointResult:
-    """The measures at one point of a sweep (one row of the table)."""
-
-    direction: str
-    v: float
-    value: float | None
-    step: int  # position along its chain (0 for independent points)
-    regime: str
-    amplitude: float
-    stick_fraction: float
-    dominant_hz: float
-    growth_rate: float
-    x_min: float
-    x_max: float
-    fail_time: float
-    fig8: np.ndarray = field(repr=False)  # x_u where dx_u/dt = 0 (the last samples of the window)
-    final_state: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(0))
-
-
-def run_job(
-    job: Job, threads: int | None = 1, progress: Callable[[int], None] | None = None
-) -> list[PointResult]:
-    """Run one job: its lanes side by side, speed step by speed step. Pure: same job, same numbers.
-
-    Interrupted (Ctrl-C, SIGTERM), it raises `SweepInterrupted` with the points it finished. On an
-    adaptive pair each lane is its own run (`ensemble.adaptive_lanes.run_chains`).
-    """
-
-    if job.spec.adaptive:
-        from stickslip.model.ensemble.adaptive_lanes import run_chains
-
-        return run_chains(job, threads=threads, progress=progress)
-    spec, lanes = job.spec, job.lanes
-    n_seg = max(len(lane.speeds) for lane in lanes)
-    states = np.array([initial_state(spec.point(lane.speeds[0], lane.value)) for lane in lanes])
-    sigma = np.zeros(len(lanes))
-    out: list[PointResult] = []
-    steps_per_seg = spec.n_transient + spec.n_record
-    try:
-        _run_segments(spec, lanes, n_seg, states, sigma, steps_per_seg, threads, progress, out)
-    except KeyboardInterrupt as exc:
-        raise SweepInterrupted(out) from exc
-    return out
-
-
-def _run_segments(spec, lanes, n_seg, states, sigma, steps_per_seg, threads, progress, out) -> None:
-    """The speed steps of `run_job`, appending each finished point to ``out``: at each speed after
-    a chain's first, the ramp from the previous speed (`SweepSpec.n_ramp` steps, v0 the previous
-    speed, dv/dt constant), then the rest of the transient and the record at the speed itself."""
-
-    dt, length = spec.base.dt, spec.base.l
-    for k in range(n_seg):
-        idx = [i for i, lane in enumerate(lanes) if k < len(lane.speeds)]
-        n_ramp = spec.n_ramp if k > 0 else 0
-        speeds = [lanes[i].speeds[k] for i in idx]
-        starts = [lanes[i].speeds[k - 1] if n_ramp else lanes[i].speeds[k] for i in idx]
-
-        def packed(i: int, v0: float, accel: float, sig: float, k: int = k) -> np.ndarray:
-            return pack(spec.point(lanes[i].speeds[k], lanes[i].value), v0=v0, decel=accel, sigma_ref=sig)
-
-        def seg_progress(done: int, n: int = len(idx), base: int = 0) -> None:
-            if progress is not None:
-                progress(n * (base + done))
-
-        if n_ramp:
-            pars = np.array([packed(i, v0, (v - v0) / (n_ramp * dt), sigma[i])
-                             for i, v0, v in zip(idx, starts, speeds, strict=True)])  # fmt: skip
-            ramp = run_lanes(
-                states[idx], pars, dt, n_ramp - 2, 2,
-                threads=threads, progress=seg_progress, narrow=spec.narrow, general=spec.general,
-            )  # fmt: skip
-            for m, i in enumerate(idx):
-                states[i] = ramp.final_state[m]
-                sigma[i] = math.fmod(sigma[i] + 0.5 * (starts[m] + speeds[m]) * n_ramp * dt, length)
-        pars = np.array([packed(i, v, 0.0, sigma[i]) for i, v in zip(idx, speeds, strict=True)])
-        run = run_lanes(
-            states[idx], pars, dt, spec.n_transient - n_ramp, spec.n_record, threads=threads,
-            progress=functools.partial(seg_progress, base=n_ramp), narrow=spec.narrow, general=spec.general,
-        )  # fmt: skip
-        for m, i in enumerate(idx):
-            lane, s = lanes[i], run.summaries[m]
-            v = lane.speeds[k]
-            out.append(
-                PointResult(
-                    lane.direction, v, lane.value, k, s.regime, s.amplitude, s.stick_fraction, s.dominant_hz,
-                    s.growth_rate, s.x_min, s.x_max, s.fail_time, run.fig8[m], run.final_state[m].copy(),
-                )
-            )  # fmt: skip
-            states[i] = run.final_state[m]
-            sigma[i] = math.fmod(sigma[i] + v * (steps_per_seg - n_ramp) * dt, length)
-
-
 def default_chunk_lanes(spec: SweepSpec, n_workers: int) -> int:
     """A few chunks per worker (balance, and little lost work if one dies), whole blocks of lanes."""
 
@@ -417,44 +297,12 @@ def default_chunk_lanes(spec: SweepSpec, n_workers: int) -> int:
     return max(BLOCK, math.ceil(per / BLOCK) * BLOCK) if spec.direction == "independent" else max(1, per)
 
 
-def run_jobs(
-    jobs: Sequence[Job], threads: int | None = 1, progress: Callable[[int, int], None] | None = None
-) -> tuple[list[PointResult], bool]:
-    """Run ``jobs`` one after the other in this process: (their points in job order, partial).
-
-    ``threads``: 1 for one thread, None for numba's (all cores). ``progress(done, total)`` hears
-    run-steps done. Interrupted (Ctrl-C, or SIGTERM raised as KeyboardInterrupt), it returns the
-    points finished so far with ``partial`` True.
-    """
-    total = jobs[0].spec.run_steps if jobs else 0
-    points: list[PointResult] = []
-    done_before = 0
-    try:
-        for job in jobs:
-
-            def job_progress(done: int, base: int = done_before) -> None:
-                if progress is not None:
-                    progress(base + done, total)
-
-            points += run_job(job, threads=threads, progress=job_progress)
-            done_before += job.run_steps
-    except SweepInterrupted as exc:
-        return points + exc.points, True
-    return points, False
-
-
 __all__ = [
-    "AUTO_PAIR",
     "DIRECTIONS",
-    "RK4_PERIOD_ERROR_PER_DT",
     "Job",
     "PointResult",
     "SweepError",
     "SweepSpec",
     "default_chunk_lanes",
-    "faster_integrator",
     "make_jobs",
-    "rk4_accuracy",
-    "run_job",
-    "run_jobs",
 ]
