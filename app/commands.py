@@ -99,8 +99,8 @@ def register(sub: argparse._SubParsersAction, add_param_options: Callable) -> No
 
 
 def check_integrator(params: Params, how: Integration) -> None:
-    """An adaptive pair the model or law cannot run (the FD disc): one line under the flag's name,
-    checked before anything is compiled or written."""
+    """An adaptive pair the model or law cannot run (the sgn law; the FD disc under the stick law):
+    one line under the flag's name, checked before anything is compiled or written."""
     if how.adaptive:
         from stickslip.model.integration.adaptive import AdaptiveStepper
 

@@ -16,13 +16,16 @@ at 1e-13 and against the Richardson extrapolation of RK4 (order 4 on the smooth 
 stick law, which RK4 steps across). Prints the table, the speed-up at equal error (1e-8,
 interpolated in log-log), the fitted orders (error against evaluations), the stick law's period at v
 = 1 against the dt -> 0 limit of RK4, and writes the figure. `fd_study` (on by default, ``--no-fd``
-leaves it out) asks whether an adaptive pair would pay on the FD disc: RK4 at several dt against
-scipy's RK45 and DOP853 on the same FD right-hand side, error against evaluations."""
+leaves it out; ``--only fd`` runs it alone) measures the adaptive pairs on the FD disc against RK4 at
+several dt and scipy's RK45 and DOP853 on the same FD right-hand side, error against wall time and
+evaluations. ``--only tanh-ab`` measures the tanh law's RK4 / dop853 ratio at 1e-8 robustly (`tanh_ab`:
+interleaved rounds, best of each; run it pinned, ``taskset -c 1``)."""
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 from pathlib import Path
@@ -267,13 +270,15 @@ def study(name: str, values: dict, quick: bool) -> dict:
 T_FD = 10.0
 FD_MOTION = [0, 1, 6, 7]
 FD_DT = (2.5e-4, 1e-4, 5e-5, 2.5e-5, 1.25e-5)
+FD_TOLS = (1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11)
+FD_TARGETS = (1e-6, 1e-8)
 
 
 def fd_study(quick: bool) -> dict:
-    """Would an adaptive pair pay on the FD disc? RK4 at FD_DT (our compiled chunk) against scipy's
-    RK45 and DOP853 on the same FD right-hand side (`system.derivative`): error against evaluations
-    (a compiled pair would cost about RK4's time per evaluation). Reference: RK4's Richardson
-    extrapolation (order 4) from its two finest runs, checked against scipy DOP853 at rtol 1e-12."""
+    """The adaptive pairs on the FD disc (`integration.adaptive.FD`) against RK4 at FD_DT (our
+    compiled chunk) and scipy's RK45 and DOP853 on the same FD right-hand side (`system.derivative`):
+    error against wall time and evaluations. Reference: RK4's Richardson extrapolation (order 4) from
+    its two finest runs, checked against dop853 at rtol 1e-13 and scipy DOP853 at rtol 1e-12."""
     base = Params({"model": "fd", "friction": "tanh", "v": 1.0, "t_end": T_FD})
     trace = simulate(base, sample_every=10).trace
     scale = np.maximum(np.abs(trace[:, 1:15]).max(axis=0), 1e-300)
@@ -285,12 +290,17 @@ def fd_study(quick: bool) -> dict:
         r = run_ours(base.with_(dt=dt), "rk4", None, repeats=1 if dt < 5e-5 else 3)
         states[dt] = r["state"]
         rows.setdefault("rk4", []).append((f"dt={dt:g}", r["state"], r["wall"], r["evals"]))
+    for integ in ("dopri5", "dop853"):
+        for tol in FD_TOLS[::2] if quick else FD_TOLS:
+            r = run_ours(base, integ, tol)
+            rows.setdefault(integ, []).append((f"rtol={tol:g}", r["state"], r["wall"], r["evals"]))
     ref = states[dts[-1]] + (states[dts[-1]] - states[dts[-2]]) / ((dts[-2] / dts[-1]) ** 4 - 1)
 
     def err(state: np.ndarray) -> float:
         return float(np.max(np.abs(state[FD_MOTION] - ref[FD_MOTION]) / scale))
 
-    rows["rk4"] = [(lab, err(st), w, n) for lab, st, w, n in rows["rk4"]]
+    rows = {m: [(lab, err(st), w, n) for lab, st, w, n in pts] for m, pts in rows.items()}
+    tight = run_ours(base, "dop853", REF_TOL, repeats=1)
     check = run_scipy(base, "DOP853", 1e-12)
     for method in ("RK45", "DOP853"):
         for tol in (1e-4, 1e-6, 1e-8, 1e-10)[: 2 if quick else None]:
@@ -300,7 +310,30 @@ def fd_study(quick: bool) -> dict:
                 break
             rows.setdefault(f"scipy {method}", []).append((f"rtol={tol:g}", err(sres["state"]), sres["wall"],
                                                             sres["evals"]))  # fmt: skip
-    return {"rows": rows, "ref_vs_dop853": err(check["state"]) if check else float("nan")}
+    return {
+        "rows": rows,
+        "ref_vs_dop853": err(tight["state"]),
+        "ref_vs_scipy_dop853": err(check["state"]) if check else float("nan"),
+        "tight_stats": tight["stats"],
+    }
+
+
+def fd_report(fd: dict) -> None:
+    """Print the FD study's reference check, its table and, at each of FD_TARGETS, every method's
+    wall and evaluations (interpolated in log-log) and their ratio to dop853's."""
+    print(f"  reference (RK4 Richardson) - dop853 rtol {REF_TOL:g}: {fd['ref_vs_dop853']:.2e}, "
+          f"- scipy DOP853 rtol 1e-12: {fd['ref_vs_scipy_dop853']:.2e}")  # fmt: skip
+    print(f"  dop853 at rtol {REF_TOL:g}: {fd['tight_stats']}")
+    for method, pts in fd["rows"].items():
+        for label, err, wall, evals in pts:
+            print(f"  {method:14s} {label:12s} {err:9.2e} {wall:9.4f} {evals:10,d}")
+    for target in FD_TARGETS:
+        wall = {m: at_error([(p[1], p[2]) for p in pts], target) for m, pts in fd["rows"].items()}
+        ev = {m: at_error([(p[1], p[3]) for p in pts], target) for m, pts in fd["rows"].items()}
+        print(f"  at error {target:g}:")
+        for m in fd["rows"]:
+            print(f"    {m:14s} wall {wall[m]:9.4f} s ({wall[m] / wall['dop853']:6.3g}x dop853's), "
+                  f"evaluations {ev[m]:11,.0f} ({ev[m] / ev['dop853']:6.3g}x)")  # fmt: skip
 
 
 def stick_period(quick: bool) -> dict:
@@ -323,6 +356,84 @@ def stick_period(quick: bool) -> dict:
         wall = time.perf_counter() - t0
         out["rows"].append((tol, per(r), abs(per(r) - out["reference"]), wall, r.stats["rhs_evals"]))
     return out
+
+
+AB_RK4_DT = (7e-5, 6e-5, 5e-5, 4e-5)
+AB_TOLS = (3e-8, 1e-8, 3e-9, 1e-9, 3e-10)
+
+
+def tanh_ab(rounds: int) -> dict:
+    """The tanh law at v = 1 near error TARGET, RK4 against dop853, measured robustly: each setting
+    run once per round, the rounds interleaved (RK4, dop853, RK4, ... so a drift of the machine's
+    speed hits both sides), the best of the rounds kept; the walls at TARGET interpolated in log-log
+    between the settings that bracket it. Each dop853 setting is also timed as its kernel alone
+    (`AdaptiveStepper.run` on prepared arrays: the cost of `simulate`'s Python around it is the
+    difference) and without any trace row (the cost of the dense-output sampling)."""
+    from stickslip.model.integration.adaptive import AdaptiveStepper
+
+    base = Params({"friction": "tanh", "v": 1.0, "t_end": T_END})
+    ref_run = simulate(base, integrator="dop853", rtol=REF_TOL, atol=REF_TOL * 1e-2, sample_every=10)
+    ref, scale = ref_run.final_state, np.maximum(np.abs(ref_run.trace[:, 1:15]).max(axis=0), 1e-300)
+    system = build(base)
+    sample_t = np.arange(1, 101) * 0.1  # simulate's rows at sample_every = 1000
+    none_t = np.empty(0)
+
+    def kernel_run(tol: float, times: np.ndarray) -> float:
+        stepper = AdaptiveStepper(system, "dop853", tol, tol * 1e-2)
+        state, par = system.initial_state(), system.with_speed_law(base.v, base.decel, 0.0, 0.0)
+        t0 = time.perf_counter()
+        stepper.run(state, par, base.friction, 0.0, T_END, times)
+        return time.perf_counter() - t0
+
+    settings = [("rk4", dt) for dt in AB_RK4_DT] + [("dop853", tol) for tol in AB_TOLS]
+    best: dict = {k: np.inf for k in settings}
+    best_kernel: dict = {tol: np.inf for tol in AB_TOLS}
+    best_bare: dict = {tol: np.inf for tol in AB_TOLS}
+    errs, evals = {}, {}
+    load0 = os.getloadavg()
+    for _ in range(rounds):
+        for method, x in settings:
+            params, kw = (base.with_(dt=x), {}) if method == "rk4" else (base, {"rtol": x, "atol": x * 1e-2})
+            t0 = time.perf_counter()
+            r = simulate(params, integrator=method, keep_trace=False, sample_every=1000, **kw)
+            best[method, x] = min(best[method, x], time.perf_counter() - t0)
+            errs[method, x], evals[method, x] = error(r.final_state, ref, scale), r.stats["rhs_evals"]
+            if method == "dop853":
+                best_kernel[x] = min(best_kernel[x], kernel_run(x, sample_t))
+                best_bare[x] = min(best_bare[x], kernel_run(x, none_t))
+    load1 = os.getloadavg()
+
+    def at(method: str, costs: dict) -> float:
+        return at_error([(errs[method, x], costs[x]) for m, x in settings if m == method], TARGET)
+
+    walls = {m: at(m, {x: best[m, x] for mm, x in settings if mm == m}) for m in ("rk4", "dop853")}
+    kernel = at("dop853", best_kernel)
+    bare = at("dop853", best_bare)
+    ev = {m: at(m, {x: evals[m, x] for mm, x in settings if mm == m}) for m in ("rk4", "dop853")}
+    return {"settings": settings, "best": best, "errs": errs, "evals": evals, "walls": walls,
+            "kernel": kernel, "bare": bare, "best_kernel": best_kernel, "best_bare": best_bare,
+            "ev": ev, "load": (load0, load1), "rounds": rounds}  # fmt: skip
+
+
+def tanh_ab_report(ab: dict) -> None:
+    (l0, l1) = ab["load"]
+    print(f"\n== tanh v = 1, state at t = {T_END:g}: RK4 against dop853 near error {TARGET:g}, best of "
+          f"{ab['rounds']} interleaved rounds; load average {l0[0]:.1f} / {l0[1]:.1f} before, "
+          f"{l1[0]:.1f} / {l1[1]:.1f} after (1 / 5 min); CPUs {sorted(os.sched_getaffinity(0))}")  # fmt: skip
+    for method, x in ab["settings"]:
+        extra, key = "", (method, x)
+        if method == "dop853":
+            kern, bare = ab["best_kernel"][x] * 1e3, ab["best_bare"][x] * 1e3
+            extra = f"  kernel {kern:7.3f} ms, no rows {bare:7.3f} ms"
+        print(f"  {method:7s} {x:8.1e}  error {ab['errs'][key]:9.2e}  wall {ab['best'][key] * 1e3:8.3f} ms"
+              f"  evals {ab['evals'][key]:9,d}{extra}")  # fmt: skip
+    w, ev = ab["walls"], ab["ev"]
+    print(f"  at {TARGET:g}: RK4 {w['rk4'] * 1e3:.2f} ms, dop853 {w['dop853'] * 1e3:.3f} ms (simulate), "
+          f"{ab['kernel'] * 1e3:.3f} ms (its kernel), "
+          f"{ab['bare'] * 1e3:.3f} ms (the kernel, no rows)")  # fmt: skip
+    print(f"  RK4 / dop853: wall {w['rk4'] / w['dop853']:.1f}x (simulate against simulate), "
+          f"{w['rk4'] / ab['kernel']:.1f}x against the kernel alone; "
+          f"evaluations {ev['rk4'] / ev['dop853']:.1f}x")  # fmt: skip
 
 
 def figure(results: dict, path: Path) -> None:
@@ -359,9 +470,24 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=ROOT / "docs/figures/work-precision.png")
     ap.add_argument("--json", type=Path, default=None, help="also write the numbers as JSON")
     ap.add_argument("--no-fd", action="store_true", help="leave out the FD disc's study")
+    ap.add_argument("--only", choices=("fd", "tanh-ab"), help="run only the FD study or the tanh A/B")
+    ap.add_argument("--rounds", type=int, default=15, help="rounds of the tanh A/B (--only tanh-ab)")
     args = ap.parse_args()
     for integ in ("rk4", "dopri5", "dop853"):  # compile (or load) before anything is timed
         simulate(Params({"t_end": 0.01}), integrator=integ)
+        if args.only != "tanh-ab" and not args.no_fd:
+            simulate(Params({"t_end": 0.01, "model": "fd", "friction": "tanh"}), integrator=integ)
+    if args.only == "tanh-ab":
+        tanh_ab_report(tanh_ab(args.rounds))
+        return
+    if args.only == "fd":
+        run_scipy(Params({"t_end": 0.01, "model": "fd", "friction": "tanh"}), "RK45", 1e-6)
+        t0 = time.perf_counter()
+        fd = fd_study(args.quick)
+        print(f"== FD disc, p = 50, tanh law, v = 1, state at t = {T_FD:g} (measured in "
+              f"{time.perf_counter() - t0:.0f} s, load average {os.getloadavg()[0]:.1f} after)")  # fmt: skip
+        fd_report(fd)
+        return
     for friction in ("tanh", "stick"):  # scipy's paths too: the frozen field and events compile on first call
         run_scipy(Params({"t_end": 0.01, "friction": friction}), "RK45", 1e-6)
     run_scipy(Params({"t_end": 0.01, "model": "fd", "friction": "tanh"}), "RK45", 1e-6)
@@ -408,14 +534,8 @@ def main() -> None:
         t0 = time.perf_counter()
         fd = fd_study(args.quick)
         print(f"\n== FD disc, p = 50, tanh law, v = 1, state at t = {T_FD:g} (measured in "
-              f"{time.perf_counter() - t0:.0f} s); reference RK4 Richardson - scipy DOP853 rtol 1e-12: "
-              f"{fd['ref_vs_dop853']:.2e}")  # fmt: skip
-        for method, pts in fd["rows"].items():
-            for label, err, wall, evals in pts:
-                print(f"  {method:14s} {label:12s} {err:9.2e} {wall:9.4f} {evals:10,d}")
-        for target in (1e-6, 1e-8):
-            ev = {m: at_error([(p[1], p[3]) for p in pts], target) for m, pts in fd["rows"].items()}
-            print(f"  at error {target:g}, evaluations: " + ", ".join(f"{m} {n:,.0f}" for m, n in ev.items()))
+              f"{time.perf_counter() - t0:.0f} s)")  # fmt: skip
+        fd_report(fd)
     figure(results, args.out)
     print(f"\nfigure: {args.out}")
     if args.json:

@@ -1,9 +1,14 @@
-"""The adaptive, event-driven integrator of the reduced model: the RK4 Simulator's counterpart.
+"""The adaptive, event-driven integrator of the reduced model and the FD disc: the RK4 Simulator's
+counterpart.
 
-`make_advance(pair, key)` builds the cached kernel that runs an embedded pair (`schemes.embedded`)
-with PI step control from t to t_end, each pad's mode of the stick law frozen per step
-(`integration.modes`), and writes the trace rows at the given times from the dense output (the
-same rows, channels and grid as the RK4 chunk, so recordings, spectra and check see no difference).
+`make_advance(pair, key, field)` builds the cached kernel that runs an embedded pair
+(`schemes.embedded`) with PI step control from t to t_end on a system's `AdaptiveField`, each pad's
+mode of the stick law frozen per step (`integration.modes`), and writes the trace rows (and the
+system's fields: the FD disc's W, W') at the given times from the dense output (the same rows,
+channels and grid as the RK4 chunk, so recordings, spectra and check see no difference). The
+reduced model runs the tanh and the stick law (`REDUCED`); the FD disc the tanh law (`FD`: its
+field reads the law from its packed coefficients, it has no frozen modes), its events the pads'
+contact with the beam.
 
 Events. After each accepted step the region of its end state, and of the cubic Hermite midpoint,
 are compared with the step's (`modes.region`: mode, band and contact of each pad); under the stick
@@ -25,6 +30,9 @@ chunks and the interrupts are the Simulator's own).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -35,6 +43,7 @@ from stickslip.model.integration.modes import (
     MODE_L,
     MODE_U,
     code_mode,
+    contact_region,
     frozen_derivs,
     frozen_kinematics,
     frozen_pack,
@@ -43,8 +52,9 @@ from stickslip.model.integration.modes import (
 from stickslip.model.integration.tolerances import ADAPTIVE, ATOL, INTEGRATORS, RTOL, check_tolerances
 from stickslip.model.jit import inline, kernel, leaf
 from stickslip.model.schemes.embedded import ERR_FLOOR, MIN_FACTOR, PAIRS, SAFETY, Embedded, make_adaptive
+from stickslip.model.systems import fd
 from stickslip.model.systems.layout import IX, N_CH, N_DOF, N_STATE
-from stickslip.model.systems.reduced import DECEL, LAW, T_REF, V0, V_STICK, as_tuple, first_bad, write_row
+from stickslip.model.systems.reduced import DECEL, LAW, T_REF, V0, V_STICK, as_tuple, write_row
 from stickslip.model.systems.system import System
 
 #: Events are located to this, in time units (absolute).
@@ -112,25 +122,59 @@ def hermite(theta: float, p0: float, p1: float, m0: float, m1: float) -> float:
 
 
 @leaf
-def sample_row(t, y, par, out_row, fields_row):  # type: ignore[no-untyped-def]
+def sample_row(t, y, par, out_row, fields_row, work):  # type: ignore[no-untyped-def]
     """The trace row of the state y at time t, by the stick law itself (`reduced.write_row`)."""
     write_row(t, y, par, frozen_kinematics(t, par), out_row, fields_row, y)
 
 
-def make_advance(pair: Embedded, key: str):  # type: ignore[no-untyped-def]
+@inline
+def bad_entry(y: np.ndarray, max_abs: float) -> int:
+    """The first entry of y that is non-finite or beyond max_abs, or -1."""
+    for j in range(y.size):
+        if not abs(y[j]) < max_abs:  # catches NaN too
+            return j
+    return -1
+
+
+@dataclass(frozen=True)
+class AdaptiveField:
+    """What the adaptive kernel needs of a system (compiled helpers, each a `leaf`).
+
+    rhs(t, y, par, K, i): ds/dt into row i of K; region(t, y, par, law, v_stick) -> (code of the
+    upper pad, of the lower, field evaluations), `modes.region`'s codes; row(t, y, par, out_row,
+    fields_row, work): the trace row and the fields (``work``: a scratch array of the state's size).
+    """
+
+    kind: str  # the System's kind
+    rhs: Callable[..., Any]
+    region: Callable[..., Any]
+    row: Callable[..., Any]
+    laws: tuple[str, ...]  # the friction laws it runs
+    modes: bool  # the packed coefficients carry each pad's frozen mode (`modes.frozen_pack`)
+
+
+#: The reduced model (both laws, the stick law's modes frozen) and the FD disc (the tanh law).
+REDUCED = AdaptiveField("reduced", frozen_rhs, region, sample_row, ("tanh", "stick"), True)
+FD = AdaptiveField("fd", fd.stage_rhs, contact_region, fd.stage_row, ("tanh",), False)
+
+
+def make_advance(pair: Embedded, key: str, field: AdaptiveField = REDUCED):  # type: ignore[no-untyped-def]
     """The cached kernel ``advance(y, ctl, par, t_end, sample_t, out, fields, stats, max_abs, rtol,
-    atol) -> (rows, status)`` of ``pair`` (see the module docstring; ``y``, ``ctl``, ``par`` and
-    ``stats`` are updated in place; status 0, `UNDERFLOW`, `CHATTER` or 1 + a bad entry)."""
-    stages, error_norm, dense_at, factor = make_adaptive(pair, frozen_rhs)
+    atol) -> (rows, status)`` of ``pair`` on ``field`` (see the module docstring; ``y``, ``ctl``,
+    ``par`` and ``stats`` are updated in place; status 0, `UNDERFLOW`, `CHATTER` or 1 + a bad entry)."""
+    stages, error_norm, dense_at, factor = make_adaptive(pair, field.rhs)
+    region, sample_row, modes = field.region, field.row, field.modes
     n_s, n_ext = pair.n_stages, pair.n_ext
+    n_dense = n_ext - n_s - 1  # the dense output's extra stages
     k_exp = 1.0 / (pair.error_order + 1)
 
     @inline
     def set_modes(par, cu, cl):  # type: ignore[no-untyped-def]
-        par[MODE_U], par[MODE_L] = code_mode(cu), code_mode(cl)
+        if modes:
+            par[MODE_U], par[MODE_L] = code_mode(cu), code_mode(cl)
 
     @inline
-    def rows_until(t, h, t_hi, y, y_new, K, par, y_s, sample_t, out, fields, row, have_dense):  # type: ignore[no-untyped-def]
+    def rows_until(t, h, t_hi, y, y_new, K, par, y_s, sample_t, out, fields, row, have_dense, work, stats):  # type: ignore[no-untyped-def]
         """Write the rows of sample times in (t, t_hi] from the step (t, h); returns (row, dense)."""
         while row < sample_t.size and sample_t[row] <= t_hi:
             ts = sample_t[row]
@@ -139,9 +183,10 @@ def make_advance(pair: Embedded, key: str):  # type: ignore[no-untyped-def]
             else:
                 if not have_dense:
                     stages(t, y, h, par, K, y_s, n_s + 1, n_ext)
+                    stats[EVALS] += n_dense
                     have_dense = True
                 dense_at((ts - t) / h, y, h, K, y_s)
-            sample_row(ts, y_s, par, out[row], fields[row])
+            sample_row(ts, y_s, par, out[row], fields[row], work)
             row += 1
         return row, have_dense
 
@@ -159,7 +204,7 @@ def make_advance(pair: Embedded, key: str):  # type: ignore[no-untyped-def]
             t_stop = par[T_REF] - par[V0] / par[DECEL]
         n = y.size
         K = np.zeros((n_ext, n))
-        y_new, y_s, y_mid = np.empty(n), np.empty(n), np.empty(n)
+        y_new, y_s, y_mid, work = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
         stages(t, y, 0.0, par, K, y_s, 0, 1)
         stats[EVALS] += 1
         row, burst, status = 0, 0, 0
@@ -191,11 +236,12 @@ def make_advance(pair: Embedded, key: str):  # type: ignore[no-untyped-def]
                 if mu != cu or ml != cl:
                     theta_hi = 0.5
                     stages(t, y, h, par, K, y_s, n_s + 1, n_ext)
+                    stats[EVALS] += n_dense
                     have_dense = True
                     dense_at(0.5, y, h, K, y_s)
                     nu, nl, ev = region(t + 0.5 * h, y_s, par, law, v_stick)
                     stats[EVALS] += ev
-            if nu == cu and nl == cl and law == STICK:  # a dip into the band between the probes
+            if modes and nu == cu and nl == cl and law == STICK:  # a dip into the band between the probes
                 for j in range(_XD, _XD + 2):
                     p0, p1, m0, m1 = y[j], y_new[j], h * K[0, j], h * K[n_s, j]
                     for th in slope_roots(p0, p1, m0, m1):
@@ -205,6 +251,7 @@ def make_advance(pair: Embedded, key: str):  # type: ignore[no-untyped-def]
                         if abs(vr) < BAND_GATE * v_stick:
                             if not have_dense:
                                 stages(t, y, h, par, K, y_s, n_s + 1, n_ext)
+                                stats[EVALS] += n_dense
                                 have_dense = True
                             dense_at(th, y, h, K, y_s)
                             pu, pl, ev = region(t + th * h, y_s, par, law, v_stick)
@@ -214,6 +261,7 @@ def make_advance(pair: Embedded, key: str):  # type: ignore[no-untyped-def]
             if nu != cu or nl != cl:  # bisect for the switch on the dense output
                 if not have_dense:
                     stages(t, y, h, par, K, y_s, n_s + 1, n_ext)
+                    stats[EVALS] += n_dense
                     have_dense = True
                 lo, hi = 0.0, theta_hi
                 while (hi - lo) * h > ROOT_TOL:
@@ -229,7 +277,9 @@ def make_advance(pair: Embedded, key: str):  # type: ignore[no-untyped-def]
                 stages(t, y, h_e, par, K, y_new, 1, n_s + 1)
                 stats[EVALS] += n_s
                 t_e = t + h_e
-                row, _ = rows_until(t, h_e, t_e, y, y_new, K, par, y_s, sample_t, out, fields, row, False)
+                row, _ = rows_until(
+                    t, h_e, t_e, y, y_new, K, par, y_s, sample_t, out, fields, row, False, work, stats
+                )
                 stats[EVENTS] += (1 if nu != cu else 0) + (1 if nl != cl else 0)
                 cu, cl, burst = nu, nl, burst + 1
                 y[:] = y_new
@@ -242,9 +292,9 @@ def make_advance(pair: Embedded, key: str):  # type: ignore[no-untyped-def]
                     break
                 continue
             row, have_dense = rows_until(
-                t, h, t_new, y, y_new, K, par, y_s, sample_t, out, fields, row, have_dense
+                t, h, t_new, y, y_new, K, par, y_s, sample_t, out, fields, row, have_dense, work, stats
             )
-            bad = first_bad(y_new, max_abs, y_s)
+            bad = bad_entry(y_new, max_abs)
             if bad >= 0:
                 status = bad + 1
                 break
@@ -267,8 +317,15 @@ def make_advance(pair: Embedded, key: str):  # type: ignore[no-untyped-def]
 
 if tuple(PAIRS) != ADAPTIVE:  # the light module's names are the pairs'
     raise ImportError(f"tolerances.ADAPTIVE {ADAPTIVE} must name the pairs {tuple(PAIRS)}")
-#: The compiled kernel of each pair (`schemes.embedded.PAIRS`).
-ADVANCE = {name: make_advance(pair, f"reduced.adaptive.{name}") for name, pair in PAIRS.items()}
+#: The adaptive field of each System kind, and its compiled kernel of each pair (`schemes.embedded.PAIRS`;
+#: numba compiles a kernel at its first call).
+FIELDS = {f.kind: f for f in (REDUCED, FD)}
+ADVANCE_OF = {
+    kind: {name: make_advance(pair, f"{kind}.adaptive.{name}", f) for name, pair in PAIRS.items()}
+    for kind, f in FIELDS.items()
+}
+#: The reduced model's kernels (the continuation's event-driven map runs them).
+ADVANCE = ADVANCE_OF["reduced"]
 
 
 class AdaptiveStepper:
@@ -283,13 +340,27 @@ class AdaptiveStepper:
     ) -> None:
         if integrator not in PAIRS:
             raise ParamError(f"integrator={integrator!r}: must be one of {', '.join(INTEGRATORS)}")
-        if system.kind != "reduced":
-            raise ParamError(f"integrator={integrator}: runs model=reduced, not model={system.kind}; use rk4")
-        if system.params.friction not in ("tanh", "stick"):
-            raise ParamError(f"integrator={integrator}: runs friction=tanh or stick; use rk4 for sgn")
+        field = FIELDS.get(system.kind)
+        if field is None:
+            raise ParamError(
+                f"integrator={integrator}: runs model=reduced or fd, not model={system.kind}; use rk4"
+            )
+        friction = system.params.friction
+        if friction == "stick" and friction not in field.laws:  # the FD disc: no frozen stick modes
+            raise ParamError(
+                f"integrator={integrator}: runs model=reduced, not model={system.kind}, with friction=stick"
+                " (the stick law's switches are located on the reduced model; the FD disc runs"
+                " friction=tanh); use rk4"
+            )
+        if friction not in field.laws:
+            raise ParamError(
+                f"integrator={integrator}: runs friction={' or '.join(field.laws)} on model={system.kind};"
+                f" use rk4 for {friction}"
+            )
         check_tolerances(rtol, atol)
         self.integrator, self.rtol, self.atol = integrator, float(rtol), float(atol)
-        self.kernel = ADVANCE[integrator]
+        self.field, self.n_fields = field, system.n_fields
+        self.kernel = ADVANCE_OF[system.kind][integrator]
         self.ctl = np.array([0.0, system.params.dt, ERR_FLOOR, -1.0, -1.0])
         self.counts = np.zeros(N_STATS, dtype=np.int64)
 
@@ -299,15 +370,16 @@ class AdaptiveStepper:
 
     def run(
         self, state: np.ndarray, par: np.ndarray, friction: str, t: float, t_end: float, sample_t: np.ndarray
-    ) -> tuple[np.ndarray, int, float]:
-        """Integrate ``state`` (in place) from t to t_end: (the rows at sample_t, status, time reached)."""
-        out, fields = np.empty((sample_t.size, N_CH)), np.empty((sample_t.size, 0))
+    ) -> tuple[np.ndarray, np.ndarray, int, float]:
+        """Integrate ``state`` (in place) from t to t_end: (the rows at sample_t, their fields, status,
+        time reached)."""
+        out, fields = np.empty((sample_t.size, N_CH)), np.empty((sample_t.size, self.n_fields))
         self.ctl[T] = t
+        packed = frozen_pack(par, LAW_CODES[friction]) if self.field.modes else par
         rows, status = self.kernel(
-            state, self.ctl, frozen_pack(par, LAW_CODES[friction]), t_end, sample_t, out, fields,
-            self.counts, MAX_ABS, self.rtol, self.atol,
-        )  # fmt: skip
-        return out[:rows], int(status), float(self.ctl[T])
+            state, self.ctl, packed, t_end, sample_t, out, fields, self.counts, MAX_ABS, self.rtol, self.atol
+        )
+        return out[:rows], fields[:rows], int(status), float(self.ctl[T])
 
     def failure(self, status: int, t_fail: float, state_names: tuple[str, ...]) -> str:
         """The message of a run the kernel stopped with ``status``."""
@@ -331,4 +403,7 @@ class AdaptiveStepper:
         }
 
 
-__all__ = ["ADVANCE", "ATOL", "INTEGRATORS", "RTOL", "AdaptiveStepper", "check_tolerances", "make_advance"]
+__all__ = [
+    "ADVANCE", "ADVANCE_OF", "ATOL", "FD", "FIELDS", "INTEGRATORS", "REDUCED", "RTOL", "AdaptiveField",
+    "AdaptiveStepper", "check_tolerances", "make_advance",
+]  # fmt: skip

@@ -18,7 +18,9 @@ an integrator that steps across either loses its order. Here each pad's mode is 
   located exactly, and the mode decided there, so a stuck phase that would start at the entry and
   last less than a step is not missed (the corner of the stick law's branch, docs/continuation.md).
 
-The tanh law has no modes (TANH for both pads); its events are contact changes only.
+The tanh law has no modes (TANH for both pads); its events are contact changes only. The FD disc
+runs the tanh law only (its field `systems.fd.fd_rhs` reads the law from the packed coefficients, no
+frozen modes): `contact_region` is its region, each pad's contact with the beam under it.
 """
 
 from __future__ import annotations
@@ -29,8 +31,9 @@ import numpy as np
 
 from stickslip.model.description.friction import SGN, STICK, TANH, stribeck_mu
 from stickslip.model.jit import inline, leaf
+from stickslip.model.systems.fd import under_pads
 from stickslip.model.systems.layout import IM, IX, IY, N_DOF
-from stickslip.model.systems.reduced import N_PAR, make_equations
+from stickslip.model.systems.reduced import N_PAR, disc_motion, make_equations
 
 STUCK = STICK  # s = s_req (unclipped)
 SLIP_UP, SLIP_DOWN = 3, 4  # s = +1, s = -1
@@ -121,6 +124,19 @@ def region(t: float, y: np.ndarray, par: np.ndarray, law: int, v_stick: float) -
     return code_u, mode_of(vr_l, s_l, v_stick) * 4 + band_l + contact_l, evaluated
 
 
+@leaf
+def contact_region(
+    t: float, y: np.ndarray, par: np.ndarray, law: int, v_stick: float
+) -> tuple[int, int, int]:
+    """`region` of an FD state under the tanh law: each pad's contact with the beam under it (W by
+    `fd.under_pads`; the pads' y sit at IY, IY + 1 in the FD state as in the reduced one), no field
+    evaluation."""
+    w = under_pads(y, par, disc_motion(t, par)[2])[0]
+    contact_u = 1 if y[IY] - w < 0.0 else 0
+    contact_l = 1 if y[IY + 1] - w > 0.0 else 0
+    return TANH * 4 + contact_u, TANH * 4 + contact_l, 0
+
+
 __all__ = [
     "FROZEN",
     "MODE_L",
@@ -131,6 +147,7 @@ __all__ = [
     "SLIP_UP",
     "STUCK",
     "code_mode",
+    "contact_region",
     "frozen_derivs",
     "frozen_kinematics",
     "frozen_pack",

@@ -273,7 +273,8 @@ class TraceRecorder:
 
 class AdaptiveSimulator(Simulator):
     """A `Simulator` that integrates with an adaptive pair, the stick law event-driven
-    (`integration.adaptive`): a chunk of n grid steps covers n dt and writes RK4's rows."""
+    (`integration.adaptive`; the reduced model, or the FD disc under the tanh law): a chunk of n grid
+    steps covers n dt and writes RK4's rows and the system's fields."""
 
     def __init__(self, system: System, stepper: AdaptiveStepper, state: np.ndarray | None = None,
                  t: float = 0.0, sample_every: int = 100) -> None:  # fmt: skip
@@ -293,10 +294,10 @@ class AdaptiveSimulator(Simulator):
         first, last = self.steps // every + 1, (self.steps + n_steps) // every
         sample_t = self.t0 + np.arange(first, last + 1) * (every * dt)
         t_end = self.t0 + (self.steps + n_steps) * dt
-        rows, status, t_reached = self.stepper.run(
+        rows, fields, status, t_reached = self.stepper.run(
             self.state, self.par, self.params.friction, self.t, t_end, sample_t
         )
-        chunk = Chunk(rows, self.params, {})
+        chunk = Chunk(rows, self.params, {k: fields[:, sl] for k, sl in self.system.fields.items()})
         if status:
             self.steps = int((t_reached - self.t0) / dt)
             raise BlowUp(self.stepper.failure(status, t_reached, self.system.state_names), chunk)

@@ -43,7 +43,7 @@ import math
 import numpy as np
 
 from stickslip.model.description.params import ParamError, Params
-from stickslip.model.jit import inline, kernel
+from stickslip.model.jit import inline, kernel, leaf
 from stickslip.model.schemes.rk4 import Ops, make_chunk, make_row
 from stickslip.model.systems.fd_grid import load_weights, node_accel, window_start, window_weight, wrap
 from stickslip.model.systems.layout import STATE_NAMES, write_channels
@@ -173,6 +173,29 @@ def beam_accel(w: np.ndarray, v: np.ndarray, dv: np.ndarray, a0: float, a1: floa
         dv[j] = node_accel(w, v, j, p, a0, a1, a2, eta1, g1)
 
 
+@inline
+def under_pads(s: np.ndarray, par: np.ndarray, sigma: float) -> tuple[float, float]:
+    """(W, W_x) under the pads at sigma: Fig. 3's linear split between the nodes around sigma (the
+    ``point`` contact; W_x the nodal central differences split the same way), or the window-weighted
+    averages over the pad length (``distributed``, `window_weight`)."""
+    p = int(par[B_P])
+    dx = par[B_DX]
+    if par[B_CONTACT] == 1.0:
+        j0, u0 = window_start(sigma, dx, p, par[B_HALF])
+        w, wx = 0.0, 0.0
+        for i in range(int(par[B_NWIN])):
+            j = wrap(j0 + i, p)
+            wgt = window_weight(u0 - i * dx, par[B_HALF], dx)
+            w += wgt * s[W0 + j]
+            wx += wgt * (s[W0 + wrap(j + 1, p)] - s[W0 + wrap(j - 1, p)])
+        return w, wx * (0.5 * par[B_INV_DX])
+    e, th = load_weights(sigma, dx, p)
+    e1, em1, e2 = wrap(e + 1, p), wrap(e - 1, p), wrap(e + 2, p)
+    w = (1.0 - th) * s[W0 + e] + th * s[W0 + e1]
+    wx = ((1.0 - th) * (s[W0 + e1] - s[W0 + em1]) + th * (s[W0 + e2] - s[W0 + e])) * (0.5 * par[B_INV_DX])
+    return w, wx
+
+
 @kernel("fd.contact_rhs")
 def fd_rhs(s: np.ndarray, par: np.ndarray, kin: tuple[float, float, float], ds: np.ndarray):
     """Eqs. (4a-f) and (5) on the grid: ds/dt of the coupled state s, with kin = (v, dv/dt, sigma).
@@ -187,22 +210,10 @@ def fd_rhs(s: np.ndarray, par: np.ndarray, kin: tuple[float, float, float], ds: 
     v, vdot, sigma = kin
     distributed = par[B_CONTACT] == 1.0
     e, th = load_weights(sigma, dx, p)
-    e1, em1, e2 = wrap(e + 1, p), wrap(e - 1, p), wrap(e + 2, p)
+    e1 = wrap(e + 1, p)
     j0, u0 = window_start(sigma, dx, p, par[B_HALF])
     n_win = int(par[B_NWIN])
-    if distributed:
-        # W and W_x under the pad: window-weighted averages over the pad length
-        w, wx = 0.0, 0.0
-        for i in range(n_win):
-            j = wrap(j0 + i, p)
-            wgt = window_weight(u0 - i * dx, par[B_HALF], dx)
-            w += wgt * s[W0 + j]
-            wx += wgt * (s[W0 + wrap(j + 1, p)] - s[W0 + wrap(j - 1, p)])
-        wx *= 0.5 * par[B_INV_DX]
-    else:
-        w = (1.0 - th) * s[W0 + e] + th * s[W0 + e1]
-        # W_x under the pads: the nodal central differences, interpolated with the same weights
-        wx = ((1.0 - th) * (s[W0 + e1] - s[W0 + em1]) + th * (s[W0 + e2] - s[W0 + e])) * (0.5 * par[B_INV_DX])
+    w, wx = under_pads(s, par, sigma)
     u = pad_rhs(s[0], s[2], s[4], s[6], s[8], s[10], 1.0, w, v, vdot, par)
     lo = pad_rhs(s[1], s[3], s[5], s[7], s[9], s[11], -1.0, w, v, vdot, par)
     pads = par[B_PADS]
@@ -331,6 +342,19 @@ chunk = make_chunk(OPS, "fd.chunk")
 row = make_row(OPS, "fd.row")
 
 
+# --- what the adaptive pairs need of this system (`integration.adaptive`) ------------
+@leaf
+def stage_rhs(t, y, par, K, i):  # type: ignore[no-untyped-def]
+    """Eqs. (4a-f), (5) at time t: ds/dt of the state y into row i of K (a stage of the pair)."""
+    fd_rhs(y, par, disc_motion(t, par), K[i])
+
+
+@leaf
+def stage_row(t, y, par, out_row, fields_row, work):  # type: ignore[no-untyped-def]
+    """The trace row and the fields W, W' of the state y at time t (`write_row`; ``work``: n floats)."""
+    write_row(t, y, par, disc_motion(t, par), out_row, fields_row, (work,))
+
+
 def trial_shape(x: np.ndarray, l: float) -> np.ndarray:
     """Eq. (8)'s trial function sqrt(2)/2 [sin(2 pi x/L) + cos(2 pi x/L)] = sin(2 pi x/L + pi/4)."""
     return np.sin(2.0 * np.pi * x / l + 0.25 * np.pi)
@@ -385,8 +409,5 @@ def rhs_array(t: float, s: np.ndarray, par: np.ndarray) -> np.ndarray:
 __all__ = [
     "CONTACTS", "FRAMES", "N_PAD_STATE", "OPS", "STENCILS", "W0", "beam_coefficients", "check_step", "chunk",
     "fd_pack", "fd_rhs", "from_reduced", "omega_max", "position_velocity_indices", "resample",
-    "rhs_array", "row",
-    "state_names",
-    "trial_shape",
-    "variant",
+    "rhs_array", "row", "stage_rhs", "stage_row", "state_names", "trial_shape", "under_pads", "variant",
 ]  # fmt: skip

@@ -1,0 +1,162 @@
+"""The adaptive pairs on the FD disc (`integration.adaptive.FD`): the tanh law at v = 1 on a coarse
+ring (p = 10), against the Richardson extrapolation of fine RK4 runs; the error test's tolerance met
+and the pair's order; the trace and the fields on RK4's grid; the stick law refused; the CLI; the
+JIT switch.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from stickslip.model.description.params import ParamError, Params
+from stickslip.model.integration.simulate import Chunk, Result, Simulator, simulate
+from stickslip.model.systems.fd import W0
+
+BIN = Path(sys.executable).parent
+P = 10
+T_END = 10.0
+BASE = {"model": "fd", "p": P, "friction": "tanh", "v": 1.0, "t_end": T_END}
+TOLS = (1e-6, 1e-8, 1e-10)
+MOTION = [0, 1, 6, 7]  # x_u, x_l, x_u', x_l' in the FD state
+RK4_DT = (5e-5, 2.5e-5)
+
+
+def _scale(res: Result) -> np.ndarray:
+    """The peaks of the pads' x and x' over a run (the error's scale), and of the beam's W and W'."""
+    pads = [np.abs(res[name]).max() for name in ("x_u", "x_l", "xd_u", "xd_l")]
+    return np.array(pads)
+
+
+def _errors(state: np.ndarray, ref: np.ndarray, scale: np.ndarray) -> tuple[float, float]:
+    """(the pads' x and x' error, each relative to its peak; the beam's W, W' error relative to its
+    peak at t_end)."""
+    pads = float(np.max(np.abs(state[MOTION] - ref[MOTION]) / scale))
+    beam = slice(W0, None)
+    return pads, float(np.max(np.abs(state[beam] - ref[beam])) / np.max(np.abs(ref[beam])))
+
+
+@pytest.fixture(scope="module")
+def reference() -> dict[str, object]:
+    """RK4 at dt = 5e-5 and 2.5e-5, Richardson-extrapolated (order 4), and dop853 at TOLS."""
+    base = Params(BASE)
+    rk4 = [simulate(base.with_(dt=dt), sample_every=round(1e-2 / dt)) for dt in RK4_DT]
+    coarse, fine = rk4[0].final_state, rk4[1].final_state
+    ref = fine + (fine - coarse) / (2.0**4 - 1.0)
+    runs = {
+        tol: simulate(base, integrator="dop853", rtol=tol, atol=tol * 1e-2, keep_trace=False) for tol in TOLS
+    }
+    return {"ref": ref, "scale": _scale(rk4[1]), "rk4_fine": fine, "runs": runs}
+
+
+def test_the_fd_pair_meets_the_tolerance_and_converges_with_its_order(reference) -> None:  # type: ignore[no-untyped-def]
+    """dop853 on the FD disc against RK4's Richardson value at t = 10: its error follows rtol (to a
+    small factor; below RK4's own error at dt = 2.5e-5 at rtol 1e-10) and falls with the pair's order
+    against the evaluations (fit >= 4 over rtol 1e-6 .. 1e-10)."""
+    ref, scale, runs = reference["ref"], reference["scale"], reference["runs"]
+    pads, beam, evals = [], [], []
+    for tol, r in runs.items():
+        assert r.ok, r.message
+        e_pads, e_beam = _errors(r.final_state, ref, scale)
+        pads.append(e_pads)
+        beam.append(e_beam)
+        evals.append(r.stats["rhs_evals"])
+        assert e_pads < 30.0 * tol and e_beam < 30.0 * tol, (tol, e_pads, e_beam)
+    rk4_err = _errors(reference["rk4_fine"], ref, scale)[0]
+    assert pads[-1] < rk4_err, (pads, rk4_err)
+    order = float(-np.polyfit(np.log(evals), np.log(pads), 1)[0])
+    assert order >= 4.0, (pads, evals)
+    assert evals[1] < 4 * round(T_END / RK4_DT[1]) / 5, evals  # 1e-8 at well under RK4's work
+
+
+class _Fields:
+    """An observer keeping every chunk's fields (the recorder's view of them)."""
+
+    def __init__(self) -> None:
+        self.w: list[np.ndarray] = []
+
+    def start(self, sim: Simulator) -> None:
+        pass
+
+    def chunk(self, chunk: Chunk) -> None:
+        self.w.append(chunk.fields["w"])
+
+    def end(self, result: Result) -> None:
+        pass
+
+
+def test_the_fd_trace_and_fields_come_on_rk4s_grid() -> None:
+    """The rows at RK4's times with the same channels, the fields W, W' at the nodes with them, and
+    the same motion as RK4's to its own error."""
+    base = Params({**BASE, "t_end": 2.0})
+    seen = {name: _Fields() for name in ("rk4", "dop853")}
+    res = {
+        name: simulate(base, integrator=name, observers=(seen[name],), sample_every=50, chunk_steps=7_000)
+        for name in seen
+    }
+    ada, rk4 = res["dop853"], res["rk4"]
+    assert ada.ok and ada.trace.shape == rk4.trace.shape
+    np.testing.assert_array_equal(ada["t"], rk4["t"])
+    w_ada, w_rk4 = np.concatenate(seen["dop853"].w), np.concatenate(seen["rk4"].w)
+    assert w_ada.shape == w_rk4.shape == (rk4.trace.shape[0] - 1, P)
+    w_peak = np.abs(w_rk4).max()
+    assert w_peak > 0.0 and np.max(np.abs(w_ada - w_rk4)) < 1e-6 * w_peak
+    assert np.max(np.abs(ada["x_u"] - rk4["x_u"])) < 1e-6 * np.abs(rk4["x_u"]).max()
+    assert ada.stats["integrator"] == "dop853" and ada.stats["steps"]["accepted"] > 0
+
+
+def test_the_stick_law_on_the_fd_disc_is_refused_in_one_line() -> None:
+    with pytest.raises(ParamError, match="not model=fd, with friction=stick") as exc:
+        simulate(Params({**BASE, "friction": "stick", "t_end": 0.1}), integrator="dop853")
+    assert "\n" not in str(exc.value)
+    with pytest.raises(ParamError, match="runs friction=tanh on model=fd; use rk4 for sgn"):
+        simulate(Params({**BASE, "friction": "sgn", "t_end": 0.1}), integrator="dopri5")
+
+
+def test_cli_runs_the_fd_disc_with_the_pair(tmp_path: Path) -> None:
+    out = tmp_path / "fd.rrd"
+    common = ["run", "--model", "fd", "--set", f"p={P}", "--v", "1", "--t-end", "1", "--out", str(out)]
+    proc = subprocess.run(
+        [str(BIN / "stickslip"), *common, "--friction", "tanh", "--integrator", "dop853", "--json"],
+        capture_output=True, text=True, timeout=600,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    s = json.loads(proc.stdout)
+    assert s["integrator"] == "dop853" and s["rhs_evals"] > 0 and s["grid_steps"] == 10_000
+    assert s["steps"]["accepted"] > 0 and s["events"] == 0 and out.stat().st_size > 0
+    bad = subprocess.run(
+        [str(BIN / "stickslip"), *common, "--friction", "stick", "--integrator", "dop853"],
+        capture_output=True, text=True, timeout=600,
+    )  # fmt: skip
+    assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1, bad.stderr
+    assert "--integrator dop853: runs model=reduced, not model=fd, with friction=stick" in bad.stderr
+
+
+def test_jit_off_gives_the_compiled_numbers_on_the_fd_disc() -> None:
+    """NUMBA_DISABLE_JIT=1 runs the same FD kernel as Python: a short run agrees to rounding."""
+    code = (
+        "import sys, numpy as np\n"
+        "from stickslip.model.description.params import Params\n"
+        "from stickslip.model.integration.simulate import simulate\n"
+        f"r = simulate(Params({{'model': 'fd', 'p': {P}, 'friction': 'tanh', 't_end': 0.02}}),"
+        " integrator='dop853', sample_every=50)\n"
+        "np.save(sys.argv[1], np.concatenate([r.final_state, r.trace[-1], [r.stats['rhs_evals']]]))\n"
+    )
+    outs = []
+    for jit_off in ("1", "0"):
+        path = Path(os.environ.get("TMPDIR", "/tmp")) / f"adaptive_fd_nojit_{jit_off}_{os.getpid()}.npy"
+        env = {**os.environ, "NUMBA_DISABLE_JIT": jit_off}
+        try:
+            subprocess.run([sys.executable, "-c", code, str(path)], env=env, check=True, timeout=600)
+            outs.append(np.load(path))
+        finally:
+            path.unlink(missing_ok=True)
+    off, on = outs
+    assert abs(off[-1] - on[-1]) <= 0.02 * on[-1]  # fused multiply-adds may move a rejection
+    np.testing.assert_allclose(off[:-1], on[:-1], rtol=1e-6, atol=1e-12)
