@@ -292,7 +292,7 @@ class AdaptiveSimulator(Simulator):
     def advance(self, n_steps: int) -> Chunk:
         every, dt = self.sample_every, self.params.dt
         first, last = self.steps // every + 1, (self.steps + n_steps) // every
-        sample_t = self.t0 + np.arange(first, last + 1) * (every * dt)
+        sample_t = self.t0 + (np.arange(first, last + 1) * every) * dt  # RK4's t0 + step * dt, exactly
         t_end = self.t0 + (self.steps + n_steps) * dt
         rows, fields, status, t_reached = self.stepper.run(
             self.state, self.par, self.params.friction, self.t, t_end, sample_t

@@ -121,19 +121,6 @@ DOP853 = _dop853()
 PAIRS = {"dopri5": DOPRI5, "dop853": DOP853}
 
 
-def nonzero_columns(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(columns, counts) of a 2-D array: each row's nonzero columns in ascending order (padded with
-    0) and how many. A kernel summing over them adds the same terms in the same order as over every
-    column (a zero coefficient adds an exact 0), in fewer operations."""
-    mask = rows != 0.0
-    counts = mask.sum(axis=1).astype(np.int64)
-    cols = np.zeros((rows.shape[0], max(1, int(counts.max(initial=0)))), dtype=np.int64)
-    for i, row in enumerate(mask):
-        nz = np.flatnonzero(row)
-        cols[i, : nz.size] = nz
-    return cols, counts
-
-
 def make_adaptive(tableau: Embedded, rhs: Callable[..., Any]) -> Any:
     """The compiled helpers of ``tableau`` for ``rhs(t, y, par, K, i)`` (writes row i of K).
 
@@ -145,22 +132,12 @@ def make_adaptive(tableau: Embedded, rhs: Callable[..., Any]) -> Any:
     * ``error_norm(y, y_new, h, K, rtol, atol)``: the scaled norm of the step's error (<= 1: accept);
     * ``dense_at(theta, y, h, K, out)``: y(t + theta h) into ``out`` (the extra stages computed);
     * ``factor(err, err_prev)``: the PI controller's step-size factor after an accepted step.
-
-    The sums run over the tableau's nonzero coefficients only (`nonzero_columns`), stage by stage
-    over the whole state (a loop the compiler vectorises), each entry's terms in ascending stage
-    order: the same arithmetic as the plain sum over every coefficient, bit for bit.
     """
     a, c, e = tableau.a, tableau.c, tableau.e
     e3 = np.zeros_like(e) if tableau.e3 is None else tableau.e3
     has_e3 = tableau.e3 is not None
     dense = tableau.dense
-    degree = dense.shape[1]
-    a_cols, a_count = nonzero_columns(a)
-    e_cols, e_count = nonzero_columns(np.vstack([e, e3]))
-    d_cols, d_count = nonzero_columns(np.abs(dense).sum(axis=1)[None, :])
-    d_rows, n_d = d_cols[0], int(d_count[0])  # the stages the dense output weighs
-    n_e5, n_e3 = int(e_count[0]), int(e_count[1])
-    e5_cols, e3_cols = e_cols[0], e_cols[1]
+    n_dense, degree, n_err = dense.shape[0], dense.shape[1], e.size
     k_exp = 1.0 / (tableau.error_order + 1)
     alpha, beta = k_exp - 0.75 * tableau.beta, tableau.beta
 
@@ -169,14 +146,10 @@ def make_adaptive(tableau: Embedded, rhs: Callable[..., Any]) -> Any:
         n = y.size
         for i in range(lo, hi):
             for j in range(n):
-                y_stage[j] = 0.0
-            for q in range(a_count[i]):
-                m = a_cols[i, q]
-                coef = a[i, m]
-                for j in range(n):
-                    y_stage[j] += coef * K[m, j]
-            for j in range(n):
-                y_stage[j] = y[j] + h * y_stage[j]
+                acc = 0.0
+                for m in range(i):
+                    acc += a[i, m] * K[m, j]
+                y_stage[j] = y[j] + h * acc
             rhs(t + c[i] * h, y_stage, par, K, i)
 
     @inline
@@ -185,17 +158,12 @@ def make_adaptive(tableau: Embedded, rhs: Callable[..., Any]) -> Any:
         sum5, sum3 = 0.0, 0.0
         for j in range(n):
             scale = atol + rtol * max(abs(y[j]), abs(y_new[j]))
-            err5 = 0.0
-            for q in range(n_e5):
-                m = e5_cols[q]
+            err5, err3 = 0.0, 0.0
+            for m in range(n_err):
                 err5 += e[m] * K[m, j]
+                err3 += e3[m] * K[m, j]
             sum5 += (err5 / scale) ** 2
-            if has_e3:
-                err3 = 0.0
-                for q in range(n_e3):
-                    m = e3_cols[q]
-                    err3 += e3[m] * K[m, j]
-                sum3 += (err3 / scale) ** 2
+            sum3 += (err3 / scale) ** 2
         if has_e3:  # Hairer's DOP853: err5^2 / sqrt(err5^2 + 0.01 err3^2), times |h|
             denom = sum5 + 0.01 * sum3
             return 0.0 if denom == 0.0 else abs(h) * sum5 / math.sqrt(denom * n)
@@ -204,18 +172,17 @@ def make_adaptive(tableau: Embedded, rhs: Callable[..., Any]) -> Any:
     @inline
     def dense_at(theta, y, h, K, out):  # type: ignore[no-untyped-def]
         n = y.size
-        for j in range(n):
-            out[j] = 0.0
-        for q in range(n_d):
-            i = d_rows[q]
+        w = np.empty(n_dense)
+        for i in range(n_dense):
             acc = 0.0
             for p in range(degree - 1, -1, -1):
                 acc = acc * theta + dense[i, p]
-            w = acc * theta
-            for j in range(n):
-                out[j] += w * K[i, j]
+            w[i] = acc * theta
         for j in range(n):
-            out[j] = y[j] + h * out[j]
+            acc = 0.0
+            for i in range(n_dense):
+                acc += w[i] * K[i, j]
+            out[j] = y[j] + h * acc
 
     @inline
     def factor(err, err_prev):  # type: ignore[no-untyped-def]
@@ -227,4 +194,4 @@ def make_adaptive(tableau: Embedded, rhs: Callable[..., Any]) -> Any:
     return stages, error_norm, dense_at, factor
 
 
-__all__ = ["DOP853", "DOPRI5", "PAIRS", "Embedded", "make_adaptive", "nonzero_columns"]
+__all__ = ["DOP853", "DOPRI5", "PAIRS", "Embedded", "make_adaptive"]
