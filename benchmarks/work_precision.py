@@ -358,7 +358,7 @@ def stick_period(quick: bool) -> dict:
     return out
 
 
-AB_RK4_DT = (7e-5, 6e-5, 5e-5, 4e-5)
+AB_RK4_DT = (8e-5, 6.25e-5, 5e-5, 4e-5)  # each divides T_END (else RK4 ends off t = 10)
 AB_TOLS = (3e-8, 1e-8, 3e-9, 1e-9, 3e-10)
 
 

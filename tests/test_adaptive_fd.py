@@ -103,11 +103,11 @@ def test_the_fd_trace_and_fields_come_on_rk4s_grid() -> None:
     base = Params({**BASE, "t_end": 2.0})
     seen = {name: _Fields() for name in ("rk4", "dop853")}
     tol = {"rk4": {}, "dop853": {"rtol": 1e-11, "atol": 1e-13}}
-    res = {
-        name: simulate(base, integrator=name, observers=(seen[name],), sample_every=50, chunk_steps=7_000,
-                       **tol[name])  # fmt: skip
-        for name in seen
-    }
+    res = {}
+    for name in seen:
+        res[name] = simulate(
+            base, integrator=name, observers=(seen[name],), sample_every=50, chunk_steps=7_000, **tol[name]
+        )
     ada, rk4 = res["dop853"], res["rk4"]
     assert ada.ok and ada.trace.shape == rk4.trace.shape
     np.testing.assert_array_equal(ada["t"], rk4["t"])

@@ -151,18 +151,19 @@ class AdaptiveField:
     row: Callable[..., Any]
     laws: tuple[str, ...]  # the friction laws it runs
     modes: bool  # the packed coefficients carry each pad's frozen mode (`modes.frozen_pack`)
+    vectorised: bool = False  # a long state: the stages summed over it (`embedded.make_adaptive`)
 
 
 #: The reduced model (both laws, the stick law's modes frozen) and the FD disc (the tanh law).
 REDUCED = AdaptiveField("reduced", frozen_rhs, region, sample_row, ("tanh", "stick"), True)
-FD = AdaptiveField("fd", fd.stage_rhs, contact_region, fd.stage_row, ("tanh",), False)
+FD = AdaptiveField("fd", fd.stage_rhs, contact_region, fd.stage_row, ("tanh",), False, vectorised=True)
 
 
 def make_advance(pair: Embedded, key: str, field: AdaptiveField = REDUCED):  # type: ignore[no-untyped-def]
     """The cached kernel ``advance(y, ctl, par, t_end, sample_t, out, fields, stats, max_abs, rtol,
     atol) -> (rows, status)`` of ``pair`` on ``field`` (see the module docstring; ``y``, ``ctl``,
     ``par`` and ``stats`` are updated in place; status 0, `UNDERFLOW`, `CHATTER` or 1 + a bad entry)."""
-    stages, error_norm, dense_at, factor = make_adaptive(pair, field.rhs)
+    stages, error_norm, dense_at, factor = make_adaptive(pair, field.rhs, field.vectorised)
     region, sample_row, modes = field.region, field.row, field.modes
     n_s, n_ext = pair.n_stages, pair.n_ext
     n_dense = n_ext - n_s - 1  # the dense output's extra stages

@@ -31,7 +31,7 @@ import numpy as np
 
 from stickslip.model.description.friction import SGN, STICK, TANH, stribeck_mu
 from stickslip.model.jit import inline, leaf
-from stickslip.model.systems.fd import under_pads
+from stickslip.model.systems.fd import contact_nodes, under_pads
 from stickslip.model.systems.layout import IM, IX, IY, N_DOF
 from stickslip.model.systems.reduced import N_PAR, disc_motion, make_equations
 
@@ -131,7 +131,8 @@ def contact_region(
     """`region` of an FD state under the tanh law: each pad's contact with the beam under it (W by
     `fd.under_pads`; the pads' y sit at IY, IY + 1 in the FD state as in the reduced one), no field
     evaluation."""
-    w = under_pads(y, par, disc_motion(t, par)[2])[0]
+    e, th, j0, u0 = contact_nodes(disc_motion(t, par)[2], par)
+    w = under_pads(y, par, e, th, j0, u0)[0]
     contact_u = 1 if y[IY] - w < 0.0 else 0
     contact_l = 1 if y[IY + 1] - w > 0.0 else 0
     return TANH * 4 + contact_u, TANH * 4 + contact_l, 0

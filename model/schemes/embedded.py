@@ -121,7 +121,19 @@ DOP853 = _dop853()
 PAIRS = {"dopri5": DOPRI5, "dop853": DOP853}
 
 
-def make_adaptive(tableau: Embedded, rhs: Callable[..., Any]) -> Any:
+def nonzero_columns(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(columns, counts) of a 2-D array: each row's nonzero columns in ascending order (padded with
+    0) and how many."""
+    mask = rows != 0.0
+    counts = mask.sum(axis=1).astype(np.int64)
+    cols = np.zeros((rows.shape[0], max(1, int(counts.max(initial=0)))), dtype=np.int64)
+    for i, row in enumerate(mask):
+        nz = np.flatnonzero(row)
+        cols[i, : nz.size] = nz
+    return cols, counts
+
+
+def make_adaptive(tableau: Embedded, rhs: Callable[..., Any], vectorised: bool = False) -> Any:
     """The compiled helpers of ``tableau`` for ``rhs(t, y, par, K, i)`` (writes row i of K).
 
     Returns a namespace-like tuple ``(stages, error_norm, dense_at, factor)``:
@@ -132,6 +144,13 @@ def make_adaptive(tableau: Embedded, rhs: Callable[..., Any]) -> Any:
     * ``error_norm(y, y_new, h, K, rtol, atol)``: the scaled norm of the step's error (<= 1: accept);
     * ``dense_at(theta, y, h, K, out)``: y(t + theta h) into ``out`` (the extra stages computed);
     * ``factor(err, err_prev)``: the PI controller's step-size factor after an accepted step.
+
+    ``vectorised`` (a long state: the FD disc's 12 + 2p) sums each stage over the tableau's nonzero
+    coefficients one stage at a time over the whole state, a loop the compiler vectorises, instead of
+    one entry at a time over the stages, a chain of dependent multiply-adds (at p = 50 that chain
+    made dop853's evaluation cost twice dopri5's). The terms and their order per entry are the same
+    (bitwise equal under NUMBA_DISABLE_JIT); compiled, the fused multiply-adds may round apart, so
+    the reduced model keeps the plain sums its tests were fitted on.
     """
     a, c, e = tableau.a, tableau.c, tableau.e
     e3 = np.zeros_like(e) if tableau.e3 is None else tableau.e3
@@ -140,9 +159,10 @@ def make_adaptive(tableau: Embedded, rhs: Callable[..., Any]) -> Any:
     n_dense, degree, n_err = dense.shape[0], dense.shape[1], e.size
     k_exp = 1.0 / (tableau.error_order + 1)
     alpha, beta = k_exp - 0.75 * tableau.beta, tableau.beta
+    a_cols, a_count = nonzero_columns(a)
 
     @inline
-    def stages(t, y, h, par, K, y_stage, lo, hi):  # type: ignore[no-untyped-def]
+    def plain_stages(t, y, h, par, K, y_stage, lo, hi):  # type: ignore[no-untyped-def]
         n = y.size
         for i in range(lo, hi):
             for j in range(n):
@@ -151,6 +171,23 @@ def make_adaptive(tableau: Embedded, rhs: Callable[..., Any]) -> Any:
                     acc += a[i, m] * K[m, j]
                 y_stage[j] = y[j] + h * acc
             rhs(t + c[i] * h, y_stage, par, K, i)
+
+    @inline
+    def vector_stages(t, y, h, par, K, y_stage, lo, hi):  # type: ignore[no-untyped-def]
+        n = y.size
+        for i in range(lo, hi):
+            for j in range(n):
+                y_stage[j] = 0.0
+            for q in range(a_count[i]):
+                m = a_cols[i, q]
+                coef = a[i, m]
+                for j in range(n):
+                    y_stage[j] += coef * K[m, j]
+            for j in range(n):
+                y_stage[j] = y[j] + h * y_stage[j]
+            rhs(t + c[i] * h, y_stage, par, K, i)
+
+    stages = vector_stages if vectorised else plain_stages
 
     @inline
     def error_norm(y, y_new, h, K, rtol, atol):  # type: ignore[no-untyped-def]
@@ -194,4 +231,4 @@ def make_adaptive(tableau: Embedded, rhs: Callable[..., Any]) -> Any:
     return stages, error_norm, dense_at, factor
 
 
-__all__ = ["DOP853", "DOPRI5", "PAIRS", "Embedded", "make_adaptive"]
+__all__ = ["DOP853", "DOPRI5", "PAIRS", "Embedded", "make_adaptive", "nonzero_columns"]

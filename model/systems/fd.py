@@ -174,14 +174,23 @@ def beam_accel(w: np.ndarray, v: np.ndarray, dv: np.ndarray, a0: float, a1: floa
 
 
 @inline
-def under_pads(s: np.ndarray, par: np.ndarray, sigma: float) -> tuple[float, float]:
-    """(W, W_x) under the pads at sigma: Fig. 3's linear split between the nodes around sigma (the
-    ``point`` contact; W_x the nodal central differences split the same way), or the window-weighted
-    averages over the pad length (``distributed``, `window_weight`)."""
+def contact_nodes(sigma: float, par: np.ndarray) -> tuple[int, float, int, float]:
+    """(e, theta, j0, u0): the nodes around sigma and the split between them (`load_weights`), and
+    the first node of the pad's window and sigma's distance from it (`window_start`)."""
+    p, dx = int(par[B_P]), par[B_DX]
+    e, th = load_weights(sigma, dx, p)
+    j0, u0 = window_start(sigma, dx, p, par[B_HALF])
+    return e, th, j0, u0
+
+
+@inline
+def under_pads(s: np.ndarray, par: np.ndarray, e: int, th: float, j0: int, u0: float) -> tuple[float, float]:
+    """(W, W_x) under the pads at the contact nodes (`contact_nodes`): Fig. 3's linear split between
+    the nodes e, e + 1 around sigma (the ``point`` contact; W_x the nodal central differences split
+    the same way), or the window-weighted averages over the pad length (``distributed``)."""
     p = int(par[B_P])
     dx = par[B_DX]
     if par[B_CONTACT] == 1.0:
-        j0, u0 = window_start(sigma, dx, p, par[B_HALF])
         w, wx = 0.0, 0.0
         for i in range(int(par[B_NWIN])):
             j = wrap(j0 + i, p)
@@ -189,7 +198,6 @@ def under_pads(s: np.ndarray, par: np.ndarray, sigma: float) -> tuple[float, flo
             w += wgt * s[W0 + j]
             wx += wgt * (s[W0 + wrap(j + 1, p)] - s[W0 + wrap(j - 1, p)])
         return w, wx * (0.5 * par[B_INV_DX])
-    e, th = load_weights(sigma, dx, p)
     e1, em1, e2 = wrap(e + 1, p), wrap(e - 1, p), wrap(e + 2, p)
     w = (1.0 - th) * s[W0 + e] + th * s[W0 + e1]
     wx = ((1.0 - th) * (s[W0 + e1] - s[W0 + em1]) + th * (s[W0 + e2] - s[W0 + e])) * (0.5 * par[B_INV_DX])
@@ -213,7 +221,7 @@ def fd_rhs(s: np.ndarray, par: np.ndarray, kin: tuple[float, float, float], ds: 
     e1 = wrap(e + 1, p)
     j0, u0 = window_start(sigma, dx, p, par[B_HALF])
     n_win = int(par[B_NWIN])
-    w, wx = under_pads(s, par, sigma)
+    w, wx = under_pads(s, par, e, th, j0, u0)
     u = pad_rhs(s[0], s[2], s[4], s[6], s[8], s[10], 1.0, w, v, vdot, par)
     lo = pad_rhs(s[1], s[3], s[5], s[7], s[9], s[11], -1.0, w, v, vdot, par)
     pads = par[B_PADS]
@@ -407,7 +415,28 @@ def rhs_array(t: float, s: np.ndarray, par: np.ndarray) -> np.ndarray:
 
 
 __all__ = [
-    "CONTACTS", "FRAMES", "N_PAD_STATE", "OPS", "STENCILS", "W0", "beam_coefficients", "check_step", "chunk",
-    "fd_pack", "fd_rhs", "from_reduced", "omega_max", "position_velocity_indices", "resample",
-    "rhs_array", "row", "stage_rhs", "stage_row", "state_names", "trial_shape", "under_pads", "variant",
+    "CONTACTS",
+    "FRAMES",
+    "N_PAD_STATE",
+    "OPS",
+    "STENCILS",
+    "W0",
+    "beam_coefficients",
+    "check_step",
+    "chunk",
+    "contact_nodes",
+    "fd_pack",
+    "fd_rhs",
+    "from_reduced",
+    "omega_max",
+    "position_velocity_indices",
+    "resample",
+    "rhs_array",
+    "row",
+    "stage_rhs",
+    "stage_row",
+    "state_names",
+    "trial_shape",
+    "under_pads",
+    "variant",
 ]  # fmt: skip
