@@ -44,6 +44,8 @@ from stickslip.model.integration.modes import (
     MODE_U,
     code_mode,
     contact_region,
+    fd_stage_rhs,
+    fd_stage_row,
     frozen_derivs,
     frozen_kinematics,
     frozen_pack,
@@ -52,7 +54,6 @@ from stickslip.model.integration.modes import (
 from stickslip.model.integration.tolerances import ADAPTIVE, ATOL, INTEGRATORS, RTOL, check_tolerances
 from stickslip.model.jit import inline, kernel, leaf
 from stickslip.model.schemes.embedded import ERR_FLOOR, MIN_FACTOR, PAIRS, SAFETY, Embedded, make_adaptive
-from stickslip.model.systems import fd
 from stickslip.model.systems.layout import IX, N_CH, N_DOF, N_STATE
 from stickslip.model.systems.reduced import DECEL, LAW, T_REF, V0, V_STICK, as_tuple, write_row
 from stickslip.model.systems.system import System
@@ -156,7 +157,7 @@ class AdaptiveField:
 
 #: The reduced model (both laws, the stick law's modes frozen) and the FD disc (the tanh law).
 REDUCED = AdaptiveField("reduced", frozen_rhs, region, sample_row, ("tanh", "stick"), True)
-FD = AdaptiveField("fd", fd.stage_rhs, contact_region, fd.stage_row, ("tanh",), False, vectorised=True)
+FD = AdaptiveField("fd", fd_stage_rhs, contact_region, fd_stage_row, ("tanh",), False, vectorised=True)
 
 
 def make_advance(pair: Embedded, key: str, field: AdaptiveField = REDUCED):  # type: ignore[no-untyped-def]

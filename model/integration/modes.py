@@ -31,7 +31,8 @@ import numpy as np
 
 from stickslip.model.description.friction import SGN, STICK, TANH, stribeck_mu
 from stickslip.model.jit import inline, leaf
-from stickslip.model.systems.fd import contact_nodes, under_pads
+from stickslip.model.systems.fd import B_DX, B_HALF, B_P, fd_rhs, under_pads, write_row
+from stickslip.model.systems.fd_grid import load_weights, window_start
 from stickslip.model.systems.layout import IM, IX, IY, N_DOF
 from stickslip.model.systems.reduced import N_PAR, disc_motion, make_equations
 
@@ -125,13 +126,27 @@ def region(t: float, y: np.ndarray, par: np.ndarray, law: int, v_stick: float) -
 
 
 @leaf
+def fd_stage_rhs(t, y, par, K, i):  # type: ignore[no-untyped-def]
+    """The FD disc's Eqs. (4a-f), (5) at time t: ds/dt of the state y into row i of K (a pair's stage)."""
+    fd_rhs(y, par, disc_motion(t, par), K[i])
+
+
+@leaf
+def fd_stage_row(t, y, par, out_row, fields_row, work):  # type: ignore[no-untyped-def]
+    """The FD disc's trace row and fields W, W' of the state y at t (``work``: a scratch state)."""
+    write_row(t, y, par, disc_motion(t, par), out_row, fields_row, (work,))
+
+
+@leaf
 def contact_region(
     t: float, y: np.ndarray, par: np.ndarray, law: int, v_stick: float
 ) -> tuple[int, int, int]:
     """`region` of an FD state under the tanh law: each pad's contact with the beam under it (W by
     `fd.under_pads`; the pads' y sit at IY, IY + 1 in the FD state as in the reduced one), no field
     evaluation."""
-    e, th, j0, u0 = contact_nodes(disc_motion(t, par)[2], par)
+    p, dx, sigma = int(par[B_P]), par[B_DX], disc_motion(t, par)[2]
+    e, th = load_weights(sigma, dx, p)
+    j0, u0 = window_start(sigma, dx, p, par[B_HALF])
     w = under_pads(y, par, e, th, j0, u0)[0]
     contact_u = 1 if y[IY] - w < 0.0 else 0
     contact_l = 1 if y[IY + 1] - w > 0.0 else 0
@@ -149,6 +164,8 @@ __all__ = [
     "STUCK",
     "code_mode",
     "contact_region",
+    "fd_stage_rhs",
+    "fd_stage_row",
     "frozen_derivs",
     "frozen_kinematics",
     "frozen_pack",

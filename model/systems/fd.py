@@ -43,7 +43,7 @@ import math
 import numpy as np
 
 from stickslip.model.description.params import ParamError, Params
-from stickslip.model.jit import inline, kernel, leaf
+from stickslip.model.jit import inline, kernel
 from stickslip.model.schemes.rk4 import Ops, make_chunk, make_row
 from stickslip.model.systems.fd_grid import load_weights, node_accel, window_start, window_weight, wrap
 from stickslip.model.systems.layout import STATE_NAMES, write_channels
@@ -174,20 +174,11 @@ def beam_accel(w: np.ndarray, v: np.ndarray, dv: np.ndarray, a0: float, a1: floa
 
 
 @inline
-def contact_nodes(sigma: float, par: np.ndarray) -> tuple[int, float, int, float]:
-    """(e, theta, j0, u0): the nodes around sigma and the split between them (`load_weights`), and
-    the first node of the pad's window and sigma's distance from it (`window_start`)."""
-    p, dx = int(par[B_P]), par[B_DX]
-    e, th = load_weights(sigma, dx, p)
-    j0, u0 = window_start(sigma, dx, p, par[B_HALF])
-    return e, th, j0, u0
-
-
-@inline
 def under_pads(s: np.ndarray, par: np.ndarray, e: int, th: float, j0: int, u0: float) -> tuple[float, float]:
-    """(W, W_x) under the pads at the contact nodes (`contact_nodes`): Fig. 3's linear split between
-    the nodes e, e + 1 around sigma (the ``point`` contact; W_x the nodal central differences split
-    the same way), or the window-weighted averages over the pad length (``distributed``)."""
+    """(W, W_x) under the pads at the contact nodes (e, theta of `load_weights`, j0, u0 of
+    `window_start`): Fig. 3's linear split between the nodes e, e + 1 around sigma (the ``point``
+    contact; W_x the nodal central differences split the same way), or the window-weighted averages
+    over the pad length (``distributed``)."""
     p = int(par[B_P])
     dx = par[B_DX]
     if par[B_CONTACT] == 1.0:
@@ -350,19 +341,6 @@ chunk = make_chunk(OPS, "fd.chunk")
 row = make_row(OPS, "fd.row")
 
 
-# --- what the adaptive pairs need of this system (`integration.adaptive`) ------------
-@leaf
-def stage_rhs(t, y, par, K, i):  # type: ignore[no-untyped-def]
-    """Eqs. (4a-f), (5) at time t: ds/dt of the state y into row i of K (a stage of the pair)."""
-    fd_rhs(y, par, disc_motion(t, par), K[i])
-
-
-@leaf
-def stage_row(t, y, par, out_row, fields_row, work):  # type: ignore[no-untyped-def]
-    """The trace row and the fields W, W' of the state y at time t (`write_row`; ``work``: n floats)."""
-    write_row(t, y, par, disc_motion(t, par), out_row, fields_row, (work,))
-
-
 def trial_shape(x: np.ndarray, l: float) -> np.ndarray:
     """Eq. (8)'s trial function sqrt(2)/2 [sin(2 pi x/L) + cos(2 pi x/L)] = sin(2 pi x/L + pi/4)."""
     return np.sin(2.0 * np.pi * x / l + 0.25 * np.pi)
@@ -424,7 +402,6 @@ __all__ = [
     "beam_coefficients",
     "check_step",
     "chunk",
-    "contact_nodes",
     "fd_pack",
     "fd_rhs",
     "from_reduced",
@@ -433,8 +410,6 @@ __all__ = [
     "resample",
     "rhs_array",
     "row",
-    "stage_rhs",
-    "stage_row",
     "state_names",
     "trial_shape",
     "under_pads",
