@@ -148,7 +148,7 @@ def run_point(stepper: AdaptiveStepper, state: np.ndarray, par: np.ndarray, fric
     """One point from t = 0: ``state`` (updated in place) through the transient without rows, then the
     record window with rows every ROW_DT; its summary and Fig. 8 samples (`summarize_rows`)."""
     t_end = t_transient + t_record
-    _, status, t = stepper.run(state, par, friction, 0.0, t_transient, np.empty(0))
+    _, _, status, t = stepper.run(state, par, friction, 0.0, t_transient, np.empty(0))
     if status:
         return failed(t)
     n_rows = max(2, round(t_record / ROW_DT))
@@ -158,7 +158,7 @@ def run_point(stepper: AdaptiveStepper, state: np.ndarray, par: np.ndarray, fric
     while k <= n_rows:
         t_hi = min(t_end, grid[k] + CHUNK_T)
         stop = max(k + 1, min(n_rows + 1, int(np.searchsorted(grid, t_hi, side="right"))))
-        rows, status, t_reached = stepper.run(state, par, friction, t, grid[stop - 1], grid[k:stop])
+        rows, _, status, t_reached = stepper.run(state, par, friction, t, grid[stop - 1], grid[k:stop])
         if status:
             return failed(t_reached)
         parts.append(rows[:, [_T, _X, _XD, _STICK]])
@@ -195,7 +195,7 @@ def run_lane(
             v0, t_ramp = lane.speeds[k - 1], n_ramp * dt
             stepper.reset_modes()
             ramp = pack(point, v0=v0, decel=(v - v0) / t_ramp, sigma_ref=sigma)
-            _, status, t_fail = stepper.run(state, ramp, friction, 0.0, t_ramp, np.empty(0))
+            _, _, status, t_fail = stepper.run(state, ramp, friction, 0.0, t_ramp, np.empty(0))
             sigma = math.fmod(sigma + 0.5 * (v0 + v) * t_ramp, length)
         if status:
             s, fig8 = failed(t_fail)
