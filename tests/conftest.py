@@ -49,3 +49,13 @@ def warm_kernels(tmp_path_factory: pytest.TempPathFactory) -> None:
             analyse(Params(), 1.0)
         finally:
             fcntl.flock(lock, fcntl.LOCK_UN)
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """The xdist groups (``--dist loadgroup`` in pyproject's addopts): a test file's tests stay in one
+    worker (its module fixtures are computed once), and the five test_browser_* files, each a live
+    server and a Chromium, are one group: they run one after another in one worker while the other
+    runs the rest (two at once took both cores, and their waits timed out under that load)."""
+    for item in items:
+        module = item.nodeid.split("::", 1)[0].rsplit("/", 1)[-1].removesuffix(".py")
+        item.add_marker(pytest.mark.xdist_group("browser" if module.startswith("test_browser_") else module))
