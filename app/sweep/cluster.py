@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import os
 import time
+import warnings
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from typing import TYPE_CHECKING, Any
@@ -95,9 +96,14 @@ def dask_client(
             own_client = Client(scheduler)
         else:
             n = workers or os.cpu_count() or 1
-            own_cluster = LocalCluster(
-                n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None
-            )
+            with warnings.catch_warnings():
+                # without a dashboard the scheduler still serves HTTP (health, metrics) on :8787, and
+                # where another cluster holds it (two sweeps at once) distributed warns on stderr that
+                # it took another port: nothing this command uses, and not one line
+                warnings.filterwarnings("ignore", message="Port .* is already in use", category=UserWarning)
+                own_cluster = LocalCluster(
+                    n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None
+                )
             own_client = Client(own_cluster)
         yield own_client
     finally:
