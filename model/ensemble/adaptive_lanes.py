@@ -35,7 +35,7 @@ from numba import get_num_threads
 
 from stickslip.model.analysis.regime import STEADY_AMPLITUDE, Regime
 from stickslip.model.ensemble.points import PointResult, SweepInterrupted
-from stickslip.model.ensemble.summary import RING, LaneSummary, regime_of
+from stickslip.model.ensemble.summary import RING, LaneSummary, cycle_maxima, regime_of
 from stickslip.model.integration.adaptive import AdaptiveStepper
 from stickslip.model.integration.sections import crossings
 from stickslip.model.systems.build import build
@@ -87,15 +87,8 @@ def extremes(t: np.ndarray, x: np.ndarray, xd: np.ndarray) -> tuple[np.ndarray, 
 def cycle_crossings(t: np.ndarray, x: np.ndarray, xd: np.ndarray, ext: tuple[np.ndarray, ...],
                     mid: float) -> np.ndarray:  # fmt: skip
     """The downward crossing of ``mid`` after each cycle's maximum (a maximum above ``mid`` after a
-    minimum below it, as `summary.cycle_frequency` counts cycles): one time per cycle."""
-    xe, te, kind = ext
-    armed, peaks = False, []
-    for xi, ti, ki in zip(xe, te, kind, strict=True):
-        if ki < 0 and xi < mid:
-            armed = True
-        elif ki > 0 and xi > mid and armed:
-            peaks.append(ti)
-            armed = False
+    minimum below it, `summary.cycle_maxima`): one time per cycle."""
+    peaks = cycle_maxima(ext[0], ext[1], ext[2], mid)
     down = crossings(t, x, xd, mid, -1)
     if not peaks or down.size == 0:
         return np.empty(0)

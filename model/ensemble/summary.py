@@ -96,8 +96,9 @@ def fig8_of(ring: np.ndarray, n_samples: int) -> tuple[np.ndarray, np.ndarray, n
     return ring[0, order], ring[1, order], ring[2, order]
 
 
-def cycle_frequency(x: np.ndarray, t: np.ndarray, kind: np.ndarray, mid: float) -> float:
-    """Cycles per unit time from maxima above ``mid``, each after a minimum below it (hysteresis)."""
+def cycle_maxima(x: np.ndarray, t: np.ndarray, kind: np.ndarray, mid: float) -> list[float]:
+    """The times of the extremes (``kind`` +1 max, -1 min) that count cycles: each maximum above
+    ``mid`` after a minimum below it (hysteresis), one per cycle."""
     armed, times = False, []
     for xi, ti, ki in zip(x, t, kind, strict=True):
         if ki < 0 and xi < mid:
@@ -105,6 +106,12 @@ def cycle_frequency(x: np.ndarray, t: np.ndarray, kind: np.ndarray, mid: float) 
         elif ki > 0 and xi > mid and armed:
             times.append(ti)
             armed = False
+    return times
+
+
+def cycle_frequency(x: np.ndarray, t: np.ndarray, kind: np.ndarray, mid: float) -> float:
+    """Cycles per unit time from the cycles' maxima (`cycle_maxima`)."""
+    times = cycle_maxima(x, t, kind, mid)
     if len(times) < 3:
         return 0.0
     return (len(times) - 1) / (times[-1] - times[0])
@@ -157,6 +164,7 @@ __all__ = [
     "EnsembleRun",
     "LaneSummary",
     "cycle_frequency",
+    "cycle_maxima",
     "ensemble_run",
     "fig8_of",
     "fig8_sample",
