@@ -4,7 +4,10 @@ conftest.py, never from each other)."""
 from __future__ import annotations
 
 import math
+import os
 import subprocess
+import sys
+import tempfile
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -26,6 +29,19 @@ def wait_for(pred, timeout: float = 30.0) -> None:
             return
         time.sleep(0.02)
     raise AssertionError("condition not reached")
+
+
+def jit_off_and_on(code: str) -> tuple[np.ndarray, np.ndarray]:
+    """Run ``code`` (which saves an array to ``sys.argv[1]``) in a fresh Python with
+    NUMBA_DISABLE_JIT=1 and then =0: (the pure-Python array, the compiled one)."""
+    outs = []
+    for jit_off in ("1", "0"):
+        with tempfile.TemporaryDirectory() as tmp:
+            path = Path(tmp) / "out.npy"
+            env = {**os.environ, "NUMBA_DISABLE_JIT": jit_off}
+            subprocess.run([sys.executable, "-c", code, str(path)], env=env, check=True, timeout=600)
+            outs.append(np.load(path))
+    return outs[0], outs[1]
 
 
 @contextmanager

@@ -9,7 +9,6 @@ event location) is first order there, whatever its tolerance; located, dop853 ke
 from __future__ import annotations
 
 import json
-import os
 import subprocess
 import sys
 from pathlib import Path
@@ -22,6 +21,7 @@ from stickslip.model.integration.sections import crossings
 from stickslip.model.integration.simulate import Result, simulate
 from stickslip.model.systems.layout import IY
 from stickslip.model.systems.states import initial_state
+from tests.helpers import jit_off_and_on
 
 BIN = Path(sys.executable).parent
 T_END = 10.0
@@ -178,14 +178,7 @@ def test_jit_off_gives_the_compiled_numbers() -> None:
         " integrator='dop853', sample_every=50)\n"
         "np.save(sys.argv[1], np.concatenate([r.final_state, [r.stats['events'], r.stats['rhs_evals']]]))\n"
     )
-    outs = []
-    for jit_off in ("1", "0"):
-        path = Path(os.environ.get("TMPDIR", "/tmp")) / f"adaptive_nojit_{jit_off}_{os.getpid()}.npy"
-        env = {**os.environ, "NUMBA_DISABLE_JIT": jit_off}
-        subprocess.run([sys.executable, "-c", code, str(path)], env=env, check=True, timeout=600)
-        outs.append(np.load(path))
-        path.unlink()
-    off, on = outs
+    off, on = jit_off_and_on(code)
     assert off[-2] == on[-2] >= 2  # the same switches
     assert abs(off[-1] - on[-1]) <= 0.02 * on[-1]  # fused multiply-adds may move a rejection
     np.testing.assert_allclose(off[:-2], on[:-2], rtol=1e-6, atol=1e-9)

@@ -7,7 +7,6 @@ JIT switch.
 from __future__ import annotations
 
 import json
-import os
 import subprocess
 import sys
 from pathlib import Path
@@ -18,6 +17,7 @@ import pytest
 from stickslip.model.description.params import ParamError, Params
 from stickslip.model.integration.simulate import Chunk, Result, Simulator, simulate
 from stickslip.model.systems.fd import W0
+from tests.helpers import jit_off_and_on
 
 BIN = Path(sys.executable).parent
 P = 10
@@ -156,15 +156,6 @@ def test_jit_off_gives_the_compiled_numbers_on_the_fd_disc() -> None:
         " integrator='dop853', sample_every=50)\n"
         "np.save(sys.argv[1], np.concatenate([r.final_state, r.trace[-1], [r.stats['rhs_evals']]]))\n"
     )
-    outs = []
-    for jit_off in ("1", "0"):
-        path = Path(os.environ.get("TMPDIR", "/tmp")) / f"adaptive_fd_nojit_{jit_off}_{os.getpid()}.npy"
-        env = {**os.environ, "NUMBA_DISABLE_JIT": jit_off}
-        try:
-            subprocess.run([sys.executable, "-c", code, str(path)], env=env, check=True, timeout=600)
-            outs.append(np.load(path))
-        finally:
-            path.unlink(missing_ok=True)
-    off, on = outs
+    off, on = jit_off_and_on(code)
     assert abs(off[-1] - on[-1]) <= 0.02 * on[-1]  # fused multiply-adds may move a rejection
     np.testing.assert_allclose(off[:-1], on[:-1], rtol=1e-6, atol=1e-12)
