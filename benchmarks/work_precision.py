@@ -318,15 +318,20 @@ def fd_study(quick: bool) -> dict:
     }
 
 
+def print_rows(rows: dict) -> None:
+    """One line per method and setting: its error, wall seconds and right-hand-side evaluations."""
+    for method, pts in rows.items():
+        for label, err, wall, evals in pts:
+            print(f"  {method:14s} {label:12s} {err:9.2e} {wall:9.4f} {evals:10,d}")
+
+
 def fd_report(fd: dict) -> None:
     """Print the FD study's reference check, its table and, at each of FD_TARGETS, every method's
     wall and evaluations (interpolated in log-log) and their ratio to dop853's."""
     print(f"  reference (RK4 Richardson) - dop853 rtol {REF_TOL:g}: {fd['ref_vs_dop853']:.2e}, "
           f"- scipy DOP853 rtol 1e-12: {fd['ref_vs_scipy_dop853']:.2e}")  # fmt: skip
     print(f"  dop853 at rtol {REF_TOL:g}: {fd['tight_stats']}")
-    for method, pts in fd["rows"].items():
-        for label, err, wall, evals in pts:
-            print(f"  {method:14s} {label:12s} {err:9.2e} {wall:9.4f} {evals:10,d}")
+    print_rows(fd["rows"])
     for target in FD_TARGETS:
         wall = {m: at_error([(p[1], p[2]) for p in pts], target) for m, pts in fd["rows"].items()}
         ev = {m: at_error([(p[1], p[3]) for p in pts], target) for m, pts in fd["rows"].items()}
@@ -500,9 +505,7 @@ def main() -> None:
         print(f"  reference - dopri5 rtol {REF_TOL:g}: {res['ref_vs_dopri5']:.2e}; reference - Richardson "
               f"of RK4 (order {res['richardson_order']}): {res['ref_vs_richardson']:.2e}")  # fmt: skip
         print(f"  {'method':14s} {'setting':12s} {'error':>9s} {'wall s':>9s} {'evals':>10s}")
-        for method, pts in res["rows"].items():
-            for label, err, wall, evals in pts:
-                print(f"  {method:14s} {label:12s} {err:9.2e} {wall:9.4f} {evals:10,d}")
+        print_rows(res["rows"])
         walls = {m: at_error([(p[1], p[2]) for p in pts], TARGET) for m, pts in res["rows"].items()}
         evals = {m: at_error([(p[1], p[3]) for p in pts], TARGET) for m, pts in res["rows"].items()}
         for m, pts in res["rows"].items():
