@@ -11,6 +11,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -158,6 +159,53 @@ def test_the_cap_closes_the_recording_complete_and_the_session_goes_on(tmp_path:
     assert check.returncode == 0, check.stderr
     said = r"thinned while recorded .* at most 1 in \d+ samples, [0-9,]+ of [0-9,]+ rows kept"
     assert re.search(said, check.stdout), check.stdout
+
+
+def _capped_run(out: Path, max_bytes: float | None) -> tuple[object, list[str], list[int]]:
+    """Six small chunks, then one ten times larger (the simulation thread stalled under load),
+    through a BudgetedLogger on a real RerunLogger capped at ``max_bytes``; the logger, its
+    notices and the file's size after each chunk."""
+    from stickslip.app.live.budget import CLOSE_BYTES, BudgetedLogger
+    from stickslip.app.recording.recorder import RerunLogger
+    from stickslip.model.description.params import Params
+    from stickslip.model.integration.simulate import Simulator
+    from stickslip.model.systems.build import build
+
+    sim = Simulator(build(Params({"v": 1.0})), sample_every=5)
+    inner = RerunLogger(
+        out,
+        flush_rows=400,
+        flush_s=1e3,
+        footer=False,
+        confirm=True,
+        threaded=False,
+        max_bytes=None if max_bytes is None else max_bytes - CLOSE_BYTES,
+    )
+    notices: list[str] = []
+    logger = BudgetedLogger(inner, max_bytes, notices.append, rows_per_s=1e9)
+    logger.start(sim)
+    sizes = []
+    for steps in [2000] * 6 + [20000]:
+        logger.chunk(sim.advance(steps))
+        sizes.append(out.stat().st_size)
+    logger.end(SimpleNamespace(status="ok", message="test", t_end=sim.t, steps=0, wall_s=0.0))
+    return logger, notices, sizes
+
+
+def test_a_batch_larger_than_the_projection_saw_is_cut_to_fit_the_cap(tmp_path: Path) -> None:
+    """The cap holds when a batch is ten times the recent ones (CI's one miss: the live loop
+    stalled under load, and a 6 MB cap closed at 6.16 MB): the writer draws only the rows that
+    fit, the file closes complete under the cap, and its rows end where the cut was."""
+    _, _, free = _capped_run(tmp_path / "free.rrd", None)
+    cap = (free[5] + free[6]) / 2  # half way through the large batch
+    logger, notices, sizes = _capped_run(tmp_path / "capped.rrd", cap)
+    assert logger.capped and any("reached --record-max" in n for n in notices), notices
+    size = (tmp_path / "capped.rrd").stat().st_size
+    assert sizes[5] < size <= cap, (sizes, size, cap)
+    rec = rrd.read(tmp_path / "capped.rrd", entities=("pads/upper/x",))
+    t, _ = rec.series("pads/upper/x")
+    assert rec.complete and t[-1] == pytest.approx(float(rec.result["t_end"]))
+    assert 1.2 < t[-1] < 3.0  # some of the large batch's rows (t = 1.2 to 3.2), not all
 
 
 @pytest.fixture(scope="session")

@@ -52,7 +52,9 @@ CAP_FLUSH_S_PER_MB = 0.05
 CAP_FLUSH_MIN_S = 0.25
 #: The file is closed this far ahead of the cap: the largest batch seen so far (what may still be
 #: on its way to the disk when the rows not yet handed to Rerun are dropped) and this many bytes
-#: for the end-of-run record.
+#: for the end-of-run record. A batch larger than those seen (the simulation thread stalled under
+#: load: CI's one miss, 6.16 MB for a 6 MB cap) is cut to fit by the writer itself
+#: (`BatchWriter.max_bytes`, this far under the cap), and the file is closed then.
 CLOSE_BYTES = 50_000
 #: ... of the last this many batches (the first, at full density before the thinning's first
 #: decision, can be several times the later ones).
@@ -71,6 +73,8 @@ def _rerun_logger(path: Path, max_bytes: float | None = None) -> Any:
         flush_s=flush_interval(max_bytes),
         footer=False,
         confirm=max_bytes is not None,  # each batch on disk before the next: the cap reads the size
+        # the writer's own guard: a batch larger than the projection saw coming is cut to fit
+        max_bytes=None if max_bytes is None else max_bytes - CLOSE_BYTES,
     )
 
 
@@ -228,7 +232,7 @@ class BudgetedLogger:
         # at the close the rows not yet handed to Rerun are dropped: what may still reach the file
         # is the batch in flight (at most the largest recent step) and the end-of-run record
         projected = size + max(self._steps, default=0) + CLOSE_BYTES
-        if projected >= self.max_bytes:
+        if projected >= self.max_bytes or getattr(self.inner, "full", False):
             self.capped = True
             self._close(self._cap_result(), drop_pending=True)
             t_file = float(getattr(self.inner, "t_written", self.t_end))

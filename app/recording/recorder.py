@@ -83,6 +83,9 @@ class RerunLogger:
     closed (about 100 KB per batch of ~34 chunks, measured), so only a file without
     a footer keeps the process flat. Such a file is read from the start (`rrd.read`,
     the viewer); `rerun rrd verify` wants a footer (`rerun rrd optimize` adds one).
+
+    ``max_bytes`` (the live budget's cap, less room for the end-of-run record): the rows stop
+    where the file would pass it (`full`), the batch that would pass it cut to the rows that fit.
     """
 
     def __init__(
@@ -100,6 +103,7 @@ class RerunLogger:
         flush_s: float = FLUSH_S,
         footer: bool = True,
         confirm: bool = False,
+        max_bytes: float | None = None,
     ) -> None:
         if frame_rate <= 0:
             raise ValueError("frame_rate must be > 0")
@@ -112,6 +116,7 @@ class RerunLogger:
             flush_rows=flush_rows,
             flush_s=flush_s,
             confirm=confirm,
+            max_bytes=max_bytes,
         )
         self.frame_rate = frame_rate
         self.spectrum_interval = spectrum_interval
@@ -135,6 +140,11 @@ class RerunLogger:
     def error(self) -> BaseException | None:
         """The write failure that stopped the recording (None while all is well)."""
         return self._writer.error
+
+    @property
+    def full(self) -> bool:
+        """The data reached ``max_bytes``: later rows are dropped (the live budget closes the file)."""
+        return self._writer.full
 
     @property
     def batches(self) -> int:

@@ -56,6 +56,9 @@ FLUSH_POLL_S = 2.0
 #: What opening a recording writes at once (the brake's meshes, the blueprint, the properties:
 #: ~0.5 MB measured); with less free than this and RESERVE_BYTES the file is not opened.
 STATIC_BYTES = 600_000
+#: The margin on the measured bytes per row with which a batch is cut to fit `max_bytes` (the mesh
+#: frames and spectra make a batch's bytes per row vary round the mean).
+MAX_MARGIN = 1.3
 #: Batches the writer thread may be behind before the simulation waits (memory stays bounded).
 QUEUE_BATCHES = 4
 
@@ -89,6 +92,7 @@ class BatchWriter:
         flush_rows: int = FLUSH_ROWS,
         flush_s: float = FLUSH_S,
         confirm: bool = False,
+        max_bytes: float | None = None,
     ) -> None:
         if flush_rows < 1 or not flush_s > 0:
             raise ValueError("flush_rows must be >= 1 and flush_s > 0")
@@ -99,6 +103,10 @@ class BatchWriter:
         self.flush_rows = int(flush_rows)
         self.flush_s = float(flush_s)
         self.confirm = confirm  # wait for each batch to reach the file (a size cap reads the file's size)
+        #: the data batches keep the file under this size: the batch that would pass it is cut to
+        #: the rows that fit, and the writer is then `full` (later batches are dropped)
+        self.max_bytes = max_bytes
+        self.full = False
         self.rec: rr.RecordingStream | None = None
         self.batches = 0  # batches written (each is one Rerun chunk per entity)
         self.t_written = 0.0  # time of the last row written
@@ -217,7 +225,7 @@ class BatchWriter:
                     continue
             if batch is None:
                 return
-            if not self._drop:
+            if not (self._drop or self.full):
                 self._write_batch(batch)
 
     def _write_batch(self, batch: Batch, before: Callable[[], None] | None = None) -> None:
@@ -232,6 +240,11 @@ class BatchWriter:
             free = free_bytes(self.path)
             if free is not None and free < need:
                 raise self._failure(_no_space(free, need))
+            if before is None and self.max_bytes is not None:
+                fits = self._within_max(batch)
+                if fits is None:
+                    return
+                batch = fits
             self.draw(batch)
             if self.confirm or free is None or free < FLUSH_CHECK_BYTES:  # a disk that may fill: confirm each
                 self._flush()
@@ -289,6 +302,27 @@ class BatchWriter:
                 waited += FLUSH_POLL_S
                 if "timed out" not in str(exc) or disk_full(self.path) or waited >= FLUSH_TIMEOUT_S:
                     raise
+
+    def _within_max(self, batch: Batch) -> Batch | None:
+        """``batch``, or its first rows that keep the file under `max_bytes` (then `full`; None
+        when none fit). The bytes per row are the measured mean with a MAX_MARGIN margin: a batch
+        the simulation handed over after a stall (under load) can be several times the recent ones,
+        which the live budget's projection cannot see coming."""
+        try:
+            size = self.path.stat().st_size
+        except OSError:
+            return batch
+        room = float(self.max_bytes) - size  # type: ignore[arg-type]
+        per_row = self._batch_bytes(batch) * MAX_MARGIN / len(batch.rows)
+        n = len(batch.rows) if per_row * len(batch.rows) <= room else int(max(room, 0.0) // per_row)
+        if n < len(batch.rows):
+            self.full = True
+        if n == 0:
+            return None
+        if n == len(batch.rows):
+            return batch
+        w = batch.w_field[:n] if batch.w_field is not None else None
+        return Batch(batch.rows[:n], w)
 
     def _batch_bytes(self, batch: Batch) -> float:
         """Bytes a batch will take on disk: measured on the batches so far, else the upper estimate."""
