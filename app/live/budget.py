@@ -75,6 +75,8 @@ def _rerun_logger(path: Path, max_bytes: float | None = None) -> Any:
         confirm=max_bytes is not None,  # each batch on disk before the next: the cap reads the size
         # the writer's own guard: a batch larger than the projection saw coming is cut to fit
         max_bytes=None if max_bytes is None else max_bytes - CLOSE_BYTES,
+        eager_rows=None,  # few large batches: each adds to the file and to the reader's work
+        open_later=False,  # the budget sends its thinning property at start
     )
 
 

@@ -16,9 +16,17 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 # first: the writer sets RUST_LOG (Rerun's own log of a write failure off), read when rerun is first imported
-from stickslip.app.recording.writer import FLUSH_ROWS, FLUSH_S, Batch, BatchWriter, RecordingWriteError
+from stickslip.app.recording.writer import (
+    EAGER_ROWS,
+    FLUSH_ROWS,
+    FLUSH_S,
+    Batch,
+    BatchWriter,
+    RecordingWriteError,
+)
 
 # isort: split
 import numpy as np
@@ -71,6 +79,14 @@ def _time(t: np.ndarray, second_per_unit: float) -> list[rr.TimeColumn]:
     return [rr.TimeColumn(TIMELINE, duration=ns)]
 
 
+def _axis_batches(f: np.ndarray) -> list[Any]:
+    """A bar chart's abscissa ``f`` and its bars' widths (the grid's step), as Rerun's component
+    batches (`rr.log` takes them beside the values)."""
+    chart = rr.BarChart(np.zeros(len(f), np.float32), abscissa=f, widths=np.full(len(f), f[1] - f[0]))
+    batches = chart.as_component_batches()
+    return [b for b in batches if b.component_descriptor().component != "BarChart:values"]
+
+
 class RerunLogger:
     """Observer writing the run to ``path``: scalars, spectra, phase portrait, meshes.
 
@@ -83,6 +99,12 @@ class RerunLogger:
     closed (about 100 KB per batch of ~34 chunks, measured), so only a file without
     a footer keeps the process flat. Such a file is read from the start (`rrd.read`,
     the viewer); `rerun rrd verify` wants a footer (`rerun rrd optimize` adds one).
+
+    ``eager_rows``: the rows go to the writer thread as soon as it is idle and this many have
+    gathered (None: in batches of ``flush_rows`` or ``flush_s`` only, as live does).
+    ``open_later`` (with ``threaded``): the blueprint and Rerun's open are the writer thread's
+    first job (`BatchWriter.open`); False opens the file in `start` (the live budget sends a
+    property at once).
 
     ``max_bytes`` (the live budget's cap, less room for the end-of-run record): the rows stop
     where the file would pass it (`full`), the batch that would pass it cut to the rows that fit.
@@ -104,6 +126,8 @@ class RerunLogger:
         footer: bool = True,
         confirm: bool = False,
         max_bytes: float | None = None,
+        eager_rows: int | None = EAGER_ROWS,
+        open_later: bool = True,
     ) -> None:
         if frame_rate <= 0:
             raise ValueError("frame_rate must be > 0")
@@ -117,6 +141,7 @@ class RerunLogger:
             flush_s=flush_s,
             confirm=confirm,
             max_bytes=max_bytes,
+            eager_rows=eager_rows,
         )
         self.frame_rate = frame_rate
         self.spectrum_interval = spectrum_interval
@@ -125,10 +150,13 @@ class RerunLogger:
         self.extra = dict(properties or {})
         self.recording_id = recording_id
         self.footer = footer
+        self.open_later = open_later
         self._last_frame = -1
         self._frame_rate_next: float | None = None  # set_frame_rate's, applied by the writer thread
         self._next_spectrum = spectrum_interval
         self._window: np.ndarray | None = None
+        self._axis_key: tuple[int, float, float] | None = None
+        self._axis: tuple[list[Any], list[Any]]
         self.frames = 0
 
     @property
@@ -160,10 +188,12 @@ class RerunLogger:
     def start(self, sim: Simulator) -> None:
         """Open the file (a refusal is one line, here); the static data follow on the writer thread.
 
-        Only what can refuse the file runs on the simulation's thread: the path check, building the
-        brake and the blueprint, and Rerun's open. The static data (the properties, the series'
-        styles, the brake's meshes, the units note) and the t = 0 row are the writer thread's first
-        job, beside the first chunk's integration (`_static`)."""
+        Only what refuses a file at once runs on the simulation's thread: the path check and the
+        free space (and, without ``open_later``, the blueprint and Rerun's open). Rerun's open
+        (~15 ms with the blueprint), the brake's meshes (12 ms), the static data (the properties,
+        the series' styles, the meshes, the units note) and the t = 0 row are the writer thread's
+        first job, beside the first chunk's integration (`_static`); a failure there stops the
+        run at its next chunk, in one line, as a write failure does."""
         try:
             check_output_path(self.path, None, "recording")
         except Exception as exc:  # CliError: a plain one-line reason
@@ -171,21 +201,22 @@ class RerunLogger:
         rec = rr.RecordingStream(APP_ID, recording_id=self.recording_id)
         p = sim.params
         self.units = Units.of(p)
-        self.brake = brk.build_brake(p)
-        self.scene = self.brake.scene
-        self._writer.open(rec, blueprint(self.scene, self.units), self.footer)
+        layout = lambda: blueprint(geo.build_scene(p), self.units)  # noqa: E731
+        self._writer.open(rec, layout, self.footer, self.open_later)
         # the phase portrait is drawn as (x1, x1'/omega_x): a cycle looks round, not a line
         self.omega_x = 2.0 * math.pi * pad_frequencies_hz(p)["x"]
         self.x_nodes = sim.system.x_nodes
-        self.drawn = BrakeScene(self.brake, self.exaggeration)
         first = Batch(sim.row()[None, :])  # t = 0 (the FD field comes with the first chunk)
         self._writer.start_thread(lambda: self._static(p, sim.sample_every), first)
 
     def _static(self, p: Params, sample_every: int) -> None:
-        """The data sent once: the parameters and the run as properties, the styles, the meshes."""
+        """The data sent once: the parameters and the run as properties, the styles, the meshes
+        (the brake is built here, on the writer thread)."""
         rec = self.rec
         if rec is None:
             return
+        self.brake = brk.build_brake(p)
+        self.drawn = BrakeScene(self.brake, self.exaggeration)
         rec.send_property("params", rr.AnyValues(**p.as_dict()))  # type: ignore[arg-type]  # stubs: bool
         rec.send_property(
             "run",
@@ -319,6 +350,17 @@ class RerunLogger:
         self.drawn.log_frames(rec, index, sel, field, self.x_nodes)
         self.frames += len(sel)
 
+    def _axes(self, f: np.ndarray) -> tuple[list[Any], list[Any]]:
+        """The bar charts' abscissa and widths for the frequencies ``f`` (cycles per unit), and in
+        kHz: converted for Rerun once per frequency grid (each spectrum logs them beside its bars,
+        as before; the conversion was half a spectrum's cost)."""
+        key = (len(f), float(f[0]), float(f[-1]))
+        if self._axis_key != key:
+            self._axis_key = key
+            f_k = self.units.hz(f) / 1e3
+            self._axis = (_axis_batches(f), _axis_batches(f_k))
+        return self._axis
+
     def _spectra(self, rows: np.ndarray) -> None:
         """A spectrum of each pad's x and y every interval, over the last window."""
         rec = self.rec
@@ -338,20 +380,11 @@ class RerunLogger:
                     f, amp = spectrum(w[:, 0], w[:, 1 + j])
                     keep = f <= SPECTRUM_MAX_HZ
                     bars = amp.astype(np.float32)  # Rerun encodes a float32 tensor ~2.5x faster (profiled)
-                    rec.log(
-                        path,
-                        rr.BarChart(bars[keep], abscissa=f[keep], widths=np.full(keep.sum(), f[1] - f[0])),
-                    )
+                    axis, axis_mm = self._axes(f[keep])
+                    rec.log(path, rr.BarChart(bars[keep]), axis)
                     if j == 0:  # x1 in physical units: mm against kHz
-                        f_k = self.units.hz(f[keep]) / 1e3
-                        rec.log(
-                            PHYSICAL_SPECTRUM,
-                            rr.BarChart(
-                                self.units.x_mm(bars[keep]),
-                                abscissa=f_k,
-                                widths=np.full(keep.sum(), f_k[1] - f_k[0]),
-                            ),
-                        )
+                        values = self.units.x_mm(bars[keep])
+                        rec.log(PHYSICAL_SPECTRUM, rr.BarChart(values), axis_mm)
             self._next_spectrum += self.spectrum_interval
         self._window = buf[buf[:, 0] > t_now - self.spectrum_window - 1e-12]
 

@@ -56,16 +56,26 @@ def _rgba(rgb: np.ndarray) -> np.ndarray:
     return np.concatenate([rgb, np.full((*rgb.shape[:-1], 1), 255, dtype=np.uint8)], axis=-1)
 
 
-def _class_columns(member: np.ndarray, pos: np.ndarray, quat: np.ndarray) -> rr.ComponentColumnList:
-    """One colour class's instance poses per frame (``member`` (n_f, n_sectors)): the sectors in it,
-    or a single pose of scale 0 where none is (no poses at all would draw the mesh once, unposed)."""
-    n_f = len(member)
-    empty = np.logical_not(np.any(member, axis=1))
-    keep = np.concatenate([member, empty[:, None]], axis=1)  # a last, zero-scale pose for empty frames
+def _with_empty_pose(pos: np.ndarray, quat: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The sectors' poses per frame (n_f, n_sectors, 3 | 4) and their scales, each frame with a
+    last pose of scale 0 (what `_class_columns` draws for a class that holds no sector)."""
+    n_f = len(pos)
     t = np.concatenate([pos, np.zeros((n_f, 1, 3), dtype=np.float32)], axis=1)
     q = np.concatenate([quat, np.tile(np.array([0.0, 0.0, 0.0, 1.0], dtype=np.float32), (n_f, 1, 1))], axis=1)
-    sc = np.ones((n_f, keep.shape[1], 3), dtype=np.float32)
+    sc = np.ones((n_f, t.shape[1], 3), dtype=np.float32)
     sc[:, -1] = 0.0
+    return t, q, sc
+
+
+def _class_columns(
+    member: np.ndarray, poses: tuple[np.ndarray, np.ndarray, np.ndarray]
+) -> rr.ComponentColumnList:
+    """One colour class's instance poses per frame (``member`` (n_f, n_sectors)): the sectors in it,
+    or the single pose of scale 0 where none is (no poses at all would draw the mesh once, unposed);
+    ``poses`` are `_with_empty_pose`'s, made once for all classes."""
+    empty = np.logical_not(np.any(member, axis=1))
+    keep = np.concatenate([member, empty[:, None]], axis=1)  # the last, zero-scale pose for empty frames
+    t, q, sc = poses
     return rr.InstancePoses3D.columns(translations=t[keep], quaternions=q[keep], scales=sc[keep]).partition(
         keep.sum(axis=1)
     )
@@ -85,8 +95,10 @@ class BrakeScene:
         rec.log(f"{SCENE_DISC}/hat", _mesh(b.hat, brk.HAT_RGB), static=True)
         rec.log(f"{SCENE_DISC}/studs", _mesh(b.studs, brk.STUD_RGB), static=True)
         rec.log(SCENE_CALIPER, _mesh(b.caliper, (*brk.CALIPER_RGB, CALIPER_ALPHA)), static=True)
+        sector = _mesh(b.sector)  # converted once, logged for each class with its own colour
         for k, rgb in enumerate(brk.DIVERGING):
-            rec.log(w_class_path(k), _mesh(b.sector, rgb), static=True)
+            rec.log(w_class_path(k), sector, static=True)
+            rec.log(w_class_path(k), rr.Mesh3D.from_fields(albedo_factor=[*rgb[:3], 255]), static=True)
         for i, path in enumerate(SCENE_PADS):
             rec.log(f"{path}/lining", _mesh(b.lining[i]), static=True)
             rec.log(f"{path}/backing", _mesh(b.backing[i]), static=True)
@@ -137,9 +149,9 @@ class BrakeScene:
         scales = np.array([brk.nice_scale(brk.SCALE_SHARE * p) for p in levels])[at]
         classes = brk.diverging_class(w, scales[:, None])  # (n_f, n_sectors)
         pos_f, wxyz = brk.sector_poses(b, w, ex)
-        pos, quat = pos_f.astype(np.float32), _xyzw(wxyz)  # (n_f, n_sectors, 3 | 4)
+        poses = _with_empty_pose(pos_f.astype(np.float32), _xyzw(wxyz))  # (n_f, n_sectors + 1, 3 | 4)
         for k in range(len(brk.DIVERGING)):
-            cols = _class_columns(classes == k, pos, quat)
+            cols = _class_columns(classes == k, poses)
             rec.send_columns(w_class_path(k), indexes=index, columns=cols)
         for i, path in enumerate(SCENE_PADS):
             pivot, tilt = self.pad_poses(i, sel, angle, field, x_nodes)

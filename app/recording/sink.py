@@ -20,6 +20,8 @@ from typing import Any
 
 import rerun as rr
 
+from stickslip.app.paths import os_reason
+
 #: A write failure with less than this free is reported as a full disk.
 FULL_BYTES = 1 << 20
 #: How long a flush (or opening or closing the file) may wait for the file writer before the
@@ -27,6 +29,8 @@ FULL_BYTES = 1 << 20
 FLUSH_TIMEOUT_S = 60.0
 #: The poll of Rerun's calls run on a helper thread (opening and closing the file).
 SINK_POLL_S = 0.25
+#: A flush's poll of Rerun's writer while there is space (FLUSH_TIMEOUT_S in all).
+FLUSH_POLL_S = 2.0
 
 
 #: Recording streams whose file writer died: kept referenced for good (see `abandon`).
@@ -92,6 +96,35 @@ def _bounded(rec: Any, path: Path, call: Callable[[], object]) -> None:
         raise OSError(errno.ENOSPC if full else errno.EIO, reason, str(path)) from None
 
 
+def flush_writer(rec: Any, path: Path) -> None:
+    """Wait until Rerun's file writer of ``path`` has written everything; RuntimeError if it failed.
+
+    A slow disk may take long: the wait goes on (up to FLUSH_TIMEOUT_S) while there is space;
+    a writer that stopped, or a wait with the disk full, fails at once.
+    """
+    waited = 0.0
+    while True:
+        try:
+            rec.flush(timeout_sec=FLUSH_POLL_S)
+            return
+        except RuntimeError as exc:
+            waited += FLUSH_POLL_S
+            if "timed out" not in str(exc) or disk_full(path) or waited >= FLUSH_TIMEOUT_S:
+                raise
+
+
+def write_failure(path: Path) -> str:
+    """Why writing to ``path`` fails, as far as the file system tells."""
+    if disk_full(path):
+        return "no space left on the device"
+    try:
+        with open(path, "ab"):
+            pass
+    except OSError as exc:
+        return os_reason(exc)
+    return "the file writer stopped (Rerun logged why on the terminal's stderr)"
+
+
 def free_bytes(path: Path) -> int | None:
     """Bytes free for unprivileged writers on the file system holding ``path`` (None if unknown)."""
     try:
@@ -108,13 +141,16 @@ def disk_full(path: Path) -> bool:
 
 
 __all__ = [
+    "FLUSH_POLL_S",
     "FLUSH_TIMEOUT_S",
     "FULL_BYTES",
     "SINK_POLL_S",
     "abandon",
     "close_whole",
     "disk_full",
+    "flush_writer",
     "free_bytes",
     "save_whole",
     "wait_for_writer",
+    "write_failure",
 ]

@@ -24,35 +24,28 @@ import queue
 import threading
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import numpy as np
 import rerun as rr  # after app/recording/__init__.py, which quiets its log
 
-from stickslip.app.paths import os_reason
+from stickslip.app.recording.batch import Batch
 from stickslip.app.recording.errors import RecordingWriteError
-from stickslip.app.recording.sink import (
-    FLUSH_TIMEOUT_S,
-    abandon,
-    disk_full,
-    free_bytes,
-    wait_for_writer,
-)
+from stickslip.app.recording.sink import abandon, flush_writer, free_bytes, wait_for_writer, write_failure
 from stickslip.model.systems.layout import CH
 
 #: Coalescing: write a batch once it holds this many scalar rows (82 time units at the
 #: default sample rate) or once its first row has waited this many wall seconds.
 FLUSH_ROWS = 4096
 FLUSH_S = 2.0
+#: ... or, from `stickslip run`, once this many rows (~5 time units) wait and the writer thread is
+#: idle (`BatchWriter.eager_rows`): drawing a batch costs ~8 ms plus ~5 µs a row, measured.
+EAGER_ROWS = 1000
 #: With less free space than this, each batch waits for Rerun's writer (a full disk is then seen at
 #: once); with more, the writer runs on beside the next batch (waiting cost ~0.5x in `run` time).
 FLUSH_CHECK_BYTES = 2e9
 #: Free space kept for the end-of-run record and the footer; below it the run stops cleanly.
 RESERVE_BYTES = 512 * 1024
-#: A flush's poll of Rerun's writer while there is space (FLUSH_TIMEOUT_S in all).
-FLUSH_POLL_S = 2.0
 #: What opening a recording writes at once (the brake's meshes, the blueprint, the properties:
 #: ~0.5 MB measured); with less free than this and RESERVE_BYTES the file is not opened.
 STATIC_BYTES = 600_000
@@ -61,14 +54,6 @@ STATIC_BYTES = 600_000
 MAX_MARGIN = 1.3
 #: Batches the writer thread may be behind before the simulation waits (memory stays bounded).
 QUEUE_BATCHES = 4
-
-
-@dataclass
-class Batch:
-    """Coalesced rows (and, for the FD model, W at the nodes per row)."""
-
-    rows: np.ndarray
-    w_field: np.ndarray | None = None
 
 
 def _no_space(free: float, need: float) -> str:
@@ -93,6 +78,7 @@ class BatchWriter:
         flush_s: float = FLUSH_S,
         confirm: bool = False,
         max_bytes: float | None = None,
+        eager_rows: int | None = None,
     ) -> None:
         if flush_rows < 1 or not flush_s > 0:
             raise ValueError("flush_rows must be >= 1 and flush_s > 0")
@@ -107,6 +93,11 @@ class BatchWriter:
         #: the rows that fit, and the writer is then `full` (later batches are dropped)
         self.max_bytes = max_bytes
         self.full = False
+        #: with a worker: hand the pending rows over once this many have gathered and the worker is
+        #: idle (`stickslip run`: the drawing keeps up with the kernel, and little is left to draw
+        #: when it ends); None: only by flush_rows and flush_s (live: few large batches)
+        self.eager_rows = eager_rows
+        self._drawing = False  # the worker is drawing a batch
         self.rec: rr.RecordingStream | None = None
         self.batches = 0  # batches written (each is one Rerun chunk per entity)
         self.t_written = 0.0  # time of the last row written
@@ -122,15 +113,21 @@ class BatchWriter:
         self._rows_total = 0
         self._size0: int | None = None
         self._drop = False  # close(drop_pending=True): the worker discards what is still queued
+        self._open_later: Callable[[], None] | None = None  # open(later=True): the worker's first job
 
     @property
     def error(self) -> BaseException | None:
         """The write failure that stopped the recording (None while all is well)."""
         return self._error
 
-    def open(self, rec: rr.RecordingStream, blueprint: Any, footer: bool) -> None:
-        """Send ``rec`` to the file (with its default blueprint); RecordingWriteError if it cannot
-        (also when the disk has no room for the static data: Rerun's writer would die on it)."""
+    def open(
+        self, rec: rr.RecordingStream, blueprint: Callable[[], Any], footer: bool, later: bool = False
+    ) -> None:
+        """Send ``rec`` to the file (with its default blueprint, made by ``blueprint()``);
+        RecordingWriteError if it cannot (also when the disk has no room for the static data:
+        Rerun's writer would die on it). With ``later`` only the room is checked here: the
+        blueprint and Rerun's open (~15 ms) are the writer thread's first job (`start_thread`),
+        and a failure there stops the run at its next chunk, as a write failure does."""
         need = STATIC_BYTES + RESERVE_BYTES
         free = free_bytes(self.path)
         if free is not None and free < need:
@@ -140,8 +137,15 @@ class BatchWriter:
             )
             raise RecordingWriteError(f"recording {self.path}: {reason}", reason)
         self.rec = rec
+
+        def save() -> None:
+            self._wait(lambda: rec.save(self.path, default_blueprint=blueprint(), write_footer=footer))
+
+        if later and self.threaded:
+            self._open_later = save
+            return
         try:
-            self._wait(lambda: rec.save(self.path, default_blueprint=blueprint, write_footer=footer))
+            save()
         except RuntimeError:
             self._writer_failed()
             reason = self.reason()
@@ -165,8 +169,16 @@ class BatchWriter:
         if not self.threaded:
             self.write_now(first, static)
             return
+        before = static
+        if self._open_later is not None:
+            save, self._open_later = self._open_later, None
+
+            def before() -> None:  # Rerun's open, then the static data (a failure: _write_batch's)
+                save()
+                static()
+
         self._worker = threading.Thread(
-            target=self._drain, args=(static, first), name="rerun-logger", daemon=True
+            target=self._drain, args=(before, first), name="rerun-logger", daemon=True
         )
         self._worker.start()
 
@@ -187,6 +199,7 @@ class BatchWriter:
             due = (
                 self._pending_rows >= self.flush_rows
                 or time.monotonic() - self._pending_since >= self.flush_s
+                or self._worker_idle()
             )
             batch = self._take_pending() if due else None
             if batch is not None and self._worker is not None:
@@ -198,22 +211,23 @@ class BatchWriter:
         if batch is not None:
             self.write_now(batch)
 
+    def _worker_idle(self) -> bool:
+        """An eager hand-over is due: `eager_rows` pending and the worker waiting for work."""
+        return self._worker is not None and not self._drawing and self._eager_due()
+
+    def _eager_due(self) -> bool:
+        """`eager_rows` pending and nothing queued before them (call with the lock held)."""
+        return self.eager_rows is not None and self._pending_rows >= self.eager_rows and self._queue.empty()
+
     def _take_pending(self) -> Batch | None:
         """The pending rows as one batch (call with the lock held)."""
-        if not self._pending:
-            return None
         parts, self._pending, self._pending_rows = self._pending, [], 0
-        rows = np.concatenate([c.rows for c in parts])
-        fields = [c.fields.get("w") for c in parts]
-        w_field = None
-        if all(f is not None and len(f) == len(c.rows) for f, c in zip(fields, parts, strict=True)):
-            w_field = np.concatenate(fields)  # type: ignore[arg-type]
-        return Batch(rows, w_field)
+        return Batch.join(parts)
 
     def _drain(self, static: Callable[[], None], first: Batch) -> None:
         """The worker: the static data and the first batch, then batches as they come; rows that
         waited too long are flushed (a paused session)."""
-        self._write_batch(first, static)
+        self._draw_on(first, static)
         while True:
             try:
                 batch = self._queue.get(timeout=self.flush_s / 2)
@@ -225,8 +239,17 @@ class BatchWriter:
                     continue
             if batch is None:
                 return
-            if not (self._drop or self.full):
-                self._write_batch(batch)
+            self._draw_on(batch)
+
+    def _draw_on(self, batch: Batch | None, before: Callable[[], None] | None = None) -> None:
+        """The worker draws ``batch``, then (`eager_rows`) the rows that gathered meanwhile, at once."""
+        while batch is not None and not (self._drop or self.full):
+            self._drawing = True
+            self._write_batch(batch, before)
+            before = None
+            with self._lock:  # nothing is queued before them: the batches stay in time order
+                batch = self._take_pending() if self._eager_due() else None
+        self._drawing = False
 
     def _write_batch(self, batch: Batch, before: Callable[[], None] | None = None) -> None:
         """Write one batch (``before`` it, the static data) and wait for the file writer where the
@@ -288,20 +311,8 @@ class BatchWriter:
         abandon(self.rec)
 
     def _flush(self) -> None:
-        """Wait until Rerun's file writer has written everything; raise RuntimeError if it failed.
-
-        A slow disk may take long: the wait goes on (up to FLUSH_TIMEOUT_S) while there is space;
-        a writer that stopped, or a wait with the disk full, fails at once.
-        """
-        waited = 0.0
-        while True:
-            try:
-                self.rec.flush(timeout_sec=FLUSH_POLL_S)  # type: ignore[union-attr]
-                return
-            except RuntimeError as exc:
-                waited += FLUSH_POLL_S
-                if "timed out" not in str(exc) or disk_full(self.path) or waited >= FLUSH_TIMEOUT_S:
-                    raise
+        """Wait until Rerun's file writer has written everything (`sink.flush_writer`)."""
+        flush_writer(self.rec, self.path)
 
     def _within_max(self, batch: Batch) -> Batch | None:
         """``batch``, or its first rows that keep the file under `max_bytes` (then `full`; None
@@ -319,10 +330,7 @@ class BatchWriter:
             self.full = True
         if n == 0:
             return None
-        if n == len(batch.rows):
-            return batch
-        w = batch.w_field[:n] if batch.w_field is not None else None
-        return Batch(batch.rows[:n], w)
+        return batch.head(n)
 
     def _batch_bytes(self, batch: Batch) -> float:
         """Bytes a batch will take on disk: measured on the batches so far, else the upper estimate."""
@@ -331,15 +339,8 @@ class BatchWriter:
         return self.estimate(batch)
 
     def reason(self) -> str:
-        """Why writing to the file fails, as far as the file system tells."""
-        if disk_full(self.path):
-            return "no space left on the device"
-        try:
-            with open(self.path, "ab"):
-                pass
-        except OSError as exc:
-            return os_reason(exc)
-        return "the file writer stopped (Rerun logged why on the terminal's stderr)"
+        """Why writing to the file fails, as far as the file system tells (`sink.write_failure`)."""
+        return write_failure(self.path)
 
     def close(self, result: dict[str, object], drop_pending: bool = False) -> None:
         """Write what is pending, then ``result`` as the end-of-run record, and close the file.
@@ -382,6 +383,7 @@ class BatchWriter:
 
 
 __all__ = [
+    "EAGER_ROWS",
     "FLUSH_ROWS",
     "FLUSH_S",
     "STATIC_BYTES",

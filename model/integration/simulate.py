@@ -26,6 +26,8 @@ from stickslip.model.systems.layout import CH, CHANNELS, N_CH, Pads, channel
 from stickslip.model.systems.reduced import DECEL, S_REF, T_REF, V0, disc_motion
 from stickslip.model.systems.system import System
 
+#: `run` hands the last chunk over in halves, down to this fraction of a chunk (`tail_chunk`).
+TAIL_PARTS = 16
 #: Said of every blow-up of a disc variant whose cause is known from the parameters alone.
 WHY = {"literal": "the 'literal' disc (Eq. 9 as printed) has a negative modal stiffness: see docs/model.md"}
 
@@ -158,6 +160,10 @@ class Simulator:
         steps = {"accepted": self.steps, "rejected": 0}
         return {"integrator": "rk4", "rhs_evals": 4 * self.steps, "steps": steps, "events": 0}
 
+    def next_chunk(self, left: int, chunk_steps: int) -> int:
+        """The steps of `run`'s next chunk: `tail_chunk` (RK4's rows do not depend on the chunks)."""
+        return tail_chunk(left, chunk_steps)
+
     def steps_said(self) -> str:
         return f"{self.steps:,} steps"
 
@@ -189,7 +195,7 @@ class Simulator:
                     status, message = Status.INTERRUPTED, f"interrupted at t={self.t:.6g}"
                     break
                 try:
-                    chunk = self.advance(min(chunk_steps, total - self.steps))
+                    chunk = self.advance(self.next_chunk(total - self.steps, chunk_steps))
                 except BlowUp as exc:
                     for o in observers:
                         o.chunk(exc.chunk)
@@ -215,6 +221,17 @@ class Simulator:
         for o in observers:
             o.end(result)
         return result
+
+
+def tail_chunk(left: int, chunk_steps: int) -> int:
+    """The next chunk's steps: ``chunk_steps``, and the last ``chunk_steps`` in halves (down to a
+    sixteenth), so that an observer drawing on its own thread (the recorder) is left with a small
+    last piece when the kernel ends, not a whole chunk (~27 ms of drawing per 4000 rows)."""
+    if left > chunk_steps:
+        return chunk_steps
+    if left > 2 * max(chunk_steps // TAIL_PARTS, 1):
+        return left // 2
+    return left
 
 
 @dataclass
@@ -280,6 +297,10 @@ class AdaptiveSimulator(Simulator):
                  t: float = 0.0, sample_every: int = 100) -> None:  # fmt: skip
         super().__init__(system, state=state, t=t, sample_every=sample_every)
         self.stepper = stepper
+
+    def next_chunk(self, left: int, chunk_steps: int) -> int:
+        """Whole chunks: a chunk's end is a step's end, so its place moves the step sequence."""
+        return min(left, chunk_steps)
 
     def set_params(self, params: Params, restart_speed: bool = False) -> None:
         super().set_params(params, restart_speed)
