@@ -99,9 +99,14 @@ def register(sub: argparse._SubParsersAction, add_param_options: Callable) -> No
 
 
 def check_integrator(params: Params, how: Integration) -> None:
-    """An adaptive pair the model or law cannot run (the sgn law; the FD disc under the stick law):
-    one line under the flag's name, checked before anything is compiled or written."""
-    if how.adaptive:
+    """An adaptive pair the model or law cannot run (the sgn law; the FD disc under the stick law),
+    or RK4's dt on the FD disc's grid (`System.rk4_check`): one line, checked before anything is
+    compiled or written."""
+    if not how.adaptive:
+        check = build(params).rk4_check
+        if check is not None:
+            check(params)  # ParamError: one line, exit 2
+    else:
         from stickslip.model.integration.adaptive import AdaptiveStepper
 
         try:
@@ -188,7 +193,7 @@ def _compile(plan: RunPlan) -> float:
     notice = compile_notice(plan.params)
     if notice is not None:  # a fresh clone or an edited model
         print(f"stickslip run: {notice}", file=sys.stderr, flush=True)
-    compile_s = warm_up(plan.params)
+    compile_s = warm_up(plan.params, rk4=plan.integrator == "rk4")
     if plan.integrator != "rk4":  # the adaptive kernel too (a few steps)
         t0 = time.perf_counter()
         simulate(plan.params.with_(t_end=10 * plan.params.dt), integrator=plan.integrator, keep_trace=False)

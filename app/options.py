@@ -145,9 +145,12 @@ def params_from_args(args: argparse.Namespace, *, step_check: bool = True, **dir
 
 
 def check_step(args: argparse.Namespace, params: Params, speeds: Sequence[float] | None = None) -> None:
-    """Refuse a dt above the run's limit (`simulate.step_limit`), unless --force: then warn."""
+    """Refuse a dt above the run's limit (`simulate.step_limit`), unless --force: then warn. An
+    adaptive pair named by --integrator is held to none: its dt is only the sample grid."""
     from stickslip.model.analysis.limits import step_limit
 
+    if getattr(args, "integrator", None) in ADAPTIVE:
+        return
     limit = step_limit(params, tuple(speeds) if speeds else None)
     why = limit.refusal(params.dt)
     if why is None:

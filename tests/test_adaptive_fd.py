@@ -146,6 +146,33 @@ def test_cli_runs_the_fd_disc_with_the_pair(tmp_path: Path) -> None:
     assert "--integrator dop853: runs model=reduced, not model=fd, with friction=stick" in bad.stderr
 
 
+def test_a_ring_too_fine_for_rk4s_dt_runs_on_either_pair(tmp_path: Path) -> None:
+    """p = 1000 at the default dt = 1e-4: RK4 refuses it in one line (the ring's fastest mode
+    needs dt <= 4.1e-5), from the simulator and from `stickslip run`; dopri5 and dop853, whose steps
+    follow their error test (dt is only their sample grid), run it, and agree with RK4 at an allowed
+    dt = 2e-5 on the same grid of rows."""
+    fine = Params({**BASE, "p": 1000, "t_end": 0.02})
+    with pytest.raises(ParamError, match=r"dt=0\.0001 is too large for the FD disc at p=1000"):
+        simulate(fine)
+    ref = simulate(fine.with_(dt=2e-5), sample_every=50)
+    scale = np.abs(ref.final_state).max()
+    for name in ("dopri5", "dop853"):
+        res = simulate(fine, integrator=name, sample_every=10, rtol=1e-10, atol=1e-12)
+        assert res.ok and res.trace.shape == ref.trace.shape
+        np.testing.assert_allclose(res["t"], ref["t"], rtol=0, atol=1e-12)
+        assert np.max(np.abs(res.final_state - ref.final_state)) < 1e-6 * scale, name
+        assert np.max(np.abs(res["x_u"] - ref["x_u"])) < 1e-6 * np.abs(ref["x_u"]).max(), name
+    out = tmp_path / "fine.rrd"
+    run = [str(BIN / "stickslip"), "run", "--model", "fd", "--set", "p=1000", "--friction", "tanh"]
+    run += ["--t-end", "0.01", "--sample-every", "10", "--out", str(out)]
+    refused = subprocess.run(run, capture_output=True, text=True, timeout=600)
+    assert refused.returncode == 2 and len(refused.stderr.strip().splitlines()) == 1, refused.stderr
+    assert "dt=0.0001 is too large for the FD disc at p=1000" in refused.stderr
+    ran = subprocess.run([*run, "--integrator", "dop853"], capture_output=True, text=True, timeout=600)
+    assert ran.returncode == 0, ran.stderr
+    assert out.stat().st_size > 0
+
+
 def test_jit_off_gives_the_compiled_numbers_on_the_fd_disc() -> None:
     """NUMBA_DISABLE_JIT=1 runs the same FD kernel as Python: a short run agrees to rounding."""
     code = (

@@ -75,6 +75,7 @@ class Simulator:
     ) -> None:
         if sample_every < 1:
             raise ValueError("sample_every must be >= 1")
+        self.check_step(system)
         self.system = system
         self.sample_every = int(sample_every)
         self.state = system.initial_state() if state is None else system.convert(state, None)
@@ -107,6 +108,7 @@ class Simulator:
         system = old_system.rebuild(params)
         if params.dt != self.params.dt:
             self.t0, self.steps = self.t, 0
+        self.check_step(system)
         self.state = system.convert(self.state, old_system)
         self.system = system
         if restart_speed:
@@ -159,6 +161,11 @@ class Simulator:
         """The integrator's counts (`run --json`): RK4 takes 4 evaluations a step and locates no event."""
         steps = {"accepted": self.steps, "rejected": 0}
         return {"integrator": "rk4", "rhs_evals": 4 * self.steps, "steps": steps, "events": 0}
+
+    def check_step(self, system: System) -> None:
+        """RK4's dt limit on ``system``'s grid (`System.rk4_check`: ParamError in one line)."""
+        if system.rk4_check is not None:
+            system.rk4_check(system.params)
 
     def next_chunk(self, left: int, chunk_steps: int) -> int:
         """The steps of `run`'s next chunk: `tail_chunk` (RK4's rows do not depend on the chunks)."""
@@ -297,6 +304,9 @@ class AdaptiveSimulator(Simulator):
                  t: float = 0.0, sample_every: int = 100) -> None:  # fmt: skip
         super().__init__(system, state=state, t=t, sample_every=sample_every)
         self.stepper = stepper
+
+    def check_step(self, system: System) -> None:
+        """None: the pair's steps follow its error test; dt is only the sample grid."""
 
     def next_chunk(self, left: int, chunk_steps: int) -> int:
         """Whole chunks: a chunk's end is a step's end, so its place moves the step sequence."""

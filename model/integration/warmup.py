@@ -90,16 +90,19 @@ def compile_notice(params: Params) -> str | None:
     return f"compiling kernels (first start only, about {expected_compile_s(params):.0f} s)"
 
 
-def warm_up(params: Params) -> float:
+def warm_up(params: Params, rk4: bool = True) -> float:
     """Compile (or load from the cache) the kernels ``params`` needs; return the seconds taken.
 
-    Runs a few RK4 steps of the model and one stability analysis; touches no global state.
+    Writes a trace row, runs a few RK4 steps of the model (not with ``rk4=False``: an adaptive
+    run, whose dt RK4 may refuse on a fine FD ring) and one stability analysis; touches no global
+    state.
     """
 
     t0 = time.perf_counter()
-    sim = Simulator(build(params), sample_every=1)
-    sim.row()
-    sim.advance(2)
+    system = build(params)
+    system.trace_row(0.0, system.initial_state())
+    if rk4:
+        Simulator(system, sample_every=1).advance(2)
     analyse(params.with_(model="reduced"), max(params.v, 0.5))
     return time.perf_counter() - t0
 

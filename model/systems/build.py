@@ -54,8 +54,8 @@ def reduced_system(params: Params) -> System:
 def fd_system(params: Params, coupled: bool = True, load: float = 0.0) -> System:
     """The FD disc (Eqs. 4, 5, 7) in the variant of Eq. (5) that params names (frame,
     fd_stencil, fd_contact); ``coupled=False`` with ``load`` runs Sec. 2.1's moving load alone.
-    Fields: W and W' at the p nodes."""
-    fd.check_step(params)
+    Fields: W and W' at the p nodes. RK4's dt limit on the grid is the System's ``rk4_check``
+    (an adaptive pair is held to none: its dt is only the sample grid)."""
     p = int(params.p)
     x_nodes = np.arange(p) * (params.l / p)
     n_state = fd.N_PAD_STATE + 2 * p
@@ -90,7 +90,7 @@ def fd_system(params: Params, coupled: bool = True, load: float = 0.0) -> System
         velocities=velocities, disc=tuple(range(fd.W0, fd.W0 + p)),
         state0=state0, convert=convert, repack=repack, make=make,
         speed_index=SPEED_INDEX, variant=MappingProxyType({"coupled": coupled, "load": load}),
-        x_nodes=x_nodes,
+        x_nodes=x_nodes, rk4_check=fd.check_step,
     )  # fmt: skip
 
 

@@ -51,6 +51,9 @@ class System:
     speed_index: tuple[int, int, int, int]
     variant: Mapping[str, Any] = field(default_factory=lambda: MappingProxyType({}))
     x_nodes: np.ndarray | None = None  # FD: the nodes' positions along the ring
+    #: RK4's check of params.dt on this system's grid (the FD disc's fastest mode: ParamError in one
+    #: line; `integration.simulate.Simulator` runs it, an adaptive pair needs none). None: no check.
+    rk4_check: Callable[[Params], None] | None = None
     channels: tuple[str, ...] = CHANNELS
 
     @property
