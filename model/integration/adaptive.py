@@ -53,7 +53,16 @@ from stickslip.model.integration.modes import (
 )
 from stickslip.model.integration.tolerances import ADAPTIVE, ATOL, INTEGRATORS, RTOL, check_tolerances
 from stickslip.model.jit import inline, kernel, leaf
-from stickslip.model.schemes.embedded import ERR_FLOOR, MIN_FACTOR, PAIRS, SAFETY, Embedded, make_adaptive
+from stickslip.model.schemes.embedded import (
+    ERR_FLOOR,
+    MIN_FACTOR,
+    PAIRS,
+    SAFETY,
+    Embedded,
+    hermite,
+    make_adaptive,
+    slope_roots,
+)
 from stickslip.model.systems.layout import IX, N_CH, N_DOF, N_STATE
 from stickslip.model.systems.reduced import DECEL, LAW, T_REF, V0, V_STICK, as_tuple, write_row
 from stickslip.model.systems.system import System
@@ -78,48 +87,16 @@ EVALS, ACCEPTED, REJECTED, EVENTS, N_STATS = 0, 1, 2, 3, 4
 UNDERFLOW, CHATTER = -1, -2
 
 
-@leaf
-def frozen_rhs(t, y, par, K, i):  # type: ignore[no-untyped-def]
-    """Eqs. (4a-f), (9) in each pad's frozen mode: ds/dt of the array state y into row i of K.
-
-    A `leaf` (compiled once and called), as are `sample_row` and `modes.region`: the kernel calls
-    each at several places, and an inlined copy of the equations at each took minutes to compile.
-    """
+def _frozen_rhs(t, y, par, K, i):  # type: ignore[no-untyped-def]
+    """Eqs. (4a-f), (9) in each pad's frozen mode: ds/dt of the array state y into row i of K."""
     ds = frozen_derivs(as_tuple(y), par, frozen_kinematics(t, par))[0]
     for j in range(N_STATE):
         K[i, j] = ds[j]
 
 
-@inline
-def slope_roots(p0: float, p1: float, m0: float, m1: float) -> tuple[float, float]:
-    """The theta in (0, 1) where the cubic Hermite through (p0, slope m0) at 0 and (p1, m1) at 1 has
-    zero slope (-1 where there is none): the roots of a theta^2 + b theta + m0."""
-    a = 6.0 * (p0 - p1) + 3.0 * (m0 + m1)
-    b = -6.0 * (p0 - p1) - 4.0 * m0 - 2.0 * m1
-    r1, r2 = -1.0, -1.0
-    if a == 0.0:
-        if b != 0.0:
-            r1 = -m0 / b
-    else:
-        disc = b * b - 4.0 * a * m0
-        if disc >= 0.0:
-            q = -0.5 * (b + math.copysign(math.sqrt(disc), b))
-            r1 = q / a
-            if q != 0.0:
-                r2 = m0 / q
-    return (r1 if 0.0 < r1 < 1.0 else -1.0), (r2 if 0.0 < r2 < 1.0 else -1.0)
-
-
-@inline
-def hermite(theta: float, p0: float, p1: float, m0: float, m1: float) -> float:
-    """The cubic Hermite through (p0, m0) at 0 and (p1, m1) at 1, at theta."""
-    t2, t3 = theta * theta, theta * theta * theta
-    return (
-        (2.0 * t3 - 3.0 * t2 + 1.0) * p0
-        + (t3 - 2.0 * t2 + theta) * m0
-        + (3.0 * t2 - 2.0 * t3) * p1
-        + (t3 - t2) * m1
-    )
+#: Called (a leaf) by the continuation's segments; inlined into each pair's stages, themselves a leaf
+#: (`embedded.make_adaptive`): one copy of the equations per pair, and no call per stage (-12 %).
+frozen_rhs, frozen_rhs_inlined = leaf(_frozen_rhs), inline(_frozen_rhs)
 
 
 @leaf
@@ -156,7 +133,7 @@ class AdaptiveField:
 
 
 #: The reduced model (both laws, the stick law's modes frozen) and the FD disc (the tanh law).
-REDUCED = AdaptiveField("reduced", frozen_rhs, region, sample_row, ("tanh", "stick"), True)
+REDUCED = AdaptiveField("reduced", frozen_rhs_inlined, region, sample_row, ("tanh", "stick"), True)
 FD = AdaptiveField("fd", fd_stage_rhs, contact_region, fd_stage_row, ("tanh",), False, vectorised=True)
 
 
@@ -168,6 +145,7 @@ def make_advance(pair: Embedded, key: str, field: AdaptiveField = REDUCED):  # t
     region, sample_row, modes = field.region, field.row, field.modes
     n_s, n_ext = pair.n_stages, pair.n_ext
     n_dense = n_ext - n_s - 1  # the dense output's extra stages
+    n_weights = pair.dense.shape[0]
     k_exp = 1.0 / (pair.error_order + 1)
 
     @inline
@@ -176,21 +154,21 @@ def make_advance(pair: Embedded, key: str, field: AdaptiveField = REDUCED):  # t
             par[MODE_U], par[MODE_L] = code_mode(cu), code_mode(cl)
 
     @inline
-    def rows_until(t, h, t_hi, y, y_new, K, par, y_s, sample_t, out, fields, row, have_dense, work, stats):  # type: ignore[no-untyped-def]
+    def rows_until(t, h, t_hi, y, y_new, K, par, y_s, sample_t, out, fields, row, dense, work, wd, stats):  # type: ignore[no-untyped-def]
         """Write the rows of sample times in (t, t_hi] from the step (t, h); returns (row, dense)."""
         while row < sample_t.size and sample_t[row] <= t_hi:
             ts = sample_t[row]
             if ts >= t + h:
                 y_s[:] = y_new
             else:
-                if not have_dense:
+                if not dense:
                     stages(t, y, h, par, K, y_s, n_s + 1, n_ext)
                     stats[EVALS] += n_dense
-                    have_dense = True
-                dense_at((ts - t) / h, y, h, K, y_s)
+                    dense = True
+                dense_at((ts - t) / h, y, h, K, y_s, wd)
             sample_row(ts, y_s, par, out[row], fields[row], work)
             row += 1
-        return row, have_dense
+        return row, dense
 
     @kernel(key, nogil=True)
     def advance(y, ctl, par, t_end, sample_t, out, fields, stats, max_abs, rtol, atol):  # type: ignore[no-untyped-def]
@@ -207,6 +185,7 @@ def make_advance(pair: Embedded, key: str, field: AdaptiveField = REDUCED):  # t
         n = y.size
         K = np.zeros((n_ext, n))
         y_new, y_s, y_mid, work = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+        wd = np.empty(n_weights)  # the dense output's weights (no allocation per row)
         stages(t, y, 0.0, par, K, y_s, 0, 1)
         stats[EVALS] += 1
         row, burst, status = 0, 0, 0
@@ -240,7 +219,7 @@ def make_advance(pair: Embedded, key: str, field: AdaptiveField = REDUCED):  # t
                     stages(t, y, h, par, K, y_s, n_s + 1, n_ext)
                     stats[EVALS] += n_dense
                     have_dense = True
-                    dense_at(0.5, y, h, K, y_s)
+                    dense_at(0.5, y, h, K, y_s, wd)
                     nu, nl, ev = region(t + 0.5 * h, y_s, par, law, v_stick)
                     stats[EVALS] += ev
             if modes and nu == cu and nl == cl and law == STICK:  # a dip into the band between the probes
@@ -255,7 +234,7 @@ def make_advance(pair: Embedded, key: str, field: AdaptiveField = REDUCED):  # t
                                 stages(t, y, h, par, K, y_s, n_s + 1, n_ext)
                                 stats[EVALS] += n_dense
                                 have_dense = True
-                            dense_at(th, y, h, K, y_s)
+                            dense_at(th, y, h, K, y_s, wd)
                             pu, pl, ev = region(t + th * h, y_s, par, law, v_stick)
                             stats[EVALS] += ev
                             if pu != cu or pl != cl:
@@ -268,7 +247,7 @@ def make_advance(pair: Embedded, key: str, field: AdaptiveField = REDUCED):  # t
                 lo, hi = 0.0, theta_hi
                 while (hi - lo) * h > ROOT_TOL:
                     mid = 0.5 * (lo + hi)
-                    dense_at(mid, y, h, K, y_s)
+                    dense_at(mid, y, h, K, y_s, wd)
                     pu, pl, ev = region(t + mid * h, y_s, par, law, v_stick)
                     stats[EVALS] += ev
                     if pu == cu and pl == cl:
@@ -280,7 +259,22 @@ def make_advance(pair: Embedded, key: str, field: AdaptiveField = REDUCED):  # t
                 stats[EVALS] += n_s
                 t_e = t + h_e
                 row, _ = rows_until(
-                    t, h_e, t_e, y, y_new, K, par, y_s, sample_t, out, fields, row, False, work, stats
+                    t,
+                    h_e,
+                    t_e,
+                    y,
+                    y_new,
+                    K,
+                    par,
+                    y_s,
+                    sample_t,
+                    out,
+                    fields,
+                    row,
+                    False,
+                    work,
+                    wd,
+                    stats,
                 )
                 stats[EVENTS] += (1 if nu != cu else 0) + (1 if nl != cl else 0)
                 cu, cl, burst = nu, nl, burst + 1
@@ -294,7 +288,22 @@ def make_advance(pair: Embedded, key: str, field: AdaptiveField = REDUCED):  # t
                     break
                 continue
             row, have_dense = rows_until(
-                t, h, t_new, y, y_new, K, par, y_s, sample_t, out, fields, row, have_dense, work, stats
+                t,
+                h,
+                t_new,
+                y,
+                y_new,
+                K,
+                par,
+                y_s,
+                sample_t,
+                out,
+                fields,
+                row,
+                have_dense,
+                work,
+                wd,
+                stats,
             )
             bad = bad_entry(y_new, max_abs)
             if bad >= 0:

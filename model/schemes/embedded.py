@@ -30,7 +30,7 @@ import scipy.integrate._ivp.dop853_coefficients as dop853
 from numpy.polynomial import polynomial as npoly
 from scipy.integrate import RK45
 
-from stickslip.model.jit import inline
+from stickslip.model.jit import inline, leaf
 
 SAFETY = 0.9  # the step-size factor's safety
 MIN_FACTOR, MAX_FACTOR = 0.2, 10.0  # the most a step may shrink or grow at once
@@ -142,7 +142,8 @@ def make_adaptive(tableau: Embedded, rhs: Callable[..., Any], vectorised: bool =
       step is 1 .. n_stages + 1, the FSAL stage last, so ``y_stage`` ends holding y_new; the dense
       output's extra stages are n_stages + 1 .. n_ext);
     * ``error_norm(y, y_new, h, K, rtol, atol)``: the scaled norm of the step's error (<= 1: accept);
-    * ``dense_at(theta, y, h, K, out)``: y(t + theta h) into ``out`` (the extra stages computed);
+    * ``dense_at(theta, y, h, K, out, w)``: y(t + theta h) into ``out`` (the extra stages computed;
+      ``w``: scratch of `n_dense_weights` entries, the caller's, so that no call allocates);
     * ``factor(err, err_prev)``: the PI controller's step-size factor after an accepted step.
 
     ``vectorised`` (a long state: the FD disc's 12 + 2p) sums each stage over the tableau's nonzero
@@ -161,18 +162,32 @@ def make_adaptive(tableau: Embedded, rhs: Callable[..., Any], vectorised: bool =
     alpha, beta = k_exp - 0.75 * tableau.beta, tableau.beta
     a_cols, a_count = nonzero_columns(a)
 
-    @inline
     def plain_stages(t, y, h, par, K, y_stage, lo, hi):  # type: ignore[no-untyped-def]
         n = y.size
+        n4 = n - n % 4
         for i in range(lo, hi):
-            for j in range(n):
+            # four entries at a time: four independent chains of multiply-adds instead of one
+            # (each entry's terms in the same order: the same numbers, 0.8 of the kernel's time
+            # was these chains' latency)
+            for j in range(0, n4, 4):
+                s0, s1, s2, s3 = 0.0, 0.0, 0.0, 0.0
+                for m in range(i):
+                    aim = a[i, m]
+                    s0 += aim * K[m, j]
+                    s1 += aim * K[m, j + 1]
+                    s2 += aim * K[m, j + 2]
+                    s3 += aim * K[m, j + 3]
+                y_stage[j] = y[j] + h * s0
+                y_stage[j + 1] = y[j + 1] + h * s1
+                y_stage[j + 2] = y[j + 2] + h * s2
+                y_stage[j + 3] = y[j + 3] + h * s3
+            for j in range(n4, n):
                 acc = 0.0
                 for m in range(i):
                     acc += a[i, m] * K[m, j]
                 y_stage[j] = y[j] + h * acc
             rhs(t + c[i] * h, y_stage, par, K, i)
 
-    @inline
     def vector_stages(t, y, h, par, K, y_stage, lo, hi):  # type: ignore[no-untyped-def]
         n = y.size
         for i in range(lo, hi):
@@ -187,7 +202,9 @@ def make_adaptive(tableau: Embedded, rhs: Callable[..., Any], vectorised: bool =
                 y_stage[j] = y[j] + h * y_stage[j]
             rhs(t + c[i] * h, y_stage, par, K, i)
 
-    stages = vector_stages if vectorised else plain_stages
+    # a leaf, called at each of the kernel's places that need stages, with ``rhs`` compiled into it
+    # once (an inline ``rhs`` then costs no call per stage, and no copy per place)
+    stages = leaf(vector_stages if vectorised else plain_stages)
 
     @inline
     def error_norm(y, y_new, h, K, rtol, atol):  # type: ignore[no-untyped-def]
@@ -207,9 +224,8 @@ def make_adaptive(tableau: Embedded, rhs: Callable[..., Any], vectorised: bool =
         return abs(h) * math.sqrt(sum5 / n)
 
     @inline
-    def dense_at(theta, y, h, K, out):  # type: ignore[no-untyped-def]
+    def dense_at(theta, y, h, K, out, w):  # type: ignore[no-untyped-def]
         n = y.size
-        w = np.empty(n_dense)
         for i in range(n_dense):
             acc = 0.0
             for p in range(degree - 1, -1, -1):
@@ -231,4 +247,45 @@ def make_adaptive(tableau: Embedded, rhs: Callable[..., Any], vectorised: bool =
     return stages, error_norm, dense_at, factor
 
 
-__all__ = ["DOP853", "DOPRI5", "PAIRS", "Embedded", "make_adaptive", "nonzero_columns"]
+@inline
+def slope_roots(p0: float, p1: float, m0: float, m1: float) -> tuple[float, float]:
+    """The theta in (0, 1) where the cubic Hermite through (p0, slope m0) at 0 and (p1, m1) at 1 has
+    zero slope (-1 where there is none): the roots of a theta^2 + b theta + m0."""
+    a = 6.0 * (p0 - p1) + 3.0 * (m0 + m1)
+    b = -6.0 * (p0 - p1) - 4.0 * m0 - 2.0 * m1
+    r1, r2 = -1.0, -1.0
+    if a == 0.0:
+        if b != 0.0:
+            r1 = -m0 / b
+    else:
+        disc = b * b - 4.0 * a * m0
+        if disc >= 0.0:
+            q = -0.5 * (b + math.copysign(math.sqrt(disc), b))
+            r1 = q / a
+            if q != 0.0:
+                r2 = m0 / q
+    return (r1 if 0.0 < r1 < 1.0 else -1.0), (r2 if 0.0 < r2 < 1.0 else -1.0)
+
+
+@inline
+def hermite(theta: float, p0: float, p1: float, m0: float, m1: float) -> float:
+    """The cubic Hermite through (p0, m0) at 0 and (p1, m1) at 1, at theta."""
+    t2, t3 = theta * theta, theta * theta * theta
+    return (
+        (2.0 * t3 - 3.0 * t2 + 1.0) * p0
+        + (t3 - 2.0 * t2 + theta) * m0
+        + (3.0 * t2 - 2.0 * t3) * p1
+        + (t3 - t2) * m1
+    )
+
+
+__all__ = [
+    "DOP853",
+    "DOPRI5",
+    "PAIRS",
+    "Embedded",
+    "hermite",
+    "make_adaptive",
+    "nonzero_columns",
+    "slope_roots",
+]
