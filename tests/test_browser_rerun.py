@@ -38,25 +38,39 @@ VIEW_3D = (0, 85, 960, 530)
 PHYSICAL_TAB = (600, 50)
 
 
+#: A tick label of the time panel as Tesseract reads it: '+0s', '+10 ms', '+1m' (not the cursor's
+#: '+0.013 848 087s').
+TICK = re.compile(r"\+\d+ ?(?:ms|s|m)\b")
+
+
 def time_axis_text(rgb: np.ndarray) -> str | None:
     """The time panel's tick labels as drawn, read back by Tesseract OCR (None where it is not
-    installed: .ci/run installs Debian's tesseract-ocr). The strip under the streams' header, right
-    of the tree, grey-scaled and enlarged 3x; this run's read '+0s +10 ms' and the cursor's
-    '+0.013 848 087s' (a dimensionless-as-seconds axis read '+1m 40s')."""
+    installed: .ci/run installs Debian's tesseract-ocr; '' where no strip reads as ticks). The
+    viewer sizes its time panel differently from run to run (its tick row was at 0.885 of the
+    height in one CI run and 0.79 in the next), so strips right of the tree, grey-scaled and
+    enlarged 3x, are read from the bottom up: the first that holds a tick (`TICK`) is the time
+    panel's, below every plot (the plots' own time axes, higher up, read '+0s +10 ms' too). One
+    run read '+0s +10 ms' and the cursor's '+0.013 848 087s' (a dimensionless-as-seconds axis
+    read '+1m 40s')."""
     if shutil.which("tesseract") is None:
         warnings.warn("tesseract is not installed: the time axis's tick text was not read", stacklevel=2)
         return None
     from PIL import Image
 
     h, w = rgb.shape[:2]
-    strip = Image.fromarray(rgb[int(0.86 * h) : int(0.93 * h), int(0.1 * w) :]).convert("L")
-    strip = strip.resize((strip.width * 3, strip.height * 3), Image.LANCZOS)
     png = ARTIFACTS / "rerun-time-axis.png"
-    strip.save(png)
-    out = subprocess.run(
-        ["tesseract", str(png), "-", "--psm", "6"], capture_output=True, text=True, timeout=60
-    )
-    return " ".join(out.stdout.split())
+    for top in np.arange(0.90, 0.59, -0.03):
+        rows = rgb[int(top * h) : int((top + 0.07) * h), int(0.1 * w) :]
+        strip = Image.fromarray(rows).convert("L")
+        strip = strip.resize((strip.width * 3, strip.height * 3), Image.LANCZOS)
+        strip.save(png)
+        out = subprocess.run(
+            ["tesseract", str(png), "-", "--psm", "6"], capture_output=True, text=True, timeout=60
+        )
+        text = " ".join(out.stdout.split())
+        if TICK.search(text):
+            return text
+    return ""
 
 
 def _strings(buf: bytes) -> Iterator[str]:
