@@ -197,8 +197,11 @@ DIVERGING = (
 )
 #: The colour scale of W never drops below this (W/h): at v = 2 (steady, |W| ~ 1e-5) the disc stays pale.
 W_SCALE_FLOOR = 5e-5
-#: The colour scale is this share of the peak |W|: W is coloured most of the cycle, saturating at its peaks.
-SCALE_SHARE = 0.6
+#: The colour scale is this share of the peak |W|: W is coloured most of the time, saturating at its
+#: peaks. At v = 1 the mode's M is not a sine (its median |M| is a third of its peak), so at 0.6 the
+#: disc showed strong blue and red (|W| above ~0.7 of the scale) in only ~40 % of the live page's frames;
+#: at 0.3, in ~75 % (saturated a third of the time; the scale rounds up to a `nice_scale`).
+SCALE_SHARE = 0.3
 
 
 def diverging_rgb(w: np.ndarray, scale: float | np.ndarray) -> np.ndarray:

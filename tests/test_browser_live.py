@@ -166,11 +166,14 @@ def test_v1_scene_reads_as_a_brake(live_app: str) -> None:
         # smallest pair 2.0 and 0.65 (frames at nearly the same phase, so a still disc gives < 0.65)
         change = _tint_change(tints)
         assert change > 2.0, f"disc colours do not change: {change:.2f} ({path})"
-        # the mode's W is visible (issue 24): strong blue and red on the disc in most frames (median
-        # 0.019 of the canvas here, 3e-4 in the frames where M crosses zero), where the old page left
-        # 2.6e-4 (its scale floored above the v = 1 mode's peak, its colours drawn as if linear: pale);
-        # the scale is said in the legend
-        assert np.median(coloured) > W_TINT_MIN, f"W colours {coloured} below {W_TINT_MIN} ({path})"
+        # the mode's W is visible (issue 24): strong blue and red on the disc (0.02-0.07 of the canvas,
+        # where the old page left 2.6e-4: its scale floored above the v = 1 mode's peak, its colours
+        # drawn as if linear: pale). Not in every frame: M is not a sine, and near its small values
+        # the disc is pale (3e-4). A loaded machine takes a screenshot every ~6 time units, so the
+        # frames are independent draws: at the page's scale (`brake.SCALE_SHARE`) ~3/4 of them are
+        # strong, and fewer than 3 of 8 with a chance of ~0.5 %
+        strong = sum(c > W_TINT_MIN for c in coloured)
+        assert strong >= 3, f"W colours {coloured}: {strong} of 8 frames above {W_TINT_MIN} ({path})"
         assert "largest |W| of the last" in page.inner_text("body")
         # the brake fills the 3D view: it spans most of its width and half its height; lit pixels
         # (disc, hat, pads, arrows) are >= 10 % of it in the three-column page (canvas ~770 x 1000)
