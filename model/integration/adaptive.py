@@ -145,7 +145,6 @@ def make_advance(pair: Embedded, key: str, field: AdaptiveField = REDUCED):  # t
     region, sample_row, modes = field.region, field.row, field.modes
     n_s, n_ext = pair.n_stages, pair.n_ext
     n_dense = n_ext - n_s - 1  # the dense output's extra stages
-    n_weights = pair.dense.shape[0]
     k_exp = 1.0 / (pair.error_order + 1)
 
     @inline
@@ -154,21 +153,21 @@ def make_advance(pair: Embedded, key: str, field: AdaptiveField = REDUCED):  # t
             par[MODE_U], par[MODE_L] = code_mode(cu), code_mode(cl)
 
     @inline
-    def rows_until(t, h, t_hi, y, y_new, K, par, y_s, sample_t, out, fields, row, dense, work, wd, stats):  # type: ignore[no-untyped-def]
+    def rows_until(t, h, t_hi, y, y_new, K, par, y_s, sample_t, out, fields, row, have_dense, work, stats):  # type: ignore[no-untyped-def]
         """Write the rows of sample times in (t, t_hi] from the step (t, h); returns (row, dense)."""
         while row < sample_t.size and sample_t[row] <= t_hi:
             ts = sample_t[row]
             if ts >= t + h:
                 y_s[:] = y_new
             else:
-                if not dense:
+                if not have_dense:
                     stages(t, y, h, par, K, y_s, n_s + 1, n_ext)
                     stats[EVALS] += n_dense
-                    dense = True
-                dense_at((ts - t) / h, y, h, K, y_s, wd)
+                    have_dense = True
+                dense_at((ts - t) / h, y, h, K, y_s)
             sample_row(ts, y_s, par, out[row], fields[row], work)
             row += 1
-        return row, dense
+        return row, have_dense
 
     @kernel(key, nogil=True)
     def advance(y, ctl, par, t_end, sample_t, out, fields, stats, max_abs, rtol, atol):  # type: ignore[no-untyped-def]
@@ -185,7 +184,6 @@ def make_advance(pair: Embedded, key: str, field: AdaptiveField = REDUCED):  # t
         n = y.size
         K = np.zeros((n_ext, n))
         y_new, y_s, y_mid, work = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
-        wd = np.empty(n_weights)  # the dense output's weights (no allocation per row)
         stages(t, y, 0.0, par, K, y_s, 0, 1)
         stats[EVALS] += 1
         row, burst, status = 0, 0, 0
@@ -219,7 +217,7 @@ def make_advance(pair: Embedded, key: str, field: AdaptiveField = REDUCED):  # t
                     stages(t, y, h, par, K, y_s, n_s + 1, n_ext)
                     stats[EVALS] += n_dense
                     have_dense = True
-                    dense_at(0.5, y, h, K, y_s, wd)
+                    dense_at(0.5, y, h, K, y_s)
                     nu, nl, ev = region(t + 0.5 * h, y_s, par, law, v_stick)
                     stats[EVALS] += ev
             if modes and nu == cu and nl == cl and law == STICK:  # a dip into the band between the probes
@@ -234,7 +232,7 @@ def make_advance(pair: Embedded, key: str, field: AdaptiveField = REDUCED):  # t
                                 stages(t, y, h, par, K, y_s, n_s + 1, n_ext)
                                 stats[EVALS] += n_dense
                                 have_dense = True
-                            dense_at(th, y, h, K, y_s, wd)
+                            dense_at(th, y, h, K, y_s)
                             pu, pl, ev = region(t + th * h, y_s, par, law, v_stick)
                             stats[EVALS] += ev
                             if pu != cu or pl != cl:
@@ -247,7 +245,7 @@ def make_advance(pair: Embedded, key: str, field: AdaptiveField = REDUCED):  # t
                 lo, hi = 0.0, theta_hi
                 while (hi - lo) * h > ROOT_TOL:
                     mid = 0.5 * (lo + hi)
-                    dense_at(mid, y, h, K, y_s, wd)
+                    dense_at(mid, y, h, K, y_s)
                     pu, pl, ev = region(t + mid * h, y_s, par, law, v_stick)
                     stats[EVALS] += ev
                     if pu == cu and pl == cl:
@@ -259,22 +257,7 @@ def make_advance(pair: Embedded, key: str, field: AdaptiveField = REDUCED):  # t
                 stats[EVALS] += n_s
                 t_e = t + h_e
                 row, _ = rows_until(
-                    t,
-                    h_e,
-                    t_e,
-                    y,
-                    y_new,
-                    K,
-                    par,
-                    y_s,
-                    sample_t,
-                    out,
-                    fields,
-                    row,
-                    False,
-                    work,
-                    wd,
-                    stats,
+                    t, h_e, t_e, y, y_new, K, par, y_s, sample_t, out, fields, row, False, work, stats
                 )
                 stats[EVENTS] += (1 if nu != cu else 0) + (1 if nl != cl else 0)
                 cu, cl, burst = nu, nl, burst + 1
@@ -288,22 +271,7 @@ def make_advance(pair: Embedded, key: str, field: AdaptiveField = REDUCED):  # t
                     break
                 continue
             row, have_dense = rows_until(
-                t,
-                h,
-                t_new,
-                y,
-                y_new,
-                K,
-                par,
-                y_s,
-                sample_t,
-                out,
-                fields,
-                row,
-                have_dense,
-                work,
-                wd,
-                stats,
+                t, h, t_new, y, y_new, K, par, y_s, sample_t, out, fields, row, have_dense, work, stats
             )
             bad = bad_entry(y_new, max_abs)
             if bad >= 0:

@@ -106,9 +106,9 @@ class Simulator:
         _, _, sigma = self.speed()
         old, old_system = self.par, self.system
         system = old_system.rebuild(params)
+        self.check_step(system)  # before anything changes: a refused dt leaves the run as it was
         if params.dt != self.params.dt:
             self.t0, self.steps = self.t, 0
-        self.check_step(system)
         self.state = system.convert(self.state, old_system)
         self.system = system
         if restart_speed:

@@ -142,8 +142,7 @@ def make_adaptive(tableau: Embedded, rhs: Callable[..., Any], vectorised: bool =
       step is 1 .. n_stages + 1, the FSAL stage last, so ``y_stage`` ends holding y_new; the dense
       output's extra stages are n_stages + 1 .. n_ext);
     * ``error_norm(y, y_new, h, K, rtol, atol)``: the scaled norm of the step's error (<= 1: accept);
-    * ``dense_at(theta, y, h, K, out, w)``: y(t + theta h) into ``out`` (the extra stages computed;
-      ``w``: scratch of `n_dense_weights` entries, the caller's, so that no call allocates);
+    * ``dense_at(theta, y, h, K, out)``: y(t + theta h) into ``out`` (the extra stages computed);
     * ``factor(err, err_prev)``: the PI controller's step-size factor after an accepted step.
 
     ``vectorised`` (a long state: the FD disc's 12 + 2p) sums each stage over the tableau's nonzero
@@ -224,8 +223,9 @@ def make_adaptive(tableau: Embedded, rhs: Callable[..., Any], vectorised: bool =
         return abs(h) * math.sqrt(sum5 / n)
 
     @inline
-    def dense_at(theta, y, h, K, out, w):  # type: ignore[no-untyped-def]
+    def dense_at(theta, y, h, K, out):  # type: ignore[no-untyped-def]
         n = y.size
+        w = np.empty(n_dense)
         for i in range(n_dense):
             acc = 0.0
             for p in range(degree - 1, -1, -1):
