@@ -363,6 +363,20 @@ def test_state_layout_and_regridding() -> None:
         fd_sim(prm, state=np.zeros(20))
 
 
+def test_a_refused_dt_leaves_the_running_simulator_as_it_was() -> None:
+    """set_params with a dt RK4 refuses on the grid (p = 1000 needs dt <= 4.1e-5) raises ParamError
+    before anything changes: the clock, the step count, dt and the state go on as before."""
+    sim = fd_sim(refined(1000).with_(dt=2e-5), sample_every=5)
+    sim.advance(10)
+    t, steps, state = sim.t, sim.steps, sim.state.copy()
+    with pytest.raises(ParamError, match=r"dt=0\.0001 is too large for the FD disc at p=1000"):
+        sim.set_params(sim.params.with_(dt=1e-4))
+    assert (sim.t, sim.steps, sim.params.dt) == (t, steps, 2e-5)
+    assert np.array_equal(sim.state, state)
+    sim.advance(10)
+    assert sim.t == pytest.approx(20 * 2e-5, rel=1e-12)
+
+
 # --- the pads against the reduced model ----------------------------------------------------
 @functools.cache
 def fd_run(
