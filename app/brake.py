@@ -87,9 +87,10 @@ def _box(lo: tuple[float, float, float], hi: tuple[float, float, float]) -> trim
     )
 
 
-def build_brake(params: Params, n_vanes: int = N_VANES) -> Brake:
-    """The live scene's brake for ``params``: dimensions from Table 1, the rest in proportion."""
-    scene = build_scene(params)
+def build_brake(params: Params, n_vanes: int = N_VANES, scene: Scene | None = None) -> Brake:
+    """The live scene's brake for ``params``: dimensions from Table 1, the rest in proportion
+    (``scene``: the ring and pads of ``params`` already built, `geometry.build_scene`)."""
+    scene = build_scene(params) if scene is None else scene
     radius, width, h = ring_dimensions(params)
     r_in, r_out = radius - width / 2, radius + width / 2
     dth = 2.0 * math.pi / n_vanes

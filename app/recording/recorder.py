@@ -13,6 +13,7 @@ the writer's (`stickslip.app.recording.writer`). Entity paths are documented in 
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Mapping
 from pathlib import Path
@@ -201,21 +202,22 @@ class RerunLogger:
         rec = rr.RecordingStream(APP_ID, recording_id=self.recording_id)
         p = sim.params
         self.units = Units.of(p)
-        layout = lambda: blueprint(geo.build_scene(p), self.units)  # noqa: E731
+        scene = functools.cache(lambda: geo.build_scene(p))  # one ring for the blueprint and the brake
+        layout = lambda: blueprint(scene(), self.units)  # noqa: E731
         self._writer.open(rec, layout, self.footer, self.open_later)
         # the phase portrait is drawn as (x1, x1'/omega_x): a cycle looks round, not a line
         self.omega_x = 2.0 * math.pi * pad_frequencies_hz(p)["x"]
         self.x_nodes = sim.system.x_nodes
         first = Batch(sim.row()[None, :])  # t = 0 (the FD field comes with the first chunk)
-        self._writer.start_thread(lambda: self._static(p, sim.sample_every), first)
+        self._writer.start_thread(lambda: self._static(p, sim.sample_every, scene()), first)
 
-    def _static(self, p: Params, sample_every: int) -> None:
+    def _static(self, p: Params, sample_every: int, scene: geo.Scene) -> None:
         """The data sent once: the parameters and the run as properties, the styles, the meshes
         (the brake is built here, on the writer thread)."""
         rec = self.rec
         if rec is None:
             return
-        self.brake = brk.build_brake(p)
+        self.brake = brk.build_brake(p, scene=scene)
         self.drawn = BrakeScene(self.brake, self.exaggeration)
         rec.send_property("params", rr.AnyValues(**p.as_dict()))  # type: ignore[arg-type]  # stubs: bool
         rec.send_property(
