@@ -1,20 +1,24 @@
 """Side-by-side timing of the FD disc's RK4 chunk from two trees, interleaved in one process.
 
     .venv/bin/python benchmarks/ab_fd.py /tmp/base [--p 50] [--repeats 40] [--steps 20000]
+    .venv/bin/python benchmarks/ab_fd.py /tmp/oldpkg:oldss ...
 
 The current tree's `stickslip.model.systems.fd.chunk` against the chunk of an older checkout
 from before issue 12 (``model.fd.rk4_chunk``, imported as ``model.*`` from the path given, so
-the two load side by side). Both integrate the same packed coefficients (this tree's `fd_pack`;
-the layout is unchanged since before issue 12, and the first line printed compares the final
-states) on one thread, alternately, ``--repeats`` rounds of ``--steps`` steps each. The
-machine's speed drifts by tens of percent over minutes, so only ratios within one run mean
-anything: the best and the median of each side are printed, and the median of the per-round
+the two load side by side), or, given as PATH:PKG, the `fd.chunk` of a tree of the stickslip
+layout copied under another package name (``PKG.model.systems.fd``, its imports renamed). Both
+integrate the same packed coefficients (this tree's `fd_pack`; the layout is unchanged since
+before issue 12, and the first line printed compares the final states) on one thread,
+alternately, ``--repeats`` rounds of ``--steps`` steps each. The machine's speed drifts by tens
+of percent over minutes, so only ratios within one run mean anything: the best and the median
+of each side are printed, and the median of the per-round
 ratios (each round times both sides back to back). Pin it to one core (``taskset -c 1``).
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib
 import statistics
 import sys
 import time
@@ -28,15 +32,16 @@ from stickslip.model.systems import fd
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=(__doc__ or "").splitlines()[0])
-    ap.add_argument("old", help="checkout of a tree from before issue 12 (model/fd.py has rk4_chunk)")
+    ap.add_argument("old", help="a tree from before issue 12 (model/fd.py has rk4_chunk), or PATH:PKG")
     ap.add_argument("--p", type=int, default=50)
     ap.add_argument("--repeats", type=int, default=40)
     ap.add_argument("--steps", type=int, default=20_000)
     ap.add_argument("--only", choices=("new", "old"), help="time one side only (for a profiler)")
     ap.add_argument("--rounds", action="store_true", help="print every round's rate")
     args = ap.parse_args()
-    sys.path.insert(0, str(Path(args.old).resolve()))
-    import model.fd as old  # the other tree's, by design
+    path, _, pkg = args.old.rpartition(":")
+    sys.path.insert(0, str(Path(path or args.old).resolve()))
+    old = importlib.import_module(f"{pkg}.model.systems.fd" if path else "model.fd")  # the other tree's
 
     prm = Params({"p": args.p, "k": Params().k * 50 / args.p, "model": "fd"})
     par = fd.fd_pack(prm)
@@ -53,7 +58,10 @@ def main() -> None:
         fd.chunk(state, 0.0, 0, prm.dt, steps, every, par, out, fields, 1e6)
 
     def run_old(state: np.ndarray, steps: int) -> None:
-        old.rk4_chunk(state, 0.0, 0, prm.dt, steps, every, par, phi, out, w_old, wd_old, 1e6)
+        if path:  # the chunk's signature since issue 12
+            old.chunk(state, 0.0, 0, prm.dt, steps, every, par, out, fields, 1e6)
+        else:
+            old.rk4_chunk(state, 0.0, 0, prm.dt, steps, every, par, phi, out, w_old, wd_old, 1e6)
 
     sides = {"new": run_new, "old": run_old}
     if args.only:
