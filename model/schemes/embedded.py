@@ -166,8 +166,8 @@ def make_adaptive(tableau: Embedded, rhs: Callable[..., Any], vectorised: bool =
         n4 = n - n % 4
         for i in range(lo, hi):
             # four entries at a time: four independent chains of multiply-adds instead of one
-            # (each entry's terms in the same order: the same numbers, 0.8 of the kernel's time
-            # was these chains' latency)
+            # (each entry's terms in the same order: the same numbers). Its gain is at the noise:
+            # one chain per entry measured 0-10 % slower (session 13, docs/integration.md)
             for j in range(0, n4, 4):
                 s0, s1, s2, s3 = 0.0, 0.0, 0.0, 0.0
                 for m in range(i):
