@@ -66,6 +66,13 @@ def tanh_guarded(z):  # type: ignore[no-untyped-def]
 
 
 @inline
+def tanh_exp(z):  # type: ignore[no-untyped-def]
+    """tanh by one exp (libm's tanh goes through expm1, ~3 times the cost): absolute error ~1e-16."""
+    e = math.exp(-2.0 * abs(z))
+    return math.copysign((1.0 - e) / (1.0 + e), z)
+
+
+@inline
 def tanh_only(par, side):  # type: ignore[no-untyped-def]
     return TANH
 
@@ -107,6 +114,7 @@ VARIANTS: dict[str, tuple[str, dict[str, Any]]] = {
     "tanh-only": ("same", {"pad_law": tanh_only}),
     "tanh-guard": ("same", {"sign_law": sign_with(tanh_guarded)}),
     "tilt-products": ("same", {"sincos_tilt": tilt_by_products}),
+    "tanh-exp": ("near", {"sign_law": sign_with(tanh_exp)}),
     "cached-clock": ("near", {"kinematics": cached_clock}),
     "vecmath": (
         "near",
