@@ -1,6 +1,5 @@
-"""Why dop853's work on the tanh law sits in the near-stick phases: they are stiff, and an explicit
-pair is held there by its stability, not its accuracy (docs/integration.md, "The tanh law's stuck
-phases are stiff").
+"""Where dop853's work on the tanh law goes: into the near-stick phases, which are stiff and fast at
+once (docs/integration.md, "The tanh law's near-stick phases").
 
     .venv/bin/python benchmarks/stiff_phase.py
 
@@ -12,12 +11,18 @@ Prints, for the tanh law at v = 1 from the default start:
 * where dop853's evaluations go at rtol 1e-8: the times where a pad's |v_r| crosses NEAR found on a
   run cut into calls of PROBE, then the run made again in one call per phase (each call restarts
   from a fresh first stage: its total is printed beside the one-call run's);
+* the same near-stick phases, each from a tight run's state at its start, by dop853 and by scipy's
+  Radau (order 5, L-stable, its Jacobian by differences: 14 evaluations each): steps, evaluations
+  and the largest error at the phases' ends. An implicit method is not held by the stiff
+  eigenvalue; if it takes as many steps, the steps are held by accuracy (the fast dynamics of the
+  entry into the stick and the exit from it), and a stiff method is no remedy;
 * the evaluations of one call against the tanh law's eps (the stuck rate scales as 1/eps).
 """
 
 from __future__ import annotations
 
 import numpy as np
+from scipy.integrate import solve_ivp
 
 from stickslip.model.description.friction import LAW_CODES
 from stickslip.model.description.params import Params
@@ -26,12 +31,14 @@ from stickslip.model.integration.modes import frozen_pack
 from stickslip.model.schemes.embedded import PAIRS
 from stickslip.model.systems.build import build
 from stickslip.model.systems.layout import IX, N_DOF
+from stickslip.model.systems.system import System
 
 PROBE = 1e-3  # time units per call of the run that finds the phases
 NEAR = 0.05  # |v_r| below this at a chunk's start or end: the chunk is near-stick
 T_END = 10.0
 RTOL = 1e-8
 _XD = slice(N_DOF + IX, N_DOF + IX + 2)  # the pads' x'
+MOTION = np.r_[IX, IX + 1, N_DOF + IX, N_DOF + IX + 1]  # the pads' x and x' (work_precision's error)
 
 
 def real_axis_boundary(a: np.ndarray, b: np.ndarray) -> float:
@@ -65,6 +72,42 @@ def one_call(params: Params) -> int:
     par = system.with_speed_law(params.v, params.decel, 0.0, 0.0)
     stepper.run(system.initial_state(), par, params.friction, 0.0, T_END, np.empty(0))
     return int(stepper.counts[0])
+
+
+def phases(system: System, par: np.ndarray, packed: np.ndarray, cuts: list[float]) -> None:
+    """The near-stick phases [cuts[0], cuts[1]], [cuts[2], cuts[3]], ... by dop853 and scipy's Radau."""
+    tight = AdaptiveStepper(system, "dop853", 1e-13, 1e-15)
+    state, t, starts = system.initial_state(), 0.0, []
+    for c in cuts:
+        t = tight.run(state, par, "tanh", t, c, np.empty(0))[3]
+        starts.append(state.copy())
+    scale = np.maximum(np.abs(np.array(starts)).max(axis=0), 1e-300)
+    k = np.zeros((1, state.size))
+
+    def f(t: float, y: np.ndarray) -> np.ndarray:
+        frozen_rhs(t, y, packed, k, 0)
+        return k[0].copy()
+
+    spans = [(cuts[i], cuts[i + 1], starts[i], starts[i + 1]) for i in range(0, len(cuts) - 1, 2)]
+    print(f"the {len(spans)} near-stick phases, each from a tight run's state at its start:")
+    for method, tol in (("dop853", 1e-7), ("dop853", 1e-8), ("Radau", 1e-7), ("Radau", 1e-8)):
+        steps = evals = jac = 0
+        err = 0.0
+        for t0, t1, y0, y1 in spans:
+            if method == "dop853":
+                stepper, y = AdaptiveStepper(system, "dop853", tol, tol * 1e-2), y0.copy()
+                stepper.run(y, par, "tanh", t0, t1, np.empty(0))
+                c = stepper.counts
+                steps, evals = steps + int(c[1] + c[2]), evals + int(c[0])
+            else:
+                r = solve_ivp(f, (t0, t1), y0, method="Radau", rtol=tol, atol=tol * 1e-2)
+                y, steps, jac = r.y[:, -1], steps + r.t.size - 1, jac + r.njev
+                evals += r.nfev + y.size * r.njev
+            err = max(err, float(np.max(np.abs(y[MOTION] - y1[MOTION]) / scale[MOTION])))
+        extra = f" ({jac} Jacobians)" if jac else ""
+        print(
+            f"  {method:6s} rtol {tol:.0e}: {steps:5d} steps, {evals:6d} evaluations{extra}, error {err:.1e}"
+        )
 
 
 def main() -> None:
@@ -110,6 +153,7 @@ def main() -> None:
         f" {len(cuts) + 1} calls cut where a pad's |v_r| crosses {NEAR:g}; near-stick {spent[True]}"
         f" = {spent[True] / total:.0%} of them in {time_near / T_END:.0%} of the time"
     )
+    phases(system, par, packed, cuts)
     for eps in (1e-3, 3e-3, 1e-2, 3e-2):
         print(f"  eps = {eps:g}: {one_call(params.with_(eps=eps))} evaluations in one call")
 

@@ -19,7 +19,8 @@ interpolated in log-log), the fitted orders (error against evaluations), the sti
 leaves it out; ``--only fd`` runs it alone) measures the adaptive pairs on the FD disc against RK4 at
 several dt and scipy's RK45 and DOP853 on the same FD right-hand side, error against wall time and
 evaluations. ``--only tanh-ab`` measures the tanh law's RK4 / dop853 ratio at 1e-8 robustly (`tanh_ab`:
-interleaved rounds, best of each; run it pinned, ``taskset -c 1``)."""
+interleaved rounds, best of each; run it pinned, ``taskset -c 1``); ``--only period`` the stick
+law's period alone."""
 
 from __future__ import annotations
 
@@ -341,9 +342,16 @@ def fd_report(fd: dict) -> None:
                   f"evaluations {ev[m]:11,.0f} ({ev[m] / ev['dop853']:6.3g}x)")  # fmt: skip
 
 
+PERIOD_EVERY = 10  # dt per row of the period's timed runs
+
+
 def stick_period(quick: bool) -> dict:
     """The stick law's period at v = 1 on its cycle (t in [60, 65]) by dop853 against rtol, and its
-    wall time; the section is the downward crossing of x_u through its mid-range."""
+    wall time; the section is the downward crossing of x_u through its mid-range, located on the
+    cubic Hermite between rows (`sections.crossings`). The timed runs write a row every 1e-3
+    (`PERIOD_EVERY` dt): their crossings are good to ~1e-12 (the reference's own period from rows
+    every 1e-3 and every 1e-4 agree to 2e-13); rows every 1e-4 put 0.3-0.5 s of row writing into
+    each 65-unit run."""
     base = Params({"friction": "stick", "v": 1.0, "t_end": 65.0})
     out: dict = {"rows": []}
     ref = simulate(base, integrator="dop853", rtol=REF_TOL, atol=REF_TOL * 1e-2, sample_every=1)
@@ -357,10 +365,18 @@ def stick_period(quick: bool) -> dict:
     out["reference"] = per(ref)
     for tol in TOLS[::2] if quick else TOLS:
         t0 = time.perf_counter()
-        r = simulate(base, integrator="dop853", rtol=tol, atol=tol * 1e-2, sample_every=1)
+        r = simulate(base, integrator="dop853", rtol=tol, atol=tol * 1e-2, sample_every=PERIOD_EVERY)
         wall = time.perf_counter() - t0
         out["rows"].append((tol, per(r), abs(per(r) - out["reference"]), wall, r.stats["rhs_evals"]))
     return out
+
+
+def period_report(per: dict) -> None:
+    print(f"\n== stick law's period at v = 1 (t in [60, 65]), dop853, a row every {PERIOD_EVERY} dt;"
+          f" reference {per['reference']:.12f}")  # fmt: skip
+    print("   (RK4's dt -> 0 limit from the issue: about 0.3236785)")
+    for tol, p, err, wall, evals in per["rows"]:
+        print(f"  rtol {tol:8.0e}: period {p:.12f}  error {err:.1e}  wall {wall:.3f} s  evals {evals:,}")
 
 
 AB_RK4_DT = (8e-5, 6.25e-5, 5e-5, 4e-5)  # each divides T_END (else RK4 ends off t = 10)
@@ -475,15 +491,18 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=ROOT / "docs/figures/work-precision.png")
     ap.add_argument("--json", type=Path, default=None, help="also write the numbers as JSON")
     ap.add_argument("--no-fd", action="store_true", help="leave out the FD disc's study")
-    ap.add_argument("--only", choices=("fd", "tanh-ab"), help="run only the FD study or the tanh A/B")
+    ap.add_argument("--only", choices=("fd", "tanh-ab", "period"), help="run one study alone")
     ap.add_argument("--rounds", type=int, default=15, help="rounds of the tanh A/B (--only tanh-ab)")
     args = ap.parse_args()
     for integ in ("rk4", "dopri5", "dop853"):  # compile (or load) before anything is timed
         simulate(Params({"t_end": 0.01}), integrator=integ)
-        if args.only != "tanh-ab" and not args.no_fd:
+        if args.only not in ("tanh-ab", "period") and not args.no_fd:
             simulate(Params({"t_end": 0.01, "model": "fd", "friction": "tanh"}), integrator=integ)
     if args.only == "tanh-ab":
         tanh_ab_report(tanh_ab(args.rounds))
+        return
+    if args.only == "period":
+        period_report(stick_period(args.quick))
         return
     if args.only == "fd":
         run_scipy(Params({"t_end": 0.01, "model": "fd", "friction": "tanh"}), "RK45", 1e-6)
@@ -528,10 +547,7 @@ def main() -> None:
               + ", ".join(f"{m} {o:.2f}" for m, o in orders.items()))  # fmt: skip
         res["speedup_wall"], res["speedup_evals"], res["orders"] = walls, evals, orders
     per = stick_period(args.quick)
-    print(f"\n== stick law's period at v = 1 (t in [60, 65]), dop853; reference {per['reference']:.12f}")
-    print("   (RK4's dt -> 0 limit from the issue: about 0.3236785)")
-    for tol, p, err, wall, evals in per["rows"]:
-        print(f"  rtol {tol:8.0e}: period {p:.12f}  error {err:.1e}  wall {wall:.3f} s  evals {evals:,}")
+    period_report(per)
     fd = None
     if not args.no_fd:
         t0 = time.perf_counter()

@@ -186,7 +186,7 @@ def make_advance(pair: Embedded, key: str, field: AdaptiveField = REDUCED):  # t
         y_new, y_s, y_mid, work = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
         stages(t, y, 0.0, par, K, y_s, 0, 1)
         stats[EVALS] += 1
-        row, burst, status = 0, 0, 0
+        row, burst, status, rejected = 0, 0, 0, False
         while t < t_end:
             h = min(h, H_MAX)
             h_prop, t_new, at_stop = h, t + h, False
@@ -199,6 +199,7 @@ def make_advance(pair: Embedded, key: str, field: AdaptiveField = REDUCED):  # t
             err = error_norm(y, y_new, h, K, rtol, atol)
             if not err <= 1.0:  # NaN too
                 stats[REJECTED] += 1
+                rejected = True
                 h *= max(MIN_FACTOR, SAFETY * err**-k_exp) if math.isfinite(err) else MIN_FACTOR
                 if h < H_MIN * max(1.0, abs(t)):
                     status = UNDERFLOW
@@ -282,6 +283,8 @@ def make_advance(pair: Embedded, key: str, field: AdaptiveField = REDUCED):  # t
             t, burst = t_new, 0
             stats[ACCEPTED] += 1
             fac = factor(err, err_prev)
+            if rejected:  # no growth right after a rejection (Hairer's codes): less hunting where
+                fac, rejected = min(fac, 1.0), False  # stability holds the step (the tanh law's stick)
             err_prev = max(err, ERR_FLOOR)
             h = max(h_prop, h * fac) if h < h_prop else h * fac
             if at_stop:
