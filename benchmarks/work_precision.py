@@ -271,7 +271,7 @@ def study(name: str, values: dict, quick: bool) -> dict:
 T_FD = 10.0
 FD_MOTION = [0, 1, 6, 7]
 FD_DT = (2.5e-4, 1e-4, 5e-5, 2.5e-5, 1.25e-5)
-FD_TOLS = (1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11)
+FD_TOLS = (1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10, 1e-11)
 FD_TARGETS = (1e-6, 1e-8)
 
 
