@@ -99,7 +99,7 @@ def register(sub: argparse._SubParsersAction, add_param_options: Callable) -> No
 
 
 def check_integrator(params: Params, how: Integration) -> None:
-    """An adaptive pair the model or law cannot run (the sgn law; the FD disc under the stick law),
+    """An adaptive pair the model or law cannot run (the sgn law),
     or RK4's dt on the FD disc's grid (`System.rk4_check`): one line, checked before anything is
     compiled or written."""
     if not how.adaptive:

@@ -1,7 +1,8 @@
 """The adaptive pairs on the FD disc (`integration.adaptive.FD`): the tanh law at v = 1 on a coarse
 ring (p = 10), against the Richardson extrapolation of fine RK4 runs; the error test's tolerance met
-and the pair's order; the trace and the fields on RK4's grid; the stick law refused; the CLI; the
-JIT switch.
+and the pair's order; the trace and the fields on RK4's grid; the stick law's switches located
+(the pair's order kept, RK4's first order converging to it); the sgn law refused; the CLI; the JIT
+switch.
 """
 
 from __future__ import annotations
@@ -119,12 +120,31 @@ def test_the_fd_trace_and_fields_come_on_rk4s_grid() -> None:
     assert ada.stats["integrator"] == "dop853" and ada.stats["steps"]["accepted"] > 0
 
 
-def test_the_stick_law_on_the_fd_disc_is_refused_in_one_line() -> None:
-    with pytest.raises(ParamError, match="not model=fd, with friction=stick") as exc:
-        simulate(Params({**BASE, "friction": "stick", "t_end": 0.1}), integrator="dop853")
-    assert "\n" not in str(exc.value)
-    with pytest.raises(ParamError, match="runs friction=tanh on model=fd; use rk4 for sgn"):
+def test_the_stick_law_on_the_fd_disc_keeps_the_pairs_order() -> None:
+    """The stick law on p = 10 to t = 6 (its first stuck phases from t ~ 4.5): each pad's switches
+    located (`modes.fd_region`), the pads' x and x' converge with dop853's order over rtol 1e-6 ..
+    1e-10 against rtol 1e-13, and RK4, first order on this law, tends to the same state as dt halves."""
+    params = Params({**BASE, "friction": "stick", "t_end": 6.0})
+    ref = simulate(params, integrator="dop853", rtol=1e-13, atol=1e-15, sample_every=100)
+    scale = _scale(ref)
+    assert ref.ok and ref.stats["events"] >= 20, ref.stats
+    errs, evals = [], []
+    for tol in TOLS[:3]:
+        r = simulate(params, integrator="dop853", rtol=tol, atol=tol * 1e-2, sample_every=100)
+        assert r.stats["events"] == ref.stats["events"], (tol, r.stats)
+        errs.append(_errors(r.final_state, ref.final_state, scale)[0])
+        evals.append(r.stats["rhs_evals"])
+    order = -np.polyfit(np.log(evals), np.log(errs), 1)[0]
+    assert errs[-1] < 1e-9 and order >= 4, (errs, evals, order)
+    rk4 = [_errors(simulate(params.with_(dt=dt), sample_every=100).final_state, ref.final_state, scale)[0]
+           for dt in (2e-5, 1e-5)]  # fmt: skip
+    assert rk4[1] < 1e-4 and 0.35 < rk4[1] / rk4[0] < 0.65, rk4  # first order, to the pair's state
+
+
+def test_the_sgn_law_on_the_fd_disc_is_refused_in_one_line() -> None:
+    with pytest.raises(ParamError, match="runs friction=tanh or stick on model=fd; use rk4 for sgn") as exc:
         simulate(Params({**BASE, "friction": "sgn", "t_end": 0.1}), integrator="dopri5")
+    assert "\n" not in str(exc.value)
 
 
 def test_cli_runs_the_fd_disc_with_the_pair(tmp_path: Path) -> None:
@@ -138,12 +158,18 @@ def test_cli_runs_the_fd_disc_with_the_pair(tmp_path: Path) -> None:
     s = json.loads(proc.stdout)
     assert s["integrator"] == "dop853" and s["rhs_evals"] > 0 and s["grid_steps"] == 10_000
     assert s["steps"]["accepted"] > 0 and s["events"] == 0 and out.stat().st_size > 0
+    stick = subprocess.run(
+        [str(BIN / "stickslip"), *common, "--friction", "stick", "--integrator", "dopri5", "--json"],
+        capture_output=True, text=True, timeout=600,
+    )  # fmt: skip
+    assert stick.returncode == 0, stick.stderr
+    assert json.loads(stick.stdout)["integrator"] == "dopri5"
     bad = subprocess.run(
-        [str(BIN / "stickslip"), *common, "--friction", "stick", "--integrator", "dop853"],
+        [str(BIN / "stickslip"), *common, "--friction", "sgn", "--integrator", "dop853"],
         capture_output=True, text=True, timeout=600,
     )  # fmt: skip
     assert bad.returncode == 2 and len(bad.stderr.strip().splitlines()) == 1, bad.stderr
-    assert "--integrator dop853: runs model=reduced, not model=fd, with friction=stick" in bad.stderr
+    assert "--integrator dop853: runs friction=tanh or stick on model=fd; use rk4 for sgn" in bad.stderr
 
 
 def test_a_ring_too_fine_for_rk4s_dt_runs_on_either_pair(tmp_path: Path) -> None:

@@ -6,9 +6,9 @@ counterpart.
 mode of the stick law frozen per step (`integration.modes`), and writes the trace rows (and the
 system's fields: the FD disc's W, W') at the given times from the dense output (the same rows,
 channels and grid as the RK4 chunk, so recordings, spectra and check see no difference). The
-reduced model runs the tanh and the stick law (`REDUCED`); the FD disc the tanh law (`FD`: its
-field reads the law from its packed coefficients, it has no frozen modes), its events the pads'
-contact with the beam.
+reduced model (`REDUCED`) and the FD disc (`FD`: `modes.fd_stage_rhs`, the modes in its pack's
+last two entries, the pads' x' at `modes.FD_XD`; its region adds each pad's contact with the beam
+under it) run the tanh and the stick law.
 
 Events. After each accepted step the region of its end state, and of the cubic Hermite midpoint,
 are compared with the step's (`modes.region`: mode, band and contact of each pad); under the stick
@@ -40,10 +40,10 @@ from stickslip.model.analysis.limits import MAX_ABS
 from stickslip.model.description.friction import LAW_CODES, STICK
 from stickslip.model.description.params import ParamError
 from stickslip.model.integration.modes import (
-    MODE_L,
+    FD_XD,
     MODE_U,
     code_mode,
-    contact_region,
+    fd_region,
     fd_stage_rhs,
     fd_stage_row,
     frozen_derivs,
@@ -64,7 +64,7 @@ from stickslip.model.schemes.embedded import (
     slope_roots,
 )
 from stickslip.model.systems.layout import IX, N_CH, N_DOF, N_STATE
-from stickslip.model.systems.reduced import DECEL, LAW, T_REF, V0, V_STICK, as_tuple, write_row
+from stickslip.model.systems.reduced import DECEL, LAW, T_REF, V0, V_STICK, as_tuple, disc_motion, write_row
 from stickslip.model.systems.system import System
 
 #: Events are located to this, in time units (absolute).
@@ -77,7 +77,6 @@ H_MAX = 2e-2
 H_MIN = 1e-14
 #: A pad's x' peaking inside a step with the Hermite's v_r below this many v_stick is probed there.
 BAND_GATE = 3.0
-_XD = N_DOF + IX  # x_u' (x_l' at _XD + 1)
 #: Events in a row without a regular step: more is chatter, and the run stops saying so.
 MAX_BURST = 1000
 #: Slots of the control array the kernel keeps between calls, and of its counters.
@@ -130,11 +129,16 @@ class AdaptiveField:
     laws: tuple[str, ...]  # the friction laws it runs
     modes: bool  # the packed coefficients carry each pad's frozen mode (`modes.frozen_pack`)
     vectorised: bool = False  # a long state: the stages summed over it (`embedded.make_adaptive`)
+    xd: int = N_DOF + IX  # where the pads' x' sit in the state (x_u', then x_l')
+    modes_last: bool = False  # the modes are the pack's last two entries (not MODE_U, MODE_L)
 
 
-#: The reduced model (both laws, the stick law's modes frozen) and the FD disc (the tanh law).
+#: The reduced model and the FD disc, both laws, the stick law's modes frozen.
 REDUCED = AdaptiveField("reduced", frozen_rhs_inlined, region, sample_row, ("tanh", "stick"), True)
-FD = AdaptiveField("fd", fd_stage_rhs, contact_region, fd_stage_row, ("tanh",), False, vectorised=True)
+FD = AdaptiveField(
+    "fd", fd_stage_rhs, fd_region, fd_stage_row, ("tanh", "stick"), True, vectorised=True, xd=FD_XD,
+    modes_last=True,
+)  # fmt: skip
 
 
 def make_advance(pair: Embedded, key: str, field: AdaptiveField = REDUCED):  # type: ignore[no-untyped-def]
@@ -142,7 +146,13 @@ def make_advance(pair: Embedded, key: str, field: AdaptiveField = REDUCED):  # t
     atol) -> (rows, status)`` of ``pair`` on ``field`` (see the module docstring; ``y``, ``ctl``,
     ``par`` and ``stats`` are updated in place; status 0, `UNDERFLOW`, `CHATTER` or 1 + a bad entry)."""
     stages, error_norm, dense_at, factor = make_adaptive(pair, field.rhs, field.vectorised)
-    region, sample_row, modes = field.region, field.row, field.modes
+    region, sample_row, modes, xd, modes_last = (
+        field.region,
+        field.row,
+        field.modes,
+        field.xd,
+        field.modes_last,
+    )
     n_s, n_ext = pair.n_stages, pair.n_ext
     n_dense = n_ext - n_s - 1  # the dense output's extra stages
     k_exp = 1.0 / (pair.error_order + 1)
@@ -150,7 +160,8 @@ def make_advance(pair: Embedded, key: str, field: AdaptiveField = REDUCED):  # t
     @inline
     def set_modes(par, cu, cl):  # type: ignore[no-untyped-def]
         if modes:
-            par[MODE_U], par[MODE_L] = code_mode(cu), code_mode(cl)
+            iu = par.size - 2 if modes_last else MODE_U
+            par[iu], par[iu + 1] = code_mode(cu), code_mode(cl)
 
     @inline
     def rows_until(t, h, t_hi, y, y_new, K, par, y_s, sample_t, out, fields, row, have_dense, work, stats):  # type: ignore[no-untyped-def]
@@ -222,12 +233,12 @@ def make_advance(pair: Embedded, key: str, field: AdaptiveField = REDUCED):  # t
                     nu, nl, ev = region(t + 0.5 * h, y_s, par, law, v_stick)
                     stats[EVALS] += ev
             if modes and nu == cu and nl == cl and law == STICK:  # a dip into the band between the probes
-                for j in range(_XD, _XD + 2):
+                for j in range(xd, xd + 2):
                     p0, p1, m0, m1 = y[j], y_new[j], h * K[0, j], h * K[n_s, j]
                     for th in slope_roots(p0, p1, m0, m1):
                         if th < 0.0 or nu != cu or nl != cl:
                             continue
-                        vr = frozen_kinematics(t + th * h, par)[0] - hermite(th, p0, p1, m0, m1)
+                        vr = disc_motion(t + th * h, par)[0] - hermite(th, p0, p1, m0, m1)
                         if abs(vr) < BAND_GATE * v_stick:
                             if not have_dense:
                                 stages(t, y, h, par, K, y_s, n_s + 1, n_ext)
@@ -328,12 +339,6 @@ class AdaptiveStepper:
                 f"integrator={integrator}: runs model=reduced or fd, not model={system.kind}; use rk4"
             )
         friction = system.params.friction
-        if friction == "stick" and friction not in field.laws:  # the FD disc: no frozen stick modes
-            raise ParamError(
-                f"integrator={integrator}: runs model=reduced, not model={system.kind}, with friction=stick"
-                " (the stick law's switches are located on the reduced model; the FD disc runs"
-                " friction=tanh); use rk4"
-            )
         if friction not in field.laws:
             raise ParamError(
                 f"integrator={integrator}: runs friction={' or '.join(field.laws)} on model={system.kind};"

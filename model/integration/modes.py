@@ -19,8 +19,9 @@ an integrator that steps across either loses its order. Here each pad's mode is 
   last less than a step is not missed (the corner of the stick law's branch, docs/continuation.md).
 
 The tanh law has no modes (TANH for both pads); its events are contact changes only. The FD disc
-runs the tanh law only (its field `systems.fd.fd_rhs` reads the law from the packed coefficients, no
-frozen modes): `contact_region` is its region, each pad's contact with the beam under it.
+has the same: `FD_FROZEN`'s pad equations in `systems.fd`'s field (`fd_frozen_rhs`, each pad's mode
+in the last two entries of its pack), and `fd_region`, each pad's contact with the beam under it and,
+under the stick law, its mode and band.
 """
 
 from __future__ import annotations
@@ -31,7 +32,7 @@ import numpy as np
 
 from stickslip.model.description.friction import SGN, STICK, TANH, stribeck_mu
 from stickslip.model.jit import inline, leaf
-from stickslip.model.systems.fd import B_DX, B_HALF, B_P, fd_rhs, under_pads, write_row
+from stickslip.model.systems.fd import B_DX, B_HALF, B_P, make_fd_rhs, under_pads, write_row
 from stickslip.model.systems.fd_grid import load_weights, window_start
 from stickslip.model.systems.layout import IM, IX, IY, N_DOF
 from stickslip.model.systems.reduced import N_PAR, disc_motion, make_equations
@@ -42,6 +43,7 @@ SLIP_UP, SLIP_DOWN = 3, 4  # s = +1, s = -1
 MODE_U, MODE_L = N_PAR, N_PAR + 1
 N_FROZEN = N_PAR + 2
 _XD = N_DOF + IX  # x_u' (x_l' at _XD + 1)
+FD_XD = 6  # x_u' in the FD state (`systems.fd`: the pads' positions, then their velocities)
 
 
 @inline
@@ -70,13 +72,14 @@ frozen_kinematics, frozen_derivs = FROZEN.kinematics, FROZEN.derivs
 
 
 def frozen_pack(par: np.ndarray, law: int) -> np.ndarray:
-    """The packed coefficients with the two mode entries appended (both pads' modes unset: -1)."""
+    """The packed coefficients with the two mode entries appended (both pads' modes unset: -1): at
+    MODE_U, MODE_L for the reduced model's pack, the last two entries of any pack (the FD disc's)."""
     if law not in (TANH, STICK):
         raise ValueError(f"law code {law}: the event-driven integrator runs the tanh and stick laws")
-    out = np.full(N_FROZEN, -1.0)
-    out[:N_PAR] = par
+    out = np.full(par.size + 2, -1.0)
+    out[: par.size] = par
     if law == TANH:
-        out[MODE_U] = out[MODE_L] = TANH
+        out[-2:] = TANH
     return out
 
 
@@ -96,6 +99,17 @@ def code_mode(code: int) -> int:
     return code // 4
 
 
+@inline
+def pad_codes(
+    vr_u: float, vr_l: float, s_u: float, s_l: float, v_stick: float, contact_u: int, contact_l: int
+) -> tuple[int, int]:
+    """Each pad's region code, (mode * 2 + band) * 2 + contact, under the stick law."""
+    band_u = 2 if abs(vr_u) < v_stick else 0
+    band_l = 2 if abs(vr_l) < v_stick else 0
+    code_u = mode_of(vr_u, s_u, v_stick) * 4 + band_u + contact_u
+    return code_u, mode_of(vr_l, s_l, v_stick) * 4 + band_l + contact_l
+
+
 @leaf
 def region(t: float, y: np.ndarray, par: np.ndarray, law: int, v_stick: float) -> tuple[int, int, int]:
     """(code of the upper pad, of the lower, whether the field was evaluated): code = (mode * 2 + band)
@@ -111,8 +125,6 @@ def region(t: float, y: np.ndarray, par: np.ndarray, law: int, v_stick: float) -
     if law != STICK:
         return TANH * 4 + contact_u, TANH * 4 + contact_l, 0
     vr_u, vr_l = v - y[_XD], v - y[_XD + 1]
-    band_u = 2 if abs(vr_u) < v_stick else 0
-    band_l = 2 if abs(vr_l) < v_stick else 0
     s_u, s_l, evaluated = 0.0, 0.0, 0
     if abs(vr_u) < v_stick or abs(vr_l) < v_stick:
         m_u, m_l = par[MODE_U], par[MODE_L]
@@ -121,14 +133,26 @@ def region(t: float, y: np.ndarray, par: np.ndarray, law: int, v_stick: float) -
         aux = frozen_derivs(s, par, (v, vdot, shape, wave))[1]
         par[MODE_U], par[MODE_L] = m_u, m_l
         s_u, s_l, evaluated = aux[4], aux[10], 1
-    code_u = mode_of(vr_u, s_u, v_stick) * 4 + band_u + contact_u
-    return code_u, mode_of(vr_l, s_l, v_stick) * 4 + band_l + contact_l, evaluated
+    code_u, code_l = pad_codes(vr_u, vr_l, s_u, s_l, v_stick, contact_u, contact_l)
+    return code_u, code_l, evaluated
+
+
+@inline
+def fd_frozen_law(par: np.ndarray, side: float) -> float:
+    """The frozen mode of the pad on ``side`` on the FD disc: the pack's last two entries."""
+    return par[par.size - 2] if side > 0.0 else par[par.size - 1]
+
+
+#: The FD disc's Eqs. (4a-f), (5) with each pad's mode frozen (the pads' equations of `FROZEN`).
+FD_FROZEN = make_equations(stribeck_mu, frozen_sign, pad_law=fd_frozen_law)
+fd_frozen_pad, fd_frozen_rhs = FD_FROZEN.pad_rhs, make_fd_rhs(FD_FROZEN.pad_rhs, "fd.frozen_rhs")
 
 
 @leaf
 def fd_stage_rhs(t, y, par, K, i):  # type: ignore[no-untyped-def]
-    """The FD disc's Eqs. (4a-f), (5) at time t: ds/dt of the state y into row i of K (a pair's stage)."""
-    fd_rhs(y, par, disc_motion(t, par), K[i])
+    """The FD disc's Eqs. (4a-f), (5) in each pad's frozen mode at time t: ds/dt of the state y into
+    row i of K (a pair's stage)."""
+    fd_frozen_rhs(y, par, disc_motion(t, par), K[i])
 
 
 @leaf
@@ -138,22 +162,34 @@ def fd_stage_row(t, y, par, out_row, fields_row, work):  # type: ignore[no-untyp
 
 
 @leaf
-def contact_region(
-    t: float, y: np.ndarray, par: np.ndarray, law: int, v_stick: float
-) -> tuple[int, int, int]:
-    """`region` of an FD state under the tanh law: each pad's contact with the beam under it (W by
-    `fd.under_pads`; the pads' y sit at IY, IY + 1 in the FD state as in the reduced one), no field
-    evaluation."""
-    p, dx, sigma = int(par[B_P]), par[B_DX], disc_motion(t, par)[2]
+def fd_region(t: float, y: np.ndarray, par: np.ndarray, law: int, v_stick: float) -> tuple[int, int, int]:
+    """`region` of an FD state: each pad's contact with the beam under it (W by `fd.under_pads`; the
+    pads' y sit at IY, IY + 1 in the FD state as in the reduced one) and, under the stick law, its
+    mode and band (s_req from `FD_FROZEN`'s pad equations with both pads STUCK, only in the band)."""
+    p, dx = int(par[B_P]), par[B_DX]
+    v, vdot, sigma = disc_motion(t, par)
     e, th = load_weights(sigma, dx, p)
     j0, u0 = window_start(sigma, dx, p, par[B_HALF])
     w = under_pads(y, par, e, th, j0, u0)[0]
     contact_u = 1 if y[IY] - w < 0.0 else 0
     contact_l = 1 if y[IY + 1] - w > 0.0 else 0
-    return TANH * 4 + contact_u, TANH * 4 + contact_l, 0
+    if law != STICK:
+        return TANH * 4 + contact_u, TANH * 4 + contact_l, 0
+    vr_u, vr_l = v - y[FD_XD], v - y[FD_XD + 1]
+    s_u, s_l, evaluated = 0.0, 0.0, 0
+    if abs(vr_u) < v_stick or abs(vr_l) < v_stick:
+        mu_, ml_ = par[par.size - 2], par[par.size - 1]
+        par[par.size - 2] = par[par.size - 1] = STUCK
+        s_u = fd_frozen_pad(y[0], y[2], y[4], y[6], y[8], y[10], 1.0, w, v, vdot, par)[9]
+        s_l = fd_frozen_pad(y[1], y[3], y[5], y[7], y[9], y[11], -1.0, w, v, vdot, par)[9]
+        par[par.size - 2], par[par.size - 1], evaluated = mu_, ml_, 1
+    code_u, code_l = pad_codes(vr_u, vr_l, s_u, s_l, v_stick, contact_u, contact_l)
+    return code_u, code_l, evaluated
 
 
 __all__ = [
+    "FD_FROZEN",
+    "FD_XD",
     "FROZEN",
     "MODE_L",
     "MODE_U",
@@ -163,12 +199,14 @@ __all__ = [
     "SLIP_UP",
     "STUCK",
     "code_mode",
-    "contact_region",
+    "fd_frozen_rhs",
+    "fd_region",
     "fd_stage_rhs",
     "fd_stage_row",
     "frozen_derivs",
     "frozen_kinematics",
     "frozen_pack",
     "mode_of",
+    "pad_codes",
     "region",
 ]

@@ -39,6 +39,7 @@ the beam. Time: the same classical RK4 and the same step dt for pads and beam.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
@@ -195,56 +196,64 @@ def under_pads(s: np.ndarray, par: np.ndarray, e: int, th: float, j0: int, u0: f
     return w, wx
 
 
-@kernel("fd.contact_rhs")
-def fd_rhs(s: np.ndarray, par: np.ndarray, kin: tuple[float, float, float], ds: np.ndarray):
-    """Eqs. (4a-f) and (5) on the grid: ds/dt of the coupled state s, with kin = (v, dv/dt, sigma).
+def make_fd_rhs(pad_rhs: Any, key: str) -> Any:
+    """`fd_rhs` on the pads' equations ``pad_rhs`` (`reduced.make_equations`), a cached kernel ``key``."""
 
-    Writes ds; returns aux, the contact values (P, F, mu, v_r, s, stick) of each pad, pad-major,
-    then W under the pads (`layout.N_AUX` floats, as the reduced model's `derivs`). It returns
-    no array (an array system's ``rhs`` in `schemes.rk4`): an array returned across a call
-    costs a reference-count pair every stage.
-    """
-    p = int(par[B_P])
-    dx = par[B_DX]
-    v, vdot, sigma = kin
-    distributed = par[B_CONTACT] == 1.0
-    e, th = load_weights(sigma, dx, p)
-    e1 = wrap(e + 1, p)
-    j0, u0 = window_start(sigma, dx, p, par[B_HALF])
-    n_win = int(par[B_NWIN])
-    w, wx = under_pads(s, par, e, th, j0, u0)
-    u = pad_rhs(s[0], s[2], s[4], s[6], s[8], s[10], 1.0, w, v, vdot, par)
-    lo = pad_rhs(s[1], s[3], s[5], s[7], s[9], s[11], -1.0, w, v, vdot, par)
-    pads = par[B_PADS]
-    for i in range(6):
-        ds[i] = pads * s[6 + i]
-    ds[6], ds[7], ds[8], ds[9], ds[10], ds[11] = (
-        pads * u[0],
-        pads * lo[0],
-        pads * u[1],
-        pads * lo[1],
-        pads * u[2],
-        pads * lo[2],
-    )
-    for j in range(p):
-        ds[W0 + j] = s[W0 + p + j]
-    a0, a1, a2, eta1, g1 = beam_coefficients(v, vdot, par)
-    beam_accel(s[W0 : W0 + p], s[W0 + p : W0 + 2 * p], ds[W0 + p : W0 + 2 * p], a0, a1, a2, eta1, g1)
-    # Eq. (5)'s load, per unit length: divided by dx, split (1 - theta, theta) or over the pad
-    pad_load = par[B_LOAD] * (u[3] + lo[3]) + par[B_FRIC] * (u[6] * u[9] + lo[6] * lo[9]) * wx
-    q = (pads * pad_load + par[B_FORCE]) * par[B_INV_DX]
-    if distributed:
-        for i in range(n_win):
-            ds[W0 + p + wrap(j0 + i, p)] += window_weight(u0 - i * dx, par[B_HALF], dx) * q
-    else:
-        ds[W0 + p + e] += (1.0 - th) * q
-        ds[W0 + p + e1] += th * q
-    aux = (
-        u[5], u[6], u[7], u[8], u[9], 1.0 if u[10] else 0.0,
-        lo[5], lo[6], lo[7], lo[8], lo[9], 1.0 if lo[10] else 0.0,
-        w,
-    )  # fmt: skip
-    return aux
+    @kernel(key)
+    def fd_rhs(s: np.ndarray, par: np.ndarray, kin: tuple[float, float, float], ds: np.ndarray):
+        """Eqs. (4a-f) and (5) on the grid: ds/dt of the coupled state s, with kin = (v, dv/dt, sigma).
+
+        Writes ds; returns aux, the contact values (P, F, mu, v_r, s, stick) of each pad, pad-major,
+        then W under the pads (`layout.N_AUX` floats, as the reduced model's `derivs`). It returns
+        no array (an array system's ``rhs`` in `schemes.rk4`): an array returned across a call
+        costs a reference-count pair every stage.
+        """
+        p = int(par[B_P])
+        dx = par[B_DX]
+        v, vdot, sigma = kin
+        distributed = par[B_CONTACT] == 1.0
+        e, th = load_weights(sigma, dx, p)
+        e1 = wrap(e + 1, p)
+        j0, u0 = window_start(sigma, dx, p, par[B_HALF])
+        n_win = int(par[B_NWIN])
+        w, wx = under_pads(s, par, e, th, j0, u0)
+        u = pad_rhs(s[0], s[2], s[4], s[6], s[8], s[10], 1.0, w, v, vdot, par)
+        lo = pad_rhs(s[1], s[3], s[5], s[7], s[9], s[11], -1.0, w, v, vdot, par)
+        pads = par[B_PADS]
+        for i in range(6):
+            ds[i] = pads * s[6 + i]
+        ds[6], ds[7], ds[8], ds[9], ds[10], ds[11] = (
+            pads * u[0],
+            pads * lo[0],
+            pads * u[1],
+            pads * lo[1],
+            pads * u[2],
+            pads * lo[2],
+        )
+        for j in range(p):
+            ds[W0 + j] = s[W0 + p + j]
+        a0, a1, a2, eta1, g1 = beam_coefficients(v, vdot, par)
+        beam_accel(s[W0 : W0 + p], s[W0 + p : W0 + 2 * p], ds[W0 + p : W0 + 2 * p], a0, a1, a2, eta1, g1)
+        # Eq. (5)'s load, per unit length: divided by dx, split (1 - theta, theta) or over the pad
+        pad_load = par[B_LOAD] * (u[3] + lo[3]) + par[B_FRIC] * (u[6] * u[9] + lo[6] * lo[9]) * wx
+        q = (pads * pad_load + par[B_FORCE]) * par[B_INV_DX]
+        if distributed:
+            for i in range(n_win):
+                ds[W0 + p + wrap(j0 + i, p)] += window_weight(u0 - i * dx, par[B_HALF], dx) * q
+        else:
+            ds[W0 + p + e] += (1.0 - th) * q
+            ds[W0 + p + e1] += th * q
+        aux = (
+            u[5], u[6], u[7], u[8], u[9], 1.0 if u[10] else 0.0,
+            lo[5], lo[6], lo[7], lo[8], lo[9], 1.0 if lo[10] else 0.0,
+            w,
+        )  # fmt: skip
+        return aux
+
+    return fd_rhs
+
+
+fd_rhs = make_fd_rhs(pad_rhs, "fd.contact_rhs")
 
 
 # --- what the integrator needs of this system: an array state, work arrays ----------
@@ -393,25 +402,7 @@ def rhs_array(t: float, s: np.ndarray, par: np.ndarray) -> np.ndarray:
 
 
 __all__ = [
-    "CONTACTS",
-    "FRAMES",
-    "N_PAD_STATE",
-    "OPS",
-    "STENCILS",
-    "W0",
-    "beam_coefficients",
-    "check_step",
-    "chunk",
-    "fd_pack",
-    "fd_rhs",
-    "from_reduced",
-    "omega_max",
-    "position_velocity_indices",
-    "resample",
-    "rhs_array",
-    "row",
-    "state_names",
-    "trial_shape",
-    "under_pads",
-    "variant",
+    "CONTACTS", "FRAMES", "N_PAD_STATE", "OPS", "STENCILS", "W0", "beam_coefficients", "check_step", "chunk",
+    "fd_pack", "fd_rhs", "from_reduced", "make_fd_rhs", "omega_max", "position_velocity_indices", "resample",
+    "rhs_array", "row", "state_names", "trial_shape", "under_pads", "variant",
 ]  # fmt: skip
