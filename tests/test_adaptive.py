@@ -143,8 +143,8 @@ def test_contact_is_located() -> None:
 def test_bad_tolerance_and_model_are_refused() -> None:
     with pytest.raises(ParamError, match="rtol"):
         simulate(Params({"t_end": 0.1}), integrator="dop853", rtol=1.0)
-    with pytest.raises(ParamError, match="fd"):
-        simulate(Params({"t_end": 0.1, "model": "fd", "p": 8}), integrator="dopri5")
+    with pytest.raises(ParamError, match="on model=fd; use rk4 for sgn"):
+        simulate(Params({"t_end": 0.1, "model": "fd", "p": 8, "friction": "sgn"}), integrator="dopri5")
     with pytest.raises(ParamError, match="integrator"):
         simulate(Params({"t_end": 0.1}), integrator="euler")
 

@@ -113,8 +113,8 @@ def test_run_refuses_bad_options_in_one_line(arg: list[str]) -> None:
         (["--rtol", "1e-9"], "--rtol: only with --integrator dopri5 or dop853"),
         (["--atol", "1e-9"], "--atol: only with --integrator dopri5 or dop853"),
         (
-            ["--integrator", "dop853", "--model", "fd"],
-            "--integrator dop853: runs model=reduced, not model=fd",
+            ["--integrator", "dop853", "--model", "fd", "--friction", "sgn"],
+            "--integrator dop853: runs friction=tanh or stick on model=fd; use rk4 for sgn",
         ),
         (["--integrator", "euler"], "invalid choice: 'euler'"),
     ],
@@ -143,11 +143,9 @@ def test_the_integrator_options_are_one_block_in_run_sweep_and_continue() -> Non
         assert acts["integrator"].default == (None if name in ("continue", "sweep") else "rk4"), name
         assert acts["rtol"].default is None and acts["atol"].default is None, name
     refused = run(
-        "reproduce", "--integrator", "dop853", "--set", "model=fd", "--quick", "--out", "/nonexistent/x"
+        "reproduce", "--integrator", "dop853", "--set", "friction=sgn", "--quick", "--out", "/nonexistent/x"
     )
-    assert (
-        refused.returncode == 2 and "--integrator dop853: runs model=reduced, not model=fd" in refused.stderr
-    )
+    assert refused.returncode == 2 and "--integrator dop853: runs friction=tanh or stick" in refused.stderr
     assert len(refused.stderr.strip().splitlines()) == 1, refused.stderr
     helps = {a.dest: a.help for a in sub["run"]._actions}
     assert "RK4 steps" not in helps["sample_every"] and "steps of dt" in helps["sample_every"]
