@@ -436,10 +436,32 @@ def test_the_stick_laws_branches_meet_at_a_fold_past_the_grazing(diagram: Diagra
 
 
 @pytest.mark.slow
+def test_the_stick_laws_multipliers_are_good_to_1e_6_along_its_branches(stick_diagram: Diagram) -> None:
+    """At every point of both halves, the segmented monodromy again with half the difference step
+    and half the segments' step moves no multiplier of modulus > 0.1 by 1e-6 (measured 5.1e-7 at
+    worst; 4.7e-6 before the lanes ran about their start, `segments.about_rhs`), and a quarter of
+    the segments' step none by 1e-6 either (3.6e-7)."""
+    cp = cycles.cycle_problem(Params(), "stick", 0.8, 3.0, integrator="dop853")
+    worst = 0.0
+    for p in (p for b in stick_diagram.branches for p in b.points):
+        seg = segments.monodromy(cp.pmap, p.state, p.period, p.v, cp.full.scale)
+        for fd_rel, h_seg in (
+            (0.5 * segments.FD_REL, 0.5 * segments.H_SEG),
+            (segments.FD_REL, 0.25 * segments.H_SEG),
+        ):
+            other = segments.monodromy(
+                cp.pmap, p.state, p.period, p.v, cp.full.scale, fd_rel=fd_rel, h_seg=h_seg
+            )
+            for a, b in zip(_blocks(cp, seg.monodromy), _blocks(cp, other.monodromy), strict=True):
+                worst = max(worst, _nearest(a[np.abs(a) > 0.1], b))
+    assert 0.0 < worst < 1e-6, worst
+
+
+@pytest.mark.slow
 def test_the_stick_laws_multipliers_at_its_corner_are_converged(stick_diagram: Diagram) -> None:
     """At the stick law's point nearest its fold (the corner, where the stuck phase is born) the
     segmented monodromy is converged: with half the difference step and half the segments' step no
-    multiplier moves by more than 1e-5 (measured 2.2e-6: the differences' rounding), the fold's own
+    multiplier moves by more than 1e-6 (measured 2.2e-7, the differences' rounding), the fold's own
     (1.0074) by less than 1e-6 (the event-driven map's central differences put it 4.5e-5 off: they
     straddle the corner), and it maps the flow f(x) onto f(phi_T(x)) to 3e-6 of its size."""
     d = stick_diagram
@@ -451,7 +473,7 @@ def test_the_stick_laws_multipliers_at_its_corner_are_converged(stick_diagram: D
     other = segments.monodromy(cp.pmap, point.state, point.period, point.v, cp.full.scale,
                                fd_rel=0.5 * segments.FD_REL, h_seg=0.5 * segments.H_SEG)  # fmt: skip
     for a, b in zip(_blocks(cp, seg.monodromy), _blocks(cp, other.monodromy), strict=True):
-        assert _nearest(a, b) < 1e-5
+        assert _nearest(a, b) < 1e-6
         fold_a, fold_b = (m[np.argsort(np.abs(m - 1.0))[1]] for m in (a, b))
         assert abs(fold_a - 1.0) > 1e-3 and abs(fold_a - fold_b) < 1e-6
     f0, f1 = cp.pmap.field_full(point.state, point.v), cp.pmap.field_full(seg.end_kernel, point.v)

@@ -15,7 +15,8 @@ straddle the corner's kink: the fold's multiplier came out up to 4e-4 off there.
   unclipped, +1 or -1), by `frozen_flow`, fixed DOP853 steps of at most `H_SEG`: a smooth flow with
   the same step sequence in every lane, so the central differences (steps `FD_REL` and half of it of
   each entry's scale, Richardson-combined) are its transition matrix Phi_k, free of switches and of
-  step-control noise;
+  step-control noise; each lane runs as its move d about the segment's start c (`about_rhs`), so
+  its rounding is that of d, not of y's static deflection;
 * at a switch where the field jumps (a pad's band edge crossed into or out of STUCK) the saltation
   matrix S = I + (f+ - f-) n^T / (n^T f-), n = grad(|v - x_i'| - v_stick), is applied
   (`saltation.saltation_matrix`); where the field is continuous (the clip |s_req| = 1, a band edge
@@ -35,19 +36,20 @@ from stickslip.model.cycles.continuation.saltation import saltation_matrix
 from stickslip.model.description.friction import STICK
 from stickslip.model.integration.adaptive import frozen_rhs
 from stickslip.model.integration.modes import MODE_L, MODE_U, code_mode, frozen_pack
-from stickslip.model.jit import kernel
+from stickslip.model.jit import kernel, leaf
 from stickslip.model.schemes.embedded import PAIRS, Embedded, make_adaptive
 from stickslip.model.systems.layout import IX, N_DOF, N_STATE
 
-#: The longest step of the frozen segments' fixed-step DOP853 (2e-3 or 5e-4 instead move the
-#: multipliers by ~1e-6, the differences' rounding: docs/continuation.md).
+#: The longest step of the frozen segments' fixed-step DOP853 (half or a quarter of it moves no
+#: multiplier by more than 3.6e-7 along the stick law's branches: docs/continuation.md).
 H_SEG = 1e-3
 #: The central-difference step of each entry, times its scale: Richardson's combination of the
 #: differences of steps FD_REL and FD_REL / 2, (4 D(h/2) - D(h)) / 3, whose truncation error is
-#: ~FD_REL^4 (the plain one's, ~FD_REL^2, moved a multiplier by 5e-5 from 1e-4 to 3e-4). The frozen
-#: flow has no step-control noise, so rounding bounds the step from below: y sits at 1.6e5 of its
-#: scale (the static deflection), and the y rows carry ~2e-16 * 1.6e5 / FD_REL (measured: 6e-6 of a
-#: multiplier at 1e-5).
+#: ~FD_REL^4 (the plain one's, ~FD_REL^2, moved a multiplier by 5e-5 from 1e-4 to 3e-4). Twice it
+#: is too wide next to the grazing (4e-4 moves a multiplier by 1.8e-5 at v = 2.1085). Rounding
+#: bounds it from below; the lanes run about their start (`about_rhs`), so y's static deflection
+#: (1.6e5 of its scale) no longer carries it: half the step moves no multiplier by more than 5.1e-7
+#: (2.2e-6 median and 4.7e-6 at worst with the lanes summed into y itself).
 FD_REL = 2e-4
 #: The switches' times are bisected to this (the kernel itself locates them to `adaptive.ROOT_TOL`).
 EVENT_TOL = 4e-13
@@ -56,11 +58,24 @@ JUMP_TOL = 1e-9
 _XD = N_DOF + IX  # x_u' (x_l' at _XD + 1)
 
 
+@leaf
+def about_rhs(t, y, par, K, i):  # type: ignore[no-untyped-def]
+    """`frozen_rhs` on a state kept about an offset: y = (d, c), the state d + c, with c constant
+    (dc/dt = 0), so that a lane's own motion is summed in d, not into y's static deflection."""
+    s = np.empty(N_STATE)
+    for j in range(N_STATE):
+        s[j] = y[j] + y[N_STATE + j]
+    frozen_rhs(t, s, par, K, i)
+    for j in range(N_STATE):
+        K[i, N_STATE + j] = 0.0
+
+
 def make_frozen_flow(pair: Embedded, key: str):  # type: ignore[no-untyped-def]
-    """The cached kernel ``flow(states, par, t0, h, n)``: each row of ``states`` (in place) after n
-    fixed steps h of ``pair`` on Eqs. (4a-f), (9) with the pads' modes frozen (`modes.FROZEN`, the
-    mode entries of the frozen pack ``par``)."""
-    stages = make_adaptive(pair, frozen_rhs)[0]
+    """The cached kernel ``flow(states, par, t0, h, n)``: each row (d, c) of ``states`` (in place)
+    after n fixed steps h of ``pair`` on Eqs. (4a-f), (9) with the pads' modes frozen (`modes.FROZEN`,
+    the mode entries of the frozen pack ``par``), the state d + c kept about the constant c
+    (`about_rhs`)."""
+    stages = make_adaptive(pair, about_rhs)[0]
     n_s, n_ext = pair.n_stages, pair.n_ext
 
     @kernel(key, nogil=True)
@@ -82,7 +97,7 @@ def make_frozen_flow(pair: Embedded, key: str):  # type: ignore[no-untyped-def]
     return flow
 
 
-frozen_flow = make_frozen_flow(PAIRS["dop853"], "cycles.segments.frozen_dop853")
+frozen_flow = make_frozen_flow(PAIRS["dop853"], "cycles.segments.about_dop853")
 
 
 @dataclass(frozen=True)
@@ -169,12 +184,14 @@ def monodromy(pmap: EventPeriodMap, x: np.ndarray, period: float, v: float, scal
         if tau > 0.0:
             n = max(1, math.ceil(tau / h_seg))
             steps = np.diag(eps)
-            lanes = np.vstack([state, state + steps, state - steps, state + 0.5 * steps, state - 0.5 * steps])
+            lanes = np.zeros((4 * N_STATE + 1, 2 * N_STATE))  # (d, c): each lane's move d about c
+            lanes[:, N_STATE:] = state
+            lanes[1:, :N_STATE] = np.vstack([steps, -steps, 0.5 * steps, -0.5 * steps])
             frozen_flow(lanes, _pack_modes(base, codes), t, tau / n, n)
-            ends = lanes[1:].reshape(4, N_STATE, N_STATE)  # row j: entry j moved by +h, -h, +h/2, -h/2
+            ends = lanes[1:, :N_STATE].reshape(4, N_STATE, N_STATE)  # row j: entry j by +h, -h, +h/2, -h/2
             wide, narrow = (ends[0] - ends[1]) / (2.0 * eps[:, None]), (ends[2] - ends[3]) / eps[:, None]
             mono = ((4.0 * narrow - wide) / 3.0).T @ mono  # Richardson: the h^2 terms cancel
-            state = lanes[0]
+            state = lanes[0, :N_STATE] + lanes[0, N_STATE:]
         t = t_next
         if sw is None:
             break
@@ -194,4 +211,14 @@ def monodromy(pmap: EventPeriodMap, x: np.ndarray, period: float, v: float, scal
     return Segmented(mono, tuple(found), salt_max, state, end_kernel)
 
 
-__all__ = ["EVENT_TOL", "FD_REL", "H_SEG", "Segmented", "Switch", "frozen_flow", "monodromy", "switches"]
+__all__ = [
+    "EVENT_TOL",
+    "FD_REL",
+    "H_SEG",
+    "Segmented",
+    "Switch",
+    "about_rhs",
+    "frozen_flow",
+    "monodromy",
+    "switches",
+]
