@@ -30,7 +30,7 @@ from stickslip.model.systems import reduced as rd
 from stickslip.model.systems.build import build
 
 CELL = 0.2  # the cached clock's grid of angles (rad)
-CLK = md.N_FROZEN  # its three slots after the frozen pack: cell, sin, cos
+CLK = rd.N_PAR  # its three slots after the packed coefficients, before the two frozen modes: cell, sin, cos
 
 
 @inline
@@ -157,7 +157,7 @@ def main() -> None:
         advance, best = kernel(name, kw), np.inf
         for _ in range(25):
             par = system.with_speed_law(base.v, base.decel, 0.0, 0.0)
-            packed = np.r_[md.frozen_pack(par, LAW_CODES["tanh"]), np.nan, 0.0, 0.0]
+            packed = md.frozen_pack(np.r_[par, np.nan, 0.0, 0.0], LAW_CODES["tanh"])  # modes last
             state, counts = system.initial_state(), np.zeros(ad.N_STATS, dtype=np.int64)
             ctl = np.array([0.0, base.dt, ad.ERR_FLOOR, -1.0, -1.0])
             out = np.empty((sample_t.size, ad.N_CH))

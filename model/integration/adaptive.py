@@ -41,7 +41,6 @@ from stickslip.model.description.friction import LAW_CODES, STICK
 from stickslip.model.description.params import ParamError
 from stickslip.model.integration.modes import (
     FD_XD,
-    MODE_U,
     code_mode,
     fd_region,
     fd_stage_rhs,
@@ -130,15 +129,13 @@ class AdaptiveField:
     modes: bool  # the packed coefficients carry each pad's frozen mode (`modes.frozen_pack`)
     vectorised: bool = False  # a long state: the stages summed over it (`embedded.make_adaptive`)
     xd: int = N_DOF + IX  # where the pads' x' sit in the state (x_u', then x_l')
-    modes_last: bool = False  # the modes are the pack's last two entries (not MODE_U, MODE_L)
 
 
 #: The reduced model and the FD disc, both laws, the stick law's modes frozen.
 REDUCED = AdaptiveField("reduced", frozen_rhs_inlined, region, sample_row, ("tanh", "stick"), True)
 FD = AdaptiveField(
-    "fd", fd_stage_rhs, fd_region, fd_stage_row, ("tanh", "stick"), True, vectorised=True, xd=FD_XD,
-    modes_last=True,
-)  # fmt: skip
+    "fd", fd_stage_rhs, fd_region, fd_stage_row, ("tanh", "stick"), True, vectorised=True, xd=FD_XD
+)
 
 
 def make_advance(pair: Embedded, key: str, field: AdaptiveField = REDUCED):  # type: ignore[no-untyped-def]
@@ -146,22 +143,15 @@ def make_advance(pair: Embedded, key: str, field: AdaptiveField = REDUCED):  # t
     atol) -> (rows, status)`` of ``pair`` on ``field`` (see the module docstring; ``y``, ``ctl``,
     ``par`` and ``stats`` are updated in place; status 0, `UNDERFLOW`, `CHATTER` or 1 + a bad entry)."""
     stages, error_norm, dense_at, factor = make_adaptive(pair, field.rhs, field.vectorised)
-    region, sample_row, modes, xd, modes_last = (
-        field.region,
-        field.row,
-        field.modes,
-        field.xd,
-        field.modes_last,
-    )
+    region, sample_row, modes, xd = field.region, field.row, field.modes, field.xd
     n_s, n_ext = pair.n_stages, pair.n_ext
     n_dense = n_ext - n_s - 1  # the dense output's extra stages
     k_exp = 1.0 / (pair.error_order + 1)
 
     @inline
     def set_modes(par, cu, cl):  # type: ignore[no-untyped-def]
-        if modes:
-            iu = par.size - 2 if modes_last else MODE_U
-            par[iu], par[iu + 1] = code_mode(cu), code_mode(cl)
+        if modes:  # the frozen pack's last two entries (`modes.frozen_pack`)
+            par[par.size - 2], par[par.size - 1] = code_mode(cu), code_mode(cl)
 
     @inline
     def rows_until(t, h, t_hi, y, y_new, K, par, y_s, sample_t, out, fields, row, have_dense, work, stats):  # type: ignore[no-untyped-def]

@@ -7,9 +7,10 @@ x'' = dv/dt + v_r / tau of the switch model); otherwise it slips with s = +1 (SL
 The field is discontinuous where a pad enters the band and has a kink where |s_req| reaches 1, so
 an integrator that steps across either loses its order. Here each pad's mode is frozen for a step:
 
-* `FROZEN` are Eqs. (4a-f), (9) with each pad's formula read from two entries appended to the
-  packed coefficients (`frozen_pack`): STUCK uses s_req unclipped, whatever the band says, so the
-  field is smooth inside a mode and a step may look past a switch (the root finder needs it);
+* `FROZEN` are Eqs. (4a-f), (9) with each pad's formula read from the last two entries of the
+  packed coefficients (`frozen_pack` appends them to either system's pack): STUCK uses s_req
+  unclipped, whatever the band says, so the field is smooth inside a mode and a step may look
+  past a switch (the root finder needs it);
 * `region(t, y, par, v_stick)` is where the law puts a state: per pad its mode, whether it lies in
   the band |v_r| < v_stick and whether it touches the disc (contact loss is a kink of P), as one
   code, (mode * 2 + band) * 2 + contact (`code_mode` takes the mode back). A step whose end lies in
@@ -19,9 +20,8 @@ an integrator that steps across either loses its order. Here each pad's mode is 
   last less than a step is not missed (the corner of the stick law's branch, docs/continuation.md).
 
 The tanh law has no modes (TANH for both pads); its events are contact changes only. The FD disc
-has the same: `FD_FROZEN`'s pad equations in `systems.fd`'s field (`fd_frozen_rhs`, each pad's mode
-in the last two entries of its pack), and `fd_region`, each pad's contact with the beam under it and,
-under the stick law, its mode and band.
+has the same: `FROZEN`'s pad equations in `systems.fd`'s field (`fd_frozen_rhs`), and `fd_region`,
+each pad's contact with the beam under it and, under the stick law, its mode and band.
 """
 
 from __future__ import annotations
@@ -39,7 +39,8 @@ from stickslip.model.systems.reduced import N_PAR, disc_motion, make_equations
 
 STUCK = STICK  # s = s_req (unclipped)
 SLIP_UP, SLIP_DOWN = 3, 4  # s = +1, s = -1
-#: Entries after the packed coefficients: the frozen mode of the upper pad, then the lower's.
+#: Entries after the packed coefficients, the frozen pack's last two: the frozen mode of the upper
+#: pad, then the lower's (MODE_U, MODE_L where the pack is the reduced model's).
 MODE_U, MODE_L = N_PAR, N_PAR + 1
 N_FROZEN = N_PAR + 2
 _XD = N_DOF + IX  # x_u' (x_l' at _XD + 1)
@@ -48,8 +49,8 @@ FD_XD = 6  # x_u' in the FD state (`systems.fd`: the pads' positions, then their
 
 @inline
 def frozen_law(par: np.ndarray, side: float) -> float:
-    """The frozen mode of the pad on ``side`` (`make_equations`' pad_law)."""
-    return par[MODE_U] if side > 0.0 else par[MODE_L]
+    """The frozen mode of the pad on ``side`` (`make_equations`' pad_law): the pack's last two entries."""
+    return par[par.size - 2] if side > 0.0 else par[par.size - 1]
 
 
 @inline
@@ -72,8 +73,8 @@ frozen_kinematics, frozen_derivs = FROZEN.kinematics, FROZEN.derivs
 
 
 def frozen_pack(par: np.ndarray, law: int) -> np.ndarray:
-    """The packed coefficients with the two mode entries appended (both pads' modes unset: -1): at
-    MODE_U, MODE_L for the reduced model's pack, the last two entries of any pack (the FD disc's)."""
+    """The packed coefficients with the two mode entries appended (both pads' modes unset: -1), the
+    last two entries of either system's pack (MODE_U, MODE_L of the reduced model's)."""
     if law not in (TANH, STICK):
         raise ValueError(f"law code {law}: the event-driven integrator runs the tanh and stick laws")
     out = np.full(par.size + 2, -1.0)
@@ -127,25 +128,19 @@ def region(t: float, y: np.ndarray, par: np.ndarray, law: int, v_stick: float) -
     vr_u, vr_l = v - y[_XD], v - y[_XD + 1]
     s_u, s_l, evaluated = 0.0, 0.0, 0
     if abs(vr_u) < v_stick or abs(vr_l) < v_stick:
-        m_u, m_l = par[MODE_U], par[MODE_L]
-        par[MODE_U] = par[MODE_L] = STUCK
+        iu = par.size - 2
+        m_u, m_l = par[iu], par[iu + 1]
+        par[iu] = par[iu + 1] = STUCK
         s = (y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7], y[8], y[9], y[10], y[11], y[12], y[13])
         aux = frozen_derivs(s, par, (v, vdot, shape, wave))[1]
-        par[MODE_U], par[MODE_L] = m_u, m_l
+        par[iu], par[iu + 1] = m_u, m_l
         s_u, s_l, evaluated = aux[4], aux[10], 1
     code_u, code_l = pad_codes(vr_u, vr_l, s_u, s_l, v_stick, contact_u, contact_l)
     return code_u, code_l, evaluated
 
 
-@inline
-def fd_frozen_law(par: np.ndarray, side: float) -> float:
-    """The frozen mode of the pad on ``side`` on the FD disc: the pack's last two entries."""
-    return par[par.size - 2] if side > 0.0 else par[par.size - 1]
-
-
 #: The FD disc's Eqs. (4a-f), (5) with each pad's mode frozen (the pads' equations of `FROZEN`).
-FD_FROZEN = make_equations(stribeck_mu, frozen_sign, pad_law=fd_frozen_law)
-fd_frozen_pad, fd_frozen_rhs = FD_FROZEN.pad_rhs, make_fd_rhs(FD_FROZEN.pad_rhs, "fd.frozen_rhs")
+fd_frozen_pad, fd_frozen_rhs = FROZEN.pad_rhs, make_fd_rhs(FROZEN.pad_rhs, "fd.frozen_rhs")
 
 
 @leaf
@@ -165,7 +160,7 @@ def fd_stage_row(t, y, par, out_row, fields_row, work):  # type: ignore[no-untyp
 def fd_region(t: float, y: np.ndarray, par: np.ndarray, law: int, v_stick: float) -> tuple[int, int, int]:
     """`region` of an FD state: each pad's contact with the beam under it (W by `fd.under_pads`; the
     pads' y sit at IY, IY + 1 in the FD state as in the reduced one) and, under the stick law, its
-    mode and band (s_req from `FD_FROZEN`'s pad equations with both pads STUCK, only in the band)."""
+    mode and band (s_req from `FROZEN`'s pad equations with both pads STUCK, only in the band)."""
     p, dx = int(par[B_P]), par[B_DX]
     v, vdot, sigma = disc_motion(t, par)
     e, th = load_weights(sigma, dx, p)
@@ -178,17 +173,17 @@ def fd_region(t: float, y: np.ndarray, par: np.ndarray, law: int, v_stick: float
     vr_u, vr_l = v - y[FD_XD], v - y[FD_XD + 1]
     s_u, s_l, evaluated = 0.0, 0.0, 0
     if abs(vr_u) < v_stick or abs(vr_l) < v_stick:
-        mu_, ml_ = par[par.size - 2], par[par.size - 1]
-        par[par.size - 2] = par[par.size - 1] = STUCK
+        iu = par.size - 2
+        m_u, m_l = par[iu], par[iu + 1]
+        par[iu] = par[iu + 1] = STUCK
         s_u = fd_frozen_pad(y[0], y[2], y[4], y[6], y[8], y[10], 1.0, w, v, vdot, par)[9]
         s_l = fd_frozen_pad(y[1], y[3], y[5], y[7], y[9], y[11], -1.0, w, v, vdot, par)[9]
-        par[par.size - 2], par[par.size - 1], evaluated = mu_, ml_, 1
+        par[iu], par[iu + 1], evaluated = m_u, m_l, 1
     code_u, code_l = pad_codes(vr_u, vr_l, s_u, s_l, v_stick, contact_u, contact_l)
     return code_u, code_l, evaluated
 
 
 __all__ = [
-    "FD_FROZEN",
     "FD_XD",
     "FROZEN",
     "MODE_L",
