@@ -208,6 +208,53 @@ def test_a_batch_larger_than_the_projection_saw_is_cut_to_fit_the_cap(tmp_path: 
     assert 1.2 < t[-1] < 3.0  # some of the large batch's rows (t = 1.2 to 3.2), not all
 
 
+def test_a_writer_a_full_queue_behind_does_not_deadlock_the_run(tmp_path: Path) -> None:
+    """A worker that draws slower than the run hands over (a batch per chunk, each draw 20 ms) fills
+    the queue: the run waits for room and goes on, every row reaches the file in time order and
+    the file closes complete. (The run used to wait for room holding the pending rows' lock, which
+    the worker takes after each batch: `stickslip run --t-end 600` hung in a clean-clone CI.)"""
+    import threading
+
+    import rerun as rr
+
+    from stickslip.app.recording.batch import Batch
+    from stickslip.app.recording.recorder import TIMELINE
+    from stickslip.app.recording.writer import QUEUE_BATCHES, BatchWriter
+    from stickslip.model.systems.layout import CH, N_CH
+
+    drawn: list[float] = []
+
+    def draw(batch: Batch) -> None:
+        time.sleep(0.02)
+        t = batch.rows[:, CH["t"]]
+        index = [rr.TimeColumn(TIMELINE, duration=np.round(t * 1e9).astype("timedelta64[ns]"))]
+        rec.send_columns("pads/upper/x", indexes=index, columns=rr.Scalars.columns(scalars=t))
+        drawn.extend(t.tolist())
+
+    path = tmp_path / "slow.rrd"
+    writer = BatchWriter(path, draw, lambda batch: 0.0, flush_rows=1, eager_rows=1)
+    rec = rr.RecordingStream("stickslip-test")
+    writer.open(rec, lambda: None, footer=True)
+
+    def chunk(t: float) -> SimpleNamespace:
+        rows = np.zeros((1, N_CH))
+        rows[0, CH["t"]] = t
+        return SimpleNamespace(rows=rows, fields={})
+
+    writer.start_thread(
+        lambda: rec.send_property("run", rr.AnyValues(second_per_unit=1.0)), Batch(chunk(0.0).rows)
+    )
+    n = 10 * QUEUE_BATCHES
+    run = threading.Thread(target=lambda: [writer.add(chunk(float(k))) for k in range(1, n + 1)], daemon=True)
+    run.start()
+    run.join(timeout=30.0)
+    assert not run.is_alive(), "the run and the writer wait on each other"
+    writer.close({"status": "ok", "message": "", "t_end": float(n)})
+    assert drawn == [float(k) for k in range(n + 1)]
+    read = rrd.read(path, entities=("pads/upper/x",))
+    assert read.complete and read.series("pads/upper/x")[1].tolist() == drawn
+
+
 @pytest.fixture(scope="session")
 def big_recording(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A recording of ~0.3 GB with 600,000 rows (`stickslip run`, scalars every 10 steps)."""

@@ -202,14 +202,16 @@ class BatchWriter:
                 or self._worker_idle()
             )
             batch = self._take_pending() if due else None
-            if batch is not None and self._worker is not None:
-                # enqueued under the lock, so batches reach the worker in time order; put() blocks
-                # while the worker is QUEUE_BATCHES behind (memory stays bounded), and the worker's
-                # get() needs no lock
-                self._queue.put(batch)
-                return
-        if batch is not None:
-            self.write_now(batch)
+        if batch is None:
+            return
+        if self._worker is not None:
+            # put() blocks while the worker is QUEUE_BATCHES behind (memory stays bounded), outside
+            # the lock: the worker takes it after each batch (under it, a full queue deadlocked the
+            # run: the worker waited for the lock, this thread for room). Only this thread adds
+            # rows, so none newer than ``batch`` is pending until it is queued: time order holds
+            self._queue.put(batch)
+            return
+        self.write_now(batch)
 
     def _worker_idle(self) -> bool:
         """An eager hand-over is due: `eager_rows` pending and the worker waiting for work."""
