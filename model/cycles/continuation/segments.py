@@ -15,8 +15,8 @@ straddle the corner's kink: the fold's multiplier came out up to 4e-4 off there.
   unclipped, +1 or -1), by `frozen_flow`, fixed DOP853 steps of at most `H_SEG`: a smooth flow with
   the same step sequence in every lane, so the central differences (steps `FD_REL` and half of it of
   each entry's scale, Richardson-combined) are its transition matrix Phi_k, free of switches and of
-  step-control noise; each lane runs as its move d about the segment's start c (`about_rhs`), so
-  its rounding is that of d, not of y's static deflection;
+  step-control noise; each lane runs as its move d about the segment's start c (`about_rhs`, c in
+  the segment's pack, `segment_pack`), so its rounding is that of d, not of y's static deflection;
 * at a switch where the field jumps (a pad's band edge crossed into or out of STUCK) the saltation
   matrix S = I + (f+ - f-) n^T / (n^T f-), n = grad(|v - x_i'| - v_stick), is applied
   (`saltation.saltation_matrix`); where the field is continuous (the clip |s_req| = 1, a band edge
@@ -35,10 +35,11 @@ from stickslip.model.cycles.continuation.period_map import EventPeriodMap
 from stickslip.model.cycles.continuation.saltation import saltation_matrix
 from stickslip.model.description.friction import STICK
 from stickslip.model.integration.adaptive import frozen_rhs
-from stickslip.model.integration.modes import MODE_L, MODE_U, code_mode, frozen_pack
+from stickslip.model.integration.modes import code_mode, frozen_derivs, frozen_kinematics, frozen_pack
 from stickslip.model.jit import kernel, leaf
 from stickslip.model.schemes.embedded import PAIRS, Embedded, make_adaptive
 from stickslip.model.systems.layout import IX, N_DOF, N_STATE
+from stickslip.model.systems.reduced import N_PAR
 
 #: The longest step of the frozen segments' fixed-step DOP853 (half or a quarter of it moves no
 #: multiplier by more than 3.6e-7 along the stick law's branches: docs/continuation.md).
@@ -58,23 +59,35 @@ JUMP_TOL = 1e-9
 _XD = N_DOF + IX  # x_u' (x_l' at _XD + 1)
 
 
+#: Where a segment's start c sits in the frozen pack of `frozen_flow`: after the reduced model's
+#: packed coefficients, before the two modes (`segment_pack`).
+C0 = N_PAR
+
+
 @leaf
 def about_rhs(t, y, par, K, i):  # type: ignore[no-untyped-def]
-    """`frozen_rhs` on a state kept about an offset: y = (d, c), the state d + c, with c constant
-    (dc/dt = 0), so that a lane's own motion is summed in d, not into y's static deflection."""
-    s = np.empty(N_STATE)
+    """`frozen_rhs` at the state y + c, c the segment's start in the pack (`C0`): a lane is its move
+    y about c, so its own motion is summed in y, not into y's static deflection."""
+    s = (
+        y[0] + par[C0], y[1] + par[C0 + 1], y[2] + par[C0 + 2], y[3] + par[C0 + 3], y[4] + par[C0 + 4],
+        y[5] + par[C0 + 5], y[6] + par[C0 + 6], y[7] + par[C0 + 7], y[8] + par[C0 + 8], y[9] + par[C0 + 9],
+        y[10] + par[C0 + 10], y[11] + par[C0 + 11], y[12] + par[C0 + 12], y[13] + par[C0 + 13],
+    )  # fmt: skip
+    ds = frozen_derivs(s, par, frozen_kinematics(t, par))[0]
     for j in range(N_STATE):
-        s[j] = y[j] + y[N_STATE + j]
-    frozen_rhs(t, s, par, K, i)
-    for j in range(N_STATE):
-        K[i, N_STATE + j] = 0.0
+        K[i, j] = ds[j]
+
+
+def segment_pack(par: np.ndarray, law: int, c: np.ndarray, codes: tuple[int, int]) -> np.ndarray:
+    """The frozen pack of `frozen_flow`: the reduced model's packed coefficients ``par``, the
+    segment's start ``c``, then each pad's mode of the region ``codes`` (the pack's last two)."""
+    return _pack_modes(frozen_pack(np.concatenate([par, c]), law), codes)
 
 
 def make_frozen_flow(pair: Embedded, key: str):  # type: ignore[no-untyped-def]
-    """The cached kernel ``flow(states, par, t0, h, n)``: each row (d, c) of ``states`` (in place)
-    after n fixed steps h of ``pair`` on Eqs. (4a-f), (9) with the pads' modes frozen (`modes.FROZEN`,
-    the mode entries of the frozen pack ``par``), the state d + c kept about the constant c
-    (`about_rhs`)."""
+    """The cached kernel ``flow(states, par, t0, h, n)``: each row of ``states`` (in place), a move
+    about the segment's start c of ``par`` (`segment_pack`), after n fixed steps h of ``pair`` on
+    Eqs. (4a-f), (9) with the pads' modes frozen (`modes.FROZEN`, the pack's last two entries)."""
     stages = make_adaptive(pair, about_rhs)[0]
     n_s, n_ext = pair.n_stages, pair.n_ext
 
@@ -157,7 +170,7 @@ def switches(pmap: EventPeriodMap, x: np.ndarray, period: float, v: float) -> tu
 
 def _pack_modes(par: np.ndarray, codes: tuple[int, int]) -> np.ndarray:
     out = par.copy()
-    out[MODE_U], out[MODE_L] = code_mode(codes[0]), code_mode(codes[1])
+    out[-2], out[-1] = code_mode(codes[0]), code_mode(codes[1])  # the frozen pack's last two entries
     return out
 
 
@@ -172,7 +185,8 @@ def monodromy(pmap: EventPeriodMap, x: np.ndarray, period: float, v: float, scal
     """dphi_T/dx at the full state x of the event-driven flow (speed v): segments between its located
     switches in frozen modes, with saltation matrices where the field jumps (module docstring);
     ``scale`` the 14 entries' scales."""
-    base = frozen_pack(pmap.par(v), pmap.law)
+    par = pmap.par(v)
+    base = frozen_pack(par, pmap.law)
     found, end_kernel = switches(pmap, x, period, v)
     eps = fd_rel * np.asarray(scale, dtype=float)
     state, mono, t = np.array(x, dtype=float), np.eye(N_STATE), 0.0
@@ -184,14 +198,12 @@ def monodromy(pmap: EventPeriodMap, x: np.ndarray, period: float, v: float, scal
         if tau > 0.0:
             n = max(1, math.ceil(tau / h_seg))
             steps = np.diag(eps)
-            lanes = np.zeros((4 * N_STATE + 1, 2 * N_STATE))  # (d, c): each lane's move d about c
-            lanes[:, N_STATE:] = state
-            lanes[1:, :N_STATE] = np.vstack([steps, -steps, 0.5 * steps, -0.5 * steps])
-            frozen_flow(lanes, _pack_modes(base, codes), t, tau / n, n)
-            ends = lanes[1:, :N_STATE].reshape(4, N_STATE, N_STATE)  # row j: entry j by +h, -h, +h/2, -h/2
+            lanes = np.vstack([np.zeros(N_STATE), steps, -steps, 0.5 * steps, -0.5 * steps])  # about state
+            frozen_flow(lanes, segment_pack(par, pmap.law, state, codes), t, tau / n, n)
+            ends = lanes[1:].reshape(4, N_STATE, N_STATE)  # row j: entry j moved by +h, -h, +h/2, -h/2
             wide, narrow = (ends[0] - ends[1]) / (2.0 * eps[:, None]), (ends[2] - ends[3]) / eps[:, None]
             mono = ((4.0 * narrow - wide) / 3.0).T @ mono  # Richardson: the h^2 terms cancel
-            state = lanes[0, :N_STATE] + lanes[0, N_STATE:]
+            state = lanes[0] + state
         t = t_next
         if sw is None:
             break
@@ -212,6 +224,7 @@ def monodromy(pmap: EventPeriodMap, x: np.ndarray, period: float, v: float, scal
 
 
 __all__ = [
+    "C0",
     "EVENT_TOL",
     "FD_REL",
     "H_SEG",
@@ -220,5 +233,6 @@ __all__ = [
     "about_rhs",
     "frozen_flow",
     "monodromy",
+    "segment_pack",
     "switches",
 ]
