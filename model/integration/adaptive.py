@@ -48,6 +48,7 @@ from stickslip.model.integration.modes import (
     frozen_derivs,
     frozen_kinematics,
     frozen_pack,
+    put_modes,
     region,
 )
 from stickslip.model.integration.tolerances import ADAPTIVE, ATOL, INTEGRATORS, RTOL, check_tolerances
@@ -150,8 +151,8 @@ def make_advance(pair: Embedded, key: str, field: AdaptiveField = REDUCED):  # t
 
     @inline
     def set_modes(par, cu, cl):  # type: ignore[no-untyped-def]
-        if modes:  # the frozen pack's last two entries (`modes.frozen_pack`)
-            par[par.size - 2], par[par.size - 1] = code_mode(cu), code_mode(cl)
+        if modes:
+            put_modes(par, code_mode(cu), code_mode(cl))
 
     @inline
     def rows_until(t, h, t_hi, y, y_new, K, par, y_s, sample_t, out, fields, row, have_dense, work, stats):  # type: ignore[no-untyped-def]

@@ -54,6 +54,15 @@ def frozen_law(par: np.ndarray, side: float) -> float:
 
 
 @inline
+def put_modes(par: np.ndarray, m_u: float, m_l: float) -> tuple[float, float]:
+    """Set each pad's frozen mode (the frozen pack's last two entries); returns those it held."""
+    iu = par.size - 2
+    held = par[iu], par[iu + 1]
+    par[iu], par[iu + 1] = m_u, m_l
+    return held
+
+
+@inline
 def frozen_sign(v_r: float, law: int, eps: float, v_stick: float, s_req: float) -> tuple[float, bool]:
     """The sign variable of one frozen mode (the sign law of `FROZEN`)."""
     if law == STUCK:
@@ -128,12 +137,10 @@ def region(t: float, y: np.ndarray, par: np.ndarray, law: int, v_stick: float) -
     vr_u, vr_l = v - y[_XD], v - y[_XD + 1]
     s_u, s_l, evaluated = 0.0, 0.0, 0
     if abs(vr_u) < v_stick or abs(vr_l) < v_stick:
-        iu = par.size - 2
-        m_u, m_l = par[iu], par[iu + 1]
-        par[iu] = par[iu + 1] = STUCK
+        m_u, m_l = put_modes(par, STUCK, STUCK)
         s = (y[0], y[1], y[2], y[3], y[4], y[5], y[6], y[7], y[8], y[9], y[10], y[11], y[12], y[13])
         aux = frozen_derivs(s, par, (v, vdot, shape, wave))[1]
-        par[iu], par[iu + 1] = m_u, m_l
+        put_modes(par, m_u, m_l)
         s_u, s_l, evaluated = aux[4], aux[10], 1
     code_u, code_l = pad_codes(vr_u, vr_l, s_u, s_l, v_stick, contact_u, contact_l)
     return code_u, code_l, evaluated
@@ -173,12 +180,11 @@ def fd_region(t: float, y: np.ndarray, par: np.ndarray, law: int, v_stick: float
     vr_u, vr_l = v - y[FD_XD], v - y[FD_XD + 1]
     s_u, s_l, evaluated = 0.0, 0.0, 0
     if abs(vr_u) < v_stick or abs(vr_l) < v_stick:
-        iu = par.size - 2
-        m_u, m_l = par[iu], par[iu + 1]
-        par[iu] = par[iu + 1] = STUCK
+        m_u, m_l = put_modes(par, STUCK, STUCK)
         s_u = fd_frozen_pad(y[0], y[2], y[4], y[6], y[8], y[10], 1.0, w, v, vdot, par)[9]
         s_l = fd_frozen_pad(y[1], y[3], y[5], y[7], y[9], y[11], -1.0, w, v, vdot, par)[9]
-        par[iu], par[iu + 1], evaluated = m_u, m_l, 1
+        put_modes(par, m_u, m_l)
+        evaluated = 1
     code_u, code_l = pad_codes(vr_u, vr_l, s_u, s_l, v_stick, contact_u, contact_l)
     return code_u, code_l, evaluated
 
@@ -203,5 +209,6 @@ __all__ = [
     "frozen_pack",
     "mode_of",
     "pad_codes",
+    "put_modes",
     "region",
 ]
